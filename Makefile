@@ -1,0 +1,56 @@
+# pioneer_push_predictor — the entry points a newcomer needs.
+#
+#   make setup   create .venv with everything (idempotent; seconds when up to date)
+#   make test    setup, lint, then the whole test suite
+#
+# Each step leaves a stamp in .venv/.stamps and reruns only when its inputs change.
+
+PYTHON ?= python3.11
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMPS := $(VENV)/.stamps
+PYTEST_ARGS ?=
+
+INTERFACE_FILES := $(shell find interfaces -type f -not -name '*~')
+
+.PHONY: setup test lint clean help
+
+help:
+	@sed -n '3,5p' Makefile
+
+setup: $(STAMPS)/package
+
+$(STAMPS)/system: scripts/system-deps.sh
+	@bash scripts/system-deps.sh
+	@mkdir -p $(STAMPS) && touch $@
+
+$(STAMPS)/venv: | $(STAMPS)/system
+	@command -v $(PYTHON) >/dev/null || { echo "setup: $(PYTHON) not found (need Python 3.11)" >&2; exit 1; }
+	@echo "setup: creating $(VENV) with $$($(PYTHON) --version)"
+	@$(PYTHON) -m venv $(VENV)
+	@mkdir -p $(STAMPS) && touch $@
+
+$(STAMPS)/requirements: requirements.txt $(STAMPS)/venv
+	@echo "setup: installing pinned packages (requirements.txt); a few minutes the first time"
+	@$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	@touch $@
+
+$(STAMPS)/interfaces: $(INTERFACE_FILES) scripts/build-interfaces.sh $(STAMPS)/requirements
+	@echo "setup: building pioneer_push_predictor_interfaces into $(VENV)"
+	@bash scripts/build-interfaces.sh $(VENV)
+	@touch $@
+
+$(STAMPS)/package: setup.py setup.cfg package.xml $(STAMPS)/interfaces
+	@echo "setup: installing pioneer_push_predictor (editable)"
+	@$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
+	@touch $@
+	@echo "setup: done. Activate with: source $(VENV)/bin/activate"
+
+lint: setup
+	@$(VENV)/bin/ruff check .
+
+test: setup lint
+	@$(PY) -m pytest $(PYTEST_ARGS)
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache

@@ -1,0 +1,36 @@
+"""A real DDS round trip: a client calls ``/predict_push`` on the predictor node."""
+
+from __future__ import annotations
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from pioneer_push_predictor_interfaces.srv import PredictPush  # noqa: E402
+
+from pioneer_push_predictor.ros.predictor_node import NO_MODEL_MESSAGE, PredictorNode  # noqa: E402
+
+CALL_TIMEOUT_S = 20.0
+
+
+def test_predict_push_round_trip_without_model(ros):
+    ros.add(PredictorNode(context=ros.context))
+    client_node = ros.add(rclpy.create_node("test_client", context=ros.context))
+    client = client_node.create_client(PredictPush, "predict_push")
+    assert client.wait_for_service(timeout_sec=CALL_TIMEOUT_S), "service never appeared"
+
+    request = PredictPush.Request(link="front", duration=4.0)
+    request.action.linear.x = 0.1
+    future = client.call_async(request)
+    response = _wait(future)
+
+    assert response.success is False
+    assert response.message == NO_MODEL_MESSAGE
+
+
+def _wait(future, timeout: float = CALL_TIMEOUT_S):
+    import threading
+
+    done = threading.Event()
+    future.add_done_callback(lambda _f: done.set())
+    assert done.wait(timeout), "no answer over DDS"
+    return future.result()
