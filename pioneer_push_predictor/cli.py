@@ -25,7 +25,11 @@ class Command(NamedTuple):
 
 
 #: The subcommands, in the order ``--help`` lists them.
-COMMANDS: tuple[Command, ...] = ()
+COMMANDS: tuple[Command, ...] = (
+    Command(
+        "bringup", "pioneer_push_predictor.commands.bringup", "run the node chain until Ctrl-C"
+    ),
+)
 
 
 def build_parser(commands: Sequence[Command] = COMMANDS) -> argparse.ArgumentParser:

@@ -1,0 +1,127 @@
+"""``pioneer-push bringup``: run the node chain until Ctrl-C (the role of ``ros2 launch``).
+
+Starts ``fake_pioneer_driver`` (unless ``--no-driver``: then a real Pioneer driver must
+publish ``/odom`` and the Kinect ``/camera/depth/points``), ``pointcloud_node`` and
+``predictor_node`` as child processes, each with every file of ``config/`` as
+``--params-file`` (a file's ``/**:`` section is shared, ``<node>:`` sections are each
+node's). On SIGINT/SIGTERM every node gets SIGINT, then SIGTERM, then SIGKILL after
+``--grace`` seconds each. If one node dies, the others are stopped and the exit code says
+so.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+#: (node name, module with main()) in start order.
+NODES = (
+    ("fake_pioneer_driver", "pioneer_push_predictor.ros.fake_pioneer_driver"),
+    ("pointcloud_node", "pioneer_push_predictor.ros.pointcloud_node"),
+    ("predictor_node", "pioneer_push_predictor.ros.predictor_node"),
+)
+POLL_S = 0.2
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--no-driver",
+        action="store_true",
+        help="do not start the fake driver (a real Pioneer driver and camera run instead)",
+    )
+    parser.add_argument(
+        "--params-file",
+        action="append",
+        default=[],
+        type=Path,
+        metavar="YAML",
+        help="extra ROS parameter file for every node, after the shipped ones (repeatable)",
+    )
+    parser.add_argument(
+        "--model", type=Path, help="model file for the predictor (default: the shipped one)"
+    )
+    parser.add_argument(
+        "--grace", type=float, default=5.0, help="seconds each stop signal may take (default 5)"
+    )
+
+
+@dataclass
+class Child:
+    name: str
+    process: subprocess.Popen
+
+
+def node_command(module: str, params_files: list[Path], extra: list[str]) -> list[str]:
+    """The argv that runs one node's ``main()`` in a fresh interpreter."""
+    cmd = [sys.executable, "-c", f"import sys; from {module} import main; sys.exit(main())"]
+    cmd += ["--ros-args"]
+    for path in params_files:
+        cmd += ["--params-file", str(path)]
+    return cmd + extra
+
+
+def run(args: argparse.Namespace) -> int:
+    from pioneer_push_predictor.config import config_files
+
+    params = [*config_files(), *args.params_file]
+    for path in args.params_file:
+        if not path.is_file():
+            print(f"bringup: parameter file {path} does not exist", file=sys.stderr)
+            return 2
+    stop = {"signal": None}
+
+    def on_signal(signum, _frame):
+        stop["signal"] = signum
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+
+    children: list[Child] = []
+    for name, module in NODES:
+        if args.no_driver and name == "fake_pioneer_driver":
+            continue
+        extra = []
+        if name == "predictor_node" and args.model is not None:
+            extra = ["-p", f"model_path:={args.model}"]
+        print(f"bringup: starting {name}", flush=True)
+        # Own process group: the terminal's Ctrl-C reaches us, and we stop the children.
+        process = subprocess.Popen(node_command(module, params, extra), start_new_session=True)
+        children.append(Child(name, process))
+    print("bringup: running; Ctrl-C stops every node", flush=True)
+
+    exit_code = 0
+    while stop["signal"] is None:
+        dead = [c for c in children if c.process.poll() is not None]
+        if dead:
+            for c in dead:
+                print(f"bringup: {c.name} exited with {c.process.returncode}", file=sys.stderr)
+            exit_code = 1
+            break
+        time.sleep(POLL_S)
+    _stop_all(children, args.grace)
+    print("bringup: all nodes stopped", flush=True)
+    return exit_code
+
+
+def _stop_all(children: list[Child], grace: float) -> None:
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+        alive = [c for c in children if c.process.poll() is None]
+        if not alive:
+            return
+        for c in alive:
+            try:
+                c.process.send_signal(sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + grace
+        for c in alive:
+            remaining = max(0.0, deadline - time.monotonic())
+            try:
+                c.process.wait(timeout=remaining)
+            except subprocess.TimeoutExpired:
+                pass
