@@ -24,11 +24,12 @@ class Command(NamedTuple):
     help: str
 
 
-#: The subcommands, in the order ``--help`` lists them.
+_PKG = "pioneer_push_predictor.commands"
+
+#: The subcommands, in the order ``--help`` lists them (one line each, to merge easily).
 COMMANDS: tuple[Command, ...] = (
-    Command(
-        "bringup", "pioneer_push_predictor.commands.bringup", "run the node chain until Ctrl-C"
-    ),
+    Command("bringup", f"{_PKG}.bringup", "run the node chain until Ctrl-C"),
+    Command("predict", f"{_PKG}.predict", "call /predict_push and print the answer"),
 )
 
 

@@ -1,0 +1,128 @@
+"""``pioneer-push predict``: call ``/predict_push`` and print the answer.
+
+The role of ``ros2 service call`` for this package: one flag per request field (SPEC §4),
+a readable answer, or ``--json`` for scripts. Exit code 0 when the predictor answered
+``success: true``, 1 when it refused (the reason is printed), 2 when no service answered.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--link", default="", choices=["", "front", "side"], help="bumper link ('' = best of both)"
+    )
+    parser.add_argument("--vx", type=float, default=0.1, help="linear.x, m/s (default 0.1)")
+    parser.add_argument(
+        "--wz-deg", type=float, default=0.0, help="angular.z in degrees/s (paper: 0, +10, -10)"
+    )
+    parser.add_argument("--duration", type=float, default=4.0, help="seconds held (default 4)")
+    parser.add_argument(
+        "--env-contacts",
+        type=int,
+        default=3,
+        help="object-environment experts: 0 = RO, 3 = RO+3OE (default), 5 = RO+5OE",
+    )
+    parser.add_argument(
+        "--predictions", type=int, default=0, help="predictions to return (0 = 10)"
+    )
+    parser.add_argument(
+        "--link-pose",
+        type=float,
+        nargs=7,
+        metavar=("X", "Y", "Z", "QX", "QY", "QZ", "QW"),
+        help="push from this link pose (odom) instead of the best query pose",
+    )
+    parser.add_argument("--service", default="/predict_push", help="service name")
+    parser.add_argument("--timeout", type=float, default=60.0, help="seconds to wait (default 60)")
+    parser.add_argument("--json", action="store_true", help="print the answer as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    import rclpy
+    from pioneer_push_predictor_interfaces.srv import PredictPush
+
+    from pioneer_push_predictor.ros.service_client import call_service
+
+    request = PredictPush.Request()
+    request.link = args.link
+    request.action.linear.x = args.vx
+    request.action.angular.z = math.radians(args.wz_deg)
+    request.duration = args.duration
+    request.num_env_contacts = max(args.env_contacts, 0)
+    request.num_predictions = max(args.predictions, 0)
+    if args.link_pose is not None:
+        request.use_link_pose = True
+        p = request.link_pose
+        p.position.x, p.position.y, p.position.z = args.link_pose[:3]
+        o = p.orientation
+        o.x, o.y, o.z, o.w = args.link_pose[3:]
+
+    rclpy.init(args=["--ros-args"])
+    try:
+        response = call_service(PredictPush, args.service, request, args.timeout)
+    finally:
+        rclpy.utilities.try_shutdown()
+    if response is None:
+        print(f"predict: no answer from {args.service} within {args.timeout:g} s "
+              "(is `pioneer-push bringup` running?)", file=sys.stderr)  # fmt: skip
+        return 2
+    answer = response_to_dict(response)
+    if args.json:
+        print(json.dumps(answer, indent=2))
+    else:
+        print(format_answer(answer))
+    return 0 if response.success else 1
+
+
+def _pose(p) -> list[float]:
+    return [p.position.x, p.position.y, p.position.z,
+            p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w]  # fmt: skip
+
+
+def response_to_dict(response) -> dict:
+    """The answer as plain data: poses as ``[x, y, z, qx, qy, qz, qw]`` in odom."""
+    return {
+        "success": bool(response.success),
+        "message": response.message,
+        "object_pose": _pose(response.object_pose.pose),
+        "link_pose": _pose(response.link_pose.pose),
+        "robot_pose": _pose(response.robot_pose.pose),
+        "predicted_object_poses": [_pose(p) for p in response.predicted_object_poses.poses],
+        "log_likelihoods": list(response.log_likelihoods),
+        "compute_time": response.compute_time,
+    }
+
+
+def _fmt(pose: list[float]) -> str:
+    yaw = math.degrees(
+        math.atan2(
+            2.0 * (pose[6] * pose[5] + pose[3] * pose[4]),
+            1.0 - 2.0 * (pose[4] ** 2 + pose[5] ** 2),
+        )
+    )
+    return f"x {pose[0]:+.3f}  y {pose[1]:+.3f}  z {pose[2]:+.3f}  yaw {yaw:+7.2f}°"
+
+
+def format_answer(answer: dict) -> str:
+    if not answer["success"]:
+        return f"refused: {answer['message']}"
+    lines = [
+        f"object now   {_fmt(answer['object_pose'])}",
+        f"link pose    {_fmt(answer['link_pose'])}",
+        f"robot start  {_fmt(answer['robot_pose'])}",
+        f"{len(answer['predicted_object_poses'])} predictions, best first "
+        f"({answer['compute_time'] * 1000:.0f} ms):",
+    ]
+    for i, (pose, ll) in enumerate(
+        zip(answer["predicted_object_poses"], answer["log_likelihoods"], strict=True)
+    ):
+        lines.append(f"  {i + 1:2d}. {_fmt(pose)}  log-lik {ll:9.2f}")
+    if answer["message"]:
+        lines.append(answer["message"])
+    return "\n".join(lines)
