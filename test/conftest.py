@@ -4,8 +4,62 @@ ROS_DOMAIN_ID is derived from the process id, so parallel runs on one machine do
 each other, and discovery is limited to this host.
 """
 
+from __future__ import annotations
+
 import os
+import threading
+from collections.abc import Iterator
+
+import pytest
 
 os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "0")
+
+
+class RosHarness:
+    """Nodes added here are spun by one executor in a background thread."""
+
+    def __init__(self, context) -> None:
+        from rclpy.executors import MultiThreadedExecutor
+
+        self.context = context
+        self.executor = MultiThreadedExecutor(num_threads=4, context=context)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._nodes = []
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            self.executor.spin()
+        except ExternalShutdownException:
+            pass
+
+    def add(self, node):
+        self._nodes.append(node)
+        self.executor.add_node(node)
+        if not self._thread.is_alive():
+            self._thread.start()
+        return node
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=5.0)
+        if self._thread.is_alive():
+            self._thread.join(timeout=5.0)
+        for node in self._nodes:
+            node.destroy_node()
+
+
+@pytest.fixture
+def ros() -> Iterator[RosHarness]:
+    """A fresh rclpy context; nodes given to ``ros.add`` spin until the test ends."""
+    rclpy = pytest.importorskip("rclpy")
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    harness = RosHarness(context)
+    try:
+        yield harness
+    finally:
+        harness.close()
+        rclpy.shutdown(context=context)

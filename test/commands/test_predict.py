@@ -8,8 +8,8 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from pioneer_push_predictor.cli import main  # noqa: E402
-from pioneer_push_predictor.ros.predictor_node import NO_MODEL_MESSAGE, PredictorNode  # noqa: E402
+from pioneer_push_predictor.cli import main
+from pioneer_push_predictor.ros.predictor_node import NO_MODEL_MESSAGE, PredictorNode
 
 
 def test_predict_prints_the_refusal_as_json(ros, capsys):
