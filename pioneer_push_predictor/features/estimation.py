@@ -43,45 +43,75 @@ def curvature_from_descriptor(r: ArrayLike, radius: float) -> FloatArray:
     return 2.0 * np.sqrt(np.maximum(np.asarray(r, dtype=np.float64), 0.0)) / radius
 
 
-def _neighbourhoods(
-    tree: cKDTree, queries: FloatArray, radius: float, k: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """Padded neighbour indices ``(Q, k)`` (index ``n`` = none) and their mask."""
-    k = min(k, tree.n)
-    dist, idx = tree.query(queries, k=k, distance_upper_bound=radius)
-    if k == 1:
-        dist, idx = dist[:, None], idx[:, None]
-    return idx, np.isfinite(dist)
+class Neighbourhoods:
+    """Radius neighbourhoods of a cloud (each point its own neighbour) as index pairs.
+
+    One ``query_pairs`` at the largest radius; smaller radii are cut from its distances.
+    Sums over neighbourhoods are ``bincount`` s over the pairs (no Python loops).
+    """
+
+    def __init__(self, points: FloatArray, max_radius: float) -> None:
+        self.points = points
+        pairs = cKDTree(points).query_pairs(max_radius, output_type="ndarray")
+        self._i, self._j = pairs[:, 0], pairs[:, 1]
+        self._d2 = np.sum((points[self._i] - points[self._j]) ** 2, axis=1)
+
+    def sums(
+        self, values: FloatArray, radius: float, weights: FloatArray | None = None
+    ) -> FloatArray:
+        """``(N, C)``: per point, the (weighted) sum of ``values`` ``(N, C)`` within ``radius``."""
+        sel = self._d2 <= radius * radius
+        i, j = self._i[sel], self._j[sel]
+        n = len(self.points)
+        weighted = values if weights is None else values * weights[:, None]
+        out = weighted.copy()
+        for c in range(values.shape[1]):
+            out[:, c] += np.bincount(i, weights=weighted[j, c], minlength=n)
+            out[:, c] += np.bincount(j, weights=weighted[i, c], minlength=n)
+        return out
 
 
-def _masked_cov(values: FloatArray, mask: np.ndarray) -> tuple[FloatArray, FloatArray]:
-    """Mean ``(Q, 3)`` and covariance ``(Q, 3, 3)`` (divided by count) of masked rows."""
-    w = mask.astype(np.float64)
-    count = np.maximum(w.sum(axis=1), 1.0)
-    mean = np.einsum("qk,qkd->qd", w, values) / count[:, None]
-    centred = (values - mean[:, None, :]) * w[..., None]
-    cov = np.einsum("qki,qkj->qij", centred, centred) / count[:, None, None]
-    return mean, cov
+def _moments(
+    hood: Neighbourhoods, values: FloatArray, radius: float, weights: FloatArray | None = None
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Per point: neighbour count, mean ``(N, 3)`` and covariance ``(N, 3, 3)`` of ``values``.
+
+    The covariance is the sum of outer products of centred values divided by the count.
+    """
+    iu = np.triu_indices(3)
+    columns = np.concatenate(
+        [np.ones((len(values), 1)), values, values[:, iu[0]] * values[:, iu[1]]], axis=1
+    )
+    sums = hood.sums(columns, radius, weights)
+    count = sums[:, 0]
+    safe = np.maximum(count, 1.0)
+    mean = sums[:, 1:4] / safe[:, None]
+    second = np.empty((len(sums), 3, 3))
+    second[:, iu[0], iu[1]] = sums[:, 4:] / safe[:, None]
+    second[:, iu[1], iu[0]] = second[:, iu[0], iu[1]]
+    cov = second - mean[:, :, None] * mean[:, None, :]
+    return count, mean, cov
 
 
 def estimate_normals(
-    points: FloatArray, viewpoint: FloatArray, params: FeatureParams, tree: cKDTree | None = None
+    hood: Neighbourhoods, viewpoint: FloatArray, params: FeatureParams
 ) -> tuple[FloatArray, FloatArray, np.ndarray]:
-    """PCA normals ``(N, 3)`` towards ``viewpoint``, neighbourhood centroids, and validity."""
-    tree = cKDTree(points) if tree is None else tree
-    idx, mask = _neighbourhoods(tree, points, params.normal_radius, params.max_neighbours)
-    padded = np.vstack([points, np.zeros((1, 3))])
-    mean, cov = _masked_cov(padded[idx], mask)
+    """PCA normals ``(N, 3)`` towards ``viewpoint``, neighbourhood centroids, validity.
+
+    Neighbourhood: points within ``normal_radius``; valid with ``>= min_neighbours``.
+    """
+    points = hood.points
+    origin = points.mean(axis=0)
+    count, mean, cov = _moments(hood, points - origin, params.normal_radius)
     _, vecs = np.linalg.eigh(cov)
     normals = vecs[:, :, 0]
     flip = np.sum(normals * (viewpoint - points), axis=1) < 0.0
     normals[flip] *= -1.0
-    ok = mask.sum(axis=1) >= params.min_neighbours
-    return normals, mean, ok
+    return normals, mean + origin, count >= params.min_neighbours
 
 
 def principal_curvatures(
-    tree: cKDTree,
+    hood: Neighbourhoods,
     normals: FloatArray,
     normal_ok: np.ndarray,
     queries: np.ndarray,
@@ -89,21 +119,19 @@ def principal_curvatures(
 ) -> tuple[FloatArray, FloatArray, np.ndarray]:
     """Descriptor ``(Q, 2)`` (r1 ≥ r2), principal directions ``(Q, 3)`` and validity.
 
-    ``queries`` index the tree's points; only neighbours with a valid normal count.
+    PCL's statistic at the points ``queries`` (indices): the covariance of the neighbours'
+    normals projected on the tangent plane, ``P C P`` with ``P = I − n nᵀ`` and ``C`` the
+    covariance of the raw neighbour normals (projection is linear, so this is exact). Only
+    neighbours with a valid normal count.
     """
-    pts = tree.data[queries]
-    idx, mask = _neighbourhoods(tree, pts, params.curvature_radius, params.max_neighbours)
-    ok_pad = np.append(normal_ok, False)
-    mask &= ok_pad[idx]
-    padded = np.vstack([normals, np.zeros((1, 3))])
-    nbr = padded[idx]
+    weights = normal_ok.astype(np.float64)
+    count, _, cov = _moments(hood, normals, params.curvature_radius, weights)
+    count, cov = count[queries], cov[queries]
     n = normals[queries]
-    projected = nbr - np.einsum("qkd,qd->qk", nbr, n)[..., None] * n[:, None, :]
-    _, cov = _masked_cov(projected, mask)
-    vals, vecs = np.linalg.eigh(cov)
+    proj = np.eye(3) - n[:, :, None] * n[:, None, :]
+    vals, vecs = np.linalg.eigh(proj @ cov @ proj)
     r = np.clip(vals[:, [2, 1]], 0.0, None)
-    ok = mask.sum(axis=1) >= params.min_neighbours
-    return r, vecs[:, :, 2], ok
+    return r, vecs[:, :, 2], count >= params.min_neighbours
 
 
 def feature_frames(normals: FloatArray, directions: FloatArray) -> FloatArray:
@@ -129,12 +157,23 @@ def farthest_point_indices(points: FloatArray, count: int, rng: RngLike) -> np.n
     if count >= n:
         return np.arange(n)
     gen = as_generator(rng)
+    x, y, z = (np.ascontiguousarray(points[:, k]) for k in range(3))
     chosen = np.empty(count, dtype=np.int64)
     chosen[0] = gen.integers(n)
-    dist = np.sum((points - points[chosen[0]]) ** 2, axis=1)
-    for i in range(1, count):
-        chosen[i] = int(np.argmax(dist))
-        np.minimum(dist, np.sum((points - points[chosen[i]]) ** 2, axis=1), out=dist)
+    dist = np.full(n, np.inf)
+    tmp = np.empty(n)
+    acc = np.empty(n)
+    for i in range(count):
+        if i:
+            chosen[i] = dist.argmax()
+        c = chosen[i]
+        np.subtract(x, x[c], out=acc)
+        np.multiply(acc, acc, out=acc)
+        np.subtract(y, y[c], out=tmp)
+        acc += tmp * tmp
+        np.subtract(z, z[c], out=tmp)
+        acc += tmp * tmp
+        np.minimum(dist, acc, out=dist)
     return chosen
 
 
@@ -192,8 +231,8 @@ def extract_features(
     camera_pose = np.asarray(camera_pose_odom, dtype=np.float64)
     seg = segment_object(points_optical, camera_pose, params, gen)
     obj = seg.object_points
-    tree = cKDTree(obj)
-    normals, centroids, normal_ok = estimate_normals(obj, camera_pose[:3], params, tree)
+    hood = Neighbourhoods(obj, max(params.normal_radius, params.curvature_radius))
+    normals, centroids, normal_ok = estimate_normals(hood, camera_pose[:3], params)
     candidates = np.flatnonzero(normal_ok)
     if len(candidates) == 0:
         msg = f"object has {len(obj)} points but none with >= {params.min_neighbours} neighbours"
@@ -204,7 +243,7 @@ def extract_features(
         count = min(params.num_features, len(candidates))
         pick = np.sort(gen.choice(len(candidates), count, replace=False))
     queries = candidates[pick]
-    r, directions, ok = principal_curvatures(tree, normals, normal_ok, queries, params)
+    r, directions, ok = principal_curvatures(hood, normals, normal_ok, queries, params)
     queries, r, directions = queries[ok], r[ok], directions[ok]
     if len(queries) == 0:
         msg = "no feature has enough neighbours with normals for the curvature descriptor"

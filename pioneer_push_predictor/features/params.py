@@ -52,17 +52,16 @@ class FeatureParams:
     ground_clearance_per_m2: float = 0.003
 
     #: Voxel edge of the early downsampling of the non-ground points (centroid per voxel).
-    voxel_size: float = 0.005
+    voxel_size: float = 0.007
     #: Euclidean clustering: points closer than this are in one cluster.
     cluster_tolerance: float = 0.02
     #: Clusters with fewer (voxel) points are noise, not objects.
     min_cluster_points: int = 100
 
-    #: PCA normal neighbourhood radius and its neighbour cap (nearest first).
+    #: PCA normal neighbourhood radius (≈ 50 voxel points on a surface at the defaults).
     normal_radius: float = 0.02
-    #: Radius of the neighbourhood whose normals give the curvature descriptor.
+    #: Radius of the neighbourhood whose normals give the curvature descriptor (ρ).
     curvature_radius: float = 0.025
-    max_neighbours: int = 96
     #: Fewer neighbours than this: no normal/curvature there, the point is not a feature.
     min_neighbours: int = 8
 
@@ -80,8 +79,8 @@ class FeatureParams:
                 msg = f"FeatureParams.{name} must be > 0, got {getattr(self, name)}"
                 raise FeaturesError(msg)
         counts = (
-            "plane_iterations", "plane_sample_points", "min_cluster_points", "max_neighbours",
-            "min_neighbours", "num_features",
+            "plane_iterations", "plane_sample_points", "min_cluster_points", "min_neighbours",
+            "num_features",
         )  # fmt: skip
         for name in counts:
             value = getattr(self, name)
@@ -94,11 +93,16 @@ class FeatureParams:
         if self.roi_min_height >= self.roi_max_height:
             msg = "need roi_min_height < roi_max_height"
             raise FeaturesError(msg)
-        if self.min_neighbours < 3 or self.min_neighbours > self.max_neighbours:
-            msg = "need 3 <= min_neighbours <= max_neighbours"
+        if self.min_neighbours < 3:
+            msg = f"need min_neighbours >= 3, got {self.min_neighbours}"
             raise FeaturesError(msg)
         if not isinstance(self.subsampling, Subsampling):
-            object.__setattr__(self, "subsampling", Subsampling(self.subsampling))
+            try:
+                object.__setattr__(self, "subsampling", Subsampling(self.subsampling))
+            except ValueError as err:
+                choices = ", ".join(s.value for s in Subsampling)
+                msg = f"subsampling must be one of {choices}, got {self.subsampling!r}"
+                raise FeaturesError(msg) from err
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:

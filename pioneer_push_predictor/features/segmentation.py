@@ -16,7 +16,7 @@ from scipy.spatial import cKDTree
 
 from pioneer_push_predictor.features.errors import FeaturesError
 from pioneer_push_predictor.features.params import FeatureParams
-from pioneer_push_predictor.geometry import quat_rotate
+from pioneer_push_predictor.geometry import quat_rotate, quat_to_matrix
 from pioneer_push_predictor.geometry.se3 import FloatArray
 from pioneer_push_predictor.rng import RngLike, as_generator
 
@@ -44,7 +44,10 @@ class Segmentation(NamedTuple):
 
 
 def valid_points(points_optical: ArrayLike, params: FeatureParams) -> FloatArray:
-    """``(N, 3)`` float64 finite points of an ``(H, W, 3)`` or ``(N, 3)`` cloud within depth."""
+    """``(N, 3)`` finite points of an ``(H, W, 3)`` or ``(N, 3)`` cloud within depth limits.
+
+    The dtype is kept (float32 clouds stay float32 until the object is cut out).
+    """
     pts = np.asarray(points_optical)
     if pts.ndim not in (2, 3) or pts.shape[-1] != 3:
         msg = f"cloud must have shape (H, W, 3) or (N, 3), got {pts.shape}"
@@ -63,13 +66,13 @@ def valid_points(points_optical: ArrayLike, params: FeatureParams) -> FloatArray
             f"[{params.min_depth}, {params.max_depth}] m"
         )
         raise FeaturesError(msg)
-    return np.asarray(pts[keep], dtype=np.float64)
+    return pts[keep]
 
 
 def crop_roi(
     points_odom: FloatArray, camera_pose: FloatArray, params: FeatureParams
-) -> tuple[FloatArray, FloatArray]:
-    """Points in the region of interest ahead of the camera, and their depths (m)."""
+) -> np.ndarray:
+    """Mask of the points (``odom``) in the region of interest ahead of the camera."""
     origin = camera_pose[:3]
     forward = quat_rotate(camera_pose[3:], np.array([0.0, 0.0, 1.0]))
     heading = np.array([forward[0], forward[1], 0.0])
@@ -79,18 +82,16 @@ def crop_roi(
         raise FeaturesError(msg)
     heading /= norm
     lateral = np.array([-heading[1], heading[0], 0.0])
-    rel = points_odom - origin
-    ahead = rel @ heading
-    side = rel @ lateral
+    axes = np.stack([heading, lateral], axis=1).astype(points_odom.dtype)
+    planar = points_odom @ axes - (origin @ axes).astype(points_odom.dtype)
     z = points_odom[:, 2]
-    keep = (
-        (ahead >= params.roi_min_ahead)
-        & (ahead <= params.roi_max_ahead)
-        & (np.abs(side) <= params.roi_half_width)
+    return (
+        (planar[:, 0] >= params.roi_min_ahead)
+        & (planar[:, 0] <= params.roi_max_ahead)
+        & (np.abs(planar[:, 1]) <= params.roi_half_width)
         & (z >= params.roi_min_height)
         & (z <= params.roi_max_height)
     )
-    return points_odom[keep], rel[keep] @ forward
 
 
 def fit_ground_plane(points: FloatArray, params: FeatureParams, rng: RngLike) -> Plane:
@@ -167,15 +168,17 @@ def segment_object(
         msg = f"camera pose must be a finite (7,) pose, got shape {camera_pose.shape}"
         raise FeaturesError(msg)
     local = valid_points(points_optical, params)
-    odom = camera_pose[:3] + quat_rotate(camera_pose[3:], local)
-    roi, depth = crop_roi(odom, camera_pose, params)
+    rotation = quat_to_matrix(camera_pose[3:]).astype(local.dtype)
+    odom = local @ rotation.T + camera_pose[:3].astype(local.dtype)
+    in_roi = crop_roi(odom, camera_pose, params)
+    roi, depth = odom[in_roi], local[in_roi, 2]
     plane = fit_ground_plane(roi, params, rng)
     clearance = params.ground_clearance + params.ground_clearance_per_m2 * depth**2
     above = roi[plane.height(roi) > clearance]
     if len(above) == 0:
         msg = "no object: every point in the region of interest is ground"
         raise FeaturesError(msg)
-    voxels = voxel_downsample(above, params.voxel_size)
+    voxels = voxel_downsample(above.astype(np.float64), params.voxel_size)
     count, labels = euclidean_clusters(voxels, params.cluster_tolerance)
     sizes = np.bincount(labels, minlength=count)
     big = np.flatnonzero(sizes >= params.min_cluster_points)
