@@ -56,8 +56,7 @@ def _fields_dtype(msg: PointCloud2, names: tuple[str, ...]) -> np.dtype:
             raise CloudLayoutError(msg_)
         if f.offset + _FLOAT32_SIZE > msg.point_step:
             msg_ = (
-                f"field {name!r} at offset {f.offset} does not fit in point_step "
-                f"{msg.point_step}"
+                f"field {name!r} at offset {f.offset} does not fit in point_step {msg.point_step}"
             )
             raise CloudLayoutError(msg_)
         offsets.append(f.offset)
@@ -80,9 +79,7 @@ def structured_view(msg: PointCloud2, names: tuple[str, ...] = XYZ) -> np.ndarra
         raise CloudLayoutError(msg_)
     dtype = _fields_dtype(msg, names)
     if msg.row_step < msg.point_step * msg.width:
-        msg_ = (
-            f"row_step {msg.row_step} < point_step {msg.point_step} × width {msg.width}"
-        )
+        msg_ = f"row_step {msg.row_step} < point_step {msg.point_step} × width {msg.width}"
         raise CloudLayoutError(msg_)
     need = msg.row_step * msg.height
     have = len(msg.data)

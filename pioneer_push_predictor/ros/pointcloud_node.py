@@ -23,12 +23,12 @@ from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
     ParameterDescriptor,
-    ParameterType,
     SetParametersResult,
 )
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import (
     DurabilityPolicy,
     HistoryPolicy,
@@ -142,15 +142,17 @@ class PointCloudNode(Node):
         mount = None
         for p in params:
             if p.name == "camera_mount":
-                if p.type_ != ParameterType.PARAMETER_DOUBLE_ARRAY or len(p.value) != 6:
+                if p.type_ != Parameter.Type.DOUBLE_ARRAY or len(p.value) != 6:
                     return SetParametersResult(
-                        successful=False, reason="camera_mount needs 6 doubles")
+                        successful=False, reason="camera_mount needs 6 doubles"
+                    )
                 if not np.isfinite(p.value).all():
                     return SetParametersResult(
-                        successful=False, reason="camera_mount must be finite")
+                        successful=False, reason="camera_mount must be finite"
+                    )
                 mount = CameraMount(tuple(float(v) for v in p.value))
             elif p.name.startswith(_FEATURE_PARAM_PREFIX):
-                overrides[p.name[len(_FEATURE_PARAM_PREFIX):]] = p.value
+                overrides[p.name[len(_FEATURE_PARAM_PREFIX) :]] = p.value
         new_params = None
         if overrides:
             try:
@@ -182,7 +184,7 @@ class PointCloudNode(Node):
             self._reject(f"cloud ignored: {err}", kind="odom")
         except FeaturesError as err:
             self._reject(f"cloud ignored, no features: {err}", kind="features")
-        except Exception as err:  # noqa: BLE001 — the node must survive any input
+        except Exception as err:  # the node must survive any input
             self._reject(f"cloud ignored, unexpected {type(err).__name__}: {err}", kind="bug")
 
     def _process(self, msg: PointCloud2) -> None:

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 pytest.importorskip("rclpy")
-from builtin_interfaces.msg import Time  # noqa: E402
-from sensor_msgs.msg import PointField  # noqa: E402
+from builtin_interfaces.msg import Time
+from sensor_msgs.msg import PointField
 
-from pioneer_push_predictor.features import SurfaceFeatures  # noqa: E402
-from pioneer_push_predictor.geometry import random_poses  # noqa: E402
-from pioneer_push_predictor.ros.pointcloud2 import (  # noqa: E402
+from pioneer_push_predictor.features import SurfaceFeatures
+from pioneer_push_predictor.geometry import random_poses
+from pioneer_push_predictor.ros.pointcloud2 import (
     CloudLayoutError,
     cloud_to_features,
     cloud_to_xyz,
@@ -68,10 +68,14 @@ def _set(msg, **kwargs):
         (lambda m: _set(m, point_step=8), "at offset 8 does not fit in point_step 8"),
         (lambda m: _set(m, point_step=24), r"row_step 80 < point_step 24"),
         (lambda m: _set(m, fields=m.fields[:2]), r"no field\(s\) z"),
-        (lambda m: [setattr(f, "datatype", PointField.FLOAT64) for f in m.fields] and m,
-         "is float64, need float32"),
-        (lambda m: [setattr(f, "datatype", PointField.UINT16) for f in m.fields] and m,
-         "is uint16, need float32"),
+        (
+            lambda m: [setattr(f, "datatype", PointField.FLOAT64) for f in m.fields] and m,
+            "is float64, need float32",
+        ),
+        (
+            lambda m: [setattr(f, "datatype", PointField.UINT16) for f in m.fields] and m,
+            "is uint16, need float32",
+        ),
         (lambda m: [setattr(f, "count", 2) for f in m.fields] and m, "count 2"),
         (lambda m: _set(m, is_bigendian=True), "big-endian"),
         (lambda m: _set(m, width=0, row_step=0, data=b""), "empty"),
