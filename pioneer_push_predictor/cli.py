@@ -25,7 +25,10 @@ class Command(NamedTuple):
 
 
 #: The subcommands, in the order ``--help`` lists them.
-COMMANDS: tuple[Command, ...] = ()
+COMMANDS: tuple[Command, ...] = (
+    Command("record", "pioneer_push_predictor.commands.record", "record topics into a bag"),
+    Command("replay", "pioneer_push_predictor.commands.replay", "replay a bag"),
+)
 
 
 def build_parser(commands: Sequence[Command] = COMMANDS) -> argparse.ArgumentParser:

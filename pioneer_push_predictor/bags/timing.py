@@ -22,12 +22,14 @@ def pace(
     tick_period_s: float = MAX_SLEEP_S,
     now: Callable[[], float] = time.monotonic,
     sleep: Callable[[float], None] = time.sleep,
+    should_stop: Callable[[], bool] | None = None,
 ) -> Iterator[BagMessage]:
     """Yield each message when it is due: bag-time gaps divided by ``rate``.
 
     The first message is due at once. While waiting, ``tick(bag_time_ns)`` is called at
     least every ``tick_period_s`` with the bag time corresponding to the wall clock (a
-    ``/clock`` publisher), and once before each message with its own time.
+    ``/clock`` publisher), and once before each message with its own time. When
+    ``should_stop()`` turns true the generator ends, even in the middle of a wait.
 
     Raises:
         BagError: ``rate`` or ``tick_period_s`` is not positive.
@@ -45,10 +47,14 @@ def pace(
             t0_ns, wall0 = message.timestamp_ns, now()
         due = wall0 + (message.timestamp_ns - t0_ns) / NS_PER_S / rate
         while (left := due - now()) > 0:
+            if should_stop is not None and should_stop():
+                return
             sleep(min(left, tick_period_s))
             if tick is not None:
                 elapsed = min(now(), due) - wall0
                 tick(t0_ns + int(elapsed * rate * NS_PER_S))
+        if should_stop is not None and should_stop():
+            return
         if tick is not None:
             tick(message.timestamp_ns)
         yield message

@@ -1,0 +1,96 @@
+"""``pioneer-push record``: record topics into a rosbag2 bag until Ctrl-C (SIGINT/SIGTERM)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+STORAGES = ("mcap", "sqlite3")
+COMPRESSIONS = ("none", "zstd")
+#: Seconds per spin step: how quickly a stop signal is noticed.
+SPIN_STEP_S = 0.05
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "-o",
+        "--out",
+        help="bag directory to create (refused if it exists); default rosbag2_<date>-<time>",
+    )
+    parser.add_argument(
+        "--topics",
+        nargs="+",
+        metavar="TOPIC",
+        help="topics to record (default: all, including ones that appear later)",
+    )
+    parser.add_argument("--storage", choices=STORAGES, default="mcap", help="default: mcap")
+    parser.add_argument(
+        "--compression",
+        choices=COMPRESSIONS,
+        default="none",
+        help="zstd: mcap chunks (mcap) or each message (sqlite3); default: none",
+    )
+    parser.add_argument(
+        "--discovery-period",
+        type=float,
+        default=0.2,
+        metavar="S",
+        help="seconds between scans for new topics (default 0.2)",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    import signal
+    import threading
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    from pioneer_push_predictor.bags import BagError, BagWriter, Compression, Storage
+    from pioneer_push_predictor.ros.bag_bridge import find_msg_definition
+    from pioneer_push_predictor.ros.recorder import BagRecorder
+
+    out = args.out or time.strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+    if not args.discovery_period > 0:
+        print(
+            f"record: --discovery-period must be > 0, got {args.discovery_period}", file=sys.stderr
+        )
+        return 2
+    try:
+        writer = BagWriter(
+            out,
+            Storage(args.storage),
+            Compression(args.compression),
+            lookup=find_msg_definition,
+        )
+    except BagError as err:
+        print(f"record: {err}", file=sys.stderr)
+        return 1
+
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    context = rclpy.Context()
+    try:
+        rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+        node = BagRecorder(
+            writer, args.topics, discovery_period_s=args.discovery_period, context=context
+        )
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        what = ", ".join(args.topics) if args.topics else "all topics"
+        print(f"record: recording {what} into {out} ({args.storage}); Ctrl-C to stop", flush=True)
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=SPIN_STEP_S)
+        executor.remove_node(node)
+        node.destroy_node()
+    finally:
+        writer.close()
+        rclpy.try_shutdown(context=context)
+    counts = writer.counts
+    print(f"record: wrote {sum(counts.values())} messages on {len(counts)} topics to {out}")
+    for topic, count in sorted(counts.items()):
+        print(f"  {topic}: {count}")
+    return 0

@@ -1,0 +1,100 @@
+"""The rclpy side of recording: a node that subscribes raw and writes a :class:`BagWriter`.
+
+Topics are discovered from the graph (all, or a given list) and re-discovered
+periodically, so topics appearing later are recorded too. Each is subscribed with a
+profile compatible with its publishers' offered QoS, ``raw=True``: the CDR bytes go
+into the bag without a deserialize round trip, stamped with the node's clock.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection
+
+from rclpy.node import Node
+
+from pioneer_push_predictor.bags import BagError, BagWriter, adapted_qos
+from pioneer_push_predictor.ros.bag_bridge import message_class, qos_from_bag, qos_to_bag
+
+#: Seconds between graph scans for new topics.
+DISCOVERY_PERIOD_S = 0.2
+#: Topics every node has; recorded only when asked for by name.
+NOISE_TOPICS = frozenset({"/rosout", "/parameter_events"})
+
+
+class BagRecorder(Node):
+    """Records topics into ``writer``; the caller owns the writer and closes it.
+
+    ``topics=None`` records every topic (except :data:`NOISE_TOPICS` and hidden ones).
+    A topic whose type is unknown or ambiguous is reported once and skipped; the node
+    never dies on it.
+    """
+
+    def __init__(
+        self,
+        writer: BagWriter,
+        topics: Collection[str] | None = None,
+        *,
+        discovery_period_s: float = DISCOVERY_PERIOD_S,
+        node_name: str = "bag_recorder",
+        **node_kwargs,
+    ) -> None:
+        super().__init__(node_name, **node_kwargs)
+        self.writer = writer
+        self._wanted = None if topics is None else {self._absolute(t) for t in topics}
+        self._subscriptions_by_topic: dict[str, object] = {}
+        self._refused: set[str] = set()
+        self.discover()
+        self._timer = self.create_timer(discovery_period_s, self.discover)
+
+    def _absolute(self, topic: str) -> str:
+        return topic if topic.startswith("/") else f"/{topic}"
+
+    @property
+    def recorded_topics(self) -> tuple[str, ...]:
+        return tuple(self._subscriptions_by_topic)
+
+    def discover(self) -> None:
+        """Subscribe to every wanted topic that has appeared and has publishers."""
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subscriptions_by_topic or topic in self._refused:
+                continue
+            if self._wanted is not None:
+                if topic not in self._wanted:
+                    continue
+            elif topic in NOISE_TOPICS or any(p.startswith("_") for p in topic.split("/")):
+                continue
+            if len(types) != 1:
+                self._refuse(topic, f"it has several types ({', '.join(types)})")
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue  # a subscriber only; wait for a publisher and its QoS
+            self._subscribe(topic, types[0], [qos_to_bag(p.qos_profile) for p in publishers])
+
+    def _subscribe(self, topic: str, msgtype: str, offered: list) -> None:
+        try:
+            cls = message_class(msgtype)
+            self.writer.add_topic(topic, msgtype, offered)
+        except BagError as err:
+            self._refuse(topic, str(err))
+            return
+        qos = qos_from_bag(adapted_qos(offered))
+        self._subscriptions_by_topic[topic] = self.create_subscription(
+            cls, topic, self._callback(topic), qos, raw=True
+        )
+        self.get_logger().info(f"recording {topic} ({msgtype}, {qos.reliability.name.lower()})")
+
+    def _refuse(self, topic: str, reason: str) -> None:
+        self._refused.add(topic)
+        self.get_logger().error(f"not recording {topic}: {reason}")
+
+    def _callback(self, topic: str):
+        clock = self.get_clock()
+
+        def write(data: bytes) -> None:
+            try:
+                self.writer.write(topic, clock.now().nanoseconds, data)
+            except BagError as err:  # closed while a last message was in flight
+                self.get_logger().warning(f"dropped a message on {topic}: {err}")
+
+        return write
