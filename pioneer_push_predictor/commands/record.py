@@ -84,6 +84,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"record: recording {what} into {out} ({args.storage}); Ctrl-C to stop", flush=True)
         while not stop.is_set():
             executor.spin_once(timeout_sec=SPIN_STEP_S)
+        node.drain(executor, SPIN_STEP_S)
         executor.remove_node(node)
         node.destroy_node()
     finally:

@@ -84,6 +84,17 @@ class BagRecorder(Node):
         )
         self.get_logger().info(f"recording {topic} ({msgtype}, {qos.reliability.name.lower()})")
 
+    def drain(self, executor, idle_s: float = 0.05) -> None:
+        """Stop discovering and write what is already queued: spin until ``idle_s`` passes
+        without a message. Messages acknowledged to a publisher but not yet taken from the
+        middleware are in the bag after this."""
+        self._timer.cancel()
+        while True:
+            before = sum(self.writer.counts.values())
+            executor.spin_once(timeout_sec=idle_s)
+            if sum(self.writer.counts.values()) == before:
+                return
+
     def _refuse(self, topic: str, reason: str) -> None:
         self._refused.add(topic)
         self.get_logger().error(f"not recording {topic}: {reason}")
