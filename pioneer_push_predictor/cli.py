@@ -30,6 +30,8 @@ _PKG = "pioneer_push_predictor.commands"
 COMMANDS: tuple[Command, ...] = (
     Command("bringup", f"{_PKG}.bringup", "run the node chain until Ctrl-C"),
     Command("predict", f"{_PKG}.predict", "call /predict_push and print the answer"),
+    Command("record", f"{_PKG}.record", "record topics into a bag"),
+    Command("replay", f"{_PKG}.replay", "replay a bag"),
 )
 
 
