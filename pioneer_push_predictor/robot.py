@@ -103,9 +103,12 @@ def _front() -> LinkGeometry:
     )
 
 
-#: Centre of the left side link's contact face in ``base_link`` (x, y); the plate's ends
-#: meet the front link's end (x ≈ 0.23, y ≈ 0.16) and stand 0.05 m outside the body's side.
-SIDE_LINK_FACE_XY = (0.19, 0.20)
+#: Centre of the left side link's contact face in ``base_link`` (x, y). Its plane passes
+#: 0.02 m outside the body's front corner (0.200, 0.1905) and 0.028 m outside the front
+#: link's end, so a face held flat against the side link touches nothing else of the robot
+#: (at (0.19, 0.20) the plane went through the body's corner: the body pushed too). The
+#: plate runs from (0.247, 0.173) to (0.163, 0.257), just clear of the front link's end.
+SIDE_LINK_FACE_XY = (0.205, 0.215)
 
 
 def _side(sign: float) -> LinkGeometry:
