@@ -25,7 +25,14 @@ class Command(NamedTuple):
 
 
 #: The subcommands, in the order ``--help`` lists them.
-COMMANDS: tuple[Command, ...] = ()
+COMMANDS: tuple[Command, ...] = (
+    Command("objects", "pioneer_push_predictor.commands.objects", "list the object library"),
+    Command(
+        "collect",
+        "pioneer_push_predictor.commands.collect",
+        "simulated pushes -> dataset file (.npz)",
+    ),
+)
 
 
 def build_parser(commands: Sequence[Command] = COMMANDS) -> argparse.ArgumentParser:

@@ -1,0 +1,85 @@
+"""``pioneer-push collect``: simulated pushes → a dataset file (``.npz``).
+
+Contacts: each of ``--contacts`` placements picks a face of the object (uniformly among
+:func:`~pioneer_push_predictor.sim.placement.contact_faces`) and a random object yaw, and
+puts ``--link`` flat against the face's middle (the paper's training set-up); each is
+pushed ``--rollouts`` times per action with friction sampled in ``--friction``. Every
+rollout has its own seed drawn from ``--seed``, so the result does not depend on
+``--workers``.
+
+Dataset format (``numpy.load(path)``; N pushes, K trajectory samples; no pickles):
+
+======================  =========  ================================================
+key                     shape      meaning
+======================  =========  ================================================
+``format_version``      ()         int, 1
+``object_name``         ()         str, the object's name
+``object_yaml``         ()         str, the object file's YAML text (self-describing)
+``link``                (N,)       str, ``front`` / ``side`` / ``side_right``
+``contact_index``       (N,)       int, which placement (0 … contacts−1)
+``face_index``          (N,)       int, the face of the placement
+``twist``               (N, 2)     commanded ``(vx m/s, wz rad/s)`` in base_link
+``duration``            (N,)       s the twist was held
+``friction``            (N,)       contact friction in force
+``seed``                (N,)       int, the rollout's seed
+``robot_start``         (N, 7)     base_link pose at t = 0 ``[x y z qx qy qz qw]`` (world)
+``object_start``        (N, 7)     object pose at t = 0 (world)
+``object_end``          (N, 7)     object pose at t = duration
+``robot_end``           (N, 7)     base_link pose at t = duration
+``times``               (K,)       s, the trajectory samples (every ``--sample-dt``)
+``object_trajectory``   (N, K, 7)  object poses at ``times``
+``robot_trajectory``    (N, K, 7)  base_link poses at ``times``
+``link_touched``        (N,)       bool, the pushing link touched the object
+``touched``             (N, G)     bool, robot geom ``robot_geoms[g]`` touched the object
+``robot_geoms``         (G,)       str, robot geom names
+``ground_contact``      (N, K)     int, object–ground contact points at ``times``
+======================  =========  ================================================
+
+A summary JSON (the same path with ``.json``) is written next to it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+FORMAT_VERSION = 1
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--object", default="training_cube", help="library name or object file")
+    parser.add_argument("--link", default="front", help="front, side or side_right")
+    parser.add_argument("--contacts", type=int, default=10, help="robot placements")
+    parser.add_argument("--rollouts", type=int, default=4, help="pushes per placement and action")
+    parser.add_argument("--speed", type=float, default=0.1, help="forward speed (m/s)")
+    parser.add_argument(
+        "--yaw-rates", type=float, nargs="+", default=[0.0], metavar="DEG_S",
+        help="yaw rates of the actions (deg/s); the paper: 0 10 -10",
+    )
+    parser.add_argument("--duration", type=float, default=4.0, help="seconds per push")
+    parser.add_argument("--friction", type=float, nargs=2, default=[0.15, 0.35])
+    parser.add_argument("--sample-dt", type=float, default=0.1, help="trajectory sampling (s)")
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--out", type=Path, required=True, help="dataset file (.npz)")
+    parser.add_argument("--seed", type=int, default=0)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pioneer_push_predictor.sim.collect import CollectError, collect, save_dataset
+
+    try:
+        dataset = collect(
+            obj=args.object, link=args.link, contacts=args.contacts, rollouts=args.rollouts,
+            speed=args.speed, yaw_rates_deg=args.yaw_rates, duration=args.duration,
+            friction_range=tuple(args.friction), sample_dt=args.sample_dt,
+            workers=args.workers, seed=args.seed, progress=True,
+        )
+        summary = save_dataset(dataset, args.out)
+    except (CollectError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    print(json.dumps(summary, indent=2))
+    print(f"wrote {summary['pushes']} pushes to {args.out}")
+    return 0

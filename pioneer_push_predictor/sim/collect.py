@@ -1,0 +1,180 @@
+"""Batches of push rollouts for datasets (``pioneer-push collect``; format there)."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from pioneer_push_predictor import robot
+from pioneer_push_predictor.geometry import make_pose, quat_from_yaw
+from pioneer_push_predictor.sim.errors import CollectError, SimError
+from pioneer_push_predictor.sim.objects import ObjectSpec, load_object, parse_object
+from pioneer_push_predictor.sim.placement import contact_faces, robot_pose_for_contact
+from pioneer_push_predictor.sim.world import CONTROL_DT, PENETRATION_TOL, World
+
+#: Placements that fail (robot in collision) are redrawn at most this many times each.
+MAX_PLACEMENT_TRIES = 20
+FORMAT_VERSION = 1
+
+_WORLDS: dict[str, World] = {}
+
+
+def _world(yaml_text: str, name: str, friction_range: tuple[float, float]) -> World:
+    key = f"{name}\0{friction_range}\0{yaml_text}"
+    if key not in _WORLDS:
+        _WORLDS[key] = World(parse_object(yaml_text, name=name), friction_range)
+    return _WORLDS[key]
+
+
+def _rollout(job: tuple) -> dict:
+    text, name, friction_range, robot_pose, object_pose, twist, duration, seed, every = job
+    world = _world(text, name, friction_range)
+    result = world.push(robot_pose, object_pose, twist, duration, rng=np.random.default_rng(seed))
+    idx = np.arange(0, len(result.times), every)
+    return {
+        "friction": result.friction,
+        "object_trajectory": result.object_poses[idx],
+        "robot_trajectory": result.robot_poses[idx],
+        "ground_contact": result.ground_contacts[idx],
+        "touched": result.robot_contacts.any(axis=0),
+        "object_end": result.object_poses[-1],
+        "robot_end": result.robot_poses[-1],
+        "times": result.times[idx],
+        "robot_geoms": result.robot_geom_names,
+    }
+
+
+def collect(
+    obj: ObjectSpec | str,
+    link: str = "front",
+    contacts: int = 10,
+    rollouts: int = 4,
+    speed: float = 0.1,
+    yaw_rates_deg: Sequence[float] = (0.0,),
+    duration: float = 4.0,
+    friction_range: tuple[float, float] = (0.15, 0.35),
+    sample_dt: float = 0.1,
+    workers: int = 1,
+    seed: int = 0,
+    progress: bool = False,
+) -> dict[str, np.ndarray]:
+    """Run the pushes and return the dataset's arrays (keys as in ``commands.collect``)."""
+    spec = obj if isinstance(obj, ObjectSpec) else load_object(obj)
+    link_enum = robot.parse_link(link)
+    if contacts < 1 or rollouts < 1 or workers < 1:
+        msg = "--contacts, --rollouts and --workers must be at least 1"
+        raise CollectError(msg)
+    every = round(sample_dt / CONTROL_DT)
+    if every < 1 or abs(every * CONTROL_DT - sample_dt) > 1e-9:
+        msg = f"--sample-dt must be a multiple of {CONTROL_DT} s, got {sample_dt}"
+        raise CollectError(msg)
+    text = spec.text or ""
+    if not text:
+        msg = "the object spec has no YAML text to store in the dataset"
+        raise CollectError(msg)
+    world = _world(text, spec.name, friction_range)
+    faces = contact_faces(world.spec)
+    rng = np.random.default_rng(seed)
+    placements = []
+    for _ in range(contacts):
+        for _try in range(MAX_PLACEMENT_TRIES):
+            face = faces[rng.integers(len(faces))]
+            yaw = rng.uniform(-np.pi, np.pi)
+            object_pose = make_pose([0.0, 0.0, world.spec.rest_height], quat_from_yaw(yaw))
+            robot_pose = robot_pose_for_contact(object_pose, face, link_enum)
+            world.place(robot_pose, object_pose, world.friction)
+            if world.contacts()[2] <= PENETRATION_TOL:
+                placements.append((face.index, robot_pose, object_pose))
+                break
+        else:
+            msg = f"no collision-free placement of link {link_enum.value} on {spec.name!r}"
+            raise CollectError(msg)
+    jobs, meta = [], []
+    seeds = rng.integers(0, 2**63 - 1, size=contacts * len(yaw_rates_deg) * rollouts)
+    for c, (face_index, robot_pose, object_pose) in enumerate(placements):
+        for rate in yaw_rates_deg:
+            twist = (speed, np.deg2rad(rate))
+            for _ in range(rollouts):
+                s = int(seeds[len(jobs)])
+                jobs.append((text, spec.name, friction_range, robot_pose, object_pose, twist,
+                             duration, s, every))
+                meta.append((c, face_index, twist, s, robot_pose, object_pose))
+    results = _run(jobs, workers, progress)
+    first = results[0]
+    return {
+        "format_version": np.array(FORMAT_VERSION),
+        "object_name": np.array(spec.name),
+        "object_yaml": np.array(text),
+        "link": np.array([link_enum.value] * len(jobs)),
+        "contact_index": np.array([m[0] for m in meta]),
+        "face_index": np.array([m[1] for m in meta]),
+        "twist": np.array([m[2] for m in meta], dtype=np.float64),
+        "duration": np.full(len(jobs), round(duration / CONTROL_DT) * CONTROL_DT),
+        "friction": np.array([r["friction"] for r in results]),
+        "seed": np.array([m[3] for m in meta], dtype=np.int64),
+        "robot_start": np.array([m[4] for m in meta]),
+        "object_start": np.array([r["object_trajectory"][0] for r in results]),
+        "object_end": np.array([r["object_end"] for r in results]),
+        "robot_end": np.array([r["robot_end"] for r in results]),
+        "times": first["times"],
+        "object_trajectory": np.array([r["object_trajectory"] for r in results]),
+        "robot_trajectory": np.array([r["robot_trajectory"] for r in results]),
+        "link_touched": np.array(
+            [r["touched"][first["robot_geoms"].index(f"link_{link_enum.value}")] for r in results]
+        ),
+        "touched": np.array([r["touched"] for r in results]),
+        "robot_geoms": np.array(first["robot_geoms"]),
+        "ground_contact": np.array([r["ground_contact"] for r in results]),
+    }
+
+
+def _run(jobs: list[tuple], workers: int, progress: bool) -> list[dict]:
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(jobs), desc="pushes", unit="push", disable=not progress)
+    try:
+        if workers == 1:
+            out = []
+            for job in jobs:
+                out.append(_rollout(job))
+                bar.update()
+            return out
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            out = []
+            for result in pool.map(_rollout, jobs, chunksize=max(1, len(jobs) // (8 * workers))):
+                out.append(result)
+                bar.update()
+            return out
+    except SimError as err:
+        msg = f"a rollout failed: {err}"
+        raise CollectError(msg) from err
+    finally:
+        bar.close()
+
+
+def save_dataset(dataset: dict[str, np.ndarray], path: Path) -> dict:
+    """Write the ``.npz`` and a ``.json`` summary next to it; returns the summary."""
+    path = Path(path)
+    if path.suffix != ".npz":
+        msg = f"--out must end in .npz, got {path}"
+        raise CollectError(msg)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(path, **dataset)
+    moved = np.linalg.norm(dataset["object_end"][:, :2] - dataset["object_start"][:, :2], axis=1)
+    summary = {
+        "file": str(path),
+        "format_version": FORMAT_VERSION,
+        "object": str(dataset["object_name"]),
+        "link": str(dataset["link"][0]),
+        "pushes": len(dataset["friction"]),
+        "link_touched_fraction": float(dataset["link_touched"].mean()),
+        "object_displacement_mean_m": float(moved.mean()),
+        "friction_min": float(dataset["friction"].min()),
+        "friction_max": float(dataset["friction"].max()),
+    }
+    path.with_suffix(".json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    return summary
