@@ -1,0 +1,37 @@
+"""``collect`` end to end: an L-shaped prism file → a dataset, independent of --workers."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pioneer_push_predictor.cli import main
+from pioneer_push_predictor.sim.collect import collect
+from pioneer_push_predictor.sim.objects import LIBRARY_DIR, parse_object
+
+
+def test_collect_command_writes_a_documented_dataset(tmp_path):
+    out = tmp_path / "x.npz"
+    code = main(["collect", "--object", str(LIBRARY_DIR / "l_prism.yaml"), "--link", "front",
+                 "--contacts", "3", "--rollouts", "1", "--out", str(out), "--seed", "4"])
+    assert code == 0
+    data = np.load(out)
+    assert data["object_trajectory"].shape == (3, 41, 7)
+    assert data["robot_start"].shape == (3, 7) and data["twist"].shape == (3, 2)
+    assert data["link_touched"].all()
+    assert parse_object(str(data["object_yaml"])).name == "object"
+    assert ((0.15 <= data["friction"]) & (data["friction"] <= 0.35)).all()
+    assert out.with_suffix(".json").exists()
+
+
+def test_collect_is_deterministic_across_workers():
+    a = collect("training_cube", link="side", contacts=2, rollouts=2, duration=1.0, seed=3)
+    b = collect("training_cube", link="side", contacts=2, rollouts=2, duration=1.0, seed=3,
+                workers=2)
+    np.testing.assert_array_equal(a["object_end"], b["object_end"])
+    np.testing.assert_array_equal(a["friction"], b["friction"])
+
+
+def test_bad_object_fails_cleanly(tmp_path, capsys):
+    code = main(["collect", "--object", "nothing_like_it", "--out", str(tmp_path / "y.npz")])
+    assert code == 1
+    assert "unknown object" in capsys.readouterr().err
