@@ -13,7 +13,7 @@ PYTEST_ARGS ?=
 
 INTERFACE_FILES := $(shell find interfaces -type f -not -name '*~')
 
-.PHONY: setup test lint clean help
+.PHONY: setup test lint bench clean help
 
 help:
 	@sed -n '3,5p' Makefile
@@ -51,6 +51,9 @@ lint: setup
 
 test: setup lint
 	@$(PY) -m pytest $(PYTEST_ARGS)
+
+bench: setup
+	@for f in bench/*.py; do echo "bench: $$f"; PYTHONPATH=$(CURDIR) $(PY) $$f || exit 1; done
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache

@@ -45,7 +45,6 @@ import json
 import sys
 from pathlib import Path
 
-FORMAT_VERSION = 1
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -55,7 +54,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rollouts", type=int, default=4, help="pushes per placement and action")
     parser.add_argument("--speed", type=float, default=0.1, help="forward speed (m/s)")
     parser.add_argument(
-        "--yaw-rates", type=float, nargs="+", default=[0.0], metavar="DEG_S",
+        "--yaw-rates",
+        type=float,
+        nargs="+",
+        default=[0.0],
+        metavar="DEG_S",
         help="yaw rates of the actions (deg/s); the paper: 0 10 -10",
     )
     parser.add_argument("--duration", type=float, default=4.0, help="seconds per push")
@@ -71,10 +74,18 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         dataset = collect(
-            obj=args.object, link=args.link, contacts=args.contacts, rollouts=args.rollouts,
-            speed=args.speed, yaw_rates_deg=args.yaw_rates, duration=args.duration,
-            friction_range=tuple(args.friction), sample_dt=args.sample_dt,
-            workers=args.workers, seed=args.seed, progress=True,
+            obj=args.object,
+            link=args.link,
+            contacts=args.contacts,
+            rollouts=args.rollouts,
+            speed=args.speed,
+            yaw_rates_deg=args.yaw_rates,
+            duration=args.duration,
+            friction_range=tuple(args.friction),
+            sample_dt=args.sample_dt,
+            workers=args.workers,
+            seed=args.seed,
+            progress=True,
         )
         summary = save_dataset(dataset, args.out)
     except (CollectError, ValueError) as err:

@@ -24,7 +24,7 @@ _XYZ_DTYPE = np.dtype(
 
 def time_to_msg(seconds: float) -> Time:
     sec = math.floor(seconds)
-    return Time(sec=int(sec), nanosec=min(int(round((seconds - sec) * 1e9)), 999_999_999))
+    return Time(sec=int(sec), nanosec=min(round((seconds - sec) * 1e9), 999_999_999))
 
 
 def time_from_msg(stamp: Time) -> float:
@@ -102,14 +102,20 @@ def xyz_cloud_from_msg(msg: PointCloud2) -> np.ndarray:
     offsets = {f.name: (f.offset, f.datatype) for f in msg.fields}
     for i, name in enumerate("xyz"):
         if offsets.get(name) != (4 * i, PointField.FLOAT32):
-            msg_text = f"cloud field {name!r} must be float32 at offset {4 * i}, got {offsets.get(name)}"
+            msg_text = (
+                f"cloud field {name!r} must be float32 at offset {4 * i}, got {offsets.get(name)}"
+            )
             raise ValueError(msg_text)
     if msg.is_bigendian or msg.point_step < 12 or len(msg.data) != msg.row_step * msg.height:
         text = "cloud layout is inconsistent (endianness, point_step or data size)"
         raise ValueError(text)
     dtype = np.dtype(
-        {"names": list("xyz"), "formats": ["<f4"] * 3, "offsets": [0, 4, 8],
-         "itemsize": msg.point_step}
+        {
+            "names": list("xyz"),
+            "formats": ["<f4"] * 3,
+            "offsets": [0, 4, 8],
+            "itemsize": msg.point_step,
+        }
     )
     arr = np.frombuffer(bytes(msg.data), dtype=dtype, count=msg.width * msg.height)
     return np.stack([arr["x"], arr["y"], arr["z"]], axis=-1).reshape(msg.height, msg.width, 3)

@@ -125,7 +125,10 @@ class FakePioneerDriver(Node):
         )
         period = TICK_PERIOD if self._rtf > 0.0 else 0.0
         self._timer = self.create_timer(
-            period, self._on_tick, callback_group=group, clock=Clock(clock_type=ClockType.STEADY_TIME)
+            period,
+            self._on_tick,
+            callback_group=group,
+            clock=Clock(clock_type=ClockType.STEADY_TIME),
         )
         self._publish_state(camera=True)
 
@@ -207,9 +210,7 @@ class FakePioneerDriver(Node):
         self._next_odom = self._sim_time
         self._publish_state(camera=True)
         response.success = True
-        response.message = (
-            f"placed {world.spec.name!r} with friction {world.friction:.3f}"
-        )
+        response.message = f"placed {world.spec.name!r} with friction {world.friction:.3f}"
         return response
 
     def _reset_world(self, request: ResetWorld.Request) -> World:

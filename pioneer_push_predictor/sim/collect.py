@@ -100,8 +100,19 @@ def collect(
             twist = (speed, np.deg2rad(rate))
             for _ in range(rollouts):
                 s = int(seeds[len(jobs)])
-                jobs.append((text, spec.name, friction_range, robot_pose, object_pose, twist,
-                             duration, s, every))
+                jobs.append(
+                    (
+                        text,
+                        spec.name,
+                        friction_range,
+                        robot_pose,
+                        object_pose,
+                        twist,
+                        duration,
+                        s,
+                        every,
+                    )
+                )
                 meta.append((c, face_index, twist, s, robot_pose, object_pose))
     results = _run(jobs, workers, progress)
     first = results[0]

@@ -80,7 +80,8 @@ def robot_geoms() -> list[RobotGeom]:
     geoms.append(
         RobotGeom(
             "caster",
-            f'<geom name="caster" type="sphere" pos="{_fmt([-robot.BODY_REAR + 0.08, 0, caster_r])}" '
+            f'<geom name="caster" type="sphere" '
+            f'pos="{_fmt([-robot.BODY_REAR + 0.08, 0, caster_r])}" '
             f'size="{caster_r}" {g}/>',
         )
     )
@@ -139,7 +140,9 @@ def world_xml(spec: ObjectSpec) -> str:
     pairs = []
     friction = _fmt([DEFAULT_FRICTION, DEFAULT_FRICTION, 0.005, 0.0001, 0.0001])
     for i in range(n_obj):
-        pairs.append(f'<pair geom1="object_{i}" geom2="{GROUND}" condim="3" friction="{friction}"/>')
+        pairs.append(
+            f'<pair geom1="object_{i}" geom2="{GROUND}" condim="3" friction="{friction}"/>'
+        )
         for rg in rgeoms:
             pairs.append(
                 f'<pair geom1="{rg.name}" geom2="object_{i}" condim="3" friction="{friction}"/>'
@@ -152,7 +155,8 @@ def world_xml(spec: ObjectSpec) -> str:
       {newline.join(assets)}
   </asset>
   <worldbody>
-    <geom name="{GROUND}" type="plane" size="0 0 1" contype="0" conaffinity="0" group="{GROUND_GROUP}"/>
+    <geom name="{GROUND}" type="plane" size="0 0 1" contype="0" conaffinity="0"
+          group="{GROUND_GROUP}"/>
     <body name="base">
       <joint name="base_x" type="slide" axis="1 0 0"/>
       <joint name="base_y" type="slide" axis="0 1 0"/>

@@ -186,7 +186,9 @@ def _spec_from_mapping(data: dict, name: str, source: str, text: str) -> ObjectS
         dims = tuple(_positive({"size": s}, "size") for s in size)
         return ObjectSpec(height=dims[2], size=dims, **common)
     if otype is ObjectType.CYLINDER:
-        return ObjectSpec(height=_positive(data, "height"), radius=_positive(data, "radius"), **common)
+        return ObjectSpec(
+            height=_positive(data, "height"), radius=_positive(data, "radius"), **common
+        )
     return _prism(data, common)
 
 
@@ -215,7 +217,8 @@ def _prism(data: dict, common: dict) -> ObjectSpec:
             for i in vertices
         )
         if not ok:
-            msg = f"'round_vertices' must list vertex indices in [0, {len(polygon)}), got {vertices!r}"
+            n = len(polygon)
+            msg = f"'round_vertices' must list vertex indices in [0, {n}), got {vertices!r}"
             raise ValueError(msg)
         vertices = tuple(sorted(set(vertices)))
     rounded = rounded_polygon(polygon, round_radius, vertices)  # raises if impossible

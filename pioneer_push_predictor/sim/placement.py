@@ -96,8 +96,11 @@ def view_distance(mount: CameraMount | None = None, target_height: float = 0.1) 
 
 
 def viewing_pose(
-    object_pose: ArrayLike, heading: float, distance: float | None = None,
-    mount: CameraMount | None = None, target_height: float = 0.1,
+    object_pose: ArrayLike,
+    heading: float,
+    distance: float | None = None,
+    mount: CameraMount | None = None,
+    target_height: float = 0.1,
 ) -> FloatArray:
     """``(7,)`` base pose facing the object along world ``heading`` (rad) from ``distance``
     (default :func:`view_distance`), so the camera sees it centred."""

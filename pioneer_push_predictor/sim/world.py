@@ -139,7 +139,9 @@ class World:
         self._robot_geom_index = np.full(m.ngeom, -1)
         self._robot_geom_index[robot_ids] = np.arange(len(robot_ids))
         self._object_geom = np.zeros(m.ngeom, dtype=bool)
-        self._object_geom[m.body("object").geomadr[0] : m.body("object").geomadr[0] + m.body("object").geomnum[0]] = True
+        self._object_geom[
+            m.body("object").geomadr[0] : m.body("object").geomadr[0] + m.body("object").geomnum[0]
+        ] = True
         self._ground = m.geom(GROUND).id
         self._geomgroup = np.zeros(6, dtype=np.uint8)
         self._geomgroup[SCENE_GROUP] = 1
@@ -272,7 +274,9 @@ class World:
         warnings = [w.number for w in d.warning]
         if any(warnings) or not np.all(np.isfinite(d.qpos)):
             names = [mujoco.mjtWarning(i).name for i, n in enumerate(warnings) if n]
-            msg = f"MuJoCo became unstable at t = {d.time:.3f} s (warnings: {names or 'NaN state'})"
+            msg = (
+                f"MuJoCo became unstable at t = {d.time:.3f} s (warnings: {names or 'NaN state'})"
+            )
             raise SimulationError(msg)
 
     def step(self, duration: float) -> None:
@@ -368,8 +372,18 @@ class World:
             geomid = np.zeros(len(near), dtype=np.int32)
             dist = np.zeros(len(near))
             mujoco.mj_multiRay(
-                m, d, cam[:3].copy(), sub.reshape(-1), self._geomgroup, 0, -1,
-                geomid, dist, None, len(near), 2.0 * intr.max_range,
+                m,
+                d,
+                cam[:3].copy(),
+                sub.reshape(-1),
+                self._geomgroup,
+                0,
+                -1,
+                geomid,
+                dist,
+                None,
+                len(near),
+                2.0 * intr.max_range,
             )
             self._ray_geomid[near] = geomid
             self._ray_dist[near] = dist

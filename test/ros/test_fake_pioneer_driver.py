@@ -64,9 +64,7 @@ class Client:
 
 def _driver(ros, **params) -> FakePioneerDriver:
     overrides = [Parameter(k, value=v) for k, v in params.items()]
-    return ros.add(
-        FakePioneerDriver(context=ros.context, parameter_overrides=overrides)
-    )
+    return ros.add(FakePioneerDriver(context=ros.context, parameter_overrides=overrides))
 
 
 def test_drive_then_silence_stops_the_robot(ros):
@@ -107,9 +105,7 @@ def test_reset_with_a_file_and_bad_requests(ros, tmp_path):
     path.write_text("type: prism\npolygon: [[0, 0], [0.2, 0], [0, 0.2]]\nheight: 0.1\nmass: 0.3\n")
     reply = client.call_reset(object=str(path), poses=((1.2, 0.3), (0.0, 0.0)), friction=0.3)
     assert reply.success, reply.message
-    client.wait_for(
-        lambda: client.truth and abs(client.truth[-1].pose.position.y - 0.3) < 1e-6
-    )
+    client.wait_for(lambda: client.truth and abs(client.truth[-1].pose.position.y - 0.3) < 1e-6)
     assert client.truth[-1].pose.position.z == pytest.approx(0.05, abs=2e-3)  # set on ground
     n_truth = len(client.truth)
 

@@ -11,8 +11,23 @@ from pioneer_push_predictor.sim.objects import LIBRARY_DIR, parse_object
 
 def test_collect_command_writes_a_documented_dataset(tmp_path):
     out = tmp_path / "x.npz"
-    code = main(["collect", "--object", str(LIBRARY_DIR / "l_prism.yaml"), "--link", "front",
-                 "--contacts", "3", "--rollouts", "1", "--out", str(out), "--seed", "4"])
+    code = main(
+        [
+            "collect",
+            "--object",
+            str(LIBRARY_DIR / "l_prism.yaml"),
+            "--link",
+            "front",
+            "--contacts",
+            "3",
+            "--rollouts",
+            "1",
+            "--out",
+            str(out),
+            "--seed",
+            "4",
+        ]
+    )
     assert code == 0
     data = np.load(out)
     assert data["object_trajectory"].shape == (3, 41, 7)
@@ -25,8 +40,9 @@ def test_collect_command_writes_a_documented_dataset(tmp_path):
 
 def test_collect_is_deterministic_across_workers():
     a = collect("training_cube", link="side", contacts=2, rollouts=2, duration=1.0, seed=3)
-    b = collect("training_cube", link="side", contacts=2, rollouts=2, duration=1.0, seed=3,
-                workers=2)
+    b = collect(
+        "training_cube", link="side", contacts=2, rollouts=2, duration=1.0, seed=3, workers=2
+    )
     np.testing.assert_array_equal(a["object_end"], b["object_end"])
     np.testing.assert_array_equal(a["friction"], b["friction"])
 

@@ -9,8 +9,14 @@ from pioneer_push_predictor.sim import ObjectFileError, convex_pieces, library, 
 from pioneer_push_predictor.sim.objects import ObjectType, rounded_polygon, signed_area
 
 PAPER_OBJECTS = (
-    "training_cube", "test_cube", "cuboid", "triangular_prism", "rounded_triangular_prism",
-    "cylinder", "large_box", "small_box",
+    "training_cube",
+    "test_cube",
+    "cuboid",
+    "triangular_prism",
+    "rounded_triangular_prism",
+    "cylinder",
+    "large_box",
+    "small_box",
 )
 
 
@@ -48,12 +54,19 @@ def test_rounding_one_vertex_keeps_the_others_and_shrinks_the_area():
         ("type: box\nsize: [0.1, 0.1]\nmass: 1\n", "'size' must be a list"),
         ("type: box\nsize: [0.1, 0.1, 0.1]\n", "missing key 'mass'"),
         ("type: cylinder\nradius: -1\nheight: 0.2\nmass: 1\n", "'radius' must be a positive"),
-        ("type: prism\npolygon: [[0, 0], [0, 1], [1, 0]]\nheight: 0.1\nmass: 1\n",
-         "counter-clockwise"),
-        ("type: prism\npolygon: [[0, 0], [1, 1], [1, 0], [0, 1]]\nheight: 0.1\nmass: 1\n",
-         "not simple|counter-clockwise|degenerate"),
-        ("type: prism\npolygon: [[0, 0], [1, 0], [0, 1]]\nheight: 0.1\nmass: 1\n"
-         "round_radius: 2\n", "too large"),
+        (
+            "type: prism\npolygon: [[0, 0], [0, 1], [1, 0]]\nheight: 0.1\nmass: 1\n",
+            "counter-clockwise",
+        ),
+        (
+            "type: prism\npolygon: [[0, 0], [1, 1], [1, 0], [0, 1]]\nheight: 0.1\nmass: 1\n",
+            "not simple|counter-clockwise|degenerate",
+        ),
+        (
+            "type: prism\npolygon: [[0, 0], [1, 0], [0, 1]]\nheight: 0.1\nmass: 1\n"
+            "round_radius: 2\n",
+            "too large",
+        ),
         ("type: box\nsize: [1, 1, 1]\nmass: 1\ncolour: red\n", "unknown keys"),
         ("[unclosed", "not valid YAML"),
     ],
@@ -75,7 +88,9 @@ def test_unknown_name_and_missing_file():
 
 def test_a_user_file_loads(tmp_path):
     path = tmp_path / "wedge.yaml"
-    path.write_text("type: prism\npolygon: [[0, 0], [0.2, 0], [0, 0.2]]\nheight: 0.1\n"
-                    "mass: 0.3\nfriction: 0.2\n")
+    path.write_text(
+        "type: prism\npolygon: [[0, 0], [0.2, 0], [0, 0.2]]\nheight: 0.1\n"
+        "mass: 0.3\nfriction: 0.2\n"
+    )
     spec = load_object(path)
     assert spec.type is ObjectType.PRISM and spec.friction == 0.2 and spec.rest_height == 0.05

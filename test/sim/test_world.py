@@ -65,7 +65,9 @@ def test_sampled_friction_changes_a_side_link_push(cube):
     obj = make_pose([1.0, 0.0, 0.0], quat_from_yaw(0.2))
     face = contact_faces(cube.spec)[2]
     start = robot_pose_for_contact(obj, face, "side")
-    ends = [cube.push(start, obj, [V, 0.0], T, friction=mu).object_poses[-1] for mu in (0.15, 0.35)]
+    ends = [
+        cube.push(start, obj, [V, 0.0], T, friction=mu).object_poses[-1] for mu in (0.15, 0.35)
+    ]
     assert np.linalg.norm(ends[0][:2] - ends[1][:2]) > 0.01 or abs(
         yaw_from_quat(ends[0][3:]) - yaw_from_quat(ends[1][3:])
     ) > np.deg2rad(3.0)
