@@ -46,7 +46,6 @@ import sys
 from pathlib import Path
 
 
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--object", default="training_cube", help="library name or object file")
     parser.add_argument("--link", default="front", help="front, side or side_right")
