@@ -81,17 +81,21 @@ def test_drive_then_silence_stops_the_robot(ros):
 
     twist = Twist()
     twist.linear.x = 0.2
-    for _ in range(15):  # ~1.5 s of wall time at 10 Hz = ~6 s simulated at 4x
+    # Keep commanding (10 Hz) until odometry shows the robot moving at speed, 0.3 m out.
+    end = time.monotonic() + TIMEOUT_S
+    while time.monotonic() < end:
         client.cmd.publish(twist)
         time.sleep(0.1)
+        last = client.odom[-1]
+        if last.pose.pose.position.x > 0.3 and abs(last.twist.twist.linear.x - 0.2) < 0.01:
+            break
     moving = client.odom[-1]
     assert moving.header.frame_id == "odom" and moving.child_frame_id == "base_link"
     assert moving.pose.pose.position.x > 0.3
     assert moving.twist.twist.linear.x == pytest.approx(0.2, abs=0.02)
     # Silence: after the 0.6 s (simulated) timeout the base decelerates to a stop.
-    time.sleep(1.5)
+    client.wait_for(lambda: abs(client.odom[-1].twist.twist.linear.x) < 1e-3)
     stopped = client.odom[-1]
-    assert abs(stopped.twist.twist.linear.x) < 1e-3
     x_then = stopped.pose.pose.position.x
     time.sleep(0.5)
     assert client.odom[-1].pose.pose.position.x == pytest.approx(x_then, abs=1e-4)
