@@ -28,6 +28,8 @@ _PKG = "pioneer_push_predictor.commands"
 
 #: The subcommands, in the order ``--help`` lists them (one line each, to merge easily).
 COMMANDS: tuple[Command, ...] = (
+    Command("objects", f"{_PKG}.objects", "list the object library"),
+    Command("collect", f"{_PKG}.collect", "simulate pushes into a dataset file"),
     Command("bringup", f"{_PKG}.bringup", "run the node chain until Ctrl-C"),
     Command("predict", f"{_PKG}.predict", "call /predict_push and print the answer"),
     Command("record", f"{_PKG}.record", "record topics into a bag"),
