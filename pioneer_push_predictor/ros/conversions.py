@@ -11,7 +11,6 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseStamped, Twist
 from nav_msgs.msg import Odometry
-from sensor_msgs.msg import PointCloud2, PointField
 
 from pioneer_push_predictor.geometry.se3 import FloatArray
 
@@ -69,53 +68,3 @@ def odometry_to_msg(
     msg.twist.twist.linear.x = float(twist[0])
     msg.twist.twist.angular.z = float(twist[1])
     return msg
-
-
-def xyz_cloud_to_msg(points: np.ndarray, frame_id: str, stamp: Time) -> PointCloud2:
-    """An organized ``(H, W, 3)`` float cloud (NaN = no return) → PointCloud2 (SPEC §3)."""
-    points = np.asarray(points)
-    if points.ndim != 3 or points.shape[2] != 3:
-        msg = f"an organized cloud must have shape (H, W, 3), got {points.shape}"
-        raise ValueError(msg)
-    height, width, _ = points.shape
-    buf = np.zeros(height * width, dtype=_XYZ_DTYPE)
-    flat = points.reshape(-1, 3).astype(np.float32)
-    buf["x"], buf["y"], buf["z"] = flat[:, 0], flat[:, 1], flat[:, 2]
-    msg = PointCloud2()
-    msg.header.frame_id = frame_id
-    msg.header.stamp = stamp
-    msg.height, msg.width = height, width
-    msg.fields = [
-        PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32, count=1)
-        for i, n in enumerate("xyz")
-    ]
-    msg.is_bigendian = False
-    msg.point_step = XYZ_POINT_STEP
-    msg.row_step = XYZ_POINT_STEP * width
-    msg.is_dense = False
-    msg.data = buf.tobytes()
-    return msg
-
-
-def xyz_cloud_from_msg(msg: PointCloud2) -> np.ndarray:
-    """PointCloud2 with float32 x/y/z at 0/4/8 → ``(H, W, 3)`` float32 (checks the layout)."""
-    offsets = {f.name: (f.offset, f.datatype) for f in msg.fields}
-    for i, name in enumerate("xyz"):
-        if offsets.get(name) != (4 * i, PointField.FLOAT32):
-            msg_text = (
-                f"cloud field {name!r} must be float32 at offset {4 * i}, got {offsets.get(name)}"
-            )
-            raise ValueError(msg_text)
-    if msg.is_bigendian or msg.point_step < 12 or len(msg.data) != msg.row_step * msg.height:
-        text = "cloud layout is inconsistent (endianness, point_step or data size)"
-        raise ValueError(text)
-    dtype = np.dtype(
-        {
-            "names": list("xyz"),
-            "formats": ["<f4"] * 3,
-            "offsets": [0, 4, 8],
-            "itemsize": msg.point_step,
-        }
-    )
-    arr = np.frombuffer(bytes(msg.data), dtype=dtype, count=msg.width * msg.height)
-    return np.stack([arr["x"], arr["y"], arr["z"]], axis=-1).reshape(msg.height, msg.width, 3)

@@ -32,6 +32,7 @@ from sensor_msgs.msg import PointCloud2
 from pioneer_push_predictor.camera import CameraMount
 from pioneer_push_predictor.geometry import make_pose
 from pioneer_push_predictor.ros import conversions as conv
+from pioneer_push_predictor.ros.pointcloud2 import xyz_to_cloud
 from pioneer_push_predictor.sim import World, load_object
 from pioneer_push_predictor.sim.errors import SimError
 from pioneer_push_predictor.sim.world import CONTROL_DT, PENETRATION_TOL
@@ -196,7 +197,7 @@ class FakePioneerDriver(Node):
     def _publish_camera(self) -> None:
         self._next_camera = self._sim_time + self._camera_period
         cloud = self._world.depth_cloud(self._rng)
-        self._cloud_pub.publish(conv.xyz_cloud_to_msg(cloud, self._frames[2], self._stamp()))
+        self._cloud_pub.publish(xyz_to_cloud(cloud, self._frames[2], self._stamp(), dense=False))
 
     def _on_reset(self, request: ResetWorld.Request, response: ResetWorld.Response):
         try:

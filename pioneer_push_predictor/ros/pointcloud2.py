@@ -114,8 +114,14 @@ def cloud_to_xyz(msg: PointCloud2) -> np.ndarray:
     return np.stack([view["x"], view["y"], view["z"]], axis=-1)
 
 
-def xyz_to_cloud(points: np.ndarray, frame_id: str, stamp: Time) -> PointCloud2:
-    """A Kinect-style cloud: ``(H, W, 3)`` or ``(N, 3)`` → float32 x/y/z, point_step 16."""
+def xyz_to_cloud(
+    points: np.ndarray, frame_id: str, stamp: Time, dense: bool | None = None
+) -> PointCloud2:
+    """A Kinect-style cloud: ``(H, W, 3)`` or ``(N, 3)`` → float32 x/y/z, point_step 16.
+
+    ``dense`` is ``is_dense``; None: true iff every point is finite. Kinect drivers (and the
+    fake driver) always say false, NaN or not.
+    """
     pts = np.asarray(points, dtype=np.float32)
     if pts.ndim == 2:
         pts = pts[None]
@@ -124,7 +130,9 @@ def xyz_to_cloud(points: np.ndarray, frame_id: str, stamp: Time) -> PointCloud2:
     packed[..., :3] = pts
     fields = [PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32, count=1)
               for i, n in enumerate(XYZ)]  # fmt: skip
-    return _cloud(packed, fields, 16, frame_id, stamp, dense=bool(np.isfinite(pts).all()))
+    if dense is None:
+        dense = bool(np.isfinite(pts).all())
+    return _cloud(packed, fields, 16, frame_id, stamp, dense=dense)
 
 
 def features_to_cloud(features: SurfaceFeatures, frame_id: str, stamp: Time) -> PointCloud2:

@@ -16,8 +16,8 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 from sensor_msgs.msg import PointCloud2  # noqa: E402
 
-from pioneer_push_predictor.ros.conversions import xyz_cloud_from_msg  # noqa: E402
 from pioneer_push_predictor.ros.fake_pioneer_driver import FakePioneerDriver  # noqa: E402
+from pioneer_push_predictor.ros.pointcloud2 import cloud_to_xyz  # noqa: E402
 from pioneer_push_predictor.sim.objects import LIBRARY_DIR  # noqa: E402
 
 TIMEOUT_S = 20.0
@@ -77,7 +77,7 @@ def test_drive_then_silence_stops_the_robot(ros):
     cloud = client.clouds[-1]
     assert (cloud.height, cloud.width, cloud.point_step, cloud.is_dense) == (480, 640, 16, False)
     assert cloud.header.frame_id == "camera_depth_optical_frame"
-    assert xyz_cloud_from_msg(cloud).shape == (480, 640, 3)
+    assert cloud_to_xyz(cloud).shape == (480, 640, 3)
 
     twist = Twist()
     twist.linear.x = 0.2
