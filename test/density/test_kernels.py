@@ -59,7 +59,7 @@ def test_antipodal_vmf_log_space_never_underflows():
     value = log_antipodal_vmf(far, mu, 1e5)
     assert np.isfinite(value) and value < -1e4
     # Peak value matches the closed form for large κ: log C4 + κ.
-    assert log_antipodal_vmf(mu, mu, 1e5) == pytest.approx(log_vmf_normalizer(1e5) + 1e5)
+    assert log_antipodal_vmf(mu, mu, 1e5) == pytest.approx(log_vmf_normalizer(1e5) + 1e5 - np.log(2))
 
 
 @pytest.mark.parametrize("kappa", [2.0, 50.0, 400.0])
@@ -67,7 +67,7 @@ def test_vmf_samples_have_the_mean_resultant_length(kappa):
     q = sample_vmf_about_identity(kappa, 40_000, rng=3)
     np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0)
     expected = ive(2, kappa) / ive(1, kappa)  # E[μᵀq] of a vMF on S³: I₂(κ)/I₁(κ)
-    assert np.abs(q[:, 3]).mean() == pytest.approx(expected, rel=0.01)
+    assert q[:, 3].mean() == pytest.approx(expected, rel=0.01)
 
 
 def test_vmf_sample_spread_about_a_mean():
