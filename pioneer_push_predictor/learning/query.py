@@ -1,0 +1,442 @@
+"""Query densities (paper §IV-B; METHOD_NOTES' sampling recipe) on a new object's features.
+
+:func:`build_query_density` generates weighted link poses ``s`` similar to the contacts of a
+robot–object :class:`~pioneer_push_predictor.learning.contact.ContactModel`, keeps those the
+planar Pioneer can take (:func:`project_to_reachable`, :func:`collides_with_object`) and
+approximates ``Q^L(s)`` by kernels on them. :func:`choose_contact_frame` picks the feature
+frame ``v^L`` maximising ``Q^L`` for a chosen link pose by simulated annealing, and
+:func:`sample_environment_frames` draws ``N_E`` frames from ``Q^E(v)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from pioneer_push_predictor.density import GaussianBlock, ProductKDE, QuaternionBlock
+from pioneer_push_predictor.features import SurfaceFeatures
+from pioneer_push_predictor.geometry import (
+    compose,
+    make_pose,
+    pose_to_se2,
+    quat_from_yaw,
+    quat_to_matrix,
+    relative,
+)
+from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.learning.contact import ContactModel, ContactSettings
+from pioneer_push_predictor.learning.errors import LearningError
+from pioneer_push_predictor.learning.frames import contact_frames, ground_frames
+from pioneer_push_predictor.rng import RngLike, as_generator
+from pioneer_push_predictor.robot import (
+    BODY_FRONT,
+    BODY_REAR,
+    BODY_SIZE,
+    LINK_Z_CENTRE,
+    LINKS,
+    Link,
+    base_pose_from_link,
+    distance_to_link_face,
+    parse_link,
+)
+
+#: r1 below this counts as flat in the rotation-about-normal recipe (descriptor units).
+FLAT_R1 = 1e-9
+
+
+@dataclass(frozen=True)
+class QuerySettings:
+    """How query densities are built and searched.
+
+    ``n_kernels``: feasible link-pose kernels wanted; ``curvature_cutoff``: model kernels
+    farther than this many σ_r in any descriptor dimension get weight 0; ``max_widenings``:
+    times the curvature bandwidth is doubled when no feature matches before giving up;
+    ``max_rounds``: sampling rounds before giving up on feasibility; ``max_shift`` (m) and
+    ``max_tilt`` (rad): how far the reachability projection may move a pose;
+    ``collision_tolerance`` (m): penetration of object points into the robot's footprint
+    that still counts as touching; ``max_collision_points``: object points used by the
+    2-D collision test (evenly strided); ``frame_sa_iterations``: annealing steps of
+    :func:`choose_contact_frame`; ``frame_search_widenings``: doublings of the receptive
+    field when no feature lies near the link face.
+    """
+
+    n_kernels: int = 1000
+    curvature_cutoff: float = 5.0
+    max_widenings: int = 6
+    max_rounds: int = 20
+    max_shift: float = 0.05
+    max_tilt: float = np.deg2rad(30.0)
+    collision_tolerance: float = 0.005
+    max_collision_points: int = 400
+    frame_sa_iterations: int = 60
+    frame_search_widenings: int = 4
+
+
+def project_to_reachable(
+    link_poses: ArrayLike, settings: QuerySettings | None = None
+) -> tuple[FloatArray, np.ndarray]:
+    """Project link poses ``(N, 7)`` onto the Pioneer's reachable set.
+
+    Reachable: link origin at height ``LINK_Z_CENTRE``, link upright (its z = world z),
+    yaw that of the link x axis' ground projection. Returns the projected poses and a mask
+    of those that moved at most ``max_shift`` and whose x axis was tilted at most
+    ``max_tilt`` from the ground plane.
+    """
+    settings = settings or QuerySettings()
+    poses = _as_float(link_poses, 7, "link poses").reshape(-1, 7)
+    x_axis = quat_to_matrix(poses[:, 3:])[:, :, 0]
+    tilt = np.arcsin(np.clip(np.abs(x_axis[:, 2]), 0.0, 1.0))
+    yaw = np.arctan2(x_axis[:, 1], x_axis[:, 0])
+    position = poses[:, :3].copy()
+    shift = np.abs(position[:, 2] - LINK_Z_CENTRE)
+    position[:, 2] = LINK_Z_CENTRE
+    projected = make_pose(position, quat_from_yaw(yaw))
+    ok = (tilt <= settings.max_tilt) & (shift <= settings.max_shift)
+    return projected, ok
+
+
+def _footprint_rectangles() -> FloatArray:
+    """``(R, 5)`` footprint rectangles in ``base_link``: centre x, y, yaw, half length, half width.
+
+    The body box and every bumper plate (plates occupy ``x ∈ [−thickness, 0]`` of their frame).
+    """
+    rects = [[0.5 * (BODY_FRONT - BODY_REAR), 0.0, 0.0, 0.5 * BODY_SIZE[0], 0.5 * BODY_SIZE[1]]]
+    for geometry in LINKS.values():
+        t, w = geometry.size[0], geometry.size[1]
+        x, y, yaw = pose_to_se2(compose(geometry.base_T_link, make_pose([-0.5 * t, 0.0, 0.0])))
+        rects.append([x, y, yaw, 0.5 * t, 0.5 * w])
+    return np.array(rects)
+
+
+_RECTS = _footprint_rectangles()
+
+
+def collides_with_object(
+    link_poses: ArrayLike,
+    link: Link | str,
+    points: ArrayLike,
+    settings: QuerySettings | None = None,
+) -> np.ndarray:
+    """``(N,)`` mask: the robot with ``link`` at ``link_poses`` overlaps the object's points.
+
+    2-D test (the robot is planar): object points ``(M, 3)`` (world) projected on the
+    ground against the body box and every bumper plate, each shrunk by
+    ``collision_tolerance`` so that touching is not colliding.
+    """
+    settings = settings or QuerySettings()
+    poses = _as_float(link_poses, 7, "link poses").reshape(-1, 7)
+    pts = _as_float(points, 3, "object points").reshape(-1, 3)
+    if len(pts) == 0 or len(poses) == 0:
+        return np.zeros(len(poses), dtype=bool)
+    stride = max(1, int(np.ceil(len(pts) / settings.max_collision_points)))
+    pts = pts[::stride, :2]
+    bx, by, byaw = pose_to_se2(base_pose_from_link(poses, link)).T
+    cb, sb = np.cos(byaw), np.sin(byaw)
+    out = np.zeros(len(poses), dtype=bool)
+    tol = settings.collision_tolerance
+    for rx, ry, ryaw, hx, hy in _RECTS:
+        cx = bx + cb * rx - sb * ry
+        cy = by + sb * rx + cb * ry
+        c, s = np.cos(byaw + ryaw), np.sin(byaw + ryaw)
+        dx = pts[None, :, 0] - cx[:, None]
+        dy = pts[None, :, 1] - cy[:, None]
+        lx = c[:, None] * dx + s[:, None] * dy
+        ly = -s[:, None] * dx + c[:, None] * dy
+        out |= ((np.abs(lx) < hx - tol) & (np.abs(ly) < hy - tol)).any(axis=1)
+    return out
+
+
+@dataclass(frozen=True)
+class QueryDensity:
+    """``Q^L(s)``: weighted kernels on feasible link poses of one object.
+
+    ``link_poses``: ``(K, 7)`` world poses (reachable, collision-free); ``log_weights``:
+    ``(K,)`` (normalised); ``feature_index``: ``(K,)`` the feature each kernel came from;
+    ``sigma_p``/``kappa``: kernel bandwidths (the contact model's).
+    """
+
+    link: Link
+    link_poses: FloatArray
+    log_weights: FloatArray
+    feature_index: np.ndarray
+    sigma_p: float
+    kappa: float
+
+    @cached_property
+    def density(self) -> ProductKDE:
+        blocks = (
+            GaussianBlock(self.link_poses[:, :3], self.sigma_p),
+            QuaternionBlock(self.link_poses[:, 3:], self.kappa),
+        )
+        return ProductKDE(blocks, self.log_weights)
+
+    def log_q(self, link_poses: ArrayLike) -> FloatArray:
+        """``(N,)`` log ``Q^L(s)`` of link poses ``(N, 7)``."""
+        s = _as_float(link_poses, 7, "link poses").reshape(-1, 7)
+        return self.density.log_density(s[:, :3], s[:, 3:])
+
+    def best(self, n: int) -> QueryPoses:
+        """The ``n`` kernels with the highest ``Q^L``, best first, with their base poses."""
+        log_q = self.log_q(self.link_poses)
+        order = np.argsort(-log_q, kind="stable")[:n]
+        poses = self.link_poses[order]
+        return QueryPoses(
+            self.link, poses, base_pose_from_link(poses, self.link), log_q[order]
+        )
+
+
+@dataclass(frozen=True)
+class QueryPoses:
+    """Query link poses best first: ``link_poses``/``base_poses`` ``(N, 7)``, ``log_q`` ``(N,)``."""
+
+    link: Link
+    link_poses: FloatArray
+    base_poses: FloatArray
+    log_q: FloatArray
+
+    def __len__(self) -> int:
+        return len(self.link_poses)
+
+
+def _curvature_log_weights(
+    r_query: FloatArray, model: ContactModel, sigma_r: FloatArray, cutoff: float
+) -> FloatArray:
+    """``(B, K)`` log of ``w_k exp(−Σ_j (r_j − r_kj)²/σ_j²)``, ``−inf`` beyond the cut-off."""
+    z = (r_query[:, None, :] - model.r[None, :, :]) / sigma_r
+    with np.errstate(divide="ignore"):
+        logw = np.log(model.weights)[None, :] - np.sum(z * z, axis=-1)
+    return np.where(np.all(np.abs(z) <= cutoff, axis=-1), logw, -np.inf)
+
+
+def _rotation_about_normal(r: FloatArray, gen: np.random.Generator) -> FloatArray:
+    """METHOD_NOTES step 4: ``α ~ N(μ, π·exp(−100((r1 − r2)/r1)²))``, ``μ ∈ {0, π}``."""
+    r1 = np.maximum(r[:, 0], FLAT_R1)
+    spread = np.pi * np.exp(-100.0 * ((r[:, 0] - r[:, 1]) / r1) ** 2)
+    spread = np.where(r[:, 0] <= FLAT_R1, np.pi, spread)
+    mu = np.where(gen.uniform(size=len(r)) < 0.5, 0.0, np.pi)
+    return mu + gen.normal(size=len(r)) * spread
+
+
+def build_query_density(
+    model: ContactModel,
+    features: SurfaceFeatures,
+    settings: QuerySettings | None = None,
+    rng: RngLike = None,
+) -> QueryDensity:
+    """``Q^L`` of robot–object contact ``model`` on ``features`` (METHOD_NOTES recipe).
+
+    Raises :class:`LearningError` when no feature resembles the model's even after
+    ``max_widenings`` doublings of the curvature bandwidth, or when no generated pose is
+    reachable and collision-free.
+    """
+    settings = settings or QuerySettings()
+    if model.link is None:
+        msg = "a link query density needs a robot–object contact model"
+        raise LearningError(msg)
+    if len(features) == 0:
+        msg = "the object has no surface features"
+        raise LearningError(msg)
+    gen = as_generator(rng)
+    frames = contact_frames(features.poses)
+    sigma_r = np.asarray(model.sigma_r, dtype=np.float64)
+    poses, log_w, index = [], [], []
+    widenings = 0
+    have = 0
+    for _ in range(settings.max_rounds):
+        need = settings.n_kernels - have
+        if need <= 0:
+            break
+        batch = max(2 * need, 64)
+        pick = gen.integers(len(features), size=batch)
+        logw = _curvature_log_weights(features.curvatures[pick], model, sigma_r,
+                                      settings.curvature_cutoff)  # fmt: skip
+        row_max = logw.max(axis=1)
+        matched = np.isfinite(row_max)
+        if not matched.any():
+            if widenings >= settings.max_widenings:
+                msg = (
+                    f"no feature of the object resembles the {model.link.value} contact model "
+                    f"even with the curvature bandwidth widened {2**widenings}×"
+                )
+                raise LearningError(msg)
+            sigma_r = 2.0 * sigma_r
+            widenings += 1
+            continue
+        pick, logw, row_max = pick[matched], logw[matched], row_max[matched]
+        p = np.exp(logw - row_max[:, None])
+        total = p.sum(axis=1)
+        cdf = np.cumsum(p, axis=1) / total[:, None]
+        kernel = np.minimum((cdf < gen.uniform(size=(len(p), 1))).sum(axis=1), p.shape[1] - 1)
+        alpha = _rotation_about_normal(features.curvatures[pick], gen)
+        spin = make_pose(np.zeros(3), quat_from_yaw(alpha))
+        s = compose(compose(frames[pick], spin), model.u[kernel])
+        projected, ok = project_to_reachable(s, settings)
+        ok &= ~collides_with_object(projected, model.link, features.points, settings)
+        take = np.flatnonzero(ok)[:need]
+        poses.append(projected[take])
+        log_w.append(np.log(total[take]) + row_max[take])
+        index.append(pick[take])
+        have += len(take)
+    if have == 0:
+        msg = (
+            f"no reachable, collision-free {model.link.value} link pose found on the object "
+            f"after {settings.max_rounds} rounds"
+        )
+        raise LearningError(msg)
+    return QueryDensity(
+        model.link,
+        np.concatenate(poses),
+        np.concatenate(log_w) - np.logaddexp.reduce(np.concatenate(log_w)),
+        np.concatenate(index),
+        model.sigma_p,
+        model.kappa,
+    )
+
+
+@dataclass(frozen=True)
+class ContactFrame:
+    """A feature chosen as contact frame: ``index`` into the features, ``frame`` ``(7,)``
+    (world contact frame ``v``), ``u`` ``(7,)`` the body relative to it, ``r`` ``(2,)``,
+    ``log_q`` its score."""
+
+    index: int
+    frame: FloatArray
+    u: FloatArray
+    r: FloatArray
+    log_q: float
+
+
+def choose_contact_frame(
+    model: ContactModel,
+    features: SurfaceFeatures,
+    link_pose: ArrayLike,
+    settings: QuerySettings | None = None,
+    contact_settings: ContactSettings | None = None,
+    rng: RngLike = None,
+) -> ContactFrame:
+    """``v^L``: the feature maximising ``Q^L(v) ∝ C^L(v⁻¹ ∘ s, r_v)`` for link pose ``s``.
+
+    Candidates are the features within the receptive field of the link face (doubled up
+    to ``frame_search_widenings`` times when none is); simulated annealing walks over
+    them, proposing neighbours within a radius that shrinks with the temperature, and
+    keeps the best seen.
+    """
+    settings = settings or QuerySettings()
+    contact_settings = contact_settings or ContactSettings()
+    if model.link is None:
+        msg = "choosing a link contact frame needs a robot–object contact model"
+        raise LearningError(msg)
+    gen = as_generator(rng)
+    link_pose = _as_float(link_pose, 7, "link pose")
+    d = distance_to_link_face(features.positions, link_pose, model.link)
+    radius = contact_settings.receptive_field
+    for _ in range(settings.frame_search_widenings + 1):
+        cand = np.flatnonzero(d <= radius)
+        if len(cand):
+            break
+        radius *= 2.0
+    else:
+        msg = (
+            f"no feature lies within {radius * 50:.1f} cm of the {model.link.value} link's "
+            "face: the link does not touch the object"
+        )
+        raise LearningError(msg)
+    frames = contact_frames(features.poses[cand])
+    u = relative(frames, link_pose)
+    score = model.log_density(u, features.curvatures[cand])
+    best = _anneal_discrete(score, features.positions[cand], settings.frame_sa_iterations, gen)
+    j = cand[best]
+    return ContactFrame(int(j), frames[best], u[best], features.curvatures[j], float(score[best]))
+
+
+def _anneal_discrete(
+    score: FloatArray, positions: FloatArray, iterations: int, gen: np.random.Generator
+) -> int:
+    """Simulated annealing over candidates (METHOD_NOTES schedule); index of the best seen."""
+    n = len(score)
+    if n == 1:
+        return 0
+    extent = float(np.max(np.ptp(positions, axis=0))) or 1.0
+    state = int(gen.integers(n))
+    best = state
+    for t in np.linspace(1.0, 0.1, max(iterations, 1)):
+        near = np.flatnonzero(np.linalg.norm(positions - positions[state], axis=1) <= t * extent)
+        proposal = int(near[gen.integers(len(near))])
+        delta = score[proposal] - score[state]
+        if delta >= 0.0 or gen.uniform() < np.exp(delta / (0.05 * t)):
+            state = proposal
+            if score[state] > score[best]:
+                best = state
+    return best
+
+
+@dataclass(frozen=True)
+class EnvironmentFrames:
+    """``N_E`` object–environment contact frames: ``index`` ``(N,)`` into the features,
+    ``frames`` ``(N, 7)`` world contact frames ``v^E``, ``u`` ``(N, 7)`` ground frames relative
+    to them, ``r`` ``(N, 2)``."""
+
+    index: np.ndarray
+    frames: FloatArray
+    u: FloatArray
+    r: FloatArray
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+
+def environment_log_q(
+    model: ContactModel, features: SurfaceFeatures, contact_settings: ContactSettings | None = None
+) -> tuple[np.ndarray, FloatArray]:
+    """Candidate feature indices and their log ``Q^E(v)`` (unnormalised).
+
+    ``Q^E(v_j) ∝ Σ_k w_k N(r_j | r_k) N(z(v_j ∘ u_k) | ground)``: the curvature match of
+    feature ``j`` with kernel ``k``, times how well kernel ``k``'s ground frame placed at
+    ``v_j`` lands on the actual ground (σ = the model's σ_p). Only features within twice
+    the environment cut-off of the ground are candidates.
+    """
+    cs = contact_settings or ContactSettings()
+    cand = np.flatnonzero(np.abs(features.positions[:, 2] - cs.ground_z) < 2.0 * cs.env_cutoff)
+    if len(cand) == 0:
+        return cand, np.zeros(0)
+    frames = contact_frames(features.poses[cand])
+    ground = compose(frames[:, None, :], model.u[None, :, :])[..., 2] - cs.ground_z
+    z = (features.curvatures[cand][:, None, :] - model.r[None]) / model.sigma_r
+    logk = np.log(model.weights)[None] - 0.5 * np.sum(z * z, -1) - 0.5 * (ground / model.sigma_p) ** 2
+    return cand, np.logaddexp.reduce(logk, axis=1)
+
+
+def sample_environment_frames(
+    model: ContactModel,
+    features: SurfaceFeatures,
+    n: int,
+    contact_settings: ContactSettings | None = None,
+    rng: RngLike = None,
+) -> EnvironmentFrames:
+    """Draw ``n`` distinct frames from ``Q^E(v)`` (:func:`environment_log_q`)."""
+    cs = contact_settings or ContactSettings()
+    if model.link is not None:
+        msg = "environment frames need the object–environment contact model"
+        raise LearningError(msg)
+    if n == 0:
+        return EnvironmentFrames(np.zeros(0, int), np.zeros((0, 7)), np.zeros((0, 7)),
+                                 np.zeros((0, 2)))  # fmt: skip
+    gen = as_generator(rng)
+    cand, log_q = environment_log_q(model, features, cs)
+    if len(cand) < n:
+        msg = (
+            f"only {len(cand)} features lie near the ground; cannot draw {n} object–environment "
+            "contacts (is the object's lower part visible?)"
+        )
+        raise LearningError(msg)
+    p = np.exp(log_q - log_q.max())
+    p /= p.sum()
+    n_positive = int(np.count_nonzero(p))
+    pick = gen.choice(len(cand), size=n, replace=n > n_positive, p=p)
+    index = cand[pick]
+    frames = contact_frames(features.poses[index])
+    u = relative(frames, ground_frames(features.poses[index], cs.ground_z))
+    return EnvironmentFrames(index, frames, u, features.curvatures[index])
