@@ -158,7 +158,9 @@ def environment_candidates(
 ) -> np.ndarray:
     """Indices of features within the object–environment cut-off of the ground."""
     settings = settings or ContactSettings()
-    return np.flatnonzero(np.abs(features.positions[:, 2] - settings.ground_z) < settings.env_cutoff)
+    return np.flatnonzero(
+        np.abs(features.positions[:, 2] - settings.ground_z) < settings.env_cutoff
+    )
 
 
 def learn_environment_contact_model(

@@ -40,7 +40,6 @@ from pioneer_push_predictor.robot import (
     Link,
     base_pose_from_link,
     distance_to_link_face,
-    parse_link,
 )
 
 #: r1 below this counts as flat in the rotation-about-normal recipe (descriptor units).
@@ -183,14 +182,12 @@ class QueryDensity:
         log_q = self.log_q(self.link_poses)
         order = np.argsort(-log_q, kind="stable")[:n]
         poses = self.link_poses[order]
-        return QueryPoses(
-            self.link, poses, base_pose_from_link(poses, self.link), log_q[order]
-        )
+        return QueryPoses(self.link, poses, base_pose_from_link(poses, self.link), log_q[order])
 
 
 @dataclass(frozen=True)
 class QueryPoses:
-    """Query link poses best first: ``link_poses``/``base_poses`` ``(N, 7)``, ``log_q`` ``(N,)``."""
+    """Query link poses, best first: link and base poses ``(N, 7)``, ``log_q`` ``(N,)``."""
 
     link: Link
     link_poses: FloatArray
@@ -405,7 +402,9 @@ def environment_log_q(
     frames = contact_frames(features.poses[cand])
     ground = compose(frames[:, None, :], model.u[None, :, :])[..., 2] - cs.ground_z
     z = (features.curvatures[cand][:, None, :] - model.r[None]) / model.sigma_r
-    logk = np.log(model.weights)[None] - 0.5 * np.sum(z * z, -1) - 0.5 * (ground / model.sigma_p) ** 2
+    logk = (
+        np.log(model.weights)[None] - 0.5 * np.sum(z * z, -1) - 0.5 * (ground / model.sigma_p) ** 2
+    )
     return cand, np.logaddexp.reduce(logk, axis=1)
 
 

@@ -181,8 +181,8 @@ def carry_push(
     base = base_pose_from_link(link_pose, link)
     closing = rule.gap / max(abs(vx), 1e-9)
     t_push = max(duration - closing, 0.0)
-    start = robot_motion(base, vx, 0.0, closing) if wz == 0.0 else robot_motion(
-        base, vx, wz, closing
+    start = (
+        robot_motion(base, vx, 0.0, closing) if wz == 0.0 else robot_motion(base, vx, wz, closing)
     )
     end = robot_motion(start, vx, wz, t_push)
     carried = compose(compose(end, inverse(start)), object_pose)
@@ -199,3 +199,64 @@ def quat_yaw_only(q: ArrayLike) -> FloatArray:
     """Helper for tests: rotate +x by ``q`` and return its heading's quaternion."""
     x = quat_rotate(q, np.array([1.0, 0.0, 0.0]))
     return quat_from_yaw(np.arctan2(x[..., 1], x[..., 0]))
+
+
+#: Camera position used by the synthetic shots (world; the robot looks from the origin).
+SYNTHETIC_CAMERA = np.array([0.0, 0.0, 0.85])
+#: The training cube of the paper (m) and the pose of its synthetic shot.
+CUBE_SIZE = np.array([0.2, 0.2, 0.2])
+
+
+def synthetic_cube_shot(rng: RngLike = 0, size: ArrayLike = CUBE_SIZE, yaw: float = 0.4):
+    """The training object's shot: a box ``size`` 1 m ahead of the camera, turned ``yaw``."""
+    size = np.asarray(size, dtype=np.float64)
+    pose = make_pose([1.0, 0.0, 0.5 * size[2]], quat_from_yaw(yaw))
+    return box_shot(size, pose, SYNTHETIC_CAMERA, rng=rng), pose
+
+
+def synthetic_training_set(
+    contacts_per_link: int = 20,
+    repeats: int = 2,
+    actions: dict | None = None,
+    rule: SyntheticRule = SyntheticRule(),  # noqa: B008 - immutable NamedTuple
+    friction_range: tuple[float, float] = (0.15, 0.35),
+    seed: int = 0,
+):
+    """A model trained on the synthetic cube with pushes following ``rule``.
+
+    Returns ``(model, pushes, cube_features, cube_pose)``. Contacts come from the query
+    density on the cube itself (as the paper's training set), ``repeats`` rollouts per
+    (contact, action) with friction uniform in ``friction_range``.
+    """
+    from pioneer_push_predictor.learning.contact import learn_robot_contact_model
+    from pioneer_push_predictor.learning.model import ModelSettings, PushModel, train_model
+    from pioneer_push_predictor.learning.motion import (
+        STRAIGHT,
+        TURN_LEFT,
+        TURN_RIGHT,
+        TrainingPush,
+    )
+    from pioneer_push_predictor.learning.query import build_query_density
+
+    gen = as_generator(seed)
+    actions = actions or {
+        Link.FRONT: (STRAIGHT, TURN_LEFT, TURN_RIGHT),
+        Link.SIDE: (STRAIGHT, TURN_LEFT),
+    }
+    features, pose = synthetic_cube_shot(gen)
+    # The face the camera sees best: the one facing the camera (−x of the box frame, yaw 0.4).
+    link_poses = {lk: face_contact_link_pose(CUBE_SIZE, pose, 1, lk) for lk in actions}
+    settings = ModelSettings()
+    pushes = []
+    for link, link_actions in actions.items():
+        cm = learn_robot_contact_model(features, link_poses[link], link, settings.contact)
+        qd = build_query_density(cm, features, settings.query, gen)
+        contacts = qd.best(contacts_per_link).link_poses
+        for lp in contacts:
+            for action in link_actions:
+                for _ in range(repeats):
+                    mu = float(gen.uniform(*friction_range))
+                    end = carry_push(lp, link, pose, *action, mu, rule)
+                    pushes.append(TrainingPush(link, lp, action, mu, pose, end, features))
+    model: PushModel = train_model(features, link_poses, pushes, settings, seed=seed)
+    return model, pushes, features, pose

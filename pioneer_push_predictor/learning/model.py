@@ -1,0 +1,71 @@
+"""A trained push model: contact models, motion models, the settings and seed that made it."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from pioneer_push_predictor.features import SurfaceFeatures
+from pioneer_push_predictor.geometry.se3 import FloatArray
+from pioneer_push_predictor.learning.contact import (
+    ContactModel,
+    ContactSettings,
+    learn_environment_contact_model,
+    learn_robot_contact_model,
+)
+from pioneer_push_predictor.learning.motion import (
+    MotionModel,
+    MotionSettings,
+    TrainingPush,
+    train_motion_models,
+)
+from pioneer_push_predictor.learning.query import QuerySettings
+from pioneer_push_predictor.rng import as_generator
+from pioneer_push_predictor.robot import Link
+
+
+@dataclass(frozen=True)
+class ModelSettings:
+    """Every setting that shapes a model, stored inside the model file."""
+
+    contact: ContactSettings = field(default_factory=ContactSettings)
+    query: QuerySettings = field(default_factory=QuerySettings)
+    motion: MotionSettings = field(default_factory=MotionSettings)
+
+
+@dataclass(frozen=True)
+class PushModel:
+    """Contact models per link, the object–environment model, motion models, provenance."""
+
+    contact_models: dict[Link, ContactModel]
+    environment_model: ContactModel
+    motion_models: tuple[MotionModel, ...]
+    settings: ModelSettings
+    seed: int
+    info: dict = field(default_factory=dict)
+
+
+def train_model(
+    cube_features: SurfaceFeatures,
+    contact_link_poses: dict[Link, FloatArray],
+    pushes: Sequence[TrainingPush],
+    settings: ModelSettings | None = None,
+    seed: int = 0,
+    info: dict | None = None,
+) -> PushModel:
+    """Learn a :class:`PushModel` from the training object's single shot and its pushes.
+
+    ``contact_link_poses``: for each link, its world pose in full contact with a visible face
+    of the object as seen in ``cube_features`` (paper §V-A).
+    """
+    settings = settings or ModelSettings()
+    gen = as_generator(seed)
+    contact_models = {
+        link: learn_robot_contact_model(cube_features, pose, link, settings.contact)
+        for link, pose in contact_link_poses.items()
+    }
+    env = learn_environment_contact_model(cube_features, settings.contact, gen)
+    motion = train_motion_models(
+        pushes, contact_models, env, settings.motion, settings.contact, settings.query, gen
+    )
+    return PushModel(contact_models, env, tuple(motion), settings, int(seed), dict(info or {}))

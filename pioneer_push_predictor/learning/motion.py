@@ -1,0 +1,377 @@
+"""Motion models (paper §IV-C): how a contact frame moves under an action, given the contact.
+
+For one (link, action) a :class:`MotionModel` holds kernels ``(u_j, r_j, m_j)`` from
+training pushes: the contact ``c_j = (u_j, r_j)`` (body relative to the contact frame ``v``,
+curvature) and the **local motion** of the contact frame, ``v' = v ∘ m_j``. The conditional
+
+    M(m_v | c, a) = Σ_j w_j 𝓜(m_v | m_j) 𝒦(c | c_j) / Σ_j w_j 𝒦(c | c_j)
+
+is, for a fixed contact, a mixture over motions with weights ``w̃_j ∝ w_j 𝒦(c | c_j)``
+(computed in log space, so a contact unlike all training contacts still gets a proper
+mixture of its nearest kernels). :meth:`MotionModel.expert` freezes that mixture and the
+contact's ``h = v⁻¹ ∘ b``: a :class:`MotionExpert` is a density over the object's local
+motion ``m_b`` through the conjugation ``m_v = h ∘ m_b ∘ h⁻¹`` (METHOD_NOTES; measure
+preserving, so no Jacobian).
+
+Friction is sampled per rollout and marginalised (it is not a conditioning variable).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from pioneer_push_predictor.density import (
+    GaussianBlock,
+    ProductKDE,
+    QuaternionBlock,
+    logsumexp_rows,
+    sample_antipodal_vmf,
+)
+from pioneer_push_predictor.density.kernels import gaussian_log_normalizer, log_antipodal_vmf
+from pioneer_push_predictor.features import SurfaceFeatures
+from pioneer_push_predictor.geometry import compose, inverse, relative, transform_points
+from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.learning.contact import ContactModel, ContactSettings
+from pioneer_push_predictor.learning.errors import LearningError
+from pioneer_push_predictor.learning.query import (
+    QuerySettings,
+    choose_contact_frame,
+    sample_environment_frames,
+)
+from pioneer_push_predictor.rng import RngLike, as_generator
+from pioneer_push_predictor.robot import Link, link_pose_from_base, parse_link
+
+#: Two actions are the same when velocities and duration agree to this (SI units).
+ACTION_TOLERANCE = 1e-6
+#: Conditional weights below ``max − this`` (log) are dropped from an expert.
+EXPERT_LOG_WEIGHT_RANGE = 25.0
+
+
+class Action(NamedTuple):
+    """A push: base velocity ``linear_x`` (m/s), ``angular_z`` (rad/s) held ``duration`` s."""
+
+    linear_x: float
+    angular_z: float
+    duration: float
+
+    def matches(self, other: Action) -> bool:
+        return all(abs(a - b) <= ACTION_TOLERANCE for a, b in zip(self, other, strict=True))
+
+    def describe(self) -> str:
+        return (
+            f"vx={self.linear_x:g} m/s, wz={np.rad2deg(self.angular_z):g} deg/s, "
+            f"{self.duration:g} s"
+        )
+
+
+#: The paper's actions (§V-A): 0.1 m/s for 4 s, straight and ±10°/s.
+STRAIGHT = Action(0.1, 0.0, 4.0)
+TURN_LEFT = Action(0.1, float(np.deg2rad(10.0)), 4.0)
+TURN_RIGHT = Action(0.1, float(-np.deg2rad(10.0)), 4.0)
+
+
+@dataclass(frozen=True)
+class TrainingPush:
+    """One training push, all poses ``(7,)`` in the world (odom) frame.
+
+    Give either ``features`` (the object's features at the start: the contact frames are
+    then chosen as at prediction time) or ``contact_frame`` ``(7,)`` (a contact frame ``v``
+    in the convention of :mod:`~pioneer_push_predictor.learning.frames`) with its
+    ``curvature`` ``(2,)``. ``link_pose`` is the link's pose at the start of the push.
+    """
+
+    link: Link
+    link_pose: FloatArray
+    action: Action
+    friction: float
+    object_start: FloatArray
+    object_end: FloatArray
+    features: SurfaceFeatures | None = None
+    contact_frame: FloatArray | None = None
+    curvature: FloatArray | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "link", parse_link(self.link))
+        object.__setattr__(self, "action", Action(*map(float, self.action)))
+        for name in ("link_pose", "object_start", "object_end"):
+            object.__setattr__(self, name, _as_float(getattr(self, name), 7, name).reshape(7))
+        if self.features is None and self.contact_frame is None:
+            msg = "a training push needs the object's features or a contact frame"
+            raise LearningError(msg)
+        if self.contact_frame is not None and self.curvature is None:
+            msg = "a training push with a contact frame needs its curvature (2,)"
+            raise LearningError(msg)
+
+    @classmethod
+    def from_dataset(
+        cls,
+        robot_start: ArrayLike,
+        link: Link | str,
+        twist: ArrayLike,
+        duration: float,
+        friction: float,
+        object_start: ArrayLike,
+        object_end: ArrayLike,
+        object_features: SurfaceFeatures,
+    ) -> TrainingPush:
+        """From one row of a rollout dataset: robot base pose, link, ``(vx, wz)``, …
+
+        ``object_features``: the training object's single shot expressed in the **object
+        frame**; it is moved to ``object_start`` here.
+        """
+        link = parse_link(link)
+        vx, wz = np.asarray(twist, dtype=np.float64).reshape(2)
+        return cls(
+            link,
+            link_pose_from_base(robot_start, link),
+            Action(float(vx), float(wz), float(duration)),
+            float(friction),
+            np.asarray(object_start, dtype=np.float64),
+            np.asarray(object_end, dtype=np.float64),
+            features=features_to_world(object_features, object_start),
+        )
+
+
+def features_to_world(features: SurfaceFeatures, object_pose: ArrayLike) -> SurfaceFeatures:
+    """Features given in an object frame, moved to ``object_pose`` (world)."""
+    object_pose = _as_float(object_pose, 7, "object pose")
+    return SurfaceFeatures(
+        compose(object_pose, features.poses),
+        features.curvatures,
+        compose(object_pose, features.object_pose),
+        transform_points(object_pose, features.points.reshape(-1, 3)),
+        features.stamp,
+    )
+
+
+@dataclass(frozen=True)
+class MotionBandwidths:
+    """Bandwidths of motion models: contact kernel ``𝒦`` (``contact_sigma_p`` m,
+    ``contact_kappa``, Scott factor ``curvature_factor`` for ``σ_r``) and motion kernel
+    ``𝓜`` (``motion_sigma_p`` m, ``motion_kappa``)."""
+
+    contact_sigma_p: float = 0.01
+    contact_kappa: float = 100.0
+    curvature_factor: float = 1.0
+    motion_sigma_p: float = 0.01
+    motion_kappa: float = 1000.0
+
+
+@dataclass(frozen=True)
+class MotionSettings:
+    """Training settings: ``oe_frames_per_push`` object–environment frames per push."""
+
+    oe_frames_per_push: int = 5
+    bandwidths: MotionBandwidths = field(default_factory=MotionBandwidths)
+
+
+@dataclass(frozen=True)
+class MotionModel:
+    """Kernels of one (link, action, kind) motion model; ``kind`` ``"robot"`` or
+    ``"environment"``. ``u``/``m`` ``(K, 7)``, ``r`` ``(K, 2)``, ``weights`` ``(K,)``,
+    ``sigma_r`` ``(2,)``."""
+
+    link: Link
+    action: Action
+    kind: str
+    u: FloatArray
+    r: FloatArray
+    m: FloatArray
+    weights: FloatArray
+    sigma_r: FloatArray
+    bandwidths: MotionBandwidths
+
+    def __post_init__(self) -> None:
+        k = len(self.u)
+        if k == 0 or self.u.shape != (k, 7) or self.m.shape != (k, 7) or self.r.shape != (k, 2):
+            msg = f"motion model needs K > 0 kernels with u, m (K, 7), r (K, 2); got {k}"
+            raise LearningError(msg)
+
+    def __len__(self) -> int:
+        return len(self.u)
+
+    @cached_property
+    def _contact_kde(self) -> ProductKDE:
+        b = self.bandwidths
+        blocks = (
+            GaussianBlock(self.u[:, :3], b.contact_sigma_p),
+            QuaternionBlock(self.u[:, 3:], b.contact_kappa),
+            GaussianBlock(self.r, self.sigma_r),
+        )
+        return ProductKDE.from_weights(blocks, self.weights)
+
+    def conditional_log_weights(self, u: ArrayLike, r: ArrayLike) -> FloatArray:
+        """``(K,)`` normalised log ``w̃_j ∝ w_j 𝒦(c | c_j)`` for one contact ``(7,)``, ``(2,)``."""
+        u = _as_float(u, 7, "contact pose").reshape(1, 7)
+        r = np.asarray(r, dtype=np.float64).reshape(1, 2)
+        logk = self._contact_kde.log_kernel_matrix(u[:, :3], u[:, 3:], r)[0]
+        return logk - logsumexp_rows(logk)
+
+    def expert(
+        self, u: ArrayLike, r: ArrayLike, h: ArrayLike, max_kernels: int = 256
+    ) -> MotionExpert:
+        """The expert of contact ``(u, r)`` whose frame sits at ``h = v⁻¹ ∘ b`` on the object.
+
+        Keeps at most ``max_kernels`` kernels with the largest conditional weights (and
+        only those within ``EXPERT_LOG_WEIGHT_RANGE`` of the largest), renormalised.
+        """
+        logw = self.conditional_log_weights(u, r)
+        order = np.argsort(-logw, kind="stable")[:max_kernels]
+        order = order[logw[order] >= logw[order[0]] - EXPERT_LOG_WEIGHT_RANGE]
+        b = self.bandwidths
+        return MotionExpert(
+            _as_float(h, 7, "h").reshape(7),
+            self.m[order, :3],
+            self.m[order, 3:],
+            logw[order] - logsumexp_rows(logw[order]),
+            b.motion_sigma_p,
+            b.motion_kappa,
+        )
+
+
+@dataclass(frozen=True)
+class MotionExpert:
+    """One expert's density over object motions ``m_b`` (object frame, ``(…, 7)`` poses).
+
+    ``h``: ``(7,)`` contact frame → object, ``h = v⁻¹ ∘ b``; ``m_pos``/``m_quat``: ``(K, 3)``,
+    ``(K, 4)`` contact-frame motion kernels; ``log_w`` ``(K,)`` normalised.
+    """
+
+    h: FloatArray
+    m_pos: FloatArray
+    m_quat: FloatArray
+    log_w: FloatArray
+    sigma_p: float
+    kappa: float
+
+    def frame_motion(self, m_b: ArrayLike) -> FloatArray:
+        """``m_v = h ∘ m_b ∘ h⁻¹``."""
+        return compose(compose(self.h, m_b), inverse(self.h))
+
+    def object_motion(self, m_v: ArrayLike) -> FloatArray:
+        """``m_b = h⁻¹ ∘ m_v ∘ h``."""
+        return compose(compose(inverse(self.h), m_v), self.h)
+
+    def log_density(self, m_b: ArrayLike) -> FloatArray:
+        """``(C,)`` log ``M(m_b | c, a)`` of object motions ``(C, 7)``; always finite."""
+        m_v = self.frame_motion(_as_float(m_b, 7, "object motions").reshape(-1, 7))
+        p = m_v[:, :3] / self.sigma_p
+        c = self.m_pos / self.sigma_p
+        d2 = np.maximum((p * p).sum(1)[:, None] + (c * c).sum(1)[None] - 2.0 * p @ c.T, 0.0)
+        log_rot = log_antipodal_vmf(m_v[:, None, 3:], self.m_quat[None], self.kappa)
+        log_k = self.log_w[None] - 0.5 * d2 + log_rot
+        return logsumexp_rows(log_k) + gaussian_log_normalizer(self.sigma_p, 3)
+
+    def sample(self, n: int, rng: RngLike = None) -> FloatArray:
+        """``(n, 7)`` object motions ``m_b`` drawn from the expert."""
+        gen = as_generator(rng)
+        index = gen.choice(len(self.log_w), size=n, p=np.exp(self.log_w))
+        pos = self.m_pos[index] + gen.normal(size=(n, 3)) * self.sigma_p
+        quat = sample_antipodal_vmf(self.m_quat[index], self.kappa, gen)
+        return self.object_motion(np.concatenate([pos, quat], axis=-1))
+
+
+def frame_motion_from_object_poses(
+    frames: ArrayLike, object_start: ArrayLike, object_end: ArrayLike
+) -> FloatArray:
+    """Local motions ``m_v = v⁻¹ ∘ (b' ∘ b⁻¹) ∘ v`` of world frames ``v`` ``(N, 7)`` rigidly
+    attached to an object that moved from ``object_start`` to ``object_end``."""
+    world_motion = compose(object_end, inverse(object_start))
+    return relative(frames, compose(world_motion, frames))
+
+
+def _curvature_sigma(r: FloatArray, factor: float) -> FloatArray:
+    if len(r) < 2:
+        return np.full(2, 1e-4)
+    sigma = factor * len(r) ** (-1.0 / 6.0) * r.std(axis=0, ddof=1)
+    return np.maximum(sigma, 1e-4)
+
+
+def train_motion_models(
+    pushes: Iterable[TrainingPush],
+    contact_models: dict[Link, ContactModel],
+    environment_model: ContactModel | None = None,
+    settings: MotionSettings | None = None,
+    contact_settings: ContactSettings | None = None,
+    query_settings: QuerySettings | None = None,
+    rng: RngLike = None,
+) -> list[MotionModel]:
+    """Motion models for every (link, action) in ``pushes``: robot kind, and environment
+    kind when ``environment_model`` is given and pushes carry features.
+
+    Contact frames of pushes given with features are chosen by
+    :func:`~pioneer_push_predictor.learning.query.choose_contact_frame` (as at prediction).
+    """
+    settings = settings or MotionSettings()
+    gen = as_generator(rng)
+    groups: dict[tuple[Link, Action], dict[str, list]] = {}
+    for push in pushes:
+        key = next(
+            (k for k in groups if k[0] == push.link and k[1].matches(push.action)),
+            (push.link, push.action),
+        )
+        g = groups.setdefault(key, {"u": [], "r": [], "m": [], "ue": [], "re": [], "me": []})
+        if push.contact_frame is not None:
+            v = _as_float(push.contact_frame, 7, "contact frame").reshape(7)
+            r = np.asarray(push.curvature, dtype=np.float64).reshape(2)
+        else:
+            if push.link not in contact_models:
+                msg = f"no contact model for link {push.link.value!r}"
+                raise LearningError(msg)
+            cf = choose_contact_frame(
+                contact_models[push.link], push.features, push.link_pose, query_settings,
+                contact_settings, gen,
+            )  # fmt: skip
+            v, r = cf.frame, cf.r
+        g["u"].append(relative(v, push.link_pose))
+        g["r"].append(r)
+        g["m"].append(frame_motion_from_object_poses(v, push.object_start, push.object_end))
+        if environment_model is not None and push.features is not None:
+            ef = sample_environment_frames(
+                environment_model, push.features, settings.oe_frames_per_push,
+                contact_settings, gen,
+            )  # fmt: skip
+            g["ue"].append(ef.u)
+            g["re"].append(ef.r)
+            g["me"].append(frame_motion_from_object_poses(ef.frames, push.object_start,
+                                                          push.object_end))  # fmt: skip
+    b = settings.bandwidths
+    models = []
+    for (link, action), g in groups.items():
+        for kind, (ku, kr, km) in (
+            ("robot", ("u", "r", "m")),
+            ("environment", ("ue", "re", "me")),
+        ):
+            if not g[ku]:
+                continue
+            u = np.vstack(g[ku]).reshape(-1, 7)
+            r = np.vstack(g[kr]).reshape(-1, 2)
+            m = np.vstack(g[km]).reshape(-1, 7)
+            w = np.full(len(u), 1.0 / len(u))
+            models.append(
+                MotionModel(
+                    link, action, kind, u, r, m, w, _curvature_sigma(r, b.curvature_factor), b
+                )
+            )
+    return models
+
+
+def find_motion_model(
+    models: Sequence[MotionModel], link: Link, action: Action, kind: str
+) -> MotionModel:
+    """The model of (link, action, kind); :class:`LearningError` listing the known actions."""
+    for model in models:
+        if model.link == link and model.kind == kind and model.action.matches(action):
+            return model
+    known = sorted({m.action.describe() for m in models if m.link == link and m.kind == kind})
+    msg = (
+        f"no {kind} motion model for the {link.value} link and action {action.describe()}; "
+        f"known: {'; '.join(known) or 'none'}"
+    )
+    raise LearningError(msg)

@@ -1,0 +1,295 @@
+"""The product-of-experts push predictor (paper §IV-C, §V-B).
+
+For a push with a given link, link pose and action, the experts are the robot–object
+motion model at the contact frame ``v^L`` and, for RO+kOE, ``k`` object–environment motion
+models at frames drawn from ``Q^E(v)``. The log-likelihood of an object motion ``m_b`` is the
+sum of the experts' log densities (a product of experts in log space: no underflow even with
+many experts). Candidates are generated and refined as the paper: each candidate is the
+likeliest of ``samples_per_candidate`` samples from the experts, refined by
+``iterations`` steps of simulated annealing; the ``keep`` likeliest are returned.
+
+Search space: the robot pushes objects that slide on the ground, so by default the search
+runs in SE(2) — the object's final ``(x, y, yaw)`` — lifted to SE(3) at the object's initial
+height and tilt (``search="se2"``); densities are always evaluated on the SE(3) motion.
+``search="se3"`` anneals in full SE(3).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from pioneer_push_predictor.density import sample_vmf_about_identity
+from pioneer_push_predictor.features import SurfaceFeatures
+from pioneer_push_predictor.geometry import (
+    compose,
+    inverse,
+    quat_conjugate,
+    quat_from_yaw,
+    quat_multiply,
+    relative,
+    yaw_from_quat,
+)
+from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.learning.errors import LearningError
+from pioneer_push_predictor.learning.model import PushModel
+from pioneer_push_predictor.learning.motion import Action, MotionExpert, find_motion_model
+from pioneer_push_predictor.learning.query import (
+    QueryDensity,
+    QueryPoses,
+    build_query_density,
+    choose_contact_frame,
+    sample_environment_frames,
+)
+from pioneer_push_predictor.rng import RngLike, as_generator
+from pioneer_push_predictor.robot import Link, base_pose_from_link, parse_link
+
+SEARCH_SPACES = ("se2", "se3")
+
+
+@dataclass(frozen=True)
+class PredictorBudget:
+    """How hard the predictor searches: the one setting that trades time for accuracy.
+
+    ``candidates`` × ``samples_per_candidate`` samples, ``iterations`` annealing steps per
+    candidate, ``keep`` predictions returned. Annealing (METHOD_NOTES): temperature linear
+    from ``t_start`` to ``t_end``; proposals of ``step_translation · T`` m and rotation
+    concentration ``step_kappa / T²``; worse moves accepted with probability
+    ``exp(ΔL / (accept_scale · T))``. ``max_expert_kernels`` caps each expert's kernels.
+    """
+
+    candidates: int
+    samples_per_candidate: int
+    iterations: int
+    keep: int = 10
+    t_start: float = 1.0
+    t_end: float = 0.1
+    step_translation: float = 0.003
+    step_kappa: float = 500.0
+    accept_scale: float = 0.05
+    max_expert_kernels: int = 256
+
+    def __post_init__(self) -> None:
+        if min(self.candidates, self.samples_per_candidate, self.keep) < 1 or self.iterations < 0:
+            msg = f"budget needs candidates, samples, keep >= 1 and iterations >= 0: {self}"
+            raise LearningError(msg)
+
+
+#: The paper's budget (§V-B): 500 candidates, each the best of 100 samples, 100 SA steps.
+PAPER_BUDGET = PredictorBudget(candidates=500, samples_per_candidate=100, iterations=100)
+#: The default: a smaller search (see bench/bench_predictor.py for its cost and accuracy).
+DEFAULT_BUDGET = PredictorBudget(candidates=50, samples_per_candidate=20, iterations=30)
+
+
+@dataclass(frozen=True)
+class PushPrediction:
+    """A prediction, poses ``(7,)``/``(N, 7)`` in the world (odom) frame.
+
+    ``object_poses`` best first with ``log_likelihoods``; ``motions`` the object motions
+    ``m_b`` (object frame) behind them; the contact used (``link``, ``link_pose``,
+    ``robot_pose`` the base pose to start from, ``contact_frame`` ``v^L``,
+    ``environment_frames`` ``(k, 7)``); ``initial_object_pose``; ``compute_time`` (s).
+    """
+
+    object_poses: FloatArray
+    log_likelihoods: FloatArray
+    motions: FloatArray
+    link: Link
+    link_pose: FloatArray
+    robot_pose: FloatArray
+    initial_object_pose: FloatArray
+    contact_frame: FloatArray
+    environment_frames: FloatArray
+    action: Action
+    compute_time: float
+
+    def __len__(self) -> int:
+        return len(self.object_poses)
+
+
+def poe_log_likelihood(experts: list[MotionExpert], m_b: FloatArray) -> FloatArray:
+    """``(C,)`` Σ_e log M_e(m_b): the product of experts in log space."""
+    total = np.zeros(len(m_b))
+    for expert in experts:
+        total += expert.log_density(m_b)
+    return total
+
+
+class PushPredictor:
+    """Predicts object poses after a push from one shot's features (the paper's RO+kOE).
+
+    Query densities are cached for the last features object seen (per link).
+    """
+
+    def __init__(
+        self, model: PushModel, budget: PredictorBudget = DEFAULT_BUDGET, search: str = "se2"
+    ) -> None:
+        if search not in SEARCH_SPACES:
+            msg = f"search must be one of {SEARCH_SPACES}, got {search!r}"
+            raise LearningError(msg)
+        self.model = model
+        self.budget = budget
+        self.search = search
+        self._cache: tuple[int, dict[Link, QueryDensity]] | None = None
+
+    # ------------------------------------------------------------------ query poses
+
+    def query_density(self, features: SurfaceFeatures, link: Link | str) -> QueryDensity:
+        """``Q^L`` of ``link`` on ``features`` (seeded by the model's seed; cached)."""
+        link = parse_link(link)
+        if link not in self.model.contact_models:
+            msg = f"the model has no contact model for the {link.value} link"
+            raise LearningError(msg)
+        if self._cache is None or self._cache[0] != id(features):
+            self._cache = (id(features), {})
+        cached = self._cache[1]
+        if link not in cached:
+            cached[link] = build_query_density(
+                self.model.contact_models[link], features, self.model.settings.query,
+                rng=self.model.seed,
+            )  # fmt: skip
+        return cached[link]
+
+    def query_poses(self, features: SurfaceFeatures, link: Link | str, n: int) -> QueryPoses:
+        """The ``n`` best query poses of ``link`` on ``features``, best first."""
+        return self.query_density(features, link).best(n)
+
+    # ------------------------------------------------------------------ prediction
+
+    def predict(
+        self,
+        features: SurfaceFeatures,
+        action: Action | ArrayLike,
+        *,
+        link: Link | str | None = None,
+        link_pose: ArrayLike | None = None,
+        num_env_contacts: int = 0,
+        num_predictions: int | None = None,
+        rng: RngLike = None,
+    ) -> PushPrediction:
+        """Predict the object's final pose for ``action`` pushed with ``link``.
+
+        ``link=None`` picks the best query pose over all links; ``link_pose`` (world) pushes
+        from that pose instead of the best query pose (then ``link`` is required).
+        """
+        t0 = time.perf_counter()
+        gen = as_generator(rng)
+        action = Action(*map(float, action))
+        if num_env_contacts < 0:
+            msg = f"num_env_contacts must be >= 0, got {num_env_contacts}"
+            raise LearningError(msg)
+        keep = self.budget.keep if not num_predictions else int(num_predictions)
+        if link_pose is None:
+            links = [parse_link(link)] if link is not None else list(self.model.contact_models)
+            best = [self.query_poses(features, lk, 1) for lk in links]
+            choice = max(best, key=lambda q: q.log_q[0])
+            link, link_pose = choice.link, choice.link_poses[0]
+        else:
+            if link is None:
+                msg = "a given link pose needs its link (front or side)"
+                raise LearningError(msg)
+            link = parse_link(link)
+            link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
+        settings = self.model.settings
+        b = features.object_pose
+        cf = choose_contact_frame(
+            self.model.contact_models[link], features, link_pose, settings.query,
+            settings.contact, gen,
+        )  # fmt: skip
+        ro = find_motion_model(self.model.motion_models, link, action, "robot")
+        cap = self.budget.max_expert_kernels
+        experts = [ro.expert(cf.u, cf.r, relative(cf.frame, b), cap)]
+        env_frames = np.zeros((0, 7))
+        if num_env_contacts:
+            oe = find_motion_model(self.model.motion_models, link, action, "environment")
+            ef = sample_environment_frames(
+                self.model.environment_model, features, num_env_contacts, settings.contact, gen
+            )
+            env_frames = ef.frames
+            for i in range(len(ef)):
+                experts.append(oe.expert(ef.u[i], ef.r[i], relative(ef.frames[i], b), cap))
+        motions, loglik = self._search(experts, b, gen)
+        order = np.argsort(-loglik, kind="stable")[:keep]
+        motions, loglik = motions[order], loglik[order]
+        return PushPrediction(
+            compose(b, motions),
+            loglik,
+            motions,
+            link,
+            link_pose,
+            base_pose_from_link(link_pose, link),
+            b.copy(),
+            cf.frame,
+            env_frames,
+            action,
+            time.perf_counter() - t0,
+        )
+
+    # ------------------------------------------------------------------ search
+
+    def _search(
+        self, experts: list[MotionExpert], b: FloatArray, gen: np.random.Generator
+    ) -> tuple[FloatArray, FloatArray]:
+        """Candidates (object motions ``(C, 7)``) and their PoE log-likelihoods."""
+        bud = self.budget
+        n_c, n_s = bud.candidates, bud.samples_per_candidate
+        n = n_c * n_s
+        # Samples from the mixture of the experts (equal shares), SE(3).
+        share = np.array_split(np.arange(n), len(experts))
+        samples = np.empty((n, 7))
+        for expert, idx in zip(experts, share, strict=True):
+            samples[idx] = expert.sample(len(idx), gen)
+        samples = samples[gen.permutation(n)]
+        finals = compose(b, samples)  # object poses after the push (world)
+        if self.search == "se2":
+            finals = self._lift_planar(finals, b)
+        loglik = poe_log_likelihood(experts, relative(b, finals)).reshape(n_c, n_s)
+        pick = np.argmax(loglik, axis=1)
+        state = finals.reshape(n_c, n_s, 7)[np.arange(n_c), pick]
+        score = loglik[np.arange(n_c), pick]
+        for t in np.linspace(bud.t_start, bud.t_end, bud.iterations):
+            proposal = self._perturb(state, t, gen)
+            new = poe_log_likelihood(experts, relative(b, proposal))
+            delta = new - score
+            with np.errstate(over="ignore"):
+                accept = (delta >= 0.0) | (
+                    gen.uniform(size=n_c) < np.exp(np.minimum(delta, 0.0) / (bud.accept_scale * t))
+                )
+            state = np.where(accept[:, None], proposal, state)
+            score = np.where(accept, new, score)
+        return relative(b, state), score
+
+    @staticmethod
+    def _lift_planar(finals: FloatArray, b: FloatArray) -> FloatArray:
+        """Project world object poses on SE(2) about ``b``: keep x, y and the yaw change,
+        restore ``b``'s height and tilt."""
+        turn = quat_multiply(finals[:, 3:], quat_conjugate(b[3:]))
+        yaw = yaw_from_quat(turn)
+        out = np.empty_like(finals)
+        out[:, :2] = finals[:, :2]
+        out[:, 2] = b[2]
+        out[:, 3:] = quat_multiply(quat_from_yaw(yaw), b[3:])
+        return out
+
+    def _perturb(self, state: FloatArray, t: float, gen: np.random.Generator) -> FloatArray:
+        bud = self.budget
+        out = state.copy()
+        step = bud.step_translation * t
+        kappa = bud.step_kappa / (t * t)
+        if self.search == "se2":
+            out[:, :2] += gen.normal(size=(len(state), 2)) * step
+            dyaw = gen.normal(size=len(state)) * (2.0 / np.sqrt(kappa))
+            out[:, 3:] = quat_multiply(quat_from_yaw(dyaw), state[:, 3:])
+        else:
+            out[:, :3] += gen.normal(size=(len(state), 3)) * step
+            delta = sample_vmf_about_identity(kappa, len(state), gen)
+            out[:, 3:] = quat_multiply(delta, state[:, 3:])
+        return out
+
+
+def object_displacement(prediction: PushPrediction) -> FloatArray:
+    """World motions ``W`` ``(N, 7)``, ``predicted = W ∘ initial``: apply them to a true pose."""
+    return compose(prediction.object_poses, inverse(prediction.initial_object_pose))
