@@ -1,0 +1,105 @@
+"""The learning core (paper §IV): contact models, query densities, motion models, the
+product-of-experts predictor, the baseline and model files. Pure core, no ROS."""
+
+from pioneer_push_predictor.learning.baseline import BaselinePredictor, baseline_translation
+from pioneer_push_predictor.learning.contact import (
+    ContactBandwidths,
+    ContactModel,
+    ContactSettings,
+    learn_environment_contact_model,
+    learn_robot_contact_model,
+)
+from pioneer_push_predictor.learning.errors import LearningError, ModelFileError
+from pioneer_push_predictor.learning.frames import contact_frames, ground_frames
+from pioneer_push_predictor.learning.model import ModelSettings, PushModel, train_model
+from pioneer_push_predictor.learning.model_file import (
+    MODEL_FORMAT_VERSION,
+    load_model,
+    save_model,
+)
+from pioneer_push_predictor.learning.motion import (
+    STRAIGHT,
+    TURN_LEFT,
+    TURN_RIGHT,
+    Action,
+    MotionBandwidths,
+    MotionExpert,
+    MotionModel,
+    MotionSettings,
+    TrainingPush,
+    features_to_world,
+    find_motion_model,
+    frame_motion_from_object_poses,
+    train_motion_models,
+)
+from pioneer_push_predictor.learning.predictor import (
+    DEFAULT_BUDGET,
+    PAPER_BUDGET,
+    PredictorBudget,
+    PushPrediction,
+    PushPredictor,
+    object_displacement,
+    poe_log_likelihood,
+)
+from pioneer_push_predictor.learning.query import (
+    ContactFrame,
+    EnvironmentFrames,
+    QueryDensity,
+    QueryPoses,
+    QuerySettings,
+    build_query_density,
+    choose_contact_frame,
+    collides_with_object,
+    project_to_reachable,
+    sample_environment_frames,
+)
+
+__all__ = [
+    "DEFAULT_BUDGET",
+    "MODEL_FORMAT_VERSION",
+    "PAPER_BUDGET",
+    "STRAIGHT",
+    "TURN_LEFT",
+    "TURN_RIGHT",
+    "Action",
+    "BaselinePredictor",
+    "ContactBandwidths",
+    "ContactFrame",
+    "ContactModel",
+    "ContactSettings",
+    "EnvironmentFrames",
+    "LearningError",
+    "ModelFileError",
+    "ModelSettings",
+    "MotionBandwidths",
+    "MotionExpert",
+    "MotionModel",
+    "MotionSettings",
+    "PredictorBudget",
+    "PushModel",
+    "PushPrediction",
+    "PushPredictor",
+    "QueryDensity",
+    "QueryPoses",
+    "QuerySettings",
+    "TrainingPush",
+    "baseline_translation",
+    "build_query_density",
+    "choose_contact_frame",
+    "collides_with_object",
+    "contact_frames",
+    "features_to_world",
+    "find_motion_model",
+    "frame_motion_from_object_poses",
+    "ground_frames",
+    "learn_environment_contact_model",
+    "learn_robot_contact_model",
+    "load_model",
+    "object_displacement",
+    "poe_log_likelihood",
+    "project_to_reachable",
+    "sample_environment_frames",
+    "save_model",
+    "train_model",
+    "train_motion_models",
+]

@@ -1,0 +1,151 @@
+"""Model files: one ``.npz`` holding a :class:`~pioneer_push_predictor.learning.model.PushModel`.
+
+Layout (format version :data:`MODEL_FORMAT_VERSION`): a JSON string ``meta`` with keys
+``format``, ``format_version``, ``seed``, ``settings`` (every setting, bandwidths included),
+``info`` (free provenance), ``contact_models`` and ``motion_models`` (per model: its
+scalars and the array-name prefix); and float64 arrays ``<prefix>/u``, ``/r``, ``/m``,
+``/weights``, ``/sigma_r``. Loading a file of another format version is refused with
+:class:`~pioneer_push_predictor.learning.errors.ModelFileError`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import zipfile
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from pioneer_push_predictor.learning.contact import (
+    ContactBandwidths,
+    ContactModel,
+    ContactSettings,
+)
+from pioneer_push_predictor.learning.errors import ModelFileError
+from pioneer_push_predictor.learning.model import ModelSettings, PushModel
+from pioneer_push_predictor.learning.motion import (
+    Action,
+    MotionBandwidths,
+    MotionModel,
+    MotionSettings,
+)
+from pioneer_push_predictor.learning.query import QuerySettings
+from pioneer_push_predictor.robot import Link
+
+MODEL_FORMAT = "pioneer_push_predictor.model"
+MODEL_FORMAT_VERSION = 1
+
+
+def _settings_from_dict(d: dict) -> ModelSettings:
+    contact = dict(d["contact"])
+    contact["bandwidths"] = ContactBandwidths(**contact["bandwidths"])
+    motion = dict(d["motion"])
+    motion["bandwidths"] = MotionBandwidths(**motion["bandwidths"])
+    return ModelSettings(
+        ContactSettings(**contact), QuerySettings(**d["query"]), MotionSettings(**motion)
+    )
+
+
+def save_model(model: PushModel, path: str | os.PathLike) -> Path:
+    """Write ``model`` to ``path`` (``.npz``; written to a temporary file, then renamed)."""
+    path = Path(path)
+    arrays: dict[str, np.ndarray] = {}
+    contacts = []
+    for name, cm in [(lk.value, m) for lk, m in model.contact_models.items()] + [
+        ("environment", model.environment_model)
+    ]:
+        prefix = f"contact/{name}"
+        contacts.append({"name": name, "prefix": prefix, "sigma_p": cm.sigma_p, "kappa": cm.kappa})
+        for key in ("u", "r", "weights", "sigma_r"):
+            arrays[f"{prefix}/{key}"] = np.asarray(getattr(cm, key), dtype=np.float64)
+    motions = []
+    for i, mm in enumerate(model.motion_models):
+        prefix = f"motion/{i}"
+        motions.append(
+            {
+                "prefix": prefix,
+                "link": mm.link.value,
+                "action": list(mm.action),
+                "kind": mm.kind,
+                "bandwidths": asdict(mm.bandwidths),
+            }
+        )
+        for key in ("u", "r", "m", "weights", "sigma_r"):
+            arrays[f"{prefix}/{key}"] = np.asarray(getattr(mm, key), dtype=np.float64)
+    meta = {
+        "format": MODEL_FORMAT,
+        "format_version": MODEL_FORMAT_VERSION,
+        "seed": model.seed,
+        "settings": asdict(model.settings),
+        "info": model.info,
+        "contact_models": contacts,
+        "motion_models": motions,
+    }
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        np.savez_compressed(fh, meta=np.array(json.dumps(meta)), **arrays)
+    tmp.replace(path)
+    return path
+
+
+def load_model(path: str | os.PathLike) -> PushModel:
+    """Read a model file; :class:`ModelFileError` says what is wrong with a bad one."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data["meta"]))
+            arrays = {k: data[k] for k in data.files if k != "meta"}
+    except FileNotFoundError as err:
+        msg = f"model file {path} does not exist"
+        raise ModelFileError(msg) from err
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as err:
+        msg = f"{path} is not a pioneer_push_predictor model file ({err})"
+        raise ModelFileError(msg) from err
+    if meta.get("format") != MODEL_FORMAT:
+        msg = f"{path} is not a pioneer_push_predictor model file (format {meta.get('format')!r})"
+        raise ModelFileError(msg)
+    version = meta.get("format_version")
+    if version != MODEL_FORMAT_VERSION:
+        msg = (
+            f"model file {path} has format version {version}, but this pioneer_push_predictor "
+            f"reads version {MODEL_FORMAT_VERSION}; retrain it with `pioneer-push train`"
+        )
+        raise ModelFileError(msg)
+    try:
+        settings = _settings_from_dict(meta["settings"])
+        contact_models: dict[Link, ContactModel] = {}
+        env = None
+        for c in meta["contact_models"]:
+            p = c["prefix"]
+            link = None if c["name"] == "environment" else Link(c["name"])
+            cm = ContactModel(
+                link, arrays[f"{p}/u"], arrays[f"{p}/r"], arrays[f"{p}/weights"],
+                float(c["sigma_p"]), float(c["kappa"]), arrays[f"{p}/sigma_r"],
+            )  # fmt: skip
+            if link is None:
+                env = cm
+            else:
+                contact_models[link] = cm
+        motions = tuple(
+            MotionModel(
+                Link(m["link"]),
+                Action(*m["action"]),
+                m["kind"],
+                arrays[f"{m['prefix']}/u"],
+                arrays[f"{m['prefix']}/r"],
+                arrays[f"{m['prefix']}/m"],
+                arrays[f"{m['prefix']}/weights"],
+                arrays[f"{m['prefix']}/sigma_r"],
+                MotionBandwidths(**m["bandwidths"]),
+            )  # fmt: skip
+            for m in meta["motion_models"]
+        )
+    except (KeyError, TypeError, ValueError) as err:
+        msg = f"model file {path} is damaged: {err}"
+        raise ModelFileError(msg) from err
+    if env is None:
+        msg = f"model file {path} has no object–environment contact model"
+        raise ModelFileError(msg)
+    return PushModel(contact_models, env, motions, settings, int(meta["seed"]), meta["info"])
