@@ -139,7 +139,7 @@ def load_model(path: str | os.PathLike) -> PushModel:
                 arrays[f"{m['prefix']}/weights"],
                 arrays[f"{m['prefix']}/sigma_r"],
                 MotionBandwidths(**m["bandwidths"]),
-            )  # fmt: skip
+            )
             for m in meta["motion_models"]
         )
     except (KeyError, TypeError, ValueError) as err:
