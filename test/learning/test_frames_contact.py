@@ -64,9 +64,9 @@ def test_robot_contact_model_from_full_contact(link):
     assert on_face.mean() > 0.85
     x_link = quat_to_matrix(model.u[on_face, 3:])[:, :, 0]
     np.testing.assert_allclose(x_link, [[0, 0, -1]] * int(on_face.sum()), atol=1e-9)
-    # The face features under the link only: at most the link's width × the face height.
+    # Only features under the link face (± the 1 cm receptive field), on a 1 cm grid.
     width = 0.30 if link is Link.FRONT else 0.12
-    assert len(model) <= (min(width, 0.2) / 0.01 + 1) * (0.16 / 0.01 + 2)
+    assert len(model) <= 1.15 * (min(width + 0.02, 0.2) / 0.01) * (0.18 / 0.01)
     assert np.all(np.isfinite(model.log_density(model.u, model.r)))
 
 
