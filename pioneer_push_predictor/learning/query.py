@@ -177,6 +177,18 @@ class QueryDensity:
         s = _as_float(link_poses, 7, "link poses").reshape(-1, 7)
         return self.density.log_density(s[:, :3], s[:, 3:])
 
+    def sample(self, n: int, rng: RngLike = None) -> QueryPoses:
+        """``n`` distinct kernels drawn in proportion to their weights (training contacts,
+        test contacts of the paper's protocol), ordered best first."""
+        gen = as_generator(rng)
+        n = min(n, len(self.link_poses))
+        pick = gen.choice(len(self.link_poses), size=n, replace=False,
+                          p=np.exp(self.log_weights))  # fmt: skip
+        log_q = self.log_q(self.link_poses[pick])
+        order = np.argsort(-log_q, kind="stable")
+        poses = self.link_poses[pick[order]]
+        return QueryPoses(self.link, poses, base_pose_from_link(poses, self.link), log_q[order])
+
     def best(self, n: int) -> QueryPoses:
         """The ``n`` kernels with the highest ``Q^L``, best first, with their base poses."""
         log_q = self.log_q(self.link_poses)

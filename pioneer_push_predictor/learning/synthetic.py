@@ -251,7 +251,7 @@ def synthetic_training_set(
     for link, link_actions in actions.items():
         cm = learn_robot_contact_model(features, link_poses[link], link, settings.contact)
         qd = build_query_density(cm, features, settings.query, gen)
-        contacts = qd.best(contacts_per_link).link_poses
+        contacts = qd.sample(contacts_per_link, gen).link_poses
         for lp in contacts:
             for action in link_actions:
                 for _ in range(repeats):

@@ -59,7 +59,9 @@ def test_antipodal_vmf_log_space_never_underflows():
     value = log_antipodal_vmf(far, mu, 1e5)
     assert np.isfinite(value) and value < -1e4
     # Peak value matches the closed form for large κ: log C4 + κ.
-    assert log_antipodal_vmf(mu, mu, 1e5) == pytest.approx(log_vmf_normalizer(1e5) + 1e5 - np.log(2))
+    assert log_antipodal_vmf(mu, mu, 1e5) == pytest.approx(
+        log_vmf_normalizer(1e5) + 1e5 - np.log(2)
+    )
 
 
 @pytest.mark.parametrize("kappa", [2.0, 50.0, 400.0])

@@ -1,0 +1,80 @@
+"""Motion models: conjugation, conditional weights, dataset conversion, errors."""
+
+import numpy as np
+import pytest
+
+from pioneer_push_predictor.geometry import (
+    compose,
+    inverse,
+    make_pose,
+    quat_from_yaw,
+    random_poses,
+)
+from pioneer_push_predictor.learning import (
+    STRAIGHT,
+    Action,
+    LearningError,
+    TrainingPush,
+    find_motion_model,
+    frame_motion_from_object_poses,
+)
+from pioneer_push_predictor.learning.motion import features_to_world
+from pioneer_push_predictor.robot import Link, link_pose_from_base
+
+
+def test_conjugation_maps_frame_motion_to_object_motion(synthetic):
+    model = synthetic[0]
+    gen = np.random.default_rng(0)
+    b, v, m_b = random_poses(gen, (3,), 0.5)
+    h = compose(inverse(v), b)
+    ro = find_motion_model(model.motion_models, Link.FRONT, STRAIGHT, "robot")
+    expert = ro.expert(ro.u[0], ro.r[0], h)
+    m_v = expert.frame_motion(m_b)
+    # b' = v ∘ m_v ∘ h = b ∘ m_b (paper §III-B).
+    np.testing.assert_allclose(compose(compose(v, m_v), h), compose(b, m_b), atol=1e-12)
+    np.testing.assert_allclose(expert.object_motion(m_v), m_b, atol=1e-12)
+    # And the data path: m_v from object poses equals the conjugation.
+    np.testing.assert_allclose(
+        frame_motion_from_object_poses(v, b, compose(b, m_b)), m_v, atol=1e-12
+    )
+
+
+def test_conditional_weights_and_expert_density(synthetic):
+    model = synthetic[0]
+    ro = find_motion_model(model.motion_models, Link.FRONT, STRAIGHT, "robot")
+    logw = ro.conditional_log_weights(ro.u[3], ro.r[3])
+    assert np.exp(logw).sum() == pytest.approx(1.0)
+    # A contact far from every training contact still gives a proper (finite) mixture.
+    far = ro.u[3].copy()
+    far[:3] += 5.0
+    logw_far = ro.conditional_log_weights(far, ro.r[3] + 10.0)
+    assert np.all(np.isfinite(logw_far)) and np.exp(logw_far).sum() == pytest.approx(1.0)
+    expert = ro.expert(ro.u[3], ro.r[3], make_pose(np.zeros(3)))
+    samples = expert.sample(500, rng=1)
+    inside = expert.log_density(samples)
+    outside = expert.log_density(compose(samples, make_pose([0.3, 0.0, 0.0])))
+    assert np.all(np.isfinite(outside)) and np.median(inside) > np.median(outside) + 10
+
+
+def test_unknown_action_is_refused_with_the_known_ones(synthetic):
+    model = synthetic[0]
+    with pytest.raises(LearningError, match=r"known: vx=0.1 m/s, wz=-10 deg/s"):
+        find_motion_model(model.motion_models, Link.FRONT, Action(0.2, 0.0, 4.0), "robot")
+
+
+def test_training_push_from_dataset_row(synthetic):
+    _, _, features, cube_pose = synthetic
+    local = features_to_world(features, inverse(cube_pose))
+    robot = make_pose([0.3, 0.1, 0.0], quat_from_yaw(0.2))
+    start = make_pose([0.8, 0.2, 0.1], quat_from_yaw(0.5))
+    push = TrainingPush.from_dataset(robot, "front", [0.1, 0.0], 4.0, 0.2, start, start, local)
+    np.testing.assert_allclose(push.link_pose, link_pose_from_base(robot, Link.FRONT))
+    assert push.action == STRAIGHT and push.link is Link.FRONT
+    # Features moved rigidly: relative to the object they are where they were on the cube.
+    np.testing.assert_allclose(
+        compose(inverse(start), push.features.poses)[:, :3],
+        compose(inverse(cube_pose), features.poses)[:, :3],
+        atol=1e-12,
+    )
+    with pytest.raises(LearningError, match="features or a contact frame"):
+        TrainingPush(Link.FRONT, robot, STRAIGHT, 0.2, start, start)

@@ -1,0 +1,124 @@
+"""The PoE predictor recovers a known push rule on the cube and generalises to a cuboid."""
+
+import numpy as np
+import pytest
+
+from pioneer_push_predictor.geometry import (
+    compose,
+    make_pose,
+    pose_distance,
+    quat_from_yaw,
+    yaw_from_quat,
+)
+from pioneer_push_predictor.learning import (
+    STRAIGHT,
+    TURN_LEFT,
+    TURN_RIGHT,
+    Action,
+    BaselinePredictor,
+    LearningError,
+    PredictorBudget,
+    PushPredictor,
+    object_displacement,
+)
+from pioneer_push_predictor.learning.synthetic import SYNTHETIC_CAMERA, box_shot, carry_push
+from pioneer_push_predictor.robot import Link
+
+L_NORM = 0.4
+
+
+def _scene(size, seed):
+    size = np.asarray(size, dtype=np.float64)
+    pose = make_pose([1.1, 0.15, 0.5 * size[2]], quat_from_yaw(-0.3))
+    return box_shot(size, pose, SYNTHETIC_CAMERA, rng=seed), pose
+
+
+def _d_norm(pred_pose, true_pose):
+    d_lin, d_ang = pose_distance(pred_pose, true_pose)
+    return d_ang / 2 + d_lin / (2 * L_NORM), d_lin, d_ang
+
+
+@pytest.mark.parametrize("size", [(0.2, 0.2, 0.2), (0.2, 0.3, 0.3)], ids=["cube", "cuboid"])
+def test_predictor_recovers_the_rule_and_beats_the_baseline(synthetic, size):
+    model = synthetic[0]
+    predictor = PushPredictor(model)
+    baseline = BaselinePredictor()
+    features, pose = _scene(size, seed=7)
+    cases = [(Link.FRONT, a) for a in (STRAIGHT, TURN_LEFT, TURN_RIGHT)]
+    cases += [(Link.SIDE, a) for a in (STRAIGHT, TURN_LEFT)]
+    ours, base = [], []
+    for link, action in cases:
+        for k in (0, 3):
+            p = predictor.predict(features, action, link=link, num_env_contacts=k, rng=1)
+            truth = carry_push(p.link_pose, link, pose, *action, friction=0.25)
+            # Apply the predicted world displacement to the true pose (the estimate's
+            # orientation is the true one here, its position the centroid of the points).
+            best = compose(object_displacement(p)[0], pose)
+            d, d_lin, _ = _d_norm(best, truth)
+            assert d_lin < 0.05, (link, action, k, d_lin)
+            ours.append(d)
+            bp = baseline.predict(action, link=link, link_pose=p.link_pose, true_object_pose=pose)
+            base.append(_d_norm(bp.object_poses[0], truth)[0])
+    assert np.mean(ours) < 0.5 * np.mean(base)
+    assert np.mean(ours) < 0.03
+
+
+def test_prediction_record_and_determinism(synthetic):
+    model = synthetic[0]
+    features, pose = _scene((0.2, 0.2, 0.2), seed=8)
+    predictor = PushPredictor(model)
+    a = predictor.predict(features, TURN_LEFT, link="front", num_env_contacts=3, rng=4)
+    b = PushPredictor(model).predict(features, TURN_LEFT, link="front", num_env_contacts=3, rng=4)
+    np.testing.assert_array_equal(a.object_poses, b.object_poses)
+    np.testing.assert_array_equal(a.log_likelihoods, b.log_likelihoods)
+    assert len(a) == 10 and np.all(np.diff(a.log_likelihoods) <= 0)
+    assert a.environment_frames.shape == (3, 7)
+    np.testing.assert_allclose(a.initial_object_pose, features.object_pose)
+    np.testing.assert_allclose(compose(a.initial_object_pose, a.motions), a.object_poses)
+    # Planar search: height and tilt of the object are kept.
+    np.testing.assert_allclose(a.object_poses[:, 2], features.object_pose[2])
+    # Best query pose over both links when no link is given.
+    c = predictor.predict(features, STRAIGHT, num_predictions=3, rng=0)
+    assert c.link in (Link.FRONT, Link.SIDE) and len(c) == 3
+
+
+def test_many_experts_stay_finite_in_log_space(synthetic):
+    model = synthetic[0]
+    features, _ = _scene((0.2, 0.3, 0.3), seed=9)
+    p = PushPredictor(model).predict(features, TURN_RIGHT, link="front", num_env_contacts=5,
+                                     rng=2)  # fmt: skip
+    assert np.all(np.isfinite(p.log_likelihoods)) and not np.any(np.isnan(p.object_poses))
+    # Discordant experts: a far-off contact pose still yields finite likelihoods.
+    odd = p.link_pose.copy()
+    odd[3:] = quat_from_yaw(yaw_from_quat(odd[3:]) + 0.6)
+    q = PushPredictor(model).predict(features, STRAIGHT, link="front", link_pose=odd,
+                                     num_env_contacts=5, rng=2)  # fmt: skip
+    assert np.all(np.isfinite(q.log_likelihoods))
+
+
+def test_se3_search_agrees_with_the_planar_search(synthetic):
+    model = synthetic[0]
+    features, pose = _scene((0.2, 0.2, 0.2), seed=10)
+    budget = PredictorBudget(candidates=30, samples_per_candidate=20, iterations=30)
+    p2 = PushPredictor(model, budget).predict(features, STRAIGHT, link="front", rng=3)
+    p3 = PushPredictor(model, budget, search="se3").predict(
+        features, STRAIGHT, link="front", link_pose=p2.link_pose, rng=3
+    )
+    d_lin, d_ang = pose_distance(p2.object_poses[0], p3.object_poses[0])
+    assert d_lin < 0.02 and d_ang < 0.01
+
+
+def test_bad_requests_are_refused(synthetic):
+    model = synthetic[0]
+    features, _ = _scene((0.2, 0.2, 0.2), seed=11)
+    predictor = PushPredictor(model)
+    with pytest.raises(LearningError, match="needs its link"):
+        predictor.predict(features, STRAIGHT, link_pose=features.object_pose)
+    with pytest.raises(LearningError, match="no robot motion model"):
+        predictor.predict(features, Action(0.3, 0.0, 1.0), link="front")
+    with pytest.raises(LearningError, match="num_env_contacts"):
+        predictor.predict(features, STRAIGHT, link="front", num_env_contacts=-1)
+    with pytest.raises(LearningError, match="budget"):
+        PredictorBudget(candidates=0, samples_per_candidate=1, iterations=1)
+    with pytest.raises(LearningError, match="search"):
+        PushPredictor(model, search="se4")
