@@ -251,16 +251,20 @@ class ProductKDE:
                 ]
             )
         first = self.blocks[0]
-        lists = self._tree.query_ball_point(xs[0] / first.sigma, r=self.cutoff)
-        counts = np.fromiter((len(lst) for lst in lists), dtype=np.int64, count=n_q)
-        empty = np.flatnonzero(counts == 0)
+        scaled = xs[0] / first.sigma
+        pairs = cKDTree(scaled).sparse_distance_matrix(
+            self._tree, self.cutoff, output_type="ndarray"
+        )
+        qi = pairs["i"].astype(np.int64)
+        ki = pairs["j"].astype(np.int64)
+        empty = np.flatnonzero(np.bincount(qi, minlength=n_q) == 0)
         if empty.size:
-            _, nearest = self._tree.query(xs[0][empty] / first.sigma, k=1)
-            for i, j in zip(empty, np.atleast_1d(nearest), strict=True):
-                lists[i] = [int(j)]
-            counts[empty] = 1
-        ki = np.fromiter((j for lst in lists for j in lst), dtype=np.int64, count=counts.sum())
-        qi = np.repeat(np.arange(n_q), counts)
+            _, nearest = self._tree.query(scaled[empty], k=1)
+            qi = np.concatenate([qi, empty])
+            ki = np.concatenate([ki, np.atleast_1d(nearest).astype(np.int64)])
+        order = np.argsort(qi, kind="stable")
+        qi, ki = qi[order], ki[order]
+        counts = np.bincount(qi, minlength=n_q)
         values = self.log_weights[ki].copy()
         for b, x in zip(self.blocks, xs, strict=True):
             values += b.log_kernel_pairs(x, qi, ki)

@@ -33,7 +33,10 @@ from pioneer_push_predictor.density import (
     logsumexp_rows,
     sample_antipodal_vmf,
 )
-from pioneer_push_predictor.density.kernels import gaussian_log_normalizer, log_antipodal_vmf
+from pioneer_push_predictor.density.kernels import (
+    gaussian_log_normalizer,
+    log_antipodal_vmf_from_dot,
+)
 from pioneer_push_predictor.features import SurfaceFeatures
 from pioneer_push_predictor.geometry import compose, inverse, relative, transform_points
 from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
@@ -264,7 +267,7 @@ class MotionExpert:
         p = m_v[:, :3] / self.sigma_p
         c = self.m_pos / self.sigma_p
         d2 = np.maximum((p * p).sum(1)[:, None] + (c * c).sum(1)[None] - 2.0 * p @ c.T, 0.0)
-        log_rot = log_antipodal_vmf(m_v[:, None, 3:], self.m_quat[None], self.kappa)
+        log_rot = log_antipodal_vmf_from_dot(m_v[:, 3:] @ self.m_quat.T, self.kappa)
         log_k = self.log_w[None] - 0.5 * d2 + log_rot
         return logsumexp_rows(log_k) + gaussian_log_normalizer(self.sigma_p, 3)
 

@@ -65,7 +65,7 @@ def test_predictor_recovers_the_rule_and_beats_the_baseline(synthetic, size):
 
 def test_prediction_record_and_determinism(synthetic):
     model = synthetic[0]
-    features, pose = _scene((0.2, 0.2, 0.2), seed=8)
+    features, _ = _scene((0.2, 0.2, 0.2), seed=8)
     predictor = PushPredictor(model)
     a = predictor.predict(features, TURN_LEFT, link="front", num_env_contacts=3, rng=4)
     b = PushPredictor(model).predict(features, TURN_LEFT, link="front", num_env_contacts=3, rng=4)
@@ -98,7 +98,7 @@ def test_many_experts_stay_finite_in_log_space(synthetic):
 
 def test_se3_search_agrees_with_the_planar_search(synthetic):
     model = synthetic[0]
-    features, pose = _scene((0.2, 0.2, 0.2), seed=10)
+    features, _ = _scene((0.2, 0.2, 0.2), seed=10)
     budget = PredictorBudget(candidates=30, samples_per_candidate=20, iterations=30)
     p2 = PushPredictor(model, budget).predict(features, STRAIGHT, link="front", rng=3)
     p3 = PushPredictor(model, budget, search="se3").predict(

@@ -1,0 +1,132 @@
+"""Seconds per prediction of the PoE predictor: RO, RO+3OE, RO+5OE; default vs paper budget.
+
+Runs on one core (BLAS threads pinned to 1 before numpy loads) on a synthetic model (the
+carry rule of ``pioneer_push_predictor.learning.synthetic``; swap in a trained model with
+``--model``). Reports the median and spread over ``--repeats`` predictions, both with the
+query density cached (the service's case: one shot, many requests) and built afresh, plus
+the accuracy of each budget on the synthetic rule, and writes JSON.
+
+    PYTHONPATH=$PWD python bench/bench_predictor.py --out bench/results/predictor.json
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from pioneer_push_predictor.geometry import compose, make_pose, pose_distance, quat_from_yaw  # noqa: E402
+from pioneer_push_predictor.learning import (  # noqa: E402
+    DEFAULT_BUDGET,
+    PAPER_BUDGET,
+    TURN_LEFT,
+    PushPredictor,
+    load_model,
+    object_displacement,
+)
+from pioneer_push_predictor.learning.synthetic import (  # noqa: E402
+    SYNTHETIC_CAMERA,
+    box_shot,
+    carry_push,
+    synthetic_training_set,
+)
+
+PREDICTORS = {"ro": 0, "ro3oe": 3, "ro5oe": 5}
+
+
+def _stats(values: list[float]) -> dict:
+    a = np.asarray(values)
+    return {
+        "median": float(np.median(a)),
+        "p10": float(np.percentile(a, 10)),
+        "p90": float(np.percentile(a, 90)),
+        "min": float(a.min()),
+        "n": len(a),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", help="model file (default: a synthetic model)")
+    parser.add_argument("--repeats", type=int, default=10, help="predictions per default cell")
+    parser.add_argument("--paper-repeats", type=int, default=2, help="… per paper-budget cell")
+    parser.add_argument("--out", default="bench/results/predictor.json")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--budgets", default="default,paper", help="comma-separated")
+    args = parser.parse_args()
+
+    if args.model:
+        model = load_model(args.model)
+    else:
+        model, _, _, _ = synthetic_training_set(contacts_per_link=30, repeats=3, seed=args.seed)
+    size = np.array([0.2, 0.3, 0.3])
+    pose = make_pose([1.1, 0.15, 0.15], quat_from_yaw(-0.3))
+    features = box_shot(size, pose, SYNTHETIC_CAMERA, rng=args.seed)
+    results = {}
+    for budget_name, budget, repeats in (
+        ("default", DEFAULT_BUDGET, args.repeats),
+        ("paper", PAPER_BUDGET, args.paper_repeats),
+    ):
+        if budget_name not in args.budgets.split(","):
+            continue
+        for name, k in PREDICTORS.items():
+            cached, fresh, errors = [], [], []
+            predictor = PushPredictor(model, budget)
+            predictor.predict(features, TURN_LEFT, link="front", num_env_contacts=k, rng=0)
+            for i in range(repeats):
+                t0 = time.perf_counter()
+                p = predictor.predict(
+                    features, TURN_LEFT, link="front", num_env_contacts=k, rng=i + 1
+                )
+                cached.append(time.perf_counter() - t0)
+                truth = carry_push(p.link_pose, "front", pose, *TURN_LEFT, friction=0.25)
+                errors.append(float(pose_distance(compose(object_displacement(p)[0], pose),
+                                                  truth)[0]))  # fmt: skip
+            for i in range(max(1, repeats // 3)):
+                t0 = time.perf_counter()
+                PushPredictor(model, budget).predict(
+                    features, TURN_LEFT, link="front", num_env_contacts=k, rng=i + 1
+                )
+                fresh.append(time.perf_counter() - t0)
+            results[f"{budget_name}/{name}"] = {
+                "budget": budget.__dict__,
+                "seconds_cached_query_density": _stats(cached),
+                "seconds_with_query_density": _stats(fresh),
+                "best_d_lin_m_mean": float(np.mean(errors)),
+            }
+            print(
+                f"{budget_name:8s} {name:6s} {np.median(cached):7.3f} s (cached Q)  "
+                f"{np.median(fresh):7.3f} s (fresh Q)  d_lin {np.mean(errors) * 100:5.2f} cm",
+                flush=True,
+            )
+    model_bytes = sum(
+        a.nbytes
+        for m in (*model.motion_models, *model.contact_models.values(), model.environment_model)
+        for a in (m.u, m.r, m.weights)
+    )
+    out = {
+        "what": "seconds per prediction, one core, synthetic cuboid shot, TURN_LEFT, front link",
+        "machine": {
+            "python": platform.python_version(),
+            "cpu": platform.processor(),
+            "cores_visible": os.cpu_count(),
+        },
+        "model_kernel_bytes": int(model_bytes),
+        "results": results,
+    }
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(out, indent=2))
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
