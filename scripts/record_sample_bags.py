@@ -84,6 +84,9 @@ class SamplePush:
     friction: float
     seed: int
     readme: str
+    #: The robot starts this far (m) behind the contact pose along its heading, so that
+    #: the camera sees the object whole (at contact a side-link object is out of view).
+    approach: float = 0.0
 
 
 SAMPLES = (
@@ -104,17 +107,19 @@ SAMPLES = (
         "side",
         (-0.7071, -0.7071),
         (0.1, 0.0),
-        4.0,
+        6.0,
         0.25,
         2,
-        "cylinder r 0.1 m h 0.2 m pushed by the left side link, 0.1 m/s for 4 s, "
-        "friction 0.25",
+        "cylinder r 0.1 m h 0.2 m: the robot drives 0.35 m to it and pushes it with the "
+        "left side link, 0.1 m/s for 6 s in all, friction 0.25",
+        approach=0.35,
     ),
 )
 
 
 def start_state(sample: SamplePush) -> tuple[np.ndarray, str]:
     """Object pose ``[x, y, yaw]`` in odom with the robot at the origin, and the object YAML."""
+    from pioneer_push_predictor.features import FeatureParams, FeaturesError, segment_object
     from pioneer_push_predictor.geometry import compose, inverse, make_pose, yaw_from_quat
     from pioneer_push_predictor.sim import World, contact_faces, load_object
     from pioneer_push_predictor.sim.placement import robot_pose_for_contact
@@ -124,15 +129,19 @@ def start_state(sample: SamplePush) -> tuple[np.ndarray, str]:
     face = max(faces, key=lambda f: float(f.normal @ np.asarray(sample.face_normal)))
     object_pose = make_pose([0.0, 0.0, 0.0])
     robot = robot_pose_for_contact(object_pose, face, sample.link, gap=START_GAP)
+    robot = compose(robot, make_pose([-sample.approach, 0.0, 0.0]))
     relative = compose(inverse(robot), object_pose)
     pose = np.array([relative[0], relative[1], float(yaw_from_quat(relative[3:]))])
     text = f"{spec.text.rstrip()}\n# recorded with this friction (pioneer-push sample bag)\n"
     text += f"friction: {sample.friction}\n"
     world = World(spec)
     world.place(make_pose([0.0, 0.0, 0.0]), make_pose([pose[0], pose[1], 0.0]), sample.friction)
-    if not world.camera_sees_object():
-        msg = f"{sample.name}: the camera does not see the object from the start pose"
-        raise RuntimeError(msg)
+    try:  # the shot before must show the object to the features' segmentation
+        camera = compose(world.robot_pose(), world.mount.base_T_optical)
+        segment_object(world.depth_cloud(sample.seed), camera, FeatureParams(), sample.seed)
+    except FeaturesError as err:
+        msg = f"{sample.name}: the camera does not see the object from the start pose: {err}"
+        raise RuntimeError(msg) from err
     return pose, text
 
 
