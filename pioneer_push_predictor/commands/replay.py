@@ -1,4 +1,9 @@
-"""``pioneer-push replay BAG``: publish a rosbag2 bag's messages with their original timing."""
+"""``pioneer-push replay BAG``: publish a rosbag2 bag's messages with their original timing.
+
+With ``--with-driver`` the fake driver stands in for the robot: one recorded push is
+re-simulated from the bag's start state and the recorded, re-simulated and predicted final
+object poses are compared (:mod:`pioneer_push_predictor.ros.replay_with_driver`).
+"""
 
 from __future__ import annotations
 
@@ -37,9 +42,40 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--json", action="store_true", help="print a machine-readable summary line at the end"
     )
+    driver = parser.add_argument_group(
+        "with the fake driver",
+        "re-simulate a recorded push in the MuJoCo world and compare (the bag's /odom and "
+        "/object/ground_truth give the start state; the driver answers instead of them)",
+    )
+    driver.add_argument(
+        "--with-driver", action="store_true", help="replay one push with the fake driver"
+    )
+    driver.add_argument("--push", type=int, default=0, help="which push, from 0 (default 0)")
+    driver.add_argument(
+        "--object", help="object name or file (default: the bag's /object/description)"
+    )
+    driver.add_argument(
+        "--friction", type=float, help="contact friction (default: the object's, else 0.25)"
+    )
+    driver.add_argument(
+        "--link", choices=["front", "side", "side_right"], help="default: nearest in the shot"
+    )
+    driver.add_argument("--seed", type=int, default=0, help="seed of the world (default 0)")
+    driver.add_argument(
+        "--settle", type=float, default=1.0, metavar="S", help="simulated s after the push"
+    )
+    driver.add_argument(
+        "--predictor-timeout",
+        type=float,
+        default=2.0,
+        metavar="S",
+        help="longest wait for /predict_push (0: do not ask; default 2)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.with_driver:
+        return _run_with_driver(args)
     import signal
     import threading
 
@@ -95,4 +131,59 @@ def run(args: argparse.Namespace) -> int:
             "wall_time_s": stats.wall_time_s,
         }
         print(json.dumps(summary))
+    return 0
+
+
+def _run_with_driver(args: argparse.Namespace) -> int:
+    import rclpy
+
+    from pioneer_push_predictor.bags import BagError, BagReader
+    from pioneer_push_predictor.ros.replay_with_driver import (
+        DriverReplayOptions,
+        format_comparison,
+        replay_with_driver,
+    )
+
+    unsupported = [
+        flag
+        for flag, used in (
+            ("--loop", args.loop),
+            ("--topics", bool(args.topics)),
+            ("--start-offset", args.start_offset != 0.0),
+            ("--clock", args.clock > 0),
+        )
+        if used
+    ]
+    if unsupported:
+        print(f"replay: --with-driver does not take {', '.join(unsupported)}", file=sys.stderr)
+        return 2
+    context = rclpy.Context()
+    try:
+        options = DriverReplayOptions(
+            push=args.push,
+            rate=args.rate,
+            object=args.object,
+            friction=args.friction,
+            link=args.link,
+            seed=args.seed,
+            settle_s=args.settle,
+            predictor_timeout_s=args.predictor_timeout,
+        )
+        with BagReader(args.bag) as reader:
+            print(f"replay: re-simulating push {args.push} of {args.bag} with the fake driver",
+                  flush=True)  # fmt: skip
+            rclpy.init(context=context)
+            node = rclpy.create_node("bag_player", context=context)
+            try:
+                comparison = replay_with_driver(node, reader, options)
+            finally:
+                node.destroy_node()
+    except BagError as err:
+        print(f"replay: {err}", file=sys.stderr)
+        return 1
+    finally:
+        rclpy.try_shutdown(context=context)
+    print(format_comparison(comparison))
+    if args.json:
+        print(json.dumps(comparison.to_dict()))
     return 0

@@ -1,0 +1,97 @@
+"""The shipped bags over real DDS: replay reaches a running subscriber; replay with the
+fake driver re-simulates the push and prints the comparison."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from geometry_msgs.msg import Twist  # noqa: E402
+from rclpy.qos import QoSProfile  # noqa: E402
+
+from pioneer_push_predictor.bags import BagReader  # noqa: E402
+from pioneer_push_predictor.ros.player import ros_messages  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[2]
+BAGS = REPO / "bags"
+EXIT_TIMEOUT_S = 90.0
+#: Re-simulated final poses within this of the recorded ones (m): the same world, the
+#: same commands; measured 0.6–3 mm at rate 1.
+RESIM_TOLERANCE_M = 0.01
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    return subprocess.run(
+        [sys.executable, "-m", "pioneer_push_predictor.cli", *args],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=EXIT_TIMEOUT_S,
+    )
+
+
+def test_replaying_a_shipped_bag_delivers_every_cmd_vel(ros):
+    bag = BAGS / "cuboid_front_push"
+    with BagReader(bag) as reader:
+        expected = [
+            (m.linear.x, m.angular.z) for _t, _topic, m in ros_messages(reader, ["/cmd_vel"])
+        ]
+    node = ros.add(rclpy.create_node("cmd_vel_listener", context=ros.context))
+    got: list[tuple[float, float]] = []
+    lock = threading.Lock()
+
+    def on_twist(msg: Twist) -> None:
+        with lock:
+            got.append((msg.linear.x, msg.angular.z))
+
+    node.create_subscription(Twist, "/cmd_vel", on_twist, QoSProfile(depth=100))
+    result = _cli("replay", str(bag), "--rate", "4", "--wait", "3", "--json")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout.strip().splitlines()[-1])
+    assert summary["published"]["/cmd_vel"] == len(expected) == 41
+    deadline = time.monotonic() + 5.0
+    while len(got) < len(expected) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert got == expected
+
+
+def test_replay_with_driver_prints_the_comparison():
+    result = _cli(
+        "replay", str(BAGS / "cuboid_front_push"), "--with-driver", "--predictor-timeout", "0.5",
+        "--json",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    out = result.stdout
+    for row in ("object final recorded", "re-simulated", "predicted", "robot re-simulated"):
+        assert row in out
+    assert "predictor unavailable: no /predict_push service" in out
+    report = json.loads(out.strip().splitlines()[-1])
+    assert report["recorded_source"] == "ground truth" and report["link"] == "front"
+    assert report["predicted"] is None
+    # The push moved the cuboid ~0.39 m; the re-simulation lands within a centimetre.
+    moved = report["recorded"][0] - report["object_start"][0]
+    assert moved > 0.3
+    assert report["errors"]["resimulated"]["d_lin"] < RESIM_TOLERANCE_M
+    assert report["errors"]["robot"]["d_lin"] < RESIM_TOLERANCE_M
+
+
+def test_replay_with_driver_errors_are_one_clear_line(tmp_path):
+    result = _cli("replay", str(BAGS / "cuboid_front_push"), "--with-driver", "--push", "3")
+    assert result.returncode == 1
+    assert "Traceback" not in result.stderr
+    assert "has 1 push(es); --push 3 is not one" in result.stderr
+    result = _cli("replay", str(BAGS / "cuboid_front_push"), "--with-driver", "--loop")
+    assert result.returncode == 2 and "does not take --loop" in result.stderr
+    result = _cli(
+        "replay", str(BAGS / "cuboid_front_push"), "--with-driver", "--object", "no_such_thing"
+    )
+    assert result.returncode == 1 and "cannot use object no_such_thing" in result.stderr
