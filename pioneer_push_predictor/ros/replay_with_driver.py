@@ -57,6 +57,7 @@ from pioneer_push_predictor.bags.pushes import (
 from pioneer_push_predictor.geometry import make_pose, pose_distance, quat_from_yaw, yaw_from_quat
 from pioneer_push_predictor.ros import conversions as conv
 from pioneer_push_predictor.ros.player import BagPublisher
+from pioneer_push_predictor.ros.pointcloud2 import xyz_to_cloud
 from pioneer_push_predictor.sim import DEFAULT_FRICTION_RANGE, SimError, load_object
 
 #: Longest wait for the driver's service, its first messages and the predictor's answer.
@@ -356,7 +357,7 @@ def _run(node, reader, options, push, object_ref, object_name, friction, object_
         shot = push.shot_before
         if shot is not None:  # stamped in the driver's time, as its odometry
             stamp = conv.time_to_msg(max(listener.sim_time, 0.0))
-            camera.publish(conv.xyz_cloud_to_msg(shot.points, shot.frame_id, stamp))
+            camera.publish(xyz_to_cloud(shot.points, shot.frame_id, stamp, dense=False))
         predicted, status = _predict(node, push, link, options)
         end = _replay_commands(node, reader, push, options, listener)
         listener.wait_sim_time(end + options.settle_s)
