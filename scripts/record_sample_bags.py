@@ -49,26 +49,6 @@ SETTLE_S = 1.0
 TIMEOUT_S = 30.0
 #: Gap (m) between link face and object face at the start: contact within 0.05 s.
 START_GAP = 0.002
-#: Fast DDS's default shared-memory segment (0.5 MB) drops a best-effort 4.9 MB cloud
-#: between processes on this machine more often than not (measured: the "before" shot of
-#: a reset never reached this script in 2 of 2 runs); a 32 MB segment delivers every one.
-FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <transport_descriptors>
-    <transport_descriptor>
-      <transport_id>large_shm</transport_id>
-      <type>SHM</type>
-      <segment_size>33554432</segment_size>
-    </transport_descriptor>
-  </transport_descriptors>
-  <participant profile_name="large_messages" is_default_profile="true">
-    <rtps>
-      <userTransports><transport_id>large_shm</transport_id></userTransports>
-      <useBuiltinTransports>true</useBuiltinTransports>
-    </rtps>
-  </participant>
-</profiles>
-"""
 
 
 @dataclass(frozen=True)
@@ -370,15 +350,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"unknown sample {unknown}; choose from {', '.join(known)}", file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory() as tmp:
-        if "FASTRTPS_DEFAULT_PROFILES_FILE" not in os.environ:  # ours and the children's
-            profile = Path(tmp) / "fastdds.xml"
-            profile.write_text(FASTDDS_PROFILE, encoding="utf-8")
-            os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
-        for name in args.names or list(known):
-            bag = record(known[name], args.out)
-            size = sum(f.stat().st_size for f in bag.iterdir())
-            print(f"{bag}: {size / 1e6:.2f} MB")
+    from pioneer_push_predictor.ros.dds import use_large_message_profile
+
+    use_large_message_profile()  # ours and the children's
+    for name in args.names or list(known):
+        bag = record(known[name], args.out)
+        size = sum(f.stat().st_size for f in bag.iterdir())
+        print(f"{bag}: {size / 1e6:.2f} MB")
     return 0
 
 

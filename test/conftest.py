@@ -63,3 +63,13 @@ def ros() -> Iterator[RosHarness]:
     finally:
         harness.close()
         rclpy.shutdown(context=context)
+
+
+def _large_messages() -> None:
+    # As every node's main() does: a shared-memory segment that fits a Kinect cloud.
+    from pioneer_push_predictor.ros.dds import use_large_message_profile
+
+    use_large_message_profile()
+
+
+_large_messages()

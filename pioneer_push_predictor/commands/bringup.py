@@ -67,6 +67,9 @@ def node_command(module: str, params_files: list[Path], extra: list[str]) -> lis
 
 def run(args: argparse.Namespace) -> int:
     from pioneer_push_predictor.config import config_files
+    from pioneer_push_predictor.ros.dds import use_large_message_profile
+
+    use_large_message_profile()  # the children inherit it
 
     params = [*config_files(), *args.params_file]
     for path in args.params_file:

@@ -50,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
 
     from pioneer_push_predictor.bags import BagError, BagWriter, Compression, Storage
     from pioneer_push_predictor.ros.bag_bridge import find_msg_definition
+    from pioneer_push_predictor.ros.dds import use_large_message_profile
     from pioneer_push_predictor.ros.recorder import BagRecorder
 
     out = args.out or time.strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
@@ -74,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
         signal.signal(signum, lambda *_: stop.set())
     context = rclpy.Context()
     try:
+        use_large_message_profile()
         rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
         node = BagRecorder(
             writer, args.topics, discovery_period_s=args.discovery_period, context=context

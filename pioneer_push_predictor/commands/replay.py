@@ -84,6 +84,7 @@ def run(args: argparse.Namespace) -> int:
 
     from pioneer_push_predictor.bags import BagError, BagReader
     from pioneer_push_predictor.ros.bag_bridge import message_class
+    from pioneer_push_predictor.ros.dds import use_large_message_profile
     from pioneer_push_predictor.ros.player import PlayOptions, play
 
     stop = threading.Event()
@@ -109,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
                 f"topics, {info.duration_ns / 1e9:.2f} s, at rate {options.rate:g}",
                 flush=True,
             )
+            use_large_message_profile()
             rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
             node = rclpy.create_node("bag_player", context=context)
             try:
@@ -138,6 +140,7 @@ def _run_with_driver(args: argparse.Namespace) -> int:
     import rclpy
 
     from pioneer_push_predictor.bags import BagError, BagReader
+    from pioneer_push_predictor.ros.dds import use_large_message_profile
     from pioneer_push_predictor.ros.replay_with_driver import (
         DriverReplayOptions,
         format_comparison,
@@ -172,6 +175,7 @@ def _run_with_driver(args: argparse.Namespace) -> int:
         with BagReader(args.bag) as reader:
             print(f"replay: re-simulating push {args.push} of {args.bag} with the fake driver",
                   flush=True)  # fmt: skip
+            use_large_message_profile()
             rclpy.init(context=context)
             node = rclpy.create_node("bag_player", context=context)
             try:

@@ -32,6 +32,7 @@ from sensor_msgs.msg import PointCloud2
 from pioneer_push_predictor.camera import CameraMount
 from pioneer_push_predictor.geometry import make_pose
 from pioneer_push_predictor.ros import conversions as conv
+from pioneer_push_predictor.ros.dds import use_large_message_profile
 from pioneer_push_predictor.ros.pointcloud2 import xyz_to_cloud
 from pioneer_push_predictor.sim import World, load_object
 from pioneer_push_predictor.sim.errors import SimError
@@ -240,6 +241,7 @@ class FakePioneerDriver(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run pioneer_push_predictor fake_pioneer_driver``."""
+    use_large_message_profile()
     rclpy.init(args=args)
     node = FakePioneerDriver()
     executor = rclpy.executors.MultiThreadedExecutor()

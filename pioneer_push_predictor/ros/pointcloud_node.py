@@ -41,6 +41,7 @@ from sensor_msgs.msg import PointCloud2
 from pioneer_push_predictor.camera import DEFAULT_MOUNT_XYZRPY, CameraMount
 from pioneer_push_predictor.features import FeatureParams, FeaturesError, extract_features
 from pioneer_push_predictor.geometry import GeometryError, compose
+from pioneer_push_predictor.ros.dds import use_large_message_profile
 from pioneer_push_predictor.ros.odom_buffer import OdomBuffer, OdomLookupError
 from pioneer_push_predictor.ros.pointcloud2 import (
     CloudLayoutError,
@@ -223,6 +224,7 @@ class PointCloudNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run pioneer_push_predictor pointcloud_node``."""
+    use_large_message_profile()
     rclpy.init(args=args)
     node = PointCloudNode()
     executor = MultiThreadedExecutor(num_threads=2)
