@@ -1,29 +1,365 @@
-"""``predictor_node``: serves ``/predict_push`` (SPEC §4).
+"""``predictor_node``: ``/surface_features`` → ``/query_poses``, ``/predict_push``,
+``/predicted_poses`` (SPEC §3–§4). A thin adapter over :mod:`pioneer_push_predictor.push_service`.
 
-Until a model is loaded the service answers ``success: false`` with the reason.
+- Subscribes ``surface_features`` (reliable, transient-local: a late predictor still gets
+  the last object) and keeps the latest object. Its pose is estimated from the feature
+  positions (:func:`~pioneer_push_predictor.push_service.features_from_arrays`).
+- For each new object publishes ``query_poses`` (PoseArray of link poses, both links merged,
+  best first) and ``query_poses/front``, ``query_poses/side`` (each link's own).
+- Serves ``predict_push``: every request is checked
+  (:func:`~pioneer_push_predictor.push_request.validate_request`, then no object / stale
+  object / a link pose the robot cannot take); a refusal or a failure answers
+  ``success: false`` with the reason. Each prediction draws from a generator seeded with
+  the ``seed`` parameter: the same request on the same object gives the same answer.
+- Publishes the last prediction on ``predicted_poses`` (MarkerArray, :mod:`.markers`).
+
+Threads: features arrive in their own callback group; query poses and predictions run in
+another, on a :class:`~rclpy.executors.MultiThreadedExecutor`, so features keep flowing
+during a long prediction. Concurrent service calls are answered one after the other.
+
+It needs only ``/surface_features``: nothing that only the fake driver publishes.
 """
 
 from __future__ import annotations
 
-import rclpy
-from pioneer_push_predictor_interfaces.srv import PredictPush
-from rclpy.node import Node
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
+import rclpy
+from geometry_msgs.msg import PoseArray
+from pioneer_push_predictor_interfaces.srv import PredictPush
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Header
+from visualization_msgs.msg import MarkerArray
+
+from pioneer_push_predictor.features import FeaturesError
+from pioneer_push_predictor.learning import ModelFileError, PushPredictor, load_model
+from pioneer_push_predictor.push_request import RequestError, RequestLimits, validate_request
+from pioneer_push_predictor.push_service import (
+    BUDGETS,
+    PredictionFailed,
+    PushService,
+    ServiceSettings,
+    features_from_arrays,
+    shipped_model_path,
+)
+from pioneer_push_predictor.ros import conversions as conv
+from pioneer_push_predictor.ros.markers import prediction_markers
+from pioneer_push_predictor.ros.pointcloud2 import CloudLayoutError, cloud_to_features
+
+#: Kept for clients that test for it; the message now says which model is missing.
 NO_MODEL_MESSAGE = "no model loaded"
+#: Fewer features than this are not an object.
+MIN_FEATURES = 3
+LOG_THROTTLE_S = 2.0
+LATCHED_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+_LIMITS_PREFIX = "limits."
+_RELOAD = ("model_path", "budget")
+
+
+def _range(lo: float, hi: float) -> list[FloatingPointRange]:
+    return [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
+
+
+def _irange(lo: int, hi: int) -> list[IntegerRange]:
+    return [IntegerRange(from_value=lo, to_value=hi, step=1)]
+
+
+#: (name, default, description, range) of every parameter but the limits.
+_PARAMETERS: tuple[tuple[str, Any, str, dict], ...] = (
+    ("model_path", "", "model file (.npz); '' = the shipped model", {}),
+    ("budget", "default", f"predictor search budget: {' | '.join(BUDGETS)}", {}),
+    ("seed", 0, "seed of every prediction (same request, same object → same answer)",
+     {"integer_range": _irange(0, 2**31 - 1)}),
+    ("stale_after", 10.0, "refuse objects whose source cloud is older than this (s; 0 = never)",
+     {"floating_point_range": _range(0.0, 86400.0)}),
+    ("max_link_distance", 0.05, "a given link_pose's face must be this close to the object (m)",
+     {"floating_point_range": _range(0.001, 1.0)}),
+    ("query_pose_count", 20, "query poses published per link for each new object",
+     {"integer_range": _irange(1, 1000)}),
+    ("odom_frame", "odom", "frame of /surface_features and of the answers; '' accepts any", {}),
+)  # fmt: skip
+#: Ranges of the RequestLimits fields (floats; ints for the counts).
+_LIMIT_RANGES = {
+    "max_linear_speed": (0.01, 1.2),
+    "max_angular_speed": (0.01, 10.0),
+    "max_duration": (0.1, 600.0),
+    "max_predictions": (1, 10000),
+    "default_predictions": (1, 10000),
+    "max_env_contacts": (0, 100),
+    "link_height_tolerance": (0.001, 1.0),
+    "link_tilt_tolerance": (0.0, 3.2),
+}
+
+
+@dataclass(frozen=True)
+class NodeConfig:
+    """Everything the node reads from its parameters, checked."""
+
+    model_path: Path
+    budget: str
+    limits: RequestLimits
+    service: ServiceSettings
+    query_pose_count: int
+    odom_frame: str
+
+
+def config_from_parameters(values: dict[str, Any]) -> NodeConfig:
+    """A :class:`NodeConfig` from parameter values; ValueError with the reason."""
+    budget = str(values["budget"])
+    if budget not in BUDGETS:
+        msg = f"budget must be one of {', '.join(BUDGETS)}, got {budget!r}"
+        raise ValueError(msg)
+    limits = RequestLimits(
+        **{name: values[_LIMITS_PREFIX + name] for name in RequestLimits.__dataclass_fields__}
+    )
+    if limits.default_predictions > limits.max_predictions:
+        msg = "limits.default_predictions must not exceed limits.max_predictions"
+        raise ValueError(msg)
+    path = str(values["model_path"]).strip()
+    return NodeConfig(
+        model_path=Path(path).expanduser() if path else shipped_model_path(),
+        budget=budget,
+        limits=limits,
+        service=ServiceSettings(
+            stale_after=float(values["stale_after"]),
+            max_link_distance=float(values["max_link_distance"]),
+            seed=int(values["seed"]),
+        ),
+        query_pose_count=int(values["query_pose_count"]),
+        odom_frame=str(values["odom_frame"]),
+    )
+
+
+def load_predictor(path: Path, budget: str) -> PushPredictor:
+    """The predictor of the model file at ``path``; ModelFileError says what is wrong."""
+    if not path.is_file():
+        msg = (
+            f"no model at {path}; train one with `pioneer-push collect` and `pioneer-push "
+            "train`, or set the predictor's model_path parameter (bringup: --model FILE)"
+        )
+        raise ModelFileError(msg)
+    return PushPredictor(load_model(path), BUDGETS[budget])
 
 
 class PredictorNode(Node):
-    """Predicts object motions under pushes from the latest surface features."""
+    """Predicts object motions under pushes from the latest surface features.
 
-    def __init__(self, **kwargs) -> None:
+    ``predictor``: a ready predictor to use instead of loading ``model_path`` (tests,
+    embedding in another program).
+    """
+
+    def __init__(self, predictor: PushPredictor | None = None, **kwargs: Any) -> None:
         super().__init__("predictor_node", **kwargs)
-        self._service = self.create_service(PredictPush, "predict_push", self._on_predict)
+        self._declare_parameters()
+        self._config = config_from_parameters(self._parameter_values())
+        if predictor is None:
+            try:
+                predictor = load_predictor(self._config.model_path, self._config.budget)
+                reason = ""
+                self.get_logger().info(f"loaded model {self._config.model_path}")
+            except ModelFileError as err:
+                reason = str(err)
+                self.get_logger().error(f"{reason}; /predict_push answers success: false")
+        else:
+            reason = ""
+        self._core = PushService(predictor, self._config.service, reason or NO_MODEL_MESSAGE)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        #: Counters (diagnostics and tests).
+        self.features_received = 0
+        self.features_rejected = 0
+        self.predictions = 0
+        self._query_done = 0
+
+        features_group = MutuallyExclusiveCallbackGroup()
+        self._work_group = MutuallyExclusiveCallbackGroup()
+        self._query_pub = self.create_publisher(PoseArray, "query_poses", LATCHED_QOS)
+        self._query_link_pubs = {
+            name: self.create_publisher(PoseArray, f"query_poses/{name}", LATCHED_QOS)
+            for name in ("front", "side")
+        }
+        self._marker_pub = self.create_publisher(MarkerArray, "predicted_poses", LATCHED_QOS)
+        self._features_sub = self.create_subscription(
+            PointCloud2, "surface_features", self._on_features, LATCHED_QOS,
+            callback_group=features_group,
+        )  # fmt: skip
+        self._query_guard = self.create_guard_condition(
+            self._publish_query_poses, callback_group=self._work_group
+        )
+        self._service = self.create_service(
+            PredictPush, "predict_push", self._on_predict, callback_group=self._work_group
+        )
+
+    # ------------------------------------------------------------------ parameters
+
+    def _declare_parameters(self) -> None:
+        for name, default, text, ranges in _PARAMETERS:
+            self.declare_parameter(name, default, ParameterDescriptor(description=text, **ranges))
+        defaults = RequestLimits()
+        for name, (lo, hi) in _LIMIT_RANGES.items():
+            value = getattr(defaults, name)
+            if isinstance(value, int):
+                desc = ParameterDescriptor(description=f"RequestLimits.{name}",
+                                           integer_range=_irange(lo, hi))  # fmt: skip
+            else:
+                desc = ParameterDescriptor(description=f"RequestLimits.{name}",
+                                           floating_point_range=_range(lo, hi))  # fmt: skip
+            self.declare_parameter(_LIMITS_PREFIX + name, value, desc)
+
+    def _parameter_values(self, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+        names = [p[0] for p in _PARAMETERS] + [_LIMITS_PREFIX + n for n in _LIMIT_RANGES]
+        values = {n: self.get_parameter(n).value for n in names}
+        values.update(overrides or {})
+        return values
+
+    def _on_set_parameters(self, params: list) -> SetParametersResult:
+        overrides = {p.name: p.value for p in params}
+        try:
+            config = config_from_parameters(self._parameter_values(overrides))
+        except (ValueError, TypeError) as err:
+            return SetParametersResult(successful=False, reason=str(err))
+        if any(name in overrides for name in _RELOAD):
+            try:
+                predictor = load_predictor(config.model_path, config.budget)
+            except ModelFileError as err:
+                return SetParametersResult(successful=False, reason=str(err))
+            self._core.set_predictor(predictor)
+            self.get_logger().info(f"loaded model {config.model_path} ({config.budget} budget)")
+        self._core.settings = config.service
+        self._config = config
+        if "query_pose_count" in overrides:
+            self._query_done = 0  # republish for the current object
+            self._query_guard.trigger()
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ features
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_features(self, msg: PointCloud2) -> None:
+        try:
+            frame = self._config.odom_frame
+            if frame and msg.header.frame_id != frame:
+                reason = (
+                    f"features in frame {msg.header.frame_id!r}, expected {frame!r} "
+                    "(parameter odom_frame; '' accepts any)"
+                )
+                raise CloudLayoutError(reason)
+            poses, curvatures = cloud_to_features(msg)
+            if len(poses) < MIN_FEATURES:
+                reason = f"only {len(poses)} features, need at least {MIN_FEATURES}"
+                raise FeaturesError(reason)
+            stamp = conv.time_from_msg(msg.header.stamp)
+            features = features_from_arrays(poses, curvatures, stamp)
+        except (CloudLayoutError, FeaturesError, ValueError) as err:
+            self.features_rejected += 1
+            self.get_logger().warning(
+                f"surface features ignored: {err}", throttle_duration_sec=LOG_THROTTLE_S
+            )
+            return
+        self._core.set_features(features, self._now(), tag=msg.header)
+        self.features_received += 1
+        self._query_guard.trigger()
+
+    def _publish_query_poses(self) -> None:
+        seen = self._core.latest
+        if seen is None or seen.number == self._query_done or not self._core.has_model:
+            return
+        self._query_done = seen.number
+        try:
+            by_link = self._core.query_poses(seen, self._config.query_pose_count)
+        except Exception as err:  # never die on an object
+            self.get_logger().warning(
+                f"no query poses for object {seen.number}: {err}",
+                throttle_duration_sec=LOG_THROTTLE_S,
+            )
+            return
+        header = self._answer_header(seen.tag)
+        merged = []
+        for link, query in by_link.items():
+            poses = [conv.pose_to_msg(p) for p in query.link_poses]
+            self._query_link_pubs[link.value].publish(PoseArray(header=header, poses=poses))
+            merged += zip(query.log_q, poses, strict=True)
+        merged.sort(key=lambda item: -item[0])
+        self._query_pub.publish(PoseArray(header=header, poses=[p for _, p in merged]))
+
+    def _answer_header(self, source: Header | None) -> Header:
+        header = Header()
+        if source is not None:
+            header.stamp = source.stamp
+            header.frame_id = self._config.odom_frame or source.frame_id
+        return header
+
+    # ------------------------------------------------------------------ service
 
     def _on_predict(
         self, request: PredictPush.Request, response: PredictPush.Response
     ) -> PredictPush.Response:
-        response.success = False
-        response.message = NO_MODEL_MESSAGE
+        try:
+            return self._answer(request, response)
+        except (RequestError, PredictionFailed) as err:
+            response.success = False
+            response.message = str(err)
+        except Exception as err:  # the node must survive any request
+            self.get_logger().error(f"predict_push failed:\n{traceback.format_exc()}")
+            response.success = False
+            response.message = f"internal error ({type(err).__name__}: {err}); see the node's log"
+        return response
+
+    def _answer(
+        self, request: PredictPush.Request, response: PredictPush.Response
+    ) -> PredictPush.Response:
+        a = request.action
+        push = validate_request(
+            link=request.link,
+            linear=[a.linear.x, a.linear.y, a.linear.z],
+            angular=[a.angular.x, a.angular.y, a.angular.z],
+            duration=request.duration,
+            num_env_contacts=request.num_env_contacts,
+            num_predictions=request.num_predictions,
+            use_link_pose=request.use_link_pose,
+            link_pose=conv.pose_from_msg(request.link_pose) if request.use_link_pose else None,
+            limits=self._config.limits,
+        )
+        seen, prediction = self._core.predict(push, self._now())
+        header = self._answer_header(seen.tag)
+        frame, stamp = header.frame_id, header.stamp
+        response.success = True
+        response.message = (
+            f"{prediction.link.value} link, {len(prediction)} predictions, "
+            f"{push.num_env_contacts} environment contacts, object {seen.number}"
+        )
+        response.object_pose = conv.pose_stamped_to_msg(prediction.initial_object_pose, frame, stamp)
+        response.link_pose = conv.pose_stamped_to_msg(prediction.link_pose, frame, stamp)
+        response.robot_pose = conv.pose_stamped_to_msg(prediction.robot_pose, frame, stamp)
+        response.predicted_object_poses = PoseArray(
+            header=header, poses=[conv.pose_to_msg(p) for p in prediction.object_poses]
+        )
+        response.log_likelihoods = [float(v) for v in prediction.log_likelihoods]
+        response.compute_time = float(prediction.compute_time)
+        self.predictions += 1
+        try:
+            self._marker_pub.publish(prediction_markers(prediction, seen.features, frame, stamp))
+        except Exception as err:  # drawing must not cost the answer
+            self.get_logger().warning(f"no markers for this prediction: {err}")
         return response
 
 
@@ -31,10 +367,13 @@ def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run pioneer_push_predictor predictor_node``."""
     rclpy.init(args=args)
     node = PredictorNode()
+    executor = MultiThreadedExecutor(num_threads=3)
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        executor.spin()
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:
+        executor.shutdown()
         node.destroy_node()
         rclpy.utilities.try_shutdown()

@@ -1,0 +1,21 @@
+# predictor_node: /surface_features -> /query_poses, /predict_push, /predicted_poses (SPEC §3-§4).
+#   ros2 run pioneer_push_predictor predictor_node --ros-args --params-file config/predictor_node.yaml
+# Doubles are written with a decimal point (an integer for a double parameter is refused).
+predictor_node:
+  ros__parameters:
+    model_path: ""          # '' = the shipped model (pioneer_push_predictor/data/models/default.npz)
+    budget: default         # default | paper (500 candidates x 100 samples, 100 annealing steps)
+    seed: 0                 # every prediction draws from a generator seeded with this
+    stale_after: 10.0       # s; refuse objects whose source cloud is older (0 = never)
+    max_link_distance: 0.05 # m; a given link_pose's face must be this close to the object
+    query_pose_count: 20    # query poses per link published on /query_poses for each object
+    odom_frame: odom        # frame of /surface_features and of every answer
+    # What a request may ask for (answered success: false beyond these).
+    limits.max_linear_speed: 1.2       # m/s
+    limits.max_angular_speed: 1.0      # rad/s
+    limits.max_duration: 30.0          # s
+    limits.max_predictions: 100
+    limits.default_predictions: 10     # num_predictions 0 means this (SPEC: 10)
+    limits.max_env_contacts: 10
+    limits.link_height_tolerance: 0.05 # m from the bumper's centre height
+    limits.link_tilt_tolerance: 0.1745329251994330  # rad (10 degrees) from upright
