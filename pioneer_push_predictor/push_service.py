@@ -6,7 +6,7 @@ seen), answers checked :class:`~pioneer_push_predictor.push_request.PushRequest`
 links for the current object. Every refusal raises
 :class:`~pioneer_push_predictor.push_request.RequestError` whose message tells the caller
 what to change; prediction failures of the learning core come out as
-:class:`PredictionFailed`. It is thread-safe: one lock serialises the predictor (its query
+:class:`PredictionError`. It is thread-safe: one lock serialises the predictor (its query
 density cache is per object), another guards the latest features, so a new object can
 be stored while a prediction runs.
 
@@ -55,7 +55,7 @@ def shipped_model_path() -> Path:
     return Path(default_model_path())
 
 
-class PredictionFailed(RuntimeError):
+class PredictionError(RuntimeError):
     """The learning core could not answer a valid request; the message says why."""
 
 
@@ -196,11 +196,11 @@ class PushService:
                     try:
                         out[link] = predictor.query_poses(seen.features, link, n)
                     except LearningError as err:
-                        raise PredictionFailed(str(err)) from err
+                        raise PredictionError(str(err)) from err
         return out
 
     def predict(self, request: PushRequest, now: float) -> tuple[ObjectSeen, PushPrediction]:
-        """Answer ``request`` on the current object: RequestError / PredictionFailed."""
+        """Answer ``request`` on the current object: RequestError / PredictionError."""
         predictor = self._require_predictor()
         seen = self.current_object(now)
         features = seen.features
@@ -218,13 +218,13 @@ class PushService:
                 )  # fmt: skip
         except LearningError as err:
             msg = f"the predictor cannot answer this request: {err}"
-            raise PredictionFailed(msg) from err
+            raise PredictionError(msg) from err
         return seen, prediction
 
     def _require_predictor(self) -> PushPredictor:
         predictor = self._predictor
         if predictor is None:
-            raise PredictionFailed(self._no_model_reason)
+            raise PredictionError(self._no_model_reason)
         return predictor
 
     def _check_link_pose(self, request: PushRequest, features: SurfaceFeatures) -> None:

@@ -63,3 +63,15 @@ def ros() -> Iterator[RosHarness]:
     finally:
         harness.close()
         rclpy.shutdown(context=context)
+
+
+@pytest.fixture(scope="session")
+def small_model_file(tmp_path_factory):
+    """A small model trained in the MuJoCo world (test/mujoco_model.py), saved once."""
+    from mujoco_model import train_small_model
+
+    from pioneer_push_predictor.learning import save_model
+
+    path = tmp_path_factory.mktemp("model") / "small.npz"
+    save_model(train_small_model(), path)
+    return path

@@ -49,7 +49,7 @@ from pioneer_push_predictor.learning import ModelFileError, PushPredictor, load_
 from pioneer_push_predictor.push_request import RequestError, RequestLimits, validate_request
 from pioneer_push_predictor.push_service import (
     BUDGETS,
-    PredictionFailed,
+    PredictionError,
     PushService,
     ServiceSettings,
     features_from_arrays,
@@ -315,7 +315,7 @@ class PredictorNode(Node):
     ) -> PredictPush.Response:
         try:
             return self._answer(request, response)
-        except (RequestError, PredictionFailed) as err:
+        except (RequestError, PredictionError) as err:
             response.success = False
             response.message = str(err)
         except Exception as err:  # the node must survive any request
@@ -347,7 +347,9 @@ class PredictorNode(Node):
             f"{prediction.link.value} link, {len(prediction)} predictions, "
             f"{push.num_env_contacts} environment contacts, object {seen.number}"
         )
-        response.object_pose = conv.pose_stamped_to_msg(prediction.initial_object_pose, frame, stamp)
+        response.object_pose = conv.pose_stamped_to_msg(
+            prediction.initial_object_pose, frame, stamp
+        )
         response.link_pose = conv.pose_stamped_to_msg(prediction.link_pose, frame, stamp)
         response.robot_pose = conv.pose_stamped_to_msg(prediction.robot_pose, frame, stamp)
         response.predicted_object_poses = PoseArray(

@@ -3,21 +3,48 @@
 from __future__ import annotations
 
 import json
+import time
 
 import pytest
 
-pytest.importorskip("rclpy")
+rclpy = pytest.importorskip("rclpy")
 
-from pioneer_push_predictor.cli import main
-from pioneer_push_predictor.ros.predictor_node import NO_MODEL_MESSAGE, PredictorNode
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import PointCloud2  # noqa: E402
+
+from pioneer_push_predictor.cli import main  # noqa: E402
+from pioneer_push_predictor.learning.synthetic import synthetic_cube_shot  # noqa: E402
+from pioneer_push_predictor.ros.pointcloud2 import features_to_cloud  # noqa: E402
+from pioneer_push_predictor.ros.predictor_node import LATCHED_QOS, PredictorNode  # noqa: E402
 
 
-def test_predict_prints_the_refusal_as_json(ros, capsys):
-    ros.add(PredictorNode(context=ros.context))
+def _predictor(ros, model_path):
+    overrides = [Parameter("model_path", value=str(model_path))]
+    return ros.add(PredictorNode(context=ros.context, parameter_overrides=overrides))
+
+
+def test_predict_prints_the_refusal_as_json(ros, capsys, tmp_path):
+    _predictor(ros, tmp_path / "missing.npz")
     code = main(["predict", "--link", "front", "--timeout", "20", "--json"])
     answer = json.loads(capsys.readouterr().out)
     assert code == 1
-    assert answer["success"] is False and answer["message"] == NO_MODEL_MESSAGE
+    assert answer["success"] is False and answer["message"].startswith("no model at")
+
+
+def test_predict_prints_the_answer(ros, capsys, small_model_file):
+    node = _predictor(ros, small_model_file)
+    helper = ros.add(rclpy.create_node("feature_source", context=ros.context))
+    publisher = helper.create_publisher(PointCloud2, "surface_features", LATCHED_QOS)
+    features, _ = synthetic_cube_shot(rng=0)
+    publisher.publish(features_to_cloud(features, "odom", helper.get_clock().now().to_msg()))
+    deadline = time.monotonic() + 20.0
+    while node.features_received == 0:
+        assert time.monotonic() < deadline, "features never reached the predictor"
+        time.sleep(0.02)
+    code = main(["predict", "--env-contacts", "3", "--predictions", "3", "--timeout", "20"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert "3 predictions, best first" in out and "robot start" in out
 
 
 def test_predict_without_service_says_so(capsys):
