@@ -30,6 +30,7 @@ _PKG = "pioneer_push_predictor.commands"
 COMMANDS: tuple[Command, ...] = (
     Command("objects", f"{_PKG}.objects", "list the object library"),
     Command("collect", f"{_PKG}.collect", "simulate pushes into a dataset file"),
+    Command("demo", f"{_PKG}.demo", "the main job: the node chain on novel objects, pictures"),
     Command("bringup", f"{_PKG}.bringup", "run the node chain until Ctrl-C"),
     Command("predict", f"{_PKG}.predict", "call /predict_push and print the answer"),
     Command("record", f"{_PKG}.record", "record topics into a bag"),

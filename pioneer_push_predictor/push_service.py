@@ -187,16 +187,19 @@ class PushService:
         return seen
 
     def query_poses(self, seen: ObjectSeen, n: int) -> dict[Link, QueryPoses]:
-        """The ``n`` best query poses of each link on ``seen``, best first."""
+        """The ``n`` best query poses of each link on ``seen``, best first. A link with no
+        feasible pose is left out; :class:`PredictionError` when no link has one."""
         predictor = self._require_predictor()
-        out = {}
+        out, errors = {}, []
         with self._predict_lock:
             for link in QUERY_LINKS:
                 if link in predictor.model.contact_models:
                     try:
                         out[link] = predictor.query_poses(seen.features, link, n)
                     except LearningError as err:
-                        raise PredictionError(str(err)) from err
+                        errors.append(str(err))
+        if not out:
+            raise PredictionError("; ".join(errors) or "the model has no link contact model")
         return out
 
     def predict(self, request: PushRequest, now: float) -> tuple[ObjectSeen, PushPrediction]:

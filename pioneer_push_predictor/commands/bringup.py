@@ -65,6 +65,43 @@ def node_command(module: str, params_files: list[Path], extra: list[str]) -> lis
     return cmd + extra
 
 
+def start_chain(
+    params: list[Path],
+    *,
+    driver: bool = True,
+    model: Path | None = None,
+    node_args: dict[str, dict[str, str]] | None = None,
+    output=None,
+    announce: bool = True,
+) -> list[Child]:
+    """Start the nodes as child processes (own sessions); ``node_args``: parameters per node
+    name (``{"fake_pioneer_driver": {"camera_rate": "0.0"}}``), given as
+    ``-p <node>:<name>:=<value>`` (node-qualified, so they win over the config files'
+    ``<node>:`` sections); ``output``: a file for their stdout and stderr (default:
+    inherited)."""
+    children: list[Child] = []
+    for name, module in NODES:
+        if not driver and name == "fake_pioneer_driver":
+            continue
+        values = dict((node_args or {}).get(name, {}))
+        if name == "predictor_node" and model is not None:
+            values["model_path"] = str(model)
+        extra = []
+        for key, value in values.items():
+            extra += ["-p", f"{name}:{key}:={value}"]
+        if announce:
+            print(f"bringup: starting {name}", flush=True)
+        # Own process group: the terminal's Ctrl-C reaches us, and we stop the children.
+        process = subprocess.Popen(
+            node_command(module, params, extra),
+            start_new_session=True,
+            stdout=output,
+            stderr=subprocess.STDOUT if output is not None else None,
+        )
+        children.append(Child(name, process))
+    return children
+
+
 def run(args: argparse.Namespace) -> int:
     from pioneer_push_predictor.config import config_files
 
@@ -73,6 +110,9 @@ def run(args: argparse.Namespace) -> int:
         if not path.is_file():
             print(f"bringup: parameter file {path} does not exist", file=sys.stderr)
             return 2
+    if args.model is not None and not args.model.is_file():
+        print(f"bringup: model file {args.model} does not exist", file=sys.stderr)
+        return 2
     stop = {"signal": None}
 
     def on_signal(signum, _frame):
@@ -81,17 +121,7 @@ def run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
 
-    children: list[Child] = []
-    for name, module in NODES:
-        if args.no_driver and name == "fake_pioneer_driver":
-            continue
-        extra = []
-        if name == "predictor_node" and args.model is not None:
-            extra = ["-p", f"model_path:={args.model}"]
-        print(f"bringup: starting {name}", flush=True)
-        # Own process group: the terminal's Ctrl-C reaches us, and we stop the children.
-        process = subprocess.Popen(node_command(module, params, extra), start_new_session=True)
-        children.append(Child(name, process))
+    children = start_chain(params, driver=not args.no_driver, model=args.model)
     print("bringup: running; Ctrl-C stops every node", flush=True)
 
     exit_code = 0
@@ -103,12 +133,13 @@ def run(args: argparse.Namespace) -> int:
             exit_code = 1
             break
         time.sleep(POLL_S)
-    _stop_all(children, args.grace)
+    stop_chain(children, args.grace)
     print("bringup: all nodes stopped", flush=True)
     return exit_code
 
 
-def _stop_all(children: list[Child], grace: float) -> None:
+def stop_chain(children: list[Child], grace: float) -> None:
+    """SIGINT, then SIGTERM, then SIGKILL, each given ``grace`` s, until every child exited."""
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
         alive = [c for c in children if c.process.poll() is None]
         if not alive:
