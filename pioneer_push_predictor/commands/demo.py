@@ -204,11 +204,14 @@ def draw_push(outcome: PushOutcome, outline: np.ndarray, path: Path) -> Path:
         fontsize=10,
     )
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
-    ax.text(1.02, 0.02, (
-        f"best prediction: d_lin {outcome.ours['d_lin']:.3f} m, d_ang {outcome.ours['d_ang']:.4f}\n"
-        f"baseline:        d_lin {outcome.base['d_lin']:.3f} m, d_ang {outcome.base['d_ang']:.4f}\n"
+    ours, base = outcome.ours, outcome.base
+    notes = (
+        f"best prediction: d_lin {ours['d_lin']:.3f} m, d_ang {ours['d_ang']:.4f}\n"
+        f"baseline:        d_lin {base['d_lin']:.3f} m, d_ang {base['d_ang']:.4f}\n"
         f"{len(outcome.predictions)} predictions, {outcome.compute_time * 1000:.0f} ms"
-    ), transform=ax.transAxes, fontsize=7.5, family="monospace", va="bottom")  # fmt: skip
+    )
+    ax.text(1.02, 0.02, notes, transform=ax.transAxes, fontsize=7.5, family="monospace",
+            va="bottom")  # fmt: skip
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
