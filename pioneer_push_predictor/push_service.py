@@ -48,8 +48,8 @@ QUERY_LINKS = (Link.FRONT, Link.SIDE)
 
 def shipped_model_path() -> Path:
     """Where the shipped model lives (``pioneer_push_predictor/data/models/default.npz``)."""
-    try:  # the training pipeline's helper, once it exists
-        from pioneer_push_predictor.learning.model_file import default_model_path
+    try:  # the training pipeline's helper (one source of truth), once it is there
+        from pioneer_push_predictor.training.model import default_model_path
     except ImportError:
         return Path(pioneer_push_predictor.__file__).parent / "data" / "models" / "default.npz"
     return Path(default_model_path())
