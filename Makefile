@@ -1,5 +1,6 @@
 # pioneer_push_predictor — the entry points a newcomer needs.
 #
+#   make demo    setup, then the main job: the node chain on novel objects (pioneer-push demo)
 #   make setup   create .venv with everything (idempotent; seconds when up to date)
 #   make test    setup, lint, then the whole test suite
 #
@@ -10,13 +11,14 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMPS := $(VENV)/.stamps
 PYTEST_ARGS ?=
+DEMO_ARGS ?=
 
 INTERFACE_FILES := $(shell find interfaces -type f -not -name '*~')
 
-.PHONY: setup test lint bench clean help
+.PHONY: setup demo test lint bench clean help
 
 help:
-	@sed -n '3,5p' Makefile
+	@sed -n '3,6p' Makefile
 
 setup: $(STAMPS)/package
 
@@ -45,6 +47,9 @@ $(STAMPS)/package: setup.py setup.cfg package.xml $(STAMPS)/interfaces
 	@$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $@
 	@echo "setup: done. Activate with: source $(VENV)/bin/activate"
+
+demo: setup
+	@$(PY) -m pioneer_push_predictor.cli demo $(DEMO_ARGS)
 
 lint: setup
 	@$(VENV)/bin/ruff check .
