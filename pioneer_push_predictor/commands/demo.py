@@ -233,8 +233,8 @@ def run(args: argparse.Namespace) -> int:
     model = args.model if args.model is not None else shipped_model_path()
     if not model.is_file():
         print(
-            f"demo: no model at {model}. Run `make setup` (it ships the default model) or "
-            "train one (`pioneer-push collect`, `pioneer-push train`) and pass --model FILE",
+            f"demo: no model at {model}. The shipped model belongs there; train one "
+            "(`pioneer-push collect`, `pioneer-push train`) and pass --model FILE",
             file=sys.stderr,
         )
         return 2
