@@ -146,7 +146,7 @@ def draw_push(outcome: PushOutcome, outline: np.ndarray, path: Path) -> Path:
     import matplotlib.pyplot as plt
     from matplotlib.patches import Polygon
 
-    from pioneer_push_predictor.geometry import compose, make_pose
+    from pioneer_push_predictor.geometry import pose_to_se2
     from pioneer_push_predictor.robot import BODY_FRONT, BODY_REAR, BODY_SIZE, LINKS, Link
 
     fig, ax = plt.subplots(figsize=(9.0, 6.0), dpi=110)
@@ -160,13 +160,22 @@ def draw_push(outcome: PushOutcome, outline: np.ndarray, path: Path) -> Path:
     plate = np.array([[0.0, -0.5], [0.0, 0.5], [-1.0, 0.5], [-1.0, -0.5]]) * g.size[:2]
     ax.add_patch(Polygon(_outline_world(plate, outcome.link_pose)[:-1], closed=True,
                          fc="#1f4fff", ec="#1f4fff", label=f"{link.value} link"))  # fmt: skip
-    ahead = compose(robot, make_pose([BODY_FRONT + 0.05, 0.0, 0.0]))
-    step = PUSH_SPEED * PUSH_DURATION
-    heading = np.arctan2(ahead[1] - robot[1], ahead[0] - robot[0])
-    ax.annotate("", xy=(ahead[0] + step * np.cos(heading), ahead[1] + step * np.sin(heading)),
-                xytext=(ahead[0], ahead[1]),
+    # The commanded path of the bumper's centre (unicycle, the action held for its duration).
+    x0, y0, yaw0 = pose_to_se2(robot)
+    wz = math.radians(ACTIONS_DEG.get(outcome.action, 0.0))
+    t = np.linspace(0.0, PUSH_DURATION, 50)
+    yaw = yaw0 + wz * t
+    if abs(wz) > 1e-9:
+        bx = x0 + PUSH_SPEED / wz * (np.sin(yaw) - np.sin(yaw0))
+        by = y0 - PUSH_SPEED / wz * (np.cos(yaw) - np.cos(yaw0))
+    else:
+        bx, by = x0 + PUSH_SPEED * t * np.cos(yaw0), y0 + PUSH_SPEED * t * np.sin(yaw0)
+    reach = BODY_FRONT + 0.05
+    px, py = bx + reach * np.cos(yaw), by + reach * np.sin(yaw)
+    ax.plot(px, py, color="#5060a0", lw=1.5,
+            label=f"commanded path ({PUSH_SPEED * PUSH_DURATION:g} m)")  # fmt: skip
+    ax.annotate("", xy=(px[-1], py[-1]), xytext=(px[-3], py[-3]),
                 arrowprops={"arrowstyle": "->", "color": "#5060a0", "lw": 1.5})  # fmt: skip
-    ax.plot([], [], color="#5060a0", lw=1.5, label=f"robot travel ({step:g} m commanded)")
     start = _outline_world(outline, outcome.initial)
     ax.fill(start[:, 0], start[:, 1], fc="#bbbbbb", ec="#444444", lw=1.2,
             label="object before the push")  # fmt: skip
@@ -212,8 +221,7 @@ def draw_push(outcome: PushOutcome, outline: np.ndarray, path: Path) -> Path:
     )
     ax.text(1.02, 0.02, notes, transform=ax.transAxes, fontsize=7.5, family="monospace",
             va="bottom")  # fmt: skip
-    fig.tight_layout()
-    fig.savefig(path)
+    fig.savefig(path, bbox_inches="tight")
     plt.close(fig)
     return path
 
