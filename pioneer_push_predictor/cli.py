@@ -30,6 +30,8 @@ _PKG = "pioneer_push_predictor.commands"
 COMMANDS: tuple[Command, ...] = (
     Command("objects", f"{_PKG}.objects", "list the object library"),
     Command("collect", f"{_PKG}.collect", "simulate pushes into a dataset file"),
+    Command("train", f"{_PKG}.train", "train a model file from a training set"),
+    Command("evaluate", f"{_PKG}.evaluate", "evaluate predictors on test objects (Table I)"),
     Command("bringup", f"{_PKG}.bringup", "run the node chain until Ctrl-C"),
     Command("predict", f"{_PKG}.predict", "call /predict_push and print the answer"),
     Command("record", f"{_PKG}.record", "record topics into a bag"),

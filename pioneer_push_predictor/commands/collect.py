@@ -36,6 +36,18 @@ key                     shape      meaning
 ======================  =========  ================================================
 
 A summary JSON (the same path with ``.json``) is written next to it.
+
+Query-density contacts (the paper's training set, §V-A): ``--training-set`` (1,500 front +
+1,000 side pushes on the training cube from one shot, 100 feasible contacts per link, 5
+repeats, seed default 0) and ``--validation-set`` (two other cube poses, 1,000 pushes; use
+another seed, e.g. 1) make the paper's sets; ``--query-density`` does the same for
+``--object``/``--link``/``--contacts``/``--rollouts`` from one shot of that object. Contacts
+are then drawn from the query density of the link's contact model (learned from the shot
+with the link in full contact with the face the camera sees best) and the actions are the
+link's action set (front: straight, ±10°/s; side: straight, +10°/s) instead of
+``--yaw-rates``. Those datasets carry the keys above (``face_index`` −1) plus the shots'
+features and contact poses (:data:`pioneer_push_predictor.training.SHOT_KEYS`), which
+``pioneer-push train`` needs.
 """
 
 from __future__ import annotations
@@ -66,9 +78,48 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--out", type=Path, required=True, help="dataset file (.npz)")
     parser.add_argument("--seed", type=int, default=0)
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument("--query-density", action="store_true",
+                      help="contacts from the query density on one shot of --object")  # fmt: skip
+    mode.add_argument("--training-set", action="store_true",
+                      help="the paper's training set (2,500 pushes on the training cube)")  # fmt: skip
+    mode.add_argument("--validation-set", action="store_true",
+                      help="the validation set (1,000 pushes, other cube poses)")  # fmt: skip
+
+
+def _run_query_density(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from pioneer_push_predictor.training import (
+        TRAINING_PLAN,
+        VALIDATION_PLAN,
+        TrainingError,
+        make_push_set,
+        save_push_set,
+    )
+
+    if args.training_set:
+        plan = TRAINING_PLAN
+    elif args.validation_set:
+        plan = VALIDATION_PLAN
+    else:
+        plan = replace(TRAINING_PLAN, obj=args.object, links=(args.link,),
+                       contacts_per_link=args.contacts, repeats=args.rollouts)  # fmt: skip
+    plan = replace(plan, friction_range=tuple(args.friction))
+    try:
+        summary = save_push_set(make_push_set(plan, args.seed, args.workers, True), args.out,
+                                plan, args.seed)  # fmt: skip
+    except (TrainingError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    print(json.dumps(summary, indent=2))
+    print(f"wrote {summary['pushes']} pushes to {args.out}")
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.query_density or args.training_set or args.validation_set:
+        return _run_query_density(args)
     from pioneer_push_predictor.sim.collect import CollectError, collect, save_dataset
 
     try:

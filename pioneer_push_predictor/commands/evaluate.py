@@ -1,0 +1,77 @@
+"""``pioneer-push evaluate``: model(s) × objects → ``summary.json``, ``table.md``, plots.
+
+The paper's protocol (§V, SPEC §8; :mod:`pioneer_push_predictor.evaluation.protocol`).
+``--model`` takes one or more comma-separated model files (e.g. the 100/200/500 study;
+default: the shipped model); ``--objects`` library names or object files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _csv(text: str) -> tuple[str, ...]:
+    return tuple(s.strip() for s in text.split(",") if s.strip())
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from pioneer_push_predictor.evaluation.protocol import PAPER_OBJECTS, PREDICTORS
+
+    parser.add_argument("--model", type=_csv, default=None,
+                        help="model file(s), comma-separated (default: the shipped model)")  # fmt: skip
+    parser.add_argument("--objects", type=_csv, default=PAPER_OBJECTS,
+                        help="library names or object files, comma-separated")  # fmt: skip
+    parser.add_argument("--predictors", type=_csv, default=PREDICTORS,
+                        help=f"comma-separated from {', '.join(PREDICTORS)}")  # fmt: skip
+    parser.add_argument("--links", type=_csv, default=("front", "side"))
+    parser.add_argument("--query-poses", type=int, default=50, help="per link and object")
+    parser.add_argument("--repeats", type=int, default=4, help="per action and query pose")
+    parser.add_argument("--budget", default="default", help="predictor budget: default, paper")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--out", type=Path, required=True, help="output directory")
+
+
+def run(args: argparse.Namespace) -> int:
+    from pioneer_push_predictor.evaluation import (
+        EvaluationError,
+        EvaluationSettings,
+        evaluate,
+        summary_rows,
+        write_plots,
+        write_summary,
+        write_table,
+    )
+    from pioneer_push_predictor.learning import ModelFileError, load_model
+    from pioneer_push_predictor.training import default_model_path
+
+    models = args.model or (str(default_model_path()),)
+    try:
+        for path in models:
+            load_model(path)  # refuse missing, damaged or other-version files up front
+        settings = EvaluationSettings(
+            objects=args.objects, predictors=args.predictors, links=args.links,
+            query_poses=args.query_poses, repeats=args.repeats, seed=args.seed,
+            budget=args.budget, models=tuple(str(m) for m in models),
+        )  # fmt: skip
+        objects, outcomes = evaluate(settings, args.workers, progress=True)
+    except (EvaluationError, ModelFileError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    from dataclasses import asdict
+
+    names = [o.name for o in objects]
+    protocol = asdict(settings) | {
+        "pushes_per_object": {o.name: len(o.pushes) for o in objects},
+        "command": "pioneer-push evaluate " + " ".join(sys.argv[2:]),
+    }
+    rows = summary_rows(outcomes, names)
+    args.out.mkdir(parents=True, exist_ok=True)
+    write_summary(args.out / "summary.json", rows, protocol)
+    write_table(args.out / "table.md", rows, names, protocol)
+    write_plots(args.out, rows, names)
+    print((args.out / "table.md").read_text(encoding="utf-8"))
+    print(f"wrote {args.out / 'summary.json'}, table.md and plots")
+    return 0

@@ -1,0 +1,121 @@
+"""``pioneer-push train``: a query-density training set → a model file.
+
+``pioneer-push train --data TRAIN.npz --out model.npz [--max-pushes 500] [--seed 0]`` trains
+on (at most ``--max-pushes`` of) the pushes, spread evenly over links and contacts. With
+``--validation VAL.npz`` the motion bandwidths are then tuned on the validation set
+(:mod:`pioneer_push_predictor.training.tune`) and the chosen ones written into the model;
+the record of what was tried goes to ``<out>.tuning.json``.
+
+``pioneer-push train --default`` is the one command behind the shipped model
+(``pioneer_push_predictor/data/models/default.npz``): it makes the paper's training set
+(seed 0) and validation set (seed 1) under ``--data-dir`` (reusing them when present),
+trains on 500 pushes with seed 0, tunes on the validation set and writes the model with a
+``default.json`` beside it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--data", type=Path, help="training set (.npz, `collect --training-set`)")
+    parser.add_argument("--validation", type=Path, help="validation set: tune bandwidths on it")
+    parser.add_argument("--out", type=Path, help="model file to write (.npz)")
+    parser.add_argument("--max-pushes", type=int, default=None,
+                        help="train on at most this many pushes (paper: 100, 200, 500)")  # fmt: skip
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--tune-pushes", type=int, default=200,
+                        help="validation pushes used for tuning")  # fmt: skip
+    parser.add_argument("--default", action="store_true",
+                        help="make the shipped default model (datasets, training, tuning)")  # fmt: skip
+    parser.add_argument("--data-dir", type=Path, default=Path("build/datasets"),
+                        help="where --default keeps its datasets")  # fmt: skip
+    parser.add_argument("--workers", type=int, default=1, help="processes for --default")
+
+
+def _tune(model, validation_path: Path, args, out: Path):
+    from pioneer_push_predictor.training import load_push_set, tune_bandwidths, with_bandwidths
+
+    validation = load_push_set(validation_path)
+    result = tune_bandwidths(model, validation, args.tune_pushes, seed=args.seed, progress=True)
+    tuned = with_bandwidths(model, result.chosen)
+    record = result.to_dict() | {"validation": str(validation_path)}
+    tuned = type(model)(**{**tuned.__dict__, "info": {**tuned.info, "tuning": {
+        "chosen": record["chosen"], "predictor": record["predictor"],
+        "validation": record["validation"], "record": out.name.replace(".npz", ".tuning.json"),
+    }}})  # fmt: skip
+    return tuned, record
+
+
+def run(args: argparse.Namespace) -> int:
+    from pioneer_push_predictor.learning import ModelFileError, save_model
+    from pioneer_push_predictor.training import (
+        DEFAULT_MAX_PUSHES,
+        TRAINING_PLAN,
+        VALIDATION_PLAN,
+        TrainingError,
+        default_model_path,
+        load_push_set,
+        make_push_set,
+        save_push_set,
+        train_from_push_set,
+    )
+
+    command = "pioneer-push train " + shlex.join(sys.argv[2:] if len(sys.argv) > 2 else [])
+    try:
+        if args.default:
+            args.data_dir.mkdir(parents=True, exist_ok=True)
+            data = args.data_dir / "training_set.npz"
+            validation = args.data_dir / "validation_set.npz"
+            for path, plan, seed in ((data, TRAINING_PLAN, 0), (validation, VALIDATION_PLAN, 1)):
+                if not path.exists():
+                    print(f"making {path} (seed {seed})", file=sys.stderr)
+                    save_push_set(make_push_set(plan, seed, args.workers, True), path, plan, seed)
+            args.data, args.validation = data, validation
+            args.out = args.out or default_model_path()
+            args.max_pushes = args.max_pushes or DEFAULT_MAX_PUSHES
+            command = "pioneer-push train --default"
+        if args.data is None or args.out is None:
+            print("error: give --data and --out (or --default)", file=sys.stderr)
+            return 2
+        if args.out.suffix != ".npz":
+            print(f"error: --out must end in .npz, got {args.out}", file=sys.stderr)
+            return 2
+        push_set = load_push_set(args.data)
+        model = train_from_push_set(push_set, args.max_pushes, args.seed,
+                                    info={"command": command})  # fmt: skip
+        tuning = None
+        if args.validation is not None:
+            model, tuning = _tune(model, args.validation, args, args.out)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        save_model(model, args.out)
+    except (TrainingError, ModelFileError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    report = {
+        "model": str(args.out),
+        "dataset": str(args.data),
+        "train_pushes": model.info["train_pushes"],
+        "seed": model.seed,
+        "command": command,
+        "settings": _settings(model),
+    }
+    if tuning is not None:
+        tuning_path = args.out.with_name(args.out.stem + ".tuning.json")
+        tuning_path.write_text(json.dumps(tuning, indent=2) + "\n", encoding="utf-8")
+        report["tuning"] = {"record": str(tuning_path), "chosen": tuning["chosen"]}
+    args.out.with_suffix(".json").write_text(json.dumps(report, indent=2) + "\n",
+                                             encoding="utf-8")  # fmt: skip
+    print(json.dumps({k: report[k] for k in ("model", "train_pushes", "seed")}, indent=2))
+    return 0
+
+
+def _settings(model) -> dict:
+    from dataclasses import asdict
+
+    return asdict(model.settings)

@@ -1,0 +1,52 @@
+"""The paper's evaluation protocol (§V, SPEC §8): test pushes, predictors, metrics, reports.
+Pure core, no ROS."""
+
+from pioneer_push_predictor.evaluation.errors import EvaluationError
+from pioneer_push_predictor.evaluation.metrics import (
+    NORMALISATION_LENGTH,
+    PoseErrors,
+    pose_errors,
+    predicted_true_poses,
+)
+from pioneer_push_predictor.evaluation.protocol import (
+    ENV_CONTACTS,
+    ORACLE_FRICTION,
+    PAPER_OBJECTS,
+    PREDICTORS,
+    EvaluationSettings,
+    ObjectPushes,
+    Outcome,
+    evaluate,
+    predict_all,
+    test_pushes,
+)
+from pioneer_push_predictor.evaluation.report import (
+    summary_rows,
+    table_markdown,
+    write_plots,
+    write_summary,
+    write_table,
+)
+
+__all__ = [
+    "ENV_CONTACTS",
+    "NORMALISATION_LENGTH",
+    "ORACLE_FRICTION",
+    "PAPER_OBJECTS",
+    "PREDICTORS",
+    "EvaluationError",
+    "EvaluationSettings",
+    "ObjectPushes",
+    "Outcome",
+    "PoseErrors",
+    "evaluate",
+    "pose_errors",
+    "predict_all",
+    "predicted_true_poses",
+    "summary_rows",
+    "table_markdown",
+    "test_pushes",
+    "write_plots",
+    "write_summary",
+    "write_table",
+]

@@ -1,0 +1,169 @@
+"""``summary.json``, ``table.md`` (the layout of the paper's Table I) and PNG plots.
+
+Rows (SPEC §8): one per (object, predictor, train_pushes), object ``total`` over all
+objects; ``train_pushes`` is 0 for the untrained ``baseline`` and ``oracle``. Statistics
+``d_norm_mean``, ``d_norm_std``, ``d_lin_mean``, ``d_ang_mean`` are over **every kept
+prediction** of every push (the paper's "error statistics for all predictions"); the
+``best_*`` keys are over the single likeliest prediction per push. ``n`` counts pushes,
+``predictions`` the kept predictions, ``failed`` pushes the predictor refused (with a
+reason in ``errors``), ``seconds_mean`` the mean prediction time.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from pioneer_push_predictor.evaluation.protocol import PREDICTORS, Outcome
+
+TOTAL = "total"
+_LABELS = {"baseline": "Baseline", "ro": "RO", "ro3oe": "RO+3OE", "ro5oe": "RO+5OE",
+           "oracle": "Oracle"}  # fmt: skip
+
+
+def _stats(group: Sequence[Outcome]) -> dict:
+    ok = [o for o in group if not o.error]
+    row = {"n": len(ok), "failed": len(group) - len(ok)}
+    if not ok:
+        return row | {"d_norm_mean": None, "d_norm_std": None, "d_lin_mean": None,
+                      "d_ang_mean": None}  # fmt: skip
+    d_norm = np.concatenate([o.d_norm for o in ok])
+    best = np.array([o.d_norm[0] for o in ok])
+    row |= {
+        "predictions": int(len(d_norm)),
+        "d_norm_mean": float(d_norm.mean()),
+        "d_norm_std": float(d_norm.std()),
+        "d_lin_mean": float(np.concatenate([o.d_lin for o in ok]).mean()),
+        "d_ang_mean": float(np.concatenate([o.d_ang for o in ok]).mean()),
+        "best_d_norm_mean": float(best.mean()),
+        "best_d_norm_std": float(best.std()),
+        "best_d_lin_mean": float(np.mean([o.d_lin[0] for o in ok])),
+        "best_d_ang_mean": float(np.mean([o.d_ang[0] for o in ok])),
+        "seconds_mean": float(np.mean([o.time for o in ok])),
+    }
+    return row
+
+
+def summary_rows(outcomes: Sequence[Outcome], objects: Sequence[str]) -> list[dict]:
+    """The ``rows`` of ``summary.json`` (objects in the order given, then ``total``)."""
+    groups: dict[tuple, list[Outcome]] = defaultdict(list)
+    for o in outcomes:
+        groups[(o.obj, o.predictor, o.train_pushes)].append(o)
+        groups[(TOTAL, o.predictor, o.train_pushes)].append(o)
+    order = {name: i for i, name in enumerate([*objects, TOTAL])}
+    rank = {p: i for i, p in enumerate(PREDICTORS)}
+    rows = []
+    for key in sorted(groups, key=lambda k: (order.get(k[0], len(order)), rank[k[1]], k[2])):
+        obj, predictor, train = key
+        errors = sorted({o.error for o in groups[key] if o.error})
+        row = {"object": obj, "predictor": predictor, "train_pushes": train}
+        row |= _stats(groups[key])
+        if errors:
+            row["errors"] = errors[:5]
+        rows.append(row)
+    return rows
+
+
+def write_summary(path: Path, rows: list[dict], protocol: dict) -> None:
+    path.write_text(json.dumps({"rows": rows, "protocol": protocol}, indent=2) + "\n",
+                    encoding="utf-8")  # fmt: skip
+
+
+def table_markdown(rows: list[dict], objects: Sequence[str], best: bool = False) -> str:
+    """Table I: objects × predictors, ``mean ± std`` of ``d_norm`` (one column per learned
+    predictor and training-set size)."""
+    key_mean, key_std = ("best_d_norm_mean", "best_d_norm_std") if best else (
+        "d_norm_mean", "d_norm_std")  # fmt: skip
+    columns = sorted({(r["predictor"], r["train_pushes"]) for r in rows},
+                     key=lambda c: (PREDICTORS.index(c[0]), c[1]))  # fmt: skip
+    names = [
+        _LABELS[p] + (f" ({t})" if p not in ("baseline", "oracle") and
+                      len({c[1] for c in columns if c[0] == p}) > 1 else "")
+        for p, t in columns
+    ]  # fmt: skip
+    lines = ["| Object | " + " | ".join(names) + " |", "|---" * (len(columns) + 1) + "|"]
+    index = {(r["object"], r["predictor"], r["train_pushes"]): r for r in rows}
+    for obj in [*objects, TOTAL]:
+        cells = []
+        for c in columns:
+            r = index.get((obj, *c))
+            if r is None or r.get(key_mean) is None:
+                cells.append("–")
+            else:
+                cells.append(f"{r[key_mean]:.3f} ± {r[key_std]:.3f}")
+        label = f"*{obj.capitalize()}*" if obj == TOTAL else obj
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_table(path: Path, rows: list[dict], objects: Sequence[str], protocol: dict) -> None:
+    text = [
+        "# Average normalised error d_norm (mean ± std)",
+        "",
+        "Over all kept predictions (the paper's Table I statistic):",
+        "",
+        table_markdown(rows, objects),
+        "Over the single best prediction per push:",
+        "",
+        table_markdown(rows, objects, best=True),
+        f"Pushes per object and predictor: query poses {protocol['query_poses']} per link, "
+        f"{protocol['repeats']} repeats per action; seed {protocol['seed']}; predictor budget "
+        f"`{protocol['budget']}`.",
+        "",
+    ]
+    path.write_text("\n".join(text), encoding="utf-8")
+
+
+def write_plots(out: Path, rows: list[dict], objects: Sequence[str]) -> list[Path]:
+    """``d_norm_by_object.png`` (the paper's Fig. 4, right) and, with several training-set
+    sizes, ``d_norm_by_train_pushes.png`` (Fig. 4, left)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    top = max((r["train_pushes"] for r in rows), default=0)
+    columns = [p for p in PREDICTORS if any(r["predictor"] == p for r in rows)]
+    fig, ax = plt.subplots(figsize=(8, 4))
+    names = [*objects, TOTAL]
+    width = 0.8 / max(len(columns), 1)
+    for j, p in enumerate(columns):
+        vals, errs = [], []
+        for obj in names:
+            r = next((r for r in rows if r["object"] == obj and r["predictor"] == p
+                      and r["train_pushes"] in (0, top)), None)  # fmt: skip
+            vals.append(np.nan if r is None or r["d_norm_mean"] is None else r["d_norm_mean"])
+            errs.append(0.0 if r is None or r["d_norm_std"] is None else r["d_norm_std"])
+        x = np.arange(len(names)) + (j - (len(columns) - 1) / 2) * width
+        ax.bar(x, vals, width, yerr=errs, capsize=2, label=_LABELS[p])
+    ax.set_xticks(np.arange(len(names)), names, rotation=20, ha="right")
+    ax.set_ylabel("d_norm")
+    ax.set_title(f"Average normalised error by object ({top} training pushes)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = out / "d_norm_by_object.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    written.append(path)
+    sizes = sorted({r["train_pushes"] for r in rows if r["train_pushes"]})
+    if len(sizes) > 1:
+        fig, ax = plt.subplots(figsize=(5, 4))
+        for p in columns:
+            pts = [(r["train_pushes"], r["d_norm_mean"]) for r in rows
+                   if r["object"] == TOTAL and r["predictor"] == p and r["train_pushes"]]  # fmt: skip
+            if pts:
+                ax.plot(*zip(*sorted(pts), strict=True), marker="o", label=_LABELS[p])
+        ax.set_xlabel("training pushes")
+        ax.set_ylabel("d_norm (total)")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = out / "d_norm_by_train_pushes.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    return written
