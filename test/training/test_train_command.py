@@ -1,0 +1,61 @@
+"""``pioneer-push train``: dataset → model file, --max-pushes, tuning, version refusal."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from pioneer_push_predictor.cli import main
+from pioneer_push_predictor.learning import load_model
+from pioneer_push_predictor.training import default_model_path, load_push_set
+from pioneer_push_predictor.training import tune as tune_module
+
+
+def test_train_writes_a_model_with_its_provenance(tiny_set, tmp_path):
+    out = tmp_path / "m.npz"
+    assert main(["train", "--data", str(tiny_set), "--out", str(out), "--max-pushes", "10",
+                 "--seed", "2"]) == 0  # fmt: skip
+    model = load_model(out)
+    assert model.seed == 2 and model.info["train_pushes"] == 10
+    assert sum(len(m) for m in model.motion_models if m.kind == "robot") == 10
+    report = json.loads(out.with_suffix(".json").read_text())
+    assert report["train_pushes"] == 10 and "settings" in report
+    # Same seed, same model.
+    again = tmp_path / "again.npz"
+    main(["train", "--data", str(tiny_set), "--out", str(again), "--max-pushes", "10",
+          "--seed", "2"])  # fmt: skip
+    for a, b in zip(model.motion_models, load_model(again).motion_models, strict=True):
+        np.testing.assert_array_equal(a.m, b.m)
+
+
+def test_tuning_picks_from_the_grid_and_records_it(tiny_set, tmp_path, monkeypatch):
+    grid = {"motion_sigma_p": (0.01, 0.04), "motion_kappa": (300.0,)}
+    monkeypatch.setattr(tune_module, "GRID", grid)
+    out = tmp_path / "tuned.npz"
+    code = main(["train", "--data", str(tiny_set), "--validation", str(tiny_set), "--out",
+                 str(out), "--tune-pushes", "4"])  # fmt: skip
+    assert code == 0
+    record = json.loads((tmp_path / "tuned.tuning.json").read_text())
+    assert len(record["trials"]) == 3
+    chosen = record["chosen"]
+    assert chosen["motion_sigma_p"] in grid["motion_sigma_p"] and chosen["motion_kappa"] == 300.0
+    model = load_model(out)
+    assert model.settings.motion.bandwidths.motion_sigma_p == chosen["motion_sigma_p"]
+    assert all(m.bandwidths.motion_kappa == 300.0 for m in model.motion_models)
+    assert model.info["tuning"]["chosen"] == chosen
+
+
+def test_train_refuses_bad_inputs(tmp_path, capsys):
+    assert main(["train", "--data", str(tmp_path / "none.npz"), "--out",
+                 str(tmp_path / "m.npz")]) == 1  # fmt: skip
+    assert "does not exist" in capsys.readouterr().err
+    assert main(["train", "--out", str(tmp_path / "m.npz")]) == 2
+
+
+def test_the_shipped_model_loads():
+    model = load_model(default_model_path())
+    assert model.info["train_pushes"] == 500
+    assert "tuning" in model.info
+    assert default_model_path().stat().st_size < 5_000_000
+    assert load_push_set  # the datasets it came from are made by `train --default`

@@ -1,0 +1,79 @@
+"""The query-density training set: contents, format, determinism, worker independence."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from pioneer_push_predictor.learning import TURN_LEFT, TURN_RIGHT
+from pioneer_push_predictor.robot import Link
+from pioneer_push_predictor.sim.collect import collect, save_dataset
+from pioneer_push_predictor.training import (
+    ACTION_SETS,
+    SHOT_KEYS,
+    TRAINING_PLAN,
+    TrainingError,
+    load_push_set,
+    make_push_set,
+    select_pushes,
+)
+
+MICRO_PLAN = replace(TRAINING_PLAN, contacts_per_link=2, repeats=1)
+
+
+def test_tiny_set_has_the_papers_structure(tiny_set):
+    push_set = load_push_set(tiny_set)
+    a = push_set.arrays
+    links, counts = np.unique(a["link"], return_counts=True)
+    assert dict(zip(links.tolist(), counts.tolist(), strict=True)) == {"front": 12, "side": 8}
+    assert set(SHOT_KEYS) <= set(a)
+    assert str(a["contact_source"]) == "query_density"
+    # Feasible contacts: every push touched the object with its link and moved it.
+    assert a["link_touched"].mean() > 0.9
+    moved = np.linalg.norm(a["object_end"][:, :2] - a["object_start"][:, :2], axis=1)
+    assert np.median(moved) > 0.1
+    assert ((a["friction"] >= 0.15) & (a["friction"] <= 0.35)).all()
+    # 4 contacts per link, 3 (front) or 2 (side) actions each.
+    assert len(np.unique(a["contact_index"])) == 8
+    assert set(push_set.contact_link_poses) == {Link.FRONT, Link.SIDE}
+    assert len(push_set.features[0]) > 100
+    pushes = push_set.training_pushes([0, 15])
+    assert pushes[0].link == Link.FRONT and pushes[1].link == Link.SIDE
+
+
+def test_side_link_turns_towards_its_contact():
+    assert TURN_LEFT in ACTION_SETS[Link.SIDE] and TURN_RIGHT not in ACTION_SETS[Link.SIDE]
+    assert len(ACTION_SETS[Link.FRONT]) == 3
+
+
+def test_same_seed_same_set_and_workers_do_not_matter():
+    one = make_push_set(MICRO_PLAN, seed=5, workers=1)
+    two = make_push_set(MICRO_PLAN, seed=5, workers=2)
+    for key in ("object_end", "friction", "link_pose", "shot_feature_poses", "seed"):
+        np.testing.assert_array_equal(one[key], two[key], err_msg=key)
+    other = make_push_set(replace(MICRO_PLAN, links=("front",)), seed=6)
+    assert not np.array_equal(other["friction"], one["friction"][: len(other["friction"])])
+
+
+def test_select_pushes_spreads_over_links_and_contacts(tiny_set):
+    push_set = load_push_set(tiny_set)
+    rows = select_pushes(push_set, 8, seed=1)
+    a = push_set.arrays
+    assert len(rows) == 8
+    assert (a["link"][rows] == "front").sum() == 4
+    assert len(np.unique(a["contact_index"][rows])) == 8  # one push from each contact
+    np.testing.assert_array_equal(rows, select_pushes(push_set, 8, seed=1))
+    assert len(select_pushes(push_set, None)) == len(push_set)
+    with pytest.raises(TrainingError, match="at least 1"):
+        select_pushes(push_set, 0)
+
+
+def test_face_middle_dataset_is_refused_for_training(tmp_path):
+    path = tmp_path / "faces.npz"
+    save_dataset(collect("training_cube", contacts=1, rollouts=1, seed=0), path)
+    with pytest.raises(TrainingError, match="no camera shot"):
+        load_push_set(path)
+    with pytest.raises(TrainingError, match="does not exist"):
+        load_push_set(tmp_path / "missing.npz")
