@@ -13,7 +13,7 @@ PYTEST_ARGS ?=
 
 INTERFACE_FILES := $(shell find interfaces -type f -not -name '*~')
 
-.PHONY: setup test lint bench clean help
+.PHONY: setup test lint bench model clean help
 
 help:
 	@sed -n '3,5p' Makefile
@@ -54,6 +54,11 @@ test: setup lint
 
 bench: setup
 	@for f in bench/*.py; do echo "bench: $$f"; PYTHONPATH=$(CURDIR) $(PY) $$f || exit 1; done
+
+# The shipped model: training + validation sets (build/datasets), 500 pushes, seed 0,
+# bandwidths tuned on the validation set (a few minutes on 2 cores).
+model: setup
+	PYTHONPATH=$(CURDIR) $(PY) -m pioneer_push_predictor.cli train --default --workers 2
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache

@@ -79,12 +79,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True, help="dataset file (.npz)")
     parser.add_argument("--seed", type=int, default=0)
     mode = parser.add_mutually_exclusive_group()
-    mode.add_argument("--query-density", action="store_true",
-                      help="contacts from the query density on one shot of --object")  # fmt: skip
-    mode.add_argument("--training-set", action="store_true",
-                      help="the paper's training set (2,500 pushes on the training cube)")  # fmt: skip
-    mode.add_argument("--validation-set", action="store_true",
-                      help="the validation set (1,000 pushes, other cube poses)")  # fmt: skip
+    mode.add_argument(
+        "--query-density",
+        action="store_true",
+        help="contacts from the query density on one shot of --object",
+    )
+    mode.add_argument(
+        "--training-set",
+        action="store_true",
+        help="the paper's training set (2,500 pushes on the training cube)",
+    )
+    mode.add_argument(
+        "--validation-set",
+        action="store_true",
+        help="the validation set (1,000 pushes, other cube poses)",
+    )
 
 
 def _run_query_density(args: argparse.Namespace) -> int:
@@ -103,12 +112,18 @@ def _run_query_density(args: argparse.Namespace) -> int:
     elif args.validation_set:
         plan = VALIDATION_PLAN
     else:
-        plan = replace(TRAINING_PLAN, obj=args.object, links=(args.link,),
-                       contacts_per_link=args.contacts, repeats=args.rollouts)  # fmt: skip
+        plan = replace(
+            TRAINING_PLAN,
+            obj=args.object,
+            links=(args.link,),
+            contacts_per_link=args.contacts,
+            repeats=args.rollouts,
+        )
     plan = replace(plan, friction_range=tuple(args.friction))
     try:
-        summary = save_push_set(make_push_set(plan, args.seed, args.workers, True), args.out,
-                                plan, args.seed)  # fmt: skip
+        summary = save_push_set(
+            make_push_set(plan, args.seed, args.workers, True), args.out, plan, args.seed
+        )
     except (TrainingError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1

@@ -19,12 +19,24 @@ def _csv(text: str) -> tuple[str, ...]:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from pioneer_push_predictor.evaluation.protocol import PAPER_OBJECTS, PREDICTORS
 
-    parser.add_argument("--model", type=_csv, default=None,
-                        help="model file(s), comma-separated (default: the shipped model)")  # fmt: skip
-    parser.add_argument("--objects", type=_csv, default=PAPER_OBJECTS,
-                        help="library names or object files, comma-separated")  # fmt: skip
-    parser.add_argument("--predictors", type=_csv, default=PREDICTORS,
-                        help=f"comma-separated from {', '.join(PREDICTORS)}")  # fmt: skip
+    parser.add_argument(
+        "--model",
+        type=_csv,
+        default=None,
+        help="model file(s), comma-separated (default: the shipped model)",
+    )
+    parser.add_argument(
+        "--objects",
+        type=_csv,
+        default=PAPER_OBJECTS,
+        help="library names or object files, comma-separated",
+    )
+    parser.add_argument(
+        "--predictors",
+        type=_csv,
+        default=PREDICTORS,
+        help=f"comma-separated from {', '.join(PREDICTORS)}",
+    )
     parser.add_argument("--links", type=_csv, default=("front", "side"))
     parser.add_argument("--query-poses", type=int, default=50, help="per link and object")
     parser.add_argument("--repeats", type=int, default=4, help="per action and query pose")
@@ -52,10 +64,15 @@ def run(args: argparse.Namespace) -> int:
         for path in models:
             load_model(path)  # refuse missing, damaged or other-version files up front
         settings = EvaluationSettings(
-            objects=args.objects, predictors=args.predictors, links=args.links,
-            query_poses=args.query_poses, repeats=args.repeats, seed=args.seed,
-            budget=args.budget, models=tuple(str(m) for m in models),
-        )  # fmt: skip
+            objects=args.objects,
+            predictors=args.predictors,
+            links=args.links,
+            query_poses=args.query_poses,
+            repeats=args.repeats,
+            seed=args.seed,
+            budget=args.budget,
+            models=tuple(str(m) for m in models),
+        )
         objects, outcomes = evaluate(settings, args.workers, progress=True)
     except (EvaluationError, ModelFileError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)

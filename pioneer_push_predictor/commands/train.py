@@ -26,15 +26,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", type=Path, help="training set (.npz, `collect --training-set`)")
     parser.add_argument("--validation", type=Path, help="validation set: tune bandwidths on it")
     parser.add_argument("--out", type=Path, help="model file to write (.npz)")
-    parser.add_argument("--max-pushes", type=int, default=None,
-                        help="train on at most this many pushes (paper: 100, 200, 500)")  # fmt: skip
+    parser.add_argument(
+        "--max-pushes",
+        type=int,
+        default=None,
+        help="train on at most this many pushes (paper: 100, 200, 500)",
+    )
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--tune-pushes", type=int, default=200,
-                        help="validation pushes used for tuning")  # fmt: skip
-    parser.add_argument("--default", action="store_true",
-                        help="make the shipped default model (datasets, training, tuning)")  # fmt: skip
-    parser.add_argument("--data-dir", type=Path, default=Path("build/datasets"),
-                        help="where --default keeps its datasets")  # fmt: skip
+    parser.add_argument(
+        "--tune-pushes", type=int, default=120, help="validation pushes used for tuning"
+    )
+    parser.add_argument(
+        "--default",
+        action="store_true",
+        help="make the shipped default model (datasets, training, tuning)",
+    )
+    parser.add_argument(
+        "--data-dir",
+        type=Path,
+        default=Path("build/datasets"),
+        help="where --default keeps its datasets",
+    )
     parser.add_argument("--workers", type=int, default=1, help="processes for --default")
 
 
@@ -45,10 +57,20 @@ def _tune(model, validation_path: Path, args, out: Path):
     result = tune_bandwidths(model, validation, args.tune_pushes, seed=args.seed, progress=True)
     tuned = with_bandwidths(model, result.chosen)
     record = result.to_dict() | {"validation": str(validation_path)}
-    tuned = type(model)(**{**tuned.__dict__, "info": {**tuned.info, "tuning": {
-        "chosen": record["chosen"], "predictor": record["predictor"],
-        "validation": record["validation"], "record": out.name.replace(".npz", ".tuning.json"),
-    }}})  # fmt: skip
+    tuned = type(model)(
+        **{
+            **tuned.__dict__,
+            "info": {
+                **tuned.info,
+                "tuning": {
+                    "chosen": record["chosen"],
+                    "predictor": record["predictor"],
+                    "validation": record["validation"],
+                    "record": out.name.replace(".npz", ".tuning.json"),
+                },
+            },
+        }
+    )
     return tuned, record
 
 
@@ -87,8 +109,9 @@ def run(args: argparse.Namespace) -> int:
             print(f"error: --out must end in .npz, got {args.out}", file=sys.stderr)
             return 2
         push_set = load_push_set(args.data)
-        model = train_from_push_set(push_set, args.max_pushes, args.seed,
-                                    info={"command": command})  # fmt: skip
+        model = train_from_push_set(
+            push_set, args.max_pushes, args.seed, info={"command": command}
+        )
         tuning = None
         if args.validation is not None:
             model, tuning = _tune(model, args.validation, args, args.out)
@@ -109,8 +132,7 @@ def run(args: argparse.Namespace) -> int:
         tuning_path = args.out.with_name(args.out.stem + ".tuning.json")
         tuning_path.write_text(json.dumps(tuning, indent=2) + "\n", encoding="utf-8")
         report["tuning"] = {"record": str(tuning_path), "chosen": tuning["chosen"]}
-    args.out.with_suffix(".json").write_text(json.dumps(report, indent=2) + "\n",
-                                             encoding="utf-8")  # fmt: skip
+    args.out.with_suffix(".json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
     print(json.dumps({k: report[k] for k in ("model", "train_pushes", "seed")}, indent=2))
     return 0
 

@@ -121,9 +121,13 @@ class ObjectPushes:
 
 
 def test_pushes(
-    obj: str, model: PushModel, settings: EvaluationSettings, index: int, workers: int = 1,
+    obj: str,
+    model: PushModel,
+    settings: EvaluationSettings,
+    index: int,
+    workers: int = 1,
     progress: bool = False,
-) -> ObjectPushes:  # fmt: skip
+) -> ObjectPushes:
     """The shot of ``obj`` and its test pushes (seeded by ``settings.seed`` and ``index``)."""
     spec = load_object(obj)
     world = World(spec, tuple(settings.friction_range))
@@ -137,9 +141,15 @@ def test_pushes(
             msg = f"the model has no contact model for the {name} link"
             raise EvaluationError(msg)
         contacts[link] = feasible_contacts(
-            world, shot, model.contact_models[link], settings.query_poses,
-            model.settings.query, workers, progress, gen,
-        )  # fmt: skip
+            world,
+            shot,
+            model.contact_models[link],
+            settings.query_poses,
+            model.settings.query,
+            workers,
+            progress,
+            gen,
+        )
     pushes = simulate_pushes(world, 0, shot, contacts, settings.repeats, workers, progress, gen)
     return ObjectPushes(spec.name, spec.text or "", shot, tuple(pushes))
 
@@ -155,35 +165,45 @@ def _model(path: str) -> tuple[PushModel, int]:
 
 
 def _predict(job: tuple) -> Outcome:
-    (obj_name, text, shot, push, push_i, predictor, model_path, budget, seed,
-     friction_range) = job  # fmt: skip
+    (obj_name, text, shot, push, push_i, predictor, model_path, budget, seed, friction_range) = job
     a = push.action
     common = (obj_name, push_i, push.link.value, tuple(a), predictor)
     t0 = time.perf_counter()
     train_pushes = 0
     try:
         if predictor == "baseline":
-            pred = BaselinePredictor().predict(a, link=push.link, link_pose=push.link_pose,
-                                               true_object_pose=push.object_start)  # fmt: skip
+            pred = BaselinePredictor().predict(
+                a, link=push.link, link_pose=push.link_pose, true_object_pose=push.object_start
+            )
             finals = predicted_true_poses(pred, push.object_start)
         elif predictor == "oracle":
             world = cached_world(text, obj_name, friction_range)
-            result = world.push(push.robot_start, push.object_start,
-                                (a.linear_x, a.angular_z), a.duration, friction=ORACLE_FRICTION)  # fmt: skip
+            result = world.push(
+                push.robot_start,
+                push.object_start,
+                (a.linear_x, a.angular_z),
+                a.duration,
+                friction=ORACLE_FRICTION,
+            )
             finals = result.object_poses[-1:]
         else:
             model, train_pushes = _model(model_path)
             pred = PushPredictor(model, BUDGETS[budget]).predict(
-                shot.features, a, link=push.link, link_pose=push.link_pose,
-                num_env_contacts=ENV_CONTACTS[predictor], rng=np.random.default_rng(seed),
-            )  # fmt: skip
+                shot.features,
+                a,
+                link=push.link,
+                link_pose=push.link_pose,
+                num_env_contacts=ENV_CONTACTS[predictor],
+                rng=np.random.default_rng(seed),
+            )
             finals = predicted_true_poses(pred, push.object_start)
     except LearningError as err:
         nan = np.full(1, np.nan)
         return Outcome(*common, train_pushes, nan, nan, nan, time.perf_counter() - t0, str(err))
     err = pose_errors(push.object_end, finals)
-    return Outcome(*common, train_pushes, err.d_lin, err.d_ang, err.d_norm,
-                   time.perf_counter() - t0)  # fmt: skip
+    return Outcome(
+        *common, train_pushes, err.d_lin, err.d_ang, err.d_norm, time.perf_counter() - t0
+    )
 
 
 def predict_all(
@@ -203,8 +223,20 @@ def predict_all(
                 paths = model_paths if predictor in ENV_CONTACTS else [""]
                 for mi, path in enumerate(paths):
                     seed = [settings.seed, 7, oi, pi, ki, mi]
-                    jobs.append((op.name, op.spec_text, op.shot, push, pi, predictor, path,
-                                 settings.budget, seed, tuple(settings.friction_range)))  # fmt: skip
+                    jobs.append(
+                        (
+                            op.name,
+                            op.spec_text,
+                            op.shot,
+                            push,
+                            pi,
+                            predictor,
+                            path,
+                            settings.budget,
+                            seed,
+                            tuple(settings.friction_range),
+                        )
+                    )
     bar = tqdm(total=len(jobs), desc="predictions", unit="pred", disable=not progress)
     out = []
     try:

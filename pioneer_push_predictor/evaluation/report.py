@@ -21,20 +21,29 @@ import numpy as np
 from pioneer_push_predictor.evaluation.protocol import PREDICTORS, Outcome
 
 TOTAL = "total"
-_LABELS = {"baseline": "Baseline", "ro": "RO", "ro3oe": "RO+3OE", "ro5oe": "RO+5OE",
-           "oracle": "Oracle"}  # fmt: skip
+_LABELS = {
+    "baseline": "Baseline",
+    "ro": "RO",
+    "ro3oe": "RO+3OE",
+    "ro5oe": "RO+5OE",
+    "oracle": "Oracle",
+}
 
 
 def _stats(group: Sequence[Outcome]) -> dict:
     ok = [o for o in group if not o.error]
     row = {"n": len(ok), "failed": len(group) - len(ok)}
     if not ok:
-        return row | {"d_norm_mean": None, "d_norm_std": None, "d_lin_mean": None,
-                      "d_ang_mean": None}  # fmt: skip
+        return row | {
+            "d_norm_mean": None,
+            "d_norm_std": None,
+            "d_lin_mean": None,
+            "d_ang_mean": None,
+        }
     d_norm = np.concatenate([o.d_norm for o in ok])
     best = np.array([o.d_norm[0] for o in ok])
     row |= {
-        "predictions": int(len(d_norm)),
+        "predictions": len(d_norm),
         "d_norm_mean": float(d_norm.mean()),
         "d_norm_std": float(d_norm.std()),
         "d_lin_mean": float(np.concatenate([o.d_lin for o in ok]).mean()),
@@ -69,22 +78,30 @@ def summary_rows(outcomes: Sequence[Outcome], objects: Sequence[str]) -> list[di
 
 
 def write_summary(path: Path, rows: list[dict], protocol: dict) -> None:
-    path.write_text(json.dumps({"rows": rows, "protocol": protocol}, indent=2) + "\n",
-                    encoding="utf-8")  # fmt: skip
+    path.write_text(
+        json.dumps({"rows": rows, "protocol": protocol}, indent=2) + "\n", encoding="utf-8"
+    )
 
 
 def table_markdown(rows: list[dict], objects: Sequence[str], best: bool = False) -> str:
     """Table I: objects × predictors, ``mean ± std`` of ``d_norm`` (one column per learned
     predictor and training-set size)."""
-    key_mean, key_std = ("best_d_norm_mean", "best_d_norm_std") if best else (
-        "d_norm_mean", "d_norm_std")  # fmt: skip
-    columns = sorted({(r["predictor"], r["train_pushes"]) for r in rows},
-                     key=lambda c: (PREDICTORS.index(c[0]), c[1]))  # fmt: skip
+    key_mean, key_std = (
+        ("best_d_norm_mean", "best_d_norm_std") if best else ("d_norm_mean", "d_norm_std")
+    )
+    columns = sorted(
+        {(r["predictor"], r["train_pushes"]) for r in rows},
+        key=lambda c: (PREDICTORS.index(c[0]), c[1]),
+    )
     names = [
-        _LABELS[p] + (f" ({t})" if p not in ("baseline", "oracle") and
-                      len({c[1] for c in columns if c[0] == p}) > 1 else "")
+        _LABELS[p]
+        + (
+            f" ({t})"
+            if p not in ("baseline", "oracle") and len({c[1] for c in columns if c[0] == p}) > 1
+            else ""
+        )
         for p, t in columns
-    ]  # fmt: skip
+    ]
     lines = ["| Object | " + " | ".join(names) + " |", "|---" * (len(columns) + 1) + "|"]
     index = {(r["object"], r["predictor"], r["train_pushes"]): r for r in rows}
     for obj in [*objects, TOTAL]:
@@ -135,8 +152,14 @@ def write_plots(out: Path, rows: list[dict], objects: Sequence[str]) -> list[Pat
     for j, p in enumerate(columns):
         vals, errs = [], []
         for obj in names:
-            r = next((r for r in rows if r["object"] == obj and r["predictor"] == p
-                      and r["train_pushes"] in (0, top)), None)  # fmt: skip
+            r = next(
+                (
+                    r
+                    for r in rows
+                    if r["object"] == obj and r["predictor"] == p and r["train_pushes"] in (0, top)
+                ),
+                None,
+            )
             vals.append(np.nan if r is None or r["d_norm_mean"] is None else r["d_norm_mean"])
             errs.append(0.0 if r is None or r["d_norm_std"] is None else r["d_norm_std"])
         x = np.arange(len(names)) + (j - (len(columns) - 1) / 2) * width
@@ -154,8 +177,11 @@ def write_plots(out: Path, rows: list[dict], objects: Sequence[str]) -> list[Pat
     if len(sizes) > 1:
         fig, ax = plt.subplots(figsize=(5, 4))
         for p in columns:
-            pts = [(r["train_pushes"], r["d_norm_mean"]) for r in rows
-                   if r["object"] == TOTAL and r["predictor"] == p and r["train_pushes"]]  # fmt: skip
+            pts = [
+                (r["train_pushes"], r["d_norm_mean"])
+                for r in rows
+                if r["object"] == TOTAL and r["predictor"] == p and r["train_pushes"]
+            ]
             if pts:
                 ax.plot(*zip(*sorted(pts), strict=True), marker="o", label=_LABELS[p])
         ax.set_xlabel("training pushes")

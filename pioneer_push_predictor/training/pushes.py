@@ -7,7 +7,7 @@ action set applied ``repeats`` times with friction sampled per rollout.
 
 Feasibility is decided in the main process, in the order the candidates were drawn, by a
 probe push (straight, mean friction) per candidate; rollouts run in ``workers`` processes,
-each with its own seed drawn up front (friction from that seed too). The result therefore does not depend on
+each with its own seed drawn up front (its friction too), so the result does not depend on
 ``workers``.
 """
 
@@ -183,10 +183,19 @@ def feasible_contacts(
     mean_mu = float(np.mean(world.friction_range))
     text = world.spec.text or ""
     jobs = [
-        (text, world.spec.name, world.friction_range, base_poses[i], shot.object_pose,
-         STRAIGHT, mean_mu, 0, link.value)
+        (
+            text,
+            world.spec.name,
+            world.friction_range,
+            base_poses[i],
+            shot.object_pose,
+            STRAIGHT,
+            mean_mu,
+            0,
+            link.value,
+        )
         for i in placeable
-    ]  # fmt: skip
+    ]
     probes = run_jobs(jobs, workers, f"probe {link.value}", progress)
     keep = [i for i, p in zip(placeable, probes, strict=True) if p["link_touched"]][:n]
     if len(keep) < n:
@@ -229,15 +238,40 @@ def simulate_pushes(
                     seed = int(gen.integers(2**63 - 1))
                     mu = world.sample_friction(np.random.default_rng([seed, 1]))
                     meta.append((link, c, action, k, seed, link_pose, base))
-                    jobs.append((text, world.spec.name, world.friction_range, base,
-                                 shot.object_pose, action, mu, seed, link.value))  # fmt: skip
+                    jobs.append(
+                        (
+                            text,
+                            world.spec.name,
+                            world.friction_range,
+                            base,
+                            shot.object_pose,
+                            action,
+                            mu,
+                            seed,
+                            link.value,
+                        )
+                    )
     results = run_jobs(jobs, workers, f"pushes {world.spec.name}", progress)
     return [
         PushRecord(
-            shot_index, link, c, action, k, seed, r["friction"], link_pose, base,
-            shot.object_pose, r["object_end"], r["robot_end"], r["link_touched"],
-            r["object_trajectory"], r["robot_trajectory"], r["ground_contact"], r["touched"],
+            shot_index,
+            link,
+            c,
+            action,
+            k,
+            seed,
+            r["friction"],
+            link_pose,
+            base,
+            shot.object_pose,
+            r["object_end"],
+            r["robot_end"],
+            r["link_touched"],
+            r["object_trajectory"],
+            r["robot_trajectory"],
+            r["ground_contact"],
+            r["touched"],
             r["robot_geoms"],
-        )  # fmt: skip
+        )
         for (link, c, action, k, seed, link_pose, base), r in zip(meta, results, strict=True)
     ]

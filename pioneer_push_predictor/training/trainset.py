@@ -137,8 +137,16 @@ def make_push_set(
                     msg = f"cannot learn the {link.value} contact model: {err}"
                     raise TrainingError(msg) from err
         contacts = {
-            link: feasible_contacts(world, shot, models[link], plan.contacts_per_link,
-                                    plan.query, workers, progress, gen)  # fmt: skip
+            link: feasible_contacts(
+                world,
+                shot,
+                models[link],
+                plan.contacts_per_link,
+                plan.query,
+                workers,
+                progress,
+                gen,
+            )
             for link in links
         }
         records += simulate_pushes(world, s, shot, contacts, plan.repeats, workers, progress, gen)
@@ -161,8 +169,9 @@ def to_arrays(spec, shots: Sequence[Shot], records: Sequence[PushRecord], contac
         "contact_index": np.array([contact_ids[(r.shot, r.link, r.contact)] for r in records]),
         "face_index": np.full(n, -1),
         "twist": np.array([[r.action.linear_x, r.action.angular_z] for r in records]),
-        "duration": np.array([round(r.action.duration / CONTROL_DT) * CONTROL_DT
-                              for r in records]),  # fmt: skip
+        "duration": np.array(
+            [round(r.action.duration / CONTROL_DT) * CONTROL_DT for r in records]
+        ),
         "friction": np.array([r.friction for r in records]),
         "seed": np.array([r.seed for r in records], dtype=np.int64),
         "robot_start": np.array([r.robot_start for r in records]),
@@ -211,11 +220,14 @@ class PushSet:
         rows = range(len(self)) if index is None else index
         return [
             TrainingPush(
-                robot.parse_link(str(a["link"][i])), a["link_pose"][i],
+                robot.parse_link(str(a["link"][i])),
+                a["link_pose"][i],
                 Action(float(a["twist"][i, 0]), float(a["twist"][i, 1]), float(a["duration"][i])),
-                float(a["friction"][i]), a["object_start"][i], a["object_end"][i],
+                float(a["friction"][i]),
+                a["object_start"][i],
+                a["object_end"][i],
                 features=self.features[int(a["shot_index"][i])],
-            )  # fmt: skip
+            )
             for i in rows
         ]
 
@@ -259,14 +271,16 @@ def load_push_set(path: str | Path) -> PushSet:
         f0, p0 = f0 + nf, p0 + npt
     contact = {
         robot.parse_link(str(lk)): pose
-        for lk, pose in zip(arrays["contact_model_link"], arrays["contact_model_link_pose"],
-                            strict=True)  # fmt: skip
+        for lk, pose in zip(
+            arrays["contact_model_link"], arrays["contact_model_link_pose"], strict=True
+        )
     }
     return PushSet(path, arrays, tuple(feats), contact)
 
 
-def save_push_set(arrays: dict[str, np.ndarray], path: str | Path, plan: PushSetPlan | None,
-                  seed: int) -> dict:  # fmt: skip
+def save_push_set(
+    arrays: dict[str, np.ndarray], path: str | Path, plan: PushSetPlan | None, seed: int
+) -> dict:
     """Write the ``.npz`` and a ``.json`` summary beside it; returns the summary."""
     path = Path(path)
     if path.suffix != ".npz":
@@ -284,9 +298,9 @@ def save_push_set(arrays: dict[str, np.ndarray], path: str | Path, plan: PushSet
         "format_version": FORMAT_VERSION,
         "object": str(arrays["object_name"]),
         "contact_source": "query_density",
-        "pushes": int(len(arrays["friction"])),
+        "pushes": len(arrays["friction"]),
         "pushes_per_link": {str(k): int(v) for k, v in zip(links, counts, strict=True)},
-        "shots": int(len(arrays["shot_object_pose"])),
+        "shots": len(arrays["shot_object_pose"]),
         "link_touched_fraction": float(arrays["link_touched"].mean()),
         "object_displacement_mean_m": float(moved.mean()),
         "seed": int(seed),
@@ -315,8 +329,9 @@ def select_pushes(push_set: PushSet, max_pushes: int | None, seed: int = 0) -> n
     for link, q in zip(links, quota, strict=True):
         rows = np.flatnonzero(a["link"] == link)
         contacts = np.unique(a["contact_index"][rows])
-        contact_rank = dict(zip(gen.permutation(contacts).tolist(), range(len(contacts)),
-                                strict=True))  # fmt: skip
+        contact_rank = dict(
+            zip(gen.permutation(contacts).tolist(), range(len(contacts)), strict=True)
+        )
         key = np.empty((len(rows), 2))
         for c in contacts:
             mine = rows[a["contact_index"][rows] == c]

@@ -51,7 +51,9 @@ def with_bandwidths(model: PushModel, bandwidths: MotionBandwidths) -> PushModel
         )
         for mm in model.motion_models
     )
-    settings = replace(model.settings, motion=replace(model.settings.motion, bandwidths=bandwidths))
+    settings = replace(
+        model.settings, motion=replace(model.settings.motion, bandwidths=bandwidths)
+    )
     return replace(model, motion_models=motions, settings=settings)
 
 
@@ -93,9 +95,13 @@ def validation_score(
         push = validation.training_pushes([i])[0]
         try:
             pred = predictor.predict(
-                push.features, push.action, link=push.link, link_pose=push.link_pose,
-                num_env_contacts=num_env_contacts, rng=np.random.default_rng([seed, int(i)]),
-            )  # fmt: skip
+                push.features,
+                push.action,
+                link=push.link,
+                link_pose=push.link_pose,
+                num_env_contacts=num_env_contacts,
+                rng=np.random.default_rng([seed, int(i)]),
+            )
         except LearningError:
             failed += 1
             continue
@@ -139,9 +145,12 @@ def tune_bandwidths(
                 key = tuple(asdict(candidate).values())
                 if key not in scores:
                     scores[key] = validation_score(
-                        with_bandwidths(model, candidate), validation, rows, num_env_contacts,
+                        with_bandwidths(model, candidate),
+                        validation,
+                        rows,
+                        num_env_contacts,
                         seed,
-                    )  # fmt: skip
+                    )
                     trials.append({"bandwidths": asdict(candidate), **scores[key]})
                 score = scores[key]["d_norm_mean"]
                 if best_score is None or score < best_score:

@@ -9,15 +9,39 @@ import numpy as np
 from pioneer_push_predictor.cli import main
 from pioneer_push_predictor.evaluation import EvaluationSettings, evaluate
 
-ROW_KEYS = {"object", "predictor", "train_pushes", "n", "d_norm_mean", "d_norm_std",
-            "d_lin_mean", "d_ang_mean"}  # fmt: skip
+ROW_KEYS = {
+    "object",
+    "predictor",
+    "train_pushes",
+    "n",
+    "d_norm_mean",
+    "d_norm_std",
+    "d_lin_mean",
+    "d_ang_mean",
+}
 
 
 def test_evaluate_writes_summary_table_and_plots(tiny_model, tmp_path):
     out = tmp_path / "eval"
-    code = main(["evaluate", "--model", str(tiny_model), "--objects", "cuboid",
-                 "--predictors", "baseline,ro,ro3oe,oracle", "--query-poses", "2",
-                 "--repeats", "1", "--links", "front", "--out", str(out)])  # fmt: skip
+    code = main(
+        [
+            "evaluate",
+            "--model",
+            str(tiny_model),
+            "--objects",
+            "cuboid",
+            "--predictors",
+            "baseline,ro,ro3oe,oracle",
+            "--query-poses",
+            "2",
+            "--repeats",
+            "1",
+            "--links",
+            "front",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
     rows = summary["rows"]
@@ -36,8 +60,14 @@ def test_evaluate_writes_summary_table_and_plots(tiny_model, tmp_path):
 
 
 def test_evaluation_is_deterministic_and_worker_independent(tiny_model):
-    settings = EvaluationSettings(objects=("cylinder",), predictors=("ro",), links=("side",),
-                                  query_poses=2, repeats=1, models=(str(tiny_model),))  # fmt: skip
+    settings = EvaluationSettings(
+        objects=("cylinder",),
+        predictors=("ro",),
+        links=("side",),
+        query_poses=2,
+        repeats=1,
+        models=(str(tiny_model),),
+    )
     _, one = evaluate(settings, workers=1)
     _, two = evaluate(settings, workers=2)
     np.testing.assert_array_equal(
@@ -53,15 +83,25 @@ def test_evaluate_refuses_a_model_of_another_version(tiny_model, tmp_path, capsy
     arrays["meta"] = np.array(json.dumps(meta))
     bad = tmp_path / "old.npz"
     np.savez(bad, **arrays)
-    code = main(["evaluate", "--model", str(bad), "--objects", "cuboid", "--out",
-                 str(tmp_path / "o")])  # fmt: skip
+    code = main(
+        ["evaluate", "--model", str(bad), "--objects", "cuboid", "--out", str(tmp_path / "o")]
+    )
     assert code == 1
     err = capsys.readouterr().err
     assert "format version 99" in err and "retrain" in err
 
 
 def test_evaluate_refuses_unknown_predictors(tiny_model, tmp_path, capsys):
-    code = main(["evaluate", "--model", str(tiny_model), "--predictors", "ro,magic", "--out",
-                 str(tmp_path / "o")])  # fmt: skip
+    code = main(
+        [
+            "evaluate",
+            "--model",
+            str(tiny_model),
+            "--predictors",
+            "ro,magic",
+            "--out",
+            str(tmp_path / "o"),
+        ]
+    )
     assert code == 1
     assert "magic" in capsys.readouterr().err

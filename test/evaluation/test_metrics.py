@@ -11,7 +11,7 @@ from pioneer_push_predictor.evaluation import (
     predicted_true_poses,
 )
 from pioneer_push_predictor.geometry import compose, make_pose, quat_from_yaw
-from pioneer_push_predictor.learning import PushPrediction, STRAIGHT
+from pioneer_push_predictor.learning import STRAIGHT, PushPrediction
 from pioneer_push_predictor.robot import Link
 
 
@@ -38,8 +38,17 @@ def test_a_perfect_motion_in_the_estimated_frame_scores_zero():
     true_end = compose(world_motion, true_start)
     predicted = compose(world_motion, estimate)[None]
     prediction = PushPrediction(
-        predicted, np.zeros(1), np.zeros((1, 7)), Link.FRONT, np.zeros(7), np.zeros(7),
-        estimate, np.zeros(7), np.zeros((0, 7)), STRAIGHT, 0.0,
-    )  # fmt: skip
+        predicted,
+        np.zeros(1),
+        np.zeros((1, 7)),
+        Link.FRONT,
+        np.zeros(7),
+        np.zeros(7),
+        estimate,
+        np.zeros(7),
+        np.zeros((0, 7)),
+        STRAIGHT,
+        0.0,
+    )
     finals = predicted_true_poses(prediction, true_start)
     assert pose_errors(true_end, finals).d_norm[0] == pytest.approx(0.0, abs=1e-9)

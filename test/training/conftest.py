@@ -6,7 +6,7 @@ from dataclasses import replace
 
 import pytest
 
-from pioneer_push_predictor.learning import MotionSettings, ModelSettings, save_model
+from pioneer_push_predictor.learning import ModelSettings, MotionSettings, save_model
 from pioneer_push_predictor.training import (
     TRAINING_PLAN,
     load_push_set,

@@ -14,8 +14,22 @@ from pioneer_push_predictor.training import tune as tune_module
 
 def test_train_writes_a_model_with_its_provenance(tiny_set, tmp_path):
     out = tmp_path / "m.npz"
-    assert main(["train", "--data", str(tiny_set), "--out", str(out), "--max-pushes", "10",
-                 "--seed", "2"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "train",
+                "--data",
+                str(tiny_set),
+                "--out",
+                str(out),
+                "--max-pushes",
+                "10",
+                "--seed",
+                "2",
+            ]
+        )
+        == 0
+    )
     model = load_model(out)
     assert model.seed == 2 and model.info["train_pushes"] == 10
     assert sum(len(m) for m in model.motion_models if m.kind == "robot") == 10
@@ -23,8 +37,19 @@ def test_train_writes_a_model_with_its_provenance(tiny_set, tmp_path):
     assert report["train_pushes"] == 10 and "settings" in report
     # Same seed, same model.
     again = tmp_path / "again.npz"
-    main(["train", "--data", str(tiny_set), "--out", str(again), "--max-pushes", "10",
-          "--seed", "2"])  # fmt: skip
+    main(
+        [
+            "train",
+            "--data",
+            str(tiny_set),
+            "--out",
+            str(again),
+            "--max-pushes",
+            "10",
+            "--seed",
+            "2",
+        ]
+    )
     for a, b in zip(model.motion_models, load_model(again).motion_models, strict=True):
         np.testing.assert_array_equal(a.m, b.m)
 
@@ -33,8 +58,19 @@ def test_tuning_picks_from_the_grid_and_records_it(tiny_set, tmp_path, monkeypat
     grid = {"motion_sigma_p": (0.01, 0.04), "motion_kappa": (300.0,)}
     monkeypatch.setattr(tune_module, "GRID", grid)
     out = tmp_path / "tuned.npz"
-    code = main(["train", "--data", str(tiny_set), "--validation", str(tiny_set), "--out",
-                 str(out), "--tune-pushes", "4"])  # fmt: skip
+    code = main(
+        [
+            "train",
+            "--data",
+            str(tiny_set),
+            "--validation",
+            str(tiny_set),
+            "--out",
+            str(out),
+            "--tune-pushes",
+            "4",
+        ]
+    )
     assert code == 0
     record = json.loads((tmp_path / "tuned.tuning.json").read_text())
     assert len(record["trials"]) == 3
@@ -47,8 +83,10 @@ def test_tuning_picks_from_the_grid_and_records_it(tiny_set, tmp_path, monkeypat
 
 
 def test_train_refuses_bad_inputs(tmp_path, capsys):
-    assert main(["train", "--data", str(tmp_path / "none.npz"), "--out",
-                 str(tmp_path / "m.npz")]) == 1  # fmt: skip
+    assert (
+        main(["train", "--data", str(tmp_path / "none.npz"), "--out", str(tmp_path / "m.npz")])
+        == 1
+    )
     assert "does not exist" in capsys.readouterr().err
     assert main(["train", "--out", str(tmp_path / "m.npz")]) == 2
 
