@@ -15,7 +15,7 @@ DEMO_ARGS ?=
 
 INTERFACE_FILES := $(shell find interfaces -type f -not -name '*~')
 
-.PHONY: setup demo test lint bench clean help
+.PHONY: setup demo test lint bench model clean help
 
 help:
 	@sed -n '3,6p' Makefile
@@ -59,6 +59,11 @@ test: setup lint
 
 bench: setup
 	@for f in bench/*.py; do echo "bench: $$f"; PYTHONPATH=$(CURDIR) $(PY) $$f || exit 1; done
+
+# The shipped model: training + validation sets (build/datasets), 500 pushes, seed 0,
+# bandwidths tuned on the validation set (a few minutes on 2 cores).
+model: setup
+	PYTHONPATH=$(CURDIR) $(PY) -m pioneer_push_predictor.cli train --default --workers 2
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache
