@@ -25,7 +25,6 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-import pioneer_push_predictor
 from pioneer_push_predictor.features import FeaturesError, SurfaceFeatures, estimate_object_pose
 from pioneer_push_predictor.learning import (
     DEFAULT_BUDGET,
@@ -48,11 +47,9 @@ QUERY_LINKS = (Link.FRONT, Link.SIDE)
 
 def shipped_model_path() -> Path:
     """Where the shipped model lives (``pioneer_push_predictor/data/models/default.npz``)."""
-    try:  # the training pipeline's helper (one source of truth), once it is there
-        from pioneer_push_predictor.training.model import default_model_path
-    except ImportError:
-        return Path(pioneer_push_predictor.__file__).parent / "data" / "models" / "default.npz"
-    return Path(default_model_path())
+    from pioneer_push_predictor.training.model import default_model_path
+
+    return default_model_path()
 
 
 class PredictionError(RuntimeError):
