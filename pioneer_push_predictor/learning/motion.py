@@ -40,7 +40,11 @@ from pioneer_push_predictor.density.kernels import (
 from pioneer_push_predictor.features import SurfaceFeatures
 from pioneer_push_predictor.geometry import compose, inverse, relative, transform_points
 from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
-from pioneer_push_predictor.learning.contact import ContactModel, ContactSettings
+from pioneer_push_predictor.learning.contact import (
+    MIN_CURVATURE_SIGMA,
+    ContactModel,
+    ContactSettings,
+)
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.query import (
     QuerySettings,
@@ -156,8 +160,9 @@ def features_to_world(features: SurfaceFeatures, object_pose: ArrayLike) -> Surf
 @dataclass(frozen=True)
 class MotionBandwidths:
     """Bandwidths of motion models: contact kernel ``𝒦`` (``contact_sigma_p`` m,
-    ``contact_kappa``, Scott factor ``curvature_factor`` for ``σ_r``) and motion kernel
-    ``𝓜`` (``motion_sigma_p`` m, ``motion_kappa``)."""
+    ``contact_kappa``, ``σ_r`` = ``curvature_factor`` × the curvature bandwidths of the
+    contact model the kernels' contacts come from, see :func:`train_motion_models`) and
+    motion kernel ``𝓜`` (``motion_sigma_p`` m, ``motion_kappa``)."""
 
     contact_sigma_p: float = 0.01
     contact_kappa: float = 100.0
@@ -289,11 +294,28 @@ def frame_motion_from_object_poses(
     return relative(frames, compose(world_motion, frames))
 
 
-def _curvature_sigma(r: FloatArray, factor: float) -> FloatArray:
+def _curvature_sigma(
+    r: ArrayLike, factor: float, contact_model: ContactModel | None = None
+) -> FloatArray:
+    """``(2,)`` curvature bandwidths ``σ_r`` of a motion model's contact kernel ``𝒦(c | c_j)``.
+
+    The paper's ``σ_c`` is the *contact* feature bandwidth: ``factor`` × ``σ_r`` of
+    ``contact_model``, the contact model that generated the kernels' contacts (the link's
+    robot–object model, or the object–environment model). Scott's rule over the kernels'
+    own descriptors ``r`` ``(K, 2)`` would measure how the contact frames were *selected*
+    (the best-scoring feature per push, the same shot reused by every push), not how
+    descriptors vary over one surface: on the MuJoCo cube it gave σ_r ≈ 1e-4, several
+    times below the descriptor noise of a flat face, so an object–environment expert picked
+    the face its frame was on by noise alone and vetoed the true motion. Only without a
+    contact model (pushes given with their contact frames) is Scott's rule over ``r`` used.
+    """
+    if contact_model is not None:
+        return float(factor) * np.asarray(contact_model.sigma_r, dtype=np.float64)
+    r = np.asarray(r, dtype=np.float64).reshape(-1, 2)
     if len(r) < 2:
-        return np.full(2, 1e-4)
+        return np.full(2, MIN_CURVATURE_SIGMA)
     sigma = factor * len(r) ** (-1.0 / 6.0) * r.std(axis=0, ddof=1)
-    return np.maximum(sigma, 1e-4)
+    return np.maximum(sigma, MIN_CURVATURE_SIGMA)
 
 
 def train_motion_models(
@@ -310,6 +332,9 @@ def train_motion_models(
 
     Contact frames of pushes given with features are chosen by
     :func:`~pioneer_push_predictor.learning.query.choose_contact_frame` (as at prediction).
+    The curvature bandwidth of each model's contact kernel is that of the contact model its
+    contacts come from (``contact_models[link]``, ``environment_model``), scaled by
+    ``curvature_factor``; Scott's rule over the kernels only for a link without one.
     """
     settings = settings or MotionSettings()
     gen = as_generator(rng)
@@ -357,11 +382,9 @@ def train_motion_models(
             r = np.vstack(g[kr]).reshape(-1, 2)
             m = np.vstack(g[km]).reshape(-1, 7)
             w = np.full(len(u), 1.0 / len(u))
-            models.append(
-                MotionModel(
-                    link, action, kind, u, r, m, w, _curvature_sigma(r, b.curvature_factor), b
-                )
-            )
+            source = contact_models.get(link) if kind == "robot" else environment_model
+            sigma_r = _curvature_sigma(r, b.curvature_factor, source)
+            models.append(MotionModel(link, action, kind, u, r, m, w, sigma_r, b))
     return models
 
 

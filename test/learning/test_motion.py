@@ -78,3 +78,10 @@ def test_training_push_from_dataset_row(synthetic):
     )
     with pytest.raises(LearningError, match="features or a contact frame"):
         TrainingPush(Link.FRONT, robot, STRAIGHT, 0.2, start, start)
+
+
+def test_motion_models_condition_on_the_contact_models_curvature_bandwidth(synthetic):
+    model = synthetic[0]
+    for mm in model.motion_models:
+        source = model.contact_models[mm.link] if mm.kind == "robot" else model.environment_model
+        np.testing.assert_allclose(mm.sigma_r, mm.bandwidths.curvature_factor * source.sigma_r)
