@@ -22,6 +22,7 @@ from pioneer_push_predictor.bags.reader import (
     TopicInfo,
     read_info,
 )
+from pioneer_push_predictor.bags.synthetic import PushToWrite, write_push_bag
 from pioneer_push_predictor.bags.timing import pace
 from pioneer_push_predictor.bags.types import (
     INTERFACES_PACKAGE,
@@ -45,6 +46,7 @@ __all__ = [
     "BagReader",
     "BagWriter",
     "Compression",
+    "PushToWrite",
     "Storage",
     "TopicInfo",
     "adapted_qos",
@@ -57,4 +59,5 @@ __all__ = [
     "service_types",
     "time_from_ns",
     "time_to_ns",
+    "write_push_bag",
 ]

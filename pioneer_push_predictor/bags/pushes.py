@@ -64,6 +64,10 @@ class PushTopics:
     description: str = "/object/description"
 
 
+#: The SPEC's topic names.
+DEFAULT_TOPICS = PushTopics()
+
+
 class Shot(NamedTuple):
     """One camera shot: receive time (ns), header stamp (s), frame, ``(H, W, 3)`` points, and
     ``robot_pose`` ``(7,)`` (the ``/odom`` pose nearest in stamp; None without odometry)."""
@@ -340,11 +344,20 @@ def nearest_link(
     Raises:
         BagError: as :func:`object_pose_from_shot`.
     """
-    points = _object_points(shot, mount, rng).copy()
+    distances = link_distances(_object_points(shot, mount, rng), robot_pose)
+    best = min(distances, key=distances.__getitem__)
+    return best, distances[best]
+
+
+def link_distances(object_points: FloatArray, robot_pose: FloatArray) -> dict[Link, float]:
+    """``{link: distance (m)}`` from each bumper link's face to the nearest of the object's
+    points ``(M, 3)`` (odom), with the robot at ``robot_pose``, in the ground plane (the
+    points are moved to the links' height: a camera sees the object's top, not the face a
+    link touches)."""
+    points = np.array(object_points, dtype=np.float64).reshape(-1, 3)
     points[:, 2] = robot.LINK_Z_CENTRE
     distances = {}
     for link in robot.Link:
         link_pose = robot.link_pose_from_base(robot_pose, link)
         distances[link] = float(robot.distance_to_link_face(points, link_pose, link).min())
-    best = min(distances, key=distances.__getitem__)
-    return best, distances[best]
+    return distances
