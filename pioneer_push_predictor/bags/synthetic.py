@@ -14,6 +14,10 @@ Per push, from its start time ``t``: odometry at the shot's robot pose and groun
 moved there: bags need not be continuous); the command from ``t + 200 ms``, held for the
 push's duration; odometry and ground truth after it :data:`SETTLE_NS` after the stop; the
 optional shot after it 10 ms later. Header stamps equal receive times.
+
+A bag's pushes follow one another: :func:`~pioneer_push_predictor.bags.pushes.extract_pushes`
+takes a push's "after" state from the last poses before the next push starts, so a push
+that starts from a reset world (as a training set's pushes) goes into a bag of its own.
 """
 
 from __future__ import annotations

@@ -11,6 +11,12 @@ the record of what was tried goes to ``<out>.tuning.json``.
 (seed 0) and validation set (seed 1) under ``--data-dir`` (reusing them when present),
 trains on 500 pushes with seed 0, tunes on the validation set and writes the model with a
 ``default.json`` beside it.
+
+``pioneer-push train --bags DIR [DIR …] --out model.npz [--base-model M.npz] [--link auto]``
+trains on pushes recorded in rosbag2 bags (each DIR a bag or a folder of bags; see
+:mod:`pioneer_push_predictor.training.bags`): the contact models come from the base model
+(default the shipped one), the motion models from the bags' pushes. ``<out>.json`` lists the
+bags, the pushes used and those skipped with the reason for each.
 """
 
 from __future__ import annotations
@@ -48,6 +54,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="where --default keeps its datasets",
     )
     parser.add_argument("--workers", type=int, default=1, help="processes for --default")
+    parser.add_argument(
+        "--bags",
+        type=Path,
+        nargs="+",
+        help="train the motion models on the pushes in these bags (a bag or a folder of bags)",
+    )
+    parser.add_argument(
+        "--base-model",
+        type=Path,
+        default=None,
+        help="with --bags: the model whose contact models are kept (default: the shipped one)",
+    )
+    parser.add_argument(
+        "--link",
+        choices=("auto", "front", "side", "side_right"),
+        default="auto",
+        help="with --bags: the pushing link (auto: the one nearest the object at the start)",
+    )
+    parser.add_argument(
+        "--max-link-gap",
+        type=float,
+        default=None,
+        help="with --bags: skip pushes whose link starts farther than this from the object (m)",
+    )
 
 
 def _tune(model, validation_path: Path, args, out: Path):
@@ -89,6 +119,8 @@ def run(args: argparse.Namespace) -> int:
     )
 
     command = "pioneer-push train " + shlex.join(sys.argv[2:] if len(sys.argv) > 2 else [])
+    if args.bags:
+        return _run_bags(args, command)
     try:
         if args.default:
             args.data_dir.mkdir(parents=True, exist_ok=True)
@@ -141,3 +173,69 @@ def _settings(model) -> dict:
     from dataclasses import asdict
 
     return asdict(model.settings)
+
+
+def _run_bags(args: argparse.Namespace, command: str) -> int:
+    """``train --bags``: base model's contact models, motion models from the bags."""
+    from tqdm import tqdm
+
+    from pioneer_push_predictor.learning import ModelFileError, load_model, save_model
+    from pioneer_push_predictor.training import (
+        MAX_LINK_GAP,
+        TrainingError,
+        default_model_path,
+        train_from_bags,
+        training_pushes_from_bags,
+    )
+
+    if args.out is None or args.out.suffix != ".npz":
+        print(f"error: --bags needs --out ending in .npz, got {args.out}", file=sys.stderr)
+        return 2
+    base_path = args.base_model or default_model_path()
+    gap = MAX_LINK_GAP if args.max_link_gap is None else args.max_link_gap
+    link = None if args.link == "auto" else args.link
+    bar = tqdm(desc="bag pushes", unit="push", leave=False)
+    try:
+        base = load_model(base_path)
+        found = training_pushes_from_bags(
+            args.bags,
+            link=link,
+            links=tuple(base.contact_models),
+            max_link_gap=gap,
+            seed=args.seed,
+            progress=bar.update,
+        )
+        bar.close()
+        summary = found.summary()
+        info = {
+            "command": command,
+            "base_model": str(base_path),
+            "bags": [str(b) for b in summary["bags"]],
+            "train_pushes": summary["pushes_used"],
+            "pushes_skipped": summary["pushes_skipped"],
+        }
+        model = train_from_bags(base, found.pushes, args.seed, info)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        save_model(model, args.out)
+    except (TrainingError, ModelFileError, ValueError) as err:
+        bar.close()
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    for s in found.skipped:
+        why = f"{s.reason.value}: {s.detail}" if s.detail else s.reason.value
+        print(f"skipped {s.bag} push {s.index}: {why}", file=sys.stderr)
+    report = {
+        "model": str(args.out),
+        "base_model": str(base_path),
+        "train_pushes": summary["pushes_used"],
+        "seed": model.seed,
+        "command": command,
+        "settings": _settings(model),
+        "link": args.link,
+        "max_link_gap_m": gap,
+        **summary,
+    }
+    args.out.with_suffix(".json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    keys = ("model", "train_pushes", "pushes_skipped", "skipped_by_reason", "seed")
+    print(json.dumps({k: report[k] for k in keys}, indent=2))
+    return 0

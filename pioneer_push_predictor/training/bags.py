@@ -29,7 +29,7 @@ the one training shot in simulation) and learns the motion models from the pushe
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 from pathlib import Path
 
@@ -53,6 +53,7 @@ from pioneer_push_predictor.geometry import compose, quat_from_yaw, quat_multipl
 from pioneer_push_predictor.geometry.se3 import FloatArray
 from pioneer_push_predictor.learning import Action, PushModel, TrainingPush, train_motion_models
 from pioneer_push_predictor.learning.errors import LearningError
+from pioneer_push_predictor.learning.query import choose_contact_frame, environment_log_q
 from pioneer_push_predictor.rng import RngLike, as_generator
 from pioneer_push_predictor.training.errors import TrainingError
 
@@ -289,12 +290,31 @@ def training_pushes_from_bags(
     return BagPushes(tuple(pushes), tuple(used), tuple(skipped), bag_counts)
 
 
+def without_environment(push: TrainingPush, base: PushModel, rng: RngLike = None) -> TrainingPush:
+    """``push`` with its contact frame chosen now and no features, when its features have
+    too few points near the ground for the object–environment frames (the camera saw only
+    the object's top): it then trains the robot–object motion model only. Other pushes are
+    returned as they are."""
+    s = base.settings
+    if push.features is None:
+        return push
+    candidates, _ = environment_log_q(base.environment_model, push.features, s.contact)
+    if len(candidates) >= s.motion.oe_frames_per_push:
+        return push
+    cf = choose_contact_frame(
+        base.contact_models[push.link], push.features, push.link_pose, s.query, s.contact,
+        as_generator(rng),
+    )  # fmt: skip
+    return replace(push, features=None, contact_frame=cf.frame, curvature=cf.r)
+
+
 def train_from_bags(
     base: PushModel, pushes: Sequence[TrainingPush], seed: int = 0, info: dict | None = None
 ) -> PushModel:
     """A model with ``base``'s contact models and settings and motion models learned from
     ``pushes`` (every (link, action) among them; the base model's motion models are not
-    kept).
+    kept). Pushes without features near the ground train the robot–object models only
+    (:func:`without_environment`); ``info["environment_pushes"]`` counts the others.
 
     Raises:
         TrainingError: no pushes, or the learning core refuses them.
@@ -303,15 +323,24 @@ def train_from_bags(
         msg = "no usable pushes in the bags: nothing to learn motion models from"
         raise TrainingError(msg)
     s = base.settings
+    gen = as_generator(seed)
     try:
+        missing = sorted({p.link.value for p in pushes} - {k.value for k in base.contact_models})
+        if missing:
+            msg = f"the base model has no contact model for the {', '.join(missing)} link"
+            raise TrainingError(msg)
+        ready = [without_environment(p, base, np.random.default_rng([seed, i]))
+                 for i, p in enumerate(pushes)]  # fmt: skip
         motion = train_motion_models(
-            pushes, base.contact_models, base.environment_model, s.motion, s.contact, s.query,
-            as_generator(seed),
+            ready, base.contact_models, base.environment_model, s.motion, s.contact, s.query,
+            gen,
         )  # fmt: skip
     except LearningError as err:
         msg = f"training on the bags' pushes failed: {err}"
         raise TrainingError(msg) from err
+    provenance = dict(info or {})
+    provenance["environment_pushes"] = sum(p.features is not None for p in ready)
     return PushModel(
         dict(base.contact_models), base.environment_model, tuple(motion), s, int(seed),
-        dict(info or {}),
+        provenance,
     )  # fmt: skip
