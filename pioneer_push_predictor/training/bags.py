@@ -10,8 +10,10 @@
   start pose (:func:`~pioneer_push_predictor.bags.pushes.link_distances`); it must be within
   ``max_link_gap`` of the object, else the push was no contact push;
 - its **pose** from the robot's start pose (``/odom``), the **action** from the commanded
-  twist and how long it was held (rounded to ``duration_step``, so that pushes of one
-  action fall in one motion model whatever the message jitter);
+  twist and how long it was held: the number of commands times their period (the median gap
+  between them; robust to a first message delayed in transport — the sample bags' first
+  gap is 43 ms, not 100), rounded to ``duration_step``, so that pushes of one action fall
+  in one motion model whatever the jitter;
 - the object's pose **before/after** from ``/object/ground_truth`` when both are recorded,
   else both from the shots (paper §V-B: centroid and covariance axes of the visible points;
   never one of each, they are different frames). The "after" estimate's yaw is taken modulo
@@ -40,6 +42,7 @@ from pioneer_push_predictor.bags import BagError, BagReader
 from pioneer_push_predictor.bags.pushes import (
     CMD_TIMEOUT_S,
     DEFAULT_TOPICS,
+    NS_PER_S,
     PushTopics,
     RecordedPush,
     Shot,
@@ -166,11 +169,14 @@ def training_push_from_recorded(
     duration_step: float = DURATION_STEP,
     rng: RngLike = 0,
     links: Iterable[robot.Link] | None = None,
+    held_s: float | None = None,
 ) -> TrainingPush:
     """One recorded push as a training push (rules in the module docstring).
 
     ``link``: the pushing link, or None for the nearest; ``links``: the links a model
-    exists for (the nearest is looked for among them; a given link must be one of them).
+    exists for (the nearest is looked for among them; a given link must be one of them);
+    ``held_s``: how long the command was held (default ``push.duration``, see
+    :func:`held_duration`).
 
     Raises:
         PushSkippedError: the push cannot be used; ``reason`` says why.
@@ -207,7 +213,8 @@ def training_push_from_recorded(
             raise PushSkippedError(SkipReason.NO_OBJECT_AFTER, err.detail) from err
         start = features.object_pose
         end = _same_frame_after(start, after.object_pose)
-    steps = max(1, round(push.duration / duration_step))
+    held = push.duration if held_s is None else held_s
+    steps = max(1, round(held / duration_step))
     vx, wz = (float(v) for v in push.twist)
     return TrainingPush(
         chosen,
@@ -218,6 +225,17 @@ def training_push_from_recorded(
         end,
         features=features,
     )
+
+
+def held_duration(push: RecordedPush, cmd_times_ns: Sequence[int]) -> float:
+    """Seconds ``push``'s command was held: its command count times the median gap between
+    its commands (``cmd_times_ns``: every ``cmd_vel`` receive time of the bag, sorted);
+    ``push.duration`` for a lone command."""
+    times = np.asarray(cmd_times_ns, dtype=np.int64)
+    mine = times[(times >= push.start_ns) & (times < push.end_ns)]
+    if push.commands < 2 or len(mine) < 2:
+        return push.duration
+    return push.commands * float(np.median(np.diff(mine))) / NS_PER_S
 
 
 def find_bags(paths: Iterable[Path | str]) -> list[Path]:
@@ -270,6 +288,7 @@ def training_pushes_from_bags(
         try:
             with BagReader(bag) as reader:
                 recorded = extract_pushes(reader, topics, timeout_s)
+                cmd_times = [m.timestamp_ns for m in reader.messages([topics.cmd_vel])]
         except BagError as err:
             msg = f"cannot train from bag {bag}: {err}"
             raise TrainingError(msg) from err
@@ -279,7 +298,14 @@ def training_pushes_from_bags(
             try:
                 pushes.append(
                     training_push_from_recorded(
-                        push, link, mount, max_link_gap, duration_step, gen, allowed
+                        push,
+                        link,
+                        mount,
+                        max_link_gap,
+                        duration_step,
+                        gen,
+                        allowed,
+                        held_duration(push, cmd_times),
                     )
                 )
                 used.append((str(bag), push.index))
