@@ -233,6 +233,10 @@ class DemoError(RuntimeError):
     """The demo cannot go on; the message says why and what to do."""
 
 
+class PushRefusedError(DemoError):
+    """``/predict_push`` refused one push (the demo reports it and goes on)."""
+
+
 def run(args: argparse.Namespace) -> int:
     from pioneer_push_predictor.push_service import shipped_model_path
     from pioneer_push_predictor.sim import load_object
@@ -313,7 +317,11 @@ def _run_chain(args: argparse.Namespace, model: Path, specs: list) -> list[PushO
                                        output=log, announce=False)  # fmt: skip
                 try:
                     client.wait_for_chain(children)
-                    return _pushes(args, client, specs)
+                    outcomes = _pushes(args, client, specs)
+                    if not outcomes:
+                        msg = "the predictor refused every push (see the lines above)"
+                        raise DemoError(msg)
+                    return outcomes
                 finally:
                     _say(args, "stopping the node chain")
                     stop_chain(children, grace=5.0)
@@ -342,7 +350,11 @@ def _pushes(args: argparse.Namespace, client, specs: list) -> list[PushOutcome]:
             _say(args, f"[{k}/{total}] {spec.name}, {action} push: placing it at x "
                  f"{OBJECT_DISTANCE:.2f} m, yaw {math.degrees(yaw):+.0f}°, friction "
                  f"{friction:.2f}; taking a camera shot")  # fmt: skip
-            outcome = _one_push(args, client, spec, action, object_pose, view, friction, seed)
+            try:
+                outcome = _one_push(args, client, spec, action, object_pose, view, friction, seed)
+            except PushRefusedError as err:
+                _say(args, f"[{k}/{total}] skipped: {err}")
+                continue
             outcome.score()
             picture = args.out / f"push_{k:02d}_{spec.name}_{action}.png"
             draw_push(outcome, spec.outline(), picture)
@@ -580,7 +592,7 @@ class _DemoClient:
             waiting = not response.success and "no object seen yet" in response.message
             if not (waiting or (response.success and not fresh)):
                 msg = f"/predict_push refused: {response.message}"
-                raise DemoError(msg)
+                raise PushRefusedError(msg)
             if time.monotonic() > deadline:
                 msg = "the predictor never saw the new object"
                 raise DemoError(msg)

@@ -157,6 +157,23 @@ class PushPredictor:
         """The ``n`` best query poses of ``link`` on ``features``, best first."""
         return self.query_density(features, link).best(n)
 
+    def _best_over_links(self, features: SurfaceFeatures) -> list[QueryPoses]:
+        """The best query pose of every link that has one on ``features``.
+
+        A link with no reachable pose on this object (e.g. the front link on a shot that
+        shows only a narrow edge) is skipped; only when no link has one is it an error.
+        """
+        found, reasons = [], []
+        for lk in self.model.contact_models:
+            try:
+                found.append(self.query_poses(features, lk, 1))
+            except LearningError as err:
+                reasons.append(f"{lk.value}: {err}")
+        if not found:
+            msg = "no link has a query pose on this object (" + "; ".join(reasons) + ")"
+            raise LearningError(msg)
+        return found
+
     # ------------------------------------------------------------------ prediction
 
     def predict(
@@ -183,8 +200,10 @@ class PushPredictor:
             raise LearningError(msg)
         keep = self.budget.keep if not num_predictions else int(num_predictions)
         if link_pose is None:
-            links = [parse_link(link)] if link is not None else list(self.model.contact_models)
-            best = [self.query_poses(features, lk, 1) for lk in links]
+            if link is not None:
+                best = [self.query_poses(features, link, 1)]
+            else:
+                best = self._best_over_links(features)
             choice = max(best, key=lambda q: q.log_q[0])
             link, link_pose = choice.link, choice.link_poses[0]
         else:
