@@ -122,3 +122,26 @@ def test_bad_requests_are_refused(synthetic):
         PredictorBudget(candidates=0, samples_per_candidate=1, iterations=1)
     with pytest.raises(LearningError, match="search"):
         PushPredictor(model, search="se4")
+
+
+def test_best_link_skips_a_link_without_query_poses(synthetic, monkeypatch):
+    """link='' uses the links that have a pose on the object; it fails only if none has."""
+    predictor = PushPredictor(synthetic[0])
+    features, _ = _scene((0.2, 0.2, 0.2), seed=7)
+    real = predictor.query_poses
+
+    def front_has_none(feats, link, n):
+        if link is Link.FRONT:
+            raise LearningError("no reachable, collision-free front link pose found")
+        return real(feats, link, n)
+
+    monkeypatch.setattr(predictor, "query_poses", front_has_none)
+    p = predictor.predict(features, STRAIGHT, rng=0)
+    assert p.link is Link.SIDE
+
+    def none_at_all(feats, link, n):
+        raise LearningError(f"nothing for {link.value}")
+
+    monkeypatch.setattr(predictor, "query_poses", none_at_all)
+    with pytest.raises(LearningError, match=r"no link has a query pose.*front.*side"):
+        predictor.predict(features, STRAIGHT, rng=0)
