@@ -86,8 +86,16 @@ def quat_rotate(q: ArrayLike, v: ArrayLike) -> FloatArray:
     v = _as_float(v, 3, "vector")
     xyz = q[..., :3]
     w = q[..., 3:4]
-    t = 2.0 * np.cross(xyz, v)
-    return v + w * t + np.cross(xyz, t)
+    t = 2.0 * _cross(xyz, v)
+    return v + w * t + _cross(xyz, t)
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``a × b`` over the last axis (numpy's ``cross`` is several times slower on small
+    batches: it moves axes around on every call)."""
+    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
+    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
 
 
 def quat_to_matrix(q: ArrayLike) -> FloatArray:
