@@ -17,7 +17,6 @@ answers ``success: false`` with the reason and leaves the world as it was.
 from __future__ import annotations
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry
 from pioneer_push_predictor_interfaces.srv import ResetWorld
@@ -32,8 +31,8 @@ from sensor_msgs.msg import PointCloud2
 from pioneer_push_predictor.camera import CameraMount
 from pioneer_push_predictor.geometry import make_pose
 from pioneer_push_predictor.ros import conversions as conv
-from pioneer_push_predictor.ros.dds import use_large_message_profile
 from pioneer_push_predictor.ros.pointcloud2 import xyz_to_cloud
+from pioneer_push_predictor.ros.spin import spin_node
 from pioneer_push_predictor.sim import World, load_object
 from pioneer_push_predictor.sim.errors import SimError
 from pioneer_push_predictor.sim.world import CONTROL_DT, PENETRATION_TOL
@@ -241,15 +240,4 @@ class FakePioneerDriver(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run pioneer_push_predictor fake_pioneer_driver``."""
-    use_large_message_profile()
-    rclpy.init(args=args)
-    node = FakePioneerDriver()
-    executor = rclpy.executors.MultiThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.utilities.try_shutdown()
+    spin_node(FakePioneerDriver, args, threads=4)

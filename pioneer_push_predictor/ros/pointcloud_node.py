@@ -17,7 +17,6 @@ from dataclasses import fields
 from typing import Any
 
 import numpy as np
-import rclpy
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -26,7 +25,6 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (
@@ -41,13 +39,13 @@ from sensor_msgs.msg import PointCloud2
 from pioneer_push_predictor.camera import DEFAULT_MOUNT_XYZRPY, CameraMount
 from pioneer_push_predictor.features import FeatureParams, FeaturesError, extract_features
 from pioneer_push_predictor.geometry import GeometryError, compose
-from pioneer_push_predictor.ros.dds import use_large_message_profile
 from pioneer_push_predictor.ros.odom_buffer import OdomBuffer, OdomLookupError
 from pioneer_push_predictor.ros.pointcloud2 import (
     CloudLayoutError,
     cloud_to_xyz,
     features_to_cloud,
 )
+from pioneer_push_predictor.ros.spin import spin_node
 
 #: Seconds between two log lines about rejected input of one kind.
 LOG_THROTTLE_S = 2.0
@@ -224,16 +222,4 @@ class PointCloudNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run pioneer_push_predictor pointcloud_node``."""
-    use_large_message_profile()
-    rclpy.init(args=args)
-    node = PointCloudNode()
-    executor = MultiThreadedExecutor(num_threads=2)
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.utilities.try_shutdown()
+    spin_node(PointCloudNode, args, threads=2)

@@ -27,7 +27,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from geometry_msgs.msg import PoseArray
 from pioneer_push_predictor_interfaces.srv import PredictPush
 from rcl_interfaces.msg import (
@@ -37,7 +36,6 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
@@ -56,9 +54,9 @@ from pioneer_push_predictor.push_service import (
     shipped_model_path,
 )
 from pioneer_push_predictor.ros import conversions as conv
-from pioneer_push_predictor.ros.dds import use_large_message_profile
 from pioneer_push_predictor.ros.markers import prediction_markers
 from pioneer_push_predictor.ros.pointcloud2 import CloudLayoutError, cloud_to_features
+from pioneer_push_predictor.ros.spin import spin_node
 
 #: Kept for clients that test for it; the message now says which model is missing.
 NO_MODEL_MESSAGE = "no model loaded"
@@ -368,16 +366,4 @@ class PredictorNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run pioneer_push_predictor predictor_node``."""
-    use_large_message_profile()
-    rclpy.init(args=args)
-    node = PredictorNode()
-    executor = MultiThreadedExecutor(num_threads=3)
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.utilities.try_shutdown()
+    spin_node(PredictorNode, args, threads=3)

@@ -1,6 +1,6 @@
 """Training from bags: recorded pushes → training pushes, skip reasons, ``train --bags``.
 
-The tiny training set (``conftest.TINY_PLAN``, seed 3: 20 pushes of the training cube) is
+The tiny training set (``tiny_training.TINY_PLAN``, seed 3: 20 pushes of the training cube) is
 written into bags with the project's writer, one bag per push (each push starts from the
 reset world), with the shot the set was made from regenerated from its seed.
 """
@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tiny_training import TINY_PLAN, TINY_SEED
 
 from pioneer_push_predictor import robot
 from pioneer_push_predictor.bags import BagReader, PushToWrite, write_push_bag
@@ -24,7 +25,6 @@ from pioneer_push_predictor.features import extract_features
 from pioneer_push_predictor.learning import PredictorBudget, PushPredictor, load_model
 from pioneer_push_predictor.sim import World, load_object, viewing_pose
 from pioneer_push_predictor.training import (
-    TRAINING_PLAN,
     VALIDATION_PLAN,
     SkipReason,
     TrainingError,
@@ -40,8 +40,7 @@ from pioneer_push_predictor.training.bags import PushSkippedError
 from pioneer_push_predictor.training.shot import SHOT_FRICTION, object_pose_on_ground
 
 REPO = Path(__file__).resolve().parents[2]
-SEED = 3  # conftest's tiny_set, made with its TINY_PLAN (repeated here)
-TINY_PLAN = replace(TRAINING_PLAN, contacts_per_link=4, repeats=1)
+SEED = TINY_SEED  # the session's tiny_set
 LINKS = (robot.Link.FRONT, robot.Link.SIDE)
 BUDGET = PredictorBudget(candidates=20, samples_per_candidate=10, iterations=10)
 #: Mean final-position error (m) of the bag model may exceed the in-memory model's by this:
