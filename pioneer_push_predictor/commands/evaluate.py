@@ -2,7 +2,11 @@
 
 The paper's protocol (§V, SPEC §8; :mod:`pioneer_push_predictor.evaluation.protocol`).
 ``--model`` takes one or more comma-separated model files (e.g. the 100/200/500 study;
-default: the shipped model); ``--objects`` library names or object files.
+default: the shipped model); ``--objects`` library names or object files. ``--curved-model``
+adds the flat + curved predictors ``ro_fc``/``ro3oe_fc`` (with the last ``--model``);
+``--noise-scale`` multiplies the test shots' depth noise; ``--linear-only`` keeps only the
+straight pushes (the paper's real-robot rows); ``--no-share-repeats`` predicts every repeat
+separately (see :mod:`pioneer_push_predictor.evaluation.protocol`).
 """
 
 from __future__ import annotations
@@ -17,7 +21,11 @@ def _csv(text: str) -> tuple[str, ...]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from pioneer_push_predictor.evaluation.protocol import PAPER_OBJECTS, PREDICTORS
+    from pioneer_push_predictor.evaluation.protocol import (
+        PAPER_OBJECTS,
+        PAPER_PREDICTORS,
+        PREDICTORS,
+    )
 
     parser.add_argument(
         "--model",
@@ -34,8 +42,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--predictors",
         type=_csv,
-        default=PREDICTORS,
+        default=PAPER_PREDICTORS,
         help=f"comma-separated from {', '.join(PREDICTORS)}",
+    )
+    parser.add_argument(
+        "--curved-model", default="", help="model trained on a curved object (ro_fc, ro3oe_fc)"
+    )
+    parser.add_argument(
+        "--noise-scale", type=float, default=1.0, help="multiplies the test shots' depth noise"
+    )
+    parser.add_argument(
+        "--linear-only", action="store_true", help="straight pushes only (real-robot rows)"
+    )
+    parser.add_argument(
+        "--no-share-repeats",
+        dest="share_repeats",
+        action="store_false",
+        help="predict every repeat separately (default: once per query pose and action)",
     )
     parser.add_argument("--links", type=_csv, default=("front", "side"))
     parser.add_argument("--query-poses", type=int, default=50, help="per link and object")
@@ -72,6 +95,10 @@ def run(args: argparse.Namespace) -> int:
             seed=args.seed,
             budget=args.budget,
             models=tuple(str(m) for m in models),
+            noise_scale=args.noise_scale,
+            linear_only=args.linear_only,
+            share_repeats=args.share_repeats,
+            curved_model=str(args.curved_model),
         )
         objects, outcomes = evaluate(settings, args.workers, progress=True)
     except (EvaluationError, ModelFileError, ValueError) as err:

@@ -7,6 +7,12 @@ prediction** of every push (the paper's "error statistics for all predictions");
 ``best_*`` keys are over the single likeliest prediction per push. ``n`` counts pushes,
 ``predictions`` the kept predictions, ``failed`` pushes the predictor refused (with a
 reason in ``errors``), ``seconds_mean`` the mean prediction time.
+
+Calibration (issue 8, point 4; beside SPEC's keys): ``cover_position``, ``cover_yaw``,
+``cover`` the fraction of pushes whose true final pose lies inside the kept predictions'
+spread (position within ``COVER_DISTANCE`` of their convex hull, yaw within ``COVER_YAW``
+of their range, both), ``spread_mean`` (m) the spread's mean radius. Flat + curved rows add
+``curved_fraction``: the share of pushes predicted by the curved model set.
 """
 
 from __future__ import annotations
@@ -27,6 +33,8 @@ _LABELS = {
     "ro3oe": "RO+3OE",
     "ro5oe": "RO+5OE",
     "oracle": "Oracle",
+    "ro_fc": "RO f+c",
+    "ro3oe_fc": "RO+3OE f+c",
 }
 
 
@@ -53,7 +61,13 @@ def _stats(group: Sequence[Outcome]) -> dict:
         "best_d_lin_mean": float(np.mean([o.d_lin[0] for o in ok])),
         "best_d_ang_mean": float(np.mean([o.d_ang[0] for o in ok])),
         "seconds_mean": float(np.mean([o.time for o in ok])),
+        "cover_position": float(np.mean([o.covered_position for o in ok])),
+        "cover_yaw": float(np.mean([o.covered_yaw for o in ok])),
+        "cover": float(np.mean([o.covered for o in ok])),
+        "spread_mean": float(np.mean([o.spread for o in ok])),
     }
+    if any(o.model_set for o in ok):
+        row["curved_fraction"] = float(np.mean([o.model_set == "curved" for o in ok]))
     return row
 
 

@@ -1,0 +1,171 @@
+"""Flat + curved: several model sets, the most familiar one chosen per push (issue 8).
+
+The paper's discussion (§VI) expects that "learning one model for flat surfaces and one for
+curved surfaces alone will greatly increase prediction accuracy". A
+:class:`ModelSelector` holds several :class:`~pioneer_push_predictor.learning.PushModel`
+sets, each learned on its own training object (here the cube and a cylinder). For a push
+with a given link pose on a new object's features it scores every set by the
+*familiarity* of the surface the link would touch, and the most familiar set predicts with
+its own contact, motion and object–environment models (hard selection: a product of
+experts across sets would multiply opinions learned on different objects).
+
+Familiarity compares the curvature descriptors of the surface the link would touch (the
+features within the set's receptive field of the link face, weighted ``exp(−λ d²)`` as in
+training) with those of the set's training contacts: the log density of the patch's
+(weighted) median descriptor under a diagonal Gaussian of the contact model's kernels,
+centred on their weighted median with ``σ_j = IQR_j / 1.349`` — the curvature term of
+the query density (METHOD_NOTES step 2), made robust. Robust, because the contact patches
+of both training objects include edge features whose large descriptors inflate the
+standard deviation (the contact models' Scott bandwidths are σ_r1 ≈ 0.03 for both sets,
+while a flat face has r1 ≈ 0.001 and the cylinder r1 ≈ 0.02), and because single touched
+features can be outliers too. Both values are densities over the same descriptor space,
+so they compare directly; there is no threshold and no fitted weight.
+
+A first version scored each set by its full contact density ``log C^L(u, r)`` at the
+contact frame it chooses; with the std-based bandwidths it preferred the cylinder set on
+flat faces (:meth:`ModelSelector.contact_familiarity` keeps it for comparison).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from pioneer_push_predictor.features import SurfaceFeatures
+from pioneer_push_predictor.geometry.se3 import _as_float
+from pioneer_push_predictor.learning.contact import MIN_CURVATURE_SIGMA, ContactModel
+from pioneer_push_predictor.learning.errors import LearningError
+from pioneer_push_predictor.learning.model import PushModel
+from pioneer_push_predictor.learning.query import choose_contact_frame
+from pioneer_push_predictor.rng import RngLike, as_generator
+from pioneer_push_predictor.robot import Link, distance_to_link_face, parse_link
+
+#: IQR of a normal distribution in standard deviations.
+IQR_PER_SIGMA = 1.349
+#: Doublings of the receptive field tried when no feature lies within it.
+MAX_FIELD_WIDENINGS = 4
+
+
+def _weighted_quantile(x: np.ndarray, w: np.ndarray, q: float) -> float:
+    order = np.argsort(x, kind="stable")
+    cdf = np.cumsum(w[order])
+    return float(x[order][min(np.searchsorted(cdf, q * cdf[-1]), len(x) - 1)])
+
+
+def robust_curvature_fit(model: ContactModel) -> tuple[np.ndarray, np.ndarray]:
+    """``(2,)`` weighted median and ``(2,)`` IQR-based σ of the kernels' descriptors ``r``."""
+    w = model.weights / model.weights.sum()
+    dims = range(model.r.shape[1])
+    centre = np.array([_weighted_quantile(model.r[:, j], w, 0.5) for j in dims])
+    iqr = np.array(
+        [
+            _weighted_quantile(model.r[:, j], w, 0.75) - _weighted_quantile(model.r[:, j], w, 0.25)
+            for j in dims
+        ]
+    )
+    return centre, np.maximum(iqr / IQR_PER_SIGMA, MIN_CURVATURE_SIGMA)
+
+
+def patch_familiarity(model: ContactModel, r: np.ndarray, weights: np.ndarray) -> float:
+    """log N(weighted median of ``r`` ``(N, 2)`` | the model's robust fit)."""
+    w = np.asarray(weights, dtype=np.float64)
+    r = np.asarray(r, dtype=np.float64)
+    patch = np.array([_weighted_quantile(r[:, j], w, 0.5) for j in range(r.shape[1])])
+    centre, sigma = robust_curvature_fit(model)
+    z = (patch - centre) / sigma
+    return float(-0.5 * z @ z - np.sum(np.log(sigma)) - 0.5 * len(z) * np.log(2.0 * np.pi))
+
+
+@dataclass(frozen=True)
+class Selection:
+    """Which set was chosen (``index`` into the selector's models, ``name``) and every
+    set's familiarity ``scores`` (``(M,)`` log ``C^L``; ``-inf`` where a set cannot
+    place the contact)."""
+
+    index: int
+    name: str
+    scores: np.ndarray
+
+
+class ModelSelector:
+    """Chooses among model sets by contact familiarity (see the module docstring)."""
+
+    def __init__(self, models: Sequence[PushModel], names: Sequence[str]) -> None:
+        if len(models) == 0 or len(models) != len(names):
+            msg = "a model selector needs one name per model set and at least one set"
+            raise LearningError(msg)
+        self.models = tuple(models)
+        self.names = tuple(names)
+
+    def familiarity(
+        self,
+        features: SurfaceFeatures,
+        link: Link | str,
+        link_pose: ArrayLike,
+        rng: RngLike = None,
+    ) -> np.ndarray:
+        """``(M,)`` familiarity of the touched patch under each set (module docstring)."""
+        del rng  # deterministic; kept for the same call shape as contact_familiarity
+        link = parse_link(link)
+        link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
+        scores = np.full(len(self.models), -np.inf)
+        d = distance_to_link_face(features.positions, link_pose, link)
+        for i, model in enumerate(self.models):
+            if link not in model.contact_models:
+                continue
+            cm = model.contact_models[link]
+            cs = model.settings.contact
+            field = cs.receptive_field
+            for _ in range(MAX_FIELD_WIDENINGS + 1):
+                near = np.flatnonzero(d <= field)
+                if len(near):
+                    break
+                field *= 2.0
+            else:
+                continue
+            omega = np.exp(-cs.distance_lambda * d[near] ** 2)
+            scores[i] = patch_familiarity(cm, features.curvatures[near], omega)
+        return scores
+
+    def contact_familiarity(
+        self,
+        features: SurfaceFeatures,
+        link: Link | str,
+        link_pose: ArrayLike,
+        rng: RngLike = None,
+    ) -> np.ndarray:
+        """``(M,)`` log ``C^L(u, r)`` at the contact frame each set chooses (first version)."""
+        link = parse_link(link)
+        link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
+        gen = as_generator(rng)
+        scores = np.full(len(self.models), -np.inf)
+        for i, model in enumerate(self.models):
+            if link not in model.contact_models:
+                continue
+            try:
+                cf = choose_contact_frame(
+                    model.contact_models[link], features, link_pose, model.settings.query,
+                    model.settings.contact, gen,
+                )  # fmt: skip
+            except LearningError:
+                continue
+            scores[i] = cf.log_q
+        return scores
+
+    def choose(
+        self,
+        features: SurfaceFeatures,
+        link: Link | str,
+        link_pose: ArrayLike,
+        rng: RngLike = None,
+    ) -> Selection:
+        """The most familiar set for this push; :class:`LearningError` if none can place it."""
+        scores = self.familiarity(features, link, link_pose, rng)
+        if not np.isfinite(scores).any():
+            msg = f"no model set can place a {parse_link(link).value} contact at this link pose"
+            raise LearningError(msg)
+        index = int(np.argmax(scores))
+        return Selection(index, self.names[index], scores)
