@@ -10,16 +10,20 @@ its own contact, motion and object–environment models (hard selection: a produ
 experts across sets would multiply opinions learned on different objects).
 
 Familiarity compares the curvature descriptors of the surface the link would touch (the
-features within the set's receptive field of the link face, weighted ``exp(−λ d²)`` as in
-training) with those of the set's training contacts: the log density of the patch's
-(weighted) median descriptor under a diagonal Gaussian of the contact model's kernels,
-centred on their weighted median with ``σ_j = IQR_j / 1.349`` — the curvature term of
-the query density (METHOD_NOTES step 2), made robust. Robust, because the contact patches
-of both training objects include edge features whose large descriptors inflate the
-standard deviation (the contact models' Scott bandwidths are σ_r1 ≈ 0.03 for both sets,
-while a flat face has r1 ≈ 0.001 and the cylinder r1 ≈ 0.02), and because single touched
-features can be outliers too. Both values are densities over the same descriptor space,
-so they compare directly; there is no threshold and no fitted weight.
+features within the receptive field of the link face, weighted ``exp(−λ d²)`` as in
+training) with those of each set's training contacts — the curvature term of the query
+density (METHOD_NOTES step 2), made robust: the log density of the patch's weighted median
+descriptor under a Gaussian centred on the weighted median of the set's contact kernels,
+with one diagonal covariance pooled over the sets (the root mean square of each set's
+``1.4826 · MAD_j``, as linear discriminant analysis pools class covariances). Medians and
+median absolute deviations, because both training patches include edge features whose large descriptors inflate
+the standard deviation (the contact models' Scott bandwidths are σ_r1 ≈ 0.03 for both sets,
+while a flat face has r1 ≈ 0.001–0.003 and the cylinders r1 ≈ 0.015–0.02). Pooled, because
+one set's training patch may simply be cleaner than a new surface's (the cube's side-link
+patch has an r1 spread of under 0.001, below the descriptor noise of other flat faces) and must
+not be penalised for that. There is no threshold and no fitted weight; on the training
+objects' validation poses (cube and training cylinder, 80 contacts each) the right set is
+chosen for 79/80 and 75/80 contacts (``scripts/study.py`` records the choice per push).
 
 A first version scored each set by its full contact density ``log C^L(u, r)`` at the
 contact frame it chooses; with the std-based bandwidths it preferred the cylinder set on
@@ -43,8 +47,8 @@ from pioneer_push_predictor.learning.query import choose_contact_frame
 from pioneer_push_predictor.rng import RngLike, as_generator
 from pioneer_push_predictor.robot import Link, distance_to_link_face, parse_link
 
-#: IQR of a normal distribution in standard deviations.
-IQR_PER_SIGMA = 1.349
+#: σ of a normal distribution per median absolute deviation.
+MAD_PER_SIGMA = 1.4826
 #: Doublings of the receptive field tried when no feature lies within it.
 MAX_FIELD_WIDENINGS = 4
 
@@ -56,27 +60,20 @@ def _weighted_quantile(x: np.ndarray, w: np.ndarray, q: float) -> float:
 
 
 def robust_curvature_fit(model: ContactModel) -> tuple[np.ndarray, np.ndarray]:
-    """``(2,)`` weighted median and ``(2,)`` IQR-based σ of the kernels' descriptors ``r``."""
+    """``(2,)`` weighted median and ``(2,)`` MAD-based σ (``1.4826 · MAD``) of the kernels'
+    descriptors ``r``."""
     w = model.weights / model.weights.sum()
     dims = range(model.r.shape[1])
     centre = np.array([_weighted_quantile(model.r[:, j], w, 0.5) for j in dims])
-    iqr = np.array(
-        [
-            _weighted_quantile(model.r[:, j], w, 0.75) - _weighted_quantile(model.r[:, j], w, 0.25)
-            for j in dims
-        ]
-    )
-    return centre, np.maximum(iqr / IQR_PER_SIGMA, MIN_CURVATURE_SIGMA)
+    mad = np.array([_weighted_quantile(np.abs(model.r[:, j] - centre[j]), w, 0.5) for j in dims])
+    return centre, np.maximum(MAD_PER_SIGMA * mad, MIN_CURVATURE_SIGMA)
 
 
-def patch_familiarity(model: ContactModel, r: np.ndarray, weights: np.ndarray) -> float:
-    """log N(weighted median of ``r`` ``(N, 2)`` | the model's robust fit)."""
+def patch_median(r: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """``(2,)`` weighted median of descriptors ``r`` ``(N, 2)``."""
     w = np.asarray(weights, dtype=np.float64)
     r = np.asarray(r, dtype=np.float64)
-    patch = np.array([_weighted_quantile(r[:, j], w, 0.5) for j in range(r.shape[1])])
-    centre, sigma = robust_curvature_fit(model)
-    z = (patch - centre) / sigma
-    return float(-0.5 * z @ z - np.sum(np.log(sigma)) - 0.5 * len(z) * np.log(2.0 * np.pi))
+    return np.array([_weighted_quantile(r[:, j], w, 0.5) for j in range(r.shape[1])])
 
 
 @dataclass(frozen=True)
@@ -108,15 +105,15 @@ class ModelSelector:
         rng: RngLike = None,
     ) -> np.ndarray:
         """``(M,)`` familiarity of the touched patch under each set (module docstring)."""
-        del rng  # deterministic; kept for the same call shape as contact_familiarity
+        del rng  # deterministic; the same call shape as contact_familiarity
         link = parse_link(link)
         link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
         scores = np.full(len(self.models), -np.inf)
         d = distance_to_link_face(features.positions, link_pose, link)
+        fits, patches = {}, {}
         for i, model in enumerate(self.models):
             if link not in model.contact_models:
                 continue
-            cm = model.contact_models[link]
             cs = model.settings.contact
             field = cs.receptive_field
             for _ in range(MAX_FIELD_WIDENINGS + 1):
@@ -127,7 +124,15 @@ class ModelSelector:
             else:
                 continue
             omega = np.exp(-cs.distance_lambda * d[near] ** 2)
-            scores[i] = patch_familiarity(cm, features.curvatures[near], omega)
+            patches[i] = patch_median(features.curvatures[near], omega)
+            fits[i] = robust_curvature_fit(model.contact_models[link])
+        if not fits:
+            return scores
+        sigma = np.sqrt(np.mean([f[1] ** 2 for f in fits.values()], axis=0))
+        norm = -np.sum(np.log(sigma)) - 0.5 * len(sigma) * np.log(2.0 * np.pi)
+        for i, (centre, _) in fits.items():
+            z = (patches[i] - centre) / sigma
+            scores[i] = float(-0.5 * z @ z + norm)
         return scores
 
     def contact_familiarity(
