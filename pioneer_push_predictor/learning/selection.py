@@ -16,8 +16,8 @@ density (METHOD_NOTES step 2), made robust: the log density of the patch's weigh
 descriptor under a Gaussian centred on the weighted median of the set's contact kernels,
 with one diagonal covariance pooled over the sets (the root mean square of each set's
 ``1.4826 · MAD_j``, as linear discriminant analysis pools class covariances). Medians and
-median absolute deviations, because both training patches include edge features whose large descriptors inflate
-the standard deviation (the contact models' Scott bandwidths are σ_r1 ≈ 0.03 for both sets,
+median absolute deviations, because both training patches include edge features whose
+large descriptors inflate the standard deviation (the contact models' Scott bandwidths are σ_r1 ≈ 0.03 for both sets,
 while a flat face has r1 ≈ 0.001–0.003 and the cylinders r1 ≈ 0.015–0.02). Pooled, because
 one set's training patch may simply be cleaner than a new surface's (the cube's side-link
 patch has an r1 spread of under 0.001, below the descriptor noise of other flat faces) and must
