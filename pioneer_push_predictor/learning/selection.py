@@ -12,18 +12,20 @@ experts across sets would multiply opinions learned on different objects).
 Familiarity compares the curvature descriptors of the surface the link would touch (the
 features within the receptive field of the link face, weighted ``exp(−λ d²)`` as in
 training) with those of each set's training contacts — the curvature term of the query
-density (METHOD_NOTES step 2), made robust: the log density of the patch's weighted median
-descriptor under a Gaussian centred on the weighted median of the set's contact kernels,
-with one diagonal covariance pooled over the sets (the root mean square of each set's
-``1.4826 · MAD_j``, as linear discriminant analysis pools class covariances). Medians and
-median absolute deviations, because both training patches include edge features whose
-large descriptors inflate the standard deviation (the contact models' Scott bandwidths are σ_r1 ≈ 0.03 for both sets,
-while a flat face has r1 ≈ 0.001–0.003 and the cylinders r1 ≈ 0.015–0.02). Pooled, because
-one set's training patch may simply be cleaner than a new surface's (the cube's side-link
-patch has an r1 spread of under 0.001, below the descriptor noise of other flat faces) and must
-not be penalised for that. There is no threshold and no fitted weight; on the training
-objects' validation poses (cube and training cylinder, 80 contacts each) the right set is
-chosen for 79/80 and 75/80 contacts (``scripts/study.py`` records the choice per push).
+density (METHOD_NOTES step 2), made robust: the log density of the patch's weighted
+median descriptor under a Gaussian centred on the weighted median of the set's contact
+kernels, with one diagonal covariance pooled over the sets (the root mean square of each
+set's ``1.4826 · MAD_j``, as linear discriminant analysis pools class covariances).
+
+Medians and median absolute deviations, because both training patches include edge
+features whose large descriptors inflate the standard deviation: the contact models'
+Scott bandwidths are σ_r1 ≈ 0.03 for both sets, while the training cube's faces have
+r1 ≈ 0.001 and the training cylinder r1 ≈ 0.02. Pooled, because one set's training patch
+may simply be cleaner than a new surface's (the cube's side-link patch has an r1 spread
+under 0.001, below the descriptor noise of flat faces seen from elsewhere) and must not be
+penalised for that. There is no threshold and no fitted weight; on the training objects'
+validation poses (cube and training cylinder, 80 contacts each) the right set is chosen
+for 79/80 and 75/80 contacts.
 
 A first version scored each set by its full contact density ``log C^L(u, r)`` at the
 contact frame it chooses; with the std-based bandwidths it preferred the cylinder set on
