@@ -3,6 +3,8 @@
 #   make demo    setup, then the main job: the node chain on novel objects (pioneer-push demo)
 #   make setup   create .venv with everything (idempotent; seconds when up to date)
 #   make test    setup, lint, then the whole test suite
+#   make study   the paper's study (Table I, Fig. 4, flat + curved, calibration) -> RESULTS.md
+#   make bench   benchmarks -> bench/results/ (summary.md: latency, features/s, rollouts/s)
 #
 # Each step leaves a stamp in .venv/.stamps and reruns only when its inputs change.
 
@@ -15,10 +17,10 @@ DEMO_ARGS ?=
 
 INTERFACE_FILES := $(shell find interfaces -type f -not -name '*~')
 
-.PHONY: setup demo test lint bench model clean help
+.PHONY: setup demo test lint bench model study clean help
 
 help:
-	@sed -n '3,6p' Makefile
+	@sed -n '3,8p' Makefile
 
 setup: $(STAMPS)/package
 
@@ -64,6 +66,13 @@ bench: setup
 # bandwidths tuned on the validation set (a few minutes on 2 cores).
 model: setup
 	PYTHONPATH=$(CURDIR) $(PY) -m pioneer_push_predictor.cli train --default --workers 2
+
+# The study (issue 8): datasets, 100/200/500-push cube models + a cylinder model, the full
+# protocol (5 objects x 1,000 pushes), the real-robot rows in simulation, plots, pictures,
+# results/study/summary.json and the generated part of RESULTS.md (~35 min on 2 cores).
+STUDY_ARGS ?=
+study: setup
+	PYTHONPATH=$(CURDIR) $(PY) scripts/study.py --workers 2 $(STUDY_ARGS)
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache

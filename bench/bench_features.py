@@ -1,6 +1,6 @@
 """Benchmark: full 640×480 synthetic Kinect cloud → surface features, one core.
 
-    PYTHONPATH=. python bench/bench_features.py [--repeats 20] [--out bench/features.json]
+    PYTHONPATH=. python bench/bench_features.py [--repeats 20] [--out bench/results/features.json]
 
 Reports median and spread (seconds) of :func:`extract_features` on a cylinder and a cube
 shot, plus the segmentation stages against open3d's ``segment_plane`` / ``cluster_dbscan``
@@ -106,13 +106,16 @@ def _bench_case(shape, kinect, params: FeatureParams, repeats: int, with_open3d:
     )
     if with_open3d:
         case.update(_open3d_stages(roi, above, params, repeats))
+    med = case["extract_features"]["median_s"]
+    case["clouds_per_second"] = 1.0 / med
+    case["features_per_second"] = len(feats) / med
     return case
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=20)
-    parser.add_argument("--out", type=Path, default=Path("bench/features.json"))
+    parser.add_argument("--out", type=Path, default=Path("bench/results/features.json"))
     parser.add_argument("--no-open3d", action="store_true", help="skip the open3d comparison")
     args = parser.parse_args()
 

@@ -52,7 +52,11 @@ def main() -> None:
             t = time.perf_counter()
             world.depth_cloud(rng=i)
             cloud.append(time.perf_counter() - t)
-        results[name] = {"push_4s_cpu_s": _stats(push), "cloud_wall_s": _stats(cloud)}
+        results[name] = {
+            "push_4s_cpu_s": _stats(push),
+            "cloud_wall_s": _stats(cloud),
+            "rollouts_per_cpu_second": 1.0 / float(np.median(push)),
+        }
     # The driver's physics running free (no camera, as with camera_rate 0): sim s per wall s.
     world = World.from_object("training_cube")
     world.place(make_pose([0, 0, 0]), make_pose([1.0, 0, 0]), 0.25)

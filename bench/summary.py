@@ -1,0 +1,184 @@
+"""The benchmarks in one place: ``bench/results/summary.json`` and ``summary.md``.
+
+Runs last in ``make bench`` (``bench/*.py`` in name order: ``bench_*`` first). Collects
+what the other scripts wrote under ``bench/results/`` — prediction latency (default vs the
+paper's budget), features per second, rollouts per second, the service round trip — each
+as a median and a spread over repeated runs, and describes the machine.
+
+    PYTHONPATH=$PWD python bench/summary.py
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def machine() -> dict:
+    cpu = platform.processor() or platform.machine()
+    mem = ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemTotal"):
+                mem = f"{int(line.split()[1]) / 1e6:.1f} GB"
+                break
+    except OSError:
+        pass
+    versions = {}
+    for mod in ("numpy", "scipy", "mujoco"):
+        try:
+            versions[mod] = __import__(mod).__version__
+        except ImportError:
+            versions[mod] = "missing"
+    return {
+        "cpu": cpu,
+        "cores_visible": os.cpu_count(),
+        "memory": mem,
+        "os": platform.platform(),
+        "python": platform.python_version(),
+        **versions,
+    }
+
+
+def _load(name: str) -> dict | None:
+    path = RESULTS / name
+    return json.loads(path.read_text(encoding="utf-8")) if path.exists() else None
+
+
+def collect() -> dict:
+    out: dict = {
+        "machine": machine(),
+        "written": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+    }
+    pred = _load("predictor.json")
+    if pred:
+        out["prediction_latency_s"] = {
+            key: {
+                "median": r["seconds_cached_query_density"]["median"],
+                "p10": r["seconds_cached_query_density"]["p10"],
+                "p90": r["seconds_cached_query_density"]["p90"],
+                "n": r["seconds_cached_query_density"]["n"],
+                "with_query_density_median": r["seconds_with_query_density"]["median"],
+            }
+            for key, r in pred["results"].items()
+        }
+        out["prediction_latency_what"] = pred.get("what", "")
+    feats = _load("features.json")
+    if feats:
+        out["features"] = {
+            name: {
+                "features": c["features"],
+                "extract_median_s": c["extract_features"]["median_s"],
+                "extract_p10_s": c["extract_features"]["p10_s"],
+                "extract_p90_s": c["extract_features"]["p90_s"],
+                "features_per_second": c["features"] / c["extract_features"]["median_s"],
+                "clouds_per_second": 1.0 / c["extract_features"]["median_s"],
+                "n": c["extract_features"]["repeats"],
+            }
+            for name, c in feats["cases"].items()
+        }
+    world = _load("bench_world.json")
+    if world:
+        out["rollouts"] = {
+            name: {
+                "push_4s_cpu_median_s": r["push_4s_cpu_s"]["median"],
+                "push_4s_cpu_min_s": r["push_4s_cpu_s"]["min"],
+                "push_4s_cpu_max_s": r["push_4s_cpu_s"]["max"],
+                "rollouts_per_cpu_second": 1.0 / r["push_4s_cpu_s"]["median"],
+                "n": r["push_4s_cpu_s"]["n"],
+            }
+            for name, r in world.items()
+            if "push_4s_cpu_s" in r
+        }
+    service = _load("service.json")
+    if service:
+        out["service_round_trip"] = {k: v for k, v in service.items() if k not in ("machine",)}
+    return out
+
+
+def markdown(s: dict) -> str:
+    m = s["machine"]
+    lines = [
+        "# Benchmarks (`make bench`)",
+        "",
+        f"Machine: {m['cpu']}, {m['cores_visible']} cores visible, {m['memory']}, {m['os']};"
+        f" Python {m['python']}, numpy {m['numpy']}, scipy {m['scipy']}, mujoco {m['mujoco']}."
+        f" Written {s['written']}.",
+        "",
+    ]
+    if "prediction_latency_s" in s:
+        lines += [
+            "## Prediction latency (s, one core, query density cached)",
+            "",
+            s.get("prediction_latency_what", ""),
+            "",
+            "| budget / predictor | median | p10 | p90 | n | with a fresh query density |",
+            "|---|---|---|---|---|---|",
+        ]
+        for k, r in s["prediction_latency_s"].items():
+            lines.append(
+                f"| {k} | {r['median']:.3f} | {r['p10']:.3f} | {r['p90']:.3f} | {r['n']} "
+                f"| {r['with_query_density_median']:.3f} |"
+            )
+        lines.append("")
+    if "features" in s:
+        lines += [
+            "## Surface features from a 640×480 cloud (one core)",
+            "",
+            "| shot | features | median s (p10–p90) | features/s | clouds/s | n |",
+            "|---|---|---|---|---|---|",
+        ]
+        for k, r in s["features"].items():
+            lines.append(
+                f"| {k} | {r['features']} | {r['extract_median_s']:.3f} "
+                f"({r['extract_p10_s']:.3f}–{r['extract_p90_s']:.3f}) "
+                f"| {r['features_per_second']:.0f} | {r['clouds_per_second']:.1f} | {r['n']} |"
+            )
+        lines.append("")
+    if "rollouts" in s:
+        lines += [
+            "## MuJoCo rollouts (a 4 s push, CPU time)",
+            "",
+            "| object | median ms (min–max) | rollouts per CPU s | n |",
+            "|---|---|---|---|",
+        ]
+        for k, r in s["rollouts"].items():
+            lines.append(
+                f"| {k} | {1e3 * r['push_4s_cpu_median_s']:.1f} "
+                f"({1e3 * r['push_4s_cpu_min_s']:.1f}–{1e3 * r['push_4s_cpu_max_s']:.1f}) "
+                f"| {r['rollouts_per_cpu_second']:.1f} | {r['n']} |"
+            )
+        lines.append("")
+    if "service_round_trip" in s:
+        lines += [
+            "## `/predict_push` round trip (bench/results/service.json)",
+            "",
+            "```json",
+            json.dumps(s["service_round_trip"], indent=2)[:3000],
+            "```",
+            "",
+        ]
+    return "\n".join(lines)
+
+
+def main() -> int:
+    summary = collect()
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    (RESULTS / "summary.md").write_text(markdown(summary), encoding="utf-8")
+    print(markdown(summary))
+    print(f"wrote {RESULTS / 'summary.json'} and summary.md")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
