@@ -159,14 +159,23 @@ def markdown(s: dict) -> str:
             )
         lines.append("")
     if "service_round_trip" in s:
+        svc = s["service_round_trip"]
         lines += [
-            "## `/predict_push` round trip (bench/results/service.json)",
+            "## `/predict_push` round trip through a predictor_node process",
             "",
-            "```json",
-            json.dumps(s["service_round_trip"], indent=2)[:3000],
-            "```",
+            f"{svc.get('what', '')}; model: {svc.get('model_kind', '')}"
+            f" ({Path(str(svc.get('model', ''))).name}), budget {svc.get('budget', '')}.",
             "",
+            "| predictor | round trip p50 ms | p95 ms | min ms | in the predictor p50 ms | n |",
+            "|---|---|---|---|---|---|",
         ]
+        for k, r in svc.get("results", {}).items():
+            rt, ct = r["round_trip_s"], r["compute_time_s"]
+            lines.append(
+                f"| {k} | {1e3 * rt['p50']:.1f} | {1e3 * rt['p95']:.1f} | {1e3 * rt['min']:.1f} "
+                f"| {1e3 * ct['p50']:.1f} | {rt['n']} |"
+            )
+        lines.append("")
     return "\n".join(lines)
 
 
