@@ -62,6 +62,8 @@ from pioneer_push_predictor.sim import DEFAULT_FRICTION_RANGE, SimError, load_ob
 
 #: Longest wait for the driver's service, its first messages and the predictor's answer.
 TIMEOUT_S = 30.0
+#: Reset requests sent before giving up (each waits TIMEOUT_S / RESET_ATTEMPTS).
+RESET_ATTEMPTS = 3
 
 
 @dataclass(frozen=True)
@@ -342,13 +344,21 @@ def _run(node, reader, options, push, object_ref, object_name, friction, object_
     thread = threading.Thread(target=_spin, args=(executor,), daemon=True)
     thread.start()
     try:
+        log = node.get_logger()
         if not reset.wait_for_service(timeout_sec=TIMEOUT_S):
             raise BagError("the fake driver's /fake_pioneer/reset did not appear")
         request = ResetWorld.Request(object=str(object_ref), friction=friction, seed=options.seed)
         request.robot_pose = conv.pose_to_msg(push.robot_start)
         request.object_pose = conv.pose_to_msg(object_start)
         seen = listener.truth_count
-        reply = _call(node, reset, request, TIMEOUT_S)
+        # A service found by discovery may not be matched both ways yet: a request or its
+        # answer can then be lost, so ask again rather than wait for the whole timeout.
+        reply = None
+        for attempt in range(1, RESET_ATTEMPTS + 1):
+            log.info(f"resetting the fake driver to the bag's start state (try {attempt})")
+            reply = _call(node, reset, request, TIMEOUT_S / RESET_ATTEMPTS)
+            if reply is not None:
+                break
         if reply is None or not reply.success:
             why = "no answer" if reply is None else reply.message
             raise BagError(f"the fake driver refused the bag's start state: {why}")
@@ -358,7 +368,9 @@ def _run(node, reader, options, push, object_ref, object_name, friction, object_
         if shot is not None:  # stamped in the driver's time, as its odometry
             stamp = conv.time_to_msg(max(listener.sim_time, 0.0))
             camera.publish(xyz_to_cloud(shot.points, shot.frame_id, stamp, dense=False))
+        log.info("world reset; asking the predictor")
         predicted, status = _predict(node, push, link, options)
+        log.info("replaying the push's cmd_vel")
         end = _replay_commands(node, reader, push, options, listener)
         listener.wait_sim_time(end + options.settle_s)
         seen = listener.truth_count

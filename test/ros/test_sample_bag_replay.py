@@ -22,7 +22,8 @@ from pioneer_push_predictor.ros.player import ros_messages  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 BAGS = REPO / "bags"
-EXIT_TIMEOUT_S = 90.0
+#: Generous: a run takes ≈ 15 s alone, more on a loaded 2-core machine.
+EXIT_TIMEOUT_S = 180.0
 #: Re-simulated final poses within this of the recorded ones (m): the same world, the
 #: same commands; measured 0.6–3 mm at rate 1.
 RESIM_TOLERANCE_M = 0.01
