@@ -48,6 +48,8 @@ STARTUP_TIMEOUT_S = 60.0
 SHOT_ATTEMPTS = 3
 SHOT_WAIT_S = 5.0
 STEP_TIMEOUT_S = 30.0
+#: How long refusals are asked again before they count (the predictor may be on an older shot).
+REFUSAL_GRACE_S = 3.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -233,6 +235,10 @@ class DemoError(RuntimeError):
     """The demo cannot go on; the message says why and what to do."""
 
 
+#: Camera shots (each with its own noise) tried per push before a refusal skips it.
+PUSH_ATTEMPTS = 2
+
+
 class PushRefusedError(DemoError):
     """``/predict_push`` refused one push (the demo reports it and goes on)."""
 
@@ -350,10 +356,18 @@ def _pushes(args: argparse.Namespace, client, specs: list) -> list[PushOutcome]:
             _say(args, f"[{k}/{total}] {spec.name}, {action} push: placing it at x "
                  f"{OBJECT_DISTANCE:.2f} m, yaw {math.degrees(yaw):+.0f}°, friction "
                  f"{friction:.2f}; taking a camera shot")  # fmt: skip
-            try:
-                outcome = _one_push(args, client, spec, action, object_pose, view, friction, seed)
-            except PushRefusedError as err:
-                _say(args, f"[{k}/{total}] skipped: {err}")
+            outcome = None
+            for attempt in range(1, PUSH_ATTEMPTS + 1):
+                try:
+                    outcome = _one_push(
+                        args, client, spec, action, object_pose, view, friction, seed + attempt - 1
+                    )
+                    break
+                except PushRefusedError as err:
+                    again = "; a new camera shot" if attempt < PUSH_ATTEMPTS else ""
+                    _say(args, f"[{k}/{total}] {err}{again}")
+            if outcome is None:
+                _say(args, f"[{k}/{total}] skipped")
                 continue
             outcome.score()
             picture = args.out / f"push_{k:02d}_{spec.name}_{action}.png"
@@ -584,6 +598,9 @@ class _DemoClient:
         request = PredictPush.Request(duration=duration, num_env_contacts=env)
         request.action.linear.x, request.action.angular.z = vx, wz
         deadline = time.monotonic() + STEP_TIMEOUT_S
+        # A refusal may be about the previous object (the close-up shot from the last push's
+        # start pose) while the predictor still works on the new one: ask again for a while.
+        refusals_until = time.monotonic() + REFUSAL_GRACE_S
         while True:
             response = self._call(self._predict, request, "/predict_push")
             fresh = conv.time_from_msg(response.object_pose.header.stamp) >= stamp
@@ -591,8 +608,9 @@ class _DemoClient:
                 break
             waiting = not response.success and "no object seen yet" in response.message
             if not (waiting or (response.success and not fresh)):
-                msg = f"/predict_push refused: {response.message}"
-                raise PushRefusedError(msg)
+                if time.monotonic() > refusals_until:
+                    msg = f"/predict_push refused: {response.message}"
+                    raise PushRefusedError(msg)
             if time.monotonic() > deadline:
                 msg = "the predictor never saw the new object"
                 raise DemoError(msg)
