@@ -41,6 +41,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from pioneer_push_predictor import cli  # noqa: E402
+from pioneer_push_predictor.evaluation.report import PREDICTOR_LABELS  # noqa: E402
 
 BEGIN = "<!-- BEGIN GENERATED (scripts/study.py --report-only rewrites this part) -->"
 END = "<!-- END GENERATED -->"
@@ -72,15 +73,7 @@ PAPER_TABLE = {
 }  # fmt: skip
 #: The paper's RO+3OE at 500 pushes in components (§V-F): 6.171 cm, 0.031.
 PAPER_RO3OE_COMPONENTS = (0.06171, 0.031)
-LABELS = {
-    "baseline": "Baseline",
-    "ro": "RO",
-    "ro3oe": "RO+3OE",
-    "ro5oe": "RO+5OE",
-    "oracle": "Oracle",
-    "ro_fc": "RO f+c",
-    "ro3oe_fc": "RO+3OE f+c",
-}
+LABELS = PREDICTOR_LABELS
 ORDER = tuple(LABELS)
 
 

@@ -27,7 +27,8 @@ import numpy as np
 from pioneer_push_predictor.evaluation.protocol import PREDICTORS, Outcome
 
 TOTAL = "total"
-_LABELS = {
+#: Display names of the predictors, in the order tables list them.
+PREDICTOR_LABELS = {
     "baseline": "Baseline",
     "ro": "RO",
     "ro3oe": "RO+3OE",
@@ -108,7 +109,7 @@ def table_markdown(rows: list[dict], objects: Sequence[str], best: bool = False)
         key=lambda c: (PREDICTORS.index(c[0]), c[1]),
     )
     names = [
-        _LABELS[p]
+        PREDICTOR_LABELS[p]
         + (
             f" ({t})"
             if p not in ("baseline", "oracle") and len({c[1] for c in columns if c[0] == p}) > 1
@@ -177,7 +178,7 @@ def write_plots(out: Path, rows: list[dict], objects: Sequence[str]) -> list[Pat
             vals.append(np.nan if r is None or r["d_norm_mean"] is None else r["d_norm_mean"])
             errs.append(0.0 if r is None or r["d_norm_std"] is None else r["d_norm_std"])
         x = np.arange(len(names)) + (j - (len(columns) - 1) / 2) * width
-        ax.bar(x, vals, width, yerr=errs, capsize=2, label=_LABELS[p])
+        ax.bar(x, vals, width, yerr=errs, capsize=2, label=PREDICTOR_LABELS[p])
     ax.set_xticks(np.arange(len(names)), names, rotation=20, ha="right")
     ax.set_ylabel("d_norm")
     ax.set_title(f"Average normalised error by object ({top} training pushes)")
@@ -197,7 +198,7 @@ def write_plots(out: Path, rows: list[dict], objects: Sequence[str]) -> list[Pat
                 if r["object"] == TOTAL and r["predictor"] == p and r["train_pushes"]
             ]
             if pts:
-                ax.plot(*zip(*sorted(pts), strict=True), marker="o", label=_LABELS[p])
+                ax.plot(*zip(*sorted(pts), strict=True), marker="o", label=PREDICTOR_LABELS[p])
         ax.set_xlabel("training pushes")
         ax.set_ylabel("d_norm (total)")
         ax.legend(fontsize=8)
