@@ -149,6 +149,7 @@ class World:
         self._rays_optical = intr.ray_directions().reshape(-1, 3)
         self._ray_geomid = np.full(len(self._rays_optical), -1, dtype=np.int32)
         self._ray_dist = np.zeros(len(self._rays_optical))
+        self._render_data: mujoco.MjData | None = None  # for snapshots (depth_cloud)
         self._setpoint = np.zeros(2)
         self._command = np.zeros(2)
         self.friction = float(np.mean(self.friction_range))
@@ -271,8 +272,8 @@ class World:
 
     def _check(self) -> None:
         d = self.data
-        warnings = [w.number for w in d.warning]
-        if any(warnings) or not np.all(np.isfinite(d.qpos)):
+        warnings = d.warning.number  # one array (iterating d.warning costs ~0.3 ms)
+        if warnings.any() or not np.isfinite(d.qpos).all():
             names = [mujoco.mjtWarning(i).name for i, n in enumerate(warnings) if n]
             msg = (
                 f"MuJoCo became unstable at t = {d.time:.3f} s (warnings: {names or 'NaN state'})"
@@ -344,29 +345,55 @@ class World:
 
     # ------------------------------------------------------------------ camera
 
-    def depth_cloud(self, rng: RngLike = None) -> np.ndarray:
+    def snapshot(self) -> FloatArray:
+        """A copy of the state (``qpos``) that :meth:`depth_cloud` can render later, from
+        another thread, while this world steps on."""
+        return self.data.qpos.copy()
+
+    def depth_cloud(self, rng: RngLike = None, state: ArrayLike | None = None) -> np.ndarray:
         """``(H, W, 3)`` float32 organized cloud in ``camera_depth_optical_frame``.
 
         Rays through every pixel hit the object (MuJoCo ray casting, robot geoms excluded)
         and the ground plane ``z = 0`` (intersected analytically); the z-depth gets axial Gaussian
         noise σ(z) of :attr:`noise`; returns outside ``[min_range, max_range]`` and misses
         are NaN (all three coordinates).
+
+        ``state``: a :meth:`snapshot` to render instead of the current state. It is rendered
+        on a private ``MjData``, so one thread may render a snapshot while another steps the
+        world (one snapshot render at a time).
         """
-        m, d = self.model, self.data
+        if state is None:
+            self._ray_geomid[:] = -1
+            self._ray_dist[:] = -1.0
+            return self._render(self.data, rng, self._ray_geomid, self._ray_dist)
+        qpos = np.asarray(state, dtype=np.float64)
+        if qpos.shape != (self.model.nq,):
+            msg = f"a snapshot is a ({self.model.nq},) qpos, got shape {qpos.shape}"
+            raise SimError(msg)
+        if self._render_data is None:
+            self._render_data = mujoco.MjData(self.model)
+        self._render_data.qpos[:] = qpos
+        geomid = np.full(len(self._rays_optical), -1, dtype=np.int32)
+        dist = np.full(len(self._rays_optical), -1.0)
+        return self._render(self._render_data, rng, geomid, dist)
+
+    def _render(
+        self, d: mujoco.MjData, rng: RngLike, ray_geomid: np.ndarray, ray_dist: np.ndarray
+    ) -> np.ndarray:
+        m = self.model
         mujoco.mj_kinematics(m, d)
         intr = self.mount.intrinsics
-        cam = self.camera_pose()
+        x, y, yaw = d.qpos[self._base_qpos]
+        cam = compose(make_pose([x, y, 0.0], quat_from_yaw(yaw)), self.mount.base_T_optical)
         rot = quat_to_matrix(cam[3:])
         vec = self._rays_optical @ rot.T
         # Cast MuJoCo rays only where they can meet the object's bounding sphere.
-        centre, radius = self._object_bound()
+        centre, radius = self._object_bound(d)
         rel = centre - cam[:3]
         along = vec @ rel
         norm2 = np.einsum("ij,ij->i", vec, vec)
         miss2 = rel @ rel - along**2 / norm2
         near = np.flatnonzero((along > 0.0) & (miss2 <= radius**2))
-        self._ray_geomid[:] = -1
-        self._ray_dist[:] = -1.0
         if len(near):
             sub = np.ascontiguousarray(vec[near])
             geomid = np.zeros(len(near), dtype=np.int32)
@@ -385,15 +412,15 @@ class World:
                 len(near),
                 2.0 * intr.max_range,
             )
-            self._ray_geomid[near] = geomid
-            self._ray_dist[near] = dist
-        z = self._ray_dist.copy()
+            ray_geomid[near] = geomid
+            ray_dist[near] = dist
+        z = ray_dist.copy()
         z[z < 0.0] = np.inf
         # The ground plane z = 0, analytically: camera height + t * vec_z = 0.
         down = vec[:, 2] < 0.0
         t_ground = np.full(len(vec), np.inf)
         t_ground[down] = -cam[2] / vec[down, 2]
-        self._ray_geomid[t_ground < z] = self._ground
+        ray_geomid[t_ground < z] = self._ground
         z = np.minimum(z, t_ground)
         hit = np.isfinite(z)
         gen = as_generator(rng)
@@ -403,9 +430,8 @@ class World:
         points = self._rays_optical * z[:, None]
         return points.reshape(intr.height, intr.width, 3).astype(np.float32)
 
-    def _object_bound(self) -> tuple[FloatArray, float]:
-        """Centre (world) and radius of a sphere holding every object geom."""
-        d = self.data
+    def _object_bound(self, d: mujoco.MjData) -> tuple[FloatArray, float]:
+        """Centre (world) and radius of a sphere holding every object geom (in ``d``)."""
         ids = np.flatnonzero(self._object_geom)
         centres = d.geom_xpos[ids]
         centre = centres.mean(axis=0)

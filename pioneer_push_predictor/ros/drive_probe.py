@@ -1,0 +1,225 @@
+"""How well a driver keeps real time: a free-space push timed by the wall clock, over DDS.
+
+:class:`DriveProbe` is a plain client written from the driver's public interface only
+(``cmd_vel``, ``odom``, ``fake_pioneer/reset``, and the fake driver's ``diagnostics`` if
+present). :meth:`DriveProbe.push` places the robot at the origin with an object far enough
+ahead to stay clear, holds a forward twist at ``rate_hz`` for ``duration`` wall seconds,
+sends a zero twist and waits until the robot rests. It compares the distance driven with
+the acceleration-limited ramp of the Pioneer (:func:`ramp_distance`): at the instant the
+zero twist was sent (stamps of ``odom``, interpolated) and at rest. It also reports the rate
+at which ``odom`` arrived during the push (receive times, wall clock) and the rate its
+stamps imply.
+
+Used by the driver's DDS test and by ``bench/bench_driver.py``.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+from pioneer_push_predictor_interfaces.srv import ResetWorld
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+
+from pioneer_push_predictor import robot
+from pioneer_push_predictor.geometry import make_pose
+from pioneer_push_predictor.ros import conversions as conv
+
+#: Longest wait for a service, an answer or the robot coming to rest (s).
+TIMEOUT_S = 30.0
+#: The robot is at rest when its odometry speed is below this (m/s) ...
+REST_SPEED = 1e-4
+#: ... for this long (s).
+REST_FOR_S = 0.3
+
+
+def ramp_distance(speed: float, duration: float, accel: float = robot.MAX_LINEAR_ACCEL) -> float:
+    """Distance (m) after ``duration`` s of a forward ``speed`` command from rest, the speed
+    ramping up at ``accel`` (m/s²): 0.383 m for 0.1 m/s, 4 s, 0.3 m/s²."""
+    ramp = speed / accel
+    if duration <= ramp:
+        return 0.5 * accel * duration**2
+    return speed * duration - 0.5 * speed * ramp
+
+
+@dataclass(frozen=True)
+class DriveMeasurement:
+    """One free-space push. Distances in m along the start heading; rates in Hz.
+
+    ``commanded_s``: wall s from the first to the zero twist (the client's own timing);
+    ``distance_at_stop`` vs ``expected_at_stop`` (the ramp over ``commanded_s``), and
+    ``distance_at_rest`` vs ``expected_at_rest`` (``speed × commanded_s``: the ramp down
+    gives back what the ramp up cost); ``odom_rate_hz``: messages received per wall second
+    during the push; ``odom_stamp_rate_hz``: the rate their stamps imply; ``odom_max_gap_s``:
+    the longest wall gap between two receptions; ``driver``: the fake driver's last
+    diagnostics values (empty for another driver)."""
+
+    speed: float
+    commanded_s: float
+    distance_at_stop: float
+    expected_at_stop: float
+    distance_at_rest: float
+    expected_at_rest: float
+    odom_rate_hz: float
+    odom_stamp_rate_hz: float
+    odom_max_gap_s: float
+    driver: dict
+
+    @property
+    def error_at_stop(self) -> float:
+        """Relative error at the stop instant (−0.09: 9 % short)."""
+        return self.distance_at_stop / self.expected_at_stop - 1.0
+
+    @property
+    def error_at_rest(self) -> float:
+        return self.distance_at_rest / self.expected_at_rest - 1.0
+
+    def to_dict(self) -> dict:
+        return {**asdict(self), "error_at_stop": self.error_at_stop,
+                "error_at_rest": self.error_at_rest}  # fmt: skip
+
+
+class ProbeError(RuntimeError):
+    """The driver did not answer or did not move as it should; the message says why."""
+
+
+class DriveProbe:
+    """The client; ``node`` must be spinning (in another thread) while it is used."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self._lock = threading.Condition()
+        self._odom: list[tuple[float, float, float, float, float]] = []
+        self._diagnostics: dict = {}
+        reliable = QoSProfile(depth=50)
+        node.create_subscription(Odometry, "odom", self._on_odom, reliable)
+        node.create_subscription(DiagnosticArray, "diagnostics", self._on_diagnostics, reliable)
+        self._cmd = node.create_publisher(Twist, "cmd_vel", QoSProfile(depth=10))
+        self._reset = node.create_client(ResetWorld, "fake_pioneer/reset")
+
+    def _on_odom(self, msg: Odometry) -> None:
+        p = msg.pose.pose.position
+        row = (time.monotonic(), conv.time_from_msg(msg.header.stamp), p.x, p.y,
+               msg.twist.twist.linear.x)  # fmt: skip
+        with self._lock:
+            self._odom.append(row)
+            self._lock.notify_all()
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name.endswith("simulated clock"):
+                with self._lock:
+                    self._diagnostics = {kv.key: kv.value for kv in status.values}
+
+    @property
+    def diagnostics(self) -> dict:
+        with self._lock:
+            return dict(self._diagnostics)
+
+    def wait_ready(self, timeout: float = TIMEOUT_S) -> None:
+        if not self._reset.wait_for_service(timeout_sec=timeout):
+            msg = f"no fake_pioneer/reset service within {timeout:g} s"
+            raise ProbeError(msg)
+        self._wait(lambda: len(self._odom) > 0, timeout, "odometry")
+        deadline = time.monotonic() + timeout
+        while self._cmd.get_subscription_count() == 0:
+            if time.monotonic() > deadline:
+                raise ProbeError("nobody subscribes to cmd_vel")
+            time.sleep(0.05)
+
+    def _wait(self, predicate, timeout: float, what: str) -> None:
+        with self._lock:
+            if not self._lock.wait_for(predicate, timeout):
+                msg = f"no {what} within {timeout:g} s"
+                raise ProbeError(msg)
+
+    def reset(self, obj: str = "cylinder", object_x: float = 1.0) -> None:
+        """Robot at the origin facing +x, ``obj`` at ``object_x`` m ahead."""
+        request = ResetWorld.Request(object=obj, friction=0.25, seed=0)
+        request.robot_pose = conv.pose_to_msg(make_pose([0.0, 0.0, 0.0]))
+        request.object_pose = conv.pose_to_msg(make_pose([object_x, 0.0, 0.0]))
+        done = threading.Event()
+        future = self._reset.call_async(request)
+        future.add_done_callback(lambda _f: done.set())
+        if not done.wait(TIMEOUT_S):
+            self._reset.remove_pending_request(future)
+            raise ProbeError("fake_pioneer/reset did not answer")
+        reply = future.result()
+        if not reply.success:
+            msg = f"fake_pioneer/reset refused: {reply.message}"
+            raise ProbeError(msg)
+
+    def push(self, speed: float = 0.1, duration: float = 4.0, rate_hz: float = 20.0,
+             obj: str = "cylinder", object_x: float = 1.0) -> DriveMeasurement:  # fmt: skip
+        """Reset, then one push (module docstring)."""
+        self.reset(obj, object_x)
+        time.sleep(0.5)  # let the reset's state arrive
+        with self._lock:
+            del self._odom[:]
+        self._wait(lambda: len(self._odom) > 0, TIMEOUT_S, "odometry after the reset")
+        command = Twist()
+        command.linear.x = float(speed)
+        period = 1.0 / rate_hz
+        clock = self.node.get_clock()
+        start_wall = time.monotonic()
+        start_stamp = clock.now().nanoseconds * 1e-9
+        tick = 0
+        while True:
+            self._cmd.publish(command)
+            tick += 1
+            due = start_wall + tick * period
+            if due - start_wall >= duration - 1e-9:
+                time.sleep(max(0.0, start_wall + duration - time.monotonic()))
+                break
+            time.sleep(max(0.0, due - time.monotonic()))
+        self._cmd.publish(Twist())
+        stop_wall = time.monotonic()
+        stop_stamp = clock.now().nanoseconds * 1e-9
+        commanded = stop_stamp - start_stamp
+        self._wait_rest(stop_wall)
+        with self._lock:
+            rows = np.array(self._odom)
+        recv, stamps, x, y = rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3]
+        if not (stamps[0] <= start_stamp and stamps[-1] >= stop_stamp):
+            msg = "the odometry does not cover the push (stamps out of range)"
+            raise ProbeError(msg)
+        along = np.hypot(x - x[0], y - y[0])
+        at_start = float(np.interp(start_stamp, stamps, along))
+        at_stop = float(np.interp(stop_stamp, stamps, along)) - at_start
+        at_rest = float(along[-1]) - at_start
+        inside = (recv >= start_wall) & (recv <= stop_wall)
+        n = int(inside.sum())
+        window = stop_wall - start_wall
+        s_in = stamps[inside]
+        stamp_rate = (len(s_in) - 1) / (s_in[-1] - s_in[0]) if len(s_in) > 1 else 0.0
+        gaps = np.diff(recv[(recv >= start_wall - 1.0) & (recv <= stop_wall + 1.0)])
+        return DriveMeasurement(
+            speed=float(speed),
+            commanded_s=commanded,
+            distance_at_stop=at_stop,
+            expected_at_stop=ramp_distance(speed, commanded),
+            distance_at_rest=at_rest,
+            expected_at_rest=speed * commanded,
+            odom_rate_hz=n / window,
+            odom_stamp_rate_hz=float(stamp_rate),
+            odom_max_gap_s=float(gaps.max()) if len(gaps) else math.inf,
+            driver=self.diagnostics,
+        )
+
+    def _wait_rest(self, since: float) -> None:
+        deadline = time.monotonic() + TIMEOUT_S
+        while time.monotonic() < deadline:
+            with self._lock:
+                recent = [r for r in self._odom if r[0] >= time.monotonic() - REST_FOR_S]
+                later = self._odom and self._odom[-1][0] > since + REST_FOR_S
+            if later and recent and all(abs(r[4]) < REST_SPEED for r in recent):
+                return
+            time.sleep(0.05)
+        raise ProbeError(f"the robot did not come to rest within {TIMEOUT_S:g} s")
