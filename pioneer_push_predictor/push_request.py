@@ -129,8 +129,13 @@ def _check_link_pose(link_pose: ArrayLike | None, limits: RequestLimits) -> Floa
     if pose.shape != (7,) or not np.all(np.isfinite(pose)):
         msg = "link_pose must be a finite pose [x, y, z, qx, qy, qz, qw]"
         raise RequestError(msg)
-    if np.linalg.norm(pose[3:]) < 0.5:
+    with np.errstate(over="ignore"):
+        norm = float(np.linalg.norm(pose[3:]))
+    if norm < 0.5:
         msg = "link_pose.orientation is not a unit quaternion (norm < 0.5); fill it in"
+        raise RequestError(msg)
+    if not math.isfinite(norm):
+        msg = "link_pose.orientation is not a unit quaternion (its norm overflows); normalise it"
         raise RequestError(msg)
     pose = pose.copy()
     pose[3:] = quat_normalize(pose[3:])

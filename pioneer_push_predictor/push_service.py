@@ -41,6 +41,11 @@ from pioneer_push_predictor.robot import Link, distance_to_link_face
 
 #: Budget names accepted by the node's ``budget`` parameter.
 BUDGETS: dict[str, PredictorBudget] = {"default": DEFAULT_BUDGET, "paper": PAPER_BUDGET}
+#: Feature positions (m, odom) and curvature descriptors beyond these are refused: no
+#: object the robot can push is that far away or that sharp, and the densities' squared
+#: distances would overflow.
+MAX_FEATURE_COORDINATE = 1e5
+MAX_FEATURE_CURVATURE = 1e4
 #: Links whose query poses are published (the model's ``side`` is the left side link).
 QUERY_LINKS = (Link.FRONT, Link.SIDE)
 
@@ -90,6 +95,18 @@ def features_from_arrays(
     curvatures = np.asarray(curvatures, dtype=np.float64).reshape(-1, 2)
     if not (np.isfinite(poses).all() and np.isfinite(curvatures).all()):
         msg = "surface features hold non-finite values"
+        raise FeaturesError(msg)
+    if len(poses) and np.abs(poses[:, :3]).max() > MAX_FEATURE_COORDINATE:
+        msg = (
+            f"surface features lie {np.abs(poses[:, :3]).max():.3g} m from the odom origin, "
+            f"beyond {MAX_FEATURE_COORDINATE:g} m: not an object in front of the robot"
+        )
+        raise FeaturesError(msg)
+    if len(curvatures) and np.abs(curvatures).max() > MAX_FEATURE_CURVATURE:
+        msg = (
+            f"surface features hold a curvature descriptor of {np.abs(curvatures).max():.3g}, "
+            f"beyond {MAX_FEATURE_CURVATURE:g}: not a surface the estimator produces"
+        )
         raise FeaturesError(msg)
     norms = np.linalg.norm(poses[:, 3:], axis=1, keepdims=True)
     if len(poses) and norms.min() < 0.5:

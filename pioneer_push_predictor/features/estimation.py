@@ -177,6 +177,10 @@ def farthest_point_indices(points: FloatArray, count: int, rng: RngLike) -> np.n
     return chosen
 
 
+#: Points closer than this (m) to their centroid's vertical line give no horizontal axis.
+DEGENERATE_EXTENT = 1e-9
+
+
 def estimate_object_pose(
     points: ArrayLike, up: ArrayLike | None = (0.0, 0.0, 1.0), reference_x: ArrayLike = (1, 0, 0)
 ) -> FloatArray:
@@ -201,6 +205,12 @@ def estimate_object_pose(
         z = np.asarray(up, dtype=np.float64)
         z = z / np.linalg.norm(z)
         flat = centred - np.outer(centred @ z, z)
+        if not np.any(np.linalg.norm(flat, axis=1) > DEGENERATE_EXTENT):
+            msg = (
+                f"object pose needs points spread across the plane ⟂ up (more than "
+                f"{DEGENERATE_EXTENT:g} m), got {len(pts)} points on one vertical line"
+            )
+            raise FeaturesError(msg)
         _, vecs = np.linalg.eigh(flat.T @ flat)
         x = vecs[:, 2] - (vecs[:, 2] @ z) * z
         x /= np.linalg.norm(x)

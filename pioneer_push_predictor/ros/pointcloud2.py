@@ -2,7 +2,8 @@
 
 Decoding views ``msg.data`` through a numpy structured dtype (no copy); the layout is
 checked first and every problem raises :class:`CloudLayoutError` saying what was wrong.
-Only little-endian float32 ``x y z`` (count 1) are accepted — what Kinect drivers publish.
+The fields read must be float32 with count 1 (what Kinect drivers publish); a big-endian
+cloud is decoded too (into a native-order copy).
 """
 
 from __future__ import annotations
@@ -60,17 +61,16 @@ def _fields_dtype(msg: PointCloud2, names: tuple[str, ...]) -> np.dtype:
             )
             raise CloudLayoutError(msg_)
         offsets.append(f.offset)
+    fmt = ">f4" if msg.is_bigendian else "<f4"
     return np.dtype(
-        {"names": list(names), "formats": ["<f4"] * len(names), "offsets": offsets,
+        {"names": list(names), "formats": [fmt] * len(names), "offsets": offsets,
          "itemsize": msg.point_step}
     )  # fmt: skip
 
 
 def structured_view(msg: PointCloud2, names: tuple[str, ...] = XYZ) -> np.ndarray:
-    """``(height, width)`` structured array viewing ``msg.data`` (zero-copy)."""
-    if msg.is_bigendian:
-        msg_ = "cloud is big-endian; only little-endian clouds are supported"
-        raise CloudLayoutError(msg_)
+    """``(height, width)`` structured array viewing ``msg.data`` (zero-copy; the fields are
+    in the cloud's byte order)."""
     if msg.height == 0 or msg.width == 0:
         msg_ = f"cloud is empty ({msg.height} × {msg.width} points)"
         raise CloudLayoutError(msg_)
@@ -98,12 +98,16 @@ def structured_view(msg: PointCloud2, names: tuple[str, ...] = XYZ) -> np.ndarra
 def cloud_to_xyz(msg: PointCloud2) -> np.ndarray:
     """``(height, width, 3)`` float32 x/y/z of an organized (or ``height`` 1) cloud.
 
-    Zero-copy (a strided view of ``msg.data``) when x, y, z are consecutive, else a copy of
-    just those fields. NaNs are kept.
+    Zero-copy (a strided view of ``msg.data``) when x, y, z are consecutive and the cloud is
+    little-endian, else a native-order copy of just those fields. NaNs are kept.
     """
     view = structured_view(msg, XYZ)
     ox = view.dtype.fields["x"][1]
-    if view.dtype.fields["y"][1] == ox + 4 and view.dtype.fields["z"][1] == ox + 8:
+    if (
+        not msg.is_bigendian
+        and view.dtype.fields["y"][1] == ox + 4
+        and view.dtype.fields["z"][1] == ox + 8
+    ):
         return np.ndarray(
             (msg.height, msg.width, 3),
             dtype="<f4",
@@ -111,7 +115,7 @@ def cloud_to_xyz(msg: PointCloud2) -> np.ndarray:
             offset=ox,
             strides=(msg.row_step, msg.point_step, _FLOAT32_SIZE),
         )
-    return np.stack([view["x"], view["y"], view["z"]], axis=-1)
+    return np.stack([view["x"], view["y"], view["z"]], axis=-1).astype(np.float32)
 
 
 def xyz_to_cloud(

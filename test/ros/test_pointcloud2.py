@@ -77,7 +77,6 @@ def _set(msg, **kwargs):
             "is uint16, need float32",
         ),
         (lambda m: [setattr(f, "count", 2) for f in m.fields] and m, "count 2"),
-        (lambda m: _set(m, is_bigendian=True), "big-endian"),
         (lambda m: _set(m, width=0, row_step=0, data=b""), "empty"),
         (lambda m: _set(m, point_step=0), "point_step is 0"),
     ],
@@ -102,3 +101,14 @@ def test_features_round_trip():
     np.testing.assert_allclose(got_poses, poses, atol=1e-6)
     np.testing.assert_allclose(got_curv, curv, rtol=1e-6)
     assert structured_view(msg, ("r1",)).shape == (1, 7)
+
+
+def test_big_endian_clouds_are_decoded():
+    pts, msg = _cloud(3, 4)
+    raw = np.zeros((3, 4, 4), dtype=">f4")
+    raw[..., :3] = pts
+    msg.is_bigendian = True
+    msg.data = raw.tobytes()
+    xyz = cloud_to_xyz(msg)
+    assert xyz.dtype == np.float32 and xyz.dtype.isnative
+    np.testing.assert_array_equal(xyz, pts)
