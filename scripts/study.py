@@ -41,7 +41,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from pioneer_push_predictor import cli  # noqa: E402
-from pioneer_push_predictor.evaluation.report import PREDICTOR_LABELS  # noqa: E402
+from pioneer_push_predictor.predictors import predictor_names, predictor_spec  # noqa: E402
 
 BEGIN = "<!-- BEGIN GENERATED (scripts/study.py --report-only rewrites this part) -->"
 END = "<!-- END GENERATED -->"
@@ -73,8 +73,10 @@ PAPER_TABLE = {
 }  # fmt: skip
 #: The paper's RO+3OE at 500 pushes in components (§V-F): 6.171 cm, 0.031.
 PAPER_RO3OE_COMPONENTS = (0.06171, 0.031)
-LABELS = PREDICTOR_LABELS
-ORDER = tuple(LABELS)
+#: Every predictor the study runs, in table order.
+STUDY_PREDICTORS = ("baseline", "ro", "ro3oe", "ro5oe", "oracle", "ro_fc", "ro3oe_fc")
+LABELS = {name: predictor_spec(name).label for name in predictor_names()}
+ORDER = tuple(p for p in predictor_names() if p in STUDY_PREDICTORS)
 
 
 def _log(msg: str) -> None:
@@ -156,21 +158,23 @@ def draw_pictures(objects, settings, out: Path, count: int = 1) -> list[str]:
     from pioneer_push_predictor.commands.demo import PushOutcome, draw_push
     from pioneer_push_predictor.evaluation.metrics import predicted_true_poses
     from pioneer_push_predictor.evaluation.protocol import (
-        BUDGETS,
-        FLAT_CURVED,
         _groups,
-        _model,
-        _selector,
+        predict_job,
+        prediction_jobs,
     )
-    from pioneer_push_predictor.learning import BaselinePredictor, PushPredictor
+    from pioneer_push_predictor.learning import BaselinePredictor
     from pioneer_push_predictor.sim import load_object
 
     out.mkdir(parents=True, exist_ok=True)
     written = []
     wanted = ["ro3oe"] + [p for p in ("ro3oe_fc",) if p in settings.predictors]
     model_path = settings.models[-1]
-    mi = len(settings.models) - 1
-    for oi, op in enumerate(objects):
+    jobs = {
+        (j.obj, j.members[0][0], j.predictor): j
+        for j in prediction_jobs(objects, settings, settings.models)
+        if j.predictor in wanted and j.model_path == model_path
+    }
+    for op in objects:
         outline = load_object(op.name).outline()
         groups = _groups(op.pushes, settings.share_repeats)
         picked = []
@@ -181,18 +185,7 @@ def draw_pictures(objects, settings, out: Path, count: int = 1) -> list[str]:
             for predictor in wanted:
                 if predictor == "ro3oe_fc" and op.name != "cylinder":
                     continue
-                ki = settings.predictors.index(predictor)
-                seed = [settings.seed, 7, oi, pi, ki, 0 if predictor in FLAT_CURVED else mi]
-                gen = np.random.default_rng(seed)
-                model = _model(model_path)[0]
-                if predictor in FLAT_CURVED:
-                    selector = _selector(model_path, settings.curved_model)
-                    choice = selector.choose(op.shot.features, push.link, push.link_pose, gen)
-                    model = selector.models[choice.index]
-                pred = PushPredictor(model, BUDGETS[settings.budget]).predict(
-                    op.shot.features, push.action, link=push.link, link_pose=push.link_pose,
-                    num_env_contacts=3, rng=gen,
-                )  # fmt: skip
+                pred = predict_job(jobs[(op.name, pi, predictor)])
                 base = BaselinePredictor().predict(
                     push.action, link=push.link, link_pose=push.link_pose,
                     true_object_pose=push.object_start,
@@ -533,7 +526,6 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     from pioneer_push_predictor.evaluation import PAPER_OBJECTS, EvaluationSettings
-    from pioneer_push_predictor.evaluation.protocol import PREDICTORS
 
     t0 = time.perf_counter()
     datasets = make_datasets(args.data_dir, args.workers)
@@ -543,7 +535,7 @@ def main(argv: list[str] | None = None) -> int:
     objects = tuple(o for o in args.objects.split(",") if o) or PAPER_OBJECTS
     sim = EvaluationSettings(
         objects=objects,
-        predictors=PREDICTORS,
+        predictors=STUDY_PREDICTORS,
         query_poses=args.query_poses,
         repeats=args.repeats,
         budget=args.budget,
@@ -555,7 +547,7 @@ def main(argv: list[str] | None = None) -> int:
     _log("real-robot rows in simulation")
     real = EvaluationSettings(
         objects=REAL_OBJECTS,
-        predictors=PREDICTORS,
+        predictors=STUDY_PREDICTORS,
         query_poses=args.real_query_poses,
         repeats=args.real_repeats,
         budget=args.budget,

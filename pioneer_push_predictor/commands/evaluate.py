@@ -21,11 +21,8 @@ def _csv(text: str) -> tuple[str, ...]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from pioneer_push_predictor.evaluation.protocol import (
-        PAPER_OBJECTS,
-        PAPER_PREDICTORS,
-        PREDICTORS,
-    )
+    from pioneer_push_predictor.evaluation.protocol import PAPER_OBJECTS, PAPER_PREDICTORS
+    from pioneer_push_predictor.predictors import predictor_names
 
     parser.add_argument(
         "--model",
@@ -43,7 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--predictors",
         type=_csv,
         default=PAPER_PREDICTORS,
-        help=f"comma-separated from {', '.join(PREDICTORS)}",
+        help=f"comma-separated from {', '.join(predictor_names())}",
     )
     parser.add_argument(
         "--curved-model", default="", help="model trained on a curved object (ro_fc, ro3oe_fc)"

@@ -9,10 +9,8 @@ from pioneer_push_predictor.evaluation.metrics import (
     predicted_true_poses,
 )
 from pioneer_push_predictor.evaluation.protocol import (
-    ENV_CONTACTS,
-    ORACLE_FRICTION,
     PAPER_OBJECTS,
-    PREDICTORS,
+    PAPER_PREDICTORS,
     EvaluationSettings,
     ObjectPushes,
     Outcome,
@@ -21,6 +19,7 @@ from pioneer_push_predictor.evaluation.protocol import (
     test_pushes,
 )
 from pioneer_push_predictor.evaluation.report import (
+    predictor_label,
     summary_rows,
     table_markdown,
     write_plots,
@@ -29,11 +28,9 @@ from pioneer_push_predictor.evaluation.report import (
 )
 
 __all__ = [
-    "ENV_CONTACTS",
     "NORMALISATION_LENGTH",
-    "ORACLE_FRICTION",
     "PAPER_OBJECTS",
-    "PREDICTORS",
+    "PAPER_PREDICTORS",
     "EvaluationError",
     "EvaluationSettings",
     "ObjectPushes",
@@ -43,6 +40,7 @@ __all__ = [
     "pose_errors",
     "predict_all",
     "predicted_true_poses",
+    "predictor_label",
     "summary_rows",
     "table_markdown",
     "test_pushes",

@@ -45,42 +45,40 @@ from pioneer_push_predictor.camera import DepthNoise
 from pioneer_push_predictor.evaluation.errors import EvaluationError
 from pioneer_push_predictor.evaluation.metrics import coverage, pose_errors, predicted_true_poses
 from pioneer_push_predictor.learning import (
-    DEFAULT_BUDGET,
-    PAPER_BUDGET,
-    BaselinePredictor,
+    BUDGETS,
     PredictorBudget,
     PushModel,
-    PushPredictor,
+    PushPrediction,
     load_model,
 )
 from pioneer_push_predictor.learning.errors import LearningError
-from pioneer_push_predictor.learning.selection import ModelSelector
+from pioneer_push_predictor.predictors import (
+    GroundTruth,
+    Needs,
+    Predictor,
+    PredictorError,
+    PredictorResources,
+    PushQuery,
+    predictor_names,
+    predictor_spec,
+)
 from pioneer_push_predictor.sim import World, load_object
 from pioneer_push_predictor.training.errors import TrainingError
 from pioneer_push_predictor.training.pushes import (
     ACTION_SETS,
     STRAIGHT,
     PushRecord,
-    cached_world,
     feasible_contacts,
     simulate_pushes,
 )
 from pioneer_push_predictor.training.shot import Shot, object_pose_on_ground, take_shot
 
-#: The paper's predictors (SPEC §8) and the flat + curved ones (issue 8).
+#: The paper's predictors, the default of ``--predictors``.
 PAPER_PREDICTORS = ("baseline", "ro", "ro3oe", "ro5oe", "oracle")
-FLAT_CURVED = {"ro_fc": 0, "ro3oe_fc": 3}
-PREDICTORS = (*PAPER_PREDICTORS, *FLAT_CURVED)
-ENV_CONTACTS = {"ro": 0, "ro3oe": 3, "ro5oe": 5}
-#: Names of the model sets of the flat + curved predictors.
-FLAT_CURVED_NAMES = ("flat", "curved")
-#: Friction of the oracle's simulation: the mean of the training range (SPEC §8).
-ORACLE_FRICTION = 0.25
 #: Test object pose ``(x, y, yaw)`` and camera heading (rad): none of the training or
 #: validation poses.
 TEST_POSE = (1.1, 0.2, 0.2)
 TEST_HEADING = 0.15
-BUDGETS = {"default": DEFAULT_BUDGET, "paper": PAPER_BUDGET}
 #: The paper's five simulated test objects (library names).
 PAPER_OBJECTS = ("test_cube", "cuboid", "triangular_prism", "rounded_triangular_prism", "cylinder")
 
@@ -110,22 +108,26 @@ class EvaluationSettings:
     curved_model: str = ""
 
     def __post_init__(self) -> None:
-        if any(p in FLAT_CURVED for p in self.predictors) and not self.curved_model:
-            msg = "the flat + curved predictors need a curved model (--curved-model)"
+        unknown = [p for p in self.predictors if p not in predictor_names()]
+        if unknown:
+            msg = f"unknown predictor(s) {unknown}; choose from {', '.join(predictor_names())}"
+            raise EvaluationError(msg)
+        if self.needs(Needs.CURVED_MODEL) and not self.curved_model:
+            msg = "the flat + curved predictors need a curved model (a model trained on a curved object)"
             raise EvaluationError(msg)
         if not self.noise_scale >= 0.0:
             msg = f"noise scale must be >= 0, got {self.noise_scale}"
-            raise EvaluationError(msg)
-        unknown = [p for p in self.predictors if p not in PREDICTORS]
-        if unknown:
-            msg = f"unknown predictor(s) {unknown}; choose from {', '.join(PREDICTORS)}"
             raise EvaluationError(msg)
         if self.budget not in BUDGETS:
             msg = f"unknown budget {self.budget!r}; choose from {', '.join(BUDGETS)}"
             raise EvaluationError(msg)
         if self.query_poses < 1 or self.repeats < 1:
-            msg = "--query-poses and --repeats must be at least 1"
+            msg = "query poses and repeats must be at least 1"
             raise EvaluationError(msg)
+
+    def needs(self, need: Needs) -> bool:
+        """Does any of the predictors need ``need``?"""
+        return any(need in predictor_spec(p).needs for p in self.predictors)
 
 
 @dataclass(frozen=True)
@@ -203,112 +205,119 @@ def test_pushes(
     return ObjectPushes(spec.name, spec.text or "", shot, tuple(pushes))
 
 
-_MODELS: dict[str, tuple[PushModel, int]] = {}
+_MODELS: dict[str, PushModel] = {}
+_PREDICTORS: dict[tuple, Predictor] = {}
 
 
-def _model(path: str) -> tuple[PushModel, int]:
+def _model(path: str) -> PushModel:
+    """A model file, loaded once per process."""
     if path not in _MODELS:
-        model = load_model(path)
-        _MODELS[path] = (model, int(model.info.get("train_pushes", 0)))
+        _MODELS[path] = load_model(path)
     return _MODELS[path]
 
 
-_SELECTORS: dict[tuple[str, str], ModelSelector] = {}
+def _train_pushes(path: str) -> int:
+    return int(_model(path).info.get("train_pushes", 0)) if path else 0
 
 
-def _selector(flat: str, curved: str) -> ModelSelector:
-    if (flat, curved) not in _SELECTORS:
-        models = (_model(flat)[0], _model(curved)[0])
-        _SELECTORS[(flat, curved)] = ModelSelector(models, FLAT_CURVED_NAMES)
-    return _SELECTORS[(flat, curved)]
+def _predictor(job: PredictionJob) -> Predictor:
+    """The job's predictor, built once per process and (predictor, models, budget)."""
+    key = (job.predictor, job.model_path, job.curved_model_path, job.budget)
+    if key not in _PREDICTORS:
+        spec = predictor_spec(job.predictor)
+        resources = PredictorResources(
+            model=_model(job.model_path) if Needs.MODEL in spec.needs else None,
+            curved_model=(
+                _model(job.curved_model_path) if Needs.CURVED_MODEL in spec.needs else None
+            ),
+            budget=BUDGETS[job.budget],
+            friction_range=job.friction_range,
+        )
+        _PREDICTORS[key] = spec.build(resources)
+    return _PREDICTORS[key]
 
 
-def _predict(job: tuple) -> list[Outcome]:
-    """One prediction for the pushes ``members`` (``[(index, push), …]``) that share the
-    predictor's input (link, link pose, action; the first one's seed), scored on each."""
-    (obj_name, text, shot, members, predictor, model_path, curved, budget, seed, fr) = job
-    push = members[0][1]
+def clear_caches() -> None:
+    """Forget the models and predictors this process loaded."""
+    _MODELS.clear()
+    _PREDICTORS.clear()
+
+
+@dataclass(frozen=True)
+class PredictionJob:
+    """One prediction for the pushes ``members`` (``(index, push)`` pairs) that share the
+    predictor's input (link, link pose, action; seeded as the first one), scored on each.
+    ``model_path`` is "" for predictors without a model."""
+
+    obj: str
+    object_text: str
+    shot: Shot
+    members: tuple[tuple[int, PushRecord], ...]
+    predictor: str
+    model_path: str
+    curved_model_path: str
+    budget: str
+    seed: tuple[int, ...]
+    friction_range: tuple[float, float]
+
+
+def predict_job(job: PredictionJob) -> PushPrediction:
+    """The prediction of one :class:`PredictionJob` (for its first push)."""
+    push = job.members[0][1]
+    query = PushQuery(
+        job.shot.features, push.link, push.link_pose, push.action, robot_pose=push.robot_start,
+        camera_pose=job.shot.camera_pose,
+    )  # fmt: skip
+    truth = GroundTruth(push.object_start, job.object_text, job.obj, job.friction_range)
+    return _predictor(job).predict(query, np.random.default_rng(list(job.seed)), truth)
+
+
+def _predict(job: PredictionJob) -> list[Outcome]:
+    """Run one :class:`PredictionJob` and score it on each of its pushes."""
+    push = job.members[0][1]
     a = push.action
     t0 = time.perf_counter()
-    train_pushes = 0
-    model_set = ""
+    train_pushes = _train_pushes(job.model_path)
+    common = {"obj": job.obj, "action": tuple(a), "predictor": job.predictor,
+              "train_pushes": train_pushes}  # fmt: skip
     try:
-        if predictor == "baseline":
-            pred = BaselinePredictor().predict(
-                a, link=push.link, link_pose=push.link_pose, true_object_pose=push.object_start
-            )
-            finals = predicted_true_poses(pred, push.object_start)
-        elif predictor == "oracle":
-            world = cached_world(text, obj_name, fr)
-            result = world.push(
-                push.robot_start,
-                push.object_start,
-                (a.linear_x, a.angular_z),
-                a.duration,
-                friction=ORACLE_FRICTION,
-            )
-            finals = result.object_poses[-1:]
-        else:
-            model, train_pushes = _model(model_path)
-            gen = np.random.default_rng(seed)
-            if predictor in FLAT_CURVED:
-                selector = _selector(model_path, curved)
-                choice = selector.choose(shot.features, push.link, push.link_pose, gen)
-                model, model_set = selector.models[choice.index], choice.name
-                k = FLAT_CURVED[predictor]
-            else:
-                k = ENV_CONTACTS[predictor]
-            pred = PushPredictor(model, BUDGETS[budget]).predict(
-                shot.features,
-                a,
-                link=push.link,
-                link_pose=push.link_pose,
-                num_env_contacts=k,
-                rng=gen,
-            )
-            finals = predicted_true_poses(pred, push.object_start)
-    except LearningError as err:
+        pred = predict_job(job)
+    except (LearningError, PredictorError) as err:
         nan = np.full(1, np.nan)
         dt = time.perf_counter() - t0
         return [
             Outcome(
-                obj_name,
-                i,
-                p.link.value,
-                tuple(a),
-                predictor,
-                train_pushes,
-                nan,
-                nan,
-                nan,
-                dt,
-                str(err),
+                **common,
+                push=i,
+                link=p.link.value,
+                d_lin=nan,
+                d_ang=nan,
+                d_norm=nan,
+                time=dt,
+                error=str(err),
             )
-            for i, p in members
+            for i, p in job.members
         ]
+    finals = predicted_true_poses(pred, push.object_start)
     dt = time.perf_counter() - t0
     out = []
-    for i, p in members:
+    for i, p in job.members:
         err = pose_errors(p.object_end, finals)
         cov = coverage(p.object_end, finals, p.object_start)
         out.append(
             Outcome(
-                obj_name,
-                i,
-                p.link.value,
-                tuple(a),
-                predictor,
-                train_pushes,
-                err.d_lin,
-                err.d_ang,
-                err.d_norm,
-                dt,
-                "",
-                cov.position,
-                cov.yaw,
-                cov.both,
-                cov.spread,
-                model_set,
+                **common,
+                push=i,
+                link=p.link.value,
+                d_lin=err.d_lin,
+                d_ang=err.d_ang,
+                d_norm=err.d_norm,
+                time=dt,
+                covered_position=cov.position,
+                covered_yaw=cov.yaw,
+                covered=cov.both,
+                spread=cov.spread,
+                model_set=pred.notes.get("model_set", ""),
             )
         )
     return out
@@ -325,6 +334,41 @@ def _groups(pushes: Sequence[PushRecord], share: bool) -> list[list[tuple[int, P
     return list(groups.values())
 
 
+def prediction_jobs(
+    objects: Sequence[ObjectPushes], settings: EvaluationSettings, model_paths: Sequence[str]
+) -> list[PredictionJob]:
+    """One job per (push group, predictor, model): every learned predictor with every
+    model, the flat + curved ones with the last, the others without a model."""
+    jobs = []
+    for oi, op in enumerate(objects):
+        for members in _groups(op.pushes, settings.share_repeats):
+            pi = members[0][0]
+            for ki, predictor in enumerate(settings.predictors):
+                needs = predictor_spec(predictor).needs
+                if Needs.CURVED_MODEL in needs:
+                    paths = list(model_paths[-1:])
+                elif Needs.MODEL in needs:
+                    paths = list(model_paths)
+                else:
+                    paths = [""]
+                for mi, path in enumerate(paths):
+                    jobs.append(
+                        PredictionJob(
+                            op.name,
+                            op.spec_text,
+                            op.shot,
+                            tuple(members),
+                            predictor,
+                            path,
+                            settings.curved_model if Needs.CURVED_MODEL in needs else "",
+                            settings.budget,
+                            (settings.seed, 7, oi, pi, ki, mi),
+                            tuple(settings.friction_range),
+                        )
+                    )
+    return jobs
+
+
 def predict_all(
     objects: Sequence[ObjectPushes],
     settings: EvaluationSettings,
@@ -335,35 +379,9 @@ def predict_all(
     """Every predictor (each learned one with every model) on every test push."""
     from tqdm import tqdm
 
-    jobs = []
-    for oi, op in enumerate(objects):
-        for members in _groups(op.pushes, settings.share_repeats):
-            pi = members[0][0]
-            for ki, predictor in enumerate(settings.predictors):
-                if predictor in ENV_CONTACTS:
-                    paths = list(model_paths)
-                elif predictor in FLAT_CURVED:
-                    paths = list(model_paths[-1:])
-                else:
-                    paths = [""]
-                for mi, path in enumerate(paths):
-                    seed = [settings.seed, 7, oi, pi, ki, mi]
-                    jobs.append(
-                        (
-                            op.name,
-                            op.spec_text,
-                            op.shot,
-                            members,
-                            predictor,
-                            path,
-                            settings.curved_model,
-                            settings.budget,
-                            seed,
-                            tuple(settings.friction_range),
-                        )
-                    )
+    jobs = prediction_jobs(objects, settings, model_paths)
     bar = tqdm(total=len(jobs), desc="predictions", unit="pred", disable=not progress)
-    out = []
+    out: list[Outcome] = []
     try:
         if workers == 1:
             for job in jobs:
@@ -376,6 +394,7 @@ def predict_all(
                     bar.update()
     finally:
         bar.close()
+        clear_caches()
     return out
 
 
@@ -383,8 +402,7 @@ def evaluate(
     settings: EvaluationSettings, workers: int = 1, progress: bool = False
 ) -> tuple[list[ObjectPushes], list[Outcome]]:
     """Generate the test pushes of every object and score every predictor on them."""
-    learned = (*ENV_CONTACTS, *FLAT_CURVED)
-    if not settings.models and any(p in learned for p in settings.predictors):
+    if not settings.models and settings.needs(Needs.MODEL):
         msg = "the learned predictors need at least one model file"
         raise EvaluationError(msg)
     for path in (*settings.models, *([settings.curved_model] if settings.curved_model else [])):
@@ -393,11 +411,11 @@ def evaluate(
             raise EvaluationError(msg)
     # Query poses come from the first model's contact models (all models of one training
     # set share them: they are learned from the same shot).
-    reference = _model(settings.models[0])[0] if settings.models else None
+    reference = _model(settings.models[0]) if settings.models else None
     if reference is None:
         from pioneer_push_predictor.training.model import default_model_path
 
-        reference = _model(str(default_model_path()))[0]
+        reference = _model(str(default_model_path()))
     objects = []
     for i, obj in enumerate(settings.objects):
         try:

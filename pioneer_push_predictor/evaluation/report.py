@@ -24,19 +24,19 @@ from pathlib import Path
 
 import numpy as np
 
-from pioneer_push_predictor.evaluation.protocol import PREDICTORS, Outcome
+from pioneer_push_predictor.evaluation.protocol import Outcome
+from pioneer_push_predictor.predictors import Needs, predictor_names, predictor_spec
 
 TOTAL = "total"
-#: Display names of the predictors, in the order tables list them.
-PREDICTOR_LABELS = {
-    "baseline": "Baseline",
-    "ro": "RO",
-    "ro3oe": "RO+3OE",
-    "ro5oe": "RO+5OE",
-    "oracle": "Oracle",
-    "ro_fc": "RO f+c",
-    "ro3oe_fc": "RO+3OE f+c",
-}
+
+
+def predictor_label(name: str) -> str:
+    """The predictor's name in tables and legends (e.g. ``RO+3OE``)."""
+    return predictor_spec(name).label
+
+
+def _rank(name: str) -> int:
+    return predictor_names().index(name)
 
 
 def _stats(group: Sequence[Outcome]) -> dict:
@@ -79,9 +79,8 @@ def summary_rows(outcomes: Sequence[Outcome], objects: Sequence[str]) -> list[di
         groups[(o.obj, o.predictor, o.train_pushes)].append(o)
         groups[(TOTAL, o.predictor, o.train_pushes)].append(o)
     order = {name: i for i, name in enumerate([*objects, TOTAL])}
-    rank = {p: i for i, p in enumerate(PREDICTORS)}
     rows = []
-    for key in sorted(groups, key=lambda k: (order.get(k[0], len(order)), rank[k[1]], k[2])):
+    for key in sorted(groups, key=lambda k: (order.get(k[0], len(order)), _rank(k[1]), k[2])):
         obj, predictor, train = key
         errors = sorted({o.error for o in groups[key] if o.error})
         row = {"object": obj, "predictor": predictor, "train_pushes": train}
@@ -106,13 +105,14 @@ def table_markdown(rows: list[dict], objects: Sequence[str], best: bool = False)
     )
     columns = sorted(
         {(r["predictor"], r["train_pushes"]) for r in rows},
-        key=lambda c: (PREDICTORS.index(c[0]), c[1]),
+        key=lambda c: (_rank(c[0]), c[1]),
     )
     names = [
-        PREDICTOR_LABELS[p]
+        predictor_label(p)
         + (
             f" ({t})"
-            if p not in ("baseline", "oracle") and len({c[1] for c in columns if c[0] == p}) > 1
+            if Needs.MODEL in predictor_spec(p).needs
+            and len({c[1] for c in columns if c[0] == p}) > 1
             else ""
         )
         for p, t in columns
@@ -160,7 +160,7 @@ def write_plots(out: Path, rows: list[dict], objects: Sequence[str]) -> list[Pat
 
     written = []
     top = max((r["train_pushes"] for r in rows), default=0)
-    columns = [p for p in PREDICTORS if any(r["predictor"] == p for r in rows)]
+    columns = [p for p in predictor_names() if any(r["predictor"] == p for r in rows)]
     fig, ax = plt.subplots(figsize=(8, 4))
     names = [*objects, TOTAL]
     width = 0.8 / max(len(columns), 1)
@@ -178,7 +178,7 @@ def write_plots(out: Path, rows: list[dict], objects: Sequence[str]) -> list[Pat
             vals.append(np.nan if r is None or r["d_norm_mean"] is None else r["d_norm_mean"])
             errs.append(0.0 if r is None or r["d_norm_std"] is None else r["d_norm_std"])
         x = np.arange(len(names)) + (j - (len(columns) - 1) / 2) * width
-        ax.bar(x, vals, width, yerr=errs, capsize=2, label=PREDICTOR_LABELS[p])
+        ax.bar(x, vals, width, yerr=errs, capsize=2, label=predictor_label(p))
     ax.set_xticks(np.arange(len(names)), names, rotation=20, ha="right")
     ax.set_ylabel("d_norm")
     ax.set_title(f"Average normalised error by object ({top} training pushes)")
@@ -198,7 +198,7 @@ def write_plots(out: Path, rows: list[dict], objects: Sequence[str]) -> list[Pat
                 if r["object"] == TOTAL and r["predictor"] == p and r["train_pushes"]
             ]
             if pts:
-                ax.plot(*zip(*sorted(pts), strict=True), marker="o", label=PREDICTOR_LABELS[p])
+                ax.plot(*zip(*sorted(pts), strict=True), marker="o", label=predictor_label(p))
         ax.set_xlabel("training pushes")
         ax.set_ylabel("d_norm (total)")
         ax.legend(fontsize=8)

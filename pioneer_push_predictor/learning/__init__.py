@@ -33,6 +33,7 @@ from pioneer_push_predictor.learning.motion import (
     train_motion_models,
 )
 from pioneer_push_predictor.learning.predictor import (
+    BUDGETS,
     DEFAULT_BUDGET,
     PAPER_BUDGET,
     PredictorBudget,
@@ -55,6 +56,7 @@ from pioneer_push_predictor.learning.query import (
 )
 
 __all__ = [
+    "BUDGETS",
     "DEFAULT_BUDGET",
     "MODEL_FORMAT_VERSION",
     "PAPER_BUDGET",

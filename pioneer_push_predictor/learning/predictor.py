@@ -17,7 +17,7 @@ height and tilt (``search="se2"``); densities are always evaluated on the SE(3) 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -82,6 +82,8 @@ class PredictorBudget:
 PAPER_BUDGET = PredictorBudget(candidates=500, samples_per_candidate=100, iterations=100)
 #: The default: a smaller search (see bench/bench_predictor.py for its cost and accuracy).
 DEFAULT_BUDGET = PredictorBudget(candidates=50, samples_per_candidate=20, iterations=30)
+#: Budgets by the names command lines and node parameters accept.
+BUDGETS: dict[str, PredictorBudget] = {"default": DEFAULT_BUDGET, "paper": PAPER_BUDGET}
 
 
 @dataclass(frozen=True)
@@ -91,7 +93,10 @@ class PushPrediction:
     ``object_poses`` best first with ``log_likelihoods``; ``motions`` the object motions
     ``m_b`` (object frame) behind them; the contact used (``link``, ``link_pose``,
     ``robot_pose`` the base pose to start from, ``contact_frame`` ``v^L``,
-    ``environment_frames`` ``(k, 7)``); ``initial_object_pose``; ``compute_time`` (s).
+    ``environment_frames`` ``(k, 7)``); ``initial_object_pose``; ``compute_time`` (s);
+    ``covariances`` ``(N, 3, 3)`` of each prediction's final ``(x, y, yaw)`` (m, m, rad)
+    when the predictor has a density (None otherwise); ``notes``: short facts about how
+    it was made (e.g. which model set predicted).
     """
 
     object_poses: FloatArray
@@ -105,6 +110,8 @@ class PushPrediction:
     environment_frames: FloatArray
     action: Action
     compute_time: float
+    covariances: FloatArray | None = None
+    notes: dict[str, str] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.object_poses)

@@ -1,0 +1,5 @@
+"""Errors of the predictor registry."""
+
+
+class PredictorError(RuntimeError):
+    """A predictor cannot be built or cannot answer; the message says why."""

@@ -1,0 +1,125 @@
+"""The learned predictors: the product of experts with 0, 3 or 5 object–environment
+experts (RO, RO+3OE, RO+5OE), and the flat + curved pair that picks a model set per push."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from pioneer_push_predictor.learning import PushModel, PushPrediction, PushPredictor
+from pioneer_push_predictor.learning.selection import ModelSelector
+from pioneer_push_predictor.predictors.base import (
+    Family,
+    GroundTruth,
+    Needs,
+    PredictorResources,
+    PredictorSpec,
+    PushQuery,
+    register,
+)
+
+#: Names of the flat + curved model sets.
+FLAT_CURVED_NAMES = ("flat", "curved")
+
+
+class ProductOfExperts:
+    """The paper's RO+kOE on a trained model (``num_env_contacts`` = k)."""
+
+    def __init__(self, predictor: PushPredictor, num_env_contacts: int) -> None:
+        self.predictor = predictor
+        self.num_env_contacts = int(num_env_contacts)
+
+    @property
+    def model(self) -> PushModel:
+        return self.predictor.model
+
+    def predict(
+        self, query: PushQuery, rng: np.random.Generator, truth: GroundTruth | None = None
+    ) -> PushPrediction:
+        del truth  # a learned predictor sees only the shot
+        return self.predictor.predict(
+            query.features,
+            query.action,
+            link=query.link,
+            link_pose=query.link_pose,
+            num_env_contacts=self.num_env_contacts,
+            num_predictions=query.num_predictions,
+            rng=rng,
+        )
+
+
+class FlatCurved:
+    """Two model sets (flat: the cube's, curved: a cylinder's); per push the set whose
+    training contacts look most like the touched surface predicts
+    (:class:`~pioneer_push_predictor.learning.selection.ModelSelector`). The prediction's
+    ``notes["model_set"]`` names the set used."""
+
+    def __init__(self, resources: PredictorResources, num_env_contacts: int) -> None:
+        assert resources.model is not None and resources.curved_model is not None
+        models = (resources.model, resources.curved_model)
+        self.selector = ModelSelector(models, FLAT_CURVED_NAMES)
+        self.experts = [
+            ProductOfExperts(PushPredictor(m, resources.budget), num_env_contacts) for m in models
+        ]
+
+    def predict(
+        self, query: PushQuery, rng: np.random.Generator, truth: GroundTruth | None = None
+    ) -> PushPrediction:
+        choice = self.selector.choose(query.features, query.link, query.link_pose, rng)
+        pred = self.experts[choice.index].predict(query, rng, truth)
+        return dataclasses.replace(pred, notes={**pred.notes, "model_set": choice.name})
+
+
+def _poe(k: int):
+    def factory(resources: PredictorResources) -> ProductOfExperts:
+        assert resources.model is not None
+        return ProductOfExperts(PushPredictor(resources.model, resources.budget), k)
+
+    return factory
+
+
+def _flat_curved(k: int):
+    def factory(resources: PredictorResources) -> FlatCurved:
+        return FlatCurved(resources, k)
+
+    return factory
+
+
+_MODEL = frozenset({Needs.MODEL})
+_TWO_MODELS = frozenset({Needs.MODEL, Needs.CURVED_MODEL})
+
+
+def _register_learned(
+    name: str, label: str, factory, needs: frozenset[Needs], description: str, rank: int
+) -> PredictorSpec:
+    spec = PredictorSpec(name, label, Family.LEARNED, factory, needs, description, rank)
+    return register(spec)
+
+
+RO = _register_learned("ro", "RO", _poe(0), _MODEL, "the robot–object expert alone", 10)
+RO3OE = _register_learned(
+    "ro3oe", "RO+3OE", _poe(3), _MODEL, "RO and 3 object–environment experts", 11
+)
+RO5OE = _register_learned(
+    "ro5oe", "RO+5OE", _poe(5), _MODEL, "RO and 5 object–environment experts", 12
+)
+RO_FC = _register_learned(
+    "ro_fc", "RO f+c", _flat_curved(0), _TWO_MODELS,
+    "RO with a flat (cube) and a curved (cylinder) model set, chosen per push", 60,
+)  # fmt: skip
+RO3OE_FC = _register_learned(
+    "ro3oe_fc", "RO+3OE f+c", _flat_curved(3), _TWO_MODELS,
+    "RO+3OE with a flat and a curved model set, chosen per push", 61,
+)  # fmt: skip
+
+__all__ = [
+    "FLAT_CURVED_NAMES",
+    "RO",
+    "RO3OE",
+    "RO3OE_FC",
+    "RO5OE",
+    "RO_FC",
+    "FlatCurved",
+    "ProductOfExperts",
+]
