@@ -113,7 +113,7 @@ class EvaluationSettings:
             msg = f"unknown predictor(s) {unknown}; choose from {', '.join(predictor_names())}"
             raise EvaluationError(msg)
         if self.needs(Needs.CURVED_MODEL) and not self.curved_model:
-            msg = "the flat + curved predictors need a curved model (a model trained on a curved object)"
+            msg = "the flat + curved predictors need a curved model (trained on a curved object)"
             raise EvaluationError(msg)
         if not self.noise_scale >= 0.0:
             msg = f"noise scale must be >= 0, got {self.noise_scale}"
