@@ -38,6 +38,7 @@ from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.model import PushModel
 from pioneer_push_predictor.learning.motion import Action, MotionExpert, find_motion_model
 from pioneer_push_predictor.learning.query import (
+    ContactFrame,
     QueryDensity,
     QueryPoses,
     build_query_density,
@@ -219,24 +220,10 @@ class PushPredictor:
                 raise LearningError(msg)
             link = parse_link(link)
             link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
-        settings = self.model.settings
+        experts, env_frames, cf = self.experts(
+            features, action, link, link_pose, num_env_contacts, gen
+        )
         b = features.object_pose
-        cf = choose_contact_frame(
-            self.model.contact_models[link], features, link_pose, settings.query,
-            settings.contact, gen,
-        )  # fmt: skip
-        ro = find_motion_model(self.model.motion_models, link, action, "robot")
-        cap = self.budget.max_expert_kernels
-        experts = [ro.expert(cf.u, cf.r, relative(cf.frame, b), cap)]
-        env_frames = np.zeros((0, 7))
-        if num_env_contacts:
-            oe = find_motion_model(self.model.motion_models, link, action, "environment")
-            ef = sample_environment_frames(
-                self.model.environment_model, features, num_env_contacts, settings.contact, gen
-            )
-            env_frames = ef.frames
-            for i in range(len(ef)):
-                experts.append(oe.expert(ef.u[i], ef.r[i], relative(ef.frames[i], b), cap))
         motions, loglik = self._search(experts, b, gen)
         order = np.argsort(-loglik, kind="stable")[:keep]
         motions, loglik = motions[order], loglik[order]
@@ -253,6 +240,40 @@ class PushPredictor:
             action,
             time.perf_counter() - t0,
         )
+
+    def experts(
+        self,
+        features: SurfaceFeatures,
+        action: Action,
+        link: Link,
+        link_pose: FloatArray,
+        num_env_contacts: int,
+        rng: np.random.Generator,
+    ) -> tuple[list[MotionExpert], FloatArray, ContactFrame]:
+        """The experts of one push: the robot–object expert at the contact frame chosen
+        for ``link_pose`` and ``num_env_contacts`` object–environment experts at frames
+        drawn from ``Q^E``; also the environment frames ``(k, 7)`` and the contact frame.
+        Each expert's :meth:`~MotionExpert.log_density` scores object motions ``m_b``
+        relative to ``features.object_pose``."""
+        settings = self.model.settings
+        b = features.object_pose
+        cf = choose_contact_frame(
+            self.model.contact_models[link], features, link_pose, settings.query,
+            settings.contact, rng,
+        )  # fmt: skip
+        ro = find_motion_model(self.model.motion_models, link, action, "robot")
+        cap = self.budget.max_expert_kernels
+        experts = [ro.expert(cf.u, cf.r, relative(cf.frame, b), cap)]
+        env_frames = np.zeros((0, 7))
+        if num_env_contacts:
+            oe = find_motion_model(self.model.motion_models, link, action, "environment")
+            ef = sample_environment_frames(
+                self.model.environment_model, features, num_env_contacts, settings.contact, rng
+            )
+            env_frames = ef.frames
+            for i in range(len(ef)):
+                experts.append(oe.expert(ef.u[i], ef.r[i], relative(ef.frames[i], b), cap))
+        return experts, env_frames, cf
 
     # ------------------------------------------------------------------ search
 
