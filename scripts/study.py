@@ -41,6 +41,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from pioneer_push_predictor import cli  # noqa: E402
+from pioneer_push_predictor.experiments import RunOptions  # noqa: E402
 from pioneer_push_predictor.predictors import predictor_names, predictor_spec  # noqa: E402
 
 BEGIN = "<!-- BEGIN GENERATED (scripts/study.py --report-only rewrites this part) -->"
@@ -87,7 +88,7 @@ def _log(msg: str) -> None:
 
 
 def make_datasets(data_dir: Path, workers: int) -> dict[str, Path]:
-    from pioneer_push_predictor.training import TRAINING_PLAN, make_push_set, save_push_set
+    from pioneer_push_predictor.experiments import TRAINING_PLAN, make_push_set, save_push_set
 
     plans = {
         "cube": (data_dir / "training_set.npz", TRAINING_PLAN),
@@ -100,7 +101,9 @@ def make_datasets(data_dir: Path, workers: int) -> dict[str, Path]:
     for name, (path, plan) in plans.items():
         if not path.exists():
             _log(f"making {path} ({plan.obj}, seed 0)")
-            save_push_set(make_push_set(plan, 0, workers, True), path, plan, 0)
+            save_push_set(
+                make_push_set(plan, 0, RunOptions(workers, progress=True)), path, plan, 0
+            )
         out[name] = path
     return out
 
@@ -135,7 +138,7 @@ def run_protocol(settings, workers: int, out: Path, command: str) -> tuple[dict,
     )
 
     t0 = time.perf_counter()
-    objects, outcomes = evaluate(settings, workers, progress=True)
+    objects, outcomes = evaluate(settings, RunOptions(workers, progress=True))
     names = [o.name for o in objects]
     protocol = asdict(settings) | {
         "pushes_per_object": {o.name: len(o.pushes) for o in objects},
@@ -156,13 +159,13 @@ def draw_pictures(objects, settings, out: Path, count: int = 1) -> list[str]:
     RO+3OE (last model) predictions (same seeds as in the evaluation), and for the
     cylinder also the flat + curved RO+3OE."""
     from pioneer_push_predictor.commands.demo import PushOutcome, draw_push
-    from pioneer_push_predictor.evaluation.metrics import predicted_true_poses
     from pioneer_push_predictor.evaluation.protocol import (
         _groups,
         predict_job,
         prediction_jobs,
     )
     from pioneer_push_predictor.learning import BaselinePredictor
+    from pioneer_push_predictor.metrics import predicted_true_poses
     from pioneer_push_predictor.sim import load_object
 
     out.mkdir(parents=True, exist_ok=True)
@@ -338,7 +341,7 @@ def _calibration_table(rows, objects, top) -> list[str]:
 
 
 def generated_section(summary: dict) -> str:
-    from pioneer_push_predictor.evaluation.metrics import COVER_DISTANCE, COVER_YAW
+    from pioneer_push_predictor.metrics import COVER_DISTANCE, COVER_YAW
 
     rows, proto = summary["rows"], summary["protocol"]
     objects = [o for o in proto["objects"]]

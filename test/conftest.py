@@ -92,7 +92,7 @@ def tiny_set(tmp_path_factory):
     """A tiny query-density training set (test/tiny_training.py), made once per session."""
     from tiny_training import TINY_PLAN, TINY_SEED
 
-    from pioneer_push_predictor.training import make_push_set, save_push_set
+    from pioneer_push_predictor.experiments import make_push_set, save_push_set
 
     path = tmp_path_factory.mktemp("data") / "tiny.npz"
     save_push_set(make_push_set(TINY_PLAN, seed=TINY_SEED), path, TINY_PLAN, TINY_SEED)
@@ -102,8 +102,9 @@ def tiny_set(tmp_path_factory):
 @pytest.fixture(scope="session")
 def tiny_model(tiny_set, tmp_path_factory):
     """A model trained on ``tiny_set`` (3 environment frames per push), saved once."""
+    from pioneer_push_predictor.experiments import load_push_set
     from pioneer_push_predictor.learning import ModelSettings, MotionSettings, save_model
-    from pioneer_push_predictor.training import load_push_set, train_from_push_set
+    from pioneer_push_predictor.training import train_from_push_set
 
     settings = ModelSettings(motion=MotionSettings(oe_frames_per_push=3))
     model = train_from_push_set(load_push_set(tiny_set), None, 0, settings)

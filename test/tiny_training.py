@@ -2,7 +2,7 @@
 
 from dataclasses import replace
 
-from pioneer_push_predictor.training import TRAINING_PLAN
+from pioneer_push_predictor.experiments import TRAINING_PLAN
 
 #: 4 contacts per link, 1 repeat: 12 front + 8 side pushes of the training cube.
 TINY_PLAN = replace(TRAINING_PLAN, contacts_per_link=4, repeats=1)

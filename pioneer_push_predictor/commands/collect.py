@@ -57,6 +57,8 @@ import json
 import sys
 from pathlib import Path
 
+from pioneer_push_predictor.commands.run_options import add_run_arguments, run_options
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--object", default="training_cube", help="library name or object file")
@@ -75,7 +77,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=4.0, help="seconds per push")
     parser.add_argument("--friction", type=float, nargs=2, default=[0.15, 0.35])
     parser.add_argument("--sample-dt", type=float, default=0.1, help="trajectory sampling (s)")
-    parser.add_argument("--workers", type=int, default=1)
+    add_run_arguments(parser)
     parser.add_argument("--out", type=Path, required=True, help="dataset file (.npz)")
     parser.add_argument("--seed", type=int, default=0)
     mode = parser.add_mutually_exclusive_group()
@@ -99,10 +101,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _run_query_density(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from pioneer_push_predictor.training import (
+    from pioneer_push_predictor.experiments import (
         TRAINING_PLAN,
         VALIDATION_PLAN,
-        TrainingError,
+        ExperimentError,
         make_push_set,
         save_push_set,
     )
@@ -122,9 +124,9 @@ def _run_query_density(args: argparse.Namespace) -> int:
     plan = replace(plan, friction_range=tuple(args.friction))
     try:
         summary = save_push_set(
-            make_push_set(plan, args.seed, args.workers, True), args.out, plan, args.seed
+            make_push_set(plan, args.seed, run_options(args)), args.out, plan, args.seed
         )
-    except (TrainingError, ValueError) as err:
+    except (ExperimentError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
     print(json.dumps(summary, indent=2))
@@ -135,7 +137,7 @@ def _run_query_density(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     if args.query_density or args.training_set or args.validation_set:
         return _run_query_density(args)
-    from pioneer_push_predictor.sim.collect import CollectError, collect, save_dataset
+    from pioneer_push_predictor.experiments import CollectError, collect, save_dataset
 
     try:
         dataset = collect(
@@ -148,9 +150,8 @@ def run(args: argparse.Namespace) -> int:
             duration=args.duration,
             friction_range=tuple(args.friction),
             sample_dt=args.sample_dt,
-            workers=args.workers,
             seed=args.seed,
-            progress=True,
+            options=run_options(args),
         )
         summary = save_dataset(dataset, args.out)
     except (CollectError, ValueError) as err:

@@ -15,6 +15,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from pioneer_push_predictor.commands.run_options import add_run_arguments, run_options
+
 
 def _csv(text: str) -> tuple[str, ...]:
     return tuple(s.strip() for s in text.split(",") if s.strip())
@@ -62,7 +64,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=int, default=4, help="per action and query pose")
     parser.add_argument("--budget", default="default", help="predictor budget: default, paper")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--workers", type=int, default=1)
+    add_run_arguments(parser)
     parser.add_argument("--out", type=Path, required=True, help="output directory")
 
 
@@ -97,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
             share_repeats=args.share_repeats,
             curved_model=str(args.curved_model),
         )
-        objects, outcomes = evaluate(settings, args.workers, progress=True)
+        objects, outcomes = evaluate(settings, run_options(args))
     except (EvaluationError, ModelFileError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1

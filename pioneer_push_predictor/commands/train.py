@@ -27,6 +27,8 @@ import shlex
 import sys
 from pathlib import Path
 
+from pioneer_push_predictor.commands.run_options import add_run_arguments, run_options
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", type=Path, help="training set (.npz, `collect --training-set`)")
@@ -53,7 +55,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=Path("build/datasets"),
         help="where --default keeps its datasets",
     )
-    parser.add_argument("--workers", type=int, default=1, help="processes for --default")
+    add_run_arguments(parser)
     parser.add_argument(
         "--bags",
         type=Path,
@@ -81,7 +83,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _tune(model, validation_path: Path, args, out: Path):
-    from pioneer_push_predictor.training import load_push_set, tune_bandwidths, with_bandwidths
+    from pioneer_push_predictor.experiments import load_push_set
+    from pioneer_push_predictor.training import tune_bandwidths, with_bandwidths
 
     validation = load_push_set(validation_path)
     result = tune_bandwidths(model, validation, args.tune_pushes, seed=args.seed, progress=True)
@@ -105,16 +108,18 @@ def _tune(model, validation_path: Path, args, out: Path):
 
 
 def run(args: argparse.Namespace) -> int:
-    from pioneer_push_predictor.learning import ModelFileError, save_model
-    from pioneer_push_predictor.training import (
-        DEFAULT_MAX_PUSHES,
+    from pioneer_push_predictor.experiments import (
         TRAINING_PLAN,
         VALIDATION_PLAN,
-        TrainingError,
-        default_model_path,
         load_push_set,
         make_push_set,
         save_push_set,
+    )
+    from pioneer_push_predictor.learning import ModelFileError, save_model
+    from pioneer_push_predictor.training import (
+        DEFAULT_MAX_PUSHES,
+        TrainingError,
+        default_model_path,
         train_from_push_set,
     )
 
@@ -129,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
             for path, plan, seed in ((data, TRAINING_PLAN, 0), (validation, VALIDATION_PLAN, 1)):
                 if not path.exists():
                     print(f"making {path} (seed {seed})", file=sys.stderr)
-                    save_push_set(make_push_set(plan, seed, args.workers, True), path, plan, seed)
+                    save_push_set(make_push_set(plan, seed, run_options(args)), path, plan, seed)
             args.data, args.validation = data, validation
             args.out = args.out or default_model_path()
             args.max_pushes = args.max_pushes or DEFAULT_MAX_PUSHES

@@ -2,12 +2,6 @@
 Pure core, no ROS."""
 
 from pioneer_push_predictor.evaluation.errors import EvaluationError
-from pioneer_push_predictor.evaluation.metrics import (
-    NORMALISATION_LENGTH,
-    PoseErrors,
-    pose_errors,
-    predicted_true_poses,
-)
 from pioneer_push_predictor.evaluation.protocol import (
     PAPER_OBJECTS,
     PAPER_PREDICTORS,
@@ -25,6 +19,12 @@ from pioneer_push_predictor.evaluation.report import (
     write_plots,
     write_summary,
     write_table,
+)
+from pioneer_push_predictor.metrics import (
+    NORMALISATION_LENGTH,
+    PoseErrors,
+    pose_errors,
+    predicted_true_poses,
 )
 
 __all__ = [

@@ -22,19 +22,18 @@ prediction is scored against every repeat's outcome (the deterministic baseline 
 oracle give the same numbers either way; the learned ones differ only by search seeds).
 
 Calibration: every outcome also says whether the true final pose lies inside the kept
-predictions' spread (:func:`~pioneer_push_predictor.evaluation.metrics.coverage`).
+predictions' spread (:func:`~pioneer_push_predictor.metrics.coverage`).
 
 Every prediction is turned into a prediction of the true object frame
-(:func:`~pioneer_push_predictor.evaluation.metrics.predicted_true_poses`) and scored
+(:func:`~pioneer_push_predictor.metrics.predicted_true_poses`) and scored
 against the simulated final pose. Each (push, predictor) has its own seed, so the numbers
-do not depend on ``workers``.
+do not depend on how the jobs are run (:class:`~pioneer_push_predictor.experiments.RunOptions`).
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -43,15 +42,29 @@ import numpy as np
 from pioneer_push_predictor import robot
 from pioneer_push_predictor.camera import DepthNoise
 from pioneer_push_predictor.evaluation.errors import EvaluationError
-from pioneer_push_predictor.evaluation.metrics import coverage, pose_errors, predicted_true_poses
+from pioneer_push_predictor.experiments import (
+    ACTION_SETS,
+    ExperimentError,
+    PushRecord,
+    RunOptions,
+    Shot,
+    feasible_contacts,
+    object_pose_on_ground,
+    run_jobs,
+    simulate_pushes,
+    take_shot,
+    worker_cache,
+)
 from pioneer_push_predictor.learning import (
     BUDGETS,
+    STRAIGHT,
     PredictorBudget,
     PushModel,
     PushPrediction,
     load_model,
 )
 from pioneer_push_predictor.learning.errors import LearningError
+from pioneer_push_predictor.metrics import coverage, pose_errors, predicted_true_poses
 from pioneer_push_predictor.predictors import (
     GroundTruth,
     Needs,
@@ -63,15 +76,6 @@ from pioneer_push_predictor.predictors import (
     predictor_spec,
 )
 from pioneer_push_predictor.sim import World, load_object
-from pioneer_push_predictor.training.errors import TrainingError
-from pioneer_push_predictor.training.pushes import (
-    ACTION_SETS,
-    STRAIGHT,
-    PushRecord,
-    feasible_contacts,
-    simulate_pushes,
-)
-from pioneer_push_predictor.training.shot import Shot, object_pose_on_ground, take_shot
 
 #: The paper's predictors, the default of ``--predictors``.
 PAPER_PREDICTORS = ("baseline", "ro", "ro3oe", "ro5oe", "oracle")
@@ -147,7 +151,7 @@ class Outcome:
     time: float
     error: str = ""
     #: Calibration: true pose inside the predicted spread (position, yaw, both) and the
-    #: spread's size (m); see :func:`~pioneer_push_predictor.evaluation.metrics.coverage`.
+    #: spread's size (m); see :func:`~pioneer_push_predictor.metrics.coverage`.
     covered_position: bool = False
     covered_yaw: bool = False
     covered: bool = False
@@ -171,8 +175,7 @@ def test_pushes(
     model: PushModel,
     settings: EvaluationSettings,
     index: int,
-    workers: int = 1,
-    progress: bool = False,
+    options: RunOptions | None = None,
 ) -> ObjectPushes:
     """The shot of ``obj`` and its test pushes (seeded by ``settings.seed`` and ``index``)."""
     spec = load_object(obj)
@@ -194,26 +197,17 @@ def test_pushes(
             model.contact_models[link],
             settings.query_poses,
             model.settings.query,
-            workers,
-            progress,
+            options,
             gen,
         )
     actions = {lk: (STRAIGHT,) for lk in ACTION_SETS} if settings.linear_only else None
-    pushes = simulate_pushes(
-        world, 0, shot, contacts, settings.repeats, workers, progress, gen, actions
-    )
+    pushes = simulate_pushes(world, 0, shot, contacts, settings.repeats, options, gen, actions)
     return ObjectPushes(spec.name, spec.text or "", shot, tuple(pushes))
 
 
-_MODELS: dict[str, PushModel] = {}
-_PREDICTORS: dict[tuple, Predictor] = {}
-
-
 def _model(path: str) -> PushModel:
-    """A model file, loaded once per process."""
-    if path not in _MODELS:
-        _MODELS[path] = load_model(path)
-    return _MODELS[path]
+    """A model file, loaded once per worker."""
+    return worker_cache(("model", path), lambda: load_model(path))
 
 
 def _train_pushes(path: str) -> int:
@@ -221,9 +215,9 @@ def _train_pushes(path: str) -> int:
 
 
 def _predictor(job: PredictionJob) -> Predictor:
-    """The job's predictor, built once per process and (predictor, models, budget)."""
-    key = (job.predictor, job.model_path, job.curved_model_path, job.budget)
-    if key not in _PREDICTORS:
+    """The job's predictor, built once per worker and (predictor, models, budget)."""
+
+    def build() -> Predictor:
         spec = predictor_spec(job.predictor)
         resources = PredictorResources(
             model=_model(job.model_path) if Needs.MODEL in spec.needs else None,
@@ -233,14 +227,10 @@ def _predictor(job: PredictionJob) -> Predictor:
             budget=BUDGETS[job.budget],
             friction_range=job.friction_range,
         )
-        _PREDICTORS[key] = spec.build(resources)
-    return _PREDICTORS[key]
+        return spec.build(resources)
 
-
-def clear_caches() -> None:
-    """Forget the models and predictors this process loaded."""
-    _MODELS.clear()
-    _PREDICTORS.clear()
+    key = ("predictor", job.predictor, job.model_path, job.curved_model_path, job.budget)
+    return worker_cache(key, build)
 
 
 @dataclass(frozen=True)
@@ -373,33 +363,16 @@ def predict_all(
     objects: Sequence[ObjectPushes],
     settings: EvaluationSettings,
     model_paths: Sequence[str],
-    workers: int = 1,
-    progress: bool = False,
+    options: RunOptions | None = None,
 ) -> list[Outcome]:
     """Every predictor (each learned one with every model) on every test push."""
-    from tqdm import tqdm
-
     jobs = prediction_jobs(objects, settings, model_paths)
-    bar = tqdm(total=len(jobs), desc="predictions", unit="pred", disable=not progress)
-    out: list[Outcome] = []
-    try:
-        if workers == 1:
-            for job in jobs:
-                out.extend(_predict(job))
-                bar.update()
-        else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                for outcomes in pool.map(_predict, jobs, chunksize=2):
-                    out.extend(outcomes)
-                    bar.update()
-    finally:
-        bar.close()
-        clear_caches()
-    return out
+    outcomes = run_jobs(_predict, jobs, options, "predictions", "pred", chunksize=2)
+    return [o for group in outcomes for o in group]
 
 
 def evaluate(
-    settings: EvaluationSettings, workers: int = 1, progress: bool = False
+    settings: EvaluationSettings, options: RunOptions | None = None
 ) -> tuple[list[ObjectPushes], list[Outcome]]:
     """Generate the test pushes of every object and score every predictor on them."""
     if not settings.models and settings.needs(Needs.MODEL):
@@ -419,10 +392,10 @@ def evaluate(
     objects = []
     for i, obj in enumerate(settings.objects):
         try:
-            objects.append(test_pushes(obj, reference, settings, i, workers, progress))
-        except TrainingError as err:
+            objects.append(test_pushes(obj, reference, settings, i, options))
+        except ExperimentError as err:
             raise EvaluationError(str(err)) from err
-    return objects, predict_all(objects, settings, list(settings.models), workers, progress)
+    return objects, predict_all(objects, settings, list(settings.models), options)
 
 
 def protocol_dict(settings: EvaluationSettings) -> dict:

@@ -3,17 +3,17 @@
 The contact models are learned from the training set's first shot with each link in full
 contact (the link poses stored in the dataset), the motion models from its pushes —
 all of them, or ``max_pushes`` spread evenly over links and contacts
-(:func:`~pioneer_push_predictor.training.trainset.select_pushes`; the paper's 100/200/500).
+(:func:`~pioneer_push_predictor.experiments.trainset.select_pushes`; the paper's 100/200/500).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from pioneer_push_predictor.experiments.trainset import PushSet, select_pushes
 from pioneer_push_predictor.learning import ModelSettings, PushModel, train_model
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.training.errors import TrainingError
-from pioneer_push_predictor.training.trainset import PushSet, select_pushes
 
 #: Where the shipped default model lives (inside the package, next to its ``.json``).
 DEFAULT_MODEL_DIR = Path(__file__).resolve().parent.parent / "data" / "models"

@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
+from pioneer_push_predictor.experiments.trainset import PushSet, select_pushes
 from pioneer_push_predictor.learning import (
     MotionBandwidths,
     PredictorBudget,
@@ -24,7 +25,6 @@ from pioneer_push_predictor.learning import (
     PushPredictor,
 )
 from pioneer_push_predictor.learning.errors import LearningError
-from pioneer_push_predictor.training.trainset import PushSet, select_pushes
 
 #: Candidate values per bandwidth (SI units; κ dimensionless).
 GRID: dict[str, tuple[float, ...]] = {
@@ -86,7 +86,7 @@ def validation_score(
     seed: int,
 ) -> dict:
     """Mean ``d_norm`` (kept and best prediction) of the model on validation ``rows``."""
-    from pioneer_push_predictor.evaluation.metrics import pose_errors, predicted_true_poses
+    from pioneer_push_predictor.metrics import pose_errors, predicted_true_poses
 
     predictor = PushPredictor(model, TUNING_BUDGET)
     a = validation.arrays

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pioneer_push_predictor.evaluation.metrics import (
+from pioneer_push_predictor.geometry import make_pose, quat_from_yaw
+from pioneer_push_predictor.metrics import (
     COVER_DISTANCE,
     coverage,
     hull_distance,
 )
-from pioneer_push_predictor.geometry import make_pose, quat_from_yaw
 
 
 def _pose(x, y, yaw=0.0):

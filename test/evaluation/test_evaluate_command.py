@@ -8,6 +8,7 @@ import numpy as np
 
 from pioneer_push_predictor.cli import main
 from pioneer_push_predictor.evaluation import EvaluationSettings, evaluate
+from pioneer_push_predictor.experiments import RunOptions
 
 ROW_KEYS = {
     "object",
@@ -68,8 +69,8 @@ def test_evaluation_is_deterministic_and_worker_independent(tiny_model):
         repeats=1,
         models=(str(tiny_model),),
     )
-    _, one = evaluate(settings, workers=1)
-    _, two = evaluate(settings, workers=2)
+    _, one = evaluate(settings, RunOptions(workers=1))
+    _, two = evaluate(settings, RunOptions(workers=2))
     np.testing.assert_array_equal(
         np.concatenate([o.d_norm for o in one]), np.concatenate([o.d_norm for o in two])
     )

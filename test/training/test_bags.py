@@ -20,24 +20,26 @@ from pioneer_push_predictor import robot
 from pioneer_push_predictor.bags import BagReader, PushToWrite, write_push_bag
 from pioneer_push_predictor.bags.pushes import extract_pushes
 from pioneer_push_predictor.cli import main
-from pioneer_push_predictor.evaluation.metrics import predicted_true_poses
-from pioneer_push_predictor.features import extract_features
-from pioneer_push_predictor.learning import PredictorBudget, PushPredictor, load_model
-from pioneer_push_predictor.sim import World, load_object, viewing_pose
-from pioneer_push_predictor.training import (
+from pioneer_push_predictor.experiments import (
     VALIDATION_PLAN,
-    SkipReason,
-    TrainingError,
     load_push_set,
     make_push_set,
     save_push_set,
+)
+from pioneer_push_predictor.experiments.shot import SHOT_FRICTION, object_pose_on_ground
+from pioneer_push_predictor.features import extract_features
+from pioneer_push_predictor.learning import PredictorBudget, PushPredictor, load_model
+from pioneer_push_predictor.metrics import predicted_true_poses
+from pioneer_push_predictor.sim import World, load_object, viewing_pose
+from pioneer_push_predictor.training import (
+    SkipReason,
+    TrainingError,
     train_from_bags,
     train_from_push_set,
     training_push_from_recorded,
     training_pushes_from_bags,
 )
 from pioneer_push_predictor.training.bags import PushSkippedError
-from pioneer_push_predictor.training.shot import SHOT_FRICTION, object_pose_on_ground
 
 REPO = Path(__file__).resolve().parents[2]
 SEED = TINY_SEED  # the session's tiny_set

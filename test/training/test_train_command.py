@@ -7,8 +7,9 @@ import json
 import numpy as np
 
 from pioneer_push_predictor.cli import main
+from pioneer_push_predictor.experiments import load_push_set
 from pioneer_push_predictor.learning import load_model
-from pioneer_push_predictor.training import default_model_path, load_push_set
+from pioneer_push_predictor.training import default_model_path
 from pioneer_push_predictor.training import tune as tune_module
 
 

@@ -7,18 +7,19 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from pioneer_push_predictor.learning import TURN_LEFT, TURN_RIGHT
-from pioneer_push_predictor.robot import Link
-from pioneer_push_predictor.sim.collect import collect, save_dataset
-from pioneer_push_predictor.training import (
+from pioneer_push_predictor.experiments import (
     ACTION_SETS,
     SHOT_KEYS,
     TRAINING_PLAN,
-    TrainingError,
+    ExperimentError,
+    RunOptions,
     load_push_set,
     make_push_set,
     select_pushes,
 )
+from pioneer_push_predictor.experiments.collect import collect, save_dataset
+from pioneer_push_predictor.learning import TURN_LEFT, TURN_RIGHT
+from pioneer_push_predictor.robot import Link
 
 MICRO_PLAN = replace(TRAINING_PLAN, contacts_per_link=2, repeats=1)
 
@@ -49,8 +50,8 @@ def test_side_link_turns_towards_its_contact():
 
 
 def test_same_seed_same_set_and_workers_do_not_matter():
-    one = make_push_set(MICRO_PLAN, seed=5, workers=1)
-    two = make_push_set(MICRO_PLAN, seed=5, workers=2)
+    one = make_push_set(MICRO_PLAN, seed=5, options=RunOptions(workers=1))
+    two = make_push_set(MICRO_PLAN, seed=5, options=RunOptions(workers=2))
     for key in ("object_end", "friction", "link_pose", "shot_feature_poses", "seed"):
         np.testing.assert_array_equal(one[key], two[key], err_msg=key)
     other = make_push_set(replace(MICRO_PLAN, links=("front",)), seed=6)
@@ -66,14 +67,14 @@ def test_select_pushes_spreads_over_links_and_contacts(tiny_set):
     assert len(np.unique(a["contact_index"][rows])) == 8  # one push from each contact
     np.testing.assert_array_equal(rows, select_pushes(push_set, 8, seed=1))
     assert len(select_pushes(push_set, None)) == len(push_set)
-    with pytest.raises(TrainingError, match="at least 1"):
+    with pytest.raises(ExperimentError, match="at least 1"):
         select_pushes(push_set, 0)
 
 
 def test_face_middle_dataset_is_refused_for_training(tmp_path):
     path = tmp_path / "faces.npz"
     save_dataset(collect("training_cube", contacts=1, rollouts=1, seed=0), path)
-    with pytest.raises(TrainingError, match="no camera shot"):
+    with pytest.raises(ExperimentError, match="no camera shot"):
         load_push_set(path)
-    with pytest.raises(TrainingError, match="does not exist"):
+    with pytest.raises(ExperimentError, match="does not exist"):
         load_push_set(tmp_path / "missing.npz")

@@ -1,51 +1,32 @@
-"""Batches of push rollouts for datasets (``pioneer-push collect``; format there)."""
+"""Batches of push rollouts from face-middle contacts, as datasets (``pioneer-push collect``).
+
+The dataset format is documented in :mod:`pioneer_push_predictor.commands.collect`."""
 
 from __future__ import annotations
 
 import json
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 from pioneer_push_predictor import robot
+from pioneer_push_predictor.experiments.errors import CollectError
+from pioneer_push_predictor.experiments.rollouts import RolloutJob, rollout_world, simulate
+from pioneer_push_predictor.experiments.runner import RunOptions, run_jobs
 from pioneer_push_predictor.geometry import make_pose, quat_from_yaw
-from pioneer_push_predictor.sim.errors import CollectError, SimError
-from pioneer_push_predictor.sim.objects import ObjectSpec, load_object, parse_object
-from pioneer_push_predictor.sim.placement import contact_faces, robot_pose_for_contact
-from pioneer_push_predictor.sim.world import CONTROL_DT, PENETRATION_TOL, World
+from pioneer_push_predictor.sim import (
+    ObjectSpec,
+    contact_faces,
+    load_object,
+    robot_pose_for_contact,
+)
+from pioneer_push_predictor.sim.errors import SimError
+from pioneer_push_predictor.sim.world import CONTROL_DT, PENETRATION_TOL
 
 #: Placements that fail (robot in collision) are redrawn at most this many times each.
 MAX_PLACEMENT_TRIES = 20
 FORMAT_VERSION = 1
-
-_WORLDS: dict[str, World] = {}
-
-
-def _world(yaml_text: str, name: str, friction_range: tuple[float, float]) -> World:
-    key = f"{name}\0{friction_range}\0{yaml_text}"
-    if key not in _WORLDS:
-        _WORLDS[key] = World(parse_object(yaml_text, name=name), friction_range)
-    return _WORLDS[key]
-
-
-def _rollout(job: tuple) -> dict:
-    text, name, friction_range, robot_pose, object_pose, twist, duration, seed, every = job
-    world = _world(text, name, friction_range)
-    result = world.push(robot_pose, object_pose, twist, duration, rng=np.random.default_rng(seed))
-    idx = np.arange(0, len(result.times), every)
-    return {
-        "friction": result.friction,
-        "object_trajectory": result.object_poses[idx],
-        "robot_trajectory": result.robot_poses[idx],
-        "ground_contact": result.ground_contacts[idx],
-        "touched": result.robot_contacts.any(axis=0),
-        "object_end": result.object_poses[-1],
-        "robot_end": result.robot_poses[-1],
-        "times": result.times[idx],
-        "robot_geoms": result.robot_geom_names,
-    }
 
 
 def collect(
@@ -58,25 +39,24 @@ def collect(
     duration: float = 4.0,
     friction_range: tuple[float, float] = (0.15, 0.35),
     sample_dt: float = 0.1,
-    workers: int = 1,
     seed: int = 0,
-    progress: bool = False,
+    options: RunOptions | None = None,
 ) -> dict[str, np.ndarray]:
     """Run the pushes and return the dataset's arrays (keys as in ``commands.collect``)."""
     spec = obj if isinstance(obj, ObjectSpec) else load_object(obj)
     link_enum = robot.parse_link(link)
-    if contacts < 1 or rollouts < 1 or workers < 1:
-        msg = "--contacts, --rollouts and --workers must be at least 1"
+    if contacts < 1 or rollouts < 1:
+        msg = f"contacts and rollouts must be at least 1, got {contacts} and {rollouts}"
         raise CollectError(msg)
     every = round(sample_dt / CONTROL_DT)
     if every < 1 or abs(every * CONTROL_DT - sample_dt) > 1e-9:
-        msg = f"--sample-dt must be a multiple of {CONTROL_DT} s, got {sample_dt}"
+        msg = f"the sample interval must be a multiple of {CONTROL_DT} s, got {sample_dt}"
         raise CollectError(msg)
     text = spec.text or ""
     if not text:
         msg = "the object spec has no YAML text to store in the dataset"
         raise CollectError(msg)
-    world = _world(text, spec.name, friction_range)
+    world = rollout_world(text, spec.name, friction_range)
     faces = contact_faces(world.spec)
     rng = np.random.default_rng(seed)
     placements = []
@@ -101,20 +81,24 @@ def collect(
             for _ in range(rollouts):
                 s = int(seeds[len(jobs)])
                 jobs.append(
-                    (
+                    RolloutJob(
                         text,
                         spec.name,
-                        friction_range,
+                        tuple(friction_range),
                         robot_pose,
                         object_pose,
                         twist,
                         duration,
                         s,
-                        every,
+                        sample_every=every,
                     )
                 )
                 meta.append((c, face_index, twist, s, robot_pose, object_pose))
-    results = _run(jobs, workers, progress)
+    try:
+        results = run_jobs(simulate, jobs, options, "pushes", "push")
+    except SimError as err:
+        msg = f"a rollout failed: {err}"
+        raise CollectError(msg) from err
     first = results[0]
     return {
         "format_version": np.array(FORMAT_VERSION),
@@ -125,53 +109,29 @@ def collect(
         "face_index": np.array([m[1] for m in meta]),
         "twist": np.array([m[2] for m in meta], dtype=np.float64),
         "duration": np.full(len(jobs), round(duration / CONTROL_DT) * CONTROL_DT),
-        "friction": np.array([r["friction"] for r in results]),
+        "friction": np.array([r.friction for r in results]),
         "seed": np.array([m[3] for m in meta], dtype=np.int64),
         "robot_start": np.array([m[4] for m in meta]),
-        "object_start": np.array([r["object_trajectory"][0] for r in results]),
-        "object_end": np.array([r["object_end"] for r in results]),
-        "robot_end": np.array([r["robot_end"] for r in results]),
-        "times": first["times"],
-        "object_trajectory": np.array([r["object_trajectory"] for r in results]),
-        "robot_trajectory": np.array([r["robot_trajectory"] for r in results]),
+        "object_start": np.array([r.object_trajectory[0] for r in results]),
+        "object_end": np.array([r.object_end for r in results]),
+        "robot_end": np.array([r.robot_end for r in results]),
+        "times": first.times,
+        "object_trajectory": np.array([r.object_trajectory for r in results]),
+        "robot_trajectory": np.array([r.robot_trajectory for r in results]),
         "link_touched": np.array(
-            [r["touched"][first["robot_geoms"].index(f"link_{link_enum.value}")] for r in results]
+            [r.touched[first.robot_geoms.index(f"link_{link_enum.value}")] for r in results]
         ),
-        "touched": np.array([r["touched"] for r in results]),
-        "robot_geoms": np.array(first["robot_geoms"]),
-        "ground_contact": np.array([r["ground_contact"] for r in results]),
+        "touched": np.array([r.touched for r in results]),
+        "robot_geoms": np.array(first.robot_geoms),
+        "ground_contact": np.array([r.ground_contact for r in results]),
     }
-
-
-def _run(jobs: list[tuple], workers: int, progress: bool) -> list[dict]:
-    from tqdm import tqdm
-
-    bar = tqdm(total=len(jobs), desc="pushes", unit="push", disable=not progress)
-    try:
-        if workers == 1:
-            out = []
-            for job in jobs:
-                out.append(_rollout(job))
-                bar.update()
-            return out
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            out = []
-            for result in pool.map(_rollout, jobs, chunksize=max(1, len(jobs) // (8 * workers))):
-                out.append(result)
-                bar.update()
-            return out
-    except SimError as err:
-        msg = f"a rollout failed: {err}"
-        raise CollectError(msg) from err
-    finally:
-        bar.close()
 
 
 def save_dataset(dataset: dict[str, np.ndarray], path: Path) -> dict:
     """Write the ``.npz`` and a ``.json`` summary next to it; returns the summary."""
     path = Path(path)
     if path.suffix != ".npz":
-        msg = f"--out must end in .npz, got {path}"
+        msg = f"a dataset file must end in .npz, got {path}"
         raise CollectError(msg)
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(path, **dataset)

@@ -3,7 +3,7 @@
 :func:`make_push_set` takes one camera shot of the cube per pose in the plan, learns the
 robot–object contact models from the first shot with each link in full contact with the
 face the camera sees best, draws feasible contacts from their query densities on every
-shot (:func:`~pioneer_push_predictor.training.pushes.feasible_contacts`) and pushes from
+shot (:func:`~pioneer_push_predictor.experiments.pushes.feasible_contacts`) and pushes from
 each with every action of the link's action set, ``repeats`` times with sampled friction.
 
 - :data:`TRAINING_PLAN`: one shot, 100 contacts per link, 5 repeats → 1,500 front + 1,000
@@ -27,6 +27,21 @@ from pathlib import Path
 import numpy as np
 
 from pioneer_push_predictor import robot
+from pioneer_push_predictor.experiments.collect import FORMAT_VERSION
+from pioneer_push_predictor.experiments.errors import ExperimentError
+from pioneer_push_predictor.experiments.pushes import (
+    ACTION_SETS,
+    PushRecord,
+    feasible_contacts,
+    simulate_pushes,
+)
+from pioneer_push_predictor.experiments.runner import RunOptions
+from pioneer_push_predictor.experiments.shot import (
+    Shot,
+    full_contact_link_pose,
+    object_pose_on_ground,
+    take_shot,
+)
 from pioneer_push_predictor.features import SurfaceFeatures
 from pioneer_push_predictor.learning import (
     Action,
@@ -38,21 +53,7 @@ from pioneer_push_predictor.learning import (
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.rng import as_generator
 from pioneer_push_predictor.sim import World, load_object
-from pioneer_push_predictor.sim.collect import FORMAT_VERSION
 from pioneer_push_predictor.sim.world import CONTROL_DT
-from pioneer_push_predictor.training.errors import TrainingError
-from pioneer_push_predictor.training.pushes import (
-    ACTION_SETS,
-    PushRecord,
-    feasible_contacts,
-    simulate_pushes,
-)
-from pioneer_push_predictor.training.shot import (
-    Shot,
-    full_contact_link_pose,
-    object_pose_on_ground,
-    take_shot,
-)
 
 #: Keys a query-density dataset adds to the ``collect`` format (S shots, L links).
 SHOT_KEYS = {
@@ -106,7 +107,7 @@ VALIDATION_PLAN = PushSetPlan(
 
 
 def make_push_set(
-    plan: PushSetPlan = TRAINING_PLAN, seed: int = 0, workers: int = 1, progress: bool = False
+    plan: PushSetPlan = TRAINING_PLAN, seed: int = 0, options: RunOptions | None = None
 ) -> dict[str, np.ndarray]:
     """Generate the pushes of ``plan`` and return the dataset's arrays."""
     spec = load_object(plan.obj)
@@ -117,7 +118,7 @@ def make_push_set(
     for link in links:
         if link not in ACTION_SETS:
             msg = f"no action set for the {link.value} link; use one of front, side"
-            raise TrainingError(msg)
+            raise ExperimentError(msg)
     shots: list[Shot] = []
     records: list[PushRecord] = []
     contact_poses: dict[robot.Link, np.ndarray] = {}
@@ -135,7 +136,7 @@ def make_push_set(
                     )
                 except LearningError as err:
                     msg = f"cannot learn the {link.value} contact model: {err}"
-                    raise TrainingError(msg) from err
+                    raise ExperimentError(msg) from err
         contacts = {
             link: feasible_contacts(
                 world,
@@ -143,13 +144,12 @@ def make_push_set(
                 models[link],
                 plan.contacts_per_link,
                 plan.query,
-                workers,
-                progress,
+                options,
                 gen,
             )
             for link in links
         }
-        records += simulate_pushes(world, s, shot, contacts, plan.repeats, workers, progress, gen)
+        records += simulate_pushes(world, s, shot, contacts, plan.repeats, options, gen)
     return to_arrays(spec, shots, records, contact_poses)
 
 
@@ -233,7 +233,7 @@ class PushSet:
 
 
 def load_push_set(path: str | Path) -> PushSet:
-    """Read a dataset written by :func:`save_push_set`; :class:`TrainingError` if it is not
+    """Read a dataset written by :func:`save_push_set`; :class:`ExperimentError` if it is not
     a query-density dataset of this format version."""
     path = Path(path)
     try:
@@ -241,21 +241,21 @@ def load_push_set(path: str | Path) -> PushSet:
             arrays = {key: data[key] for key in data.files}
     except FileNotFoundError as err:
         msg = f"dataset {path} does not exist"
-        raise TrainingError(msg) from err
+        raise ExperimentError(msg) from err
     except (OSError, ValueError) as err:
         msg = f"{path} is not a dataset file ({err})"
-        raise TrainingError(msg) from err
+        raise ExperimentError(msg) from err
     version = int(arrays.get("format_version", -1))
     if version != FORMAT_VERSION:
         msg = f"dataset {path} has format version {version}, this code reads {FORMAT_VERSION}"
-        raise TrainingError(msg)
+        raise ExperimentError(msg)
     if str(arrays.get("contact_source", "")) != "query_density":
         msg = (
             f"dataset {path} has no camera shot (made by `collect` without --query-density?); "
             "`train` needs one made with `pioneer-push collect --training-set` or "
             "`--validation-set`"
         )
-        raise TrainingError(msg)
+        raise ExperimentError(msg)
     feats, f0, p0 = [], 0, 0
     for s, (nf, npt) in enumerate(
         zip(arrays["shot_feature_count"], arrays["shot_point_count"], strict=True)
@@ -285,7 +285,7 @@ def save_push_set(
     path = Path(path)
     if path.suffix != ".npz":
         msg = f"--out must end in .npz, got {path}"
-        raise TrainingError(msg)
+        raise ExperimentError(msg)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as fh:
@@ -319,7 +319,7 @@ def select_pushes(push_set: PushSet, max_pushes: int | None, seed: int = 0) -> n
         return np.arange(n)
     if max_pushes < 1:
         msg = f"--max-pushes must be at least 1, got {max_pushes}"
-        raise TrainingError(msg)
+        raise ExperimentError(msg)
     gen = np.random.default_rng(seed)
     a = push_set.arrays
     links = sorted(set(a["link"].tolist()))

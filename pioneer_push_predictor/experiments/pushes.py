@@ -6,20 +6,23 @@ starts in collision, or its push never touches the object); each action of the l
 action set applied ``repeats`` times with friction sampled per rollout.
 
 Feasibility is decided in the main process, in the order the candidates were drawn, by a
-probe push (straight, mean friction) per candidate; rollouts run in ``workers`` processes,
-each with its own seed drawn up front (its friction too), so the result does not depend on
-``workers``.
+probe push (straight, mean friction) per candidate; rollouts run as jobs
+(:func:`~pioneer_push_predictor.experiments.runner.run_jobs`), each with its own seed
+drawn up front (its friction too), so the result does not depend on how they are run.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
 from pioneer_push_predictor import robot
+from pioneer_push_predictor.experiments.errors import ExperimentError
+from pioneer_push_predictor.experiments.rollouts import Rollout, RolloutJob, simulate
+from pioneer_push_predictor.experiments.runner import RunOptions, run_jobs
+from pioneer_push_predictor.experiments.shot import Shot
 from pioneer_push_predictor.learning import (
     STRAIGHT,
     TURN_LEFT,
@@ -31,11 +34,9 @@ from pioneer_push_predictor.learning import (
 )
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.rng import RngLike, as_generator
-from pioneer_push_predictor.sim import World, parse_object
+from pioneer_push_predictor.sim import World
 from pioneer_push_predictor.sim.errors import SimError
-from pioneer_push_predictor.sim.world import PENETRATION_TOL
-from pioneer_push_predictor.training.errors import TrainingError
-from pioneer_push_predictor.training.shot import Shot
+from pioneer_push_predictor.sim.world import CONTROL_DT, PENETRATION_TOL
 
 #: The paper's action sets (§V-A). The side link is the left one (``Link.SIDE``, at the
 #: front-left corner): turning left (+10°/s) keeps its face on the object, turning right
@@ -47,8 +48,9 @@ ACTION_SETS: dict[robot.Link, tuple[Action, ...]] = {
 }
 #: Candidates drawn from the query density per contact wanted (before feasibility).
 CANDIDATE_FACTOR = 4
-#: Trajectory samples kept per push (s).
+#: Trajectory samples kept per push (s), in control steps.
 SAMPLE_DT = 0.1
+SAMPLE_EVERY = round(SAMPLE_DT / CONTROL_DT)
 
 
 @dataclass(frozen=True)
@@ -78,70 +80,12 @@ class PushRecord:
     robot_geoms: tuple[str, ...]
 
 
-_WORLDS: dict[tuple[str, str, tuple[float, float]], World] = {}
-
-
-def cached_world(yaml_text: str, name: str, friction_range: tuple[float, float]) -> World:
-    """A :class:`World` per object text (one per process; rollouts reset it)."""
-    key = (yaml_text, name, tuple(friction_range))
-    if key not in _WORLDS:
-        _WORLDS[key] = World(parse_object(yaml_text, name=name), friction_range)
-    return _WORLDS[key]
-
-
-def _simulate(job: tuple) -> dict:
-    text, name, friction_range, robot_pose, object_pose, action, friction, seed, link = job
-    world = cached_world(text, name, friction_range)
-    rng = np.random.default_rng(seed)
-    result = world.push(
-        robot_pose,
-        object_pose,
-        (action.linear_x, action.angular_z),
-        action.duration,
-        friction=friction,
-        rng=rng,
-    )
-    every = max(1, round(SAMPLE_DT / (result.times[1] - result.times[0])))
-    geom = result.robot_geom_names.index(f"link_{link}")
-    return {
-        "friction": result.friction,
-        "object_end": result.object_poses[-1],
-        "robot_end": result.robot_poses[-1],
-        "link_touched": bool(result.robot_contacts[:, geom].any()),
-        "object_trajectory": result.object_poses[::every],
-        "robot_trajectory": result.robot_poses[::every],
-        "ground_contact": result.ground_contacts[::every],
-        "touched": result.robot_contacts.any(axis=0),
-        "robot_geoms": result.robot_geom_names,
-    }
-
-
-def run_jobs(jobs: Sequence[tuple], workers: int, desc: str, progress: bool) -> list[dict]:
-    """Simulate ``jobs`` (in order) in ``workers`` processes, with a progress bar."""
-    from tqdm import tqdm
-
-    if workers < 1:
-        msg = f"--workers must be at least 1, got {workers}"
-        raise TrainingError(msg)
-    bar = tqdm(total=len(jobs), desc=desc, unit="push", disable=not progress, leave=False)
-    out: list[dict] = []
+def _rollouts(jobs: Sequence[RolloutJob], options: RunOptions, desc: str) -> list[Rollout]:
     try:
-        if workers == 1 or len(jobs) < 2:
-            for job in jobs:
-                out.append(_simulate(job))
-                bar.update()
-        else:
-            chunk = max(1, len(jobs) // (8 * workers))
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                for result in pool.map(_simulate, jobs, chunksize=chunk):
-                    out.append(result)
-                    bar.update()
+        return run_jobs(simulate, jobs, options, desc, "push")
     except SimError as err:
         msg = f"a rollout failed: {err}"
-        raise TrainingError(msg) from err
-    finally:
-        bar.close()
-    return out
+        raise ExperimentError(msg) from err
 
 
 def feasible_contacts(
@@ -150,8 +94,7 @@ def feasible_contacts(
     contact_model: ContactModel,
     n: int,
     query_settings: QuerySettings | None = None,
-    workers: int = 1,
-    progress: bool = False,
+    options: RunOptions | None = None,
     rng: RngLike = None,
 ) -> np.ndarray:
     """``(n, 7)`` feasible link poses (world) from the query density of ``contact_model``
@@ -159,16 +102,17 @@ def feasible_contacts(
 
     Feasible: the robot placed there does not penetrate the object by more than
     ``PENETRATION_TOL``, and a straight push at the mean friction makes the link touch the
-    object. Raises :class:`TrainingError` when fewer than ``n`` of the
+    object. Raises :class:`ExperimentError` when fewer than ``n`` of the
     ``CANDIDATE_FACTOR · n`` candidates are feasible.
     """
+    options = options or RunOptions()
     gen = as_generator(rng)
     link = contact_model.link
     try:
         density = build_query_density(contact_model, shot.features, query_settings, gen)
     except LearningError as err:
         msg = f"no query density for the {link.value} link on {world.spec.name!r}: {err}"
-        raise TrainingError(msg) from err
+        raise ExperimentError(msg) from err
     candidates = density.sample(CANDIDATE_FACTOR * n, gen)
     # sample() orders by Q^L; restore a random order so the kept ones are a fair draw.
     order = gen.permutation(len(candidates))
@@ -183,27 +127,29 @@ def feasible_contacts(
     mean_mu = float(np.mean(world.friction_range))
     text = world.spec.text or ""
     jobs = [
-        (
+        RolloutJob(
             text,
             world.spec.name,
             world.friction_range,
             base_poses[i],
             shot.object_pose,
-            STRAIGHT,
-            mean_mu,
+            (STRAIGHT.linear_x, STRAIGHT.angular_z),
+            STRAIGHT.duration,
             0,
-            link.value,
+            friction=mean_mu,
+            sample_every=SAMPLE_EVERY,
+            link=link.value,
         )
         for i in placeable
     ]
-    probes = run_jobs(jobs, workers, f"probe {link.value}", progress)
-    keep = [i for i, p in zip(placeable, probes, strict=True) if p["link_touched"]][:n]
+    probes = _rollouts(jobs, options, f"probe {link.value}")
+    keep = [i for i, p in zip(placeable, probes, strict=True) if p.link_touched][:n]
     if len(keep) < n:
         msg = (
             f"only {len(keep)} of {len(link_poses)} {link.value}-link contacts drawn from the "
             f"query density on {world.spec.name!r} are feasible (need {n})"
         )
-        raise TrainingError(msg)
+        raise ExperimentError(msg)
     return link_poses[keep]
 
 
@@ -213,8 +159,7 @@ def simulate_pushes(
     shot: Shot,
     contacts: dict[robot.Link, np.ndarray],
     repeats: int,
-    workers: int = 1,
-    progress: bool = False,
+    options: RunOptions | None = None,
     rng: RngLike = None,
     actions: dict[robot.Link, Sequence[Action]] | None = None,
 ) -> list[PushRecord]:
@@ -222,12 +167,13 @@ def simulate_pushes(
 
     Friction is sampled per rollout from the world's range (its own seed per push).
     """
+    options = options or RunOptions()
     gen = as_generator(rng)
     actions = actions or ACTION_SETS
     text = world.spec.text or ""
     if not text:
         msg = f"object {world.spec.name!r} has no YAML text (needed by worker processes)"
-        raise TrainingError(msg)
+        raise ExperimentError(msg)
     meta, jobs = [], []
     for link, poses in contacts.items():
         for c, link_pose in enumerate(poses):
@@ -239,39 +185,41 @@ def simulate_pushes(
                     mu = world.sample_friction(np.random.default_rng([seed, 1]))
                     meta.append((link, c, action, k, seed, link_pose, base))
                     jobs.append(
-                        (
+                        RolloutJob(
                             text,
                             world.spec.name,
                             world.friction_range,
                             base,
                             shot.object_pose,
-                            action,
-                            mu,
+                            (action.linear_x, action.angular_z),
+                            action.duration,
                             seed,
-                            link.value,
+                            friction=mu,
+                            sample_every=SAMPLE_EVERY,
+                            link=link.value,
                         )
                     )
-    results = run_jobs(jobs, workers, f"pushes {world.spec.name}", progress)
+    results = _rollouts(jobs, options, f"pushes {world.spec.name}")
     return [
         PushRecord(
-            shot_index,
-            link,
-            c,
-            action,
-            k,
-            seed,
-            r["friction"],
-            link_pose,
-            base,
-            shot.object_pose,
-            r["object_end"],
-            r["robot_end"],
-            r["link_touched"],
-            r["object_trajectory"],
-            r["robot_trajectory"],
-            r["ground_contact"],
-            r["touched"],
-            r["robot_geoms"],
+            shot=shot_index,
+            link=link,
+            contact=c,
+            action=action,
+            repeat=k,
+            seed=seed,
+            friction=r.friction,
+            link_pose=link_pose,
+            robot_start=base,
+            object_start=shot.object_pose,
+            object_end=r.object_end,
+            robot_end=r.robot_end,
+            link_touched=r.link_touched,
+            object_trajectory=r.object_trajectory,
+            robot_trajectory=r.robot_trajectory,
+            ground_contact=r.ground_contact,
+            touched=r.touched,
+            robot_geoms=r.robot_geoms,
         )
         for (link, c, action, k, seed, link_pose, base), r in zip(meta, results, strict=True)
     ]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pioneer_push_predictor.cli import main
-from pioneer_push_predictor.sim.collect import collect
+from pioneer_push_predictor.experiments import RunOptions, collect
 from pioneer_push_predictor.sim.objects import LIBRARY_DIR, parse_object
 
 
@@ -41,7 +41,13 @@ def test_collect_command_writes_a_documented_dataset(tmp_path):
 def test_collect_is_deterministic_across_workers():
     a = collect("training_cube", link="side", contacts=2, rollouts=2, duration=1.0, seed=3)
     b = collect(
-        "training_cube", link="side", contacts=2, rollouts=2, duration=1.0, seed=3, workers=2
+        "training_cube",
+        link="side",
+        contacts=2,
+        rollouts=2,
+        duration=1.0,
+        seed=3,
+        options=RunOptions(workers=2),
     )
     np.testing.assert_array_equal(a["object_end"], b["object_end"])
     np.testing.assert_array_equal(a["friction"], b["friction"])

@@ -12,13 +12,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from pioneer_push_predictor import robot
+from pioneer_push_predictor.experiments.errors import ExperimentError
 from pioneer_push_predictor.features import SurfaceFeatures, extract_features
 from pioneer_push_predictor.features.errors import FeaturesError
 from pioneer_push_predictor.geometry import make_pose, quat_from_yaw, yaw_from_quat
 from pioneer_push_predictor.geometry.se3 import FloatArray
 from pioneer_push_predictor.rng import RngLike, as_generator
 from pioneer_push_predictor.sim import World, contact_faces, robot_pose_for_contact, viewing_pose
-from pioneer_push_predictor.training.errors import TrainingError
 
 #: Friction while a shot is taken (nothing moves; any value works).
 SHOT_FRICTION = 0.25
@@ -53,7 +53,7 @@ def take_shot(world: World, object_pose: FloatArray, heading: float, rng: RngLik
         features = extract_features(cloud, camera, rng=gen)
     except FeaturesError as err:
         msg = f"no features from the shot of {world.spec.name!r}: {err}"
-        raise TrainingError(msg) from err
+        raise ExperimentError(msg) from err
     return Shot(features, true_pose, camera, robot_pose)
 
 

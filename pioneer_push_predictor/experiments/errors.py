@@ -1,0 +1,9 @@
+"""Errors of the simulated-experiment layer."""
+
+
+class ExperimentError(ValueError):
+    """An experiment cannot be run with these inputs (the message says why)."""
+
+
+class CollectError(ExperimentError):
+    """A data-collection request cannot be met (bad settings, no feasible placement)."""
