@@ -11,7 +11,3 @@ class ObjectFileError(SimError):
 
 class SimulationError(RuntimeError):
     """MuJoCo reported a numerical problem (warnings, NaN state) during a rollout."""
-
-
-class CollectError(SimError):
-    """A data-collection request cannot be met (bad settings, no feasible placement)."""
