@@ -84,7 +84,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _tune(model, validation_path: Path, args, out: Path):
     from pioneer_push_predictor.experiments import load_push_set
-    from pioneer_push_predictor.training import tune_bandwidths, with_bandwidths
+    from pioneer_push_predictor.learning import with_bandwidths
+    from pioneer_push_predictor.training import tune_bandwidths
 
     validation = load_push_set(validation_path)
     result = tune_bandwidths(model, validation, args.tune_pushes, seed=args.seed, progress=True)

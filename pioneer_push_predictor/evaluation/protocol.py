@@ -64,7 +64,14 @@ from pioneer_push_predictor.learning import (
     load_model,
 )
 from pioneer_push_predictor.learning.errors import LearningError
-from pioneer_push_predictor.metrics import coverage, pose_errors, predicted_true_poses
+from pioneer_push_predictor.metrics import (
+    PlanarMixture,
+    coverage,
+    planar_poses,
+    pose_errors,
+    predicted_true_poses,
+    score_density,
+)
 from pioneer_push_predictor.predictors import (
     GroundTruth,
     Needs,
@@ -158,6 +165,11 @@ class Outcome:
     spread: float = float("nan")
     #: Flat + curved: the model set that predicted (``flat`` or ``curved``).
     model_set: str = ""
+    #: The predictive density's scores (:mod:`pioneer_push_predictor.metrics.density`).
+    cover50: bool = False
+    cover90: bool = False
+    nll: float = float("nan")
+    energy: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -290,10 +302,14 @@ def _predict(job: PredictionJob) -> list[Outcome]:
         ]
     finals = predicted_true_poses(pred, push.object_start)
     dt = time.perf_counter() - t0
+    density = PlanarMixture.from_predictions(
+        planar_poses(finals), pred.log_likelihoods, pred.covariances
+    )
     out = []
     for i, p in job.members:
         err = pose_errors(p.object_end, finals)
         cov = coverage(p.object_end, finals, p.object_start)
+        dens = score_density(density, planar_poses(p.object_end)[0], rng=[*job.seed, i])
         out.append(
             Outcome(
                 **common,
@@ -308,6 +324,10 @@ def _predict(job: PredictionJob) -> list[Outcome]:
                 covered=cov.both,
                 spread=cov.spread,
                 model_set=pred.notes.get("model_set", ""),
+                cover50=dens.cover50,
+                cover90=dens.cover90,
+                nll=dens.nll,
+                energy=dens.energy,
             )
         )
     return out

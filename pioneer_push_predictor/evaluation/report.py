@@ -13,6 +13,11 @@ Calibration (issue 8, point 4; beside SPEC's keys): ``cover_position``, ``cover_
 spread (position within ``COVER_DISTANCE`` of their convex hull, yaw within ``COVER_YAW``
 of their range, both), ``spread_mean`` (m) the spread's mean radius. Flat + curved rows add
 ``curved_fraction``: the share of pushes predicted by the curved model set.
+
+Predictive density (:mod:`pioneer_push_predictor.metrics.density`): ``cover50``,
+``cover90`` the share of pushes whose true final ``(x, y, yaw)`` lies in the density's
+50 % / 90 % region, ``nll`` (mean) and ``nll_median`` of −log p(truth), ``energy`` the mean
+energy score (m).
 """
 
 from __future__ import annotations
@@ -65,6 +70,11 @@ def _stats(group: Sequence[Outcome]) -> dict:
         "cover_position": float(np.mean([o.covered_position for o in ok])),
         "cover_yaw": float(np.mean([o.covered_yaw for o in ok])),
         "cover": float(np.mean([o.covered for o in ok])),
+        "cover50": float(np.mean([o.cover50 for o in ok])),
+        "cover90": float(np.mean([o.cover90 for o in ok])),
+        "nll": float(np.mean([o.nll for o in ok])),
+        "nll_median": float(np.median([o.nll for o in ok])),
+        "energy": float(np.mean([o.energy for o in ok])),
         "spread_mean": float(np.mean([o.spread for o in ok])),
     }
     if any(o.model_set for o in ok):

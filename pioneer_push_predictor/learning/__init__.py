@@ -2,6 +2,7 @@
 product-of-experts predictor, the baseline and model files. Pure core, no ROS."""
 
 from pioneer_push_predictor.learning.baseline import BaselinePredictor, baseline_translation
+from pioneer_push_predictor.learning.calibration import DensityCalibration, laplace_covariances
 from pioneer_push_predictor.learning.contact import (
     ContactBandwidths,
     ContactModel,
@@ -11,13 +12,20 @@ from pioneer_push_predictor.learning.contact import (
 )
 from pioneer_push_predictor.learning.errors import LearningError, ModelFileError
 from pioneer_push_predictor.learning.frames import contact_frames, ground_frames
-from pioneer_push_predictor.learning.model import ModelSettings, PushModel, train_model
+from pioneer_push_predictor.learning.model import (
+    ModelSettings,
+    PushModel,
+    context_model,
+    train_model,
+    with_bandwidths,
+)
 from pioneer_push_predictor.learning.model_file import (
     MODEL_FORMAT_VERSION,
     load_model,
     save_model,
 )
 from pioneer_push_predictor.learning.motion import (
+    CONTEXT_BANDWIDTHS,
     STRAIGHT,
     TURN_LEFT,
     TURN_RIGHT,
@@ -57,6 +65,7 @@ from pioneer_push_predictor.learning.query import (
 
 __all__ = [
     "BUDGETS",
+    "CONTEXT_BANDWIDTHS",
     "DEFAULT_BUDGET",
     "MODEL_FORMAT_VERSION",
     "PAPER_BUDGET",
@@ -69,6 +78,7 @@ __all__ = [
     "ContactFrame",
     "ContactModel",
     "ContactSettings",
+    "DensityCalibration",
     "EnvironmentFrames",
     "LearningError",
     "ModelFileError",
@@ -90,10 +100,12 @@ __all__ = [
     "choose_contact_frame",
     "collides_with_object",
     "contact_frames",
+    "context_model",
     "features_to_world",
     "find_motion_model",
     "frame_motion_from_object_poses",
     "ground_frames",
+    "laplace_covariances",
     "learn_environment_contact_model",
     "learn_robot_contact_model",
     "load_model",
@@ -104,4 +116,5 @@ __all__ = [
     "save_model",
     "train_model",
     "train_motion_models",
+    "with_bandwidths",
 ]

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+
+import numpy as np
 
 from pioneer_push_predictor.features import SurfaceFeatures
 from pioneer_push_predictor.geometry.se3 import FloatArray
+from pioneer_push_predictor.learning.calibration import DensityCalibration
 from pioneer_push_predictor.learning.contact import (
     ContactModel,
     ContactSettings,
@@ -14,6 +17,7 @@ from pioneer_push_predictor.learning.contact import (
     learn_robot_contact_model,
 )
 from pioneer_push_predictor.learning.motion import (
+    MotionBandwidths,
     MotionModel,
     MotionSettings,
     TrainingPush,
@@ -26,11 +30,13 @@ from pioneer_push_predictor.robot import Link
 
 @dataclass(frozen=True)
 class ModelSettings:
-    """Every setting that shapes a model, stored inside the model file."""
+    """Every setting that shapes a model, stored inside the model file; ``calibration``:
+    how the improved predictors' covariances are scaled (fitted on the validation set)."""
 
     contact: ContactSettings = field(default_factory=ContactSettings)
     query: QuerySettings = field(default_factory=QuerySettings)
     motion: MotionSettings = field(default_factory=MotionSettings)
+    calibration: DensityCalibration = field(default_factory=DensityCalibration)
 
 
 @dataclass(frozen=True)
@@ -69,3 +75,29 @@ def train_model(
         pushes, contact_models, env, settings.motion, settings.contact, settings.query, gen
     )
     return PushModel(contact_models, env, tuple(motion), settings, int(seed), dict(info or {}))
+
+
+def with_bandwidths(model: PushModel, bandwidths: MotionBandwidths) -> PushModel:
+    """``model`` with every motion model's bandwidths replaced (``σ_r`` rescaled by the
+    ratio of the curvature factors, as Scott's rule is linear in it). The kernels are not
+    retrained: bandwidths are a choice made at prediction time."""
+    motions = tuple(
+        replace(
+            mm,
+            bandwidths=bandwidths,
+            sigma_r=np.maximum(
+                mm.sigma_r * bandwidths.curvature_factor / mm.bandwidths.curvature_factor, 1e-4
+            ),
+        )
+        for mm in model.motion_models
+    )
+    settings = replace(
+        model.settings, motion=replace(model.settings.motion, bandwidths=bandwidths)
+    )
+    return replace(model, motion_models=motions, settings=settings)
+
+
+def context_model(model: PushModel) -> PushModel:
+    """``model`` with its improved (context) bandwidths in force: what the improved
+    predictors search with (see :mod:`~pioneer_push_predictor.learning.context`)."""
+    return with_bandwidths(model, model.settings.motion.context_bandwidths)

@@ -4,7 +4,8 @@ Layout (format version :data:`MODEL_FORMAT_VERSION`): a JSON string ``meta`` wit
 ``format``, ``format_version``, ``seed``, ``settings`` (every setting, bandwidths included),
 ``info`` (free provenance), ``contact_models`` and ``motion_models`` (per model: its
 scalars and the array-name prefix); and float64 arrays ``<prefix>/u``, ``/r``, ``/m``,
-``/weights``, ``/sigma_r``. Loading a file of another format version is refused with
+``/weights``, ``/sigma_r`` and, for models with contexts, ``/context``. Version 1 files (no
+contexts) still load; any other version is refused with
 :class:`~pioneer_push_predictor.learning.errors.ModelFileError`.
 """
 
@@ -18,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pioneer_push_predictor.learning.calibration import DensityCalibration
 from pioneer_push_predictor.learning.contact import (
     ContactBandwidths,
     ContactModel,
@@ -35,7 +37,9 @@ from pioneer_push_predictor.learning.query import QuerySettings
 from pioneer_push_predictor.robot import Link
 
 MODEL_FORMAT = "pioneer_push_predictor.model"
-MODEL_FORMAT_VERSION = 1
+MODEL_FORMAT_VERSION = 2
+#: Older versions this one still reads (version 1: no contexts, one bandwidth profile).
+READABLE_VERSIONS = (1, 2)
 
 
 def _settings_from_dict(d: dict) -> ModelSettings:
@@ -43,8 +47,14 @@ def _settings_from_dict(d: dict) -> ModelSettings:
     contact["bandwidths"] = ContactBandwidths(**contact["bandwidths"])
     motion = dict(d["motion"])
     motion["bandwidths"] = MotionBandwidths(**motion["bandwidths"])
+    if motion.get("context_bandwidths") is not None:
+        motion["context_bandwidths"] = MotionBandwidths(**motion["context_bandwidths"])
+    calibration = DensityCalibration(**d.get("calibration", {}))
     return ModelSettings(
-        ContactSettings(**contact), QuerySettings(**d["query"]), MotionSettings(**motion)
+        ContactSettings(**contact),
+        QuerySettings(**d["query"]),
+        MotionSettings(**motion),
+        calibration,
     )
 
 
@@ -74,6 +84,8 @@ def save_model(model: PushModel, path: str | os.PathLike) -> Path:
         )
         for key in ("u", "r", "m", "weights", "sigma_r"):
             arrays[f"{prefix}/{key}"] = np.asarray(getattr(mm, key), dtype=np.float64)
+        if mm.context is not None:
+            arrays[f"{prefix}/context"] = np.asarray(mm.context, dtype=np.float64)
     meta = {
         "format": MODEL_FORMAT,
         "format_version": MODEL_FORMAT_VERSION,
@@ -107,7 +119,7 @@ def load_model(path: str | os.PathLike) -> PushModel:
         msg = f"{path} is not a pioneer_push_predictor model file (format {meta.get('format')!r})"
         raise ModelFileError(msg)
     version = meta.get("format_version")
-    if version != MODEL_FORMAT_VERSION:
+    if version not in READABLE_VERSIONS:
         msg = (
             f"model file {path} has format version {version}, but this pioneer_push_predictor "
             f"reads version {MODEL_FORMAT_VERSION}; retrain it with `pioneer-push train`"
@@ -139,6 +151,7 @@ def load_model(path: str | os.PathLike) -> PushModel:
                 arrays[f"{m['prefix']}/weights"],
                 arrays[f"{m['prefix']}/sigma_r"],
                 MotionBandwidths(**m["bandwidths"]),
+                arrays.get(f"{m['prefix']}/context"),
             )
             for m in meta["motion_models"]
         )

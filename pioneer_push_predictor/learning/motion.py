@@ -45,6 +45,11 @@ from pioneer_push_predictor.learning.contact import (
     ContactModel,
     ContactSettings,
 )
+from pioneer_push_predictor.learning.context import (
+    environment_context,
+    object_centre,
+    robot_context,
+)
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.query import (
     QuerySettings,
@@ -162,28 +167,49 @@ class MotionBandwidths:
     """Bandwidths of motion models: contact kernel ``𝒦`` (``contact_sigma_p`` m,
     ``contact_kappa``, ``σ_r`` = ``curvature_factor`` × the curvature bandwidths of the
     contact model the kernels' contacts come from, see :func:`train_motion_models`) and
-    motion kernel ``𝓜`` (``motion_sigma_p`` m, ``motion_kappa``)."""
+    motion kernel ``𝓜`` (``motion_sigma_p`` m, ``motion_kappa``).
+
+    Context (:mod:`~pioneer_push_predictor.learning.context`; 0 = not used, the paper's
+    models): ``object_sigma`` (m) of the object centre's position in the contact frame,
+    ``push_sigma`` (m) of the link's position in an object–environment frame.
+    """
 
     contact_sigma_p: float = 0.01
     contact_kappa: float = 100.0
     curvature_factor: float = 1.0
     motion_sigma_p: float = 0.01
     motion_kappa: float = 1000.0
+    object_sigma: float = 0.0
+    push_sigma: float = 0.0
+
+    @property
+    def uses_context(self) -> bool:
+        return self.object_sigma > 0.0 or self.push_sigma > 0.0
+
+
+#: The improved predictors' starting bandwidths (tuned on the validation set by
+#: ``pioneer-push train --validation``).
+CONTEXT_BANDWIDTHS = MotionBandwidths(object_sigma=0.02, push_sigma=0.04)
 
 
 @dataclass(frozen=True)
 class MotionSettings:
-    """Training settings: ``oe_frames_per_push`` object–environment frames per push."""
+    """Training settings: ``oe_frames_per_push`` object–environment frames per push;
+    ``bandwidths``: the paper-faithful predictors' (no context); ``context_bandwidths``:
+    the improved predictors' (with the contexts of
+    :mod:`~pioneer_push_predictor.learning.context`)."""
 
     oe_frames_per_push: int = 5
     bandwidths: MotionBandwidths = field(default_factory=MotionBandwidths)
+    context_bandwidths: MotionBandwidths = CONTEXT_BANDWIDTHS
 
 
 @dataclass(frozen=True)
 class MotionModel:
     """Kernels of one (link, action, kind) motion model; ``kind`` ``"robot"`` or
     ``"environment"``. ``u``/``m`` ``(K, 7)``, ``r`` ``(K, 2)``, ``weights`` ``(K,)``,
-    ``sigma_r`` ``(2,)``."""
+    ``sigma_r`` ``(2,)``; ``context`` ``(K, C)`` each kernel's context
+    (:mod:`~pioneer_push_predictor.learning.context`; None for models trained without)."""
 
     link: Link
     action: Action
@@ -194,12 +220,28 @@ class MotionModel:
     weights: FloatArray
     sigma_r: FloatArray
     bandwidths: MotionBandwidths
+    context: FloatArray | None = None
 
     def __post_init__(self) -> None:
         k = len(self.u)
         if k == 0 or self.u.shape != (k, 7) or self.m.shape != (k, 7) or self.r.shape != (k, 2):
             msg = f"motion model needs K > 0 kernels with u, m (K, 7), r (K, 2); got {k}"
             raise LearningError(msg)
+        if self.context is not None and (self.context.ndim != 2 or len(self.context) != k):
+            msg = f"motion model context must be (K, C) with K = {k}, got {self.context.shape}"
+            raise LearningError(msg)
+
+    @property
+    def context_sigma(self) -> FloatArray | None:
+        """``(C,)`` bandwidths of the context block, None when it is not used."""
+        b = self.bandwidths
+        if self.context is None or not b.uses_context:
+            return None
+        n = self.context.shape[1]
+        sigma = np.full(n, b.object_sigma)
+        sigma[2:] = b.push_sigma
+        sigma[sigma <= 0.0] = np.inf
+        return sigma
 
     def __len__(self) -> int:
         return len(self.u)
@@ -207,29 +249,50 @@ class MotionModel:
     @cached_property
     def _contact_kde(self) -> ProductKDE:
         b = self.bandwidths
-        blocks = (
+        blocks = [
             GaussianBlock(self.u[:, :3], b.contact_sigma_p),
             QuaternionBlock(self.u[:, 3:], b.contact_kappa),
             GaussianBlock(self.r, self.sigma_r),
-        )
-        return ProductKDE.from_weights(blocks, self.weights)
+        ]
+        sigma = self.context_sigma
+        if sigma is not None:
+            used = np.isfinite(sigma)
+            blocks.append(GaussianBlock(self.context[:, used], sigma[used]))
+        return ProductKDE.from_weights(tuple(blocks), self.weights)
 
-    def conditional_log_weights(self, u: ArrayLike, r: ArrayLike) -> FloatArray:
-        """``(K,)`` normalised log ``w̃_j ∝ w_j 𝒦(c | c_j)`` for one contact ``(7,)``, ``(2,)``."""
+    def conditional_log_weights(
+        self, u: ArrayLike, r: ArrayLike, context: ArrayLike | None = None
+    ) -> FloatArray:
+        """``(K,)`` normalised log ``w̃_j ∝ w_j 𝒦(c | c_j)`` for one contact ``(7,)``, ``(2,)``
+        (and its context ``(C,)`` when the bandwidths use one)."""
         u = _as_float(u, 7, "contact pose").reshape(1, 7)
         r = np.asarray(r, dtype=np.float64).reshape(1, 2)
-        logk = self._contact_kde.log_kernel_matrix(u[:, :3], u[:, 3:], r)[0]
+        queries = [u[:, :3], u[:, 3:], r]
+        sigma = self.context_sigma
+        if sigma is not None:
+            if context is None:
+                msg = "this motion model conditions on a context; give the contact's context"
+                raise LearningError(msg)
+            c = np.asarray(context, dtype=np.float64).reshape(1, -1)
+            queries.append(c[:, np.isfinite(sigma)])
+        logk = self._contact_kde.log_kernel_matrix(*queries)[0]
         return logk - logsumexp_rows(logk)
 
     def expert(
-        self, u: ArrayLike, r: ArrayLike, h: ArrayLike, max_kernels: int = 256
+        self,
+        u: ArrayLike,
+        r: ArrayLike,
+        h: ArrayLike,
+        max_kernels: int = 256,
+        context: ArrayLike | None = None,
     ) -> MotionExpert:
-        """The expert of contact ``(u, r)`` whose frame sits at ``h = v⁻¹ ∘ b`` on the object.
+        """The expert of contact ``(u, r)`` (with its ``context``) whose frame sits at
+        ``h = v⁻¹ ∘ b`` on the object.
 
         Keeps at most ``max_kernels`` kernels with the largest conditional weights (and
         only those within ``EXPERT_LOG_WEIGHT_RANGE`` of the largest), renormalised.
         """
-        logw = self.conditional_log_weights(u, r)
+        logw = self.conditional_log_weights(u, r, context)
         order = np.argsort(-logw, kind="stable")[:max_kernels]
         order = order[logw[order] >= logw[order[0]] - EXPERT_LOG_WEIGHT_RANGE]
         b = self.bandwidths
@@ -344,7 +407,8 @@ def train_motion_models(
             (k for k in groups if k[0] == push.link and k[1].matches(push.action)),
             (push.link, push.action),
         )
-        g = groups.setdefault(key, {"u": [], "r": [], "m": [], "ue": [], "re": [], "me": []})
+        g = groups.setdefault(key, {k: [] for k in ("u", "r", "m", "c", "ue", "re", "me", "ce")})
+        centre = None if push.features is None else object_centre(push.features)
         if push.contact_frame is not None:
             v = _as_float(push.contact_frame, 7, "contact frame").reshape(7)
             r = np.asarray(push.curvature, dtype=np.float64).reshape(2)
@@ -360,6 +424,7 @@ def train_motion_models(
         g["u"].append(relative(v, push.link_pose))
         g["r"].append(r)
         g["m"].append(frame_motion_from_object_poses(v, push.object_start, push.object_end))
+        g["c"].append(None if centre is None else robot_context(v, centre))
         if environment_model is not None and push.features is not None:
             ef = sample_environment_frames(
                 environment_model, push.features, settings.oe_frames_per_push,
@@ -369,22 +434,26 @@ def train_motion_models(
             g["re"].append(ef.r)
             g["me"].append(frame_motion_from_object_poses(ef.frames, push.object_start,
                                                           push.object_end))  # fmt: skip
+            g["ce"].append(environment_context(ef.frames, centre, push.link_pose))
     b = settings.bandwidths
     models = []
     for (link, action), g in groups.items():
-        for kind, (ku, kr, km) in (
-            ("robot", ("u", "r", "m")),
-            ("environment", ("ue", "re", "me")),
+        for kind, (ku, kr, km, kc) in (
+            ("robot", ("u", "r", "m", "c")),
+            ("environment", ("ue", "re", "me", "ce")),
         ):
             if not g[ku]:
                 continue
             u = np.vstack(g[ku]).reshape(-1, 7)
             r = np.vstack(g[kr]).reshape(-1, 2)
             m = np.vstack(g[km]).reshape(-1, 7)
+            context = None
+            if all(c is not None for c in g[kc]):
+                context = np.vstack(g[kc]).reshape(len(u), -1)
             w = np.full(len(u), 1.0 / len(u))
             source = contact_models.get(link) if kind == "robot" else environment_model
             sigma_r = _curvature_sigma(r, b.curvature_factor, source)
-            models.append(MotionModel(link, action, kind, u, r, m, w, sigma_r, b))
+            models.append(MotionModel(link, action, kind, u, r, m, w, sigma_r, b, context))
     return models
 
 

@@ -34,6 +34,12 @@ from pioneer_push_predictor.geometry import (
     yaw_from_quat,
 )
 from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.learning.calibration import DensityCalibration, laplace_covariances
+from pioneer_push_predictor.learning.context import (
+    environment_context,
+    object_centre,
+    robot_context,
+)
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.model import PushModel
 from pioneer_push_predictor.learning.motion import Action, MotionExpert, find_motion_model
@@ -133,7 +139,11 @@ class PushPredictor:
     """
 
     def __init__(
-        self, model: PushModel, budget: PredictorBudget = DEFAULT_BUDGET, search: str = "se2"
+        self,
+        model: PushModel,
+        budget: PredictorBudget = DEFAULT_BUDGET,
+        search: str = "se2",
+        density: DensityCalibration | None = None,
     ) -> None:
         if search not in SEARCH_SPACES:
             msg = f"search must be one of {SEARCH_SPACES}, got {search!r}"
@@ -141,6 +151,8 @@ class PushPredictor:
         self.model = model
         self.budget = budget
         self.search = search
+        #: With a calibration, every prediction carries a covariance (Laplace, calibrated).
+        self.density = density
         self._cache: tuple[int, dict[Link, QueryDensity]] | None = None
 
     # ------------------------------------------------------------------ query poses
@@ -227,8 +239,12 @@ class PushPredictor:
         motions, loglik = self._search(experts, b, gen)
         order = np.argsort(-loglik, kind="stable")[:keep]
         motions, loglik = motions[order], loglik[order]
+        finals = compose(b, motions)
+        covariances = None
+        if self.density is not None:
+            covariances = self.density.apply(self._laplace(experts, b, finals))
         return PushPrediction(
-            compose(b, motions),
+            finals,
             loglik,
             motions,
             link,
@@ -239,7 +255,22 @@ class PushPredictor:
             env_frames,
             action,
             time.perf_counter() - t0,
+            covariances,
         )
+
+    def _laplace(self, experts: list[MotionExpert], b: FloatArray, finals: FloatArray):
+        """``(K, 3, 3)`` Laplace covariances of the PoE over final ``(x, y, yaw)``."""
+        yaw_b = float(yaw_from_quat(b[3:]))
+
+        def log_likelihood(xyyaw: FloatArray) -> FloatArray:
+            poses = np.empty((len(xyyaw), 7))
+            poses[:, :2] = xyyaw[:, :2]
+            poses[:, 2] = b[2]
+            poses[:, 3:] = quat_multiply(quat_from_yaw(xyyaw[:, 2] - yaw_b), b[3:])
+            return poe_log_likelihood(experts, relative(b, poses))
+
+        modes = np.column_stack([finals[:, :2], yaw_from_quat(finals[:, 3:])])
+        return laplace_covariances(log_likelihood, modes)
 
     def experts(
         self,
@@ -263,7 +294,9 @@ class PushPredictor:
         )  # fmt: skip
         ro = find_motion_model(self.model.motion_models, link, action, "robot")
         cap = self.budget.max_expert_kernels
-        experts = [ro.expert(cf.u, cf.r, relative(cf.frame, b), cap)]
+        centre = object_centre(features) if ro.context_sigma is not None else None
+        context = None if centre is None else robot_context(cf.frame, centre)
+        experts = [ro.expert(cf.u, cf.r, relative(cf.frame, b), cap, context)]
         env_frames = np.zeros((0, 7))
         if num_env_contacts:
             oe = find_motion_model(self.model.motion_models, link, action, "environment")
@@ -271,8 +304,13 @@ class PushPredictor:
                 self.model.environment_model, features, num_env_contacts, settings.contact, rng
             )
             env_frames = ef.frames
+            contexts = [None] * len(ef)
+            if oe.context_sigma is not None:
+                centre = object_centre(features) if centre is None else centre
+                contexts = list(environment_context(ef.frames, centre, link_pose))
             for i in range(len(ef)):
-                experts.append(oe.expert(ef.u[i], ef.r[i], relative(ef.frames[i], b), cap))
+                h = relative(ef.frames[i], b)
+                experts.append(oe.expert(ef.u[i], ef.r[i], h, cap, contexts[i]))
         return experts, env_frames, cf
 
     # ------------------------------------------------------------------ search

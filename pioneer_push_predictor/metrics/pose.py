@@ -48,6 +48,14 @@ def pose_errors(
     return PoseErrors(d_lin, d_ang, 0.5 * d_ang + d_lin / (2.0 * length))
 
 
+def planar_poses(poses: ArrayLike) -> FloatArray:
+    """``(N, 3)`` ``(x, y, yaw)`` of poses ``(N, 7)`` (or ``(7,)``)."""
+    from pioneer_push_predictor.geometry import yaw_from_quat
+
+    p = _as_float(poses, 7, "poses").reshape(-1, 7)
+    return np.column_stack([p[:, :2], yaw_from_quat(p[:, 3:])])
+
+
 def predicted_true_poses(prediction: PushPrediction, true_start: ArrayLike) -> FloatArray:
     """``(N, 7)`` the prediction's world motions applied to the true start pose."""
     start = _as_float(true_start, 7, "true start pose").reshape(7)

@@ -1,5 +1,15 @@
 """The learned predictors: the product of experts with 0, 3 or 5 object–environment
-experts (RO, RO+3OE, RO+5OE), and the flat + curved pair that picks a model set per push."""
+experts, and the flat + curved pair that picks a model set per push.
+
+- ``ro``, ``ro3oe``, ``ro5oe`` (the defaults): experts conditioned on the contact *and its
+  context* — where the object's centre and the link are, seen from the contact frame
+  (:mod:`~pioneer_push_predictor.learning.context`) — with the model's context
+  bandwidths, and a calibrated density (a covariance per prediction,
+  :mod:`~pioneer_push_predictor.learning.calibration`);
+- ``ro_paper``, ``ro3oe_paper``, ``ro5oe_paper``: the paper's experts as published (contact
+  pose and curvature only, the model's paper bandwidths, no density);
+- ``ro_fc``, ``ro3oe_fc``: the paper's experts with a flat and a curved model set.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +17,12 @@ import dataclasses
 
 import numpy as np
 
-from pioneer_push_predictor.learning import PushModel, PushPrediction, PushPredictor
+from pioneer_push_predictor.learning import (
+    PushModel,
+    PushPrediction,
+    PushPredictor,
+    context_model,
+)
 from pioneer_push_predictor.learning.selection import ModelSelector
 from pioneer_push_predictor.predictors.base import (
     Family,
@@ -72,9 +87,23 @@ class FlatCurved:
 
 
 def _poe(k: int):
+    """Factory of the paper's RO+kOE."""
+
     def factory(resources: PredictorResources) -> ProductOfExperts:
         assert resources.model is not None
         return ProductOfExperts(PushPredictor(resources.model, resources.budget), k)
+
+    return factory
+
+
+def _improved(k: int):
+    """Factory of the improved RO+kOE: context bandwidths and a calibrated density."""
+
+    def factory(resources: PredictorResources) -> ProductOfExperts:
+        assert resources.model is not None
+        model = context_model(resources.model)
+        density = resources.model.settings.calibration
+        return ProductOfExperts(PushPredictor(model, resources.budget, density=density), k)
 
     return factory
 
@@ -97,13 +126,29 @@ def _register_learned(
     return register(spec)
 
 
-RO = _register_learned("ro", "RO", _poe(0), _MODEL, "the robot–object expert alone", 10)
+RO = _register_learned(
+    "ro", "RO", _improved(0), _MODEL,
+    "the robot–object expert, conditioned on the contact's context, with a density", 10,
+)  # fmt: skip
 RO3OE = _register_learned(
-    "ro3oe", "RO+3OE", _poe(3), _MODEL, "RO and 3 object–environment experts", 11
-)
+    "ro3oe", "RO+3OE", _improved(3), _MODEL,
+    "RO and 3 object–environment experts (contexts, density)", 11,
+)  # fmt: skip
 RO5OE = _register_learned(
-    "ro5oe", "RO+5OE", _poe(5), _MODEL, "RO and 5 object–environment experts", 12
+    "ro5oe", "RO+5OE", _improved(5), _MODEL,
+    "RO and 5 object–environment experts (contexts, density)", 12,
+)  # fmt: skip
+RO_PAPER = _register_learned(
+    "ro_paper", "RO (paper)", _poe(0), _MODEL, "the paper's robot–object expert alone", 20
 )
+RO3OE_PAPER = _register_learned(
+    "ro3oe_paper", "RO+3OE (paper)", _poe(3), _MODEL,
+    "the paper's RO and 3 object–environment experts", 21,
+)  # fmt: skip
+RO5OE_PAPER = _register_learned(
+    "ro5oe_paper", "RO+5OE (paper)", _poe(5), _MODEL,
+    "the paper's RO and 5 object–environment experts", 22,
+)  # fmt: skip
 RO_FC = _register_learned(
     "ro_fc", "RO f+c", _flat_curved(0), _TWO_MODELS,
     "RO with a flat (cube) and a curved (cylinder) model set, chosen per push", 60,
@@ -118,8 +163,11 @@ __all__ = [
     "RO",
     "RO3OE",
     "RO3OE_FC",
+    "RO3OE_PAPER",
     "RO5OE",
+    "RO5OE_PAPER",
     "RO_FC",
+    "RO_PAPER",
     "FlatCurved",
     "ProductOfExperts",
 ]

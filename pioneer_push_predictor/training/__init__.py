@@ -27,7 +27,6 @@ from pioneer_push_predictor.training.tune import (
     TuningResult,
     tune_bandwidths,
     validation_score,
-    with_bandwidths,
 )
 
 __all__ = [
@@ -51,5 +50,4 @@ __all__ = [
     "training_pushes_from_bags",
     "tune_bandwidths",
     "validation_score",
-    "with_bandwidths",
 ]

@@ -23,6 +23,7 @@ from pioneer_push_predictor.learning import (
     PredictorBudget,
     PushModel,
     PushPredictor,
+    with_bandwidths,
 )
 from pioneer_push_predictor.learning.errors import LearningError
 
@@ -36,25 +37,6 @@ GRID: dict[str, tuple[float, ...]] = {
 }
 #: The budget used while tuning (small: the ranking of bandwidths is what matters).
 TUNING_BUDGET = PredictorBudget(candidates=30, samples_per_candidate=20, iterations=20)
-
-
-def with_bandwidths(model: PushModel, bandwidths: MotionBandwidths) -> PushModel:
-    """``model`` with every motion model's bandwidths replaced (``σ_r`` rescaled by the
-    ratio of the curvature factors, as Scott's rule is linear in it)."""
-    motions = tuple(
-        replace(
-            mm,
-            bandwidths=bandwidths,
-            sigma_r=np.maximum(
-                mm.sigma_r * bandwidths.curvature_factor / mm.bandwidths.curvature_factor, 1e-4
-            ),
-        )
-        for mm in model.motion_models
-    )
-    settings = replace(
-        model.settings, motion=replace(model.settings.motion, bandwidths=bandwidths)
-    )
-    return replace(model, motion_models=motions, settings=settings)
 
 
 @dataclass(frozen=True)

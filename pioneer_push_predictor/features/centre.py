@@ -1,0 +1,83 @@
+"""Where the object's centre is, from one shot — less dependent on the viewpoint than the
+centroid of the visible points.
+
+The centroid of the points a camera sees lies between the object's centre and the camera
+(only the near half of the surface is visible): on the 0.2 m cube seen from 1.2 m it sits
+2–4 cm towards the camera, and it moves as the camera moves. For an object resting on the
+ground the camera usually sees its whole top face, and for the upright prisms and
+cylinders pushed here the top face's centre is the footprint's centre. So:
+
+1. **Top face**: the points within :data:`TOP_BAND` of the highest one whose normals are
+   within :data:`TOP_NORMAL_DEG` of vertical. If there are at least :data:`TOP_MIN_POINTS`
+   and their ground hull covers at least :data:`TOP_MIN_SHARE` of the hull of all points,
+   the centre is the area centroid of the top points' convex hull (an area centroid, so
+   the uneven point density of an oblique view does not pull it).
+2. **Otherwise** (top hidden or partial: a tall object, a low camera): the area centroid of
+   the convex hull of all points projected to the ground — still biased towards the
+   camera, by less than the point centroid.
+
+The height is half the highest point (the object stands on the ground). Used by the
+improved learned predictors (:mod:`pioneer_push_predictor.learning.context`); the
+paper's §V-B pose (:func:`~pioneer_push_predictor.features.estimation.estimate_object_pose`)
+is unchanged.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.spatial import ConvexHull, QhullError
+
+from pioneer_push_predictor.features.errors import FeaturesError
+from pioneer_push_predictor.geometry.se3 import FloatArray
+
+#: Height band (m) below the highest point that counts as the top face.
+TOP_BAND = 0.015
+#: A top-face normal is within this angle (degrees) of vertical.
+TOP_NORMAL_DEG = 25.0
+#: Fewest top-face points to trust the top face.
+TOP_MIN_POINTS = 8
+#: The top face's hull must cover at least this share of the whole hull's area.
+TOP_MIN_SHARE = 0.3
+
+
+def _hull_centroid(xy: FloatArray) -> tuple[FloatArray, float]:
+    """Area centroid ``(2,)`` and area of the convex hull of ``(N, 2)`` points (the mean
+    and 0 when the points are degenerate)."""
+    try:
+        hull = ConvexHull(xy)
+    except (QhullError, ValueError):
+        return xy.mean(axis=0), 0.0
+    poly = xy[hull.vertices]
+    x, y = poly[:, 0], poly[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cross = x * yn - xn * y
+    area = 0.5 * cross.sum()
+    if abs(area) < 1e-12:
+        return xy.mean(axis=0), 0.0
+    cx = ((x + xn) * cross).sum() / (6.0 * area)
+    cy = ((y + yn) * cross).sum() / (6.0 * area)
+    return np.array([cx, cy]), abs(float(area))
+
+
+def estimate_object_centre(
+    positions: ArrayLike, normals: ArrayLike | None = None, ground_z: float = 0.0
+) -> FloatArray:
+    """``(3,)`` the object's centre (see the module docstring) from surface points
+    ``(N, 3)`` and, if known, their outward normals ``(N, 3)`` (world, z up)."""
+    pts = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    if len(pts) < 3 or not np.isfinite(pts).all():
+        msg = f"the object's centre needs >= 3 finite points, got {len(pts)}"
+        raise FeaturesError(msg)
+    top_z = float(pts[:, 2].max())
+    top = pts[:, 2] >= top_z - TOP_BAND
+    if normals is not None:
+        n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+        top &= n[:, 2] >= np.cos(np.deg2rad(TOP_NORMAL_DEG))
+    all_centre, all_area = _hull_centroid(pts[:, :2])
+    centre = all_centre
+    if top.sum() >= TOP_MIN_POINTS:
+        top_centre, top_area = _hull_centroid(pts[top, :2])
+        if all_area > 0.0 and top_area >= TOP_MIN_SHARE * all_area:
+            centre = top_centre
+    return np.array([centre[0], centre[1], ground_z + 0.5 * (top_z - ground_z)])
