@@ -42,6 +42,7 @@ setup(
         "console_scripts": [
             f"pioneer-push = {PACKAGE}.cli:main",
             f"predictor_node = {PACKAGE}.ros.predictor_node:main",
+            f"push_executor = {PACKAGE}.ros.push_executor:main",
             f"fake_pioneer_driver = {PACKAGE}.ros.fake_pioneer_driver:main",
             f"pointcloud_node = {PACKAGE}.ros.pointcloud_node:main",
         ],

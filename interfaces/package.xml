@@ -3,7 +3,7 @@
 <package format="3">
   <name>pioneer_push_predictor_interfaces</name>
   <version>0.1.0</version>
-  <description>Service definitions of pioneer_push_predictor: PredictPush and ResetWorld.</description>
+  <description>Interfaces of pioneer_push_predictor: the PredictPush and ResetWorld services and the ExecutePush action.</description>
   <maintainer email="maintainers@pioneer-push-predictor.org">pioneer_push_predictor maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -11,6 +11,8 @@
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
 
   <depend>geometry_msgs</depend>
+  <depend>nav_msgs</depend>
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 

@@ -1,14 +1,17 @@
-"""A push to predict, checked before any work is done (SPEC §4, pure core).
+"""A push to predict, checked before any work is done (pure core).
 
 :func:`validate_request` turns the raw fields of a ``predict_push`` request into a
 :class:`PushRequest`, or raises :class:`RequestError` whose message tells the caller what
 to change. The ROS node and the command line share it, so both refuse the same things.
+:class:`Status` holds the answer codes of ``PredictPush.Response.status`` (same numbers as
+the constants of the service definition); every refusal carries one.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import IntEnum
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -18,8 +21,26 @@ from pioneer_push_predictor.geometry.se3 import FloatArray
 from pioneer_push_predictor.robot import LINK_Z_CENTRE, MAX_LINEAR_SPEED, Link
 
 
+class Status(IntEnum):
+    """Outcome of a ``predict_push`` request (``PredictPush.Response.status``)."""
+
+    OK = 0
+    NO_OBJECT = 1  # nothing seen on /surface_features yet
+    STALE_OBJECT = 2  # the latest object is older than stale_after
+    BAD_REQUEST = 3  # a field is invalid
+    UNKNOWN_ACTION = 4  # no motion model for this twist
+    NO_MODEL = 5  # no model loaded
+    NO_FEASIBLE_CONTACT = 6  # no contact the robot can take (or the given one cannot be taken)
+    FAILED = 7  # anything else
+
+
 class RequestError(ValueError):
-    """A request that cannot be answered; the message says what to change."""
+    """A request that cannot be answered; the message says what to change, ``status`` which
+    kind of refusal it is (default :attr:`Status.BAD_REQUEST`)."""
+
+    def __init__(self, message: str, status: Status = Status.BAD_REQUEST) -> None:
+        super().__init__(message)
+        self.status = Status(status)
 
 
 @dataclass(frozen=True)
@@ -40,7 +61,9 @@ class RequestLimits:
 
 @dataclass(frozen=True)
 class PushRequest:
-    """A checked request. ``link`` None means "the best query pose over both links"."""
+    """A checked request. ``link`` None means "the best query pose over both links";
+    ``object_pose`` ``(7,)`` (odom) the caller's own object frame, or None for the node's
+    estimate; ``predictor`` a predictor name, "" for the node's default."""
 
     link: Link | None
     linear_x: float  # m/s, base frame
@@ -49,6 +72,8 @@ class PushRequest:
     num_env_contacts: int
     num_predictions: int
     link_pose: FloatArray | None  # (7,) odom, or None to use the best query pose
+    object_pose: FloatArray | None = None  # (7,) odom, or None: the estimate from the shot
+    predictor: str = ""
 
 
 _SPEC_LINKS = {"": None, "front": Link.FRONT, "side": Link.SIDE}
@@ -64,6 +89,9 @@ def validate_request(
     num_predictions: int,
     use_link_pose: bool,
     link_pose: ArrayLike | None,
+    use_object_pose: bool = False,
+    object_pose: ArrayLike | None = None,
+    predictor: str = "",
     limits: RequestLimits = RequestLimits(),
 ) -> PushRequest:
     """Check every field; raise :class:`RequestError` naming the first bad one."""
@@ -110,6 +138,8 @@ def validate_request(
             msg = "use_link_pose needs link 'front' or 'side' to say which link is at link_pose"
             raise RequestError(msg)
         pose = _check_link_pose(link_pose, limits)
+    own_object = _check_object_pose(object_pose) if use_object_pose else None
+    name = predictor.strip().lower()
     return PushRequest(
         link=_SPEC_LINKS[key],
         linear_x=vx,
@@ -118,7 +148,25 @@ def validate_request(
         num_env_contacts=int(num_env_contacts),
         num_predictions=int(num_predictions) or limits.default_predictions,
         link_pose=pose,
+        object_pose=own_object,
+        predictor=name,
     )
+
+
+def _check_object_pose(object_pose: ArrayLike | None) -> FloatArray:
+    if object_pose is None:
+        msg = "use_object_pose is set but no object_pose was given"
+        raise RequestError(msg)
+    pose = np.asarray(object_pose, dtype=float)
+    if pose.shape != (7,) or not np.all(np.isfinite(pose)):
+        msg = "object_pose must be a finite pose [x, y, z, qx, qy, qz, qw]"
+        raise RequestError(msg)
+    if np.linalg.norm(pose[3:]) < 0.5:
+        msg = "object_pose.orientation is not a unit quaternion (norm < 0.5); fill it in"
+        raise RequestError(msg)
+    pose = pose.copy()
+    pose[3:] = quat_normalize(pose[3:])
+    return pose
 
 
 def _check_link_pose(link_pose: ArrayLike | None, limits: RequestLimits) -> FloatArray:

@@ -1,18 +1,28 @@
-"""What ``predictor_node`` does, without ROS (SPEC §4; pure core).
+"""What ``predictor_node`` does, without ROS (pure core).
 
 :class:`PushService` keeps the latest object (its surface features and when they were
-seen), answers checked :class:`~pioneer_push_predictor.push_request.PushRequest` s with a
-:class:`~pioneer_push_predictor.learning.PushPredictor`, and gives the query poses of both
-links for the current object. Every refusal raises
-:class:`~pioneer_push_predictor.push_request.RequestError` whose message tells the caller
-what to change; prediction failures of the learning core come out as
-:class:`PredictionError`. It is thread-safe: one lock serialises the predictor (its query
-density cache is per object), another guards the latest features, so a new object can
-be stored while a prediction runs.
+seen) and answers checked :class:`~pioneer_push_predictor.push_request.PushRequest` s
+with one of the predictors it serves (:meth:`PushService.available_predictors`), and
+gives the query poses of both links for the current object. Every refusal raises
+:class:`~pioneer_push_predictor.push_request.RequestError` and every failure
+:class:`PredictionError`; both carry a :class:`~pioneer_push_predictor.push_request.Status`
+and a message that tells the caller what to change. It is thread-safe: one lock
+serialises the predictor (its query densities are cached per object), another guards the
+latest features, so a new object can be stored while a prediction runs.
+
+An answer (:class:`ServiceAnswer`) holds, beside the predictor's own record,
+
+- the object's rigid motion in odom per prediction (``final = W ∘ initial`` for every
+  pose attached to the object), and the final poses of the caller's own object frame
+  when the request gave one (else of the frame estimated from the shot);
+- a 6×6 covariance per prediction (:func:`pose_covariances`);
+- a start pose the robot can take: the contact's base pose moved back along the push
+  direction until the robot is ``start_standoff`` clear of the seen points
+  (:func:`start_pose_with_standoff`).
 
 The object's pose is not on ``/surface_features``: :func:`features_from_arrays` estimates
-it from the feature positions (paper §V-B: centroid and principal axes), which is what a
-client that only sees the wire would compute too.
+it from the feature positions (centroid and principal axes), which is what a client
+that only sees the wire would compute too.
 """
 
 from __future__ import annotations
@@ -20,29 +30,48 @@ from __future__ import annotations
 import math
 import threading
 from dataclasses import dataclass
+from enum import Enum
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from pioneer_push_predictor.features import FeaturesError, SurfaceFeatures, estimate_object_pose
+from pioneer_push_predictor.geometry import compose, inverse, make_pose, yaw_from_quat
+from pioneer_push_predictor.geometry.se3 import FloatArray
 from pioneer_push_predictor.learning import (
     DEFAULT_BUDGET,
     PAPER_BUDGET,
+    Action,
+    BaselinePredictor,
     LearningError,
     PredictorBudget,
     PushPrediction,
     PushPredictor,
     QueryPoses,
+    QuerySettings,
     collides_with_object,
+    find_motion_model,
+    object_displacement,
 )
-from pioneer_push_predictor.push_request import PushRequest, RequestError
-from pioneer_push_predictor.robot import Link, distance_to_link_face
+from pioneer_push_predictor.push_request import PushRequest, RequestError, Status
+from pioneer_push_predictor.robot import (
+    Link,
+    base_pose_from_link,
+    distance_to_link_face,
+    link_pose_from_base,
+)
 
 #: Budget names accepted by the node's ``budget`` parameter.
 BUDGETS: dict[str, PredictorBudget] = {"default": DEFAULT_BUDGET, "paper": PAPER_BUDGET}
 #: Links whose query poses are published (the model's ``side`` is the left side link).
 QUERY_LINKS = (Link.FRONT, Link.SIDE)
+#: Standard deviations given to the parts of a pose the planar predictors do not predict
+#: (they keep the object's height and tilt): z (m), and roll and pitch (rad).
+PLANAR_Z_STD = 0.002
+PLANAR_TILT_STD = math.radians(0.5)
+#: Step (m) of the search for the start pose's back-off.
+BACKOFF_STEP = 0.0005
 
 
 def shipped_model_path() -> Path:
@@ -53,30 +82,94 @@ def shipped_model_path() -> Path:
 
 
 class PredictionError(RuntimeError):
-    """The learning core could not answer a valid request; the message says why."""
+    """The service could not answer a valid request; the message says why, ``status``
+    which kind of failure it is (default :attr:`Status.FAILED`)."""
+
+    def __init__(self, message: str, status: Status = Status.FAILED) -> None:
+        super().__init__(message)
+        self.status = Status(status)
+
+
+class PredictorKind(Enum):
+    """How a served predictor answers."""
+
+    PRODUCT_OF_EXPERTS = "poe"  # the learned RO+kOE predictor
+    BASELINE = "baseline"  # the paper's baseline on the estimated object pose
+
+
+@dataclass(frozen=True)
+class PredictorChoice:
+    """A predictor the service serves: its name, kind and environment experts."""
+
+    name: str
+    kind: PredictorKind
+    env_contacts: int = 0
+
+
+#: The predictors the service serves by name (with a model loaded).
+PREDICTORS: dict[str, PredictorChoice] = {
+    "ro": PredictorChoice("ro", PredictorKind.PRODUCT_OF_EXPERTS, 0),
+    "ro3oe": PredictorChoice("ro3oe", PredictorKind.PRODUCT_OF_EXPERTS, 3),
+    "ro5oe": PredictorChoice("ro5oe", PredictorKind.PRODUCT_OF_EXPERTS, 5),
+    "baseline": PredictorChoice("baseline", PredictorKind.BASELINE, 0),
+}
+
+
+def poe_name(env_contacts: int) -> str:
+    """``ro`` for 0 environment experts, ``ro<k>oe`` for ``k``."""
+    return "ro" if env_contacts == 0 else f"ro{env_contacts}oe"
 
 
 @dataclass(frozen=True)
 class ServiceSettings:
-    """Node-side checks. ``stale_after`` (s, 0 = never stale): the newest object must be
-    younger than this; ``max_link_distance`` (m): a given link pose's contact face must be
-    this close to the object's nearest feature (the model predicts pushes that start in
-    contact); ``seed``: each prediction draws from a generator seeded with it, so the same
-    request on the same object gives the same answer."""
+    """Node-side checks and choices.
+
+    ``stale_after`` (s, 0 = never stale): the newest object must be younger than this;
+    ``max_link_distance`` (m): a given link pose's contact face must be this close to the
+    object's nearest feature (the model predicts pushes that start in contact); ``seed``:
+    each prediction draws from a generator seeded with it, so the same request on the same
+    object gives the same answer; ``default_predictor``: the predictor of requests that
+    name none ("" = the learned predictor with the request's ``num_env_contacts``);
+    ``start_standoff`` (m): the returned start pose keeps the robot's footprint this far
+    from every seen point of the object; ``max_start_backoff`` (m): how far behind the
+    contact the start pose may be; ``max_object_pose_distance`` (m): a caller's own
+    object pose must lie this close to the centre of the object seen.
+    """
 
     stale_after: float = 10.0
     max_link_distance: float = 0.05
     seed: int = 0
+    default_predictor: str = ""
+    start_standoff: float = 0.01
+    max_start_backoff: float = 0.05
+    max_object_pose_distance: float = 0.3
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.stale_after) and self.stale_after >= 0.0):
             msg = f"stale_after must be >= 0 s (0: never stale), got {self.stale_after}"
             raise ValueError(msg)
-        if not (math.isfinite(self.max_link_distance) and self.max_link_distance > 0.0):
-            msg = f"max_link_distance must be > 0 m, got {self.max_link_distance}"
+        for name in ("max_link_distance", "max_start_backoff", "max_object_pose_distance"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                msg = f"{name} must be > 0 m, got {value}"
+                raise ValueError(msg)
+        if not (math.isfinite(self.start_standoff) and self.start_standoff >= 0.0):
+            msg = f"start_standoff must be >= 0 m, got {self.start_standoff}"
+            raise ValueError(msg)
+        if self.start_standoff >= self.max_start_backoff:
+            msg = (
+                f"start_standoff ({self.start_standoff:g} m) must be below max_start_backoff "
+                f"({self.max_start_backoff:g} m)"
+            )
             raise ValueError(msg)
         if self.seed < 0:
             msg = f"seed must be >= 0, got {self.seed}"
+            raise ValueError(msg)
+        if self.default_predictor and self.default_predictor not in PREDICTORS:
+            msg = (
+                f"default_predictor must be '' or one of {', '.join(PREDICTORS)}, got "
+                f"{self.default_predictor!r}"
+            )
             raise ValueError(msg)
 
 
@@ -100,6 +193,74 @@ def features_from_arrays(
     return SurfaceFeatures(poses, curvatures, estimate_object_pose(positions), positions, stamp)
 
 
+def start_pose_with_standoff(
+    link_pose: ArrayLike,
+    link: Link,
+    points: ArrayLike,
+    standoff: float,
+    max_backoff: float,
+    step: float = BACKOFF_STEP,
+) -> tuple[FloatArray, float]:
+    """The base pose ``(7,)`` to start a push from, and its back-off (m).
+
+    The base pose of ``link`` at ``link_pose`` is moved back along its own x axis (the
+    push direction) in ``step`` s until the robot's footprint (body and bumper plates),
+    grown by ``standoff``, holds none of the object's ``points`` ``(M, 3)`` (odom; all of
+    them are used). :class:`PredictionError` (``NO_FEASIBLE_CONTACT``) when that needs
+    more than ``max_backoff``.
+    """
+    base = base_pose_from_link(link_pose, link)
+    backs = np.arange(0.0, max_backoff + 0.5 * step, step)
+    starts = compose(base[None], make_pose(np.stack([-backs, 0 * backs, 0 * backs], axis=1)))
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    grown = QuerySettings(collision_tolerance=-standoff, max_collision_points=max(len(pts), 1))
+    hit = collides_with_object(link_pose_from_base(starts, link), link, pts, grown)
+    free = np.flatnonzero(~hit)
+    if len(free) == 0:
+        msg = (
+            f"no start pose within {max_backoff:g} m behind the {link.value} link's contact "
+            f"keeps the robot {standoff:g} m clear of the object seen"
+        )
+        raise PredictionError(msg, Status.NO_FEASIBLE_CONTACT)
+    i = int(free[0])
+    return starts[i], float(backs[i])
+
+
+def pose_covariances(
+    planar: FloatArray | None, finals: FloatArray, offset: FloatArray | None = None
+) -> FloatArray:
+    """``(N, 6, 6)`` covariances of ``(x, y, z, roll, pitch, yaw)`` (odom; REP 103 order,
+    as ``geometry_msgs/PoseWithCovariance``) of ``N`` predicted final poses.
+
+    ``planar``: ``(N, 3, 3)`` covariances of the predicted frame's final ``(x, y, yaw)``,
+    or None when the predictor gives none: then every matrix is all zeros, the ROS
+    convention for "covariance unknown". z, roll and pitch, which the planar predictors do
+    not predict, get the fixed variances ``PLANAR_Z_STD²`` and ``PLANAR_TILT_STD²``.
+    ``finals`` ``(N, 7)``: the predicted frame's final poses; ``offset`` ``(7,)``: the
+    caller's frame relative to the predicted one (``predicted⁻¹ ∘ caller's``), whose
+    covariance is then propagated to first order (a lever arm turns yaw variance into
+    position variance).
+    """
+    n = len(finals)
+    out = np.zeros((n, 6, 6))
+    if planar is None:
+        return out
+    planar = np.asarray(planar, dtype=np.float64).reshape(n, 3, 3)
+    if offset is not None:
+        yaw = yaw_from_quat(finals[:, 3:])
+        c, s = np.cos(yaw), np.sin(yaw)
+        tx, ty = float(offset[0]), float(offset[1])
+        jac = np.tile(np.eye(3), (n, 1, 1))
+        jac[:, 0, 2] = -s * tx - c * ty
+        jac[:, 1, 2] = c * tx - s * ty
+        planar = jac @ planar @ jac.transpose(0, 2, 1)
+    idx = np.array([0, 1, 5])
+    out[:, idx[:, None], idx[None, :]] = planar
+    out[:, 2, 2] = PLANAR_Z_STD**2
+    out[:, 3, 3] = out[:, 4, 4] = PLANAR_TILT_STD**2
+    return out
+
+
 @dataclass(frozen=True)
 class ObjectSeen:
     """The latest object: its features, the clock time (s) they arrived, a running number
@@ -110,6 +271,40 @@ class ObjectSeen:
     received: float
     number: int
     tag: object = None
+
+
+@dataclass(frozen=True)
+class ServiceAnswer:
+    """One answered request; poses ``(7,)``/``(N, 7)`` in odom, best first.
+
+    ``prediction``: the predictor's record (poses of the frame estimated from the shot);
+    ``predictor``: the name used; ``object_pose``: the initial pose of the frame the
+    answer is about (the caller's, or the estimate); ``object_poses``: that frame's final
+    poses; ``motions``: the rigid world motions ``W`` (``final = W ∘ initial``);
+    ``covariances`` ``(N, 6, 6)``; ``robot_pose``: where the robot starts (``backoff`` m
+    behind the contact's base pose ``prediction.robot_pose``).
+    """
+
+    seen: ObjectSeen
+    prediction: PushPrediction
+    predictor: str
+    object_pose: FloatArray
+    object_poses: FloatArray
+    motions: FloatArray
+    covariances: FloatArray
+    robot_pose: FloatArray
+    backoff: float
+
+    @property
+    def link(self) -> Link:
+        return self.prediction.link
+
+    @property
+    def link_pose(self) -> FloatArray:
+        return self.prediction.link_pose
+
+    def __len__(self) -> int:
+        return len(self.object_poses)
 
 
 class PushService:
@@ -137,6 +332,10 @@ class PushService:
     def no_model_reason(self) -> str:
         return self._no_model_reason
 
+    def available_predictors(self) -> tuple[str, ...]:
+        """Names a request may give in ``predictor`` (none without a model)."""
+        return tuple(PREDICTORS) if self._predictor is not None else ()
+
     def set_predictor(self, predictor: PushPredictor | None, no_model_reason: str = "") -> None:
         """Swap the predictor (waits for a running prediction to finish)."""
         with self._predict_lock:
@@ -160,7 +359,8 @@ class PushService:
     # ------------------------------------------------------------------ answers
 
     def current_object(self, now: float) -> ObjectSeen:
-        """The object to push; :class:`RequestError` when none was seen or it is stale.
+        """The object to push; :class:`RequestError` (``NO_OBJECT``, ``STALE_OBJECT``) when
+        none was seen or it is stale.
 
         Age is ``now`` minus the features' source stamp (the cloud's), so a camera that
         stopped is noticed even if features were re-sent.
@@ -171,7 +371,7 @@ class PushService:
                 "no object seen yet on /surface_features: is pointcloud_node running and the "
                 "object in the camera's view?"
             )
-            raise RequestError(msg)
+            raise RequestError(msg, Status.NO_OBJECT)
         age = now - seen.features.stamp
         limit = self.settings.stale_after
         if limit > 0.0 and age > limit:
@@ -180,7 +380,7 @@ class PushService:
                 " check that the camera and pointcloud_node are running and the object is in "
                 "view (or raise the predictor's stale_after parameter)"
             )
-            raise RequestError(msg)
+            raise RequestError(msg, Status.STALE_OBJECT)
         return seen
 
     def query_poses(self, seen: ObjectSeen, n: int) -> dict[Link, QueryPoses]:
@@ -196,47 +396,155 @@ class PushService:
                     except LearningError as err:
                         errors.append(str(err))
         if not out:
-            raise PredictionError("; ".join(errors) or "the model has no link contact model")
+            msg = "; ".join(errors) or "the model has no link contact model"
+            raise PredictionError(msg, Status.NO_FEASIBLE_CONTACT)
         return out
 
-    def predict(self, request: PushRequest, now: float) -> tuple[ObjectSeen, PushPrediction]:
+    def choose_predictor(self, request: PushRequest) -> PredictorChoice:
+        """The predictor that answers ``request``; :class:`RequestError` (``BAD_REQUEST``)
+        for an unknown name or an environment-expert count that contradicts it."""
+        name = request.predictor or self.settings.default_predictor
+        k = request.num_env_contacts
+        if not name:
+            return PredictorChoice(poe_name(k), PredictorKind.PRODUCT_OF_EXPERTS, k)
+        choice = PREDICTORS.get(name)
+        if choice is None:
+            msg = (
+                f"unknown predictor {name!r}: this node serves "
+                f"{', '.join(self.available_predictors())} ('' for its default)"
+            )
+            raise RequestError(msg)
+        if k not in (0, choice.env_contacts):
+            msg = (
+                f"num_env_contacts {k} contradicts predictor {name!r} "
+                f"({choice.env_contacts} environment contacts): send 0 or "
+                f"{choice.env_contacts}, or name another predictor"
+            )
+            raise RequestError(msg)
+        return choice
+
+    def predict(self, request: PushRequest, now: float) -> ServiceAnswer:
         """Answer ``request`` on the current object: RequestError / PredictionError."""
         predictor = self._require_predictor()
         seen = self.current_object(now)
+        choice = self.choose_predictor(request)
         features = seen.features
-        if request.link_pose is not None:
-            self._check_link_pose(request, features)
-        action = (request.linear_x, request.angular_z, request.duration)
-        try:
-            with self._predict_lock:
-                prediction = predictor.predict(
-                    features, action,
-                    link=request.link, link_pose=request.link_pose,
-                    num_env_contacts=request.num_env_contacts,
-                    num_predictions=request.num_predictions,
-                    rng=np.random.default_rng(self.settings.seed),
-                )  # fmt: skip
-        except LearningError as err:
-            msg = f"the predictor cannot answer this request: {err}"
-            raise PredictionError(msg) from err
-        return seen, prediction
+        estimate = features.object_pose
+        if request.object_pose is not None:
+            self._check_object_pose(request.object_pose, estimate)
+        action = Action(request.linear_x, request.angular_z, request.duration)
+        with self._predict_lock:
+            links = self._links_for(predictor, request, choice, action)
+            link, link_pose = self._contact(predictor, request, links, features)
+            robot_pose, backoff = start_pose_with_standoff(
+                link_pose, link, features.positions, self.settings.start_standoff,
+                self.settings.max_start_backoff,
+            )  # fmt: skip
+            self._check_reaches(link, backoff, action)
+            try:
+                if choice.kind is PredictorKind.BASELINE:
+                    prediction = BaselinePredictor().predict(
+                        action, link=link, link_pose=link_pose, true_object_pose=estimate
+                    )
+                else:
+                    prediction = predictor.predict(
+                        features, action, link=link, link_pose=link_pose,
+                        num_env_contacts=choice.env_contacts,
+                        num_predictions=request.num_predictions,
+                        rng=np.random.default_rng(self.settings.seed),
+                    )  # fmt: skip
+            except LearningError as err:
+                msg = f"the predictor cannot answer this request: {err}"
+                raise PredictionError(msg) from err
+        motions = object_displacement(prediction)
+        own = request.object_pose
+        initial = estimate if own is None else own
+        finals = compose(motions, initial[None]) if own is not None else prediction.object_poses
+        planar = getattr(prediction, "covariances", None)
+        offset = None if own is None else compose(inverse(estimate), own)
+        covariances = pose_covariances(planar, prediction.object_poses, offset)
+        return ServiceAnswer(
+            seen, prediction, choice.name, initial.copy(), finals, motions, covariances,
+            robot_pose, backoff,
+        )  # fmt: skip
+
+    # ------------------------------------------------------------------ checks
 
     def _require_predictor(self) -> PushPredictor:
         predictor = self._predictor
         if predictor is None:
-            raise PredictionError(self._no_model_reason)
+            raise PredictionError(self._no_model_reason, Status.NO_MODEL)
         return predictor
 
-    def _check_link_pose(self, request: PushRequest, features: SurfaceFeatures) -> None:
-        link, pose = request.link, request.link_pose
-        assert link is not None and pose is not None  # validate_request guarantees both
+    def _check_object_pose(self, own: FloatArray, estimate: FloatArray) -> None:
+        gap = float(np.linalg.norm(own[:2] - estimate[:2]))
+        limit = self.settings.max_object_pose_distance
+        if gap > limit:
+            msg = (
+                f"object_pose is {gap:.3f} m from the centre of the object seen, more than "
+                f"max_object_pose_distance = {limit:g} m: give the object's pose in odom"
+            )
+            raise RequestError(msg)
+
+    @staticmethod
+    def _links_for(
+        predictor: PushPredictor, request: PushRequest, choice: PredictorChoice, action: Action
+    ) -> list[Link]:
+        """The links that may push: the request's, or every link with a contact model; for
+        the learned predictor only those with motion models for ``action``
+        (:class:`PredictionError` ``UNKNOWN_ACTION`` when none has)."""
+        model = predictor.model
+        links = [request.link] if request.link is not None else list(model.contact_models)
+        if choice.kind is PredictorKind.BASELINE:
+            return links
+        kinds = ("robot", "environment") if choice.env_contacts else ("robot",)
+        known, reasons = [], []
+        for link in links:
+            try:
+                for kind in kinds:
+                    find_motion_model(model.motion_models, link, action, kind)
+            except LearningError as err:
+                reasons.append(str(err))
+                continue
+            known.append(link)
+        if not known:
+            msg = f"{choice.name} has no motion model for this push: " + "; ".join(reasons)
+            raise PredictionError(msg, Status.UNKNOWN_ACTION)
+        return known
+
+    def _contact(
+        self, predictor: PushPredictor, request: PushRequest, links: list[Link],
+        features: SurfaceFeatures,
+    ) -> tuple[Link, FloatArray]:  # fmt: skip
+        """The link and its contact pose: the request's, or the best query pose over
+        ``links`` (:class:`PredictionError` ``NO_FEASIBLE_CONTACT`` when none has one)."""
+        if request.link_pose is not None:
+            assert request.link is not None  # validate_request guarantees it
+            self._check_link_pose(request.link, request.link_pose, features)
+            return request.link, request.link_pose
+        found, reasons = [], []
+        for link in links:
+            if link not in predictor.model.contact_models:
+                reasons.append(f"the model has no contact model for the {link.value} link")
+                continue
+            try:
+                found.append(predictor.query_poses(features, link, 1))
+            except LearningError as err:
+                reasons.append(f"{link.value}: {err}")
+        if not found:
+            msg = "no link has a query pose on this object (" + "; ".join(reasons) + ")"
+            raise PredictionError(msg, Status.NO_FEASIBLE_CONTACT)
+        best = max(found, key=lambda q: q.log_q[0])
+        return best.link, best.link_poses[0]
+
+    def _check_link_pose(self, link: Link, pose: FloatArray, features: SurfaceFeatures) -> None:
         if collides_with_object(pose, link, features.positions)[0]:
             msg = (
                 f"the robot cannot take this link_pose: with its {link.value} link there, the "
                 "robot overlaps the object; move the link back along its x axis until its face "
                 "just touches the object"
             )
-            raise RequestError(msg)
+            raise RequestError(msg, Status.NO_FEASIBLE_CONTACT)
         gap = float(distance_to_link_face(features.positions, pose, link).min())
         if gap > self.settings.max_link_distance:
             msg = (
@@ -244,4 +552,15 @@ class PushService:
                 f"max_link_distance = {self.settings.max_link_distance:g} m: the model predicts "
                 "pushes that start in contact; put the link's face on the object"
             )
-            raise RequestError(msg)
+            raise RequestError(msg, Status.NO_FEASIBLE_CONTACT)
+
+    @staticmethod
+    def _check_reaches(link: Link, backoff: float, action: Action) -> None:
+        """The push from the start pose must still reach the contact pose."""
+        travel = action.linear_x * action.duration
+        if backoff >= travel:
+            msg = (
+                f"the {link.value} link starts {backoff:.3f} m behind its contact, but the push "
+                f"only drives {travel:.3f} m: it would never touch the object"
+            )
+            raise PredictionError(msg, Status.NO_FEASIBLE_CONTACT)

@@ -24,6 +24,7 @@ NODES = (
     ("fake_pioneer_driver", "pioneer_push_predictor.ros.fake_pioneer_driver"),
     ("pointcloud_node", "pioneer_push_predictor.ros.pointcloud_node"),
     ("predictor_node", "pioneer_push_predictor.ros.predictor_node"),
+    ("push_executor", "pioneer_push_predictor.ros.push_executor"),
 )
 POLL_S = 0.2
 

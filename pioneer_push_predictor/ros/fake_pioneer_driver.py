@@ -215,12 +215,14 @@ class FakePioneerDriver(Node):
         return response
 
     def _reset_world(self, request: ResetWorld.Request) -> World:
-        """A new world for the request; raises with the reason, touching nothing."""
+        """A new world for the request; raises with the reason, touching nothing.
+        ``keep_object``: only the robot moves; the object keeps its pose and friction."""
+        keep = request.keep_object
         name = request.object or self._world.spec.name
-        spec = load_object(name) if name != self._world.spec.name else self._world.spec
+        spec = self._world.spec if keep or name == self._world.spec.name else load_object(name)
         world = World(spec, self._friction_range, self._mount)
         robot_pose = conv.pose_from_msg(request.robot_pose)
-        object_pose = conv.pose_from_msg(request.object_pose)
+        object_pose = self._world.object_pose() if keep else conv.pose_from_msg(request.object_pose)
         for what, pose in (("robot_pose", robot_pose), ("object_pose", object_pose)):
             if not np.all(np.isfinite(pose)):
                 msg = f"{what} holds non-finite values: {pose.tolist()}"
@@ -229,6 +231,8 @@ class FakePioneerDriver(Node):
                 pose[3:] = [0.0, 0.0, 0.0, 1.0]  # an all-zero quaternion means "no rotation"
         rng = np.random.default_rng(request.seed)
         friction = request.friction if request.friction > 0.0 else world.sample_friction(rng)
+        if keep:
+            friction = self._world.friction
         world.place(robot_pose, object_pose, friction)
         _, _, depth = world.contacts()
         if depth > PENETRATION_TOL:

@@ -1,5 +1,5 @@
 """``predictor_node``: ``/surface_features`` → ``/query_poses``, ``/predict_push``,
-``/predicted_poses`` (SPEC §3–§4). A thin adapter over :mod:`pioneer_push_predictor.push_service`.
+``/predicted_poses``. A thin adapter over :mod:`pioneer_push_predictor.push_service`.
 
 - Subscribes ``surface_features`` (reliable, transient-local: a late predictor still gets
   the last object) and keeps the latest object. Its pose is estimated from the feature
@@ -9,8 +9,11 @@
 - Serves ``predict_push``: every request is checked
   (:func:`~pioneer_push_predictor.push_request.validate_request`, then no object / stale
   object / a link pose the robot cannot take); a refusal or a failure answers
-  ``success: false`` with the reason. Each prediction draws from a generator seeded with
-  the ``seed`` parameter: the same request on the same object gives the same answer.
+  ``success: false`` with a ``status`` code and the reason. Each prediction draws from a
+  generator seeded with the ``seed`` parameter: the same request on the same object gives
+  the same answer. The answer names the link and predictor used, gives the object's rigid
+  motion per prediction (``predicted_motions``) and a 6×6 covariance per prediction, and a
+  start pose ``start_standoff`` clear of the object seen.
 - Publishes the last prediction on ``predicted_poses`` (MarkerArray, :mod:`.markers`).
 
 Threads: features arrive in their own callback group; query poses and predictions run in
@@ -44,9 +47,15 @@ from visualization_msgs.msg import MarkerArray
 
 from pioneer_push_predictor.features import FeaturesError
 from pioneer_push_predictor.learning import ModelFileError, PushPredictor, load_model
-from pioneer_push_predictor.push_request import RequestError, RequestLimits, validate_request
+from pioneer_push_predictor.push_request import (
+    RequestError,
+    RequestLimits,
+    Status,
+    validate_request,
+)
 from pioneer_push_predictor.push_service import (
     BUDGETS,
+    PREDICTORS,
     PredictionError,
     PushService,
     ServiceSettings,
@@ -93,6 +102,17 @@ _PARAMETERS: tuple[tuple[str, Any, str, dict], ...] = (
      {"floating_point_range": _range(0.001, 1.0)}),
     ("query_pose_count", 20, "query poses published per link for each new object",
      {"integer_range": _irange(1, 1000)}),
+    ("default_predictor", "",
+     f"predictor of requests naming none: '' (learned, request's num_env_contacts) | "
+     f"{' | '.join(PREDICTORS)}", {}),
+    ("start_standoff", 0.01,
+     "the returned robot_pose keeps the robot this far from the object seen (m)",
+     {"floating_point_range": _range(0.0, 0.2)}),
+    ("max_start_backoff", 0.05, "robot_pose may be at most this far behind the contact (m)",
+     {"floating_point_range": _range(0.001, 0.5)}),
+    ("max_object_pose_distance", 0.3,
+     "a request's own object_pose must lie this close to the object seen (m)",
+     {"floating_point_range": _range(0.001, 5.0)}),
     ("odom_frame", "odom", "frame of /surface_features and of the answers; '' accepts any", {}),
 )  # fmt: skip
 #: Ranges of the RequestLimits fields (floats; ints for the counts).
@@ -141,6 +161,10 @@ def config_from_parameters(values: dict[str, Any]) -> NodeConfig:
             stale_after=float(values["stale_after"]),
             max_link_distance=float(values["max_link_distance"]),
             seed=int(values["seed"]),
+            default_predictor=str(values["default_predictor"]).strip().lower(),
+            start_standoff=float(values["start_standoff"]),
+            max_start_backoff=float(values["max_start_backoff"]),
+            max_object_pose_distance=float(values["max_object_pose_distance"]),
         ),
         query_pose_count=int(values["query_pose_count"]),
         odom_frame=str(values["odom_frame"]),
@@ -315,12 +339,13 @@ class PredictorNode(Node):
         try:
             return self._answer(request, response)
         except (RequestError, PredictionError) as err:
-            response.success = False
+            response.status = int(err.status)
             response.message = str(err)
         except Exception as err:  # the node must survive any request
             self.get_logger().error(f"predict_push failed:\n{traceback.format_exc()}")
-            response.success = False
+            response.status = int(Status.FAILED)
             response.message = f"internal error ({type(err).__name__}: {err}); see the node's log"
+        response.success = False
         return response
 
     def _answer(
@@ -336,25 +361,36 @@ class PredictorNode(Node):
             num_predictions=request.num_predictions,
             use_link_pose=request.use_link_pose,
             link_pose=conv.pose_from_msg(request.link_pose) if request.use_link_pose else None,
+            use_object_pose=request.use_object_pose,
+            object_pose=(
+                conv.pose_from_msg(request.object_pose) if request.use_object_pose else None
+            ),
+            predictor=request.predictor,
             limits=self._config.limits,
         )
-        seen, prediction = self._core.predict(push, self._now())
+        answer = self._core.predict(push, self._now())
+        seen, prediction = answer.seen, answer.prediction
         header = self._answer_header(seen.tag)
         frame, stamp = header.frame_id, header.stamp
+        response.status = int(Status.OK)
         response.success = True
+        response.link = answer.link.value
+        response.predictor = answer.predictor
         response.message = (
-            f"{prediction.link.value} link, {len(prediction)} predictions, "
-            f"{push.num_env_contacts} environment contacts, object {seen.number}"
+            f"{answer.predictor}, {answer.link.value} link, {len(answer)} predictions, "
+            f"object {seen.number}, start {answer.backoff * 1000:.1f} mm behind the contact"
         )
-        response.object_pose = conv.pose_stamped_to_msg(
-            prediction.initial_object_pose, frame, stamp
-        )
-        response.link_pose = conv.pose_stamped_to_msg(prediction.link_pose, frame, stamp)
-        response.robot_pose = conv.pose_stamped_to_msg(prediction.robot_pose, frame, stamp)
+        response.object_pose = conv.pose_stamped_to_msg(answer.object_pose, frame, stamp)
+        response.link_pose = conv.pose_stamped_to_msg(answer.link_pose, frame, stamp)
+        response.robot_pose = conv.pose_stamped_to_msg(answer.robot_pose, frame, stamp)
         response.predicted_object_poses = PoseArray(
-            header=header, poses=[conv.pose_to_msg(p) for p in prediction.object_poses]
+            header=header, poses=[conv.pose_to_msg(p) for p in answer.object_poses]
+        )
+        response.predicted_motions = PoseArray(
+            header=header, poses=[conv.pose_to_msg(p) for p in answer.motions]
         )
         response.log_likelihoods = [float(v) for v in prediction.log_likelihoods]
+        response.covariances = answer.covariances.reshape(-1).tolist()
         response.compute_time = float(prediction.compute_time)
         self.predictions += 1
         try:

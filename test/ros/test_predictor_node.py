@@ -17,10 +17,15 @@ from sensor_msgs.msg import PointCloud2  # noqa: E402
 from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
 
 from pioneer_push_predictor.features import extract_features  # noqa: E402
-from pioneer_push_predictor.geometry import compose, make_pose, quat_from_yaw  # noqa: E402
-from pioneer_push_predictor.learning import PushPredictor, load_model  # noqa: E402
+from pioneer_push_predictor.geometry import compose, make_pose, quat_from_yaw, relative  # noqa: E402
+from pioneer_push_predictor.learning import (  # noqa: E402
+    PushPredictor,
+    QuerySettings,
+    collides_with_object,
+    load_model,
+)
 from pioneer_push_predictor.push_service import features_from_arrays  # noqa: E402
-from pioneer_push_predictor.robot import LINK_Z_CENTRE, Link  # noqa: E402
+from pioneer_push_predictor.robot import LINK_Z_CENTRE, Link, link_pose_from_base  # noqa: E402
 from pioneer_push_predictor.ros import conversions as conv  # noqa: E402
 from pioneer_push_predictor.ros.pointcloud2 import (  # noqa: E402
     cloud_to_features,
@@ -84,10 +89,14 @@ class Client:
 
 
 def request(
-    link="", vx=0.1, wz=0.0, duration=4.0, env=0, n=0, link_pose=None, **twist
-) -> PredictPush.Request:
+    link="", vx=0.1, wz=0.0, duration=4.0, env=0, n=0, link_pose=None, object_pose=None,
+    predictor="", **twist,
+) -> PredictPush.Request:  # fmt: skip
     req = PredictPush.Request(link=link, duration=duration, num_env_contacts=env,
-                              num_predictions=n)  # fmt: skip
+                              num_predictions=n, predictor=predictor)  # fmt: skip
+    if object_pose is not None:
+        req.use_object_pose = True
+        req.object_pose = conv.pose_to_msg(object_pose)
     req.action.linear.x, req.action.angular.z = vx, wz
     for key, value in twist.items():  # e.g. linear_y=0.1
         part, axis = key.split("_")
@@ -137,16 +146,30 @@ def test_service_answers_what_the_core_predicts(ros, small_model_file, cylinder_
     for got, want in (
         (response.object_pose, expected.initial_object_pose),
         (response.link_pose, expected.link_pose),
-        (response.robot_pose, expected.robot_pose),
     ):
         np.testing.assert_allclose(conv.pose_from_msg(got.pose), want)
         assert got.header.frame_id == "odom"
         assert got.header.stamp == msg.header.stamp
+    assert response.status == PredictPush.Response.OK
+    assert response.link == expected.link.value and response.predictor == "ro3oe"
+    assert response.predictor in response.message
+    # The start pose: the contact's base pose moved straight back, clear of the object.
+    start = conv.pose_from_msg(response.robot_pose.pose)
+    back = relative(expected.robot_pose, start)
+    assert -0.05 <= back[0] < 0.0
+    np.testing.assert_allclose(back[1:], [0, 0, 0, 0, 0, 1], atol=1e-9)
+    grown = QuerySettings(collision_tolerance=-0.01, max_collision_points=10**6)
+    link_start = link_pose_from_base(start, expected.link)
+    assert not collides_with_object(link_start, expected.link, features.positions, grown)[0]
+    # Motions: final = W ∘ initial; covariances: 36 per prediction (none: all zero).
+    motions = _poses(response.predicted_motions)
+    np.testing.assert_allclose(compose(motions, expected.initial_object_pose), expected.object_poses,
+                               atol=1e-9)  # fmt: skip
+    assert len(response.covariances) == 36 * 5
     assert response.predicted_object_poses.header.stamp == msg.header.stamp
     assert len(response.log_likelihoods) == 5
     assert np.all(np.diff(response.log_likelihoods) <= 0.0), "best first"
     assert 0.0 < response.compute_time < CALL_TIMEOUT_S
-    assert f"{expected.link.value} link" in response.message
 
     # Query poses of the object (both links, best first) and the markers of the answer.
     wait_for(lambda: client.query_poses and client.markers, what="query poses and markers")
@@ -164,13 +187,13 @@ def test_every_bad_request_is_refused_with_a_reason(ros, small_model_file, cylin
     node = _node(ros, small_model_file)
     client = Client(ros)
     refused = client.call()
-    assert not refused.success and "no object seen yet" in refused.message
+    assert not refused.success and refused.status == PredictPush.Response.NO_OBJECT
     client.publish(cylinder_features)
     wait_for(lambda: node.features_received == 1, what="features at the node")
     ok = client.call(n=1)
     assert ok.success, ok.message
     link_pose = conv.pose_from_msg(ok.link_pose.pose)
-    link = Link.FRONT if "front link" in ok.message else Link.SIDE
+    link = Link(ok.link)
     centre = cylinder_features.object_pose.copy()
     centre[2] = LINK_Z_CENTRE
     tilted = compose(link_pose, make_pose([0, 0, 0], [math.sin(0.3), 0, 0, math.cos(0.3)]))
@@ -179,28 +202,36 @@ def test_every_bad_request_is_refused_with_a_reason(ros, small_model_file, cylin
     high[2] = 0.5
     no_rotation = link_pose.copy()
     no_rotation[3:] = 0.0
+    B, NFC = PredictPush.Response.BAD_REQUEST, PredictPush.Response.NO_FEASIBLE_CONTACT
+    far = cylinder_features.object_pose.copy()
+    far[0] += 2.0
     cases = [
-        ({"link": "back"}, "unknown link 'back'"),
-        ({"vx": math.nan}, "non-finite"),
-        ({"wz": math.inf}, "non-finite"),
-        ({"vx": -0.1}, "use a value > 0"),
-        ({"vx": 5.0}, "exceeds the Pioneer's"),
-        ({"wz": 3.0}, "angular.z"),
-        ({"linear_y": 0.1}, "differential-drive"),
-        ({"duration": 0.0}, "duration is 0"),
-        ({"duration": 1e6}, "exceeds the cap"),
-        ({"n": 1000}, "num_predictions 1000"),
-        ({"env": 50}, "num_env_contacts 50"),
-        ({"link_pose": link_pose}, "needs link 'front' or 'side'"),
-        ({"link": link.value, "link_pose": high}, "cannot put its bumper there"),
-        ({"link": link.value, "link_pose": tilted}, "tilted"),
-        ({"link": link.value, "link_pose": no_rotation}, "not a unit quaternion"),
-        ({"link": link.value, "link_pose": centre}, "overlaps the object"),
-        ({"link": link.value, "link_pose": away}, "from the object"),
+        ({"link": "back"}, B, "unknown link 'back'"),
+        ({"vx": math.nan}, B, "non-finite"),
+        ({"wz": math.inf}, B, "non-finite"),
+        ({"vx": -0.1}, B, "use a value > 0"),
+        ({"vx": 5.0}, B, "exceeds the Pioneer's"),
+        ({"wz": 3.0}, B, "angular.z"),
+        ({"linear_y": 0.1}, B, "differential-drive"),
+        ({"duration": 0.0}, B, "duration is 0"),
+        ({"duration": 1e6}, B, "exceeds the cap"),
+        ({"n": 1000}, B, "num_predictions 1000"),
+        ({"env": 50}, B, "num_env_contacts 50"),
+        ({"link_pose": link_pose}, B, "needs link 'front' or 'side'"),
+        ({"link": link.value, "link_pose": high}, B, "cannot put its bumper there"),
+        ({"link": link.value, "link_pose": tilted}, B, "tilted"),
+        ({"link": link.value, "link_pose": no_rotation}, B, "not a unit quaternion"),
+        ({"link": link.value, "link_pose": centre}, NFC, "overlaps the object"),
+        ({"link": link.value, "link_pose": away}, NFC, "from the object"),
+        ({"predictor": "nope"}, B, "ro, ro3oe, ro5oe, baseline"),
+        ({"predictor": "ro3oe", "env": 5}, B, "contradicts predictor 'ro3oe'"),
+        ({"object_pose": far}, B, "from the centre of the object seen"),
+        ({"vx": 0.2}, PredictPush.Response.UNKNOWN_ACTION, "no motion model"),
     ]
-    for fields, reason in cases:
+    for fields, status, reason in cases:
         response = client.call(**fields)
         assert not response.success, fields
+        assert response.status == status, (fields, response.status, response.message)
         assert reason in response.message, (fields, response.message)
     # The node is still there and answers a good request; a given link pose works too.
     again = client.call(link=link.value, link_pose=link_pose, n=2)
@@ -214,7 +245,7 @@ def test_stale_object_and_missing_model(ros, small_model_file, cylinder_features
     client.publish(cylinder_features, age=5.0)
     wait_for(lambda: node.features_received == 1, what="features at the node")
     response = client.call()
-    assert not response.success
+    assert not response.success and response.status == PredictPush.Response.STALE_OBJECT
     assert "the latest object was seen 5." in response.message
     assert "stale_after = 2 s" in response.message
     client.publish(cylinder_features)
@@ -241,10 +272,38 @@ def test_without_a_model_the_node_runs_and_says_why(ros, tmp_path, cylinder_feat
     client.publish(cylinder_features)
     wait_for(lambda: node.features_received == 1, what="features at the node")
     response = client.call()
-    assert not response.success
+    assert not response.success and response.status == PredictPush.Response.NO_MODEL
     assert (
         f"no model at {missing}" in response.message and "pioneer-push train" in response.message
     )
+
+
+def test_own_object_frame_and_named_predictors(ros, small_model_file, cylinder_features):
+    node = _node(ros, small_model_file)
+    client = Client(ros)
+    client.publish(cylinder_features)
+    wait_for(lambda: node.features_received == 1, what="features at the node")
+    by_count = client.call(env=3, n=4)
+    by_name = client.call(predictor="ro3oe", n=4)
+    assert by_count.success and by_name.success, (by_count.message, by_name.message)
+    np.testing.assert_array_equal(_poses(by_name.predicted_object_poses),
+                                  _poses(by_count.predicted_object_poses))  # fmt: skip
+    # The caller's own frame (5 cm off the estimate, turned 30°): its final poses are the
+    # same rigid motions applied to it; the motions themselves do not change.
+    estimate = conv.pose_from_msg(by_name.object_pose.pose)
+    own = compose(estimate, make_pose([0.05, 0.0, 0.0], quat_from_yaw(math.radians(30.0))))
+    mine = client.call(predictor="ro3oe", n=4, object_pose=own)
+    assert mine.status == PredictPush.Response.OK, mine.message
+    np.testing.assert_allclose(conv.pose_from_msg(mine.object_pose.pose), own, atol=1e-12)
+    motions = _poses(mine.predicted_motions)
+    np.testing.assert_allclose(motions, _poses(by_name.predicted_motions), atol=1e-12)
+    np.testing.assert_allclose(_poses(mine.predicted_object_poses), compose(motions, own),
+                               atol=1e-9)  # fmt: skip
+    # The baseline serves any twist (here one no motion model knows), one prediction.
+    base = client.call(predictor="baseline", vx=0.2)
+    assert base.status == PredictPush.Response.OK and base.predictor == "baseline", base.message
+    assert len(base.predicted_object_poses.poses) == 1
+    assert base.covariances.tolist() == [0.0] * 36, "no covariance: all zero (unknown)"
 
 
 class SlowPredictor(PushPredictor):
