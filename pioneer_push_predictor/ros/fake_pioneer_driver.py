@@ -222,7 +222,9 @@ class FakePioneerDriver(Node):
         spec = self._world.spec if keep or name == self._world.spec.name else load_object(name)
         world = World(spec, self._friction_range, self._mount)
         robot_pose = conv.pose_from_msg(request.robot_pose)
-        object_pose = self._world.object_pose() if keep else conv.pose_from_msg(request.object_pose)
+        object_pose = conv.pose_from_msg(request.object_pose)
+        if keep:
+            object_pose = self._world.object_pose()
         for what, pose in (("robot_pose", robot_pose), ("object_pose", object_pose)):
             if not np.all(np.isfinite(pose)):
                 msg = f"{what} holds non-finite values: {pose.tolist()}"

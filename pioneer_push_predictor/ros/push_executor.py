@@ -76,7 +76,7 @@ _PARAMETERS: tuple[tuple[str, Any, ParameterDescriptor], ...] = (
 )  # fmt: skip
 
 
-class GoalFailed(Exception):
+class GoalFailedError(Exception):
     """Ends a goal with ``status`` and the message."""
 
     def __init__(self, status: int, message: str) -> None:
@@ -166,7 +166,7 @@ class PushExecutor(Node):
             result.status, result.success = R.OK, True
             result.message = f"pushed for {result.elapsed:.2f} s"
             handle.succeed()
-        except GoalFailed as err:
+        except GoalFailedError as err:
             self._stop()
             result.status, result.success, result.message = err.status, False, str(err)
             if err.status == R.CANCELED:
@@ -192,23 +192,24 @@ class PushExecutor(Node):
         values = [t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z,
                   duration, goal.settle_time]  # fmt: skip
         if not all(math.isfinite(v) for v in values):
-            raise GoalFailed(R.BAD_GOAL, "the goal holds a non-finite number")
+            raise GoalFailedError(R.BAD_GOAL, "the goal holds a non-finite number")
         g = self.get_parameter
         if abs(vx) > g("max_linear_speed").value:
             msg = f"|twist.linear.x| {abs(vx):g} m/s exceeds {g('max_linear_speed').value:g}"
-            raise GoalFailed(R.BAD_GOAL, msg)
+            raise GoalFailedError(R.BAD_GOAL, msg)
         if abs(wz) > g("max_angular_speed").value:
             msg = f"|twist.angular.z| {abs(wz):g} rad/s exceeds {g('max_angular_speed').value:g}"
-            raise GoalFailed(R.BAD_GOAL, msg)
+            raise GoalFailedError(R.BAD_GOAL, msg)
         if not 0.0 < duration <= g("max_duration").value:
             msg = f"duration {duration:g} s must be in (0, {g('max_duration').value:g}]"
-            raise GoalFailed(R.BAD_GOAL, msg)
+            raise GoalFailedError(R.BAD_GOAL, msg)
         if goal.settle_time < 0.0:
-            raise GoalFailed(R.BAD_GOAL, f"settle_time {goal.settle_time:g} s must be >= 0")
+            raise GoalFailedError(R.BAD_GOAL, f"settle_time {goal.settle_time:g} s must be >= 0")
         if goal.use_start_pose:
             q = goal.start_pose.orientation
             if math.sqrt(q.x**2 + q.y**2 + q.z**2 + q.w**2) < 0.5:
-                raise GoalFailed(R.BAD_GOAL, "start_pose.orientation is not a unit quaternion")
+                msg = "start_pose.orientation is not a unit quaternion"
+                raise GoalFailedError(R.BAD_GOAL, msg)
 
     def _run(self, handle, goal, result) -> None:
         self._check(goal)
@@ -219,7 +220,7 @@ class PushExecutor(Node):
         if odom is None:
             msg = f"no odometry on {self.get_parameter('odom_topic').value} for the last " \
                   f"{self._odom_timeout:g} s: not driving blind"  # fmt: skip
-            raise GoalFailed(R.ODOM_SILENT, msg)
+            raise GoalFailedError(R.ODOM_SILENT, msg)
         with self._lock:
             object_start = self._object.msg
         result.robot_start_pose = PoseStamped(header=odom.header, pose=odom.pose.pose)
@@ -231,13 +232,13 @@ class PushExecutor(Node):
         feedback = ExecutePush.Feedback()
         while (elapsed := time.monotonic() - start) < goal.duration:
             if handle.is_cancel_requested:
-                raise GoalFailed(R.CANCELED, f"canceled after {elapsed:.2f} s; robot stopped")
+                raise GoalFailedError(R.CANCELED, f"canceled after {elapsed:.2f} s; robot stopped")
             with self._lock:
                 silent = time.monotonic() - self._odom.received
                 latest = self._odom.msg
             if silent > self._odom_timeout:
                 msg = f"odom silent for {silent:.2f} s after {elapsed:.2f} s: robot stopped"
-                raise GoalFailed(R.ODOM_SILENT, msg)
+                raise GoalFailedError(R.ODOM_SILENT, msg)
             self._cmd.publish(command)
             feedback.elapsed, feedback.odom = elapsed, latest
             handle.publish_feedback(feedback)
@@ -254,7 +255,7 @@ class PushExecutor(Node):
         odom = self._wait_fresh(self._odom, stopped, self._odom_timeout)
         if odom is None:
             msg = f"no odometry within {self._odom_timeout:g} s after the stop"
-            raise GoalFailed(R.ODOM_SILENT, msg)
+            raise GoalFailedError(R.ODOM_SILENT, msg)
         result.robot_pose = PoseStamped(header=odom.header, pose=odom.pose.pose)
         if object_start is not None:
             final = self._wait_fresh(self._object, stopped, max(1.0, self._odom_timeout))
@@ -279,10 +280,10 @@ class PushExecutor(Node):
             if not done.wait(RESET_TIMEOUT_S):
                 self._reset.remove_pending_request(future)
                 msg = f"{self._reset.srv_name} did not answer within {RESET_TIMEOUT_S:g} s"
-                raise GoalFailed(R.START_FAILED, msg)
+                raise GoalFailedError(R.START_FAILED, msg)
             reply = future.result()
             if not reply.success:
-                raise GoalFailed(R.START_FAILED, f"cannot start there: {reply.message}")
+                raise GoalFailedError(R.START_FAILED, f"cannot start there: {reply.message}")
             # The push starts from the new world: wait for its odometry and object pose.
             self._wait_fresh(self._odom, before, RESET_TIMEOUT_S)
             if self._object.count:
@@ -291,7 +292,7 @@ class PushExecutor(Node):
         with self._lock:
             odom = self._odom.msg
         if odom is None:
-            raise GoalFailed(R.START_FAILED, "no odometry yet: cannot check the start pose")
+            raise GoalFailedError(R.START_FAILED, "no odometry yet: cannot check the start pose")
         here = pose_to_se2(conv.pose_from_msg(odom.pose.pose))
         there = pose_to_se2(start)
         gap = float(np.hypot(*(here[:2] - there[:2])))
@@ -304,7 +305,7 @@ class PushExecutor(Node):
                 f"{math.degrees(g('start_yaw_tolerance').value):.1f}°) and no reset service "
                 "answers: drive it there first"
             )
-            raise GoalFailed(R.START_FAILED, msg)
+            raise GoalFailedError(R.START_FAILED, msg)
 
 
 def main(args: list[str] | None = None) -> None:

@@ -163,8 +163,8 @@ def test_service_answers_what_the_core_predicts(ros, small_model_file, cylinder_
     assert not collides_with_object(link_start, expected.link, features.positions, grown)[0]
     # Motions: final = W ∘ initial; covariances: 36 per prediction (none: all zero).
     motions = _poses(response.predicted_motions)
-    np.testing.assert_allclose(compose(motions, expected.initial_object_pose), expected.object_poses,
-                               atol=1e-9)  # fmt: skip
+    moved = compose(motions, expected.initial_object_pose)
+    np.testing.assert_allclose(moved, expected.object_poses, atol=1e-9)
     assert len(response.covariances) == 36 * 5
     assert response.predicted_object_poses.header.stamp == msg.header.stamp
     assert len(response.log_likelihoods) == 5
