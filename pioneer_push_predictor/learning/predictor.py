@@ -23,6 +23,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pioneer_push_predictor.density import sample_vmf_about_identity
+from pioneer_push_predictor.density.kernels import (
+    LOG_2,
+    gaussian_log_normalizer,
+    log_vmf_normalizer,
+)
 from pioneer_push_predictor.features import SurfaceFeatures
 from pioneer_push_predictor.geometry import (
     compose,
@@ -30,6 +35,8 @@ from pioneer_push_predictor.geometry import (
     quat_conjugate,
     quat_from_yaw,
     quat_multiply,
+    quat_rotate,
+    quat_to_matrix,
     relative,
     yaw_from_quat,
 )
@@ -42,6 +49,7 @@ from pioneer_push_predictor.learning.query import (
     QueryPoses,
     build_query_density,
     choose_contact_frame,
+    environment_log_q,
     sample_environment_frames,
 )
 from pioneer_push_predictor.rng import RngLike, as_generator
@@ -118,6 +126,87 @@ def poe_log_likelihood(experts: list[MotionExpert], m_b: FloatArray) -> FloatArr
     return total
 
 
+#: Candidates evaluated per block by :class:`ExpertProduct` (its arrays stay in the cache).
+POE_BLOCK = 128
+#: ``log1p(e^{−2t})`` is added only where ``t`` is below this (above, it is < 1e-26).
+LOG1P_CUTOFF = 30.0
+
+
+class ExpertProduct:
+    """``Σ_e log M_e(m_b)`` of a list of experts, all at once: the same values as
+    :func:`poe_log_likelihood`, several times faster.
+
+    Each expert evaluates its kernels at ``m_v = h ∘ m_b ∘ h⁻¹``. The kernels are moved
+    into the object frame once instead: with ``a = R_hᵀ t_h``, ``‖p_v − c_k‖ =
+    ‖t_b + a − R_b a − R_hᵀ c_k‖`` and ``⟨q_v, μ_k⟩ = ⟨q_b, q_h* μ_k q_h⟩``, so one
+    evaluation needs one rotation matrix per candidate and one batched product per
+    expert block, not two pose compositions per expert.
+    """
+
+    def __init__(self, experts: list[MotionExpert]) -> None:
+        n_e, n_k = len(experts), max(len(x.log_w) for x in experts)
+        h = np.stack([x.h for x in experts])
+        h_conj = quat_conjugate(h[:, 3:])
+        self._a = quat_rotate(h_conj, h[:, :3])  # (E, 3)
+        self._inv_sigma = np.array([1.0 / x.sigma_p for x in experts])
+        self._kappa = np.array([x.kappa for x in experts])
+        self._c = np.zeros((n_e, n_k, 3))
+        self._mu = np.zeros((n_e, n_k, 4))
+        self._mu[..., 3] = 1.0
+        self._log_w = np.full((n_e, n_k), -np.inf)  # padding kernels weigh nothing
+        for i, x in enumerate(experts):
+            k = len(x.log_w)
+            self._c[i, :k] = quat_rotate(h_conj[i], x.m_pos) * self._inv_sigma[i]
+            self._mu[i, :k] = quat_multiply(quat_multiply(h_conj[i], x.m_quat), h[i, 3:])
+            self._log_w[i, :k] = x.log_w
+        self._c2 = np.sum(self._c * self._c, axis=-1)
+        self._mu_t = self._mu.transpose(0, 2, 1)
+        self._c_t = self._c.transpose(0, 2, 1)
+        self._const = sum(
+            gaussian_log_normalizer(x.sigma_p, 3) + log_vmf_normalizer(x.kappa) - LOG_2
+            for x in experts
+        )
+
+    def __call__(self, m_b: ArrayLike) -> FloatArray:
+        """``(C,)`` PoE log-likelihoods of object motions ``m_b`` ``(C, 7)``."""
+        m_b = _as_float(m_b, 7, "object motions").reshape(-1, 7)
+        out = np.empty(len(m_b))
+        for lo in range(0, len(m_b), POE_BLOCK):
+            out[lo : lo + POE_BLOCK] = self._block(m_b[lo : lo + POE_BLOCK])
+        return out
+
+    def _block(self, m_b: FloatArray) -> FloatArray:
+        rot = quat_to_matrix(m_b[:, 3:])  # (C, 3, 3)
+        rotated_a = np.einsum("cij,ej->eci", rot, self._a)
+        x = (m_b[None, :, :3] + self._a[:, None, :] - rotated_a) * self._inv_sigma[:, None, None]
+        # log k = log w − d²/2 + log cosh(κ⟨q, μ⟩), in place on (E, C, K) arrays: log cosh t =
+        # |t| + log1p(e^{−2|t|}) − log 2 (the constant is in _const). Exponents are clipped
+        # where the term is far below the rounding of what it is added to (e^{−60} next to
+        # |t| ≥ 30, e^{−700} next to the row's maximum term 1): the same numbers, without
+        # numpy's slow underflow path. Blocks of POE_BLOCK candidates stay in the cache.
+        t = x @ self._c_t
+        t *= -2.0
+        t += np.sum(x * x, axis=-1)[..., None]
+        t += self._c2[:, None, :]
+        np.maximum(t, 0.0, out=t)
+        log_k = np.multiply(t, -0.5, out=t)
+        log_k += self._log_w[:, None, :]
+        kd = m_b[None, :, 3:] @ self._mu_t
+        np.abs(kd, out=kd)
+        kd *= self._kappa[:, None, None]
+        log_k += kd
+        near = kd < LOG1P_CUTOFF  # elsewhere log1p(e^{−2|t|}) < 1e-26: nothing to add
+        log_k[near] += np.log1p(np.exp(-2.0 * kd[near]))
+        top = np.max(log_k, axis=-1, keepdims=True)
+        top = np.where(np.isfinite(top), top, 0.0)
+        log_k -= top
+        np.maximum(log_k, -700.0, out=log_k)
+        np.exp(log_k, out=log_k)
+        with np.errstate(divide="ignore"):
+            rows = np.log(np.sum(log_k, axis=-1)) + top[..., 0]
+        return rows.sum(axis=0) + self._const
+
+
 class PushPredictor:
     """Predicts object poses after a push from one shot's features (the paper's RO+kOE).
 
@@ -133,7 +222,9 @@ class PushPredictor:
         self.model = model
         self.budget = budget
         self.search = search
-        self._cache: tuple[int, dict[Link, QueryDensity]] | None = None
+        #: Per-shot results, for the last features object seen: query densities per link
+        #: (built when first asked for) and the environment contacts' ``Q^E``.
+        self._cache: tuple[int, dict[Link | str, object]] | None = None
 
     # ------------------------------------------------------------------ query poses
 
@@ -143,15 +234,26 @@ class PushPredictor:
         if link not in self.model.contact_models:
             msg = f"the model has no contact model for the {link.value} link"
             raise LearningError(msg)
-        if self._cache is None or self._cache[0] != id(features):
-            self._cache = (id(features), {})
-        cached = self._cache[1]
+        cached = self._shot_cache(features)
         if link not in cached:
             cached[link] = build_query_density(
                 self.model.contact_models[link], features, self.model.settings.query,
                 rng=self.model.seed,
             )  # fmt: skip
         return cached[link]
+
+    def _shot_cache(self, features: SurfaceFeatures) -> dict:
+        if self._cache is None or self._cache[0] != id(features):
+            self._cache = (id(features), {"features": features})  # keeps the id valid
+        return self._cache[1]
+
+    def _environment_log_q(self, features: SurfaceFeatures) -> tuple[np.ndarray, FloatArray]:
+        cached = self._shot_cache(features)
+        if "environment" not in cached:
+            cached["environment"] = environment_log_q(
+                self.model.environment_model, features, self.model.settings.contact
+            )
+        return cached["environment"]
 
     def query_poses(self, features: SurfaceFeatures, link: Link | str, n: int) -> QueryPoses:
         """The ``n`` best query poses of ``link`` on ``features``, best first."""
@@ -225,8 +327,9 @@ class PushPredictor:
         if num_env_contacts:
             oe = find_motion_model(self.model.motion_models, link, action, "environment")
             ef = sample_environment_frames(
-                self.model.environment_model, features, num_env_contacts, settings.contact, gen
-            )
+                self.model.environment_model, features, num_env_contacts, settings.contact, gen,
+                log_q=self._environment_log_q(features),
+            )  # fmt: skip
             env_frames = ef.frames
             for i in range(len(ef)):
                 experts.append(oe.expert(ef.u[i], ef.r[i], relative(ef.frames[i], b), cap))
@@ -265,13 +368,14 @@ class PushPredictor:
         finals = compose(b, samples)  # object poses after the push (world)
         if self.search == "se2":
             finals = self._lift_planar(finals, b)
-        loglik = poe_log_likelihood(experts, relative(b, finals)).reshape(n_c, n_s)
+        poe = ExpertProduct(experts)
+        loglik = poe(relative(b, finals)).reshape(n_c, n_s)
         pick = np.argmax(loglik, axis=1)
         state = finals.reshape(n_c, n_s, 7)[np.arange(n_c), pick]
         score = loglik[np.arange(n_c), pick]
         for t in np.linspace(bud.t_start, bud.t_end, bud.iterations):
             proposal = self._perturb(state, t, gen)
-            new = poe_log_likelihood(experts, relative(b, proposal))
+            new = poe(relative(b, proposal))
             delta = new - score
             with np.errstate(over="ignore"):
                 accept = (delta >= 0.0) | (

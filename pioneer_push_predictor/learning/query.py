@@ -113,6 +113,20 @@ def _footprint_rectangles() -> FloatArray:
 _RECTS = _footprint_rectangles()
 
 
+def _footprint_box() -> FloatArray:
+    """``(2, 2)`` [[x_min, y_min], [x_max, y_max]] in ``base_link`` around every rectangle."""
+    corners = []
+    for rx, ry, ryaw, hx, hy in _RECTS:
+        c, s = np.cos(ryaw), np.sin(ryaw)
+        for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+            corners.append([rx + c * sx * hx - s * sy * hy, ry + s * sx * hx + c * sy * hy])
+    corners = np.array(corners)
+    return np.stack([corners.min(axis=0), corners.max(axis=0)])
+
+
+_BOX = _footprint_box()
+
+
 def collides_with_object(
     link_poses: ArrayLike,
     link: Link | str,
@@ -134,17 +148,30 @@ def collides_with_object(
     pts = pts[::stride, :2]
     bx, by, byaw = pose_to_se2(base_pose_from_link(poses, link)).T
     cb, sb = np.cos(byaw), np.sin(byaw)
+    # The points in each base frame once (N, M); each rectangle is then a fixed 2-D
+    # rotation of those (no trigonometry per pose and rectangle).
+    dx = pts[None, :, 0] - bx[:, None]
+    dy = pts[None, :, 1] - by[:, None]
+    px = cb[:, None] * dx + sb[:, None] * dy
+    py = -sb[:, None] * dx + cb[:, None] * dy
     out = np.zeros(len(poses), dtype=bool)
     tol = settings.collision_tolerance
+    # Only poses with a point inside the footprint's bounding box can collide.
+    lo, hi = _BOX[0] + tol, _BOX[1] - tol
+    rows = np.flatnonzero(
+        ((px > lo[0]) & (px < hi[0]) & (py > lo[1]) & (py < hi[1])).any(axis=1)
+    )
+    px, py = px[rows], py[rows]
     for rx, ry, ryaw, hx, hy in _RECTS:
-        cx = bx + cb * rx - sb * ry
-        cy = by + sb * rx + cb * ry
-        c, s = np.cos(byaw + ryaw), np.sin(byaw + ryaw)
-        dx = pts[None, :, 0] - cx[:, None]
-        dy = pts[None, :, 1] - cy[:, None]
-        lx = c[:, None] * dx + s[:, None] * dy
-        ly = -s[:, None] * dx + c[:, None] * dy
-        out |= ((np.abs(lx) < hx - tol) & (np.abs(ly) < hy - tol)).any(axis=1)
+        c, s = np.cos(ryaw), np.sin(ryaw)
+        ex, ey = px - rx, py - ry
+        lx = np.abs(c * ex + s * ey)
+        ly = np.abs(-s * ex + c * ey)
+        hit = ((lx < hx - tol) & (ly < hy - tol)).any(axis=1)
+        out[rows[hit]] = True
+        rows, px, py = rows[~hit], px[~hit], py[~hit]
+        if len(rows) == 0:
+            break
     return out
 
 
@@ -189,10 +216,19 @@ class QueryDensity:
         poses = self.link_poses[pick[order]]
         return QueryPoses(self.link, poses, base_pose_from_link(poses, self.link), log_q[order])
 
+    @cached_property
+    def kernel_log_q(self) -> FloatArray:
+        """``(K,)`` log ``Q^L`` at every kernel's own pose (computed once per density)."""
+        return self.log_q(self.link_poses)
+
+    @cached_property
+    def _ranking(self) -> np.ndarray:
+        return np.argsort(-self.kernel_log_q, kind="stable")
+
     def best(self, n: int) -> QueryPoses:
         """The ``n`` kernels with the highest ``Q^L``, best first, with their base poses."""
-        log_q = self.log_q(self.link_poses)
-        order = np.argsort(-log_q, kind="stable")[:n]
+        log_q = self.kernel_log_q
+        order = self._ranking[:n]
         poses = self.link_poses[order]
         return QueryPoses(self.link, poses, base_pose_from_link(poses, self.link), log_q[order])
 
@@ -254,15 +290,18 @@ def build_query_density(
     poses, log_w, index = [], [], []
     widenings = 0
     have = 0
+    per_feature = None  # each feature's kernel weights for the current σ_r (rows are reused)
     for _ in range(settings.max_rounds):
         need = settings.n_kernels - have
         if need <= 0:
             break
         batch = max(2 * need, 64)
         pick = gen.integers(len(features), size=batch)
-        logw = _curvature_log_weights(features.curvatures[pick], model, sigma_r,
-                                      settings.curvature_cutoff)  # fmt: skip
-        row_max = logw.max(axis=1)
+        if per_feature is None:
+            per_feature = _curvature_log_weights(features.curvatures, model, sigma_r,
+                                                 settings.curvature_cutoff)  # fmt: skip
+            feature_max = per_feature.max(axis=1)
+        logw, row_max = per_feature[pick], feature_max[pick]
         matched = np.isfinite(row_max)
         if not matched.any():
             if widenings >= settings.max_widenings:
@@ -273,6 +312,7 @@ def build_query_density(
                 raise LearningError(msg)
             sigma_r = 2.0 * sigma_r
             widenings += 1
+            per_feature = None
             continue
         pick, logw, row_max = pick[matched], logw[matched], row_max[matched]
         p = np.exp(logw - row_max[:, None])
@@ -283,7 +323,7 @@ def build_query_density(
         spin = make_pose(np.zeros(3), quat_from_yaw(alpha))
         s = compose(compose(frames[pick], spin), model.u[kernel])
         projected, ok = project_to_reachable(s, settings)
-        ok &= ~collides_with_object(projected, model.link, features.points, settings)
+        ok[ok] = ~collides_with_object(projected[ok], model.link, features.points, settings)
         take = np.flatnonzero(ok)[:need]
         poses.append(projected[take])
         log_w.append(np.log(total[take]) + row_max[take])
@@ -426,8 +466,10 @@ def sample_environment_frames(
     n: int,
     contact_settings: ContactSettings | None = None,
     rng: RngLike = None,
+    log_q: tuple[np.ndarray, FloatArray] | None = None,
 ) -> EnvironmentFrames:
-    """Draw ``n`` distinct frames from ``Q^E(v)`` (:func:`environment_log_q`)."""
+    """Draw ``n`` distinct frames from ``Q^E(v)`` (:func:`environment_log_q`; pass its
+    result as ``log_q`` to reuse it for the same model, features and settings)."""
     cs = contact_settings or ContactSettings()
     if model.link is not None:
         msg = "environment frames need the object–environment contact model"
@@ -436,7 +478,7 @@ def sample_environment_frames(
         return EnvironmentFrames(np.zeros(0, int), np.zeros((0, 7)), np.zeros((0, 7)),
                                  np.zeros((0, 2)))  # fmt: skip
     gen = as_generator(rng)
-    cand, log_q = environment_log_q(model, features, cs)
+    cand, log_q = environment_log_q(model, features, cs) if log_q is None else log_q
     if len(cand) < n:
         msg = (
             f"only {len(cand)} features lie near the ground; cannot draw {n} object–environment "

@@ -145,3 +145,26 @@ def test_best_link_skips_a_link_without_query_poses(synthetic, monkeypatch):
     monkeypatch.setattr(predictor, "query_poses", none_at_all)
     with pytest.raises(LearningError, match=r"no link has a query pose.*front.*side"):
         predictor.predict(features, STRAIGHT, rng=0)
+
+
+def test_expert_product_equals_the_sum_of_expert_log_densities():
+    from pioneer_push_predictor.geometry import random_poses
+    from pioneer_push_predictor.learning.motion import MotionExpert
+    from pioneer_push_predictor.learning.predictor import (
+        POE_BLOCK,
+        ExpertProduct,
+        poe_log_likelihood,
+    )
+
+    rng = np.random.default_rng(7)
+    experts = []
+    for k, sigma, kappa in ((30, 0.01, 200.0), (7, 0.03, 50.0), (12, 0.005, 900.0)):
+        m = random_poses(rng, (k,), 0.05)
+        log_w = rng.normal(size=k)
+        log_w -= np.logaddexp.reduce(log_w)
+        experts.append(MotionExpert(random_poses(rng, (), 0.1), m[:, :3], m[:, 3:], log_w,
+                                    sigma, kappa))  # fmt: skip
+    m_b = random_poses(rng, (3 * POE_BLOCK + 5,), 0.05)  # several blocks, one partial
+    want = poe_log_likelihood(experts, m_b)
+    got = ExpertProduct(experts)(m_b)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9)
