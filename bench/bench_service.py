@@ -1,11 +1,20 @@
-"""Round-trip latency of ``/predict_push`` (RO and RO+3OE) through a real predictor_node.
+"""Latency of ``/predict_push`` over DDS through a real predictor_node process.
 
 Starts ``predictor_node`` as its own process (as ``pioneer-push bringup`` does) with the
 shipped model (or ``--model``; without either, a small synthetic model, and the output
-says so), publishes one MuJoCo shot of the cylinder on ``/surface_features``, and calls
-the service ``--calls`` times per predictor from a client in this process. Reports p50 and
-p95 of the round trip (call → answer, wall clock) and of the predictor's own
-``compute_time``, and writes JSON.
+says so); the clients live in this process. Every request is a 4 s push, RO+3OE, cycling
+over both links and the trained twists (front straight/left/right, side straight/left,
+best of both straight). Three measurements, each the wall-clock round trip (call →
+answer) and the predictor's own ``compute_time``:
+
+- ``repeated``: ``--calls`` requests on one shot (the shot's caches are warm);
+- ``first_after_new_shot``: for each of ``--shots`` new shots (MuJoCo depth shots of the
+  cylinder, each from its own seed and pose), the time from publishing the shot's
+  ``/surface_features`` to the answer about it (a request sent right after the shot; the
+  answer's object stamp tells which shot it is about — an answer about the old shot is
+  asked again, and the time still counts from the publication);
+- ``concurrent_4``: 4 client nodes, each sending ``--calls`` / 2 requests back to back at
+  the same time; errors are answers other than ``OK`` and calls without an answer.
 
     PYTHONPATH=$PWD python bench/bench_service.py --out bench/results/service.json
 """
@@ -14,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import subprocess
@@ -25,14 +35,25 @@ from pathlib import Path
 
 import numpy as np
 
-PREDICTORS = {"ro": 0, "ro3oe": 3}
 TIMEOUT_S = 60.0
+ENV_CONTACTS = 3
+DURATION_S = 4.0
+#: (link, angular.z in deg/s) of the cycled requests.
+REQUESTS = (("front", 0.0), ("side", 0.0), ("front", 10.0), ("side", 10.0), ("front", -10.0),
+            ("", 0.0))  # fmt: skip
+CLIENTS = 4
 
 
 def _stats(values: list[float]) -> dict:
     a = np.asarray(values)
-    return {"p50": float(np.percentile(a, 50)), "p95": float(np.percentile(a, 95)),
-            "min": float(a.min()), "n": len(a)}  # fmt: skip
+    return {
+        "p50": float(np.percentile(a, 50)),
+        "p95": float(np.percentile(a, 95)),
+        "p99": float(np.percentile(a, 99)),
+        "min": float(a.min()),
+        "max": float(a.max()),
+        "n": len(a),
+    }
 
 
 def _model(path: Path | None, workdir: Path) -> tuple[Path, str]:
@@ -52,21 +73,46 @@ def _model(path: Path | None, workdir: Path) -> tuple[Path, str]:
     return out, "synthetic (no shipped model)"
 
 
-def _cylinder_features():
+def _cylinder_features(seed: int):
     from pioneer_push_predictor.features import extract_features
     from pioneer_push_predictor.geometry import make_pose, quat_from_yaw
     from pioneer_push_predictor.sim import World, viewing_pose
 
+    rng = np.random.default_rng(seed)
     world = World.from_object("cylinder")
-    pose = make_pose([1.2, 0.1, world.spec.rest_height], quat_from_yaw(0.0))
+    pose = make_pose([1.2, rng.uniform(-0.1, 0.1), world.spec.rest_height],
+                     quat_from_yaw(rng.uniform(-np.pi, np.pi)))  # fmt: skip
     world.place(viewing_pose(pose, heading=0.0), pose, 0.25)
-    return extract_features(world.depth_cloud(1), world.camera_pose(), rng=1)
+    return extract_features(world.depth_cloud(seed), world.camera_pose(), rng=seed)
+
+
+def _request(i: int):
+    from pioneer_push_predictor_interfaces.srv import PredictPush
+
+    link, wz_deg = REQUESTS[i % len(REQUESTS)]
+    request = PredictPush.Request(link=link, duration=DURATION_S, num_env_contacts=ENV_CONTACTS)
+    request.action.linear.x = 0.1
+    request.action.angular.z = math.radians(wz_deg)
+    return request
+
+
+def _call(client, request):
+    """(seconds, response or None)."""
+    done = threading.Event()
+    t0 = time.perf_counter()
+    future = client.call_async(request)
+    future.add_done_callback(lambda _f: done.set())
+    if not done.wait(TIMEOUT_S):
+        client.remove_pending_request(future)
+        return time.perf_counter() - t0, None
+    return time.perf_counter() - t0, future.result()
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", type=Path, help="model file (default: the shipped model)")
-    parser.add_argument("--calls", type=int, default=30, help="calls per predictor")
+    parser.add_argument("--calls", type=int, default=60, help="repeated requests on one shot")
+    parser.add_argument("--shots", type=int, default=12, help="new shots for the first request")
     parser.add_argument("--budget", default="default", choices=["default", "paper"])
     parser.add_argument("--out", type=Path, default=Path("bench/results/service.json"))
     args = parser.parse_args()
@@ -78,66 +124,117 @@ def main() -> None:
 
     from pioneer_push_predictor.commands.bringup import node_command
     from pioneer_push_predictor.config import config_files
+    from pioneer_push_predictor.ros import conversions as conv
     from pioneer_push_predictor.ros.pointcloud2 import features_to_cloud
     from pioneer_push_predictor.ros.predictor_node import LATCHED_QOS
 
     workdir = Path(tempfile.mkdtemp(prefix="bench_service_"))
     model, kind = _model(args.model, workdir)
-    features = _cylinder_features()
+    shots = [_cylinder_features(seed) for seed in range(1, args.shots + 2)]
     params = ["-p", f"predictor_node:model_path:={model}", "-p",
-              f"predictor_node:budget:={args.budget}"]  # fmt: skip
+              f"predictor_node:budget:={args.budget}", "-p",
+              "predictor_node:stale_after:=0.0"]  # fmt: skip
     node_process = subprocess.Popen(
         node_command("pioneer_push_predictor.ros.predictor_node", config_files(), params),
         start_new_session=True,
     )
     rclpy.init(args=["--ros-args"])
-    node = rclpy.create_node("bench_service")
-    executor = MultiThreadedExecutor(num_threads=2)
-    executor.add_node(node)
+    nodes = [rclpy.create_node(f"bench_service_{i}") for i in range(CLIENTS)]
+    executor = MultiThreadedExecutor(num_threads=CLIENTS + 1)
+    for node in nodes:
+        executor.add_node(node)
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
     results = {}
     try:
+        node = nodes[0]
         publisher = node.create_publisher(PointCloud2, "surface_features", LATCHED_QOS)
-        client = node.create_client(PredictPush, "predict_push")
-        if not client.wait_for_service(timeout_sec=TIMEOUT_S):
-            sys.exit("bench_service: predictor_node did not come up")
-        publisher.publish(features_to_cloud(features, "odom", node.get_clock().now().to_msg()))
+        clients = [n.create_client(PredictPush, "predict_push") for n in nodes]
+        for client in clients:
+            if not client.wait_for_service(timeout_sec=TIMEOUT_S):
+                sys.exit("bench_service: predictor_node did not come up")
 
-        def call(env: int):
-            request = PredictPush.Request(duration=4.0, num_env_contacts=env)
-            request.action.linear.x = 0.1
-            done = threading.Event()
+        def publish(features) -> float:
+            """Publish a shot; its stamp (s)."""
+            stamp = node.get_clock().now().to_msg()
+            publisher.publish(features_to_cloud(features, "odom", stamp))
+            return conv.time_from_msg(stamp)
+
+        def about(response, stamp: float) -> bool:
+            return abs(conv.time_from_msg(response.object_pose.header.stamp) - stamp) < 1e-6
+
+        # First request after each new shot (the first shot also warms the node up).
+        first, first_compute = [], []
+        for k, features in enumerate(shots):
             t0 = time.perf_counter()
-            future = client.call_async(request)
-            future.add_done_callback(lambda _f: done.set())
-            if not done.wait(TIMEOUT_S):
-                sys.exit("bench_service: no answer")
-            return time.perf_counter() - t0, future.result()
-
-        deadline = time.monotonic() + TIMEOUT_S
-        while not call(0)[1].success:  # until the features arrived (and warm-up)
-            if time.monotonic() > deadline:
-                sys.exit(f"bench_service: the predictor refuses: {call(0)[1].message}")
-            time.sleep(0.1)
-        for name, env in PREDICTORS.items():
-            round_trip, compute = [], []
-            for _ in range(args.calls):
-                seconds, response = call(env)
-                if not response.success:
+            stamp = publish(features)
+            while True:
+                _seconds, response = _call(clients[0], _request(k))
+                if response is None:
+                    sys.exit("bench_service: no answer")
+                if response.status == PredictPush.Response.OK and about(response, stamp):
+                    break
+                if response.status not in (PredictPush.Response.OK,
+                                           PredictPush.Response.NO_OBJECT):  # fmt: skip
                     sys.exit(f"bench_service: refused: {response.message}")
-                round_trip.append(seconds)
-                compute.append(response.compute_time)
-            results[name] = {"round_trip_s": _stats(round_trip), "compute_time_s": _stats(compute)}
+                if time.perf_counter() - t0 > TIMEOUT_S:
+                    sys.exit("bench_service: the node never saw the new shot")
+            if k > 0:
+                first.append(time.perf_counter() - t0)
+                first_compute.append(response.compute_time)
+        results["first_after_new_shot"] = {
+            "round_trip_s": _stats(first), "compute_time_s": _stats(first_compute), "errors": 0,
+        }  # fmt: skip
+
+        # Repeated requests on the last shot.
+        repeated, repeated_compute = [], []
+        for i in range(args.calls):
+            seconds, response = _call(clients[0], _request(i))
+            if response is None or response.status != PredictPush.Response.OK:
+                sys.exit(f"bench_service: refused: {response and response.message}")
+            repeated.append(seconds)
+            repeated_compute.append(response.compute_time)
+        results["repeated"] = {
+            "round_trip_s": _stats(repeated), "compute_time_s": _stats(repeated_compute),
+            "errors": 0,
+        }  # fmt: skip
+
+        # 4 clients at once.
+        per_client = max(1, args.calls // 2)
+        lock = threading.Lock()
+        together, together_compute, errors = [], [], []
+
+        def worker(c: int) -> None:
+            for i in range(per_client):
+                seconds, response = _call(clients[c], _request(i + c))
+                with lock:
+                    if response is None or response.status != PredictPush.Response.OK:
+                        errors.append(None if response is None else response.message)
+                    else:
+                        together.append(seconds)
+                        together_compute.append(response.compute_time)
+
+        threads = [threading.Thread(target=worker, args=(c,)) for c in range(CLIENTS)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        results["concurrent_4"] = {
+            "round_trip_s": _stats(together), "compute_time_s": _stats(together_compute),
+            "errors": len(errors), "calls": CLIENTS * per_client,
+        }  # fmt: skip
+        for name, r in results.items():
+            rt = r["round_trip_s"]
             print(
-                f"{name:>6}: round trip p50 {results[name]['round_trip_s']['p50'] * 1000:6.1f} ms,"
-                f" p95 {results[name]['round_trip_s']['p95'] * 1000:6.1f} ms; in the predictor "
-                f"p50 {results[name]['compute_time_s']['p50'] * 1000:6.1f} ms",
+                f"{name:>22}: round trip p50 {rt['p50'] * 1000:6.1f} ms, p99 "
+                f"{rt['p99'] * 1000:6.1f} ms (n {rt['n']}, errors {r['errors']}); in the "
+                f"predictor p50 {r['compute_time_s']['p50'] * 1000:6.1f} ms",
                 flush=True,
             )
     finally:
         executor.shutdown(timeout_sec=5.0)
-        node.destroy_node()
+        for node in nodes:
+            node.destroy_node()
         rclpy.utilities.try_shutdown()
         node_process.send_signal(2)
         try:
@@ -145,12 +242,19 @@ def main() -> None:
         except subprocess.TimeoutExpired:
             node_process.kill()
     report = {
-        "what": "seconds per /predict_push call through a predictor_node process, cylinder shot",
+        "what": (
+            "seconds per /predict_push call (4 s pushes, RO+3OE, both links) from clients in "
+            "another process than predictor_node, cylinder shots"
+        ),
         "model": str(model),
         "model_kind": kind,
         "budget": args.budget,
-        "features": len(features),
-        "machine": {"python": platform.python_version(), "cores_visible": os.cpu_count()},
+        "features": len(shots[0]),
+        "machine": {
+            "python": platform.python_version(),
+            "cores_visible": os.cpu_count(),
+            "load_average_1min": os.getloadavg()[0],
+        },
         "results": results,
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -166,14 +166,16 @@ def markdown(s: dict) -> str:
             f"{svc.get('what', '')}; model: {svc.get('model_kind', '')}"
             f" ({Path(str(svc.get('model', ''))).name}), budget {svc.get('budget', '')}.",
             "",
-            "| predictor | round trip p50 ms | p95 ms | min ms | in the predictor p50 ms | n |",
-            "|---|---|---|---|---|---|",
+            "| measurement | round trip p50 ms | p95 ms | p99 ms | min ms "
+            "| in the predictor p50 ms | n | errors |",
+            "|---|---|---|---|---|---|---|---|",
         ]
         for k, r in svc.get("results", {}).items():
             rt, ct = r["round_trip_s"], r["compute_time_s"]
             lines.append(
-                f"| {k} | {1e3 * rt['p50']:.1f} | {1e3 * rt['p95']:.1f} | {1e3 * rt['min']:.1f} "
-                f"| {1e3 * ct['p50']:.1f} | {rt['n']} |"
+                f"| {k} | {1e3 * rt['p50']:.1f} | {1e3 * rt['p95']:.1f} "
+                f"| {1e3 * rt.get('p99', float('nan')):.1f} | {1e3 * rt['min']:.1f} "
+                f"| {1e3 * ct['p50']:.1f} | {rt['n']} | {r.get('errors', '')} |"
             )
         lines.append("")
     return "\n".join(lines)

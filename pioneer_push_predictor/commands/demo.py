@@ -7,16 +7,19 @@ model, or ``--model``) as ``pioneer-push bringup`` does, then for each object an
    publishes a fresh depth shot, ``pointcloud_node`` turns it into ``/surface_features``;
 2. ``/predict_push`` (best link over both, RO+3OE by default) answers with the contact, the
    base pose to start from and the predicted final object poses;
-3. the push is executed: the robot is reset to the returned base pose and ``/cmd_vel`` is
-   sent at 20 Hz for the duration; ``/object/ground_truth`` gives the true final pose;
+3. the push is executed by ``push_executor``'s ``execute_push`` action: the robot is
+   placed at the returned start pose (the object stays where it is) and the twist is sent
+   on ``/cmd_vel`` at 20 Hz for the duration; the result holds the object's true start and
+   final poses (``/object/ground_truth``);
 4. the paper's baseline (§V-C) is computed for the same push from the true initial pose.
 
-Prints a table of the errors (SPEC §8: ``d_lin``, ``d_ang = 1 − (q·q')²``,
-``d_norm = d_ang/2 + d_lin/(2L)``, ``L = 0.4`` m) of the best prediction and the baseline,
-writes one top-view picture per push (as the paper's Fig. 3) and ``summary.json`` into
-``--out``. The predictor's poses are of the object frame it estimated from the shot; they
-are compared with the truth by applying the predicted motion to the true initial pose.
-Node logs go to ``--out``/nodes.log.
+Prints a table of the errors (``d_lin``, ``d_ang = 1 − (q·q')²``,
+``d_norm = d_ang/2 + d_lin/(2L)``, ``L = 0.4`` m; :mod:`pioneer_push_predictor.evaluation.metrics`)
+of the best prediction and the baseline, writes one top-view picture per push (as the
+paper's Fig. 3) and ``summary.json`` into ``--out``. The answer's ``predicted_motions``
+(the object's rigid motion) are applied to the object's true initial pose. Refusals are
+told apart by the answer's ``status``, never by its text. Node logs go to
+``--out``/nodes.log.
 """
 
 from __future__ import annotations
@@ -34,22 +37,15 @@ import numpy as np
 
 DEFAULT_OBJECTS = ("rounded_triangular_prism", "cylinder")
 ACTIONS_DEG = {"straight": 0.0, "left": 10.0, "right": -10.0}
-#: SPEC §8 normalisation length (m).
-L_NORM = 0.4
 PUSH_SPEED = 0.1  # m/s (paper)
 PUSH_DURATION = 4.0  # s (paper)
-CMD_RATE_HZ = 20.0
 #: How far in front of the robot's origin the object is placed (m) and yaw spread (rad).
 OBJECT_DISTANCE = 1.2
-#: Steps (m) the robot is moved back when the returned base pose touches the object.
-BACK_OFF_STEPS = (0.003, 0.006, 0.01, 0.02)
 STARTUP_TIMEOUT_S = 60.0
 #: Camera shots tried per placement, and how long each may take to become features (s).
 SHOT_ATTEMPTS = 3
 SHOT_WAIT_S = 5.0
 STEP_TIMEOUT_S = 30.0
-#: How long refusals are asked again before they count (the predictor may be on an older shot).
-REFUSAL_GRACE_S = 3.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -75,11 +71,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def pose_errors(predicted: np.ndarray, truth: np.ndarray) -> dict[str, float]:
-    """SPEC §8 errors of a predicted final pose against the true one."""
-    from pioneer_push_predictor.geometry import pose_distance
+    """The evaluation's errors of one predicted final pose against the true one."""
+    from pioneer_push_predictor.evaluation.metrics import pose_errors as errors
 
-    d_lin, d_ang = (float(v) for v in pose_distance(predicted, truth))
-    return {"d_lin": d_lin, "d_ang": d_ang, "d_norm": d_ang / 2.0 + d_lin / (2.0 * L_NORM)}
+    return {k: float(v[0]) for k, v in errors(truth, predicted)._asdict().items()}
 
 
 @dataclass
@@ -380,10 +375,9 @@ def _pushes(args: argparse.Namespace, client, specs: list) -> list[PushOutcome]:
 
 
 def _one_push(args, client, spec, action, object_pose, view, friction, seed) -> PushOutcome:
-    from pioneer_push_predictor.geometry import compose, make_pose
-    from pioneer_push_predictor.learning import BaselinePredictor, object_displacement
-    from pioneer_push_predictor.learning.predictor import PushPrediction
-    from pioneer_push_predictor.robot import Link, base_pose_from_link
+    from pioneer_push_predictor.geometry import compose
+    from pioneer_push_predictor.learning import BaselinePredictor
+    from pioneer_push_predictor.robot import Link
 
     wz = math.radians(ACTIONS_DEG[action])
     source = str(spec.source)
@@ -407,35 +401,11 @@ def _one_push(args, client, spec, action, object_pose, view, friction, seed) -> 
          f"(RO+{args.env_contacts}OE)")  # fmt: skip
     answer = client.predict(PUSH_SPEED, wz, PUSH_DURATION, args.env_contacts, stamp)
     link_pose, robot_pose = answer["link_pose"], answer["robot_pose"]
-    # The response names no link: it is the one whose base pose the answer gives.
-    link = min((Link.FRONT, Link.SIDE), key=lambda lk: float(np.linalg.norm(
-        base_pose_from_link(link_pose, lk)[:3] - robot_pose[:3])))  # fmt: skip
+    link = Link(answer["link"])
     _say(args, f"    {answer['message']}; {answer['compute_time'] * 1000:.0f} ms in the "
-         "predictor; moving the robot to the returned start pose")  # fmt: skip
-    start_stamp = None
-    for back in (0.0, *BACK_OFF_STEPS):
-        start = compose(robot_pose, make_pose([-back, 0.0, 0.0]))
-        try:
-            start_stamp = client.reset(source, object_pose, start, friction, seed)
-            break
-        except DemoError as err:
-            if "overlap" not in str(err):
-                raise
-    if start_stamp is None:
-        msg = "the returned robot pose overlaps the object even 2 cm further back"
-        raise DemoError(msg)
-    initial = client.truth_after(start_stamp)
-    _say(args, f"    pushing: cmd_vel ({PUSH_SPEED:g} m/s, {ACTIONS_DEG[action]:+g}°/s) at "
-         f"{CMD_RATE_HZ:g} Hz for {PUSH_DURATION:g} s")  # fmt: skip
-    truth = client.push(PUSH_SPEED, wz, PUSH_DURATION)
-    # Predicted motions applied to the true initial pose (the prediction is of the frame
-    # estimated from the shot: its centroid and axes).
-    prediction = PushPrediction(
-        answer["predictions"], answer["log_likelihoods"], np.zeros((0, 7)), link, link_pose,
-        robot_pose, answer["object_pose"], np.zeros(7), np.zeros((0, 7)),
-        (PUSH_SPEED, wz, PUSH_DURATION), answer["compute_time"],
-    )  # fmt: skip
-    predictions = compose(object_displacement(prediction), initial)
+         "predictor; executing the push from the returned start pose")  # fmt: skip
+    initial, truth = client.execute(PUSH_SPEED, wz, PUSH_DURATION, robot_pose)
+    predictions = compose(answer["motions"], initial)
     baseline = BaselinePredictor().predict(
         (PUSH_SPEED, wz, PUSH_DURATION), link=link, link_pose=link_pose, true_object_pose=initial
     )
@@ -463,8 +433,10 @@ class _DemoClient:
         import threading
 
         import rclpy
-        from geometry_msgs.msg import PoseStamped, Twist
+        from geometry_msgs.msg import PoseStamped
+        from pioneer_push_predictor_interfaces.action import ExecutePush
         from pioneer_push_predictor_interfaces.srv import PredictPush, ResetWorld
+        from rclpy.action import ActionClient
         from rclpy.executors import MultiThreadedExecutor
         from sensor_msgs.msg import PointCloud2
 
@@ -478,8 +450,8 @@ class _DemoClient:
                                       self._keep(self._features), LATCHED_QOS)  # fmt: skip
         self.node.create_subscription(PoseStamped, "object/ground_truth",
                                       self._keep(self._truth), 10)  # fmt: skip
-        self._cmd = self.node.create_publisher(Twist, "cmd_vel", 10)
         self._reset = self.node.create_client(ResetWorld, "fake_pioneer/reset")
+        self._execute = ActionClient(self.node, ExecutePush, "execute_push")
         self._predict = self.node.create_client(PredictPush, "predict_push")
         self._executor = MultiThreadedExecutor(num_threads=2)
         self._executor.add_node(self.node)
@@ -504,6 +476,7 @@ class _DemoClient:
         return callback
 
     def close(self) -> None:
+        self._execute.destroy()
         self._executor.shutdown(timeout_sec=5.0)
         self._thread.join(timeout=5.0)
         self.node.destroy_node()
@@ -532,6 +505,10 @@ class _DemoClient:
                 if time.monotonic() > deadline:
                     msg = f"{client.srv_name} did not appear within {STARTUP_TIMEOUT_S:g} s"
                     raise DemoError(msg)
+        while not self._execute.wait_for_server(timeout_sec=0.5):
+            if time.monotonic() > deadline:
+                msg = f"the execute_push action did not appear within {STARTUP_TIMEOUT_S:g} s"
+                raise DemoError(msg)
 
     def _call(self, client, request, what: str):
         import threading
@@ -598,25 +575,25 @@ class _DemoClient:
         request = PredictPush.Request(duration=duration, num_env_contacts=env)
         request.action.linear.x, request.action.angular.z = vx, wz
         deadline = time.monotonic() + STEP_TIMEOUT_S
-        # A refusal may be about the previous object (the close-up shot from the last push's
-        # start pose) while the predictor still works on the new one: ask again for a while.
-        refusals_until = time.monotonic() + REFUSAL_GRACE_S
+        # An answer (or a refusal) may be about the previous object — the close-up shot from
+        # the last push's start pose — while the new shot is on its way: the header of
+        # object_pose says which shot it is about. Ask again until it is about the new one.
         while True:
             response = self._call(self._predict, request, "/predict_push")
             fresh = conv.time_from_msg(response.object_pose.header.stamp) >= stamp
-            if response.success and fresh:
+            if fresh and response.status == PredictPush.Response.OK:
                 break
-            waiting = not response.success and "no object seen yet" in response.message
-            if not (waiting or (response.success and not fresh)):
-                if time.monotonic() > refusals_until:
-                    msg = f"/predict_push refused: {response.message}"
-                    raise PushRefusedError(msg)
+            if fresh and response.status != PredictPush.Response.NO_OBJECT:
+                msg = f"/predict_push refused (status {response.status}): {response.message}"
+                raise PushRefusedError(msg)
             if time.monotonic() > deadline:
                 msg = "the predictor never saw the new object"
                 raise DemoError(msg)
             time.sleep(0.1)
         return {
             "message": response.message,
+            "link": response.link,
+            "motions": np.array([conv.pose_from_msg(p) for p in response.predicted_motions.poses]),
             "object_pose": conv.pose_from_msg(response.object_pose.pose),
             "link_pose": conv.pose_from_msg(response.link_pose.pose),
             "robot_pose": conv.pose_from_msg(response.robot_pose.pose),
@@ -627,19 +604,44 @@ class _DemoClient:
             "compute_time": response.compute_time,
         }
 
-    def push(self, vx: float, wz: float, duration: float) -> np.ndarray:
-        """Hold ``(vx, wz)`` on ``/cmd_vel`` for ``duration`` s; the true object pose then."""
-        from geometry_msgs.msg import Twist
+    def execute(
+        self, vx: float, wz: float, duration: float, start_pose: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Run ``execute_push`` from ``start_pose``; the object's true start and final poses."""
+        import threading
 
-        command = Twist()
-        command.linear.x, command.angular.z = vx, wz
-        period = 1.0 / CMD_RATE_HZ
-        start = time.monotonic()
-        tick = 0
-        while time.monotonic() - start < duration:
-            self._cmd.publish(command)
-            tick += 1
-            time.sleep(max(0.0, start + tick * period - time.monotonic()))
-        end = self._now()
-        self._cmd.publish(Twist())
-        return self.truth_after(end - period)
+        from pioneer_push_predictor_interfaces.action import ExecutePush
+
+        from pioneer_push_predictor.ros import conversions as conv
+
+        goal = ExecutePush.Goal(duration=duration, use_start_pose=True)
+        goal.twist.linear.x, goal.twist.angular.z = vx, wz
+        goal.start_pose = conv.pose_to_msg(start_pose)
+        accepted, finished = threading.Event(), threading.Event()
+        holder: dict = {}
+
+        def on_result(future) -> None:
+            holder["result"] = future.result().result
+            finished.set()
+
+        def on_goal(future) -> None:
+            handle = future.result()
+            holder["accepted"] = handle.accepted
+            accepted.set()
+            if handle.accepted:
+                handle.get_result_async().add_done_callback(on_result)
+
+        self._execute.send_goal_async(goal).add_done_callback(on_goal)
+        if not accepted.wait(STEP_TIMEOUT_S) or not holder["accepted"]:
+            raise DemoError("push_executor did not accept the push")
+        if not finished.wait(duration + STEP_TIMEOUT_S):
+            raise DemoError(f"execute_push gave no result within {duration + STEP_TIMEOUT_S:g} s")
+        result = holder["result"]
+        if result.status == ExecutePush.Result.START_FAILED:
+            raise PushRefusedError(f"the robot cannot start there: {result.message}")
+        if not result.success:
+            raise DemoError(f"execute_push failed (status {result.status}): {result.message}")
+        if not result.object_pose_known:
+            raise DemoError("execute_push saw no /object/ground_truth")
+        start = conv.pose_from_msg(result.object_start_pose.pose)
+        return start, conv.pose_from_msg(result.object_pose.pose)

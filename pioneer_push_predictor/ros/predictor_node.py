@@ -346,6 +346,9 @@ class PredictorNode(Node):
             response.status = int(Status.FAILED)
             response.message = f"internal error ({type(err).__name__}: {err}); see the node's log"
         response.success = False
+        seen = self._core.latest
+        if seen is not None:  # which shot the refusal is about
+            response.object_pose.header = self._answer_header(seen.tag)
         return response
 
     def _answer(

@@ -231,6 +231,7 @@ class PushExecutor(Node):
         tick = 0
         feedback = ExecutePush.Feedback()
         while (elapsed := time.monotonic() - start) < goal.duration:
+            result.elapsed = elapsed
             if handle.is_cancel_requested:
                 raise GoalFailedError(R.CANCELED, f"canceled after {elapsed:.2f} s; robot stopped")
             with self._lock:
