@@ -43,7 +43,7 @@ def test_demo_runs_one_push_and_writes_a_picture(tmp_path, capsys, small_model_f
     picture = out / "push_01_cylinder_straight.png"
     assert push["picture"] == str(picture)
     assert picture.read_bytes()[:8] == PNG_MAGIC
-    assert "pushing: cmd_vel" in captured.err  # progress goes to stderr with --json
+    assert "executing the push" in captured.err  # progress goes to stderr with --json
     assert "mean d_norm" in format_table([PushOutcome(**p) for p in summary["pushes"]])
 
 
