@@ -79,7 +79,7 @@ def test_bringup_serves_a_push_on_a_brought_object_and_stops_on_sigint(
         assert reset.wait_for_service(timeout_sec=TIMEOUT_S), "no driver"
         assert predict.wait_for_service(timeout_sec=TIMEOUT_S), "no predictor"
         children = _children(bringup.pid)
-        assert len(children) == 3, children
+        assert len(children) == 4, children  # driver, point cloud, predictor, executor
 
         object_pose = make_pose([1.2, -0.1, 0.0], quat_from_yaw(0.5))
         request = ResetWorld.Request(object=str(object_file), friction=0.25, seed=1)
