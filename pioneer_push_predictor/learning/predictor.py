@@ -17,7 +17,7 @@ height and tilt (``search="se2"``); densities are always evaluated on the SE(3) 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -45,6 +45,7 @@ from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.model import PushModel
 from pioneer_push_predictor.learning.motion import Action, MotionExpert, find_motion_model
 from pioneer_push_predictor.learning.query import (
+    ContactFrame,
     QueryDensity,
     QueryPoses,
     build_query_density,
@@ -90,6 +91,8 @@ class PredictorBudget:
 PAPER_BUDGET = PredictorBudget(candidates=500, samples_per_candidate=100, iterations=100)
 #: The default: a smaller search (see bench/bench_predictor.py for its cost and accuracy).
 DEFAULT_BUDGET = PredictorBudget(candidates=50, samples_per_candidate=20, iterations=30)
+#: Budgets by the names command lines and node parameters accept.
+BUDGETS: dict[str, PredictorBudget] = {"default": DEFAULT_BUDGET, "paper": PAPER_BUDGET}
 
 
 @dataclass(frozen=True)
@@ -99,7 +102,10 @@ class PushPrediction:
     ``object_poses`` best first with ``log_likelihoods``; ``motions`` the object motions
     ``m_b`` (object frame) behind them; the contact used (``link``, ``link_pose``,
     ``robot_pose`` the base pose to start from, ``contact_frame`` ``v^L``,
-    ``environment_frames`` ``(k, 7)``); ``initial_object_pose``; ``compute_time`` (s).
+    ``environment_frames`` ``(k, 7)``); ``initial_object_pose``; ``compute_time`` (s);
+    ``covariances`` ``(N, 3, 3)`` of each prediction's final ``(x, y, yaw)`` (m, m, rad)
+    when the predictor has a density (None otherwise); ``notes``: short facts about how
+    it was made (e.g. which model set predicted).
     """
 
     object_poses: FloatArray
@@ -113,6 +119,8 @@ class PushPrediction:
     environment_frames: FloatArray
     action: Action
     compute_time: float
+    covariances: FloatArray | None = None
+    notes: dict[str, str] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.object_poses)
@@ -314,25 +322,10 @@ class PushPredictor:
                 raise LearningError(msg)
             link = parse_link(link)
             link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
-        settings = self.model.settings
+        experts, env_frames, cf = self.experts(
+            features, action, link, link_pose, num_env_contacts, gen
+        )
         b = features.object_pose
-        cf = choose_contact_frame(
-            self.model.contact_models[link], features, link_pose, settings.query,
-            settings.contact, gen,
-        )  # fmt: skip
-        ro = find_motion_model(self.model.motion_models, link, action, "robot")
-        cap = self.budget.max_expert_kernels
-        experts = [ro.expert(cf.u, cf.r, relative(cf.frame, b), cap)]
-        env_frames = np.zeros((0, 7))
-        if num_env_contacts:
-            oe = find_motion_model(self.model.motion_models, link, action, "environment")
-            ef = sample_environment_frames(
-                self.model.environment_model, features, num_env_contacts, settings.contact, gen,
-                log_q=self._environment_log_q(features),
-            )  # fmt: skip
-            env_frames = ef.frames
-            for i in range(len(ef)):
-                experts.append(oe.expert(ef.u[i], ef.r[i], relative(ef.frames[i], b), cap))
         motions, loglik = self._search(experts, b, gen)
         order = np.argsort(-loglik, kind="stable")[:keep]
         motions, loglik = motions[order], loglik[order]
@@ -349,6 +342,41 @@ class PushPredictor:
             action,
             time.perf_counter() - t0,
         )
+
+    def experts(
+        self,
+        features: SurfaceFeatures,
+        action: Action,
+        link: Link,
+        link_pose: FloatArray,
+        num_env_contacts: int,
+        rng: np.random.Generator,
+    ) -> tuple[list[MotionExpert], FloatArray, ContactFrame]:
+        """The experts of one push: the robot–object expert at the contact frame chosen
+        for ``link_pose`` and ``num_env_contacts`` object–environment experts at frames
+        drawn from ``Q^E``; also the environment frames ``(k, 7)`` and the contact frame.
+        Each expert's :meth:`~MotionExpert.log_density` scores object motions ``m_b``
+        relative to ``features.object_pose``."""
+        settings = self.model.settings
+        b = features.object_pose
+        cf = choose_contact_frame(
+            self.model.contact_models[link], features, link_pose, settings.query,
+            settings.contact, rng,
+        )  # fmt: skip
+        ro = find_motion_model(self.model.motion_models, link, action, "robot")
+        cap = self.budget.max_expert_kernels
+        experts = [ro.expert(cf.u, cf.r, relative(cf.frame, b), cap)]
+        env_frames = np.zeros((0, 7))
+        if num_env_contacts:
+            oe = find_motion_model(self.model.motion_models, link, action, "environment")
+            ef = sample_environment_frames(
+                self.model.environment_model, features, num_env_contacts, settings.contact, rng,
+                log_q=self._environment_log_q(features),
+            )  # fmt: skip
+            env_frames = ef.frames
+            for i in range(len(ef)):
+                experts.append(oe.expert(ef.u[i], ef.r[i], relative(ef.frames[i], b), cap))
+        return experts, env_frames, cf
 
     # ------------------------------------------------------------------ search
 
