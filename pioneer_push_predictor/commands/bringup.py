@@ -4,9 +4,9 @@ Starts ``fake_pioneer_driver`` (unless ``--no-driver``: then a real Pioneer driv
 publish ``/odom`` and the Kinect ``/camera/depth/points``), ``pointcloud_node``,
 ``predictor_node`` and ``push_executor`` (the ``execute_push`` action) as child processes,
 each with every file of ``config/`` as ``--params-file`` (a file's ``/**:`` section is
-shared, ``<node>:`` sections are each node's). On SIGINT/SIGTERM every node gets SIGINT, then SIGTERM, then SIGKILL after
-``--grace`` seconds each. If one node dies, the others are stopped and the exit code says
-so.
+shared, ``<node>:`` sections are each node's). On SIGINT/SIGTERM every node gets SIGINT,
+then SIGTERM, then SIGKILL after ``--grace`` seconds each. If one node dies, the others are
+stopped and the exit code says so.
 """
 
 from __future__ import annotations
