@@ -10,6 +10,10 @@ predictor_node:
     max_link_distance: 0.05 # m; a given link_pose's face must be this close to the object
     query_pose_count: 20    # query poses per link published on /query_poses for each object
     odom_frame: odom        # frame of /surface_features and of every answer
+    default_predictor: ""   # requests naming none: '' (learned, num_env_contacts) | ro | ro3oe | ro5oe | baseline
+    start_standoff: 0.01    # m; robot_pose keeps the robot this far from the object seen
+    max_start_backoff: 0.05 # m; robot_pose at most this far behind the contact
+    max_object_pose_distance: 0.3  # m; a request's own object_pose must be this near the object
     # What a request may ask for (answered success: false beyond these).
     limits.max_linear_speed: 1.2       # m/s
     limits.max_angular_speed: 1.0      # rad/s
