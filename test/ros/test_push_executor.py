@@ -103,7 +103,7 @@ def test_bad_goals_and_cancel_stop_the_robot(ros):
         result = client.result(client.send(**fields))
         assert result.status == R.BAD_GOAL and reason in result.message, result.message
     # A start pose inside the object: the driver refuses it.
-    inside = client.result(client.send(start=make_pose([0.8, 0.0, 0.0])))
+    inside = client.result(client.send(start=make_pose([1.0, 0.0, 0.0])))  # on the cube
     assert inside.status == R.START_FAILED and "overlap" in inside.message
     # Cancel a long push: canceled and stopped.
     handle = client.send(vx=0.1, duration=20.0)
