@@ -83,29 +83,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _tune(model, validation_path: Path, args, out: Path):
+    from dataclasses import replace
+
     from pioneer_push_predictor.experiments import load_push_set
-    from pioneer_push_predictor.learning import with_bandwidths
-    from pioneer_push_predictor.training import tune_bandwidths
+    from pioneer_push_predictor.training import tune_model
 
     validation = load_push_set(validation_path)
-    result = tune_bandwidths(model, validation, args.tune_pushes, seed=args.seed, progress=True)
-    tuned = with_bandwidths(model, result.chosen)
-    record = result.to_dict() | {"validation": str(validation_path)}
-    tuned = type(model)(
-        **{
-            **tuned.__dict__,
-            "info": {
-                **tuned.info,
-                "tuning": {
-                    "chosen": record["chosen"],
-                    "predictor": record["predictor"],
-                    "validation": record["validation"],
-                    "record": out.name.replace(".npz", ".tuning.json"),
-                },
-            },
-        }
+    tuned, record = tune_model(
+        model, validation, args.tune_pushes, seed=args.seed, options=run_options(args)
     )
-    return tuned, record
+    info = {
+        **tuned.info,
+        "tuning": {
+            "paper": record["paper"]["chosen"],
+            "context": record["context"]["chosen"],
+            "calibration": record["calibration"]["chosen"],
+            "validation": record["validation"],
+            "record": out.name.replace(".npz", ".tuning.json"),
+        },
+    }
+    return replace(tuned, info=info), record
 
 
 def run(args: argparse.Namespace) -> int:
@@ -169,7 +166,12 @@ def run(args: argparse.Namespace) -> int:
     if tuning is not None:
         tuning_path = args.out.with_name(args.out.stem + ".tuning.json")
         tuning_path.write_text(json.dumps(tuning, indent=2) + "\n", encoding="utf-8")
-        report["tuning"] = {"record": str(tuning_path), "chosen": tuning["chosen"]}
+        report["tuning"] = {
+            "record": str(tuning_path),
+            "paper": tuning["paper"]["chosen"],
+            "context": tuning["context"]["chosen"],
+            "calibration": tuning["calibration"],
+        }
     args.out.with_suffix(".json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
     print(json.dumps({k: report[k] for k in ("model", "train_pushes", "seed")}, indent=2))
     return 0

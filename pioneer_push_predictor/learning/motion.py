@@ -189,7 +189,7 @@ class MotionBandwidths:
 
 #: The improved predictors' starting bandwidths (tuned on the validation set by
 #: ``pioneer-push train --validation``).
-CONTEXT_BANDWIDTHS = MotionBandwidths(object_sigma=0.02, push_sigma=0.04)
+CONTEXT_BANDWIDTHS = MotionBandwidths(object_sigma=0.01, push_sigma=0.02)
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ from pioneer_push_predictor.training.bags import (
     training_push_from_recorded,
     training_pushes_from_bags,
 )
+from pioneer_push_predictor.training.calibrate import fit_calibration
 from pioneer_push_predictor.training.errors import TrainingError
 from pioneer_push_predictor.training.model import (
     DEFAULT_MAX_PUSHES,
@@ -22,14 +23,16 @@ from pioneer_push_predictor.training.model import (
     train_from_push_set,
 )
 from pioneer_push_predictor.training.tune import (
+    CONTEXT_GRID,
     GRID,
     TUNING_BUDGET,
     TuningResult,
     tune_bandwidths,
-    validation_score,
+    tune_model,
 )
 
 __all__ = [
+    "CONTEXT_GRID",
     "DEFAULT_MAX_PUSHES",
     "DEFAULT_SEED",
     "DURATION_STEP",
@@ -44,10 +47,11 @@ __all__ = [
     "TuningResult",
     "default_model_path",
     "find_bags",
+    "fit_calibration",
     "train_from_bags",
     "train_from_push_set",
     "training_push_from_recorded",
     "training_pushes_from_bags",
     "tune_bandwidths",
-    "validation_score",
+    "tune_model",
 ]

@@ -1,33 +1,54 @@
-"""Kernel bandwidths tuned on the validation set only (paper §V-A, "model selection").
+"""Bandwidths and the density calibration, tuned on the validation set only (the paper's
+"model selection"; the test objects are never seen).
 
-The motion models' bandwidths (:class:`~pioneer_push_predictor.learning.MotionBandwidths`:
-the contact kernel 𝒦's ``contact_sigma_p``, ``contact_kappa``, ``curvature_factor`` and the
-motion kernel 𝓜's ``motion_sigma_p``, ``motion_kappa``) do not change the stored kernels,
-so each candidate is the trained model with other bandwidths (:func:`with_bandwidths`), no
-retraining. The search is one pass of coordinate descent over :data:`GRID` from the
-model's bandwidths: each parameter in turn takes the grid value with the lowest mean
-``d_norm`` (over the kept predictions) of ``predictor`` on the validation pushes, the
-others held. Contact-model bandwidths (which shape the query density) are not tuned.
+The motion models' bandwidths (:class:`~pioneer_push_predictor.learning.MotionBandwidths`)
+do not change the stored kernels, so each candidate is the trained model with other
+bandwidths (:func:`~pioneer_push_predictor.learning.with_bandwidths`), no retraining.
+:func:`tune_model` does three things in turn:
+
+1. **Paper profile** (the ``*_paper`` predictors): one pass of coordinate descent over
+   :data:`GRID` from the model's bandwidths, scored by RO+3OE's mean ``d_norm`` (over the
+   kept predictions) on the validation pushes.
+2. **Context profile** (the improved predictors): the same over :data:`CONTEXT_GRID` (the
+   context bandwidths) and then :data:`GRID`, from the paper profile's result with the
+   default context bandwidths, scored by the improved RO+3OE.
+3. **Density calibration**: with the chosen context profile, the improved RO+3OE predicts
+   the validation pushes once more, and the calibration ``(scale, σ_xy, σ_yaw)`` of
+   :mod:`~pioneer_push_predictor.learning.calibration` is fitted by minimising the mean
+   negative log density of the true final ``(x, y, yaw)``
+   (:func:`~pioneer_push_predictor.training.calibrate.fit_calibration`).
+
+Validation predictions run as jobs (:func:`~pioneer_push_predictor.experiments.run_jobs`),
+each with its own seed, so the result does not depend on the number of workers.
+Contact-model bandwidths (which shape the query density) are not tuned.
 """
 
 from __future__ import annotations
 
+import tempfile
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
+from pathlib import Path
 
 import numpy as np
 
-from pioneer_push_predictor.experiments.trainset import PushSet, select_pushes
+from pioneer_push_predictor.experiments import RunOptions, run_jobs, worker_cache
+from pioneer_push_predictor.experiments.trainset import PushSet, load_push_set, select_pushes
 from pioneer_push_predictor.learning import (
+    CONTEXT_BANDWIDTHS,
+    DensityCalibration,
     MotionBandwidths,
     PredictorBudget,
     PushModel,
     PushPredictor,
+    load_model,
+    save_model,
     with_bandwidths,
 )
 from pioneer_push_predictor.learning.errors import LearningError
+from pioneer_push_predictor.metrics import planar_poses, pose_errors, predicted_true_poses
 
-#: Candidate values per bandwidth (SI units; κ dimensionless).
+#: Candidate values per bandwidth of the paper profile (SI units; κ dimensionless).
 GRID: dict[str, tuple[float, ...]] = {
     "motion_sigma_p": (0.005, 0.01, 0.02, 0.04),
     "motion_kappa": (100.0, 300.0, 1000.0, 3000.0),
@@ -35,8 +56,83 @@ GRID: dict[str, tuple[float, ...]] = {
     "contact_kappa": (25.0, 100.0, 400.0),
     "curvature_factor": (0.5, 1.0, 2.0),
 }
+#: The context bandwidths' grid (m); the context profile descends over it, then :data:`GRID`.
+CONTEXT_GRID: dict[str, tuple[float, ...]] = {
+    "object_sigma": (0.005, 0.01, 0.02, 0.04),
+    "push_sigma": (0.01, 0.02, 0.04, 0.08),
+}
 #: The budget used while tuning (small: the ranking of bandwidths is what matters).
 TUNING_BUDGET = PredictorBudget(candidates=30, samples_per_candidate=20, iterations=20)
+#: Environment experts of the predictor that scores candidates (RO+3OE).
+TUNING_ENV_CONTACTS = 3
+
+
+@dataclass(frozen=True)
+class ValidationJob:
+    """Predict validation push ``row`` with the model file at ``model_path`` under
+    ``bandwidths``; ``density``: with the Laplace covariances (uncalibrated)."""
+
+    model_path: str
+    validation_path: str
+    bandwidths: MotionBandwidths
+    row: int
+    num_env_contacts: int
+    seed: int
+    density: bool = False
+
+
+@dataclass(frozen=True)
+class ValidationResult:
+    """The kept predictions' ``d_norm`` ``(k,)``; with ``density``, the planar truth
+    ``(3,)``, predicted ``(k, 3)`` (true frame), log-likelihoods and Laplace covariances."""
+
+    row: int
+    d_norm: np.ndarray | None
+    truth: np.ndarray | None = None
+    means: np.ndarray | None = None
+    log_likelihoods: np.ndarray | None = None
+    laplace: np.ndarray | None = None
+
+
+def predict_validation(job: ValidationJob) -> ValidationResult:
+    """Run one :class:`ValidationJob` (module-level, for worker processes)."""
+    model = worker_cache(("model", job.model_path), lambda: load_model(job.model_path))
+    validation = worker_cache(
+        ("validation", job.validation_path), lambda: load_push_set(job.validation_path)
+    )
+    density = DensityCalibration(scale=1.0) if job.density else None
+    predictor = PushPredictor(with_bandwidths(model, job.bandwidths), TUNING_BUDGET,
+                              density=density)  # fmt: skip
+    push = validation.training_pushes([job.row])[0]
+    a = validation.arrays
+    try:
+        pred = predictor.predict(
+            push.features, push.action, link=push.link, link_pose=push.link_pose,
+            num_env_contacts=job.num_env_contacts,
+            rng=np.random.default_rng([job.seed, job.row]),
+        )  # fmt: skip
+    except LearningError:
+        return ValidationResult(job.row, None)
+    finals = predicted_true_poses(pred, a["object_start"][job.row])
+    err = pose_errors(a["object_end"][job.row], finals)
+    if not job.density:
+        return ValidationResult(job.row, err.d_norm)
+    return ValidationResult(
+        job.row, err.d_norm, planar_poses(a["object_end"][job.row])[0], planar_poses(finals),
+        pred.log_likelihoods, pred.covariances,
+    )  # fmt: skip
+
+
+def _summary(results: Sequence[ValidationResult]) -> dict:
+    ok = [r for r in results if r.d_norm is not None]
+    if not ok:
+        return {"d_norm_mean": float("inf"), "best_d_norm_mean": float("inf"),
+                "failed": len(results)}  # fmt: skip
+    return {
+        "d_norm_mean": float(np.mean([r.d_norm.mean() for r in ok])),
+        "best_d_norm_mean": float(np.mean([r.d_norm[0] for r in ok])),
+        "failed": len(results) - len(ok),
+    }
 
 
 @dataclass(frozen=True)
@@ -60,65 +156,45 @@ class TuningResult:
         }
 
 
-def validation_score(
-    model: PushModel,
-    validation: PushSet,
-    rows: Sequence[int],
-    num_env_contacts: int,
-    seed: int,
-) -> dict:
-    """Mean ``d_norm`` (kept and best prediction) of the model on validation ``rows``."""
-    from pioneer_push_predictor.metrics import pose_errors, predicted_true_poses
+class _Validation:
+    """Scores bandwidths on fixed validation rows, each candidate once."""
 
-    predictor = PushPredictor(model, TUNING_BUDGET)
-    a = validation.arrays
-    kept, best, failed = [], [], 0
-    for i in rows:
-        push = validation.training_pushes([i])[0]
-        try:
-            pred = predictor.predict(
-                push.features,
-                push.action,
-                link=push.link,
-                link_pose=push.link_pose,
-                num_env_contacts=num_env_contacts,
-                rng=np.random.default_rng([seed, int(i)]),
+    def __init__(self, model_path: str, validation: PushSet, rows, seed: int, options) -> None:
+        self.model_path = model_path
+        self.validation_path = str(validation.path)
+        self.rows = [int(i) for i in rows]
+        self.seed = seed
+        self.options = options
+
+    def results(self, bandwidths: MotionBandwidths, density: bool = False):
+        jobs = [
+            ValidationJob(
+                self.model_path,
+                self.validation_path,
+                bandwidths,
+                i,
+                TUNING_ENV_CONTACTS,
+                self.seed,
+                density,
             )
-        except LearningError:
-            failed += 1
-            continue
-        err = pose_errors(a["object_end"][i], predicted_true_poses(pred, a["object_start"][i]))
-        kept.append(err.d_norm.mean())
-        best.append(err.d_norm[0])
-    if not kept:
-        return {"d_norm_mean": float("inf"), "best_d_norm_mean": float("inf"), "failed": failed}
-    return {
-        "d_norm_mean": float(np.mean(kept)),
-        "best_d_norm_mean": float(np.mean(best)),
-        "failed": failed,
-    }
+            for i in self.rows
+        ]
+        return run_jobs(predict_validation, jobs, self.options, "validation", "push")
+
+    def score(self, bandwidths: MotionBandwidths) -> dict:
+        return _summary(self.results(bandwidths))
 
 
-def tune_bandwidths(
-    model: PushModel,
-    validation: PushSet,
-    max_pushes: int = 200,
-    num_env_contacts: int = 3,
-    seed: int = 0,
-    grid: dict[str, Sequence[float]] | None = None,
-    progress: bool = False,
-) -> TuningResult:
-    """Coordinate descent over ``grid`` on (at most ``max_pushes``) validation pushes."""
+def _descend(
+    val: _Validation, start: MotionBandwidths, grid: dict[str, Sequence[float]], progress: bool
+) -> tuple[MotionBandwidths, list[dict]]:
     from tqdm import tqdm
 
-    grid = grid or GRID
-    rows = select_pushes(validation, max_pushes, seed)
-    start = model.settings.motion.bandwidths
     current = start
     trials: list[dict] = []
     scores: dict[tuple, dict] = {}
-    total = sum(len(v) for v in grid.values())
-    bar = tqdm(total=total, desc="tuning", unit="trial", disable=not progress, leave=False)
+    bar = tqdm(total=sum(len(v) for v in grid.values()), desc="tuning", unit="trial",
+               disable=not progress, leave=False)  # fmt: skip
     try:
         for name, values in grid.items():
             best_value, best_score = getattr(current, name), None
@@ -126,13 +202,7 @@ def tune_bandwidths(
                 candidate = replace(current, **{name: float(value)})
                 key = tuple(asdict(candidate).values())
                 if key not in scores:
-                    scores[key] = validation_score(
-                        with_bandwidths(model, candidate),
-                        validation,
-                        rows,
-                        num_env_contacts,
-                        seed,
-                    )
+                    scores[key] = val.score(candidate)
                     trials.append({"bandwidths": asdict(candidate), **scores[key]})
                 score = scores[key]["d_norm_mean"]
                 if best_score is None or score < best_score:
@@ -141,5 +211,77 @@ def tune_bandwidths(
             current = replace(current, **{name: best_value})
     finally:
         bar.close()
-    predictor = f"ro{num_env_contacts}oe" if num_env_contacts else "ro"
-    return TuningResult(current, start, tuple(trials), predictor, len(rows))
+    return current, trials
+
+
+def tune_bandwidths(
+    model: PushModel,
+    validation: PushSet,
+    max_pushes: int = 200,
+    seed: int = 0,
+    grid: dict[str, Sequence[float]] | None = None,
+    options: RunOptions | None = None,
+    start: MotionBandwidths | None = None,
+) -> TuningResult:
+    """Coordinate descent over ``grid`` (default :data:`GRID`) from ``start`` (default the
+    model's paper profile) on (at most ``max_pushes``) validation pushes."""
+    options = options or RunOptions()
+    rows = select_pushes(validation, max_pushes, seed)
+    start = start or model.settings.motion.bandwidths
+    with tempfile.TemporaryDirectory() as tmp:
+        path = str(save_model(model, Path(tmp) / "model.npz"))
+        val = _Validation(path, validation, rows, seed, options)
+        chosen, trials = _descend(val, start, grid or GRID, options.progress)
+    name = "ro3oe" if start.uses_context else "ro3oe_paper"
+    return TuningResult(chosen, start, tuple(trials), name, len(rows))
+
+
+def tune_model(
+    model: PushModel,
+    validation: PushSet,
+    max_pushes: int = 200,
+    seed: int = 0,
+    options: RunOptions | None = None,
+) -> tuple[PushModel, dict]:
+    """Paper profile, context profile and density calibration (module docstring): the
+    tuned model and a record of every trial."""
+    from pioneer_push_predictor.training.calibrate import fit_calibration
+
+    options = options or RunOptions()
+    rows = select_pushes(validation, max_pushes, seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = str(save_model(model, Path(tmp) / "model.npz"))
+        val = _Validation(path, validation, rows, seed, options)
+        paper, paper_trials = _descend(val, model.settings.motion.bandwidths, GRID,
+                                       options.progress)  # fmt: skip
+        ctx_start = replace(
+            paper,
+            object_sigma=CONTEXT_BANDWIDTHS.object_sigma,
+            push_sigma=CONTEXT_BANDWIDTHS.push_sigma,
+        )
+        context, context_trials = _descend(
+            val, ctx_start, {**CONTEXT_GRID, **GRID}, options.progress
+        )
+        results = [r for r in val.results(context, density=True) if r.d_norm is not None]
+    calibration, fit = fit_calibration(
+        [r.truth for r in results], [r.means for r in results],
+        [r.log_likelihoods for r in results], [r.laplace for r in results],
+    )  # fmt: skip
+    tuned = with_bandwidths(model, paper)
+    settings = replace(
+        tuned.settings,
+        motion=replace(tuned.settings.motion, context_bandwidths=context),
+        calibration=calibration,
+    )
+    tuned = replace(tuned, settings=settings)
+    record = {
+        "validation": str(validation.path),
+        "validation_pushes": len(rows),
+        "budget": asdict(TUNING_BUDGET),
+        "paper": {"predictor": "ro3oe_paper", "start": asdict(model.settings.motion.bandwidths),
+                  "chosen": asdict(paper), "trials": paper_trials},
+        "context": {"predictor": "ro3oe", "start": asdict(ctx_start), "chosen": asdict(context),
+                    "trials": context_trials},
+        "calibration": {"chosen": asdict(calibration), **fit},
+    }  # fmt: skip
+    return tuned, record

@@ -58,29 +58,28 @@ def test_train_writes_a_model_with_its_provenance(tiny_set, tmp_path):
 def test_tuning_picks_from_the_grid_and_records_it(tiny_set, tmp_path, monkeypatch):
     grid = {"motion_sigma_p": (0.01, 0.04), "motion_kappa": (300.0,)}
     monkeypatch.setattr(tune_module, "GRID", grid)
+    monkeypatch.setattr(tune_module, "CONTEXT_GRID", {"object_sigma": (0.01, 0.02)})
     out = tmp_path / "tuned.npz"
     code = main(
-        [
-            "train",
-            "--data",
-            str(tiny_set),
-            "--validation",
-            str(tiny_set),
-            "--out",
-            str(out),
-            "--tune-pushes",
-            "4",
-        ]
-    )
+        ["train", "--data", str(tiny_set), "--validation", str(tiny_set), "--out", str(out),
+         "--tune-pushes", "8"]
+    )  # fmt: skip
     assert code == 0
     record = json.loads((tmp_path / "tuned.tuning.json").read_text())
-    assert len(record["trials"]) == 3
-    chosen = record["chosen"]
-    assert chosen["motion_sigma_p"] in grid["motion_sigma_p"] and chosen["motion_kappa"] == 300.0
+    assert len(record["paper"]["trials"]) == 3
+    paper = record["paper"]["chosen"]
+    assert paper["motion_sigma_p"] in grid["motion_sigma_p"] and paper["motion_kappa"] == 300.0
+    context = record["context"]["chosen"]
+    assert context["object_sigma"] in (0.01, 0.02) and context["motion_kappa"] == 300.0
+    calibration = record["calibration"]["chosen"]
+    assert calibration["scale"] > 0 and calibration["sigma_xy"] > 0
     model = load_model(out)
-    assert model.settings.motion.bandwidths.motion_sigma_p == chosen["motion_sigma_p"]
+    assert model.settings.motion.bandwidths.motion_sigma_p == paper["motion_sigma_p"]
+    assert model.settings.motion.bandwidths.object_sigma == 0.0
+    assert model.settings.motion.context_bandwidths.object_sigma == context["object_sigma"]
+    assert model.settings.calibration.sigma_xy == calibration["sigma_xy"]
     assert all(m.bandwidths.motion_kappa == 300.0 for m in model.motion_models)
-    assert model.info["tuning"]["chosen"] == chosen
+    assert model.info["tuning"]["paper"] == paper
 
 
 def test_train_refuses_bad_inputs(tmp_path, capsys):
