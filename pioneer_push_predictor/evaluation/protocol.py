@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -62,6 +62,7 @@ from pioneer_push_predictor.learning import (
     PushModel,
     PushPrediction,
     load_model,
+    nearest_contact_index,
 )
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.metrics import (
@@ -261,20 +262,37 @@ class PredictionJob:
     budget: str
     seed: tuple[int, ...]
     friction_range: tuple[float, float]
+    #: An error-budget variant (:data:`VARIANTS`): "" as evaluated, "perception": the true
+    #: object frame and centre, "contact": the feature the link's face centre touches.
+    variant: str = ""
+
+
+#: Error-budget variants of a prediction (see :class:`PredictionJob`).
+VARIANTS = ("", "perception", "contact")
 
 
 def predict_job(job: PredictionJob) -> PushPrediction:
     """The prediction of one :class:`PredictionJob` (for its first push)."""
     push = job.members[0][1]
+    features = job.shot.features
+    extra: dict = {}
+    if job.variant == "perception":
+        features = replace(features, object_pose=push.object_start.copy())
+        extra["object_centre"] = push.object_start[:3].copy()
+    elif job.variant == "contact":
+        extra["contact_index"] = nearest_contact_index(features, push.link_pose, push.link)
+    elif job.variant:
+        msg = f"unknown error-budget variant {job.variant!r}; choose from {VARIANTS}"
+        raise EvaluationError(msg)
     query = PushQuery(
-        job.shot.features, push.link, push.link_pose, push.action, robot_pose=push.robot_start,
-        camera_pose=job.shot.camera_pose,
+        features, push.link, push.link_pose, push.action, robot_pose=push.robot_start,
+        camera_pose=job.shot.camera_pose, **extra,
     )  # fmt: skip
     truth = GroundTruth(push.object_start, job.object_text, job.obj, job.friction_range)
     return _predictor(job).predict(query, np.random.default_rng(list(job.seed)), truth)
 
 
-def _predict(job: PredictionJob) -> list[Outcome]:
+def score_job(job: PredictionJob) -> list[Outcome]:
     """Run one :class:`PredictionJob` and score it on each of its pushes."""
     push = job.members[0][1]
     a = push.action
@@ -309,7 +327,9 @@ def _predict(job: PredictionJob) -> list[Outcome]:
     for i, p in job.members:
         err = pose_errors(p.object_end, finals)
         cov = coverage(p.object_end, finals, p.object_start)
-        dens = score_density(density, planar_poses(p.object_end)[0], rng=[*job.seed, i])
+        dens = score_density(
+            density, planar_poses(p.object_end)[0], rng=np.random.default_rng([*job.seed, i])
+        )
         out.append(
             Outcome(
                 **common,
@@ -387,14 +407,14 @@ def predict_all(
 ) -> list[Outcome]:
     """Every predictor (each learned one with every model) on every test push."""
     jobs = prediction_jobs(objects, settings, model_paths)
-    outcomes = run_jobs(_predict, jobs, options, "predictions", "pred", chunksize=2)
+    outcomes = run_jobs(score_job, jobs, options, "predictions", "pred", chunksize=2)
     return [o for group in outcomes for o in group]
 
 
-def evaluate(
+def all_test_pushes(
     settings: EvaluationSettings, options: RunOptions | None = None
-) -> tuple[list[ObjectPushes], list[Outcome]]:
-    """Generate the test pushes of every object and score every predictor on them."""
+) -> list[ObjectPushes]:
+    """The shot and test pushes of every object of ``settings``."""
     if not settings.models and settings.needs(Needs.MODEL):
         msg = "the learned predictors need at least one model file"
         raise EvaluationError(msg)
@@ -415,6 +435,14 @@ def evaluate(
             objects.append(test_pushes(obj, reference, settings, i, options))
         except ExperimentError as err:
             raise EvaluationError(str(err)) from err
+    return objects
+
+
+def evaluate(
+    settings: EvaluationSettings, options: RunOptions | None = None
+) -> tuple[list[ObjectPushes], list[Outcome]]:
+    """Generate the test pushes of every object and score every predictor on them."""
+    objects = all_test_pushes(settings, options)
     return objects, predict_all(objects, settings, list(settings.models), options)
 
 

@@ -56,6 +56,7 @@ from pioneer_push_predictor.learning.query import (
     QueryPoses,
     build_query_density,
     choose_contact_frame,
+    contact_frame_at,
     environment_log_q,
     sample_environment_frames,
 )
@@ -308,11 +309,16 @@ class PushPredictor:
         num_env_contacts: int = 0,
         num_predictions: int | None = None,
         rng: RngLike = None,
+        centre: ArrayLike | None = None,
+        contact_index: int | None = None,
     ) -> PushPrediction:
         """Predict the object's final pose for ``action`` pushed with ``link``.
 
         ``link=None`` picks the best query pose over all links; ``link_pose`` (world) pushes
         from that pose instead of the best query pose (then ``link`` is required).
+        ``centre`` ``(3,)``: the object's centre, when known better than the features tell
+        (the context models use it); ``contact_index``: the feature to use as contact frame
+        instead of annealing over the query density (the error budget's contact oracle).
         """
         t0 = time.perf_counter()
         gen = as_generator(rng)
@@ -335,7 +341,7 @@ class PushPredictor:
             link = parse_link(link)
             link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
         experts, env_frames, cf = self.experts(
-            features, action, link, link_pose, num_env_contacts, gen
+            features, action, link, link_pose, num_env_contacts, gen, centre, contact_index
         )
         b = features.object_pose
         motions, loglik = self._search(experts, b, gen)
@@ -382,6 +388,8 @@ class PushPredictor:
         link_pose: FloatArray,
         num_env_contacts: int,
         rng: np.random.Generator,
+        centre: ArrayLike | None = None,
+        contact_index: int | None = None,
     ) -> tuple[list[MotionExpert], FloatArray, ContactFrame]:
         """The experts of one push: the robot–object expert at the contact frame chosen
         for ``link_pose`` and ``num_env_contacts`` object–environment experts at frames
@@ -390,13 +398,20 @@ class PushPredictor:
         relative to ``features.object_pose``."""
         settings = self.model.settings
         b = features.object_pose
-        cf = choose_contact_frame(
-            self.model.contact_models[link], features, link_pose, settings.query,
-            settings.contact, rng,
-        )  # fmt: skip
+        if contact_index is None:
+            cf = choose_contact_frame(
+                self.model.contact_models[link], features, link_pose, settings.query,
+                settings.contact, rng,
+            )  # fmt: skip
+        else:
+            cf = contact_frame_at(self.model.contact_models[link], features, link_pose,
+                                  contact_index)  # fmt: skip
         ro = find_motion_model(self.model.motion_models, link, action, "robot")
         cap = self.budget.max_expert_kernels
-        centre = object_centre(features) if ro.context_sigma is not None else None
+        if centre is not None:
+            centre = np.asarray(centre, dtype=np.float64).reshape(3)
+        elif ro.context_sigma is not None:
+            centre = object_centre(features)
         context = None if centre is None else robot_context(cf.frame, centre)
         experts = [ro.expert(cf.u, cf.r, relative(cf.frame, b), cap, context)]
         env_frames = np.zeros((0, 7))

@@ -158,9 +158,7 @@ def collides_with_object(
     tol = settings.collision_tolerance
     # Only poses with a point inside the footprint's bounding box can collide.
     lo, hi = _BOX[0] + tol, _BOX[1] - tol
-    rows = np.flatnonzero(
-        ((px > lo[0]) & (px < hi[0]) & (py > lo[1]) & (py < hi[1])).any(axis=1)
-    )
+    rows = np.flatnonzero(((px > lo[0]) & (px < hi[0]) & (py > lo[1]) & (py < hi[1])).any(axis=1))
     px, py = px[rows], py[rows]
     for rx, ry, ryaw, hx, hy in _RECTS:
         c, s = np.cos(ryaw), np.sin(ryaw)
@@ -399,6 +397,34 @@ def choose_contact_frame(
     best = _anneal_discrete(score, features.positions[cand], settings.frame_sa_iterations, gen)
     j = cand[best]
     return ContactFrame(int(j), frames[best], u[best], features.curvatures[j], float(score[best]))
+
+
+def contact_frame_at(
+    model: ContactModel, features: SurfaceFeatures, link_pose: ArrayLike, index: int
+) -> ContactFrame:
+    """The contact frame at feature ``index`` for link pose ``s`` (no search)."""
+    if model.link is None:
+        msg = "a link contact frame needs a robot–object contact model"
+        raise LearningError(msg)
+    if not 0 <= index < len(features):
+        msg = f"feature index {index} is not one of the {len(features)} features"
+        raise LearningError(msg)
+    link_pose = _as_float(link_pose, 7, "link pose")
+    frame = contact_frames(features.poses[index : index + 1])
+    u = relative(frame, link_pose)
+    score = model.log_density(u, features.curvatures[index : index + 1])
+    return ContactFrame(int(index), frame[0], u[0], features.curvatures[index], float(score[0]))
+
+
+def nearest_contact_index(features: SurfaceFeatures, link_pose: ArrayLike, link: Link) -> int:
+    """The feature nearest to the centre of ``link``'s face at ``link_pose`` among those on
+    the face (within twice the nearest distance to the face plane): where the link
+    really touches."""
+    link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
+    d = distance_to_link_face(features.positions, link_pose, link)
+    near = np.flatnonzero(d <= max(2.0 * float(d.min()), 0.01))
+    centre = link_pose[:3]
+    return int(near[np.argmin(np.linalg.norm(features.positions[near] - centre, axis=1))])
 
 
 def _anneal_discrete(

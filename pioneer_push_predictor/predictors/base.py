@@ -49,7 +49,10 @@ class PushQuery:
     ``robot_pose``: the base pose the robot starts from (default: from the link pose, on
     the ground); ``action``: the twist held for its duration; ``num_predictions``: how many
     to keep (None: the predictor's own default); ``camera_pose``: the depth camera's
-    optical frame at the shot, when known.
+    optical frame at the shot, when known; ``object_centre`` ``(3,)``: the object's centre
+    when the caller knows it better than the shot tells (a tracker, the error budget's
+    perception oracle); ``contact_index``: the feature the link touches, when known (the
+    error budget's contact oracle; None: the predictor chooses).
     """
 
     features: SurfaceFeatures
@@ -59,6 +62,8 @@ class PushQuery:
     robot_pose: FloatArray | None = None
     num_predictions: int | None = None
     camera_pose: FloatArray | None = None
+    object_centre: FloatArray | None = None
+    contact_index: int | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "link", parse_link(self.link))

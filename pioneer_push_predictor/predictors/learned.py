@@ -61,6 +61,8 @@ class ProductOfExperts:
             num_env_contacts=self.num_env_contacts,
             num_predictions=query.num_predictions,
             rng=rng,
+            centre=query.object_centre,
+            contact_index=query.contact_index,
         )
 
 
