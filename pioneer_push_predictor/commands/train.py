@@ -45,6 +45,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--tune-pushes", type=int, default=120, help="validation pushes used for tuning"
     )
     parser.add_argument(
+        "--shape-contacts",
+        type=int,
+        default=6,
+        help="contacts per link on each validation shape for the density calibration "
+        "(0: calibrate on the validation set alone)",
+    )
+    parser.add_argument(
         "--default",
         action="store_true",
         help="make the shipped default model (datasets, training, tuning)",
@@ -89,9 +96,16 @@ def _tune(model, validation_path: Path, args, out: Path):
     from pioneer_push_predictor.training import tune_model
 
     validation = load_push_set(validation_path)
+    shapes = None if args.shape_contacts else []
+    if args.shape_contacts:
+        from pioneer_push_predictor.experiments import shape_pushes
+
+        shapes = shape_pushes(model, contacts_per_link=args.shape_contacts, seed=args.seed,
+                              options=run_options(args))  # fmt: skip
     tuned, record = tune_model(
-        model, validation, args.tune_pushes, seed=args.seed, options=run_options(args)
-    )
+        model, validation, args.tune_pushes, seed=args.seed, options=run_options(args),
+        shapes=shapes,
+    )  # fmt: skip
     info = {
         **tuned.info,
         "tuning": {

@@ -19,6 +19,11 @@ from pioneer_push_predictor.experiments.runner import (
     run_jobs,
     worker_cache,
 )
+from pioneer_push_predictor.experiments.shapes import (
+    ShapePushes,
+    shape_pushes,
+    validation_objects,
+)
 from pioneer_push_predictor.experiments.shot import (
     SHOT_FRICTION,
     Shot,
@@ -55,6 +60,7 @@ __all__ = [
     "Rollout",
     "RolloutJob",
     "RunOptions",
+    "ShapePushes",
     "Shot",
     "ShotPlan",
     "clear_worker_cache",
@@ -68,8 +74,10 @@ __all__ = [
     "save_dataset",
     "save_push_set",
     "select_pushes",
+    "shape_pushes",
     "simulate",
     "simulate_pushes",
     "take_shot",
+    "validation_objects",
     "worker_cache",
 ]

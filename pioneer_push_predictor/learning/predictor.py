@@ -369,13 +369,14 @@ class PushPredictor:
     def _laplace(self, experts: list[MotionExpert], b: FloatArray, finals: FloatArray):
         """``(K, 3, 3)`` Laplace covariances of the PoE over final ``(x, y, yaw)``."""
         yaw_b = float(yaw_from_quat(b[3:]))
+        poe = ExpertProduct(experts)
 
         def log_likelihood(xyyaw: FloatArray) -> FloatArray:
             poses = np.empty((len(xyyaw), 7))
             poses[:, :2] = xyyaw[:, :2]
             poses[:, 2] = b[2]
             poses[:, 3:] = quat_multiply(quat_from_yaw(xyyaw[:, 2] - yaw_b), b[3:])
-            return poe_log_likelihood(experts, relative(b, poses))
+            return poe(relative(b, poses))
 
         modes = np.column_stack([finals[:, :2], yaw_from_quat(finals[:, 3:])])
         return laplace_covariances(log_likelihood, modes)

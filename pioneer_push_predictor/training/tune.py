@@ -13,7 +13,9 @@ bandwidths (:func:`~pioneer_push_predictor.learning.with_bandwidths`), no retrai
    context bandwidths) and then :data:`GRID`, from the paper profile's result with the
    default context bandwidths, scored by the improved RO+3OE.
 3. **Density calibration**: with the chosen context profile, the improved RO+3OE predicts
-   the validation pushes once more, and the calibration ``(scale, σ_xy, σ_yaw)`` of
+   the validation pushes once more and the pushes of the validation shapes
+   (:mod:`~pioneer_push_predictor.experiments.shapes`: how wrong the models are on a new
+   shape), and the calibration ``(scale, σ_xy, σ_yaw)`` of
    :mod:`~pioneer_push_predictor.learning.calibration` is fitted by minimising the mean
    negative log density of the true final ``(x, y, yaw)``
    (:func:`~pioneer_push_predictor.training.calibrate.fit_calibration`).
@@ -32,7 +34,15 @@ from pathlib import Path
 
 import numpy as np
 
-from pioneer_push_predictor.experiments import RunOptions, run_jobs, worker_cache
+from pioneer_push_predictor.experiments import (
+    PushRecord,
+    RunOptions,
+    ShapePushes,
+    Shot,
+    run_jobs,
+    shape_pushes,
+    worker_cache,
+)
 from pioneer_push_predictor.experiments.trainset import PushSet, load_push_set, select_pushes
 from pioneer_push_predictor.learning import (
     CONTEXT_BANDWIDTHS,
@@ -119,6 +129,40 @@ def predict_validation(job: ValidationJob) -> ValidationResult:
         return ValidationResult(job.row, err.d_norm)
     return ValidationResult(
         job.row, err.d_norm, planar_poses(a["object_end"][job.row])[0], planar_poses(finals),
+        pred.log_likelihoods, pred.covariances,
+    )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class ShapeJob:
+    """Predict one push of a validation shape (for the density calibration)."""
+
+    model_path: str
+    bandwidths: MotionBandwidths
+    shot: Shot
+    push: PushRecord
+    row: int
+    seed: int
+
+
+def predict_shape(job: ShapeJob) -> ValidationResult:
+    """Run one :class:`ShapeJob` (module-level, for worker processes)."""
+    model = worker_cache(("model", job.model_path), lambda: load_model(job.model_path))
+    predictor = PushPredictor(with_bandwidths(model, job.bandwidths), TUNING_BUDGET,
+                              density=DensityCalibration(scale=1.0))  # fmt: skip
+    p = job.push
+    try:
+        pred = predictor.predict(
+            job.shot.features, p.action, link=p.link, link_pose=p.link_pose,
+            num_env_contacts=TUNING_ENV_CONTACTS,
+            rng=np.random.default_rng([job.seed, 13, job.row]),
+        )  # fmt: skip
+    except LearningError:
+        return ValidationResult(job.row, None)
+    finals = predicted_true_poses(pred, p.object_start)
+    err = pose_errors(p.object_end, finals)
+    return ValidationResult(
+        job.row, err.d_norm, planar_poses(p.object_end)[0], planar_poses(finals),
         pred.log_likelihoods, pred.covariances,
     )  # fmt: skip
 
@@ -242,12 +286,17 @@ def tune_model(
     max_pushes: int = 200,
     seed: int = 0,
     options: RunOptions | None = None,
+    shapes: Sequence[ShapePushes] | None = None,
 ) -> tuple[PushModel, dict]:
     """Paper profile, context profile and density calibration (module docstring): the
-    tuned model and a record of every trial."""
+    tuned model and a record of every trial. ``shapes``: pushes of the validation shapes
+    (:func:`~pioneer_push_predictor.experiments.shape_pushes`; None: made here with the
+    model's contact models) that the calibration is fitted on beside the validation set."""
     from pioneer_push_predictor.training.calibrate import fit_calibration
 
     options = options or RunOptions()
+    if shapes is None:
+        shapes = shape_pushes(model, seed=seed, options=options)
     rows = select_pushes(validation, max_pushes, seed)
     with tempfile.TemporaryDirectory() as tmp:
         path = str(save_model(model, Path(tmp) / "model.npz"))
@@ -263,10 +312,22 @@ def tune_model(
             val, ctx_start, {**CONTEXT_GRID, **GRID}, options.progress
         )
         results = [r for r in val.results(context, density=True) if r.d_norm is not None]
+        jobs = [
+            ShapeJob(path, context, sp.shot, push, 1000 * i + j, seed)
+            for i, sp in enumerate(shapes) for j, push in enumerate(sp.pushes)
+        ]  # fmt: skip
+        shape_results = [
+            r for r in run_jobs(predict_shape, jobs, options, "validation shapes", "push")
+            if r.d_norm is not None
+        ]  # fmt: skip
+    both = results + shape_results
     calibration, fit = fit_calibration(
-        [r.truth for r in results], [r.means for r in results],
-        [r.log_likelihoods for r in results], [r.laplace for r in results],
+        [r.truth for r in both], [r.means for r in both],
+        [r.log_likelihoods for r in both], [r.laplace for r in both],
     )  # fmt: skip
+    fit["validation_pushes"] = len(results)
+    fit["shape_pushes"] = {sp.name: len(sp.pushes) for sp in shapes}
+    fit["shape_d_norm_mean"] = _summary(shape_results)["d_norm_mean"]
     tuned = with_bandwidths(model, paper)
     settings = replace(
         tuned.settings,

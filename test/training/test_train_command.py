@@ -62,7 +62,7 @@ def test_tuning_picks_from_the_grid_and_records_it(tiny_set, tmp_path, monkeypat
     out = tmp_path / "tuned.npz"
     code = main(
         ["train", "--data", str(tiny_set), "--validation", str(tiny_set), "--out", str(out),
-         "--tune-pushes", "8"]
+         "--tune-pushes", "8", "--shape-contacts", "0"]
     )  # fmt: skip
     assert code == 0
     record = json.loads((tmp_path / "tuned.tuning.json").read_text())
