@@ -67,7 +67,7 @@ bench: setup
 model: setup
 	PYTHONPATH=$(CURDIR) $(PY) -m pioneer_push_predictor.cli train --default --workers 2
 
-# The study (issue 8): datasets, 100/200/500-push cube models + a cylinder model, the full
+# The study: datasets, 100/200/500-push cube models + a cylinder model, the full
 # protocol (5 objects x 1,000 pushes), the real-robot rows in simulation, plots, pictures,
 # results/study/summary.json and the generated part of RESULTS.md (~35 min on 2 cores).
 STUDY_ARGS ?=

@@ -6,7 +6,7 @@
   <description>
     Onboard push prediction for a Pioneer 3-DX with a bumper: from one depth-camera shot of
     a novel object, predicts how it moves when pushed, with contact and motion models learned
-    over local surface features (Stueber, Kopicki, Zito, ICRA 2020). Ships ROS 2 nodes, a
+    over local surface features (Stueber, Kopicki, Zito, ICRA 2018). Ships ROS 2 nodes, a
     MuJoCo-backed fake Pioneer driver, rosbag2 record/replay and the paper's evaluation.
   </description>
   <maintainer email="maintainers@pioneer-push-predictor.org">pioneer_push_predictor maintainers</maintainer>

@@ -1,4 +1,4 @@
-# pointcloud_node: /camera/depth/points + /odom -> /surface_features (SPEC §3).
+# pointcloud_node: /camera/depth/points + /odom -> /surface_features (docs/interfaces.md).
 #   ros2 run pioneer_push_predictor pointcloud_node --ros-args --params-file config/pointcloud_node.yaml
 # Doubles are written with a decimal point (an integer for a double parameter is refused).
 /**:

@@ -1,4 +1,5 @@
-# predictor_node: /surface_features -> /query_poses, /predict_push, /predicted_poses (SPEC §3-§4).
+# predictor_node: /surface_features -> /query_poses, /predict_push, /predicted_poses
+# (docs/interfaces.md).
 #   ros2 run pioneer_push_predictor predictor_node --ros-args --params-file config/predictor_node.yaml
 # Doubles are written with a decimal point (an integer for a double parameter is refused).
 predictor_node:
@@ -15,7 +16,7 @@ predictor_node:
     limits.max_angular_speed: 1.0      # rad/s
     limits.max_duration: 30.0          # s
     limits.max_predictions: 100
-    limits.default_predictions: 10     # num_predictions 0 means this (SPEC: 10)
+    limits.default_predictions: 10     # num_predictions 0 means this (10)
     limits.max_env_contacts: 10
     limits.link_height_tolerance: 0.05 # m from the bumper's centre height
     limits.link_tilt_tolerance: 0.1745329251994330  # rad (10 degrees) from upright

@@ -26,7 +26,8 @@ BODY_T_OPTICAL: FloatArray = make_pose([0.0, 0.0, 0.0], [-0.5, 0.5, -0.5, 0.5])
 
 @dataclass(frozen=True)
 class CameraIntrinsics:
-    """Pinhole model of the ROS openni depth camera (SPEC §3), pixels and metres."""
+    """Pinhole model of the ROS openni depth camera, pixels and metres (defaults: its
+    intrinsics fx = fy = 575.8, cx = 314.5, cy = 235.5)."""
 
     width: int = 640
     height: int = 480

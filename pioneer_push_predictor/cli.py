@@ -1,4 +1,4 @@
-"""``pioneer-push``: the project's command line (SPEC §5).
+"""``pioneer-push``: the project's command line (docs/interfaces.md).
 
 Each subcommand lives in its own module, listed in :data:`COMMANDS`; those modules keep
 their top-level imports light (heavy libraries are imported inside ``run``), so that

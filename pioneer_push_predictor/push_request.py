@@ -1,4 +1,4 @@
-"""A push to predict, checked before any work is done (SPEC §4, pure core).
+"""A push to predict, checked before any work is done (docs/interfaces.md; pure core).
 
 :func:`validate_request` turns the raw fields of a ``predict_push`` request into a
 :class:`PushRequest`, or raises :class:`RequestError` whose message tells the caller what
@@ -51,7 +51,7 @@ class PushRequest:
     link_pose: FloatArray | None  # (7,) odom, or None to use the best query pose
 
 
-_SPEC_LINKS = {"": None, "front": Link.FRONT, "side": Link.SIDE}
+_LINK_NAMES = {"": None, "front": Link.FRONT, "side": Link.SIDE}
 
 
 def validate_request(
@@ -68,7 +68,7 @@ def validate_request(
 ) -> PushRequest:
     """Check every field; raise :class:`RequestError` naming the first bad one."""
     key = link.strip().lower()
-    if key not in _SPEC_LINKS:
+    if key not in _LINK_NAMES:
         msg = f"unknown link {link!r}: use 'front', 'side', or '' for the best of both"
         raise RequestError(msg)
     linear = np.asarray(linear, dtype=float)
@@ -111,7 +111,7 @@ def validate_request(
             raise RequestError(msg)
         pose = _check_link_pose(link_pose, limits)
     return PushRequest(
-        link=_SPEC_LINKS[key],
+        link=_LINK_NAMES[key],
         linear_x=vx,
         angular_z=wz,
         duration=float(duration),

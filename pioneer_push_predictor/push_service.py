@@ -1,4 +1,4 @@
-"""What ``predictor_node`` does, without ROS (SPEC §4; pure core).
+"""What ``predictor_node`` does, without ROS (docs/interfaces.md; pure core).
 
 :class:`PushService` keeps the latest object (its surface features and when they were
 seen), answers checked :class:`~pioneer_push_predictor.push_request.PushRequest` s with a

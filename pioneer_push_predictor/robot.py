@@ -39,7 +39,7 @@ from numpy.typing import ArrayLike
 from pioneer_push_predictor.geometry import compose, inverse, make_pose, quat_from_yaw
 from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float, transform_points
 
-# ------------------------------------------------------------------ the base (METHOD_NOTES)
+# ------------------------------------------------------------------ the base (docs/method.md)
 
 #: Body length, width and height (m).
 BODY_SIZE = np.array([0.485, 0.381, 0.217])

@@ -42,7 +42,7 @@ TOPICS = (
     "/object/ground_truth",
     DESCRIPTION_TOPIC,
 )
-#: cmd_vel rate while a push is held (the issue: at least 10 Hz).
+#: cmd_vel rate while a push is held (at least 10 Hz, as a driver expects).
 CMD_RATE_HZ = 10.0
 #: Seconds after the stop command before the "after" reset (the base decelerates in 0.33 s).
 SETTLE_S = 1.0

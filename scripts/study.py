@@ -1,4 +1,4 @@
-"""The study (issue 8): Table I and Fig. 4 in the MuJoCo world, flat + curved, calibration.
+"""The study: Table I and Fig. 4 in the MuJoCo world, flat + curved, calibration.
 
 ``make study`` (= ``python scripts/study.py --workers 2``) regenerates everything from
 scratch, reusing what already exists under ``build/``:
@@ -10,12 +10,12 @@ scratch, reusing what already exists under ``build/``:
    the shipped model) and the cylinder's 500-push model, as ``pioneer-push train --data …
    --max-pushes N --seed 0`` (no tuning: the shipped model's tuning kept the starting
    bandwidths, ``data/models/default.tuning.json``);
-3. the full protocol (paper §V, SPEC §8) on the five simulated test objects: baseline,
+3. the full protocol (paper §V) on the five simulated test objects: baseline,
    oracle, RO/RO+3OE/RO+5OE × 100/200/500 and the flat + curved rows (``ro_fc``,
    ``ro3oe_fc``: 500-push cube + cylinder models);
 4. the real-robot rows in simulation: large and small box, straight pushes only, 20 pushes
    each (40 in all, the paper's count), the test shots' depth noise × ``--noise-scale``;
-5. ``results/study/``: ``summary.json`` (SPEC §8 ``rows`` and ``protocol`` of the
+5. ``results/study/``: ``summary.json`` (``rows`` and ``protocol`` of the
    simulated protocol; ``real_robot_sim`` with its own rows and protocol), ``table.md``,
    Fig. 4 plots, Fig. 3-style push pictures; and the generated part of ``RESULTS.md``.
 

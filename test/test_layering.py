@@ -1,4 +1,4 @@
-"""The core imports no rclpy and no message packages (STYLE: a pure core, thin ROS layer)."""
+"""The core imports no rclpy and no message packages (a pure core, a thin ROS layer)."""
 
 from __future__ import annotations
 

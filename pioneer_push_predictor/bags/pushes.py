@@ -44,7 +44,7 @@ from pioneer_push_predictor.rng import RngLike
 from pioneer_push_predictor.robot import Link
 
 NS_PER_S = 1_000_000_000
-#: The driver's command timeout (SPEC §3: 0.6 s, as the RosAria port).
+#: The driver's command timeout (0.6 s, as the RosAria port).
 CMD_TIMEOUT_S = 0.6
 #: Twists whose components differ by less than this are "the same command"; a twist
 #: with both components below it is "stop".
@@ -55,7 +55,7 @@ _FLOAT32 = 7
 
 @dataclass(frozen=True)
 class PushTopics:
-    """Topic names of a push bag (SPEC §3 defaults; a real robot's may differ)."""
+    """Topic names of a push bag (the package's defaults; a real robot's may differ)."""
 
     cmd_vel: str = "/cmd_vel"
     odom: str = "/odom"
@@ -64,7 +64,7 @@ class PushTopics:
     description: str = "/object/description"
 
 
-#: The SPEC's topic names.
+#: The package's default topic names (docs/interfaces.md).
 DEFAULT_TOPICS = PushTopics()
 
 

@@ -11,7 +11,7 @@ model, or ``--model``) as ``pioneer-push bringup`` does, then for each object an
    sent at 20 Hz for the duration; ``/object/ground_truth`` gives the true final pose;
 4. the paper's baseline (§V-C) is computed for the same push from the true initial pose.
 
-Prints a table of the errors (SPEC §8: ``d_lin``, ``d_ang = 1 − (q·q')²``,
+Prints a table of the errors (paper §V-E: ``d_lin``, ``d_ang = 1 − (q·q')²``,
 ``d_norm = d_ang/2 + d_lin/(2L)``, ``L = 0.4`` m) of the best prediction and the baseline,
 writes one top-view picture per push (as the paper's Fig. 3) and ``summary.json`` into
 ``--out``. The predictor's poses are of the object frame it estimated from the shot; they
@@ -34,7 +34,7 @@ import numpy as np
 
 DEFAULT_OBJECTS = ("rounded_triangular_prism", "cylinder")
 ACTIONS_DEG = {"straight": 0.0, "left": 10.0, "right": -10.0}
-#: SPEC §8 normalisation length (m).
+#: Normalisation length ``L`` of ``d_norm`` (m).
 L_NORM = 0.4
 PUSH_SPEED = 0.1  # m/s (paper)
 PUSH_DURATION = 4.0  # s (paper)
@@ -75,7 +75,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def pose_errors(predicted: np.ndarray, truth: np.ndarray) -> dict[str, float]:
-    """SPEC §8 errors of a predicted final pose against the true one."""
+    """The paper's errors (§V-E) of a predicted final pose against the true one."""
     from pioneer_push_predictor.geometry import pose_distance
 
     d_lin, d_ang = (float(v) for v in pose_distance(predicted, truth))

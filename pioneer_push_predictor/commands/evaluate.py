@@ -1,6 +1,6 @@
 """``pioneer-push evaluate``: model(s) × objects → ``summary.json``, ``table.md``, plots.
 
-The paper's protocol (§V, SPEC §8; :mod:`pioneer_push_predictor.evaluation.protocol`).
+The paper's protocol (§V; :mod:`pioneer_push_predictor.evaluation.protocol`).
 ``--model`` takes one or more comma-separated model files (e.g. the 100/200/500 study;
 default: the shipped model); ``--objects`` library names or object files. ``--curved-model``
 adds the flat + curved predictors ``ro_fc``/``ro3oe_fc`` (with the last ``--model``);

@@ -1,8 +1,9 @@
 """``pioneer-push predict``: call ``/predict_push`` and print the answer.
 
-The role of ``ros2 service call`` for this package: one flag per request field (SPEC §4),
-a readable answer, or ``--json`` for scripts. Exit code 0 when the predictor answered
-``success: true``, 1 when it refused (the reason is printed), 2 when no service answered.
+The role of ``ros2 service call`` for this package: one flag per request field
+(docs/interfaces.md), a readable answer, or ``--json`` for scripts. Exit code 0 when the
+predictor answered ``success: true``, 1 when it refused (the reason is printed), 2 when no
+service answered.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The paper's evaluation protocol (§V, SPEC §8): test pushes, predictors, metrics, reports.
+"""The paper's evaluation protocol (§V): test pushes, predictors, metrics, reports.
 Pure core, no ROS."""
 
 from pioneer_push_predictor.evaluation.errors import EvaluationError

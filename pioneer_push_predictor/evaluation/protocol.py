@@ -1,4 +1,4 @@
-"""The paper's test protocol (§V-B, SPEC §8) on any objects, for any predictors.
+"""The paper's test protocol (§V-B) on any objects, for any predictors.
 
 Per object: one camera shot (the object at :data:`TEST_POSE`, seen from
 :data:`TEST_HEADING`), ``query_poses`` feasible contacts per link drawn from the query
@@ -10,7 +10,7 @@ density of the model's contact model on that shot, every action of the link's ac
   object–environment experts, from the shot's features and the push's link pose;
 - ``oracle``: MuJoCo with the object's true shape and the mean friction (0.25) from the same
   start state (one prediction);
-- ``ro_fc``, ``ro3oe_fc``: flat + curved (issue 8): the last ``--model`` and the
+- ``ro_fc``, ``ro3oe_fc``: flat + curved: the last ``--model`` and the
   ``curved_model`` (trained on a cylinder) in a
   :class:`~pioneer_push_predictor.learning.selection.ModelSelector`; per push the set whose
   contact model finds the contact most familiar predicts, with 0 or 3 OE experts.

@@ -1,18 +1,19 @@
 """``summary.json``, ``table.md`` (the layout of the paper's Table I) and PNG plots.
 
-Rows (SPEC §8): one per (object, predictor, train_pushes), object ``total`` over all
-objects; ``train_pushes`` is 0 for the untrained ``baseline`` and ``oracle``. Statistics
-``d_norm_mean``, ``d_norm_std``, ``d_lin_mean``, ``d_ang_mean`` are over **every kept
-prediction** of every push (the paper's "error statistics for all predictions"); the
-``best_*`` keys are over the single likeliest prediction per push. ``n`` counts pushes,
-``predictions`` the kept predictions, ``failed`` pushes the predictor refused (with a
-reason in ``errors``), ``seconds_mean`` the mean prediction time.
+Rows (the ``summary.json`` keys of docs/interfaces.md): one per (object, predictor,
+train_pushes), object ``total`` over all objects; ``train_pushes`` is 0 for the untrained
+``baseline`` and ``oracle``. Statistics ``d_norm_mean``, ``d_norm_std``, ``d_lin_mean``,
+``d_ang_mean`` are over **every kept prediction** of every push (the paper's "error
+statistics for all predictions"); the ``best_*`` keys are over the single likeliest
+prediction per push. ``n`` counts pushes, ``predictions`` the kept predictions, ``failed``
+pushes the predictor refused (with a reason in ``errors``), ``seconds_mean`` the mean
+prediction time.
 
-Calibration (issue 8, point 4; beside SPEC's keys): ``cover_position``, ``cover_yaw``,
-``cover`` the fraction of pushes whose true final pose lies inside the kept predictions'
-spread (position within ``COVER_DISTANCE`` of their convex hull, yaw within ``COVER_YAW``
-of their range, both), ``spread_mean`` (m) the spread's mean radius. Flat + curved rows add
-``curved_fraction``: the share of pushes predicted by the curved model set.
+Calibration (beside those keys): ``cover_position``, ``cover_yaw``, ``cover`` the fraction
+of pushes whose true final pose lies inside the kept predictions' spread (position within
+``COVER_DISTANCE`` of their convex hull, yaw within ``COVER_YAW`` of their range, both),
+``spread_mean`` (m) the spread's mean radius. Flat + curved rows add ``curved_fraction``:
+the share of pushes predicted by the curved model set.
 """
 
 from __future__ import annotations

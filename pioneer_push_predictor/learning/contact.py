@@ -43,14 +43,14 @@ class ContactBandwidths:
 
 @dataclass(frozen=True)
 class ContactSettings:
-    """How contact models are learned (paper §V-A; METHOD_NOTES).
+    """How contact models are learned (paper §V-A; docs/method.md).
 
     Robot–object: features within ``receptive_field`` (m) of the link face, weight
     ``exp(−λ d²)`` with ``distance_lambda`` λ (m⁻²; 1e4 gives 0.37 at the 1 cm edge of the
-    receptive field: a soft weighting, not METHOD_NOTES' λ = 50 which is a hard cut-off in
-    metres), at least ``min_contacts`` features. Object–environment: ``env_samples`` features
-    drawn from the shot, binary weights within ``env_cutoff`` (m) of the ground at
-    ``ground_z``.
+    receptive field: a soft weighting, not the λ = 50 m⁻² of the authors' implementation,
+    which is a hard cut-off in metres), at least ``min_contacts`` features.
+    Object–environment: ``env_samples`` features drawn from the shot, binary weights within
+    ``env_cutoff`` (m) of the ground at ``ground_z``.
     """
 
     receptive_field: float = 0.01

@@ -1,13 +1,13 @@
 """Contact frames of the learning core (a documented choice, see below).
 
 The features' own frames (z = outward normal, x = principal curvature direction) are
-ambiguous about the normal on flat and umbilic patches (METHOD_NOTES). Every pose the
+ambiguous about the normal on flat and umbilic patches (docs/method.md). Every pose the
 learning core stores relative to a feature (``u = v⁻¹ ∘ s``, the motion ``m_v``) is
 therefore expressed in the feature's **contact frame**: same origin and z (the normal), x
 the tangent-plane projection of world up (+z), or, where the normal is (nearly) vertical,
 of the feature's own x. For the Pioneer's world (gravity along −z, a planar ground) this
 is unique on every vertical or sloped surface, so training and prediction agree on it.
-The query density still applies METHOD_NOTES' random rotation about the normal; the
+The query density still applies its random rotation about the normal; the
 reachability projection then restores an upright link.
 """
 

@@ -10,7 +10,7 @@ is, for a fixed contact, a mixture over motions with weights ``w̃_j ∝ w_j �
 (computed in log space, so a contact unlike all training contacts still gets a proper
 mixture of its nearest kernels). :meth:`MotionModel.expert` freezes that mixture and the
 contact's ``h = v⁻¹ ∘ b``: a :class:`MotionExpert` is a density over the object's local
-motion ``m_b`` through the conjugation ``m_v = h ∘ m_b ∘ h⁻¹`` (METHOD_NOTES; measure
+motion ``m_b`` through the conjugation ``m_v = h ∘ m_b ∘ h⁻¹`` (paper §III-B; measure
 preserving, so no Jacobian).
 
 Friction is sampled per rollout and marginalised (it is not a conditioning variable).

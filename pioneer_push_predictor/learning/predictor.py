@@ -56,7 +56,7 @@ class PredictorBudget:
     """How hard the predictor searches: the one setting that trades time for accuracy.
 
     ``candidates`` × ``samples_per_candidate`` samples, ``iterations`` annealing steps per
-    candidate, ``keep`` predictions returned. Annealing (METHOD_NOTES): temperature linear
+    candidate, ``keep`` predictions returned. Annealing (docs/method.md): temperature linear
     from ``t_start`` to ``t_end``; proposals of ``step_translation · T`` m and rotation
     concentration ``step_kappa / T²``; worse moves accepted with probability
     ``exp(ΔL / (accept_scale · T))``. ``max_expert_kernels`` caps each expert's kernels.

@@ -1,4 +1,4 @@
-"""Query densities (paper §IV-B; METHOD_NOTES' sampling recipe) on a new object's features.
+"""Query densities (paper §IV-B; sampling recipe: docs/method.md) on a new object's features.
 
 :func:`build_query_density` generates weighted link poses ``s`` similar to the contacts of a
 robot–object :class:`~pioneer_push_predictor.learning.contact.ContactModel`, keeps those the
@@ -221,7 +221,8 @@ def _curvature_log_weights(
 
 
 def _rotation_about_normal(r: FloatArray, gen: np.random.Generator) -> FloatArray:
-    """METHOD_NOTES step 4: ``α ~ N(μ, π·exp(−100((r1 − r2)/r1)²))``, ``μ ∈ {0, π}``."""
+    """Step 4 of the query density (docs/method.md):
+    ``α ~ N(μ, π·exp(−100((r1 − r2)/r1)²))``, ``μ ∈ {0, π}``."""
     r1 = np.maximum(r[:, 0], FLAT_R1)
     spread = np.pi * np.exp(-100.0 * ((r[:, 0] - r[:, 1]) / r1) ** 2)
     spread = np.where(r[:, 0] <= FLAT_R1, np.pi, spread)
@@ -235,7 +236,7 @@ def build_query_density(
     settings: QuerySettings | None = None,
     rng: RngLike = None,
 ) -> QueryDensity:
-    """``Q^L`` of robot–object contact ``model`` on ``features`` (METHOD_NOTES recipe).
+    """``Q^L`` of robot–object contact ``model`` on ``features`` (docs/method.md).
 
     Raises :class:`LearningError` when no feature resembles the model's even after
     ``max_widenings`` doublings of the curvature bandwidth, or when no generated pose is
@@ -364,7 +365,7 @@ def choose_contact_frame(
 def _anneal_discrete(
     score: FloatArray, positions: FloatArray, iterations: int, gen: np.random.Generator
 ) -> int:
-    """Simulated annealing over candidates (METHOD_NOTES schedule); index of the best seen."""
+    """Simulated annealing over candidates (docs/method.md schedule); index of the best seen."""
     n = len(score)
     if n == 1:
         return 0

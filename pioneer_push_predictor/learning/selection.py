@@ -1,4 +1,4 @@
-"""Flat + curved: several model sets, the most familiar one chosen per push (issue 8).
+"""Flat + curved: several model sets, the most familiar one chosen per push.
 
 The paper's discussion (§VI) expects that "learning one model for flat surfaces and one for
 curved surfaces alone will greatly increase prediction accuracy". A
@@ -12,7 +12,7 @@ experts across sets would multiply opinions learned on different objects).
 Familiarity compares the curvature descriptors of the surface the link would touch (the
 features within the receptive field of the link face, weighted ``exp(−λ d²)`` as in
 training) with those of each set's training contacts — the curvature term of the query
-density (METHOD_NOTES step 2), made robust: the log density of the patch's weighted
+density (step 2 in docs/method.md), made robust: the log density of the patch's weighted
 median descriptor under a Gaussian centred on the weighted median of the set's contact
 kernels, with one diagonal covariance pooled over the sets (the root mean square of each
 set's ``1.4826 · MAD_j``, as linear discriminant analysis pools class covariances).

@@ -1,4 +1,4 @@
-"""The paper's error measures (§V-E, SPEC §8).
+"""The paper's error measures (§V-E).
 
 ``d_lin``: Euclidean distance of the final positions (m); ``d_ang = 1 − (q_test · q_pred)²``
 (0 for the same orientation, 1 for a half turn; antipodal quaternions agree);
@@ -54,7 +54,7 @@ def predicted_true_poses(prediction: PushPrediction, true_start: ArrayLike) -> F
     return compose(object_displacement(prediction), start)
 
 
-#: Calibration tolerances (issue 8, point 4): the true final position counts as inside the
+#: Calibration tolerances: the true final position counts as inside the
 #: predicted spread within this distance (m) of the kept predictions' convex hull (2 cm
 #: = 5 % of L), its yaw within this angle (rad, 3°) of the predicted yaw range.
 COVER_DISTANCE = 0.02

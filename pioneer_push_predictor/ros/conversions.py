@@ -14,7 +14,7 @@ from nav_msgs.msg import Odometry
 
 from pioneer_push_predictor.geometry.se3 import FloatArray
 
-#: The Kinect/depth_image_proc layout (SPEC §3): x, y, z float32 at 0/4/8, 16-byte points.
+#: The Kinect/depth_image_proc layout: x, y, z float32 at 0/4/8, 16-byte points.
 XYZ_POINT_STEP = 16
 _XYZ_DTYPE = np.dtype(
     {"names": ["x", "y", "z"], "formats": ["<f4"] * 3, "offsets": [0, 4, 8], "itemsize": 16}

@@ -1,4 +1,5 @@
-"""``fake_pioneer_driver``: the MuJoCo world behind a Pioneer driver's ROS interface (SPEC §3).
+"""``fake_pioneer_driver``: the MuJoCo world behind a Pioneer driver's ROS interface
+(docs/interfaces.md).
 
 Subscribes ``cmd_vel`` (Twist, base frame), publishes ``odom`` (``odom`` → ``base_link``),
 ``camera/depth/points`` (organized xyz cloud, sensor-data QoS) and ``object/ground_truth``,

@@ -17,7 +17,7 @@ from std_msgs.msg import Header
 from pioneer_push_predictor.features import SurfaceFeatures
 
 XYZ = ("x", "y", "z")
-#: Fields of ``/surface_features`` (SPEC §3), float32 each, in this order.
+#: Fields of ``/surface_features``, float32 each, in this order.
 FEATURE_FIELDS = ("x", "y", "z", "qx", "qy", "qz", "qw", "r1", "r2")
 _FLOAT32_SIZE = 4
 _DATATYPE_NAMES = {
@@ -136,7 +136,7 @@ def xyz_to_cloud(
 
 
 def features_to_cloud(features: SurfaceFeatures, frame_id: str, stamp: Time) -> PointCloud2:
-    """``/surface_features`` (SPEC §3): one point per feature, float32 ``x y z qx qy qz qw r1
+    """``/surface_features``: one point per feature, float32 ``x y z qx qy qz qw r1
     r2``, ``height`` 1."""
     values = np.concatenate([features.poses, features.curvatures], axis=1).astype("<f4")
     fields = [PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32, count=1)

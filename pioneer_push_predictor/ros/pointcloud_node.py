@@ -1,4 +1,4 @@
-"""``pointcloud_node``: depth cloud + odometry → ``/surface_features`` (SPEC §3).
+"""``pointcloud_node``: depth cloud + odometry → ``/surface_features`` (docs/interfaces.md).
 
 Subscribes ``/camera/depth/points`` (sensor-data QoS) and ``/odom``; looks up the robot
 pose at the cloud's stamp in a small odometry buffer (``tf2`` is not on PyPI), applies the

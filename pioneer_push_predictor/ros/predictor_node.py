@@ -1,5 +1,6 @@
 """``predictor_node``: ``/surface_features`` → ``/query_poses``, ``/predict_push``,
-``/predicted_poses`` (SPEC §3–§4). A thin adapter over :mod:`pioneer_push_predictor.push_service`.
+``/predicted_poses`` (docs/interfaces.md). A thin adapter over
+:mod:`pioneer_push_predictor.push_service`.
 
 - Subscribes ``surface_features`` (reliable, transient-local: a late predictor still gets
   the last object) and keeps the latest object. Its pose is estimated from the feature

@@ -1,4 +1,4 @@
-"""Objects are data (SPEC §6): object files, the shipped library, and prism geometry.
+"""Objects are data (docs/interfaces.md): object files, the shipped library, and prism geometry.
 
 An object file is YAML describing one rigid object::
 

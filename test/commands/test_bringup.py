@@ -21,7 +21,7 @@ from pioneer_push_predictor.sim import viewing_pose  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 TIMEOUT_S = 60.0
-#: A shape the library does not have, brought as a file (SPEC §5).
+#: A shape the library does not have, brought as a file (``--object FILE``).
 OBJECT_YAML = """\
 # A flat box the test brings along.
 type: box

@@ -1,4 +1,4 @@
-"""Calibration (issue 8): is the true final pose inside the predicted spread?"""
+"""Calibration: is the true final pose inside the predicted spread?"""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Flat + curved model selection by curvature familiarity (issue 8)."""
+"""Flat + curved model selection by curvature familiarity."""
 
 from __future__ import annotations
 

@@ -24,7 +24,7 @@ TIMEOUT_S = 20.0
 
 
 class Client:
-    """A plain client written only from SPEC §3/§4: topics, QoS and the reset service."""
+    """A plain client written only from docs/interfaces.md: topics, QoS and the reset service."""
 
     def __init__(self, ros) -> None:
         self.node = ros.add(rclpy.create_node("driver_test_client", context=ros.context))

@@ -35,7 +35,7 @@ REPO = Path(__file__).resolve().parents[2]
 UINT32 = "std_msgs/msg/UInt32"
 MATCH_TIMEOUT_S = 15.0
 EXIT_TIMEOUT_S = 20.0
-#: Allowed relative error of replayed timing (issue: "rate within a few percent").
+#: Allowed relative error of replayed timing (rate within a few percent).
 RATE_TOLERANCE = 0.03
 
 

@@ -9,7 +9,7 @@ from pioneer_push_predictor import robot
 from pioneer_push_predictor.geometry import make_pose, quat_from_yaw, yaw_from_quat
 from pioneer_push_predictor.sim import SimError, World, contact_faces, robot_pose_for_contact
 
-#: Free-space tracking tolerance (issue 3: within 2 % over 4 s).
+#: Free-space tracking tolerance (within 2 % over 4 s).
 TRACKING_TOL = 0.02
 V = 0.1
 T = 4.0
