@@ -7,35 +7,8 @@ pushed ``--rollouts`` times per action with friction sampled in ``--friction``. 
 rollout has its own seed drawn from ``--seed``, so the result does not depend on
 ``--workers``.
 
-Dataset format (``numpy.load(path)``; N pushes, K trajectory samples; no pickles):
-
-======================  =========  ================================================
-key                     shape      meaning
-======================  =========  ================================================
-``format_version``      ()         int, 1
-``object_name``         ()         str, the object's name
-``object_yaml``         ()         str, the object file's YAML text (self-describing)
-``link``                (N,)       str, ``front`` / ``side`` / ``side_right``
-``contact_index``       (N,)       int, which placement (0 … contacts−1)
-``face_index``          (N,)       int, the face of the placement
-``twist``               (N, 2)     commanded ``(vx m/s, wz rad/s)`` in base_link
-``duration``            (N,)       s the twist was held
-``friction``            (N,)       contact friction in force
-``seed``                (N,)       int, the rollout's seed
-``robot_start``         (N, 7)     base_link pose at t = 0 ``[x y z qx qy qz qw]`` (world)
-``object_start``        (N, 7)     object pose at t = 0 (world)
-``object_end``          (N, 7)     object pose at t = duration
-``robot_end``           (N, 7)     base_link pose at t = duration
-``times``               (K,)       s, the trajectory samples (every ``--sample-dt``)
-``object_trajectory``   (N, K, 7)  object poses at ``times``
-``robot_trajectory``    (N, K, 7)  base_link poses at ``times``
-``link_touched``        (N,)       bool, the pushing link touched the object
-``touched``             (N, G)     bool, robot geom ``robot_geoms[g]`` touched the object
-``robot_geoms``         (G,)       str, robot geom names
-``ground_contact``      (N, K)     int, object–ground contact points at ``times``
-======================  =========  ================================================
-
-A summary JSON (the same path with ``.json``) is written next to it.
+The dataset file (``.npz``, a :class:`~pioneer_push_predictor.experiments.PushDataset`,
+keys in docs/interfaces.md) gets a summary JSON beside it (the same path with ``.json``).
 
 Query-density contacts (the paper's training set, §V-A): ``--training-set`` (1,500 front +
 1,000 side pushes on the training cube from one shot, 100 feasible contacts per link, 5
@@ -45,8 +18,8 @@ another seed, e.g. 1) make the paper's sets; ``--query-density`` does the same f
 are then drawn from the query density of the link's contact model (learned from the shot
 with the link in full contact with the face the camera sees best) and the actions are the
 link's action set (front: straight, ±10°/s; side: straight, +10°/s) instead of
-``--yaw-rates``. Those datasets carry the keys above (``face_index`` −1) plus the shots'
-features and contact poses (:data:`pioneer_push_predictor.training.SHOT_KEYS`), which
+``--yaw-rates``. Those datasets also carry the shots' features and contact poses
+(:data:`pioneer_push_predictor.experiments.SHOT_KEYS`; ``face_index`` −1), which
 ``pioneer-push train`` needs.
 """
 
@@ -137,7 +110,7 @@ def _run_query_density(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     if args.query_density or args.training_set or args.validation_set:
         return _run_query_density(args)
-    from pioneer_push_predictor.experiments import CollectError, collect, save_dataset
+    from pioneer_push_predictor.experiments import CollectError, collect
 
     try:
         dataset = collect(
@@ -153,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
             seed=args.seed,
             options=run_options(args),
         )
-        summary = save_dataset(dataset, args.out)
+        summary = dataset.save(args.out)
     except (CollectError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1

@@ -1,10 +1,19 @@
 """The simulated-experiment layer (pure core, no ROS): camera shots, push rollouts as
 typed jobs, query-density contacts, the paper's training and validation sets, datasets
-for ``pioneer-push collect``, and :func:`run_jobs` that runs any batch of jobs on a
-backend (this machine's processes or a Ray cluster) with a progress bar."""
+(:class:`PushDataset`, a versioned file format), and :func:`run_jobs` that runs any batch
+of jobs on a backend (this machine's processes or a Ray cluster) with a progress bar."""
 
-from pioneer_push_predictor.experiments.collect import FORMAT_VERSION, collect, save_dataset
-from pioneer_push_predictor.experiments.errors import CollectError, ExperimentError
+from pioneer_push_predictor.experiments.collect import collect
+from pioneer_push_predictor.experiments.dataset import (
+    DATASET_FORMAT_VERSION,
+    PUSH_KEYS,
+    SHOT_KEYS,
+    ContactSource,
+    PushDataset,
+    ShotData,
+    dataset_keys,
+)
+from pioneer_push_predictor.experiments.errors import CollectError, DatasetError, ExperimentError
 from pioneer_push_predictor.experiments.pushes import (
     ACTION_SETS,
     PushRecord,
@@ -27,7 +36,6 @@ from pioneer_push_predictor.experiments.shot import (
     take_shot,
 )
 from pioneer_push_predictor.experiments.trainset import (
-    SHOT_KEYS,
     TRAINING_PLAN,
     VALIDATION_PLAN,
     PushSet,
@@ -41,14 +49,18 @@ from pioneer_push_predictor.experiments.trainset import (
 
 __all__ = [
     "ACTION_SETS",
-    "FORMAT_VERSION",
+    "DATASET_FORMAT_VERSION",
+    "PUSH_KEYS",
     "SHOT_FRICTION",
     "SHOT_KEYS",
     "TRAINING_PLAN",
     "VALIDATION_PLAN",
     "Backend",
     "CollectError",
+    "ContactSource",
+    "DatasetError",
     "ExperimentError",
+    "PushDataset",
     "PushRecord",
     "PushSet",
     "PushSetPlan",
@@ -56,16 +68,17 @@ __all__ = [
     "RolloutJob",
     "RunOptions",
     "Shot",
+    "ShotData",
     "ShotPlan",
     "clear_worker_cache",
     "collect",
+    "dataset_keys",
     "feasible_contacts",
     "full_contact_link_pose",
     "load_push_set",
     "make_push_set",
     "object_pose_on_ground",
     "run_jobs",
-    "save_dataset",
     "save_push_set",
     "select_pushes",
     "simulate",

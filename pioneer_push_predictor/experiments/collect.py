@@ -1,16 +1,16 @@
 """Batches of push rollouts from face-middle contacts, as datasets (``pioneer-push collect``).
 
-The dataset format is documented in :mod:`pioneer_push_predictor.commands.collect`."""
+The result is a :class:`~pioneer_push_predictor.experiments.dataset.PushDataset` without
+shots (its contacts are face middles, not drawn from a query density)."""
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 
 from pioneer_push_predictor import robot
+from pioneer_push_predictor.experiments.dataset import PushDataset
 from pioneer_push_predictor.experiments.errors import CollectError
 from pioneer_push_predictor.experiments.rollouts import RolloutJob, rollout_world, simulate
 from pioneer_push_predictor.experiments.runner import RunOptions, run_jobs
@@ -26,7 +26,6 @@ from pioneer_push_predictor.sim.world import CONTROL_DT, PENETRATION_TOL
 
 #: Placements that fail (robot in collision) are redrawn at most this many times each.
 MAX_PLACEMENT_TRIES = 20
-FORMAT_VERSION = 1
 
 
 def collect(
@@ -41,8 +40,8 @@ def collect(
     sample_dt: float = 0.1,
     seed: int = 0,
     options: RunOptions | None = None,
-) -> dict[str, np.ndarray]:
-    """Run the pushes and return the dataset's arrays (keys as in ``commands.collect``)."""
+) -> PushDataset:
+    """Run the pushes and return them as a dataset (no shots)."""
     spec = obj if isinstance(obj, ObjectSpec) else load_object(obj)
     link_enum = robot.parse_link(link)
     if contacts < 1 or rollouts < 1:
@@ -100,52 +99,27 @@ def collect(
         msg = f"a rollout failed: {err}"
         raise CollectError(msg) from err
     first = results[0]
-    return {
-        "format_version": np.array(FORMAT_VERSION),
-        "object_name": np.array(spec.name),
-        "object_yaml": np.array(text),
-        "link": np.array([link_enum.value] * len(jobs)),
-        "contact_index": np.array([m[0] for m in meta]),
-        "face_index": np.array([m[1] for m in meta]),
-        "twist": np.array([m[2] for m in meta], dtype=np.float64),
-        "duration": np.full(len(jobs), round(duration / CONTROL_DT) * CONTROL_DT),
-        "friction": np.array([r.friction for r in results]),
-        "seed": np.array([m[3] for m in meta], dtype=np.int64),
-        "robot_start": np.array([m[4] for m in meta]),
-        "object_start": np.array([r.object_trajectory[0] for r in results]),
-        "object_end": np.array([r.object_end for r in results]),
-        "robot_end": np.array([r.robot_end for r in results]),
-        "times": first.times,
-        "object_trajectory": np.array([r.object_trajectory for r in results]),
-        "robot_trajectory": np.array([r.robot_trajectory for r in results]),
-        "link_touched": np.array(
+    return PushDataset(
+        object_name=spec.name,
+        object_yaml=text,
+        link=np.array([link_enum.value] * len(jobs)),
+        contact_index=np.array([m[0] for m in meta]),
+        face_index=np.array([m[1] for m in meta]),
+        twist=np.array([m[2] for m in meta], dtype=np.float64),
+        duration=np.full(len(jobs), round(duration / CONTROL_DT) * CONTROL_DT),
+        friction=np.array([r.friction for r in results]),
+        seed=np.array([m[3] for m in meta], dtype=np.int64),
+        robot_start=np.array([m[4] for m in meta]),
+        object_start=np.array([r.object_trajectory[0] for r in results]),
+        object_end=np.array([r.object_end for r in results]),
+        robot_end=np.array([r.robot_end for r in results]),
+        times=first.times,
+        object_trajectory=np.array([r.object_trajectory for r in results]),
+        robot_trajectory=np.array([r.robot_trajectory for r in results]),
+        link_touched=np.array(
             [r.touched[first.robot_geoms.index(f"link_{link_enum.value}")] for r in results]
         ),
-        "touched": np.array([r.touched for r in results]),
-        "robot_geoms": np.array(first.robot_geoms),
-        "ground_contact": np.array([r.ground_contact for r in results]),
-    }
-
-
-def save_dataset(dataset: dict[str, np.ndarray], path: Path) -> dict:
-    """Write the ``.npz`` and a ``.json`` summary next to it; returns the summary."""
-    path = Path(path)
-    if path.suffix != ".npz":
-        msg = f"a dataset file must end in .npz, got {path}"
-        raise CollectError(msg)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(path, **dataset)
-    moved = np.linalg.norm(dataset["object_end"][:, :2] - dataset["object_start"][:, :2], axis=1)
-    summary = {
-        "file": str(path),
-        "format_version": FORMAT_VERSION,
-        "object": str(dataset["object_name"]),
-        "link": str(dataset["link"][0]),
-        "pushes": len(dataset["friction"]),
-        "link_touched_fraction": float(dataset["link_touched"].mean()),
-        "object_displacement_mean_m": float(moved.mean()),
-        "friction_min": float(dataset["friction"].min()),
-        "friction_max": float(dataset["friction"].max()),
-    }
-    path.with_suffix(".json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-    return summary
+        touched=np.array([r.touched for r in results]),
+        robot_geoms=np.array(first.robot_geoms),
+        ground_contact=np.array([r.ground_contact for r in results]),
+    )

@@ -7,3 +7,7 @@ class ExperimentError(ValueError):
 
 class CollectError(ExperimentError):
     """A data-collection request cannot be met (bad settings, no feasible placement)."""
+
+
+class DatasetError(ExperimentError):
+    """A dataset file or record is missing, malformed or of another format version."""

@@ -42,7 +42,7 @@ def train_from_push_set(
         "dataset": str(push_set.path),
         "train_pushes": len(rows),
         "pushes_available": len(push_set),
-        "object": str(push_set.arrays["object_name"]),
+        "object": push_set.dataset.object_name,
     }
     provenance.update(info or {})
     try:

@@ -89,7 +89,7 @@ def validation_score(
     from pioneer_push_predictor.metrics import pose_errors, predicted_true_poses
 
     predictor = PushPredictor(model, TUNING_BUDGET)
-    a = validation.arrays
+    data = validation.dataset
     kept, best, failed = [], [], 0
     for i in rows:
         push = validation.training_pushes([i])[0]
@@ -105,7 +105,8 @@ def validation_score(
         except LearningError:
             failed += 1
             continue
-        err = pose_errors(a["object_end"][i], predicted_true_poses(pred, a["object_start"][i]))
+        truth = predicted_true_poses(pred, data.object_start[i])
+        err = pose_errors(data.object_end[i], truth)
         kept.append(err.d_norm.mean())
         best.append(err.d_norm[0])
     if not kept:

@@ -49,8 +49,10 @@ def test_collect_is_deterministic_across_workers():
         seed=3,
         options=RunOptions(workers=2),
     )
-    np.testing.assert_array_equal(a["object_end"], b["object_end"])
-    np.testing.assert_array_equal(a["friction"], b["friction"])
+    one, two = a.to_arrays(), b.to_arrays()
+    assert list(one) == list(two)
+    for key in one:
+        np.testing.assert_array_equal(one[key], two[key], err_msg=key)
 
 
 def test_bad_object_fails_cleanly(tmp_path, capsys):

@@ -17,7 +17,7 @@ from pioneer_push_predictor.experiments import (
     make_push_set,
     select_pushes,
 )
-from pioneer_push_predictor.experiments.collect import collect, save_dataset
+from pioneer_push_predictor.experiments.collect import collect
 from pioneer_push_predictor.learning import TURN_LEFT, TURN_RIGHT
 from pioneer_push_predictor.robot import Link
 
@@ -50,12 +50,13 @@ def test_side_link_turns_towards_its_contact():
 
 
 def test_same_seed_same_set_and_workers_do_not_matter():
-    one = make_push_set(MICRO_PLAN, seed=5, options=RunOptions(workers=1))
-    two = make_push_set(MICRO_PLAN, seed=5, options=RunOptions(workers=2))
-    for key in ("object_end", "friction", "link_pose", "shot_feature_poses", "seed"):
+    one = make_push_set(MICRO_PLAN, seed=5, options=RunOptions(workers=1)).to_arrays()
+    two = make_push_set(MICRO_PLAN, seed=5, options=RunOptions(workers=2)).to_arrays()
+    assert list(one) == list(two)
+    for key in one:
         np.testing.assert_array_equal(one[key], two[key], err_msg=key)
     other = make_push_set(replace(MICRO_PLAN, links=("front",)), seed=6)
-    assert not np.array_equal(other["friction"], one["friction"][: len(other["friction"])])
+    assert not np.array_equal(other.friction, one["friction"][: len(other)])
 
 
 def test_select_pushes_spreads_over_links_and_contacts(tiny_set):
@@ -73,7 +74,7 @@ def test_select_pushes_spreads_over_links_and_contacts(tiny_set):
 
 def test_face_middle_dataset_is_refused_for_training(tmp_path):
     path = tmp_path / "faces.npz"
-    save_dataset(collect("training_cube", contacts=1, rollouts=1, seed=0), path)
+    collect("training_cube", contacts=1, rollouts=1, seed=0).save(path)
     with pytest.raises(ExperimentError, match="no camera shot"):
         load_push_set(path)
     with pytest.raises(ExperimentError, match="does not exist"):
