@@ -2,6 +2,7 @@
 #
 #   make demo    setup, then the main job: the node chain on novel objects (pioneer-push demo)
 #   make setup   create .venv with everything (idempotent; seconds when up to date)
+#   make setup-ray   setup, plus the optional Ray backend (pip install '.[ray]', pinned)
 #   make test    setup, lint, then the whole test suite
 #   make study   the paper's study (Table I, Fig. 4, flat + curved, calibration) -> RESULTS.md
 #   make bench   benchmarks -> bench/results/ (summary.md: latency, features/s, rollouts/s)
@@ -17,10 +18,10 @@ DEMO_ARGS ?=
 
 INTERFACE_FILES := $(shell find interfaces -type f -not -name '*~')
 
-.PHONY: setup demo test lint bench model study clean help
+.PHONY: setup setup-ray demo test lint bench model study clean help
 
 help:
-	@sed -n '3,8p' Makefile
+	@sed -n '3,9p' Makefile
 
 setup: $(STAMPS)/package
 
@@ -49,6 +50,16 @@ $(STAMPS)/package: setup.py setup.cfg package.xml $(STAMPS)/interfaces
 	@$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $@
 	@echo "setup: done. Activate with: source $(VENV)/bin/activate"
+
+# The Ray backend (--backend ray): the package's [ray] extra, at the version pinned in
+# requirements-ray.txt (an 81 MB wheel, ~290 MB installed; about a minute).
+setup-ray: $(STAMPS)/ray
+
+$(STAMPS)/ray: requirements-ray.txt $(STAMPS)/package
+	@echo "setup: installing the Ray backend (pip install '.[ray]', requirements-ray.txt)"
+	@$(PY) -m pip install --quiet --disable-pip-version-check --no-build-isolation \
+		-c requirements-ray.txt -e '.[ray]'
+	@touch $@
 
 demo: setup
 	@$(PY) -m pioneer_push_predictor.cli demo $(DEMO_ARGS)

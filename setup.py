@@ -32,6 +32,9 @@ setup(
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
     ],
     install_requires=["setuptools"],
+    # The Ray backend of the experiment runner (``--backend ray``); pinned in
+    # requirements-ray.txt, installed into .venv by ``make setup-ray``.
+    extras_require={"ray": ["ray>=2.40"]},
     zip_safe=False,
     maintainer="pioneer_push_predictor maintainers",
     maintainer_email="maintainers@pioneer-push-predictor.org",

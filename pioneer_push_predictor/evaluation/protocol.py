@@ -309,7 +309,8 @@ def _predict(job: PredictionJob) -> list[Outcome]:
     for i, p in job.members:
         err = pose_errors(p.object_end, finals)
         cov = coverage(p.object_end, finals, p.object_start)
-        dens = score_density(density, planar_poses(p.object_end)[0], rng=[*job.seed, i])
+        gen = np.random.default_rng([*job.seed, i])
+        dens = score_density(density, planar_poses(p.object_end)[0], rng=gen)
         out.append(
             Outcome(
                 **common,

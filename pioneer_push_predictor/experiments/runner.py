@@ -20,6 +20,7 @@ from collections.abc import Callable, Hashable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from enum import Enum
+from pathlib import Path
 from typing import Any, TypeVar
 
 from pioneer_push_predictor.experiments.errors import ExperimentError
@@ -110,25 +111,68 @@ def run_jobs(
         clear_worker_cache()
 
 
+#: Results collected per ``ray.wait`` round (at most), and the round's timeout (s).
+RAY_BATCH = 64
+RAY_WAIT_S = 1.0
+
+
 def _run_ray(fn: Callable[[J], R], jobs: list[J], options: RunOptions, bar) -> list[R]:
+    """The jobs as Ray tasks, one each; results in the order of ``jobs``.
+
+    Without ``address`` a local Ray instance with ``workers`` CPUs is started (once per
+    process; Ray stops it when the process exits). With one, this process joins that
+    cluster and ships this package's source to it (``runtime_env`` ``py_modules``), so the
+    nodes need only the same third-party packages. An exception raised by a job is raised
+    here as itself (not wrapped in Ray's task error).
+    """
     try:
         import ray
     except ImportError as err:
         msg = "the ray backend needs Ray: pip install '.[ray]' (or make setup-ray)"
         raise ExperimentError(msg) from err
     if not ray.is_initialized():
-        if options.address is None:
-            ray.init(num_cpus=options.workers, include_dashboard=False, log_to_driver=False)
-        else:
-            ray.init(address=options.address, log_to_driver=False)
+        _init_ray(ray, options)
     remote = ray.remote(fn)
     refs = [remote.remote(job) for job in jobs]
     index = {ref: i for i, ref in enumerate(refs)}
     out: list[Any] = [None] * len(refs)
     pending = list(refs)
-    while pending:
-        done, pending = ray.wait(pending, num_returns=1)
-        for ref in done:
-            out[index[ref]] = ray.get(ref)
-            bar.update()
+    try:
+        while pending:
+            n = min(len(pending), RAY_BATCH)
+            done, pending = ray.wait(pending, num_returns=n, timeout=RAY_WAIT_S)
+            for ref, result in zip(done, ray.get(done), strict=True):
+                out[index[ref]] = result
+                bar.update()
+    except ray.exceptions.RayTaskError as err:
+        for ref in pending:
+            ray.cancel(ref)
+        cause = err.cause
+        if isinstance(cause, Exception):
+            raise cause from None
+        raise
     return out
+
+
+def _init_ray(ray: Any, options: RunOptions) -> None:
+    import pioneer_push_predictor
+
+    if options.address is None:
+        ray.init(
+            num_cpus=options.workers,
+            include_dashboard=False,
+            log_to_driver=False,
+            configure_logging=False,
+        )
+        return
+    package = Path(pioneer_push_predictor.__file__).resolve().parent
+    try:
+        ray.init(
+            address=options.address,
+            log_to_driver=False,
+            configure_logging=False,
+            runtime_env={"py_modules": [str(package)]},
+        )
+    except (ConnectionError, RuntimeError, ValueError) as err:
+        msg = f"cannot join the Ray cluster at {options.address!r}: {err}"
+        raise ExperimentError(msg) from err
