@@ -3,7 +3,7 @@
 #   make demo    setup, then the main job: the node chain on novel objects (pioneer-push demo)
 #   make setup   create .venv with everything (idempotent; seconds when up to date)
 #   make setup-ray   setup, plus the optional Ray backend (pip install '.[ray]', pinned)
-#   make test    setup, lint, then the whole test suite
+#   make test    setup (with the Ray backend), lint, then the whole test suite
 #   make study   the paper's study (Table I, Fig. 4, flat + curved, calibration) -> RESULTS.md
 #   make bench   benchmarks -> bench/results/ (summary.md: latency, features/s, rollouts/s)
 #
@@ -67,7 +67,8 @@ demo: setup
 lint: setup
 	@$(VENV)/bin/ruff check .
 
-test: setup lint
+# The Ray backend is installed too, so that its tests (test/experiments/test_ray_backend.py) run.
+test: setup-ray lint
 	@$(PY) -m pytest $(PYTEST_ARGS)
 
 bench: setup

@@ -41,6 +41,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from pioneer_push_predictor import cli  # noqa: E402
+from pioneer_push_predictor.commands.run_options import add_run_arguments, run_options  # noqa: E402
 from pioneer_push_predictor.experiments import RunOptions  # noqa: E402
 from pioneer_push_predictor.predictors import predictor_names, predictor_spec  # noqa: E402
 
@@ -87,7 +88,7 @@ def _log(msg: str) -> None:
 # ------------------------------------------------------------------ datasets and models
 
 
-def make_datasets(data_dir: Path, workers: int) -> dict[str, Path]:
+def make_datasets(data_dir: Path, options: RunOptions) -> dict[str, Path]:
     from pioneer_push_predictor.experiments import TRAINING_PLAN, make_push_set, save_push_set
 
     plans = {
@@ -101,9 +102,7 @@ def make_datasets(data_dir: Path, workers: int) -> dict[str, Path]:
     for name, (path, plan) in plans.items():
         if not path.exists():
             _log(f"making {path} ({plan.obj}, seed 0)")
-            save_push_set(
-                make_push_set(plan, 0, RunOptions(workers, progress=True)), path, plan, 0
-            )
+            save_push_set(make_push_set(plan, 0, options), path, plan, 0)
         out[name] = path
     return out
 
@@ -128,7 +127,9 @@ def make_models(datasets: dict[str, Path], model_dir: Path) -> dict[str, Path]:
 # ------------------------------------------------------------------ evaluation
 
 
-def run_protocol(settings, workers: int, out: Path, command: str) -> tuple[dict, list, list]:
+def run_protocol(
+    settings, options: RunOptions, out: Path, command: str
+) -> tuple[dict, list, list]:
     from pioneer_push_predictor.evaluation import (
         evaluate,
         summary_rows,
@@ -138,13 +139,14 @@ def run_protocol(settings, workers: int, out: Path, command: str) -> tuple[dict,
     )
 
     t0 = time.perf_counter()
-    objects, outcomes = evaluate(settings, RunOptions(workers, progress=True))
+    objects, outcomes = evaluate(settings, options)
     names = [o.name for o in objects]
     protocol = asdict(settings) | {
         "pushes_per_object": {o.name: len(o.pushes) for o in objects},
         "command": command,
         "wall_seconds": round(time.perf_counter() - t0, 1),
-        "workers": workers,
+        "workers": options.workers,
+        "backend": options.backend.value,
     }
     rows = summary_rows(outcomes, names)
     out.mkdir(parents=True, exist_ok=True)
@@ -508,7 +510,7 @@ def machine() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--workers", type=int, default=2)
+    add_run_arguments(parser, default_workers=2)
     parser.add_argument("--query-poses", type=int, default=50)
     parser.add_argument("--repeats", type=int, default=4)
     parser.add_argument("--objects", default="", help="comma-separated (default: the paper's)")
@@ -531,7 +533,8 @@ def main(argv: list[str] | None = None) -> int:
     from pioneer_push_predictor.evaluation import PAPER_OBJECTS, EvaluationSettings
 
     t0 = time.perf_counter()
-    datasets = make_datasets(args.data_dir, args.workers)
+    options = run_options(args)
+    datasets = make_datasets(args.data_dir, options)
     models = make_models(datasets, args.model_dir)
     cube = tuple(str(models[f"cube_{n}"]) for n in SIZES)
     curved = str(models["cylinder_500"])
@@ -546,7 +549,7 @@ def main(argv: list[str] | None = None) -> int:
         curved_model=curved,
     )
     _log(f"simulated protocol: {objects}, {args.query_poses} query poses, {args.repeats} reps")
-    sim_summary, sim_objects, _ = run_protocol(sim, args.workers, args.out / "sim", command)
+    sim_summary, sim_objects, _ = run_protocol(sim, options, args.out / "sim", command)
     _log("real-robot rows in simulation")
     real = EvaluationSettings(
         objects=REAL_OBJECTS,
@@ -559,7 +562,7 @@ def main(argv: list[str] | None = None) -> int:
         noise_scale=args.noise_scale,
         linear_only=True,
     )
-    real_summary, _, _ = run_protocol(real, args.workers, args.out / "real_robot_sim", command)
+    real_summary, _, _ = run_protocol(real, options, args.out / "real_robot_sim", command)
     _log("pictures")
     pictures = draw_pictures(sim_objects, sim, args.out / "pictures")
     full = (

@@ -16,6 +16,7 @@ is cleared when :func:`run_jobs` returns.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Hashable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -157,8 +158,12 @@ def _run_ray(fn: Callable[[J], R], jobs: list[J], options: RunOptions, bar) -> l
 def _init_ray(ray: Any, options: RunOptions) -> None:
     import pioneer_push_predictor
 
+    # No usage reports to Ray's servers unless the user asks for them.
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+
     if options.address is None:
         ray.init(
+            address="local",  # a new instance, even where a cluster runs on this machine
             num_cpus=options.workers,
             include_dashboard=False,
             log_to_driver=False,
