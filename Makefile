@@ -3,7 +3,7 @@
 #   make demo    setup, then the main job: the node chain on novel objects (pioneer-push demo)
 #   make setup   create .venv with everything (idempotent; seconds when up to date)
 #   make setup-ray   setup, plus the optional Ray backend (pip install '.[ray]', pinned)
-#   make test    setup (with the Ray backend), lint, then the whole test suite
+#   make test    setup (with the Ray backend), lint, type check, then the whole test suite
 #   make study   the paper's study (Table I, Fig. 4, flat + curved, calibration) -> RESULTS.md
 #   make bench   benchmarks -> bench/results/ (summary.md: latency, features/s, rollouts/s)
 #
@@ -18,7 +18,7 @@ DEMO_ARGS ?=
 
 INTERFACE_FILES := $(shell find interfaces -type f -not -name '*~')
 
-.PHONY: setup setup-ray demo test lint bench model study clean help
+.PHONY: setup setup-ray demo test lint typecheck bench model study clean help
 
 help:
 	@sed -n '3,9p' Makefile
@@ -67,8 +67,12 @@ demo: setup
 lint: setup
 	@$(VENV)/bin/ruff check .
 
+# mypy over the package (settings in pyproject.toml: strict on geometry, density, features).
+typecheck: setup
+	@$(VENV)/bin/mypy
+
 # The Ray backend is installed too, so that its tests (test/experiments/test_ray_backend.py) run.
-test: setup-ray lint
+test: setup-ray lint typecheck
 	@$(PY) -m pytest $(PYTEST_ARGS)
 
 bench: setup
@@ -87,4 +91,4 @@ study: setup
 	PYTHONPATH=$(CURDIR) $(PY) scripts/study.py --workers 2 $(STUDY_ARGS)
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache
+	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache .mypy_cache

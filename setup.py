@@ -23,7 +23,7 @@ setup(
     name=PACKAGE,
     version=_version(),
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
-    package_data={PACKAGE: ["data/**/*", "data/*"]},
+    package_data={PACKAGE: ["data/**/*", "data/*", "py.typed"]},
     include_package_data=True,
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),

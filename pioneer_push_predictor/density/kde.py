@@ -64,21 +64,28 @@ class GaussianBlock:
 
     @property
     def dim(self) -> int:
-        return self.centres.shape[1]
+        return int(self.centres.shape[1])
 
     def log_kernel_pairs(self, x: FloatArray, qi: np.ndarray, ki: np.ndarray) -> FloatArray:
         z = (x[qi] - self.centres[ki]) / self.sigma
-        return -0.5 * np.einsum("ij,ij->i", z, z) + gaussian_log_normalizer(self.sigma, self.dim)
+        out: FloatArray = -0.5 * np.einsum("ij,ij->i", z, z) + gaussian_log_normalizer(
+            self.sigma, self.dim
+        )
+        return out
 
     def log_kernel_matrix(self, x: FloatArray) -> FloatArray:
         xs = x / self.sigma
         cs = self.centres / self.sigma
         d2 = (xs * xs).sum(-1)[:, None] + (cs * cs).sum(-1)[None, :] - 2.0 * xs @ cs.T
-        return -0.5 * np.maximum(d2, 0.0) + gaussian_log_normalizer(self.sigma, self.dim)
+        out: FloatArray = -0.5 * np.maximum(d2, 0.0) + gaussian_log_normalizer(
+            self.sigma, self.dim
+        )
+        return out
 
     def sample(self, index: np.ndarray, gen: np.random.Generator) -> FloatArray:
         c = self.centres[index]
-        return c + gen.normal(size=c.shape) * self.sigma
+        out: FloatArray = c + gen.normal(size=c.shape) * self.sigma
+        return out
 
     def check_query(self, x: ArrayLike) -> FloatArray:
         x = np.asarray(x, dtype=np.float64)
@@ -123,7 +130,8 @@ class QuaternionBlock:
         if x.ndim != 2 or x.shape[1] != 4:
             msg = f"query for a quaternion block must be (Q, 4), got {x.shape}"
             raise DensityError(msg)
-        return x / np.linalg.norm(x, axis=1, keepdims=True)
+        unit: FloatArray = x / np.linalg.norm(x, axis=1, keepdims=True)
+        return unit
 
 
 Block = GaussianBlock | QuaternionBlock
@@ -134,7 +142,8 @@ def logsumexp_rows(a: FloatArray, axis: int = -1) -> FloatArray:
     m = np.max(a, axis=axis, keepdims=True)
     m_safe = np.where(np.isfinite(m), m, 0.0)
     out = np.log(np.sum(np.exp(a - m_safe), axis=axis, keepdims=True)) + m_safe
-    return np.squeeze(out, axis=axis)
+    rows: FloatArray = np.squeeze(out, axis=axis)
+    return rows
 
 
 def normalize_log_weights(log_w: FloatArray) -> FloatArray:
@@ -163,7 +172,8 @@ class ProductKDE:
     """
 
     blocks: tuple[Block, ...]
-    log_weights: FloatArray = field(default=None)  # type: ignore[assignment]
+    #: None on construction means uniform; always an array after it.
+    log_weights: FloatArray = field(default=None)  # type: ignore[arg-type]
     cutoff: float = DEFAULT_CUTOFF
 
     def __post_init__(self) -> None:
@@ -189,14 +199,16 @@ class ProductKDE:
             raise DensityError(msg)
 
     @classmethod
-    def from_weights(cls, blocks: tuple[Block, ...], weights: ArrayLike, **kwargs) -> ProductKDE:
+    def from_weights(
+        cls, blocks: tuple[Block, ...], weights: ArrayLike, cutoff: float = DEFAULT_CUTOFF
+    ) -> ProductKDE:
         """Build from linear weights ``(K,)`` (≥ 0, not all zero; normalised here)."""
         w = np.asarray(weights, dtype=np.float64)
         if np.any(w < 0.0) or not np.any(w > 0.0):
             msg = "kernel weights must be >= 0 and not all zero"
             raise DensityError(msg)
         with np.errstate(divide="ignore"):
-            return cls(blocks, np.log(w), **kwargs)
+            return cls(blocks, np.log(w), cutoff)
 
     def __len__(self) -> int:
         return len(self.log_weights)
@@ -251,6 +263,7 @@ class ProductKDE:
                 ]
             )
         first = self.blocks[0]
+        assert isinstance(first, GaussianBlock)  # the tree is only used then
         scaled = xs[0] / first.sigma
         pairs = cKDTree(scaled).sparse_distance_matrix(
             self._tree, self.cutoff, output_type="ndarray"

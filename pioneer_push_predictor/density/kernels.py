@@ -51,7 +51,8 @@ def log_gaussian(x: ArrayLike, mean: ArrayLike, sigma: ArrayLike) -> FloatArray:
     d = x.shape[-1]
     sigma = np.broadcast_to(sigma, (d,))
     z = (x - np.asarray(mean, dtype=np.float64)) / sigma
-    return -0.5 * np.sum(z * z, axis=-1) - np.sum(np.log(sigma)) - 0.5 * d * LOG_2PI
+    out: FloatArray = -0.5 * np.sum(z * z, axis=-1) - np.sum(np.log(sigma)) - 0.5 * d * LOG_2PI
+    return out
 
 
 def gaussian_log_normalizer(sigma: ArrayLike, dim: int) -> float:
@@ -128,7 +129,8 @@ def sample_vmf_about_identity(kappa: float, n: int, rng: RngLike = None) -> Floa
     kappa = float(kappa)
     if kappa < KAPPA_EPS:
         q = gen.normal(size=(n, 4))
-        return q / np.linalg.norm(q, axis=-1, keepdims=True)
+        uniform: FloatArray = q / np.linalg.norm(q, axis=-1, keepdims=True)
+        return uniform
     w = _wood_w(kappa, n, gen)
     v = gen.normal(size=(n, 3))
     v /= np.linalg.norm(v, axis=-1, keepdims=True)
@@ -159,4 +161,5 @@ def scott_bandwidth(values: ArrayLike, factor: float = 1.0, min_sigma: float = 1
         raise DensityError(msg)
     n, d = values.shape
     sigma = float(factor) * n ** (-1.0 / (d + 4)) * values.std(axis=0, ddof=1)
-    return np.maximum(sigma, min_sigma)
+    out: FloatArray = np.maximum(sigma, min_sigma)
+    return out

@@ -72,7 +72,8 @@ def collect(
         else:
             msg = f"no collision-free placement of link {link_enum.value} on {spec.name!r}"
             raise CollectError(msg)
-    jobs, meta = [], []
+    jobs: list[RolloutJob] = []
+    meta = []
     seeds = rng.integers(0, 2**63 - 1, size=contacts * len(yaw_rates_deg) * rollouts)
     for c, (face_index, robot_pose, object_pose) in enumerate(placements):
         for rate in yaw_rates_deg:
@@ -83,7 +84,7 @@ def collect(
                     RolloutJob(
                         text,
                         spec.name,
-                        tuple(friction_range),
+                        (friction_range[0], friction_range[1]),
                         robot_pose,
                         object_pose,
                         twist,

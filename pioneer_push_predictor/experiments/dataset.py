@@ -319,8 +319,9 @@ class PushDataset:
             raise DatasetError(msg)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(path.name + ".tmp")
+        arrays: dict[str, Any] = self.to_arrays()
         with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **self.to_arrays())
+            np.savez_compressed(fh, **arrays)
         tmp.replace(path)
         summary = self.summary(path) | dict(extra or {})
         text = json.dumps(summary, indent=2) + "\n"

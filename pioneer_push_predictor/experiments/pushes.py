@@ -108,6 +108,9 @@ def feasible_contacts(
     options = options or RunOptions()
     gen = as_generator(rng)
     link = contact_model.link
+    if link is None:
+        msg = "feasible contacts need a robot–object contact model, not the environment's"
+        raise ExperimentError(msg)
     try:
         density = build_query_density(contact_model, shot.features, query_settings, gen)
     except LearningError as err:
@@ -169,7 +172,7 @@ def simulate_pushes(
     """
     options = options or RunOptions()
     gen = as_generator(rng)
-    actions = actions or ACTION_SETS
+    action_sets: dict[robot.Link, Sequence[Action]] = dict(actions or ACTION_SETS)
     text = world.spec.text or ""
     if not text:
         msg = f"object {world.spec.name!r} has no YAML text (needed by worker processes)"
@@ -179,7 +182,7 @@ def simulate_pushes(
         for c, link_pose in enumerate(poses):
             base = robot.base_pose_from_link(link_pose, link)
             base[2] = 0.0
-            for action in actions[link]:
+            for action in action_sets[link]:
                 for k in range(repeats):
                     seed = int(gen.integers(2**63 - 1))
                     mu = world.sample_friction(np.random.default_rng([seed, 1]))

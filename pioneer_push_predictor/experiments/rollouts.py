@@ -81,7 +81,7 @@ def simulate(job: RolloutJob) -> Rollout:
         rng=np.random.default_rng(job.seed),
     )
     idx = np.arange(0, len(result.times), job.sample_every)
-    touched = result.robot_contacts.any(axis=0)
+    touched: np.ndarray = np.asarray(result.robot_contacts.any(axis=0))
     link_touched = False
     if job.link is not None:
         geom = result.robot_geom_names.index(f"link_{job.link}")

@@ -95,7 +95,7 @@ def make_push_set(
 ) -> PushDataset:
     """Generate the pushes of ``plan`` and return them as a dataset with its shots."""
     spec = load_object(plan.obj)
-    world = World(spec, tuple(plan.friction_range))
+    world = World(spec, (plan.friction_range[0], plan.friction_range[1]))
     root = np.random.SeedSequence(seed)
     shot_seeds = root.spawn(len(plan.shots))
     links = [robot.parse_link(lk) for lk in plan.links]

@@ -66,7 +66,8 @@ def valid_points(points_optical: ArrayLike, params: FeatureParams) -> FloatArray
             f"[{params.min_depth}, {params.max_depth}] m"
         )
         raise FeaturesError(msg)
-    return pts[keep]
+    out: FloatArray = pts[keep]
+    return out
 
 
 def crop_roi(
@@ -152,7 +153,8 @@ def euclidean_clusters(points: FloatArray, tolerance: float) -> tuple[int, np.nd
     pairs = cKDTree(points).query_pairs(tolerance, output_type="ndarray")
     n = len(points)
     graph = coo_matrix((np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])), (n, n))
-    return connected_components(graph, directed=False)
+    count, labels = connected_components(graph, directed=False)
+    return int(count), labels
 
 
 def segment_object(

@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from pioneer_push_predictor.camera import CameraMount, DepthNoise
 from pioneer_push_predictor.features.errors import FeaturesError
@@ -96,7 +96,7 @@ class SyntheticKinect:
 
     def render(
         self, scene: Scene, robot_pose: ArrayLike = IDENTITY_POSE, rng: RngLike = None
-    ) -> FloatArray:
+    ) -> NDArray[np.float32]:
         """``(H, W, 3)`` float32 points in the optical frame, NaN where there is no return."""
         gen = as_generator(rng)
         intr = self.mount.intrinsics
@@ -114,7 +114,8 @@ class SyntheticKinect:
         valid = hit & (depth >= intr.min_range) & (depth <= intr.max_range)
         points = dirs_opt.reshape(-1, 3) * depth[:, None]
         points[~valid] = np.nan
-        return points.reshape(intr.height, intr.width, 3).astype(np.float32)
+        out: NDArray[np.float32] = points.reshape(intr.height, intr.width, 3).astype(np.float32)
+        return out
 
 
 def _first_positive(t: FloatArray) -> FloatArray:
@@ -198,7 +199,8 @@ def surface_distance(shape: Shape, points: ArrayLike) -> FloatArray:
     """Unsigned distance (m) of ``odom`` points ``(N, 3)`` to the shape's surface."""
     p = transform_points(inverse(shape.pose), np.asarray(points, dtype=np.float64))
     if isinstance(shape, Sphere):
-        return np.abs(np.linalg.norm(p, axis=1) - shape.radius)
+        sphere: FloatArray = np.abs(np.linalg.norm(p, axis=1) - shape.radius)
+        return sphere
     if isinstance(shape, Cylinder):
         radial = np.linalg.norm(p[:, :2], axis=1) - shape.radius
         axial = np.abs(p[:, 2]) - shape.height / 2.0
@@ -213,4 +215,5 @@ def surface_distance(shape: Shape, points: ArrayLike) -> FloatArray:
 def _box_like_distance(q: FloatArray) -> FloatArray:
     outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
     inside = np.minimum(np.max(q, axis=1), 0.0)
-    return np.abs(outside + inside)
+    out: FloatArray = np.abs(outside + inside)
+    return out

@@ -48,7 +48,8 @@ def quat_normalize(q: ArrayLike) -> FloatArray:
     if np.any(~np.isfinite(norm)) or np.any(norm < MIN_QUAT_NORM):
         msg = "quaternion with zero or non-finite norm cannot be normalised"
         raise GeometryError(msg)
-    return q / norm
+    out: FloatArray = q / norm
+    return out
 
 
 def quat_canonical(q: ArrayLike) -> FloatArray:
@@ -60,7 +61,8 @@ def quat_canonical(q: ArrayLike) -> FloatArray:
 def quat_conjugate(q: ArrayLike) -> FloatArray:
     """Inverse rotation of unit quaternions: ``[-x, -y, -z, w]``."""
     q = _as_float(q, 4, "quaternion")
-    return q * np.array([-1.0, -1.0, -1.0, 1.0])
+    out: FloatArray = q * np.array([-1.0, -1.0, -1.0, 1.0])
+    return out
 
 
 def quat_multiply(a: ArrayLike, b: ArrayLike) -> FloatArray:
@@ -199,7 +201,8 @@ def yaw_from_quat(q: ArrayLike) -> FloatArray:
     """Heading (rad, in (-π, π]) of the rotated x axis projected on the ground plane."""
     q = _as_float(q, 4, "quaternion")
     x, y, z, w = np.moveaxis(q, -1, 0)
-    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    yaw: FloatArray = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return yaw
 
 
 def quat_distance(q1: ArrayLike, q2: ArrayLike) -> FloatArray:
@@ -207,7 +210,8 @@ def quat_distance(q1: ArrayLike, q2: ArrayLike) -> FloatArray:
     q1 = _as_float(q1, 4, "quaternion")
     q2 = _as_float(q2, 4, "quaternion")
     dot = np.sum(q1 * q2, axis=-1)
-    return np.clip(1.0 - dot * dot, 0.0, 1.0)
+    out: FloatArray = np.clip(1.0 - dot * dot, 0.0, 1.0)
+    return out
 
 
 def quat_angle(q1: ArrayLike, q2: ArrayLike) -> FloatArray:
@@ -215,7 +219,8 @@ def quat_angle(q1: ArrayLike, q2: ArrayLike) -> FloatArray:
     q1 = _as_float(q1, 4, "quaternion")
     q2 = _as_float(q2, 4, "quaternion")
     dot = np.abs(np.sum(q1 * q2, axis=-1))
-    return 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))
+    angle: FloatArray = 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))
+    return angle
 
 
 def quat_from_wxyz(q_wxyz: ArrayLike) -> FloatArray:
@@ -341,7 +346,8 @@ def random_quats(rng: RngLike = None, shape: tuple[int, ...] = ()) -> FloatArray
     """Uniformly distributed unit quaternions ``shape + (4,)`` (Haar measure on SO(3))."""
     gen = as_generator(rng)
     q = gen.normal(size=shape + (4,))
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    out: FloatArray = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return out
 
 
 def random_poses(
