@@ -1,12 +1,12 @@
 """``pioneer-push bringup``: run the node chain until Ctrl-C (the role of ``ros2 launch``).
 
 Starts ``fake_pioneer_driver`` (unless ``--no-driver``: then a real Pioneer driver must
-publish ``/odom`` and the Kinect ``/camera/depth/points``), ``pointcloud_node`` and
-``predictor_node`` as child processes, each with every file of ``config/`` as
-``--params-file`` (a file's ``/**:`` section is shared, ``<node>:`` sections are each
-node's). On SIGINT/SIGTERM every node gets SIGINT, then SIGTERM, then SIGKILL after
-``--grace`` seconds each. If one node dies, the others are stopped and the exit code says
-so.
+publish ``/odom`` and the Kinect ``/camera/depth/points``), ``pointcloud_node``,
+``predictor_node`` and ``push_executor`` (the ``execute_push`` action) as child processes,
+each with every file of ``config/`` as ``--params-file`` (a file's ``/**:`` section is
+shared, ``<node>:`` sections are each node's). On SIGINT/SIGTERM every node gets SIGINT,
+then SIGTERM, then SIGKILL after ``--grace`` seconds each. If one node dies, the others are
+stopped and the exit code says so.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ NODES = (
     ("fake_pioneer_driver", "pioneer_push_predictor.ros.fake_pioneer_driver"),
     ("pointcloud_node", "pioneer_push_predictor.ros.pointcloud_node"),
     ("predictor_node", "pioneer_push_predictor.ros.predictor_node"),
+    ("push_executor", "pioneer_push_predictor.ros.push_executor"),
 )
 POLL_S = 0.2
 
