@@ -1,0 +1,213 @@
+"""PushService on its own (no ROS): the latest object, refusals with their status, answers.
+
+A real model (the tiny training set's, trained in the MuJoCo world) and a real MuJoCo shot
+of the cuboid, which the model never saw."""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from pioneer_push_predictor.features import extract_features
+from pioneer_push_predictor.geometry import compose, make_pose, quat_from_yaw
+from pioneer_push_predictor.learning import (
+    BaselinePredictor,
+    PredictorBudget,
+    PushPredictor,
+    load_model,
+)
+from pioneer_push_predictor.push_request import RequestError, Status, validate_request
+from pioneer_push_predictor.push_service import (
+    PredictionError,
+    PushService,
+    ServiceSettings,
+    features_from_arrays,
+)
+from pioneer_push_predictor.robot import LINK_Z_CENTRE, Link
+from pioneer_push_predictor.sim import World, viewing_pose
+
+#: A small search, so that each prediction takes a fraction of a second.
+BUDGET = PredictorBudget(candidates=8, samples_per_candidate=5, iterations=5, keep=4)
+#: The clock of the tests (s); the features are stamped STAMP.
+STAMP = 100.0
+
+STRAIGHT = dict(
+    link="front", linear=[0.1, 0.0, 0.0], angular=[0.0, 0.0, 0.0], duration=4.0,
+    num_env_contacts=0, num_predictions=3, use_link_pose=False, link_pose=None,
+)  # fmt: skip
+
+
+def _request(**changes):
+    return validate_request(**{**STRAIGHT, **changes})
+
+
+@pytest.fixture(scope="module")
+def features():
+    """The cuboid 1.2 m ahead, one MuJoCo shot, as the node would receive it (poses and
+    curvatures only; the object pose estimated from them), stamped STAMP."""
+    world = World.from_object("cuboid")
+    pose = make_pose([1.2, 0.0, world.spec.rest_height], quat_from_yaw(0.2))
+    world.place(viewing_pose(pose, heading=0.0), pose, 0.25)
+    shot = extract_features(world.depth_cloud(2), world.camera_pose(), rng=2)
+    return features_from_arrays(shot.poses, shot.curvatures, STAMP)
+
+
+@pytest.fixture(scope="module")
+def predictor(tiny_model):
+    return PushPredictor(load_model(tiny_model), BUDGET)
+
+
+@pytest.fixture
+def service(predictor, features):
+    s = PushService(predictor, ServiceSettings(seed=4))
+    s.set_features(features, STAMP + 0.5, tag="header")
+    return s
+
+
+def test_without_a_model_every_answer_says_which_is_missing(features):
+    s = PushService(None, no_model_reason="no model at /x.npz; train one")
+    s.set_features(features, STAMP)
+    assert not s.has_model and s.available_predictors() == ()
+    with pytest.raises(PredictionError, match=r"no model at /x\.npz") as info:
+        s.predict(_request(), STAMP)
+    assert info.value.status is Status.NO_MODEL
+    with pytest.raises(PredictionError) as info:
+        s.query_poses(s.latest, 3)
+    assert info.value.status is Status.NO_MODEL
+
+
+def test_no_object_and_stale_object_are_refused(predictor, features):
+    s = PushService(predictor, ServiceSettings(stale_after=10.0))
+    with pytest.raises(RequestError, match="no object seen yet") as info:
+        s.predict(_request(), STAMP)
+    assert info.value.status is Status.NO_OBJECT
+    first = s.set_features(features, STAMP)
+    second = s.set_features(features, STAMP + 1.0, tag="second")
+    assert (first.number, second.number) == (1, 2) and s.latest is second
+    with pytest.raises(RequestError, match=r"seen 10\.5 s ago, more than stale_after") as info:
+        s.current_object(STAMP + 10.5)  # the age counts from the cloud's stamp
+    assert info.value.status is Status.STALE_OBJECT
+    assert s.current_object(STAMP + 9.5) is second
+    never = PushService(predictor, ServiceSettings(stale_after=0.0))
+    never.set_features(features, STAMP)
+    assert never.current_object(STAMP + 1e6).number == 1
+
+
+def test_answer_of_the_learned_predictor(service, features):
+    answer = service.predict(_request(), STAMP + 1.0)
+    p = answer.prediction
+    assert answer.predictor == "ro" and answer.link is Link.FRONT and len(answer) == 3
+    assert answer.seen.tag == "header" and answer.seen.number == 1
+    np.testing.assert_array_equal(answer.object_pose, features.object_pose)
+    np.testing.assert_array_equal(answer.object_poses, p.object_poses)
+    assert np.all(np.diff(p.log_likelihoods) <= 0.0)  # best first
+    # final = W ∘ initial for the frame the answer is about.
+    np.testing.assert_allclose(
+        compose(answer.motions, answer.object_pose[None]), answer.object_poses, atol=1e-9
+    )
+    # The object moves ahead of the robot (0.1 m/s for 4 s straight: about 0.4 m).
+    moved = answer.object_poses[0, :2] - answer.object_pose[:2]
+    assert 0.05 < np.linalg.norm(moved) < 0.6
+    # 6×6 covariances, symmetric positive semi-definite.
+    c = answer.covariances
+    assert c.shape == (3, 6, 6)
+    np.testing.assert_allclose(c, np.swapaxes(c, 1, 2), atol=1e-12)
+    assert np.linalg.eigvalsh(c).min() >= -1e-12
+    # The start pose is the contact's base pose moved back by ``backoff``.
+    s = service.settings
+    assert s.start_standoff <= answer.backoff <= s.max_start_backoff
+    gap = np.linalg.norm(answer.robot_pose[:2] - p.robot_pose[:2])
+    np.testing.assert_allclose(gap, answer.backoff, atol=1e-9)
+    # Seeded: the same request on the same object gives the same answer.
+    again = service.predict(_request(), STAMP + 2.0)
+    np.testing.assert_array_equal(again.object_poses, answer.object_poses)
+
+
+def test_the_callers_own_object_frame(service, features):
+    own = compose(features.object_pose, make_pose([0.05, 0.0, 0.0], quat_from_yaw(0.5)))
+    answer = service.predict(_request(use_object_pose=True, object_pose=own), STAMP + 1.0)
+    np.testing.assert_allclose(answer.object_pose, own)
+    np.testing.assert_allclose(compose(answer.motions, own[None]), answer.object_poses,
+                               atol=1e-9)  # fmt: skip
+    plain = service.predict(_request(), STAMP + 1.0)
+    np.testing.assert_allclose(answer.motions, plain.motions, atol=1e-12)  # same push
+    far = own.copy()
+    far[0] += 1.0
+    with pytest.raises(RequestError, match="more than max_object_pose_distance") as info:
+        service.predict(_request(use_object_pose=True, object_pose=far), STAMP + 1.0)
+    assert info.value.status is Status.BAD_REQUEST
+
+
+def test_predictor_choice(service, predictor, features):
+    base = service.predict(_request(predictor="baseline"), STAMP + 1.0)
+    assert base.predictor == "baseline" and len(base) == 1
+    expected = BaselinePredictor().predict(
+        base.prediction.action, link=base.link, link_pose=base.link_pose,
+        true_object_pose=features.object_pose,
+    )  # fmt: skip
+    np.testing.assert_allclose(base.object_poses, expected.object_poses)
+    assert service.choose_predictor(_request(num_env_contacts=3)).name == "ro3oe"
+    named = _request(predictor="ro3oe", num_env_contacts=3)
+    assert service.choose_predictor(named).name == "ro3oe"
+    with pytest.raises(RequestError, match="contradicts predictor 'ro3oe'"):
+        service.choose_predictor(_request(predictor="ro3oe", num_env_contacts=5))
+    with pytest.raises(RequestError, match="unknown predictor 'physics'"):
+        service.choose_predictor(_request(predictor="physics"))
+    defaulted = PushService(predictor, ServiceSettings(default_predictor="baseline"))
+    assert defaulted.choose_predictor(_request()).name == "baseline"
+
+
+def test_pushes_the_model_cannot_answer(service, features):
+    with pytest.raises(PredictionError, match="no motion model for this push") as info:
+        service.predict(_request(linear=[0.2, 0.0, 0.0]), STAMP + 1.0)
+    assert info.value.status is Status.UNKNOWN_ACTION
+    # A given link pose: 0.8 m short of the object, then right inside it.
+    x, y = features.object_pose[:2]
+    short = make_pose([x - 0.9, y, LINK_Z_CENTRE], quat_from_yaw(0.0))
+    with pytest.raises(RequestError, match="more than max_link_distance") as info:
+        service.predict(_request(use_link_pose=True, link_pose=short), STAMP + 1.0)
+    assert info.value.status is Status.NO_FEASIBLE_CONTACT
+    inside = make_pose([x, y, LINK_Z_CENTRE], quat_from_yaw(0.0))
+    with pytest.raises(RequestError, match="overlaps the object"):
+        service.predict(_request(use_link_pose=True, link_pose=inside), STAMP + 1.0)
+
+
+def test_query_poses_of_both_links(service):
+    poses = service.query_poses(service.latest, 4)
+    assert set(poses) == {Link.FRONT, Link.SIDE}
+    for link, q in poses.items():
+        assert q.link is link and 1 <= len(q.link_poses) <= 4
+        assert np.all(np.diff(q.log_q) <= 0.0)
+        np.testing.assert_allclose(q.link_poses[:, 2], LINK_Z_CENTRE, atol=1e-9)
+
+
+def test_a_new_object_can_arrive_while_a_prediction_runs(service, features):
+    moved = replace(features, stamp=STAMP + 3.0)
+    errors: list[BaseException] = []
+
+    def feed() -> None:
+        try:
+            for k in range(50):
+                service.set_features(moved, STAMP + 3.0 + k * 0.01)
+        except BaseException as err:  # reported below
+            errors.append(err)
+
+    first = service.latest
+    thread = threading.Thread(target=feed)
+    thread.start()
+    answer = service.predict(_request(), STAMP + 3.0)
+    thread.join()
+    assert not errors
+    assert answer.seen.number >= first.number and service.latest.number == first.number + 50
+
+
+def test_settings_are_checked():
+    with pytest.raises(ValueError, match="stale_after must be >= 0"):
+        ServiceSettings(stale_after=-1.0)
+    with pytest.raises(ValueError, match=r"start_standoff .* must be below max_start_backoff"):
+        ServiceSettings(start_standoff=0.1, max_start_backoff=0.05)
+    with pytest.raises(ValueError, match="default_predictor must be"):
+        ServiceSettings(default_predictor="nope")
