@@ -2,7 +2,8 @@
 #
 #   make demo    setup, then the main job: the node chain on novel objects (pioneer-push demo)
 #   make setup   create .venv with everything (idempotent; seconds when up to date)
-#   make test    setup, lint, then the whole test suite
+#   make setup-ray   setup, plus the optional Ray backend (pip install '.[ray]', pinned)
+#   make test    setup (with the Ray backend), lint, type check, then the whole test suite
 #   make study   the paper's study (Table I, Fig. 4, flat + curved, calibration) -> RESULTS.md
 #   make bench   benchmarks -> bench/results/ (summary.md: latency, features/s, rollouts/s)
 #
@@ -17,10 +18,10 @@ DEMO_ARGS ?=
 
 INTERFACE_FILES := $(shell find interfaces -type f -not -name '*~')
 
-.PHONY: setup demo test lint bench model study clean help
+.PHONY: setup setup-ray demo test lint typecheck bench model study clean help
 
 help:
-	@sed -n '3,8p' Makefile
+	@sed -n '3,9p' Makefile
 
 setup: $(STAMPS)/package
 
@@ -50,13 +51,28 @@ $(STAMPS)/package: setup.py setup.cfg package.xml $(STAMPS)/interfaces
 	@touch $@
 	@echo "setup: done. Activate with: source $(VENV)/bin/activate"
 
+# The Ray backend (--backend ray): the package's [ray] extra, at the version pinned in
+# requirements-ray.txt (an 81 MB wheel, ~290 MB installed; about a minute).
+setup-ray: $(STAMPS)/ray
+
+$(STAMPS)/ray: requirements-ray.txt $(STAMPS)/package
+	@echo "setup: installing the Ray backend (pip install '.[ray]', requirements-ray.txt)"
+	@$(PY) -m pip install --quiet --disable-pip-version-check --no-build-isolation \
+		-c requirements-ray.txt -e '.[ray]'
+	@touch $@
+
 demo: setup
 	@$(PY) -m pioneer_push_predictor.cli demo $(DEMO_ARGS)
 
 lint: setup
 	@$(VENV)/bin/ruff check .
 
-test: setup lint
+# mypy over the package (settings in pyproject.toml: strict on geometry, density, features).
+typecheck: setup
+	@$(VENV)/bin/mypy
+
+# The Ray backend is installed too, so that its tests (test/experiments/test_ray_backend.py) run.
+test: setup-ray lint typecheck
 	@$(PY) -m pytest $(PYTEST_ARGS)
 
 bench: setup
@@ -67,7 +83,7 @@ bench: setup
 model: setup
 	PYTHONPATH=$(CURDIR) $(PY) -m pioneer_push_predictor.cli train --default --workers 2
 
-# The study (issue 8): datasets, 100/200/500-push cube models + a cylinder model, the full
+# The study: datasets, 100/200/500-push cube models + a cylinder model, the full
 # protocol (5 objects x 1,000 pushes), the real-robot rows in simulation, plots, pictures,
 # results/study/summary.json and the generated part of RESULTS.md (~35 min on 2 cores).
 STUDY_ARGS ?=
@@ -75,4 +91,4 @@ study: setup
 	PYTHONPATH=$(CURDIR) $(PY) scripts/study.py --workers 2 $(STUDY_ARGS)
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache
+	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache .mypy_cache
