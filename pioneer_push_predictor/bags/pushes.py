@@ -1,6 +1,7 @@
 """Recorded pushes in a bag (pure core): what the robot saw, did, and what the object did.
 
-A **push** is a run of ``cmd_vel`` messages holding one non-zero twist, each within
+A **push** is a run of ``cmd_vel`` messages (``geometry_msgs/Twist``, or ``TwistStamped`` as
+Jazzy's navigation stack sends them) holding one non-zero twist, each within
 ``timeout_s`` (the driver's command timeout) of the one before. It starts at the first of
 them and ends at the next message that commands something else (usually a zero twist),
 or, when ``cmd_vel`` falls silent, one command period after the last (the driver keeps
@@ -51,11 +52,17 @@ CMD_TIMEOUT_S = 0.6
 TWIST_TOLERANCE = 1e-6
 #: sensor_msgs/PointField FLOAT32.
 _FLOAT32 = 7
+TWIST = "geometry_msgs/msg/Twist"
+TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
+#: Command types a push is read from.
+COMMAND_TYPES = (TWIST, TWIST_STAMPED)
+ODOMETRY = "nav_msgs/msg/Odometry"
 
 
 @dataclass(frozen=True)
 class PushTopics:
-    """Topic names of a push bag (SPEC §3 defaults; a real robot's may differ)."""
+    """Topic names of a push bag (our defaults; a real robot's may differ: ros2aria publishes
+    odometry on ``odom``, p2os-derived drivers and RosAria on ``pose``)."""
 
     cmd_vel: str = "/cmd_vel"
     odom: str = "/odom"
@@ -226,6 +233,39 @@ def object_description(reader: BagReader, topics: PushTopics = PushTopics()) -> 
     return None
 
 
+def topics_of_type(reader: BagReader, msgtypes: Sequence[str]) -> list[str]:
+    """The bag's topics whose type is one of ``msgtypes``."""
+    return [t.name for t in reader.info.topics if t.msgtype in msgtypes]
+
+
+def _hint(reader: BagReader, msgtypes: Sequence[str], option: str) -> str:
+    found = topics_of_type(reader, msgtypes)
+    if not found:
+        return ""
+    return f"; it has {', '.join(found)}: choose with {option}"
+
+
+def odometry_hint(reader: BagReader, topics: PushTopics = PushTopics()) -> str:
+    """Why a bag gives no robot poses, when its odometry topic is missing ("" otherwise)."""
+    if topics.odom in reader.info.topic_names:
+        return ""
+    return f"the bag has no {topics.odom}{_hint(reader, (ODOMETRY,), '--odom-topic')}"
+
+
+def twist_of(msg: object, msgtype: str) -> tuple[float, float]:
+    """``(vx, wz)`` of a rosbags ``Twist`` or ``TwistStamped`` message.
+
+    Raises:
+        BagError: ``msgtype`` is neither.
+    """
+    if msgtype == TWIST_STAMPED:
+        msg = msg.twist
+    elif msgtype != TWIST:
+        text = f"a command must be {TWIST} or {TWIST_STAMPED}, not {msgtype}"
+        raise BagError(text)
+    return float(msg.linear.x), float(msg.angular.z)
+
+
 def extract_pushes(
     reader: BagReader,
     topics: PushTopics = PushTopics(),
@@ -234,17 +274,31 @@ def extract_pushes(
     """Every push in the bag, in time order (see the module docstring).
 
     Raises:
-        BagError: the bag has no ``cmd_vel`` topic, or a message does not decode.
+        BagError: the bag has no ``cmd_vel`` topic (or one of another type), or a message
+            does not decode.
     """
     names = reader.info.topic_names
     if topics.cmd_vel not in names:
-        msg = f"bag {reader.path} has no {topics.cmd_vel}: no pushes to find"
+        hint = _hint(reader, COMMAND_TYPES, "--cmd-vel-topic")
+        msg = f"bag {reader.path} has no {topics.cmd_vel}: no pushes to find{hint}"
+        raise BagError(msg)
+    cmd_type = reader.info.topic(topics.cmd_vel).msgtype
+    if cmd_type not in COMMAND_TYPES:
+        msg = (
+            f"bag {reader.path}: {topics.cmd_vel} is {cmd_type}, not {TWIST} or "
+            f"{TWIST_STAMPED}: no pushes to find"
+        )
+        raise BagError(msg)
+    if topics.odom in names and reader.info.topic(topics.odom).msgtype != ODOMETRY:
+        msg = (
+            f"bag {reader.path}: {topics.odom} is {reader.info.topic(topics.odom).msgtype}, "
+            f"not {ODOMETRY}{_hint(reader, (ODOMETRY,), '--odom-topic')}"
+        )
         raise BagError(msg)
     times, twists = [], []
     for message in reader.messages([topics.cmd_vel]):
-        twist = reader.decode(message)
         times.append(message.timestamp_ns)
-        twists.append((twist.linear.x, twist.angular.z))
+        twists.append(twist_of(reader.decode(message), message.msgtype))
     segments = command_segments(times, np.array(twists), timeout_s)
     odom = _track(reader, topics.odom, lambda m: _pose(m.pose.pose))
     truth = _track(reader, topics.ground_truth, lambda m: _pose(m.pose))

@@ -28,7 +28,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pioneer_push_predictor.bags.pushes import DEFAULT_TOPICS, NS_PER_S, PushTopics
+from pioneer_push_predictor.bags.errors import BagError
+from pioneer_push_predictor.bags.pushes import (
+    DEFAULT_TOPICS,
+    NS_PER_S,
+    TWIST,
+    TWIST_STAMPED,
+    PushTopics,
+)
 from pioneer_push_predictor.bags.writer import BagWriter, Compression, Storage
 from pioneer_push_predictor.geometry.se3 import FloatArray
 
@@ -95,6 +102,13 @@ class _Messages:
             linear=vec(x=float(vx), y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=float(wz))
         )
 
+    def command(self, ns: int, vx: float, wz: float, msgtype: str):
+        """A ``Twist``, or a ``TwistStamped`` in ``base_link`` stamped ``ns``."""
+        twist = self.twist(vx, wz)
+        if msgtype == TWIST_STAMPED:
+            return self.t[TWIST_STAMPED](header=self.header(ns, BASE_FRAME), twist=twist)
+        return twist
+
     def odometry(self, ns: int, pose: FloatArray):
         cov = np.zeros(36)
         return self.t["nav_msgs/msg/Odometry"](
@@ -142,15 +156,21 @@ def write_push_bag(
     storage: Storage = Storage.MCAP,
     compression: Compression = Compression.ZSTD,
     typestore=None,
+    cmd_vel_type: str = TWIST,
 ) -> Path:
     """Write ``pushes`` (in order) into a new bag at ``path`` (timeline in the module
-    docstring); returns ``path``.
+    docstring); returns ``path``. ``cmd_vel_type``: ``geometry_msgs/msg/Twist`` or
+    ``geometry_msgs/msg/TwistStamped`` (Jazzy's navigation stack).
 
     Raises:
         BagError: ``path`` exists or cannot be written.
     """
     from pioneer_push_predictor.bags.types import make_typestore
 
+    if cmd_vel_type not in (TWIST, TWIST_STAMPED):
+        msg = f"cmd_vel_type must be {TWIST} or {TWIST_STAMPED}, not {cmd_vel_type}"
+        raise BagError(msg)
+    types = dict(TYPES, cmd_vel=cmd_vel_type)
     store = typestore if typestore is not None else make_typestore()
     m = _Messages(store)
     period = round(NS_PER_S / CMD_RATE_HZ)
@@ -168,10 +188,11 @@ def write_push_bag(
         vx, wz = np.asarray(push.twist, dtype=np.float64).reshape(2)
         k = 0
         while k * period < held:
-            events.append((start + k * period, "cmd_vel", m.twist(vx, wz)))
+            ns = start + k * period
+            events.append((ns, "cmd_vel", m.command(ns, vx, wz, cmd_vel_type)))
             k += 1
         stop = start + held
-        events.append((stop, "cmd_vel", m.twist(0.0, 0.0)))
+        events.append((stop, "cmd_vel", m.command(stop, 0.0, 0.0, cmd_vel_type)))
         after = stop + SETTLE_NS
         events.append((after, "odom", m.odometry(after, push.robot_end)))
         if push.object_end is not None:
@@ -182,7 +203,7 @@ def write_push_bag(
     path = Path(path)
     with BagWriter(path, storage, compression, typestore=store) as writer:
         for key in sorted({key for _t, key, _m in events}):
-            writer.add_topic(names[key], TYPES[key])
-        for ns, key, msg in sorted(events, key=lambda e: e[0]):
-            writer.write(names[key], ns, store.serialize_cdr(msg, TYPES[key]))
+            writer.add_topic(names[key], types[key])
+        for ns, key, message in sorted(events, key=lambda e: e[0]):
+            writer.write(names[key], ns, store.serialize_cdr(message, types[key]))
     return path

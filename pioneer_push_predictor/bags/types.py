@@ -141,6 +141,22 @@ def ensure_type(store: Typestore, msgtype: str, lookup: MsgLookup | None = None)
         pending.extend(_referenced(store.fielddefs[name]))
 
 
+def referenced_types(store: Typestore, msgtype: str) -> list[str]:
+    """Every type ``msgtype`` uses, directly or through the types it uses, in the order
+    found; names ``store`` does not know are listed but not followed."""
+    found: list[str] = []
+    pending = [msgtype]
+    while pending:
+        name = pending.pop()
+        if name not in store.fielddefs:
+            continue
+        for used in _referenced(store.fielddefs[name]):
+            if used not in found and used != msgtype:
+                found.append(used)
+                pending.append(used)
+    return found
+
+
 def _referenced(typedef: tuple) -> list[str]:
     names = []
     for _field, desc in typedef[1]:

@@ -97,8 +97,19 @@ class BagWriter:
         with self._lock:
             return dict(self._counts)
 
-    def add_topic(self, topic: str, msgtype: str, offered_qos: Sequence[Qos] = ()) -> None:
+    def add_topic(
+        self,
+        topic: str,
+        msgtype: str,
+        offered_qos: Sequence[Qos] = (),
+        *,
+        definition: tuple[str, str] | None = None,
+        serialization_format: str = "cdr",
+    ) -> None:
         """Register ``topic`` (once) with its type's definition and the offered QoS.
+
+        ``definition``: ``(text, type hash)`` to store as they are (e.g. copied from another
+        bag); default: generated from the typestore.
 
         Raises:
             BagError: the type is unknown (not in the typestore, not found by lookup),
@@ -112,14 +123,18 @@ class BagWriter:
                     msg = f"topic {topic} is recorded as {known.msgtype}, not {msgtype}"
                     raise BagError(msg)
                 return
-            ensure_type(self._typestore, msgtype, self._lookup)
-            msgdef, rihs01 = message_definition(self._typestore, msgtype)
+            if definition is None:
+                ensure_type(self._typestore, msgtype, self._lookup)
+                msgdef, rihs01 = message_definition(self._typestore, msgtype)
+            else:
+                msgdef, rihs01 = definition
             try:
                 connection = self._writer.add_connection(
                     topic,
                     msgtype,
                     msgdef=msgdef,
                     rihs01=rihs01,
+                    serialization_format=serialization_format,
                     offered_qos_profiles=list(offered_qos),
                 )
             except WriterError as err:

@@ -39,6 +39,7 @@ import numpy as np
 
 from pioneer_push_predictor import robot
 from pioneer_push_predictor.bags import BagError, BagReader
+from pioneer_push_predictor.bags import find_bags as find_bag_paths
 from pioneer_push_predictor.bags.pushes import (
     CMD_TIMEOUT_S,
     DEFAULT_TOPICS,
@@ -48,7 +49,9 @@ from pioneer_push_predictor.bags.pushes import (
     Shot,
     extract_pushes,
     link_distances,
+    odometry_hint,
 )
+from pioneer_push_predictor.bags.reader import Warn
 from pioneer_push_predictor.camera import CameraMount
 from pioneer_push_predictor.features import SurfaceFeatures, extract_features
 from pioneer_push_predictor.features.errors import FeaturesError
@@ -72,7 +75,7 @@ class SkipReason(Enum):
     """Why a recorded push is not used for training."""
 
     NO_SHOT = "no camera shot before the push"
-    NO_ODOMETRY = "no /odom pose at the start or at the shot"
+    NO_ODOMETRY = "no odometry pose at the start or at the shot"
     OBJECT_NOT_FOUND = "no object in the shot before the push"
     NO_OBJECT_AFTER = "no object pose after the push (no ground truth, no usable shot after)"
     LINK_NOT_TOUCHING = "no link touches the object at the start"
@@ -185,7 +188,7 @@ def training_push_from_recorded(
     if push.shot_before is None:
         raise PushSkippedError(SkipReason.NO_SHOT, "")
     if push.robot_start is None:
-        raise PushSkippedError(SkipReason.NO_ODOMETRY, "no /odom at or before the push's start")
+        raise PushSkippedError(SkipReason.NO_ODOMETRY, "none at or before the push's start")
     features = shot_features(push.shot_before, mount, gen)
     allowed = tuple(links) if links is not None else tuple(robot.Link)
     distances = link_distances(features.points, push.robot_start)
@@ -239,26 +242,16 @@ def held_duration(push: RecordedPush, cmd_times_ns: Sequence[int]) -> float:
 
 
 def find_bags(paths: Iterable[Path | str]) -> list[Path]:
-    """Every bag named: a path with ``metadata.yaml`` is a bag, a folder without one holds
-    bags (its direct subfolders that have one, sorted).
+    """Every bag named (:func:`pioneer_push_predictor.bags.find_bags`): a bag folder, a folder
+    of storage files or one ``.mcap``/``.db3`` file is a bag; another folder holds bags.
 
     Raises:
         TrainingError: a path does not exist, or a folder holds no bag.
     """
-    bags: list[Path] = []
-    for p in map(Path, paths):
-        if (p / "metadata.yaml").is_file():
-            bags.append(p)
-        elif p.is_dir():
-            inner = sorted(d for d in p.iterdir() if (d / "metadata.yaml").is_file())
-            if not inner:
-                msg = f"{p} is neither a bag (no metadata.yaml) nor a folder of bags"
-                raise TrainingError(msg)
-            bags.extend(inner)
-        else:
-            msg = f"bag {p} does not exist"
-            raise TrainingError(msg)
-    return bags
+    try:
+        return find_bag_paths(paths)
+    except BagError as err:
+        raise TrainingError(str(err)) from err
 
 
 def training_pushes_from_bags(
@@ -272,12 +265,14 @@ def training_pushes_from_bags(
     timeout_s: float = CMD_TIMEOUT_S,
     seed: int = 0,
     progress: Callable[[int], None] | None = None,
+    warn: Warn | None = None,
 ) -> BagPushes:
     """The training pushes of every push in ``paths`` (see :func:`find_bags`), in order.
 
     Push ``i`` of bag ``b`` is processed with the generator seeded by ``(seed, b, i)``: its
     features do not depend on which other pushes are used. ``progress(n)`` is called after
-    each push with the number done.
+    each push with the number done; ``warn(line)`` with each bag's warnings (e.g. fewer
+    messages than its ``metadata.yaml`` declares).
 
     Raises:
         TrainingError: a bag is missing or cannot be read (naming it and the problem).
@@ -286,9 +281,10 @@ def training_pushes_from_bags(
     pushes, used, skipped, bag_counts = [], [], [], {}
     for b, bag in enumerate(find_bags(paths)):
         try:
-            with BagReader(bag) as reader:
+            with BagReader(bag, warn=warn) as reader:
                 recorded = extract_pushes(reader, topics, timeout_s)
                 cmd_times = [m.timestamp_ns for m in reader.messages([topics.cmd_vel])]
+                no_odometry = odometry_hint(reader, topics)
         except BagError as err:
             msg = f"cannot train from bag {bag}: {err}"
             raise TrainingError(msg) from err
@@ -310,7 +306,10 @@ def training_pushes_from_bags(
                 )
                 used.append((str(bag), push.index))
             except PushSkippedError as err:
-                skipped.append(SkippedPush(str(bag), push.index, err.reason, err.detail))
+                detail = err.detail
+                if err.reason is SkipReason.NO_ODOMETRY and no_odometry:
+                    detail = no_odometry
+                skipped.append(SkippedPush(str(bag), push.index, err.reason, detail))
             if progress is not None:
                 progress(1)
     return BagPushes(tuple(pushes), tuple(used), tuple(skipped), bag_counts)

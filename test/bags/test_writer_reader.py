@@ -119,20 +119,24 @@ def test_missing_bag(tmp_path):
 def test_plain_file_is_not_a_bag(tmp_path):
     path = tmp_path / "file.mcap"
     path.write_bytes(b"hello")
-    with pytest.raises(BagError, match="not a rosbag2 bag directory"):
+    with pytest.raises(BagError, match="file.mcap is not an mcap file"):
         BagReader(path)
+    other = tmp_path / "notes.txt"
+    other.write_text("hello")
+    with pytest.raises(BagError, match="is not a bag: give a bag folder, a .mcap or a .db3"):
+        BagReader(other)
 
 
-def test_directory_without_metadata(tmp_path):
+def test_directory_without_metadata_or_storage(tmp_path):
     (tmp_path / "empty").mkdir()
-    with pytest.raises(BagError, match="cannot read bag"):
+    with pytest.raises(BagError, match="is not a bag: no metadata.yaml and no .mcap or .db3"):
         BagReader(tmp_path / "empty")
 
 
 def test_garbage_metadata(tmp_path, numbers_bag):
     bag = numbers_bag(tmp_path / "bag", 3)
     (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: [1, 2\n")
-    with pytest.raises(BagError, match="cannot read bag"):
+    with pytest.raises(BagError, match=r"cannot read bag .*: metadata.yaml is not valid YAML"):
         BagReader(bag)
 
 
