@@ -74,3 +74,41 @@ def adapted_qos(offered: Sequence[Qos], depth: int = QUEUE_DEPTH) -> Qos:
         reliability=QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
         durability=QosDurability.TRANSIENT_LOCAL if transient else QosDurability.VOLATILE,
     )
+
+
+def _seconds(t: QosTime) -> float | None:
+    ns = time_to_ns(t)
+    return None if ns >= INFINITE_NS else ns / NS_PER_S
+
+
+def qos_to_dict(q: Qos) -> dict:
+    """A JSON-friendly profile: policies as lower-case names, durations in seconds (None:
+    infinite; rosbag2's legacy and current spellings of infinity both)."""
+    return {
+        "history": q.history.name.lower(),
+        "depth": int(q.depth),
+        "reliability": q.reliability.name.lower(),
+        "durability": q.durability.name.lower(),
+        "deadline": _seconds(q.deadline),
+        "lifespan": _seconds(q.lifespan),
+        "liveliness": q.liveliness.name.lower(),
+        "liveliness_lease_duration": _seconds(q.liveliness_lease_duration),
+        "avoid_ros_namespace_conventions": bool(q.avoid_ros_namespace_conventions),
+    }
+
+
+def describe_qos(offered: Sequence[Qos]) -> str:
+    """One short line for offered profiles: the first one's reliability, durability and
+    history, and how many publishers offered profiles ("—" for none)."""
+    if not offered:
+        return "—"
+    q = offered[0]
+    history = q.history.name.lower().replace("_", " ")
+    depth = f" {q.depth}" if q.history == QosHistory.KEEP_LAST else ""
+    text = (
+        f"{q.reliability.name.lower().replace('_', ' ')}, "
+        f"{q.durability.name.lower().replace('_', ' ')}, {history}{depth}"
+    )
+    if len(offered) > 1:
+        text += f" (+{len(offered) - 1} more publisher{'s' if len(offered) > 2 else ''})"
+    return text

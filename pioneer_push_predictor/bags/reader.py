@@ -92,10 +92,20 @@ class BagInfo(NamedTuple):
     files: tuple[Path, ...] = ()
     declared_count: int | None = None
     warnings: tuple[str, ...] = ()
+    metadata_version: int | None = None
 
     @property
     def duration_ns(self) -> int:
         return max(0, self.end_ns - self.start_ns)
+
+    @property
+    def missing_messages(self) -> int:
+        """Messages ``metadata.yaml`` declares that the storage files do not hold (0 when
+        nothing is missing or there is no ``metadata.yaml``)."""
+        if self.declared_count is None:
+            return 0
+        per_topic = sum(max(0, (t.declared or 0) - t.count) for t in self.topics)
+        return max(per_topic, self.declared_count - self.message_count)
 
     def topic(self, name: str) -> TopicInfo:
         for info in self.topics:
@@ -388,6 +398,7 @@ class BagReader:
             files=tuple(files),
             declared_count=metadata.message_count if metadata is not None else None,
             warnings=tuple(self._warnings),
+            metadata_version=metadata.version if metadata is not None else None,
         )
 
     def _check_counts(self, metadata: BagMetadata, infos: tuple[TopicInfo, ...]) -> None:

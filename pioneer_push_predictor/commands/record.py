@@ -1,10 +1,18 @@
-"""``pioneer-push record``: record topics into a rosbag2 bag until Ctrl-C (SIGINT/SIGTERM)."""
+"""``pioneer-push record``: record topics into a rosbag2 bag until Ctrl-C (SIGINT/SIGTERM).
+
+``--pushes`` records what training and replay need from a pushing robot: the command topic
+(``Twist`` or ``TwistStamped``), odometry, the depth camera's cloud, and — from the fake
+driver or a motion-capture bridge — ``/object/ground_truth`` and ``/object/description``;
+``--cmd-vel-topic``, ``--odom-topic`` and ``--cloud-topic`` rename them for a robot's driver.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 import time
+
+from pioneer_push_predictor.commands.push_topics import add_topic_arguments, push_topics
 
 STORAGES = ("mcap", "sqlite3")
 COMPRESSIONS = ("none", "zstd")
@@ -24,6 +32,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="TOPIC",
         help="topics to record (default: all, including ones that appear later)",
     )
+    pushes = parser.add_argument_group(
+        "pushes", "record the topics a push needs (training with train --bags, replay)"
+    )
+    pushes.add_argument(
+        "--pushes",
+        action="store_true",
+        help="record the command, odometry and cloud topics below, /object/ground_truth and "
+        "/object/description (plus any --topics)",
+    )
+    add_topic_arguments(pushes)
     parser.add_argument("--storage", choices=STORAGES, default="mcap", help="default: mcap")
     parser.add_argument(
         "--compression",
@@ -54,6 +72,12 @@ def run(args: argparse.Namespace) -> int:
     from pioneer_push_predictor.ros.recorder import BagRecorder
 
     out = args.out or time.strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+    topics = list(args.topics or [])
+    if args.pushes:
+        t = push_topics(args)
+        topics = list(dict.fromkeys([t.cmd_vel, t.odom, t.cloud, t.ground_truth, t.description,
+                                     *topics]))  # fmt: skip
+    args.topics = topics or None
     if not args.discovery_period > 0:
         print(
             f"record: --discovery-period must be > 0, got {args.discovery_period}", file=sys.stderr

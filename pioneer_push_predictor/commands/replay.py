@@ -11,12 +11,16 @@ import argparse
 import json
 import sys
 
+from pioneer_push_predictor.commands.push_topics import add_topic_arguments, push_topics
+
 #: ``--clock`` without a value publishes /clock at this rate (as ``ros2 bag play``).
 DEFAULT_CLOCK_HZ = 40.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("bag", metavar="BAG", help="rosbag2 bag directory (mcap or sqlite3)")
+    parser.add_argument(
+        "bag", metavar="BAG", help="bag folder (mcap or sqlite3), or one .mcap / .db3 file"
+    )
     parser.add_argument("--rate", type=float, default=1.0, help="time scale (default 1.0)")
     parser.add_argument("--loop", action="store_true", help="replay until Ctrl-C")
     parser.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics")
@@ -71,6 +75,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="S",
         help="longest wait for /predict_push (0: do not ask; default 2)",
     )
+    add_topic_arguments(driver)
+
+
+def _warn(line: str) -> None:
+    print(f"replay: warning: {line}", file=sys.stderr)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -78,14 +87,14 @@ def run(args: argparse.Namespace) -> int:
         return _run_with_driver(args)
     import signal
     import threading
+    from dataclasses import replace
 
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
     from pioneer_push_predictor.bags import BagError, BagReader
-    from pioneer_push_predictor.ros.bag_bridge import message_class
     from pioneer_push_predictor.ros.dds import use_large_message_profile
-    from pioneer_push_predictor.ros.player import PlayOptions, play
+    from pioneer_push_predictor.ros.player import PlayOptions, play, playable_topics, skipped_line
 
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -100,16 +109,23 @@ def run(args: argparse.Namespace) -> int:
             discovery_wait_s=args.wait,
             clock_hz=args.clock,
         )
-        with BagReader(args.bag) as reader:
+        with BagReader(args.bag, warn=_warn) as reader:
             info = reader.info
-            selected = options.topics or info.topic_names
-            for name in selected:  # fail before any DDS traffic
-                message_class(info.topic(name).msgtype)
+            selected, skipped = playable_topics(reader, options.topics)  # before any DDS
+            if skipped and not selected:
+                why = "; ".join(f"{t} ({info.topic(t).msgtype}): {r}" for t, r in skipped.items())
+                text = f"replay: no topic of {args.bag} can be replayed here: {why}"
+                print(text, file=sys.stderr)
+                return 1
+            for topic, reason in skipped.items():
+                _warn(skipped_line(reader, topic, reason))
+            count = sum(t.count for t in selected)
             print(
-                f"replay: {args.bag}: {info.message_count} messages on {len(info.topics)} "
-                f"topics, {info.duration_ns / 1e9:.2f} s, at rate {options.rate:g}",
+                f"replay: {args.bag}: {count} messages on {len(selected)} topics, "
+                f"{info.duration_ns / 1e9:.2f} s, at rate {options.rate:g}",
                 flush=True,
             )
+            options = replace(options, topics=tuple(t.name for t in selected))
             use_large_message_profile()
             rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
             node = rclpy.create_node("bag_player", context=context)
@@ -131,9 +147,11 @@ def run(args: argparse.Namespace) -> int:
             "published": stats.published,
             "loops": stats.loops,
             "wall_time_s": stats.wall_time_s,
+            "skipped": skipped,
         }
         print(json.dumps(summary))
-    return 0
+    # A bag missing messages its metadata.yaml declares (warned above) is not a clean replay.
+    return 1 if info.missing_messages else 0
 
 
 def _run_with_driver(args: argparse.Namespace) -> int:
@@ -171,8 +189,9 @@ def _run_with_driver(args: argparse.Namespace) -> int:
             seed=args.seed,
             settle_s=args.settle,
             predictor_timeout_s=args.predictor_timeout,
+            topics=push_topics(args),
         )
-        with BagReader(args.bag) as reader:
+        with BagReader(args.bag, warn=_warn) as reader:
             print(f"replay: re-simulating push {args.push} of {args.bag} with the fake driver",
                   flush=True)  # fmt: skip
             use_large_message_profile()

@@ -15,8 +15,11 @@ trains on 500 pushes with seed 0, tunes on the validation set and writes the mod
 ``pioneer-push train --bags DIR [DIR …] --out model.npz [--base-model M.npz] [--link auto]``
 trains on pushes recorded in rosbag2 bags (each DIR a bag or a folder of bags; see
 :mod:`pioneer_push_predictor.training.bags`): the contact models come from the base model
-(default the shipped one), the motion models from the bags' pushes. ``<out>.json`` lists the
-bags, the pushes used and those skipped with the reason for each.
+(default the shipped one), the motion models from the bags' pushes. Every push skipped is
+printed with its reason (also when none is usable); ``<out>.json`` lists the bags, the
+pushes used and those skipped with the reason for each. ``--cmd-vel-topic``,
+``--odom-topic`` and ``--cloud-topic`` name a robot's topics (defaults ``/cmd_vel``,
+``/odom``, ``/camera/depth/points``); ``cmd_vel`` may be ``Twist`` or ``TwistStamped``.
 """
 
 from __future__ import annotations
@@ -26,6 +29,8 @@ import json
 import shlex
 import sys
 from pathlib import Path
+
+from pioneer_push_predictor.commands.push_topics import add_topic_arguments, push_topics
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -78,6 +83,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="with --bags: skip pushes whose link starts farther than this from the object (m)",
     )
+    add_topic_arguments(parser.add_argument_group("with --bags: the robot's topic names"))
 
 
 def _tune(model, validation_path: Path, args, out: Path):
@@ -195,18 +201,38 @@ def _run_bags(args: argparse.Namespace, command: str) -> int:
     gap = MAX_LINK_GAP if args.max_link_gap is None else args.max_link_gap
     link = None if args.link == "auto" else args.link
     bar = tqdm(desc="bag pushes", unit="push", leave=False)
+
+    def warn(line: str) -> None:
+        bar.clear()
+        print(f"warning: {line}", file=sys.stderr)
+
     try:
         base = load_model(base_path)
         found = training_pushes_from_bags(
             args.bags,
             link=link,
             links=tuple(base.contact_models),
+            topics=push_topics(args),
             max_link_gap=gap,
             seed=args.seed,
             progress=bar.update,
+            warn=warn,
         )
         bar.close()
+        for s in found.skipped:  # before training: also when no push is usable
+            why = f"{s.reason.value}: {s.detail}" if s.detail else s.reason.value
+            print(f"skipped {s.bag} push {s.index}: {why}", file=sys.stderr)
         summary = found.summary()
+        if not found.pushes:
+            n, bags = summary["pushes_found"], len(summary["bags"])
+            why = (
+                f"none of the {n} pushes found in {bags} bag(s) is usable (reasons above)"
+                if n
+                else f"no pushes in {bags} bag(s): no run of non-zero commands on "
+                f"{push_topics(args).cmd_vel}"
+            )
+            print(f"error: {why}", file=sys.stderr)
+            return 1
         info = {
             "command": command,
             "base_model": str(base_path),
@@ -221,9 +247,6 @@ def _run_bags(args: argparse.Namespace, command: str) -> int:
         bar.close()
         print(f"error: {err}", file=sys.stderr)
         return 1
-    for s in found.skipped:
-        why = f"{s.reason.value}: {s.detail}" if s.detail else s.reason.value
-        print(f"skipped {s.bag} push {s.index}: {why}", file=sys.stderr)
     report = {
         "model": str(args.out),
         "base_model": str(base_path),

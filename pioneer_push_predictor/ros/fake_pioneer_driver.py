@@ -1,6 +1,7 @@
 """``fake_pioneer_driver``: the MuJoCo world behind a Pioneer driver's ROS interface (SPEC §3).
 
-Subscribes ``cmd_vel`` (Twist, base frame), publishes ``odom`` (``odom`` → ``base_link``),
+Subscribes ``cmd_vel`` (Twist, base frame; TwistStamped with ``cmd_vel_stamped``, as
+Jazzy's navigation stack sends), publishes ``odom`` (``odom`` → ``base_link``),
 ``camera/depth/points`` (organized xyz cloud, sensor-data QoS) and ``object/ground_truth``,
 serves ``fake_pioneer/reset`` (ResetWorld). Like the RosAria port it zeroes the command
 when ``cmd_vel`` is silent for ``cmd_vel_timeout`` s.
@@ -17,7 +18,7 @@ answers ``success: false`` with the reason and leaves the world as it was.
 from __future__ import annotations
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped, Twist
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from pioneer_push_predictor_interfaces.srv import ResetWorld
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
@@ -57,6 +58,7 @@ class FakePioneerDriver(Node):
         super().__init__("fake_pioneer_driver", **kwargs)
         p = self.declare_parameter
         p("cmd_vel_topic", "cmd_vel", _d("Twist commands (base_link)"))
+        p("cmd_vel_stamped", False, _d("cmd_vel is geometry_msgs/TwistStamped, not Twist"))
         p("odom_topic", "odom", _d("nav_msgs/Odometry output"))
         p("cloud_topic", "camera/depth/points", _d("organized depth cloud output"))
         p("ground_truth_topic", "object/ground_truth", _d("true object pose (odom)"))
@@ -118,8 +120,13 @@ class FakePioneerDriver(Node):
         self._clock_pub = (
             self.create_publisher(ClockMsg, "/clock", 10) if self._publish_clock else None
         )
+        stamped = g("cmd_vel_stamped").value
         self.create_subscription(
-            Twist, g("cmd_vel_topic").value, self._on_cmd_vel, reliable, callback_group=group
+            TwistStamped if stamped else Twist,
+            g("cmd_vel_topic").value,
+            self._on_cmd_vel_stamped if stamped else self._on_cmd_vel,
+            reliable,
+            callback_group=group,
         )
         self.create_service(
             ResetWorld, g("reset_service").value, self._on_reset, callback_group=group
@@ -161,6 +168,9 @@ class FakePioneerDriver(Node):
             return
         self._world.set_command(twist)
         self._last_cmd_time = self._sim_time
+
+    def _on_cmd_vel_stamped(self, msg: TwistStamped) -> None:
+        self._on_cmd_vel(msg.twist)
 
     def _on_tick(self) -> None:
         chunk = FREE_RUN_CHUNK if self._rtf <= 0.0 else TICK_PERIOD * self._rtf

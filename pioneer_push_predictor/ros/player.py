@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Collection, Iterator, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Collection, Iterator, Sequence
+from dataclasses import dataclass, field
 
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -75,15 +75,48 @@ class PlayOptions:
 
 @dataclass(frozen=True)
 class PlayStats:
-    """What :func:`play` did: messages published per topic, loops, wall time (s)."""
+    """What :func:`play` did: messages published per topic, loops, wall time (s), and the
+    topics skipped because they cannot be published here (``{topic: reason}``)."""
 
     published: dict[str, int]
     loops: int
     wall_time_s: float
+    skipped: dict[str, str] = field(default_factory=dict)
 
     @property
     def total(self) -> int:
         return sum(self.published.values())
+
+
+def playable_topics(
+    reader: BagReader, names: Collection[str] | None = None
+) -> tuple[list[TopicInfo], dict[str, str]]:
+    """The topics (of ``names``, default all) that can be published here, and
+    ``{topic: why not}`` for the others: the message type's Python package is not
+    installed, or the bag's serialization is not CDR.
+
+    Raises:
+        BagError: a named topic is not in the bag.
+    """
+    selected = reader.info.topics if names is None else [reader.info.topic(n) for n in names]
+    ok: list[TopicInfo] = []
+    skipped: dict[str, str] = {}
+    for t in selected:
+        if t.serialization_format != "cdr":
+            skipped[t.name] = f"serialization format {t.serialization_format!r} is not CDR"
+            continue
+        try:
+            message_class(t.msgtype)
+        except BagError as err:
+            skipped[t.name] = str(err)
+            continue
+        ok.append(t)
+    return ok, skipped
+
+
+def skipped_line(reader: BagReader, topic: str, reason: str) -> str:
+    """One line: ``topic`` (its type) is not replayed, and why."""
+    return f"not replaying {topic} ({reader.info.topic(topic).msgtype}): {reason}"
 
 
 def ros_messages(
@@ -191,21 +224,27 @@ def play(
     reader: BagReader,
     options: PlayOptions = PlayOptions(),
     stop: threading.Event | None = None,
+    warn: Callable[[str], None] | None = None,
 ) -> PlayStats:
     """Publish the bag's messages with their original timing scaled by ``options.rate``.
 
+    Topics that cannot be published here (:func:`playable_topics`) are skipped, each
+    reported once through ``warn`` (default: the node's logger); the others play.
     Returns after the last message (after ``stop`` is set, with ``loop``), when every
     reliable subscriber acknowledged what was sent (at most :data:`FLUSH_TIMEOUT_S`).
 
     Raises:
-        BagError: unknown topic or type, or a damaged bag (possibly mid-way).
+        BagError: an unknown topic name, no topic that can be published, or a damaged
+            bag (possibly mid-way).
     """
     stop = stop if stop is not None else threading.Event()
-    selected = (
-        reader.info.topics
-        if options.topics is None
-        else tuple(reader.info.topic(name) for name in options.topics)
-    )
+    selected, skipped = playable_topics(reader, options.topics)
+    for topic, reason in skipped.items():
+        (warn or node.get_logger().warning)(skipped_line(reader, topic, reason))
+    if not selected and skipped:
+        lines = "; ".join(f"{t} ({reader.info.topic(t).msgtype}): {r}" for t, r in skipped.items())
+        msg = f"no topic of bag {reader.path} can be replayed here: {lines}"
+        raise BagError(msg)
     names = [t.name for t in selected]
     publisher = BagPublisher(node, selected, clock=options.clock_hz > 0)
     pacing: dict = {"should_stop": stop.is_set, "sleep": stop.wait}
@@ -223,6 +262,6 @@ def play(
             if not options.loop:
                 break
         publisher.flush()
-        return PlayStats(dict(publisher.published), loops, time.monotonic() - start)
+        return PlayStats(dict(publisher.published), loops, time.monotonic() - start, skipped)
     finally:
         publisher.destroy()

@@ -37,7 +37,7 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from pioneer_push_predictor_interfaces.srv import PredictPush, ResetWorld
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
@@ -47,12 +47,14 @@ from sensor_msgs.msg import PointCloud2
 from pioneer_push_predictor import robot
 from pioneer_push_predictor.bags import BagError, BagReader
 from pioneer_push_predictor.bags.pushes import (
+    TWIST_STAMPED,
     PushTopics,
     RecordedPush,
     extract_pushes,
     nearest_link,
     object_description,
     object_pose_from_shot,
+    odometry_hint,
 )
 from pioneer_push_predictor.geometry import make_pose, pose_distance, quat_from_yaw, yaw_from_quat
 from pioneer_push_predictor.ros import conversions as conv
@@ -64,6 +66,10 @@ from pioneer_push_predictor.sim import DEFAULT_FRICTION_RANGE, SimError, load_ob
 TIMEOUT_S = 30.0
 #: Reset requests sent before giving up (each waits TIMEOUT_S / RESET_ATTEMPTS).
 RESET_ATTEMPTS = 3
+#: Seconds per spin step of the executors: how quickly a stop is noticed.
+SPIN_STEP_S = 0.05
+#: Longest wait for a spin thread to finish its callback when stopping.
+STOP_TIMEOUT_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -282,7 +288,8 @@ def replay_with_driver(
         raise BagError(msg)
     push = pushes[options.push]
     if push.robot_start is None:
-        msg = f"bag {reader.path} has no {topics.odom} before push {push.index}: no start pose"
+        why = odometry_hint(reader, topics) or f"no {topics.odom} before push {push.index}"
+        msg = f"bag {reader.path}: {why}: no start pose for the robot"
         raise BagError(msg)
     with tempfile.TemporaryDirectory() as tmp:
         object_ref, object_name = _object_file(reader, options, Path(tmp))
@@ -323,9 +330,51 @@ def _link(push: RecordedPush, seed: int) -> robot.Link:
     return link
 
 
+class _Spinner:
+    """Spins each node on its own single-threaded executor, in its own thread, until
+    :meth:`stop`. A single-threaded executor runs every callback in its spin thread, so once
+    the threads are joined no callback is in flight: the executors can be shut down and the
+    nodes destroyed without a callback meeting a destroyed entity (with a multi-threaded
+    executor one could, and rclpy then prints "The following exception was never
+    retrieved: cannot use Destroyable because destruction was requested")."""
+
+    def __init__(self, context, nodes: list[Node]) -> None:
+        self._context = context
+        self._stop = threading.Event()
+        self._executors = []
+        self._threads = []
+        for node in nodes:
+            executor = SingleThreadedExecutor(context=context)
+            executor.add_node(node)
+            thread = threading.Thread(
+                target=self._spin, args=(executor,), daemon=True, name=f"spin {node.get_name()}"
+            )
+            self._executors.append(executor)
+            self._threads.append(thread)
+        for thread in self._threads:
+            thread.start()
+
+    def _spin(self, executor: SingleThreadedExecutor) -> None:
+        try:
+            while not self._stop.is_set() and self._context.ok():
+                executor.spin_once(timeout_sec=SPIN_STEP_S)
+        except ExternalShutdownException:
+            pass
+
+    def stop(self) -> None:
+        """Stop spinning; returns when every callback has returned (≤ STOP_TIMEOUT_S each)."""
+        self._stop.set()
+        for thread in self._threads:
+            thread.join(timeout=STOP_TIMEOUT_S)
+        for executor in self._executors:
+            executor.shutdown(timeout_sec=0.0)
+
+
 def _run(node, reader, options, push, object_ref, object_name, friction, object_start, link):
     from pioneer_push_predictor.ros.fake_pioneer_driver import FakePioneerDriver
 
+    topics = options.topics
+    stamped = reader.info.topic(topics.cmd_vel).msgtype == TWIST_STAMPED
     overrides = [
         Parameter("camera_rate", value=0.0),
         Parameter("odom_rate", value=20.0),
@@ -333,16 +382,16 @@ def _run(node, reader, options, push, object_ref, object_name, friction, object_
         Parameter("publish_clock", value=True),
         Parameter("object", value=str(object_ref)),
         Parameter("seed", value=int(options.seed)),
+        Parameter("cmd_vel_topic", value=topics.cmd_vel),
+        Parameter("cmd_vel_stamped", value=stamped),
+        Parameter("odom_topic", value=topics.odom),
+        Parameter("ground_truth_topic", value=topics.ground_truth),
     ]
     driver = FakePioneerDriver(context=node.context, parameter_overrides=overrides)
-    listener = _Listener(node, options.topics)
+    listener = _Listener(node, topics)
     reset = node.create_client(ResetWorld, "/fake_pioneer/reset")
-    camera = node.create_publisher(PointCloud2, options.topics.cloud, qos_profile_sensor_data)
-    executor = MultiThreadedExecutor(num_threads=4, context=node.context)
-    executor.add_node(driver)
-    executor.add_node(node)
-    thread = threading.Thread(target=_spin, args=(executor,), daemon=True)
-    thread.start()
+    camera = node.create_publisher(PointCloud2, topics.cloud, qos_profile_sensor_data)
+    spinner = _Spinner(node.context, [driver, node])
     try:
         log = node.get_logger()
         if not reset.wait_for_service(timeout_sec=TIMEOUT_S):
@@ -378,8 +427,7 @@ def _run(node, reader, options, push, object_ref, object_name, friction, object_
         resimulated = conv.pose_from_msg(listener.truth.pose)
         robot_end = conv.pose_from_msg(listener.odom.pose.pose) if listener.odom else None
     finally:
-        executor.shutdown(timeout_sec=5.0)
-        thread.join(timeout=5.0)
+        spinner.stop()
         driver.destroy_node()
     recorded, source = _recorded_end(push, options.seed)
     return Comparison(
@@ -399,13 +447,6 @@ def _run(node, reader, options, push, object_ref, object_name, friction, object_
         robot_recorded=push.robot_end,
         robot_resimulated=robot_end,
     )
-
-
-def _spin(executor: MultiThreadedExecutor) -> None:
-    try:
-        executor.spin()
-    except ExternalShutdownException:
-        pass
 
 
 def _predict(node: Node, push: RecordedPush, link: robot.Link, options: DriverReplayOptions):
