@@ -162,18 +162,26 @@ def is_bag(path: Path | str) -> bool:
 
 
 def find_bags(paths: Iterable[Path | str]) -> list[Path]:
-    """Every bag named: a path that :func:`is_bag` is a bag; a folder that is not one holds
-    bags (its direct entries that are, sorted).
+    """Every bag named: a folder with ``metadata.yaml`` or one storage file is a bag; another
+    folder holds bags — its storage files, and its subfolders that :func:`is_bag` (sorted).
+    (:class:`BagReader` reads a folder of storage files without ``metadata.yaml`` as one bag;
+    here each of its files is one.)
 
     Raises:
         BagError: a path does not exist, or a folder holds no bag.
     """
     bags: list[Path] = []
     for p in map(Path, paths):
-        if is_bag(p):
+        if p.is_file() and _suffix(p) in STORAGE_SUFFIXES:
+            bags.append(p)
+        elif (p / METADATA_FILE).is_file():
             bags.append(p)
         elif p.is_dir():
-            inner = sorted(d for d in p.iterdir() if is_bag(d))
+            inner = sorted(
+                d
+                for d in p.iterdir()
+                if (d.is_file() and _suffix(d) in STORAGE_SUFFIXES) or (d.is_dir() and is_bag(d))
+            )
             if not inner:
                 msg = (
                     f"{p} is neither a bag (no metadata.yaml, .mcap or .db3 in it) nor a "
@@ -267,7 +275,7 @@ class BagReader:
             files = [path / name for name in metadata.files]
             missing = [f.name for f in files if not f.is_file()]
             if missing:
-                msg = f"bag {path}: storage file(s) missing: {', '.join(missing)}"
+                msg = f"cannot read bag {path}: storage file(s) missing: {', '.join(missing)}"
                 raise BagError(msg)
             if not files:
                 found = storage_files(path)
@@ -509,7 +517,8 @@ class BagReader:
                 types = _parse_definition(msgtype, definition.format, definition.data)
                 store.register({k: v for k, v in types.items() if k not in store.fielddefs})
             except Exception as err:  # rosbags raises several error types for bad definitions
-                return f"its stored definition does not parse ({_first_line(err)[:120]})"
+                text = " ".join(str(err).split())[:160] or type(err).__name__
+                return f"its stored definition does not parse ({text})"
             if msgtype not in store.fielddefs:
                 return "its stored definition does not define it"
         missing = [t for t in referenced_types(store, msgtype) if t not in store.fielddefs]

@@ -74,6 +74,9 @@ def run(args: argparse.Namespace) -> int:
     else:
         _print_table(info, topics, problems, describe_qos)
     off = [t for t in topics if t["declared"] is not None and t["declared"] != t["read"]]
+    warned = any(t.declared is not None and t.declared != t.count for t in info.topics)
+    if off and warned:  # the reader's warning above gave the counts
+        return 1
     if off:
         declared = sum(t["declared"] for t in off)
         got = sum(t["read"] for t in off)

@@ -237,7 +237,7 @@ def test_replay_command_reaches_a_running_subscriber_and_publishes_clock(ros, tm
     assert clock, "no /clock"
     assert clock == sorted(clock)
     with BagReader(bag) as reader:
-        assert reader.info.start_ns <= clock[0] and clock[-1] < reader.info.end_ns
+        assert reader.info.start_ns <= clock[0] and clock[-1] <= reader.info.end_ns  # last message
 
 
 # --- replay errors: exit code 1, one readable line, no traceback --------------------
