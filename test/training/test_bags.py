@@ -18,7 +18,7 @@ from tiny_training import TINY_PLAN, TINY_SEED
 
 from pioneer_push_predictor import robot
 from pioneer_push_predictor.bags import BagReader, PushToWrite, write_push_bag
-from pioneer_push_predictor.bags.pushes import extract_pushes
+from pioneer_push_predictor.bags.pushes import TWIST_STAMPED, PushTopics, extract_pushes
 from pioneer_push_predictor.cli import main
 from pioneer_push_predictor.evaluation.metrics import predicted_true_poses
 from pioneer_push_predictor.features import extract_features
@@ -190,3 +190,83 @@ def test_train_bags_on_the_shipped_sample_bags(tmp_path, capsys):
     # The camera saw only the cuboid's top from the contact pose: robot–object model only.
     assert [m.kind for m in model.motion_models] == ["robot"]
     assert model.info["environment_pushes"] == 0
+
+
+# --- a robot's conventions: TwistStamped commands, odometry on /pose ---------------
+
+STAMPED_PUSHES = 4
+
+
+@pytest.fixture(scope="module")
+def stamped_root(bag_set, tmp_path_factory):
+    """The first pushes of ``bag_set`` again, as a Jazzy robot records them: ``cmd_vel`` as
+    ``TwistStamped`` and odometry on ``/pose`` (p2os-derived drivers, the RosAria port)."""
+    push_set, plain_root, cloud, _camera = bag_set
+    shot_pose = _recorded(plain_root).shot_before.robot_pose  # the robot where it took the shot
+    a = push_set.arrays
+    root = tmp_path_factory.mktemp("stamped")
+    topics = PushTopics(odom="/pose")
+    for i in range(STAMPED_PUSHES):
+        push = PushToWrite(
+            cloud, shot_pose, a["robot_start"][i], a["twist"][i],
+            float(a["duration"][i]), a["robot_end"][i], a["object_start"][i], a["object_end"][i],
+        )  # fmt: skip
+        write_push_bag(root / f"push_{i:03d}", [push], topics, cmd_vel_type=TWIST_STAMPED)
+    return root
+
+
+def test_twist_stamped_bags_train_like_twist_bags(bag_set, stamped_root):
+    _push_set, root, _cloud, _camera = bag_set
+    with BagReader(stamped_root / "push_000") as reader:
+        assert reader.info.topic("/cmd_vel").msgtype == TWIST_STAMPED
+    plain = training_pushes_from_bags([root], links=LINKS, seed=0)
+    stamped = training_pushes_from_bags(
+        [stamped_root], links=LINKS, seed=0, topics=PushTopics(odom="/pose")
+    )
+    assert len(stamped.pushes) == STAMPED_PUSHES and not stamped.skipped
+    for a, b in zip(plain.pushes[:STAMPED_PUSHES], stamped.pushes, strict=True):
+        assert (a.link, a.action) == (b.link, b.action)
+        np.testing.assert_allclose(a.link_pose, b.link_pose, atol=1e-12)
+        np.testing.assert_array_equal(a.object_start, b.object_start)
+        np.testing.assert_array_equal(a.object_end, b.object_end)
+        np.testing.assert_array_equal(a.features.poses, b.features.poses)
+
+
+def test_a_missing_odometry_topic_names_the_one_the_bag_has(stamped_root):
+    found = training_pushes_from_bags([stamped_root / "push_000"], links=LINKS)
+    (skip,) = found.skipped
+    assert skip.reason is SkipReason.NO_ODOMETRY
+    assert skip.detail == "the bag has no /odom; it has /pose: choose with --odom-topic"
+
+
+def test_train_bags_command_with_a_single_file_and_topic_options(stamped_root, tmp_path, capsys):
+    (mcap,) = (stamped_root / "push_000").glob("*.mcap")
+    single = tmp_path / "push.mcap"
+    single.write_bytes(mcap.read_bytes())
+    out = tmp_path / "m.npz"
+    assert main(["train", "--bags", str(single), "--out", str(out), "--odom-topic", "pose"]) == 0
+    report = json.loads(out.with_suffix(".json").read_text())
+    assert report["pushes_used"] == 1 and report["bags"] == {str(single): 1}
+    capsys.readouterr()
+    # Without --odom-topic: every push is printed with its reason, and exit code 1.
+    assert main(["train", "--bags", str(single), "--out", str(tmp_path / "n.npz")]) == 1
+    err = capsys.readouterr().err.splitlines()
+    lines = [line for line in err if line.startswith(("skipped", "error", "warning"))]
+    assert lines == [
+        f"skipped {single} push 0: no odometry pose at the start or at the shot: the bag has "
+        "no /odom; it has /pose: choose with --odom-topic",
+        "error: none of the 1 pushes found in 1 bag(s) is usable (reasons above)",
+    ]
+
+
+def test_train_bags_prints_every_skipped_push_when_none_is_usable(tmp_path, capsys):
+    bag = REPO / "bags" / "cylinder_side_push"
+    assert main(["train", "--bags", str(bag), "--out", str(tmp_path / "m.npz")]) == 1
+    err = capsys.readouterr().err
+    assert re.search(
+        r"skipped .*cylinder_side_push push 0: no link touches the object at the start: the "
+        r"\w+ link is 0\.\d+ m from the object \(at most 0\.03 m\)",
+        err,
+    ), err
+    assert "error: none of the 1 pushes found in 1 bag(s) is usable (reasons above)" in err
+    assert not (tmp_path / "m.npz").exists()
