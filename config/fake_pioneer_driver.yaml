@@ -10,6 +10,7 @@
 fake_pioneer_driver:
   ros__parameters:
     cmd_vel_topic: cmd_vel
+    cmd_vel_stamped: false   # true: geometry_msgs/TwistStamped (Jazzy's navigation stack)
     odom_topic: odom
     cloud_topic: camera/depth/points
     ground_truth_topic: object/ground_truth

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 import os
 import signal
 import subprocess
@@ -12,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+from damaged_bags import CATALOGUE
 
 rclpy = pytest.importorskip("rclpy")
 from mcap.reader import make_reader  # noqa: E402
@@ -280,3 +282,100 @@ def test_replay_errors_are_one_clear_line(tmp_path, make, extra, expected):
     lines = [line for line in err.splitlines() if line.strip()]
     assert len(lines) == 1, err
     assert lines[0].startswith("replay: ") and expected in lines[0]
+
+
+# --- bags as ros2 bag writes them ---------------------------------------------------
+
+
+def _with_unknown_topic(tmp_path: Path) -> Path:
+    """/numbers (installed here) beside /reading (a type this machine does not have)."""
+    store = make_typestore()
+    path = tmp_path / "mixed"
+    text = {"demo_msgs/msg/Reading": "float64 value\n"}
+    t0 = time.time_ns()
+    with BagWriter(path, typestore=store, lookup=text.get) as writer:
+        writer.add_topic("/numbers", UINT32)
+        writer.add_topic("/reading", "demo_msgs/msg/Reading")
+        for i in range(20):
+            ns = t0 + i * 10_000_000
+            writer.write("/numbers", ns, store.serialize_cdr(store.types[UINT32](data=i), UINT32))
+            msg = store.types["demo_msgs/msg/Reading"](value=float(i))
+            writer.write("/reading", ns, store.serialize_cdr(msg, "demo_msgs/msg/Reading"))
+    return path
+
+
+def test_replay_skips_a_topic_it_cannot_publish_and_plays_the_others(ros, tmp_path):
+    bag = _with_unknown_topic(tmp_path)
+    collector = Collector(ros, {"/numbers": UInt32})
+    code, out, err = _finish(_cli("replay", str(bag), "--json", "--wait", "5"))
+    assert code == 0, err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert lines == [
+        "replay: warning: not replaying /reading (demo_msgs/msg/Reading): message type "
+        "demo_msgs/msg/Reading is not installed here (no Python module demo_msgs.msg)"
+    ]
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert summary["published"] == {"/numbers": 20}
+    assert set(summary["skipped"]) == {"/reading"}
+    _wait_until(lambda: len(collector.got["/numbers"]) == 20, 5.0, "every message")
+
+
+def test_replay_a_single_mcap_file(ros, tmp_path):
+    bag = _write_numbers_bag(tmp_path / "bag", 15, 0.01)
+    (mcap,) = bag.glob("*.mcap")
+    collector = Collector(ros, {"/numbers": UInt32})
+    code, _out, err = _finish(_cli("replay", str(mcap), "--wait", "5"))
+    assert code == 0, err
+    _wait_until(lambda: len(collector.got["/numbers"]) == 15, 5.0, "every message")
+    assert [m.data for _t, m in collector.got["/numbers"]] == list(range(15))
+
+
+@pytest.mark.parametrize("name", list(CATALOGUE))
+def test_replay_of_damaged_bags_is_one_line_and_exit_code_1(tmp_path, name):
+    make, expected = CATALOGUE[name]
+    code, _out, err = _finish(_cli("replay", str(make(tmp_path)), "--wait", "0"))
+    assert code == 1
+    assert "Traceback" not in err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1, err
+    assert lines[0].startswith("replay: ") and expected in lines[0]
+
+
+def test_record_pushes_preset_with_stamped_commands_and_odometry_on_pose(ros, tmp_path):
+    """A Jazzy robot: TwistStamped on /cmd_vel, odometry on /pose (p2os, RosAria port)."""
+    from geometry_msgs.msg import TwistStamped
+    from nav_msgs.msg import Odometry
+
+    from pioneer_push_predictor.bags.pushes import PushTopics, extract_pushes
+
+    bag = tmp_path / "bag"
+    node = ros.add(rclpy.create_node("robot", context=ros.context))
+    cmd = node.create_publisher(TwistStamped, "/cmd_vel", 10)
+    odom = node.create_publisher(Odometry, "/pose", 10)
+    other = node.create_publisher(UInt32, "/not_recorded", 10)
+    proc = _cli("record", "--out", str(bag), "--pushes", "--odom-topic", "pose")
+    try:
+        for pub in (cmd, odom):
+            _wait_until(lambda p=pub: p.get_subscription_count() > 0, MATCH_TIMEOUT_S, "record")
+        odom.publish(Odometry())
+        assert odom.wait_for_all_acked(Duration(seconds=5))  # recorded before the push
+        time.sleep(0.1)
+        for _ in range(10):
+            msg = TwistStamped()
+            msg.header.stamp = node.get_clock().now().to_msg()
+            msg.twist.linear.x = 0.1
+            cmd.publish(msg)
+            time.sleep(0.1)
+        cmd.publish(TwistStamped())  # stop
+        other.publish(UInt32(data=1))
+        for pub in (cmd, odom):
+            assert pub.wait_for_all_acked(Duration(seconds=5))
+    finally:
+        code, out, err = _finish(proc, signal.SIGINT)
+    assert code == 0, err
+    with BagReader(bag) as reader:
+        assert set(reader.info.topic_names) == {"/cmd_vel", "/pose"}
+        assert reader.info.topic("/cmd_vel").msgtype == "geometry_msgs/msg/TwistStamped"
+        (push,) = extract_pushes(reader, PushTopics(odom="/pose"))
+    assert push.commands == 10 and push.twist.tolist() == [0.1, 0.0]
+    assert push.robot_start is not None

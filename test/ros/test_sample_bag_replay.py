@@ -71,6 +71,7 @@ def test_replay_with_driver_prints_the_comparison():
         "--json",
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
+    assert "never retrieved" not in result.stderr and "Destroyable" not in result.stderr
     out = result.stdout
     for row in ("object final recorded", "re-simulated", "predicted", "robot re-simulated"):
         assert row in out
@@ -96,3 +97,54 @@ def test_replay_with_driver_errors_are_one_clear_line(tmp_path):
         "replay", str(BAGS / "cuboid_front_push"), "--with-driver", "--object", "no_such_thing"
     )
     assert result.returncode == 1 and "cannot use object no_such_thing" in result.stderr
+
+
+#: What rclpy prints when an executor's callback meets an entity destroyed under it.
+STRAY = ("never retrieved", "Destroyable")
+
+
+def _jazzy_robot_bag(src: Path, out: Path) -> Path:
+    """``src`` as a Jazzy robot would have recorded it: ``cmd_vel`` as ``TwistStamped``
+    (stamped at receive time) and odometry on ``/pose`` (p2os, RosAria port)."""
+    from pioneer_push_predictor.bags import BagWriter, Compression, Storage
+
+    with BagReader(src) as reader:
+        store = reader.typestore()
+        names = {"/odom": "/pose"}
+        with BagWriter(out, Storage.MCAP, Compression.ZSTD, typestore=store) as writer:
+            for t in reader.info.topics:
+                msgtype = "geometry_msgs/msg/TwistStamped" if t.name == "/cmd_vel" else t.msgtype
+                writer.add_topic(names.get(t.name, t.name), msgtype, t.offered_qos)
+            for m in reader.messages():
+                data = m.data
+                if m.topic == "/cmd_vel":
+                    t = store.types
+                    stamp = t["builtin_interfaces/msg/Time"](
+                        sec=m.timestamp_ns // 10**9, nanosec=m.timestamp_ns % 10**9
+                    )
+                    stamped = t["geometry_msgs/msg/TwistStamped"](
+                        header=t["std_msgs/msg/Header"](stamp=stamp, frame_id="base_link"),
+                        twist=reader.decode(m),
+                    )
+                    data = store.serialize_cdr(stamped, "geometry_msgs/msg/TwistStamped")
+                writer.write(names.get(m.topic, m.topic), m.timestamp_ns, data)
+    return out
+
+
+def test_replay_with_driver_of_stamped_commands_and_odometry_on_pose(tmp_path):
+    bag = _jazzy_robot_bag(BAGS / "cuboid_front_push", tmp_path / "jazzy_robot")
+    result = _cli(
+        "replay", str(bag), "--with-driver", "--odom-topic", "/pose", "--predictor-timeout", "0",
+        "--json",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert not any(s in result.stderr for s in STRAY), result.stderr
+    report = json.loads(result.stdout.strip().splitlines()[-1])
+    assert report["recorded"][0] - report["object_start"][0] > 0.3  # the cuboid was pushed
+    assert report["errors"]["resimulated"]["d_lin"] < RESIM_TOLERANCE_M
+    assert report["errors"]["robot"]["d_lin"] < RESIM_TOLERANCE_M
+    # Without --odom-topic: one line naming the odometry topic the bag has.
+    result = _cli("replay", str(bag), "--with-driver", "--predictor-timeout", "0")
+    assert result.returncode == 1
+    assert "the bag has no /odom; it has /pose: choose with --odom-topic" in result.stderr
+    assert "Traceback" not in result.stderr
