@@ -38,7 +38,9 @@ COMMANDS: tuple[Command, ...] = (
     Command("record", f"{_PKG}.record", "record topics into a bag"),
     Command("replay", f"{_PKG}.replay", "replay a bag"),
     Command("bag-info", f"{_PKG}.bag_info", "what a bag holds: topics, types, counts, QoS"),
-    Command("bag-recover", f"{_PKG}.bag_recover", "rewrite a truncated bag's messages anew"),
+    Command(
+        "bag-recover", f"{_PKG}.bag_recover", "a truncated bag's complete messages -> new bag"
+    ),
 )
 
 

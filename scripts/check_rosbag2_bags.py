@@ -100,7 +100,8 @@ def main(argv: list[str] | None = None) -> int:
         name = bag.relative_to(args.root)
         independent = sum(row["independent"].values())
         if "error" in row:
-            print(f"| `{name}` | | | | {row['rosbags']} | error | {independent} | | {row['error']} |")
+            cells = f"| {row['rosbags']} | error | {independent} | | {row['error']} |"
+            print(f"| `{name}` | | | {cells}")
             continue
         same = row["read"] == row["independent"]
         equal += same

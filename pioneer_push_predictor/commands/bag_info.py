@@ -25,6 +25,12 @@ PROG = "bag-info"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.epilog = (
+        "Declared: metadata.yaml's count (none without one); read: counted by reading every "
+        'raw message. --json prints {"storage", "duration" (s), "topics": [{"name", '
+        '"type", "declared", "read", "qos": [profiles]}]}. Exit code 1 when counts '
+        "differ or the bag cannot be read. See docs/bags.md."
+    )
     parser.add_argument(
         "bag", metavar="BAG", help="bag folder (with metadata.yaml), or one .mcap / .db3 file"
     )

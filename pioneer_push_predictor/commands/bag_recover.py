@@ -17,6 +17,11 @@ PROG = "bag-recover"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.epilog = (
+        "For a recording that never finished: its mcap file has no index and footer. Every "
+        "complete message is written, bytes unchanged, with its topic's type, definition and "
+        "QoS, into the new bag OUT. Exit code 1 when nothing could be recovered."
+    )
     parser.add_argument("bag", metavar="BAG", help="damaged bag: folder, or one .mcap / .db3 file")
     parser.add_argument("out", metavar="OUT", help="new bag folder to write (must not exist)")
     parser.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")

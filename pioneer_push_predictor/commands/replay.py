@@ -48,8 +48,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     driver = parser.add_argument_group(
         "with the fake driver",
-        "re-simulate a recorded push in the MuJoCo world and compare (the bag's /odom and "
-        "/object/ground_truth give the start state; the driver answers instead of them)",
+        "re-simulate a recorded push in the MuJoCo world and compare (the bag's odometry "
+        "(--odom-topic) and /object/ground_truth give the start state; the driver answers "
+        "instead of them; cmd_vel may be Twist or TwistStamped)",
     )
     driver.add_argument(
         "--with-driver", action="store_true", help="replay one push with the fake driver"

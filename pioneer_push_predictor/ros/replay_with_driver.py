@@ -330,7 +330,7 @@ def _link(push: RecordedPush, seed: int) -> robot.Link:
     return link
 
 
-class _Spinner:
+class NodeSpinner:
     """Spins each node on its own single-threaded executor, in its own thread, until
     :meth:`stop`. A single-threaded executor runs every callback in its spin thread, so once
     the threads are joined no callback is in flight: the executors can be shut down and the
@@ -391,7 +391,7 @@ def _run(node, reader, options, push, object_ref, object_name, friction, object_
     listener = _Listener(node, topics)
     reset = node.create_client(ResetWorld, "/fake_pioneer/reset")
     camera = node.create_publisher(PointCloud2, topics.cloud, qos_profile_sensor_data)
-    spinner = _Spinner(node.context, [driver, node])
+    spinner = NodeSpinner(node.context, [driver, node])
     try:
         log = node.get_logger()
         if not reset.wait_for_service(timeout_sec=TIMEOUT_S):

@@ -324,7 +324,7 @@ def test_bad_metadata_fields(tmp_path, edit, expected):
     doc = yaml.safe_load(path.read_text())
     edit(doc["rosbag2_bagfile_information"])
     path.write_text(yaml.safe_dump(doc))
-    with pytest.raises(BagError, match="^cannot read bag .*") as err:
+    with pytest.raises(BagError, match=r"^cannot read bag .*") as err:
         BagReader(bag)
     assert expected in str(err.value) and "\n" not in str(err.value)
 
@@ -410,7 +410,7 @@ def test_truncated_mcap_is_refused_in_one_line_and_recovered(tmp_path, compressi
         cut_bag = tmp_path / f"cut{cut}"
         cut_bag.mkdir()
         (cut_bag / file.name).write_bytes(full[:cut])  # no metadata.yaml: a killed recording
-        with pytest.raises(BagError, match="is truncated .*bag-recover") as err:
+        with pytest.raises(BagError, match=r"is truncated .*bag-recover") as err:
             BagReader(cut_bag, warn=lambda _line: None)
         assert "\n" not in str(err.value)
         recovered = [(m.topic, m.data) for m in _read_all(cut_bag, recover=True, warn=print)]

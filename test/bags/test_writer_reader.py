@@ -119,17 +119,17 @@ def test_missing_bag(tmp_path):
 def test_plain_file_is_not_a_bag(tmp_path):
     path = tmp_path / "file.mcap"
     path.write_bytes(b"hello")
-    with pytest.raises(BagError, match="file.mcap is not an mcap file"):
+    with pytest.raises(BagError, match=r"file\.mcap is not an mcap file"):
         BagReader(path)
     other = tmp_path / "notes.txt"
     other.write_text("hello")
-    with pytest.raises(BagError, match="is not a bag: give a bag folder, a .mcap or a .db3"):
+    with pytest.raises(BagError, match=r"is not a bag: give a bag folder, a \.mcap or a \.db3"):
         BagReader(other)
 
 
 def test_directory_without_metadata_or_storage(tmp_path):
     (tmp_path / "empty").mkdir()
-    with pytest.raises(BagError, match="is not a bag: no metadata.yaml and no .mcap or .db3"):
+    with pytest.raises(BagError, match=r"is not a bag: no metadata\.yaml and no \.mcap or \.db3"):
         BagReader(tmp_path / "empty")
 
 

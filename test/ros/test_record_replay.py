@@ -371,7 +371,7 @@ def test_record_pushes_preset_with_stamped_commands_and_odometry_on_pose(ros, tm
         for pub in (cmd, odom):
             assert pub.wait_for_all_acked(Duration(seconds=5))
     finally:
-        code, out, err = _finish(proc, signal.SIGINT)
+        code, _out, err = _finish(proc, signal.SIGINT)
     assert code == 0, err
     with BagReader(bag) as reader:
         assert set(reader.info.topic_names) == {"/cmd_vel", "/pose"}

@@ -3,9 +3,9 @@
 With rclpy's multi-threaded executor, ``shutdown()`` returns while pool threads may still be
 running callbacks (and destroys its guard condition under them); rclpy then prints "The
 following exception was never retrieved: cannot use Destroyable because destruction was
-requested" — the stray line ``replay --with-driver`` printed. Measured here with a 1 kHz
-timer: 1 run in 20 showed it with ``MultiThreadedExecutor.shutdown``; the single-threaded
-spinner used instead must show it in none.
+requested" — the stray line ``replay --with-driver`` printed. With two 1 kHz timers,
+``scripts/check_executor_stop.py multi --runs 100`` showed it in 19 of 100 runs; the
+single-threaded spinner used instead must show it in none.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ RUNS = 30
 SCRIPT = f"""
 import gc, time
 import rclpy
-from pioneer_push_predictor.ros.replay_with_driver import _Spinner
+from pioneer_push_predictor.ros.replay_with_driver import NodeSpinner
 for i in range({RUNS}):
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -33,7 +33,7 @@ for i in range({RUNS}):
     busy.create_timer(0.001, lambda: time.sleep(0.002))
     other = rclpy.create_node(f"other_{{i}}", context=context)
     other.create_timer(0.001, lambda: None)
-    spinner = _Spinner(context, [busy, other])
+    spinner = NodeSpinner(context, [busy, other])
     time.sleep(0.1)
     spinner.stop()
     busy.destroy_node()
