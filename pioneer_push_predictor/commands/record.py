@@ -120,4 +120,12 @@ def run(args: argparse.Namespace) -> int:
     print(f"record: wrote {sum(counts.values())} messages on {len(counts)} topics to {out}")
     for topic, count in sorted(counts.items()):
         print(f"  {topic}: {count}")
+    if args.pushes:
+        t = push_topics(args)
+        for topic, option in ((t.cmd_vel, "--cmd-vel-topic"), (t.odom, "--odom-topic"),
+                              (t.cloud, "--cloud-topic")):  # fmt: skip
+            if not counts.get(topic):
+                print(
+                    f"record: note: nothing on {topic} (another name? {option})", file=sys.stderr
+                )
     return 0

@@ -66,6 +66,8 @@ from pioneer_push_predictor.sim import DEFAULT_FRICTION_RANGE, SimError, load_ob
 TIMEOUT_S = 30.0
 #: Reset requests sent before giving up (each waits TIMEOUT_S / RESET_ATTEMPTS).
 RESET_ATTEMPTS = 3
+#: Where the point-cloud node of ``pioneer-push bringup`` listens for the camera.
+CHAIN_CLOUD_TOPIC = "/camera/depth/points"
 #: Seconds per spin step of the executors: how quickly a stop is noticed.
 SPIN_STEP_S = 0.05
 #: Longest wait for a spin thread to finish its callback when stopping.
@@ -390,7 +392,8 @@ def _run(node, reader, options, push, object_ref, object_name, friction, object_
     driver = FakePioneerDriver(context=node.context, parameter_overrides=overrides)
     listener = _Listener(node, topics)
     reset = node.create_client(ResetWorld, "/fake_pioneer/reset")
-    camera = node.create_publisher(PointCloud2, topics.cloud, qos_profile_sensor_data)
+    # The shot goes to the point-cloud node's input, whatever the bag called its camera topic.
+    camera = node.create_publisher(PointCloud2, CHAIN_CLOUD_TOPIC, qos_profile_sensor_data)
     spinner = NodeSpinner(node.context, [driver, node])
     try:
         log = node.get_logger()
