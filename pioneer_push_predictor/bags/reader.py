@@ -48,7 +48,7 @@ else:
 
 from pioneer_push_predictor.bags.errors import BagError
 from pioneer_push_predictor.bags.metadata import METADATA_FILE, BagMetadata, read_metadata
-from pioneer_push_predictor.bags.recover import MAGIC, RecoveringMcapReader
+from pioneer_push_predictor.bags.recover import MAGIC, RecoveringMcapReader, Recovery
 from pioneer_push_predictor.bags.types import make_typestore, referenced_types, service_types
 
 #: Storage file suffixes read, and their storage plugin names.
@@ -236,7 +236,7 @@ class BagReader:
         self._tmp: tempfile.TemporaryDirectory | None = None
         self._typestore: Typestore | None = None
         self._problems: dict[str, str] = {}
-        self.recoveries: dict[Path, object] = {}
+        self.recoveries: dict[Path, Recovery] = {}
         try:
             metadata, files = self._locate()
             self._metadata = metadata

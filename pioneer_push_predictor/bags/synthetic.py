@@ -4,9 +4,10 @@
 the wire — ``/camera/depth/points`` (``sensor_msgs/PointCloud2``, x/y/z float32, point_step
 16, the optical frame, ``is_dense`` false as the driver), ``/cmd_vel`` (``Twist``, or
 ``TwistStamped`` on request, at :data:`CMD_RATE_HZ`, then one zero twist), ``/odom``
-(``nav_msgs/Odometry`` ``odom`` → ``base_link``) and ``/object/ground_truth`` (``PoseStamped`` in ``odom``) — serialized
-through the rosbags typestore with :class:`~pioneer_push_predictor.bags.writer.BagWriter`.
-It turns pushes simulated in memory (e.g. a training set) into bags that
+(``nav_msgs/Odometry`` ``odom`` → ``base_link``) and ``/object/ground_truth``
+(``PoseStamped`` in ``odom``) — serialized through the rosbags typestore with
+:class:`~pioneer_push_predictor.bags.writer.BagWriter`. It turns pushes simulated in memory
+(e.g. a training set) into bags that
 :func:`~pioneer_push_predictor.bags.pushes.extract_pushes` reads back as a robot's.
 
 Per push, from its start time ``t``: odometry at the shot's robot pose and ground truth at

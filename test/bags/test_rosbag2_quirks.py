@@ -457,3 +457,24 @@ def test_recovery_reads_lz4_chunks_of_the_mcap_library(tmp_path):
     got = [m.data for m in _read_all(cut, recover=True, warn=lambda _line: None)]
     assert got == [r[2] for r in rows[: len(got)]]
     assert len(got) >= _stream_reader_count(data[: len(data) // 2]) > 0
+
+
+@pytest.mark.parametrize("storage", list(Storage))
+def test_files_compressed_as_a_whole(tmp_path, storage):
+    """``ros2 bag record --compression-mode file``: each storage file zstd-compressed."""
+    from backports import zstd
+
+    bag = _numbers_bag(tmp_path / "bag", 40, storage)
+    file = next(p for p in bag.iterdir() if p.suffix in (".mcap", ".db3"))
+    packed = file.with_name(file.name + ".zstd")
+    packed.write_bytes(zstd.compress(file.read_bytes()))
+    file.unlink()
+    path = bag / "metadata.yaml"
+    doc = yaml.safe_load(path.read_text())
+    info = doc["rosbag2_bagfile_information"]
+    info.update(compression_mode="FILE", compression_format="zstd")
+    info["relative_file_paths"] = [packed.name]
+    path.write_text(yaml.safe_dump(doc))
+    with BagReader(bag) as reader:
+        values = [reader.decode(m).data for m in reader.messages(["/numbers"])]
+    assert values == list(range(40))
