@@ -2,17 +2,9 @@
 Pure core, no ROS."""
 
 from pioneer_push_predictor.evaluation.errors import EvaluationError
-from pioneer_push_predictor.evaluation.metrics import (
-    NORMALISATION_LENGTH,
-    PoseErrors,
-    pose_errors,
-    predicted_true_poses,
-)
 from pioneer_push_predictor.evaluation.protocol import (
-    ENV_CONTACTS,
-    ORACLE_FRICTION,
     PAPER_OBJECTS,
-    PREDICTORS,
+    PAPER_PREDICTORS,
     EvaluationSettings,
     ObjectPushes,
     Outcome,
@@ -21,19 +13,24 @@ from pioneer_push_predictor.evaluation.protocol import (
     test_pushes,
 )
 from pioneer_push_predictor.evaluation.report import (
+    predictor_label,
     summary_rows,
     table_markdown,
     write_plots,
     write_summary,
     write_table,
 )
+from pioneer_push_predictor.metrics import (
+    NORMALISATION_LENGTH,
+    PoseErrors,
+    pose_errors,
+    predicted_true_poses,
+)
 
 __all__ = [
-    "ENV_CONTACTS",
     "NORMALISATION_LENGTH",
-    "ORACLE_FRICTION",
     "PAPER_OBJECTS",
-    "PREDICTORS",
+    "PAPER_PREDICTORS",
     "EvaluationError",
     "EvaluationSettings",
     "ObjectPushes",
@@ -43,6 +40,7 @@ __all__ = [
     "pose_errors",
     "predict_all",
     "predicted_true_poses",
+    "predictor_label",
     "summary_rows",
     "table_markdown",
     "test_pushes",

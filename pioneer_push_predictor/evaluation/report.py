@@ -13,6 +13,11 @@ Calibration (issue 8, point 4; beside SPEC's keys): ``cover_position``, ``cover_
 spread (position within ``COVER_DISTANCE`` of their convex hull, yaw within ``COVER_YAW``
 of their range, both), ``spread_mean`` (m) the spread's mean radius. Flat + curved rows add
 ``curved_fraction``: the share of pushes predicted by the curved model set.
+
+Predictive density (:mod:`pioneer_push_predictor.metrics.density`): ``cover50``,
+``cover90`` the share of pushes whose true final ``(x, y, yaw)`` lies in the density's
+50 % / 90 % region, ``nll`` (mean) and ``nll_median`` of −log p(truth), ``energy`` the mean
+energy score (m).
 """
 
 from __future__ import annotations
@@ -24,19 +29,19 @@ from pathlib import Path
 
 import numpy as np
 
-from pioneer_push_predictor.evaluation.protocol import PREDICTORS, Outcome
+from pioneer_push_predictor.evaluation.protocol import Outcome
+from pioneer_push_predictor.predictors import Needs, predictor_names, predictor_spec
 
 TOTAL = "total"
-#: Display names of the predictors, in the order tables list them.
-PREDICTOR_LABELS = {
-    "baseline": "Baseline",
-    "ro": "RO",
-    "ro3oe": "RO+3OE",
-    "ro5oe": "RO+5OE",
-    "oracle": "Oracle",
-    "ro_fc": "RO f+c",
-    "ro3oe_fc": "RO+3OE f+c",
-}
+
+
+def predictor_label(name: str) -> str:
+    """The predictor's name in tables and legends (e.g. ``RO+3OE``)."""
+    return predictor_spec(name).label
+
+
+def _rank(name: str) -> int:
+    return predictor_names().index(name)
 
 
 def _stats(group: Sequence[Outcome]) -> dict:
@@ -65,6 +70,11 @@ def _stats(group: Sequence[Outcome]) -> dict:
         "cover_position": float(np.mean([o.covered_position for o in ok])),
         "cover_yaw": float(np.mean([o.covered_yaw for o in ok])),
         "cover": float(np.mean([o.covered for o in ok])),
+        "cover50": float(np.mean([o.cover50 for o in ok])),
+        "cover90": float(np.mean([o.cover90 for o in ok])),
+        "nll": float(np.mean([o.nll for o in ok])),
+        "nll_median": float(np.median([o.nll for o in ok])),
+        "energy": float(np.mean([o.energy for o in ok])),
         "spread_mean": float(np.mean([o.spread for o in ok])),
     }
     if any(o.model_set for o in ok):
@@ -79,9 +89,8 @@ def summary_rows(outcomes: Sequence[Outcome], objects: Sequence[str]) -> list[di
         groups[(o.obj, o.predictor, o.train_pushes)].append(o)
         groups[(TOTAL, o.predictor, o.train_pushes)].append(o)
     order = {name: i for i, name in enumerate([*objects, TOTAL])}
-    rank = {p: i for i, p in enumerate(PREDICTORS)}
     rows = []
-    for key in sorted(groups, key=lambda k: (order.get(k[0], len(order)), rank[k[1]], k[2])):
+    for key in sorted(groups, key=lambda k: (order.get(k[0], len(order)), _rank(k[1]), k[2])):
         obj, predictor, train = key
         errors = sorted({o.error for o in groups[key] if o.error})
         row = {"object": obj, "predictor": predictor, "train_pushes": train}
@@ -106,13 +115,14 @@ def table_markdown(rows: list[dict], objects: Sequence[str], best: bool = False)
     )
     columns = sorted(
         {(r["predictor"], r["train_pushes"]) for r in rows},
-        key=lambda c: (PREDICTORS.index(c[0]), c[1]),
+        key=lambda c: (_rank(c[0]), c[1]),
     )
     names = [
-        PREDICTOR_LABELS[p]
+        predictor_label(p)
         + (
             f" ({t})"
-            if p not in ("baseline", "oracle") and len({c[1] for c in columns if c[0] == p}) > 1
+            if Needs.MODEL in predictor_spec(p).needs
+            and len({c[1] for c in columns if c[0] == p}) > 1
             else ""
         )
         for p, t in columns
@@ -160,7 +170,7 @@ def write_plots(out: Path, rows: list[dict], objects: Sequence[str]) -> list[Pat
 
     written = []
     top = max((r["train_pushes"] for r in rows), default=0)
-    columns = [p for p in PREDICTORS if any(r["predictor"] == p for r in rows)]
+    columns = [p for p in predictor_names() if any(r["predictor"] == p for r in rows)]
     fig, ax = plt.subplots(figsize=(8, 4))
     names = [*objects, TOTAL]
     width = 0.8 / max(len(columns), 1)
@@ -178,7 +188,7 @@ def write_plots(out: Path, rows: list[dict], objects: Sequence[str]) -> list[Pat
             vals.append(np.nan if r is None or r["d_norm_mean"] is None else r["d_norm_mean"])
             errs.append(0.0 if r is None or r["d_norm_std"] is None else r["d_norm_std"])
         x = np.arange(len(names)) + (j - (len(columns) - 1) / 2) * width
-        ax.bar(x, vals, width, yerr=errs, capsize=2, label=PREDICTOR_LABELS[p])
+        ax.bar(x, vals, width, yerr=errs, capsize=2, label=predictor_label(p))
     ax.set_xticks(np.arange(len(names)), names, rotation=20, ha="right")
     ax.set_ylabel("d_norm")
     ax.set_title(f"Average normalised error by object ({top} training pushes)")
@@ -198,7 +208,7 @@ def write_plots(out: Path, rows: list[dict], objects: Sequence[str]) -> list[Pat
                 if r["object"] == TOTAL and r["predictor"] == p and r["train_pushes"]
             ]
             if pts:
-                ax.plot(*zip(*sorted(pts), strict=True), marker="o", label=PREDICTOR_LABELS[p])
+                ax.plot(*zip(*sorted(pts), strict=True), marker="o", label=predictor_label(p))
         ax.set_xlabel("training pushes")
         ax.set_ylabel("d_norm (total)")
         ax.legend(fontsize=8)

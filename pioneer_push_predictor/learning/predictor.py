@@ -17,7 +17,7 @@ height and tilt (``search="se2"``); densities are always evaluated on the SE(3) 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -34,10 +34,17 @@ from pioneer_push_predictor.geometry import (
     yaw_from_quat,
 )
 from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.learning.calibration import DensityCalibration, laplace_covariances
+from pioneer_push_predictor.learning.context import (
+    environment_context,
+    object_centre,
+    robot_context,
+)
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.model import PushModel
 from pioneer_push_predictor.learning.motion import Action, MotionExpert, find_motion_model
 from pioneer_push_predictor.learning.query import (
+    ContactFrame,
     QueryDensity,
     QueryPoses,
     build_query_density,
@@ -82,6 +89,8 @@ class PredictorBudget:
 PAPER_BUDGET = PredictorBudget(candidates=500, samples_per_candidate=100, iterations=100)
 #: The default: a smaller search (see bench/bench_predictor.py for its cost and accuracy).
 DEFAULT_BUDGET = PredictorBudget(candidates=50, samples_per_candidate=20, iterations=30)
+#: Budgets by the names command lines and node parameters accept.
+BUDGETS: dict[str, PredictorBudget] = {"default": DEFAULT_BUDGET, "paper": PAPER_BUDGET}
 
 
 @dataclass(frozen=True)
@@ -91,7 +100,10 @@ class PushPrediction:
     ``object_poses`` best first with ``log_likelihoods``; ``motions`` the object motions
     ``m_b`` (object frame) behind them; the contact used (``link``, ``link_pose``,
     ``robot_pose`` the base pose to start from, ``contact_frame`` ``v^L``,
-    ``environment_frames`` ``(k, 7)``); ``initial_object_pose``; ``compute_time`` (s).
+    ``environment_frames`` ``(k, 7)``); ``initial_object_pose``; ``compute_time`` (s);
+    ``covariances`` ``(N, 3, 3)`` of each prediction's final ``(x, y, yaw)`` (m, m, rad)
+    when the predictor has a density (None otherwise); ``notes``: short facts about how
+    it was made (e.g. which model set predicted).
     """
 
     object_poses: FloatArray
@@ -105,6 +117,8 @@ class PushPrediction:
     environment_frames: FloatArray
     action: Action
     compute_time: float
+    covariances: FloatArray | None = None
+    notes: dict[str, str] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.object_poses)
@@ -125,7 +139,11 @@ class PushPredictor:
     """
 
     def __init__(
-        self, model: PushModel, budget: PredictorBudget = DEFAULT_BUDGET, search: str = "se2"
+        self,
+        model: PushModel,
+        budget: PredictorBudget = DEFAULT_BUDGET,
+        search: str = "se2",
+        density: DensityCalibration | None = None,
     ) -> None:
         if search not in SEARCH_SPACES:
             msg = f"search must be one of {SEARCH_SPACES}, got {search!r}"
@@ -133,6 +151,8 @@ class PushPredictor:
         self.model = model
         self.budget = budget
         self.search = search
+        #: With a calibration, every prediction carries a covariance (Laplace, calibrated).
+        self.density = density
         self._cache: tuple[int, dict[Link, QueryDensity]] | None = None
 
     # ------------------------------------------------------------------ query poses
@@ -212,29 +232,19 @@ class PushPredictor:
                 raise LearningError(msg)
             link = parse_link(link)
             link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
-        settings = self.model.settings
+        experts, env_frames, cf = self.experts(
+            features, action, link, link_pose, num_env_contacts, gen
+        )
         b = features.object_pose
-        cf = choose_contact_frame(
-            self.model.contact_models[link], features, link_pose, settings.query,
-            settings.contact, gen,
-        )  # fmt: skip
-        ro = find_motion_model(self.model.motion_models, link, action, "robot")
-        cap = self.budget.max_expert_kernels
-        experts = [ro.expert(cf.u, cf.r, relative(cf.frame, b), cap)]
-        env_frames = np.zeros((0, 7))
-        if num_env_contacts:
-            oe = find_motion_model(self.model.motion_models, link, action, "environment")
-            ef = sample_environment_frames(
-                self.model.environment_model, features, num_env_contacts, settings.contact, gen
-            )
-            env_frames = ef.frames
-            for i in range(len(ef)):
-                experts.append(oe.expert(ef.u[i], ef.r[i], relative(ef.frames[i], b), cap))
         motions, loglik = self._search(experts, b, gen)
         order = np.argsort(-loglik, kind="stable")[:keep]
         motions, loglik = motions[order], loglik[order]
+        finals = compose(b, motions)
+        covariances = None
+        if self.density is not None:
+            covariances = self.density.apply(self._laplace(experts, b, finals))
         return PushPrediction(
-            compose(b, motions),
+            finals,
             loglik,
             motions,
             link,
@@ -245,7 +255,63 @@ class PushPredictor:
             env_frames,
             action,
             time.perf_counter() - t0,
+            covariances,
         )
+
+    def _laplace(self, experts: list[MotionExpert], b: FloatArray, finals: FloatArray):
+        """``(K, 3, 3)`` Laplace covariances of the PoE over final ``(x, y, yaw)``."""
+        yaw_b = float(yaw_from_quat(b[3:]))
+
+        def log_likelihood(xyyaw: FloatArray) -> FloatArray:
+            poses = np.empty((len(xyyaw), 7))
+            poses[:, :2] = xyyaw[:, :2]
+            poses[:, 2] = b[2]
+            poses[:, 3:] = quat_multiply(quat_from_yaw(xyyaw[:, 2] - yaw_b), b[3:])
+            return poe_log_likelihood(experts, relative(b, poses))
+
+        modes = np.column_stack([finals[:, :2], yaw_from_quat(finals[:, 3:])])
+        return laplace_covariances(log_likelihood, modes)
+
+    def experts(
+        self,
+        features: SurfaceFeatures,
+        action: Action,
+        link: Link,
+        link_pose: FloatArray,
+        num_env_contacts: int,
+        rng: np.random.Generator,
+    ) -> tuple[list[MotionExpert], FloatArray, ContactFrame]:
+        """The experts of one push: the robot–object expert at the contact frame chosen
+        for ``link_pose`` and ``num_env_contacts`` object–environment experts at frames
+        drawn from ``Q^E``; also the environment frames ``(k, 7)`` and the contact frame.
+        Each expert's :meth:`~MotionExpert.log_density` scores object motions ``m_b``
+        relative to ``features.object_pose``."""
+        settings = self.model.settings
+        b = features.object_pose
+        cf = choose_contact_frame(
+            self.model.contact_models[link], features, link_pose, settings.query,
+            settings.contact, rng,
+        )  # fmt: skip
+        ro = find_motion_model(self.model.motion_models, link, action, "robot")
+        cap = self.budget.max_expert_kernels
+        centre = object_centre(features) if ro.context_sigma is not None else None
+        context = None if centre is None else robot_context(cf.frame, centre)
+        experts = [ro.expert(cf.u, cf.r, relative(cf.frame, b), cap, context)]
+        env_frames = np.zeros((0, 7))
+        if num_env_contacts:
+            oe = find_motion_model(self.model.motion_models, link, action, "environment")
+            ef = sample_environment_frames(
+                self.model.environment_model, features, num_env_contacts, settings.contact, rng
+            )
+            env_frames = ef.frames
+            contexts = [None] * len(ef)
+            if oe.context_sigma is not None:
+                centre = object_centre(features) if centre is None else centre
+                contexts = list(environment_context(ef.frames, centre, link_pose))
+            for i in range(len(ef)):
+                h = relative(ef.frames[i], b)
+                experts.append(oe.expert(ef.u[i], ef.r[i], h, cap, contexts[i]))
+        return experts, env_frames, cf
 
     # ------------------------------------------------------------------ search
 
