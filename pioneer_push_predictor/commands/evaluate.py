@@ -1,6 +1,6 @@
 """``pioneer-push evaluate``: model(s) × objects → ``summary.json``, ``table.md``, plots.
 
-The paper's protocol (§V, SPEC §8; :mod:`pioneer_push_predictor.evaluation.protocol`).
+The paper's protocol (§V; :mod:`pioneer_push_predictor.evaluation.protocol`).
 ``--model`` takes one or more comma-separated model files (e.g. the 100/200/500 study;
 default: the shipped model); ``--objects`` library names or object files. ``--curved-model``
 adds the flat + curved predictors ``ro_fc``/``ro3oe_fc`` (with the last ``--model``);
@@ -15,17 +15,16 @@ import argparse
 import sys
 from pathlib import Path
 
+from pioneer_push_predictor.commands.run_options import add_run_arguments, run_options
+
 
 def _csv(text: str) -> tuple[str, ...]:
     return tuple(s.strip() for s in text.split(",") if s.strip())
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from pioneer_push_predictor.evaluation.protocol import (
-        PAPER_OBJECTS,
-        PAPER_PREDICTORS,
-        PREDICTORS,
-    )
+    from pioneer_push_predictor.evaluation.protocol import PAPER_OBJECTS, PAPER_PREDICTORS
+    from pioneer_push_predictor.predictors import predictor_names
 
     parser.add_argument(
         "--model",
@@ -43,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--predictors",
         type=_csv,
         default=PAPER_PREDICTORS,
-        help=f"comma-separated from {', '.join(PREDICTORS)}",
+        help=f"comma-separated from {', '.join(predictor_names())}",
     )
     parser.add_argument(
         "--curved-model", default="", help="model trained on a curved object (ro_fc, ro3oe_fc)"
@@ -65,7 +64,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=int, default=4, help="per action and query pose")
     parser.add_argument("--budget", default="default", help="predictor budget: default, paper")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--workers", type=int, default=1)
+    add_run_arguments(parser)
     parser.add_argument("--out", type=Path, required=True, help="output directory")
 
 
@@ -100,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
             share_repeats=args.share_repeats,
             curved_model=str(args.curved_model),
         )
-        objects, outcomes = evaluate(settings, args.workers, progress=True)
+        objects, outcomes = evaluate(settings, run_options(args))
     except (EvaluationError, ModelFileError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1

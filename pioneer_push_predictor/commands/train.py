@@ -15,8 +15,11 @@ trains on 500 pushes with seed 0, tunes on the validation set and writes the mod
 ``pioneer-push train --bags DIR [DIR …] --out model.npz [--base-model M.npz] [--link auto]``
 trains on pushes recorded in rosbag2 bags (each DIR a bag or a folder of bags; see
 :mod:`pioneer_push_predictor.training.bags`): the contact models come from the base model
-(default the shipped one), the motion models from the bags' pushes. ``<out>.json`` lists the
-bags, the pushes used and those skipped with the reason for each.
+(default the shipped one), the motion models from the bags' pushes. Every push skipped is
+printed with its reason (also when none is usable); ``<out>.json`` lists the bags, the
+pushes used and those skipped with the reason for each. ``--cmd-vel-topic``,
+``--odom-topic`` and ``--cloud-topic`` name a robot's topics (defaults ``/cmd_vel``,
+``/odom``, ``/camera/depth/points``); ``cmd_vel`` may be ``Twist`` or ``TwistStamped``.
 """
 
 from __future__ import annotations
@@ -26,6 +29,9 @@ import json
 import shlex
 import sys
 from pathlib import Path
+
+from pioneer_push_predictor.commands.push_topics import add_topic_arguments, push_topics
+from pioneer_push_predictor.commands.run_options import add_run_arguments, run_options
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -43,6 +49,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--tune-pushes", type=int, default=120, help="validation pushes used for tuning"
     )
     parser.add_argument(
+        "--shape-contacts",
+        type=int,
+        default=6,
+        help="contacts per link on each validation shape for the density calibration "
+        "(0: calibrate on the validation set alone)",
+    )
+    parser.add_argument(
         "--default",
         action="store_true",
         help="make the shipped default model (datasets, training, tuning)",
@@ -53,7 +66,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=Path("build/datasets"),
         help="where --default keeps its datasets",
     )
-    parser.add_argument("--workers", type=int, default=1, help="processes for --default")
+    add_run_arguments(parser)
     parser.add_argument(
         "--bags",
         type=Path,
@@ -78,43 +91,52 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="with --bags: skip pushes whose link starts farther than this from the object (m)",
     )
+    add_topic_arguments(parser.add_argument_group("with --bags: the robot's topic names"))
 
 
 def _tune(model, validation_path: Path, args, out: Path):
-    from pioneer_push_predictor.training import load_push_set, tune_bandwidths, with_bandwidths
+    from dataclasses import replace
+
+    from pioneer_push_predictor.experiments import load_push_set
+    from pioneer_push_predictor.training import tune_model
 
     validation = load_push_set(validation_path)
-    result = tune_bandwidths(model, validation, args.tune_pushes, seed=args.seed, progress=True)
-    tuned = with_bandwidths(model, result.chosen)
-    record = result.to_dict() | {"validation": str(validation_path)}
-    tuned = type(model)(
-        **{
-            **tuned.__dict__,
-            "info": {
-                **tuned.info,
-                "tuning": {
-                    "chosen": record["chosen"],
-                    "predictor": record["predictor"],
-                    "validation": record["validation"],
-                    "record": out.name.replace(".npz", ".tuning.json"),
-                },
-            },
-        }
-    )
-    return tuned, record
+    shapes = None if args.shape_contacts else []
+    if args.shape_contacts:
+        from pioneer_push_predictor.experiments import shape_pushes
+
+        shapes = shape_pushes(model, contacts_per_link=args.shape_contacts, seed=args.seed,
+                              options=run_options(args))  # fmt: skip
+    tuned, record = tune_model(
+        model, validation, args.tune_pushes, seed=args.seed, options=run_options(args),
+        shapes=shapes,
+    )  # fmt: skip
+    info = {
+        **tuned.info,
+        "tuning": {
+            "paper": record["paper"]["chosen"],
+            "context": record["context"]["chosen"],
+            "calibration": record["calibration"]["chosen"],
+            "validation": record["validation"],
+            "record": out.name.replace(".npz", ".tuning.json"),
+        },
+    }
+    return replace(tuned, info=info), record
 
 
 def run(args: argparse.Namespace) -> int:
-    from pioneer_push_predictor.learning import ModelFileError, save_model
-    from pioneer_push_predictor.training import (
-        DEFAULT_MAX_PUSHES,
+    from pioneer_push_predictor.experiments import (
         TRAINING_PLAN,
         VALIDATION_PLAN,
-        TrainingError,
-        default_model_path,
         load_push_set,
         make_push_set,
         save_push_set,
+    )
+    from pioneer_push_predictor.learning import ModelFileError, save_model
+    from pioneer_push_predictor.training import (
+        DEFAULT_MAX_PUSHES,
+        TrainingError,
+        default_model_path,
         train_from_push_set,
     )
 
@@ -129,7 +151,7 @@ def run(args: argparse.Namespace) -> int:
             for path, plan, seed in ((data, TRAINING_PLAN, 0), (validation, VALIDATION_PLAN, 1)):
                 if not path.exists():
                     print(f"making {path} (seed {seed})", file=sys.stderr)
-                    save_push_set(make_push_set(plan, seed, args.workers, True), path, plan, seed)
+                    save_push_set(make_push_set(plan, seed, run_options(args)), path, plan, seed)
             args.data, args.validation = data, validation
             args.out = args.out or default_model_path()
             args.max_pushes = args.max_pushes or DEFAULT_MAX_PUSHES
@@ -163,7 +185,12 @@ def run(args: argparse.Namespace) -> int:
     if tuning is not None:
         tuning_path = args.out.with_name(args.out.stem + ".tuning.json")
         tuning_path.write_text(json.dumps(tuning, indent=2) + "\n", encoding="utf-8")
-        report["tuning"] = {"record": str(tuning_path), "chosen": tuning["chosen"]}
+        report["tuning"] = {
+            "record": str(tuning_path),
+            "paper": tuning["paper"]["chosen"],
+            "context": tuning["context"]["chosen"],
+            "calibration": tuning["calibration"],
+        }
     args.out.with_suffix(".json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
     print(json.dumps({k: report[k] for k in ("model", "train_pushes", "seed")}, indent=2))
     return 0
@@ -195,18 +222,38 @@ def _run_bags(args: argparse.Namespace, command: str) -> int:
     gap = MAX_LINK_GAP if args.max_link_gap is None else args.max_link_gap
     link = None if args.link == "auto" else args.link
     bar = tqdm(desc="bag pushes", unit="push", leave=False)
+
+    def warn(line: str) -> None:
+        bar.clear()
+        print(f"warning: {line}", file=sys.stderr)
+
     try:
         base = load_model(base_path)
         found = training_pushes_from_bags(
             args.bags,
             link=link,
             links=tuple(base.contact_models),
+            topics=push_topics(args),
             max_link_gap=gap,
             seed=args.seed,
             progress=bar.update,
+            warn=warn,
         )
         bar.close()
+        for s in found.skipped:  # before training: also when no push is usable
+            why = f"{s.reason.value}: {s.detail}" if s.detail else s.reason.value
+            print(f"skipped {s.bag} push {s.index}: {why}", file=sys.stderr)
         summary = found.summary()
+        if not found.pushes:
+            n, bags = summary["pushes_found"], len(summary["bags"])
+            why = (
+                f"none of the {n} pushes found in {bags} bag(s) is usable (reasons above)"
+                if n
+                else f"no pushes in {bags} bag(s): no run of non-zero commands on "
+                f"{push_topics(args).cmd_vel}"
+            )
+            print(f"error: {why}", file=sys.stderr)
+            return 1
         info = {
             "command": command,
             "base_model": str(base_path),
@@ -221,9 +268,6 @@ def _run_bags(args: argparse.Namespace, command: str) -> int:
         bar.close()
         print(f"error: {err}", file=sys.stderr)
         return 1
-    for s in found.skipped:
-        why = f"{s.reason.value}: {s.detail}" if s.detail else s.reason.value
-        print(f"skipped {s.bag} push {s.index}: {why}", file=sys.stderr)
     report = {
         "model": str(args.out),
         "base_model": str(base_path),

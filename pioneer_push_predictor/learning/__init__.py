@@ -2,6 +2,7 @@
 product-of-experts predictor, the baseline and model files. Pure core, no ROS."""
 
 from pioneer_push_predictor.learning.baseline import BaselinePredictor, baseline_translation
+from pioneer_push_predictor.learning.calibration import DensityCalibration, laplace_covariances
 from pioneer_push_predictor.learning.contact import (
     ContactBandwidths,
     ContactModel,
@@ -11,13 +12,20 @@ from pioneer_push_predictor.learning.contact import (
 )
 from pioneer_push_predictor.learning.errors import LearningError, ModelFileError
 from pioneer_push_predictor.learning.frames import contact_frames, ground_frames
-from pioneer_push_predictor.learning.model import ModelSettings, PushModel, train_model
+from pioneer_push_predictor.learning.model import (
+    ModelSettings,
+    PushModel,
+    context_model,
+    train_model,
+    with_bandwidths,
+)
 from pioneer_push_predictor.learning.model_file import (
     MODEL_FORMAT_VERSION,
     load_model,
     save_model,
 )
 from pioneer_push_predictor.learning.motion import (
+    CONTEXT_BANDWIDTHS,
     STRAIGHT,
     TURN_LEFT,
     TURN_RIGHT,
@@ -33,6 +41,7 @@ from pioneer_push_predictor.learning.motion import (
     train_motion_models,
 )
 from pioneer_push_predictor.learning.predictor import (
+    BUDGETS,
     DEFAULT_BUDGET,
     PAPER_BUDGET,
     PredictorBudget,
@@ -50,11 +59,15 @@ from pioneer_push_predictor.learning.query import (
     build_query_density,
     choose_contact_frame,
     collides_with_object,
+    contact_frame_at,
+    nearest_contact_index,
     project_to_reachable,
     sample_environment_frames,
 )
 
 __all__ = [
+    "BUDGETS",
+    "CONTEXT_BANDWIDTHS",
     "DEFAULT_BUDGET",
     "MODEL_FORMAT_VERSION",
     "PAPER_BUDGET",
@@ -67,6 +80,7 @@ __all__ = [
     "ContactFrame",
     "ContactModel",
     "ContactSettings",
+    "DensityCalibration",
     "EnvironmentFrames",
     "LearningError",
     "ModelFileError",
@@ -87,14 +101,18 @@ __all__ = [
     "build_query_density",
     "choose_contact_frame",
     "collides_with_object",
+    "contact_frame_at",
     "contact_frames",
+    "context_model",
     "features_to_world",
     "find_motion_model",
     "frame_motion_from_object_poses",
     "ground_frames",
+    "laplace_covariances",
     "learn_environment_contact_model",
     "learn_robot_contact_model",
     "load_model",
+    "nearest_contact_index",
     "object_displacement",
     "poe_log_likelihood",
     "project_to_reachable",
@@ -102,4 +120,5 @@ __all__ = [
     "save_model",
     "train_model",
     "train_motion_models",
+    "with_bandwidths",
 ]

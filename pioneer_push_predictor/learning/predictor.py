@@ -17,12 +17,17 @@ height and tilt (``search="se2"``); densities are always evaluated on the SE(3) 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from pioneer_push_predictor.density import sample_vmf_about_identity
+from pioneer_push_predictor.density.kernels import (
+    LOG_2,
+    gaussian_log_normalizer,
+    log_vmf_normalizer,
+)
 from pioneer_push_predictor.features import SurfaceFeatures
 from pioneer_push_predictor.geometry import (
     compose,
@@ -30,18 +35,29 @@ from pioneer_push_predictor.geometry import (
     quat_conjugate,
     quat_from_yaw,
     quat_multiply,
+    quat_rotate,
+    quat_to_matrix,
     relative,
     yaw_from_quat,
 )
 from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.learning.calibration import DensityCalibration, laplace_covariances
+from pioneer_push_predictor.learning.context import (
+    environment_context,
+    object_centre,
+    robot_context,
+)
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.model import PushModel
 from pioneer_push_predictor.learning.motion import Action, MotionExpert, find_motion_model
 from pioneer_push_predictor.learning.query import (
+    ContactFrame,
     QueryDensity,
     QueryPoses,
     build_query_density,
     choose_contact_frame,
+    contact_frame_at,
+    environment_log_q,
     sample_environment_frames,
 )
 from pioneer_push_predictor.rng import RngLike, as_generator
@@ -55,7 +71,7 @@ class PredictorBudget:
     """How hard the predictor searches: the one setting that trades time for accuracy.
 
     ``candidates`` × ``samples_per_candidate`` samples, ``iterations`` annealing steps per
-    candidate, ``keep`` predictions returned. Annealing (METHOD_NOTES): temperature linear
+    candidate, ``keep`` predictions returned. Annealing (docs/method.md): temperature linear
     from ``t_start`` to ``t_end``; proposals of ``step_translation · T`` m and rotation
     concentration ``step_kappa / T²``; worse moves accepted with probability
     ``exp(ΔL / (accept_scale · T))``. ``max_expert_kernels`` caps each expert's kernels.
@@ -82,6 +98,8 @@ class PredictorBudget:
 PAPER_BUDGET = PredictorBudget(candidates=500, samples_per_candidate=100, iterations=100)
 #: The default: a smaller search (see bench/bench_predictor.py for its cost and accuracy).
 DEFAULT_BUDGET = PredictorBudget(candidates=50, samples_per_candidate=20, iterations=30)
+#: Budgets by the names command lines and node parameters accept.
+BUDGETS: dict[str, PredictorBudget] = {"default": DEFAULT_BUDGET, "paper": PAPER_BUDGET}
 
 
 @dataclass(frozen=True)
@@ -91,7 +109,10 @@ class PushPrediction:
     ``object_poses`` best first with ``log_likelihoods``; ``motions`` the object motions
     ``m_b`` (object frame) behind them; the contact used (``link``, ``link_pose``,
     ``robot_pose`` the base pose to start from, ``contact_frame`` ``v^L``,
-    ``environment_frames`` ``(k, 7)``); ``initial_object_pose``; ``compute_time`` (s).
+    ``environment_frames`` ``(k, 7)``); ``initial_object_pose``; ``compute_time`` (s);
+    ``covariances`` ``(N, 3, 3)`` of each prediction's final ``(x, y, yaw)`` (m, m, rad)
+    when the predictor has a density (None otherwise); ``notes``: short facts about how
+    it was made (e.g. which model set predicted).
     """
 
     object_poses: FloatArray
@@ -105,6 +126,8 @@ class PushPrediction:
     environment_frames: FloatArray
     action: Action
     compute_time: float
+    covariances: FloatArray | None = None
+    notes: dict[str, str] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.object_poses)
@@ -118,6 +141,87 @@ def poe_log_likelihood(experts: list[MotionExpert], m_b: FloatArray) -> FloatArr
     return total
 
 
+#: Candidates evaluated per block by :class:`ExpertProduct` (its arrays stay in the cache).
+POE_BLOCK = 128
+#: ``log1p(e^{−2t})`` is added only where ``t`` is below this (above, it is < 1e-26).
+LOG1P_CUTOFF = 30.0
+
+
+class ExpertProduct:
+    """``Σ_e log M_e(m_b)`` of a list of experts, all at once: the same values as
+    :func:`poe_log_likelihood`, several times faster.
+
+    Each expert evaluates its kernels at ``m_v = h ∘ m_b ∘ h⁻¹``. The kernels are moved
+    into the object frame once instead: with ``a = R_hᵀ t_h``, ``‖p_v − c_k‖ =
+    ‖t_b + a − R_b a − R_hᵀ c_k‖`` and ``⟨q_v, μ_k⟩ = ⟨q_b, q_h* μ_k q_h⟩``, so one
+    evaluation needs one rotation matrix per candidate and one batched product per
+    expert block, not two pose compositions per expert.
+    """
+
+    def __init__(self, experts: list[MotionExpert]) -> None:
+        n_e, n_k = len(experts), max(len(x.log_w) for x in experts)
+        h = np.stack([x.h for x in experts])
+        h_conj = quat_conjugate(h[:, 3:])
+        self._a = quat_rotate(h_conj, h[:, :3])  # (E, 3)
+        self._inv_sigma = np.array([1.0 / x.sigma_p for x in experts])
+        self._kappa = np.array([x.kappa for x in experts])
+        self._c = np.zeros((n_e, n_k, 3))
+        self._mu = np.zeros((n_e, n_k, 4))
+        self._mu[..., 3] = 1.0
+        self._log_w = np.full((n_e, n_k), -np.inf)  # padding kernels weigh nothing
+        for i, x in enumerate(experts):
+            k = len(x.log_w)
+            self._c[i, :k] = quat_rotate(h_conj[i], x.m_pos) * self._inv_sigma[i]
+            self._mu[i, :k] = quat_multiply(quat_multiply(h_conj[i], x.m_quat), h[i, 3:])
+            self._log_w[i, :k] = x.log_w
+        self._c2 = np.sum(self._c * self._c, axis=-1)
+        self._mu_t = self._mu.transpose(0, 2, 1)
+        self._c_t = self._c.transpose(0, 2, 1)
+        self._const = sum(
+            gaussian_log_normalizer(x.sigma_p, 3) + log_vmf_normalizer(x.kappa) - LOG_2
+            for x in experts
+        )
+
+    def __call__(self, m_b: ArrayLike) -> FloatArray:
+        """``(C,)`` PoE log-likelihoods of object motions ``m_b`` ``(C, 7)``."""
+        m_b = _as_float(m_b, 7, "object motions").reshape(-1, 7)
+        out = np.empty(len(m_b))
+        for lo in range(0, len(m_b), POE_BLOCK):
+            out[lo : lo + POE_BLOCK] = self._block(m_b[lo : lo + POE_BLOCK])
+        return out
+
+    def _block(self, m_b: FloatArray) -> FloatArray:
+        rot = quat_to_matrix(m_b[:, 3:])  # (C, 3, 3)
+        rotated_a = np.einsum("cij,ej->eci", rot, self._a)
+        x = (m_b[None, :, :3] + self._a[:, None, :] - rotated_a) * self._inv_sigma[:, None, None]
+        # log k = log w − d²/2 + log cosh(κ⟨q, μ⟩), in place on (E, C, K) arrays: log cosh t =
+        # |t| + log1p(e^{−2|t|}) − log 2 (the constant is in _const). Exponents are clipped
+        # where the term is far below the rounding of what it is added to (e^{−60} next to
+        # |t| ≥ 30, e^{−700} next to the row's maximum term 1): the same numbers, without
+        # numpy's slow underflow path. Blocks of POE_BLOCK candidates stay in the cache.
+        t = x @ self._c_t
+        t *= -2.0
+        t += np.sum(x * x, axis=-1)[..., None]
+        t += self._c2[:, None, :]
+        np.maximum(t, 0.0, out=t)
+        log_k = np.multiply(t, -0.5, out=t)
+        log_k += self._log_w[:, None, :]
+        kd = m_b[None, :, 3:] @ self._mu_t
+        np.abs(kd, out=kd)
+        kd *= self._kappa[:, None, None]
+        log_k += kd
+        near = kd < LOG1P_CUTOFF  # elsewhere log1p(e^{−2|t|}) < 1e-26: nothing to add
+        log_k[near] += np.log1p(np.exp(-2.0 * kd[near]))
+        top = np.max(log_k, axis=-1, keepdims=True)
+        top = np.where(np.isfinite(top), top, 0.0)
+        log_k -= top
+        np.maximum(log_k, -700.0, out=log_k)
+        np.exp(log_k, out=log_k)
+        with np.errstate(divide="ignore"):
+            rows = np.log(np.sum(log_k, axis=-1)) + top[..., 0]
+        return rows.sum(axis=0) + self._const
+
+
 class PushPredictor:
     """Predicts object poses after a push from one shot's features (the paper's RO+kOE).
 
@@ -125,7 +229,11 @@ class PushPredictor:
     """
 
     def __init__(
-        self, model: PushModel, budget: PredictorBudget = DEFAULT_BUDGET, search: str = "se2"
+        self,
+        model: PushModel,
+        budget: PredictorBudget = DEFAULT_BUDGET,
+        search: str = "se2",
+        density: DensityCalibration | None = None,
     ) -> None:
         if search not in SEARCH_SPACES:
             msg = f"search must be one of {SEARCH_SPACES}, got {search!r}"
@@ -133,7 +241,11 @@ class PushPredictor:
         self.model = model
         self.budget = budget
         self.search = search
-        self._cache: tuple[int, dict[Link, QueryDensity]] | None = None
+        #: With a calibration, every prediction carries a covariance (Laplace, calibrated).
+        self.density = density
+        #: Per-shot results, for the last features object seen: query densities per link
+        #: (built when first asked for) and the environment contacts' ``Q^E``.
+        self._cache: tuple[int, dict[Link | str, object]] | None = None
 
     # ------------------------------------------------------------------ query poses
 
@@ -143,15 +255,26 @@ class PushPredictor:
         if link not in self.model.contact_models:
             msg = f"the model has no contact model for the {link.value} link"
             raise LearningError(msg)
-        if self._cache is None or self._cache[0] != id(features):
-            self._cache = (id(features), {})
-        cached = self._cache[1]
+        cached = self._shot_cache(features)
         if link not in cached:
             cached[link] = build_query_density(
                 self.model.contact_models[link], features, self.model.settings.query,
                 rng=self.model.seed,
             )  # fmt: skip
         return cached[link]
+
+    def _shot_cache(self, features: SurfaceFeatures) -> dict:
+        if self._cache is None or self._cache[0] != id(features):
+            self._cache = (id(features), {"features": features})  # keeps the id valid
+        return self._cache[1]
+
+    def _environment_log_q(self, features: SurfaceFeatures) -> tuple[np.ndarray, FloatArray]:
+        cached = self._shot_cache(features)
+        if "environment" not in cached:
+            cached["environment"] = environment_log_q(
+                self.model.environment_model, features, self.model.settings.contact
+            )
+        return cached["environment"]
 
     def query_poses(self, features: SurfaceFeatures, link: Link | str, n: int) -> QueryPoses:
         """The ``n`` best query poses of ``link`` on ``features``, best first."""
@@ -186,11 +309,16 @@ class PushPredictor:
         num_env_contacts: int = 0,
         num_predictions: int | None = None,
         rng: RngLike = None,
+        centre: ArrayLike | None = None,
+        contact_index: int | None = None,
     ) -> PushPrediction:
         """Predict the object's final pose for ``action`` pushed with ``link``.
 
         ``link=None`` picks the best query pose over all links; ``link_pose`` (world) pushes
         from that pose instead of the best query pose (then ``link`` is required).
+        ``centre`` ``(3,)``: the object's centre, when known better than the features tell
+        (the context models use it); ``contact_index``: the feature to use as contact frame
+        instead of annealing over the query density (the error budget's contact oracle).
         """
         t0 = time.perf_counter()
         gen = as_generator(rng)
@@ -212,29 +340,19 @@ class PushPredictor:
                 raise LearningError(msg)
             link = parse_link(link)
             link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
-        settings = self.model.settings
+        experts, env_frames, cf = self.experts(
+            features, action, link, link_pose, num_env_contacts, gen, centre, contact_index
+        )
         b = features.object_pose
-        cf = choose_contact_frame(
-            self.model.contact_models[link], features, link_pose, settings.query,
-            settings.contact, gen,
-        )  # fmt: skip
-        ro = find_motion_model(self.model.motion_models, link, action, "robot")
-        cap = self.budget.max_expert_kernels
-        experts = [ro.expert(cf.u, cf.r, relative(cf.frame, b), cap)]
-        env_frames = np.zeros((0, 7))
-        if num_env_contacts:
-            oe = find_motion_model(self.model.motion_models, link, action, "environment")
-            ef = sample_environment_frames(
-                self.model.environment_model, features, num_env_contacts, settings.contact, gen
-            )
-            env_frames = ef.frames
-            for i in range(len(ef)):
-                experts.append(oe.expert(ef.u[i], ef.r[i], relative(ef.frames[i], b), cap))
         motions, loglik = self._search(experts, b, gen)
         order = np.argsort(-loglik, kind="stable")[:keep]
         motions, loglik = motions[order], loglik[order]
+        finals = compose(b, motions)
+        covariances = None
+        if self.density is not None:
+            covariances = self.density.apply(self._laplace(experts, b, finals))
         return PushPrediction(
-            compose(b, motions),
+            finals,
             loglik,
             motions,
             link,
@@ -245,7 +363,74 @@ class PushPredictor:
             env_frames,
             action,
             time.perf_counter() - t0,
+            covariances,
         )
+
+    def _laplace(self, experts: list[MotionExpert], b: FloatArray, finals: FloatArray):
+        """``(K, 3, 3)`` Laplace covariances of the PoE over final ``(x, y, yaw)``."""
+        yaw_b = float(yaw_from_quat(b[3:]))
+        poe = ExpertProduct(experts)
+
+        def log_likelihood(xyyaw: FloatArray) -> FloatArray:
+            poses = np.empty((len(xyyaw), 7))
+            poses[:, :2] = xyyaw[:, :2]
+            poses[:, 2] = b[2]
+            poses[:, 3:] = quat_multiply(quat_from_yaw(xyyaw[:, 2] - yaw_b), b[3:])
+            return poe(relative(b, poses))
+
+        modes = np.column_stack([finals[:, :2], yaw_from_quat(finals[:, 3:])])
+        return laplace_covariances(log_likelihood, modes)
+
+    def experts(
+        self,
+        features: SurfaceFeatures,
+        action: Action,
+        link: Link,
+        link_pose: FloatArray,
+        num_env_contacts: int,
+        rng: np.random.Generator,
+        centre: ArrayLike | None = None,
+        contact_index: int | None = None,
+    ) -> tuple[list[MotionExpert], FloatArray, ContactFrame]:
+        """The experts of one push: the robot–object expert at the contact frame chosen
+        for ``link_pose`` and ``num_env_contacts`` object–environment experts at frames
+        drawn from ``Q^E``; also the environment frames ``(k, 7)`` and the contact frame.
+        Each expert's :meth:`~MotionExpert.log_density` scores object motions ``m_b``
+        relative to ``features.object_pose``."""
+        settings = self.model.settings
+        b = features.object_pose
+        if contact_index is None:
+            cf = choose_contact_frame(
+                self.model.contact_models[link], features, link_pose, settings.query,
+                settings.contact, rng,
+            )  # fmt: skip
+        else:
+            cf = contact_frame_at(self.model.contact_models[link], features, link_pose,
+                                  contact_index)  # fmt: skip
+        ro = find_motion_model(self.model.motion_models, link, action, "robot")
+        cap = self.budget.max_expert_kernels
+        if centre is not None:
+            centre = np.asarray(centre, dtype=np.float64).reshape(3)
+        elif ro.context_sigma is not None:
+            centre = object_centre(features)
+        context = None if centre is None else robot_context(cf.frame, centre)
+        experts = [ro.expert(cf.u, cf.r, relative(cf.frame, b), cap, context)]
+        env_frames = np.zeros((0, 7))
+        if num_env_contacts:
+            oe = find_motion_model(self.model.motion_models, link, action, "environment")
+            ef = sample_environment_frames(
+                self.model.environment_model, features, num_env_contacts, settings.contact, rng,
+                log_q=self._environment_log_q(features),
+            )  # fmt: skip
+            env_frames = ef.frames
+            contexts = [None] * len(ef)
+            if oe.context_sigma is not None:
+                centre = object_centre(features) if centre is None else centre
+                contexts = list(environment_context(ef.frames, centre, link_pose))
+            for i in range(len(ef)):
+                h = relative(ef.frames[i], b)
+                experts.append(oe.expert(ef.u[i], ef.r[i], h, cap, contexts[i]))
+        return experts, env_frames, cf
 
     # ------------------------------------------------------------------ search
 
@@ -265,13 +450,14 @@ class PushPredictor:
         finals = compose(b, samples)  # object poses after the push (world)
         if self.search == "se2":
             finals = self._lift_planar(finals, b)
-        loglik = poe_log_likelihood(experts, relative(b, finals)).reshape(n_c, n_s)
+        poe = ExpertProduct(experts)
+        loglik = poe(relative(b, finals)).reshape(n_c, n_s)
         pick = np.argmax(loglik, axis=1)
         state = finals.reshape(n_c, n_s, 7)[np.arange(n_c), pick]
         score = loglik[np.arange(n_c), pick]
         for t in np.linspace(bud.t_start, bud.t_end, bud.iterations):
             proposal = self._perturb(state, t, gen)
-            new = poe_log_likelihood(experts, relative(b, proposal))
+            new = poe(relative(b, proposal))
             delta = new - score
             with np.errstate(over="ignore"):
                 accept = (delta >= 0.0) | (

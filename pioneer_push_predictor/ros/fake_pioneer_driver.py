@@ -1,6 +1,8 @@
-"""``fake_pioneer_driver``: the MuJoCo world behind a Pioneer driver's ROS interface (SPEC §3).
+"""``fake_pioneer_driver``: the MuJoCo world behind a Pioneer driver's ROS interface
+(docs/interfaces.md).
 
-Subscribes ``cmd_vel`` (Twist, base frame), publishes ``odom`` (``odom`` → ``base_link``),
+Subscribes ``cmd_vel`` (Twist, base frame; TwistStamped with ``cmd_vel_stamped``, as
+Jazzy's navigation stack sends), publishes ``odom`` (``odom`` → ``base_link``),
 ``camera/depth/points`` (organized xyz cloud, sensor-data QoS) and ``object/ground_truth``,
 serves ``fake_pioneer/reset`` (ResetWorld). Like the RosAria port it zeroes the command
 when ``cmd_vel`` is silent for ``cmd_vel_timeout`` s.
@@ -42,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped, Twist
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from pioneer_push_predictor_interfaces.srv import ResetWorld
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
@@ -128,6 +130,7 @@ class FakePioneerDriver(Node):
         super().__init__("fake_pioneer_driver", **kwargs)
         p = self.declare_parameter
         p("cmd_vel_topic", "cmd_vel", _d("Twist commands (base_link)"))
+        p("cmd_vel_stamped", False, _d("cmd_vel is geometry_msgs/TwistStamped, not Twist"))
         p("odom_topic", "odom", _d("nav_msgs/Odometry output"))
         p("cloud_topic", "camera/depth/points", _d("organized depth cloud output"))
         p("ground_truth_topic", "object/ground_truth", _d("true object pose (odom)"))
@@ -218,8 +221,13 @@ class FakePioneerDriver(Node):
         self._clock_pub = (
             self.create_publisher(ClockMsg, "/clock", 10) if self._publish_clock else None
         )
+        stamped = g("cmd_vel_stamped").value
         self.create_subscription(
-            Twist, g("cmd_vel_topic").value, self._on_cmd_vel, reliable, callback_group=commands
+            TwistStamped if stamped else Twist,
+            g("cmd_vel_topic").value,
+            self._on_cmd_vel_stamped if stamped else self._on_cmd_vel,
+            reliable,
+            callback_group=commands,
         )
         self.create_service(
             ResetWorld, g("reset_service").value, self._on_reset, callback_group=reset
@@ -363,6 +371,9 @@ class FakePioneerDriver(Node):
                 )
             next_tick = max(next_tick + period, time.monotonic() - period)
             self._stop.wait(max(0.0, next_tick - time.monotonic()))
+
+    def _on_cmd_vel_stamped(self, msg: TwistStamped, info: dict) -> None:
+        self._on_cmd_vel(msg.twist, info)
 
     def _on_tick(self) -> None:
         steady = self._read_clocks()
@@ -526,14 +537,19 @@ class FakePioneerDriver(Node):
         response.success = True
         response.message = f"placed {world.spec.name!r} with friction {world.friction:.3f}"
         return response
+
     def _reset_world(self, request: ResetWorld.Request) -> tuple[World, np.random.Generator]:
         """A new world for the request and its generator; raises with the reason, touching
-        nothing."""
+        nothing. ``keep_object``: only the robot moves; the object keeps its pose and
+        friction."""
+        keep = request.keep_object
         name = request.object or self._world.spec.name
-        spec = load_object(name) if name != self._world.spec.name else self._world.spec
+        spec = self._world.spec if keep or name == self._world.spec.name else load_object(name)
         world = World(spec, self._friction_range, self._mount)
         robot_pose = conv.pose_from_msg(request.robot_pose)
         object_pose = conv.pose_from_msg(request.object_pose)
+        if keep:
+            object_pose = self._world.object_pose()
         for what, pose in (("robot_pose", robot_pose), ("object_pose", object_pose)):
             if not np.all(np.isfinite(pose)):
                 msg = f"{what} holds non-finite values: {pose.tolist()}"
@@ -542,6 +558,8 @@ class FakePioneerDriver(Node):
                 pose[3:] = [0.0, 0.0, 0.0, 1.0]  # an all-zero quaternion means "no rotation"
         rng = np.random.default_rng(request.seed)
         friction = request.friction if request.friction > 0.0 else world.sample_friction(rng)
+        if keep:
+            friction = self._world.friction
         world.place(robot_pose, object_pose, friction)
         _, _, depth = world.contacts()
         if depth > PENETRATION_TOL:

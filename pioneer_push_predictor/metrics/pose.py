@@ -1,4 +1,4 @@
-"""The paper's error measures (§V-E, SPEC §8).
+"""The paper's error measures (§V-E).
 
 ``d_lin``: Euclidean distance of the final positions (m); ``d_ang = 1 − (q_test · q_pred)²``
 (0 for the same orientation, 1 for a half turn; antipodal quaternions agree);
@@ -48,13 +48,21 @@ def pose_errors(
     return PoseErrors(d_lin, d_ang, 0.5 * d_ang + d_lin / (2.0 * length))
 
 
+def planar_poses(poses: ArrayLike) -> FloatArray:
+    """``(N, 3)`` ``(x, y, yaw)`` of poses ``(N, 7)`` (or ``(7,)``)."""
+    from pioneer_push_predictor.geometry import yaw_from_quat
+
+    p = _as_float(poses, 7, "poses").reshape(-1, 7)
+    return np.column_stack([p[:, :2], yaw_from_quat(p[:, 3:])])
+
+
 def predicted_true_poses(prediction: PushPrediction, true_start: ArrayLike) -> FloatArray:
     """``(N, 7)`` the prediction's world motions applied to the true start pose."""
     start = _as_float(true_start, 7, "true start pose").reshape(7)
     return compose(object_displacement(prediction), start)
 
 
-#: Calibration tolerances (issue 8, point 4): the true final position counts as inside the
+#: Calibration tolerances: the true final position counts as inside the
 #: predicted spread within this distance (m) of the kept predictions' convex hull (2 cm
 #: = 5 % of L), its yaw within this angle (rad, 3°) of the predicted yaw range.
 COVER_DISTANCE = 0.02
