@@ -25,6 +25,7 @@ LAYERS: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
             ("rng", "seeds → Generators"),
             ("robot", "Pioneer 3-DX, bumper links"),
             ("camera", "Kinect intrinsics, mount"),
+            ("soak", "CPU hog, /proc, soak reports"),
         ),
     ),
     (

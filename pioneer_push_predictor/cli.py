@@ -37,6 +37,7 @@ COMMANDS: tuple[Command, ...] = (
     Command("predict", f"{_PKG}.predict", "call /predict_push and print the answer"),
     Command("record", f"{_PKG}.record", "record topics into a bag"),
     Command("replay", f"{_PKG}.replay", "replay a bag"),
+    Command("soak", f"{_PKG}.soak", "the chain under load for minutes: failures, latency, memory"),
     Command("bag-info", f"{_PKG}.bag_info", "what a bag holds: topics, types, counts, QoS"),
     Command(
         "bag-recover", f"{_PKG}.bag_recover", "a truncated bag's complete messages -> new bag"

@@ -27,7 +27,7 @@ PACKAGE_DIR = Path(pioneer_push_predictor.__file__).resolve().parent
 #: Bottom to top, as in docs/architecture.md: a module may import from its own layer and
 #: the layers below it. A new top-level module or subpackage gets a row here.
 LAYERS: tuple[frozenset[str], ...] = (
-    frozenset({"__init__", "geometry", "rng", "robot", "camera", "config"}),
+    frozenset({"__init__", "geometry", "rng", "robot", "camera", "config", "soak"}),
     frozenset({"features", "density", "sim"}),
     frozenset({"learning", "bags"}),
     frozenset({"predictors", "experiments", "metrics"}),

@@ -154,6 +154,28 @@ class BagWriter:
             self._writer.write(connection, timestamp_ns, bytes(data))
             self._counts[topic] += 1
 
+    def flush(self) -> None:
+        """Put everything written so far into the file, so that a recording killed later
+        (SIGKILL, power loss) keeps it: mcap closes its pending chunk (otherwise written
+        only every 1 MiB) and flushes the file; sqlite3 commits. The bag stays open; a
+        killed one is read back with ``bag-recover``. Uses the storage objects of the pinned
+        ``rosbags``; a no-op for storages it does not know."""
+        with self._lock:
+            if self._closed:
+                return
+            storage = getattr(self._writer, "storage", None)
+            try:
+                chunk = getattr(storage, "chunk", None)
+                if chunk is not None and hasattr(storage, "close_chunk"):  # mcap
+                    if chunk.bio.tell():
+                        storage.close_chunk()
+                    storage.bio.flush()
+                elif hasattr(storage, "conn"):  # sqlite3
+                    storage.conn.commit()
+            except (OSError, ValueError) as err:
+                msg = f"cannot flush bag {self.path}: {err}"
+                raise BagError(msg) from err
+
     def close(self) -> None:
         """Write the summary and ``metadata.yaml``; the bag is complete afterwards. Idempotent."""
         with self._lock:

@@ -318,7 +318,10 @@ def _run_chain(args: argparse.Namespace, model: Path, specs: list) -> list[PushO
                                        output=log, announce=False)  # fmt: skip
                 try:
                     client.wait_for_chain(children)
-                    outcomes = _pushes(args, client, specs)
+                    try:
+                        outcomes = _pushes(args, client, specs)
+                    except DemoError as err:
+                        raise DemoError(f"{err}{_dead_children(children)}") from err
                     if not outcomes:
                         msg = "the predictor refused every push (see the lines above)"
                         raise DemoError(msg)
@@ -330,6 +333,17 @@ def _run_chain(args: argparse.Namespace, model: Path, specs: list) -> list[PushO
             client.close()
     finally:
         rclpy.utilities.try_shutdown()
+
+
+def _dead_children(children) -> str:
+    """``"; fake_pioneer_driver exited (signal 9)"`` for the nodes that are gone, else ''."""
+    time.sleep(0.5)  # a node that just died is reaped
+    dead = []
+    for c in children:
+        code = c.process.poll()
+        if code is not None:
+            dead.append(f"{c.name} exited ({f'signal {-code}' if code < 0 else f'code {code}'})")
+    return f"; {', '.join(dead)}" if dead else ""
 
 
 def _pushes(args: argparse.Namespace, client, specs: list) -> list[PushOutcome]:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import os
 import zipfile
+import zlib
 from dataclasses import asdict
 from pathlib import Path
 
@@ -112,9 +113,18 @@ def load_model(path: str | os.PathLike) -> PushModel:
     except FileNotFoundError as err:
         msg = f"model file {path} does not exist"
         raise ModelFileError(msg) from err
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as err:
-        msg = f"{path} is not a pioneer_push_predictor model file ({err})"
+    except (
+        OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error,
+        json.JSONDecodeError,
+    ) as err:  # fmt: skip
+        msg = f"{path} is not a pioneer_push_predictor model file ({err or type(err).__name__})"
         raise ModelFileError(msg) from err
+    broken = sorted(
+        k for k, a in arrays.items() if a.dtype.kind in "fc" and not np.isfinite(a).all()
+    )
+    if broken:
+        msg = f"model file {path} is damaged: {', '.join(broken)} hold non-finite values"
+        raise ModelFileError(msg)
     if meta.get("format") != MODEL_FORMAT:
         msg = f"{path} is not a pioneer_push_predictor model file (format {meta.get('format')!r})"
         raise ModelFileError(msg)

@@ -263,6 +263,9 @@ class PredictorNode(Node):
                 predictor = load_predictor(config.model_path, config.budget)
             except ModelFileError as err:
                 return SetParametersResult(successful=False, reason=str(err))
+            except Exception as err:  # a parameter change must never take the node down
+                reason = f"cannot load {config.model_path}: {type(err).__name__}: {err}"
+                return SetParametersResult(successful=False, reason=reason)
             self._core.set_predictor(predictor)
             self.get_logger().info(f"loaded model {config.model_path} ({config.budget} budget)")
         self._core.settings = config.service

@@ -4,6 +4,9 @@ Topics are discovered from the graph (all, or a given list) and re-discovered
 periodically, so topics appearing later are recorded too. Each is subscribed with a
 profile compatible with its publishers' offered QoS, ``raw=True``: the CDR bytes go
 into the bag without a deserialize round trip, stamped with the node's clock.
+The bag is flushed every :data:`FLUSH_PERIOD_S`, so a recorder killed without closing it
+(SIGKILL, power loss) leaves a file whose messages up to the last flush ``bag-recover``
+gets back.
 """
 
 from __future__ import annotations
@@ -17,6 +20,9 @@ from pioneer_push_predictor.ros.bag_bridge import message_class, qos_from_bag, q
 
 #: Seconds between graph scans for new topics.
 DISCOVERY_PERIOD_S = 0.2
+#: Seconds between two flushes of the bag (:meth:`BagWriter.flush`): a recorder killed
+#: without a chance to close the bag loses at most about this much.
+FLUSH_PERIOD_S = 1.0
 #: Topics every node has; recorded only when asked for by name.
 NOISE_TOPICS = frozenset({"/rosout", "/parameter_events"})
 
@@ -35,6 +41,7 @@ class BagRecorder(Node):
         topics: Collection[str] | None = None,
         *,
         discovery_period_s: float = DISCOVERY_PERIOD_S,
+        flush_period_s: float = FLUSH_PERIOD_S,
         node_name: str = "bag_recorder",
         **node_kwargs,
     ) -> None:
@@ -45,6 +52,7 @@ class BagRecorder(Node):
         self._refused: set[str] = set()
         self.discover()
         self._timer = self.create_timer(discovery_period_s, self.discover)
+        self._flush_timer = self.create_timer(flush_period_s, self._flush)
 
     def _absolute(self, topic: str) -> str:
         return topic if topic.startswith("/") else f"/{topic}"
@@ -94,6 +102,12 @@ class BagRecorder(Node):
             executor.spin_once(timeout_sec=idle_s)
             if sum(self.writer.counts.values()) == before:
                 return
+
+    def _flush(self) -> None:
+        try:
+            self.writer.flush()
+        except BagError as err:
+            self.get_logger().error(str(err), throttle_duration_sec=10.0)
 
     def _refuse(self, topic: str, reason: str) -> None:
         self._refused.add(topic)

@@ -1,29 +1,51 @@
-"""The one way this package's nodes run as executables (``main()`` of each node module)."""
+"""The one way this package's nodes run as executables (``main()`` of each node module).
+
+SIGINT and SIGTERM are handled here, not by rclpy: rclpy's own handler only wakes executors
+that already exist, so a signal that arrives while a node is still being built (loading a
+model, compiling a MuJoCo world: seconds on a busy machine) was lost and the node ran on
+until SIGKILL. Here a signal sets a flag that the spin loop checks every
+:data:`SPIN_STEP_S`, whenever it arrived.
+"""
 
 from __future__ import annotations
 
+import signal
+import threading
 from collections.abc import Callable
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from pioneer_push_predictor.ros.dds import use_large_message_profile
+
+#: Seconds between two checks of the stop flag while spinning.
+SPIN_STEP_S = 0.1
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 def spin_node(make_node: Callable[[], Node], args: list[str] | None, threads: int) -> None:
     """Init rclpy (with the large-message DDS profile), spin the node on a multi-threaded
-    executor until Ctrl-C or shutdown, then clean up as Jazzy wants (``try_shutdown``)."""
+    executor until SIGINT/SIGTERM or shutdown, then clean up as Jazzy wants
+    (``try_shutdown``)."""
     use_large_message_profile()
-    rclpy.init(args=args)
-    node = make_node()
-    executor = MultiThreadedExecutor(num_threads=threads)
-    executor.add_node(node)
+    stop = threading.Event()
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, lambda *_: stop.set())
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = executor = None
     try:
-        executor.spin()
+        node = make_node()
+        executor = MultiThreadedExecutor(num_threads=threads)
+        executor.add_node(node)
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_STEP_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        executor.shutdown()
-        node.destroy_node()
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
         rclpy.utilities.try_shutdown()
