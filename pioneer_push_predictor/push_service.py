@@ -324,6 +324,19 @@ class ServiceAnswer:
         return len(self.object_poses)
 
 
+class _Held:
+    """Releases an already acquired lock at the end of a ``with`` block."""
+
+    def __init__(self, lock: threading.Lock) -> None:
+        self._lock = lock
+
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, *_exc) -> None:
+        self._lock.release()
+
+
 class PushService:
     """Latest object + predictor → answers (see the module docstring)."""
 
@@ -338,8 +351,18 @@ class PushService:
         self._objects_seen = 0
         self._object_lock = threading.Lock()
         self._predict_lock = threading.Lock()
+        #: Predictions waiting for ``_predict_lock`` (query poses give way to them).
+        self._waiting = 0
+        self._waiting_lock = threading.Lock()
 
     # ------------------------------------------------------------------ state
+
+    @property
+    def predictions_waiting(self) -> int:
+        """Predictions waiting for the predictor right now: work that can wait (publishing
+        query poses) should give way while this is > 0."""
+        with self._waiting_lock:
+            return self._waiting
 
     @property
     def has_model(self) -> bool:
@@ -450,7 +473,14 @@ class PushService:
         if request.object_pose is not None:
             self._check_object_pose(request.object_pose, estimate)
         action = Action(request.linear_x, request.angular_z, request.duration)
-        with self._predict_lock:
+        with self._waiting_lock:
+            self._waiting += 1
+        try:
+            self._predict_lock.acquire()
+        finally:
+            with self._waiting_lock:
+                self._waiting -= 1
+        with _Held(self._predict_lock):
             links = self._links_for(predictor, request, choice, action)
             link, link_pose = self._contact(predictor, request, links, features)
             robot_pose, backoff = start_pose_with_standoff(

@@ -16,9 +16,10 @@
   start pose ``start_standoff`` clear of the object seen.
 - Publishes the last prediction on ``predicted_poses`` (MarkerArray, :mod:`.markers`).
 
-Threads: features arrive in their own callback group; query poses and predictions run in
-another, on a :class:`~rclpy.executors.MultiThreadedExecutor`, so features keep flowing
-during a long prediction. Concurrent service calls are answered one after the other.
+Threads: features arrive in their own callback group, predictions run in another and
+query poses in a third, on a :class:`~rclpy.executors.MultiThreadedExecutor`, so features
+keep flowing during a long prediction. Concurrent service calls are answered one after the
+other; query poses give way to waiting predictions (published when none waits).
 
 It needs only ``/surface_features``: nothing that only the fake driver publishes.
 """
@@ -223,8 +224,12 @@ class PredictorNode(Node):
             PointCloud2, "surface_features", self._on_features, LATCHED_QOS,
             callback_group=features_group,
         )  # fmt: skip
+        # Query poses run beside the service and give way to waiting predictions: in one
+        # group with the service, a new object every second kept the group busy with query
+        # poses and a prediction waited for a minute on a loaded machine.
+        self._query_deferred = False
         self._query_guard = self.create_guard_condition(
-            self._publish_query_poses, callback_group=self._work_group
+            self._publish_query_poses, callback_group=MutuallyExclusiveCallbackGroup()
         )
         self._service = self.create_service(
             PredictPush, "predict_push", self._on_predict, callback_group=self._work_group
@@ -309,6 +314,9 @@ class PredictorNode(Node):
         seen = self._core.latest
         if seen is None or seen.number == self._query_done or not self._core.has_model:
             return
+        if self._core.predictions_waiting:
+            self._query_deferred = True  # the service triggers again when it is done
+            return
         self._query_done = seen.number
         try:
             by_link = self._core.query_poses(seen, self._config.query_pose_count)
@@ -337,6 +345,16 @@ class PredictorNode(Node):
     # ------------------------------------------------------------------ service
 
     def _on_predict(
+        self, request: PredictPush.Request, response: PredictPush.Response
+    ) -> PredictPush.Response:
+        try:
+            return self._respond(request, response)
+        finally:
+            if self._query_deferred and not self._core.predictions_waiting:
+                self._query_deferred = False
+                self._query_guard.trigger()
+
+    def _respond(
         self, request: PredictPush.Request, response: PredictPush.Response
     ) -> PredictPush.Response:
         try:
@@ -408,4 +426,4 @@ class PredictorNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run pioneer_push_predictor predictor_node``."""
-    spin_node(PredictorNode, args, threads=3)
+    spin_node(PredictorNode, args, threads=4)

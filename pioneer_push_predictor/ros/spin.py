@@ -4,7 +4,8 @@ SIGINT and SIGTERM are handled here, not by rclpy: rclpy's own handler only wake
 that already exist, so a signal that arrives while a node is still being built (loading a
 model, compiling a MuJoCo world: seconds on a busy machine) was lost and the node ran on
 until SIGKILL. Here a signal sets a flag that the spin loop checks every
-:data:`SPIN_STEP_S`, whenever it arrived.
+:data:`SPIN_STEP_S`, whenever it arrived. On the way out, callbacks still running finish
+before the node is destroyed.
 """
 
 from __future__ import annotations
@@ -46,6 +47,16 @@ def spin_node(make_node: Callable[[], Node], args: list[str] | None, threads: in
     finally:
         if executor is not None:
             executor.shutdown()
+            _wait_for_running_callbacks(executor)
         if node is not None:
             node.destroy_node()
         rclpy.utilities.try_shutdown()
+
+
+def _wait_for_running_callbacks(executor: MultiThreadedExecutor) -> None:
+    """Let callbacks still running in the executor's thread pool finish (rclpy's
+    ``shutdown`` does not wait for them): a node destroyed under a running callback makes it
+    fail ("cannot use Destroyable because destruction was requested")."""
+    pool = getattr(executor, "_executor", None)  # the ThreadPoolExecutor of rclpy 7.x
+    if pool is not None and hasattr(pool, "shutdown"):
+        pool.shutdown(wait=True, cancel_futures=True)

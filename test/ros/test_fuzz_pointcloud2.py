@@ -100,7 +100,8 @@ def test_camera_clouds_decode_or_say_why(cloud_node, msg):
     else:
         assert xyz.shape == (msg.height, msg.width, 3)
         assert xyz.dtype == np.float32 and xyz.dtype.isnative
-        np.asarray(xyz).sum()  # every element readable
+        with np.errstate(all="ignore"):
+            np.asarray(xyz).sum()  # every element readable
         _count("xyz", "decoded")
     before = cloud_node.published + cloud_node.rejected
     cloud_node._on_cloud(msg)  # must not raise
