@@ -39,8 +39,17 @@ OBJECT_DISTANCE = 1.2
 CALL_TIMEOUT_S = 30.0
 STARTUP_TIMEOUT_S = 120.0
 SHOT_TIMEOUT_S = 15.0
+#: Scenario cycles (reset, shot, prediction, push) before the memory is first measured: the
+#: first shots and pushes allocate buffers that stay (DDS histories, shared memory, caches).
+WARM_UP_CYCLES = 3
+#: Seconds between two memory samples during the run.
+RSS_SAMPLE_S = 15.0
 #: Seconds the soak's full targets are written for (shorter runs scale the counts).
 FULL_DURATION_S = 600.0
+#: Seconds of the pushes asked for (the shipped model's are 4 s pushes); the executed push
+#: may be shorter (``--push-duration``): the soak checks that pushes run, not how well
+#: they were predicted (the demo and the evaluation do that).
+PREDICT_DURATION_S = 4.0
 #: Objects the scenario loop uses (small enough to see whole from the viewing pose).
 SCENARIO_OBJECTS = ("test_cube", "cuboid", "triangular_prism", "rounded_triangular_prism",
                     "cylinder", "training_cube")  # fmt: skip
@@ -121,10 +130,15 @@ def _soak(args: argparse.Namespace, model: Path, targets):
                                    output=log, announce=False)  # fmt: skip
             try:
                 client.wait_for_chain(children)
+                for c in children:
+                    report.rss_cold[c.name] = rss_bytes(c.process.pid)
                 rng = np.random.default_rng(args.seed)
-                client.scenario(rng, args.push_duration, report, warm_up=True)
+                _say(f"warm-up: {WARM_UP_CYCLES} scenario cycles")
+                for _ in range(WARM_UP_CYCLES):
+                    client.scenario(rng, args.push_duration, report, warm_up=True)
                 for c in children:
                     report.rss_start[c.name] = rss_bytes(c.process.pid)
+                client.children = children
                 _say(f"load for {args.duration:g} s: {args.clients} clients, scenario loop, "
                      f"CPU hog of {args.hog_workers}")  # fmt: skip
                 with CpuHog(args.hog_workers, args.duration + 120.0):
@@ -177,6 +191,7 @@ class _SoakClients:
         self.clients = [rclpy.create_node(f"pioneer_push_soak_client_{k}") for k in range(n)]
         self._client_services = [c.create_client(PredictPush, "predict_push")
                                  for c in self.clients]  # fmt: skip
+        self.children: list = []
         self._executor = MultiThreadedExecutor(num_threads=n + 3)
         for node in (self.node, *self.clients):
             self._executor.add_node(node)
@@ -264,9 +279,13 @@ class _SoakClients:
         ]
         for t in threads:
             t.start()
-        deadline = time.monotonic() + duration
-        last_say = time.monotonic()
+        start = time.monotonic()
+        deadline = start + duration
+        last_say = last_sample = -math.inf
         while time.monotonic() < deadline:
+            if time.monotonic() - last_sample >= RSS_SAMPLE_S:
+                last_sample = time.monotonic()
+                self._sample_rss(last_sample - start, report)
             self.scenario(rng, push_duration, report)
             if time.monotonic() - last_say > 60.0:
                 last_say = time.monotonic()
@@ -276,6 +295,15 @@ class _SoakClients:
         stop.set()
         for t in threads:
             t.join(timeout=CALL_TIMEOUT_S + 5.0)
+
+    def _sample_rss(self, t: float, report) -> None:
+        from pioneer_push_predictor.soak import SoakError, rss_bytes
+
+        for c in self.children:
+            try:
+                report.rss_samples.setdefault(c.name, []).append((t, rss_bytes(c.process.pid)))
+            except SoakError:
+                pass  # gone: reported at the end
 
     def _classify(self, response, seconds: float, counter, what: str) -> bool:
         """Count one predict_push answer; True when it answered (status OK)."""
@@ -358,7 +386,7 @@ class _SoakClients:
                 return
         # The predictor may still hold the previous object for a moment: ask until the answer
         # is about the shot taken after the reset.
-        ask = self._request(rng, link="", duration=push_duration)
+        ask = self._request(rng, link="", duration=PREDICT_DURATION_S)
         deadline = time.monotonic() + SHOT_TIMEOUT_S
         while True:
             response, seconds = self._call(self._predict, ask)

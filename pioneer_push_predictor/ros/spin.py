@@ -5,7 +5,8 @@ that already exist, so a signal that arrives while a node is still being built (
 model, compiling a MuJoCo world: seconds on a busy machine) was lost and the node ran on
 until SIGKILL. Here a signal sets a flag that the spin loop checks every
 :data:`SPIN_STEP_S`, whenever it arrived. On the way out, callbacks still running finish
-before the node is destroyed.
+before the node is destroyed. Each node keeps its resident memory flat
+(:func:`~pioneer_push_predictor.ros.memory.keep_resident_size_flat`).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from pioneer_push_predictor.ros.dds import use_large_message_profile
+from pioneer_push_predictor.ros.memory import keep_resident_size_flat
 
 #: Seconds between two checks of the stop flag while spinning.
 SPIN_STEP_S = 0.1
@@ -31,6 +33,7 @@ def spin_node(make_node: Callable[[], Node], args: list[str] | None, threads: in
     executor until SIGINT/SIGTERM or shutdown, then clean up as Jazzy wants
     (``try_shutdown``)."""
     use_large_message_profile()
+    keep_resident_size_flat()
     stop = threading.Event()
     for signum in STOP_SIGNALS:
         signal.signal(signum, lambda *_: stop.set())
@@ -59,4 +62,4 @@ def _wait_for_running_callbacks(executor: MultiThreadedExecutor) -> None:
     fail ("cannot use Destroyable because destruction was requested")."""
     pool = getattr(executor, "_executor", None)  # the ThreadPoolExecutor of rclpy 7.x
     if pool is not None and hasattr(pool, "shutdown"):
-        pool.shutdown(wait=True, cancel_futures=True)
+        pool.shutdown(wait=True)

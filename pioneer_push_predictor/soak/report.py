@@ -95,7 +95,9 @@ class SoakReport:
     resets: Counter = field(default_factory=Counter)
     pushes: Counter = field(default_factory=Counter)
     clock: list[ClockSample] = field(default_factory=list)
+    rss_cold: dict[str, int] = field(default_factory=dict)
     rss_start: dict[str, int] = field(default_factory=dict)
+    rss_samples: dict[str, list[tuple[float, int]]] = field(default_factory=dict)
     rss_end: dict[str, int] = field(default_factory=dict)
     nodes_alive_at_end: dict[str, bool] = field(default_factory=dict)
     load_average: list[float] = field(default_factory=list)
@@ -157,6 +159,9 @@ class SoakReport:
                 for n in self.rss_start
             },
             "rss_growth_mb": self.rss_growth_mb(),
+            "rss_cold_mb": {n: v / MB for n, v in self.rss_cold.items()},
+            "rss_samples_mb": {n: [(round(t, 1), round(v / MB, 1)) for t, v in samples]
+                               for n, samples in self.rss_samples.items()},
             "nodes_alive_at_end": self.nodes_alive_at_end,
             "load_average": self.load_average,
             "targets": asdict(self.targets),
@@ -196,15 +201,21 @@ class SoakReport:
                 else "."
             ),
             "",
-            "| node | RSS start (MB) | RSS end (MB) | growth (MB) |",
-            "|---|---|---|---|",
+            "RSS: after start-up (cold), after the warm-up (start), at the end, and over the run "
+            "(every sample, MB):",
+            "",
+            "| node | cold | start | end | growth | samples |",
+            "|---|---|---|---|---|---|",
         ]
         growth = self.rss_growth_mb()
         for n in self.rss_start:
             end = self.rss_end.get(n)
-            lines.append(f"| {n} | {self.rss_start[n] / MB:.1f} | "
+            cold = self.rss_cold.get(n)
+            samples = " ".join(f"{v / MB:.0f}" for _, v in self.rss_samples.get(n, []))
+            lines.append(f"| {n} | {'—' if cold is None else f'{cold / MB:.1f}'} | "
+                         f"{self.rss_start[n] / MB:.1f} | "
                          f"{'—' if end is None else f'{end / MB:.1f}'} | "
-                         f"{growth.get(n, math.nan):+.1f} |")  # fmt: skip
+                         f"{growth.get(n, math.nan):+.1f} | {samples} |")  # fmt: skip
         misses = self.misses()
         lines += ["", "Targets: " + ("all met." if not misses else "MISSED: " + "; ".join(misses))]
         failures = self.predict.failures + self.resets.failures + self.pushes.failures

@@ -1,0 +1,50 @@
+"""Keep a node's resident memory flat (glibc's malloc, through ctypes; pure, no ROS).
+
+The nodes allocate and free large numpy temporaries all the time: a 640×480 camera shot is
+rendered through a dozen arrays of 2–7 MB, each prediction builds its densities. glibc
+serves blocks above its *mmap threshold* with ``mmap`` and gives them back on ``free``, but
+it raises that threshold (up to 32 MB) every time such a block is freed, so from then on the
+temporaries come from the heap and the heap stays as large as its busiest moment. Fixing
+the threshold at :data:`MMAP_THRESHOLD` keeps the temporaries on ``mmap``
+(``bench/bench_driver_memory.py`` measures the fake driver's resident size over resets;
+docs/reliability.md has the numbers).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import functools
+
+#: Blocks at least this large are mapped and unmapped on their own (bytes).
+MMAP_THRESHOLD = 1 << 20
+#: mallopt parameters (glibc's malloc.h).
+_M_TRIM_THRESHOLD = -1
+_M_MMAP_THRESHOLD = -3
+
+
+@functools.cache
+def _libc():
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        libc.mallopt  # noqa: B018 - glibc only
+        libc.malloc_trim  # noqa: B018
+    except (OSError, AttributeError):
+        return None
+    return libc
+
+
+def keep_resident_size_flat() -> bool:
+    """Fix glibc's mmap threshold (and trim the heap above 2 × it); False without glibc."""
+    libc = _libc()
+    if libc is None:
+        return False
+    ok = libc.mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD) == 1
+    return bool(ok and libc.mallopt(_M_TRIM_THRESHOLD, 2 * MMAP_THRESHOLD) == 1)
+
+
+def release_freed_memory() -> None:
+    """Give memory freed on the heap back to the system now (``malloc_trim``)."""
+    libc = _libc()
+    if libc is not None:
+        libc.malloc_trim(0)
