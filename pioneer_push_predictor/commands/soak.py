@@ -322,8 +322,11 @@ class _SoakClients:
         if response.status == r.OK:
             counter.ok += 1
             return True
-        if response.status in (r.NO_OBJECT, r.STALE_OBJECT, r.NO_FEASIBLE_CONTACT):
-            counter.refuse(name)  # the world's state, not a fault of the chain
+        if response.status in (r.NO_OBJECT, r.STALE_OBJECT, r.NO_FEASIBLE_CONTACT,
+                               r.UNKNOWN_ACTION):  # fmt: skip
+            # The world's state or the model's reach (a link without that action's motion
+            # model): a correct answer, not a fault of the chain.
+            counter.refuse(name)
         else:
             counter.fail(f"{what}: {name}: {response.message}")
         return False

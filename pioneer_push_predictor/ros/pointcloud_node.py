@@ -1,6 +1,7 @@
 """``pointcloud_node``: depth cloud + odometry → ``/surface_features`` (docs/interfaces.md).
 
-Subscribes ``/camera/depth/points`` (sensor-data QoS) and ``/odom``; looks up the robot
+Subscribes ``/camera/depth/points`` (sensor-data QoS keeping only the newest cloud: a
+busy node works on the latest shot) and ``/odom``; looks up the robot
 pose at the cloud's stamp in a small odometry buffer (``tf2`` is not on PyPI), applies the
 camera mounting (parameter ``camera_mount``), extracts the object's surface features
 (:func:`pioneer_push_predictor.features.extract_features`) and publishes them in ``odom``,
@@ -49,6 +50,15 @@ from pioneer_push_predictor.ros.spin import spin_node
 
 #: Seconds between two log lines about rejected input of one kind.
 LOG_THROTTLE_S = 2.0
+#: Sensor-data QoS (best effort, volatile), but only the newest cloud waits: a node that
+#: takes longer per cloud than the camera's period (a busy machine) works on the latest shot
+#: instead of a queue of old ones (with depth 5 the features came 10 s late under load).
+NEWEST_CLOUD_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=qos_profile_sensor_data.reliability,
+    durability=qos_profile_sensor_data.durability,
+)
 FEATURES_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1,
@@ -93,7 +103,7 @@ class PointCloudNode(Node):
             callback_group=MutuallyExclusiveCallbackGroup(),
         )  # fmt: skip
         self._cloud_sub = self.create_subscription(
-            PointCloud2, "camera/depth/points", self._on_cloud, qos_profile_sensor_data,
+            PointCloud2, "camera/depth/points", self._on_cloud, NEWEST_CLOUD_QOS,
             callback_group=MutuallyExclusiveCallbackGroup(),
         )  # fmt: skip
 

@@ -5,12 +5,13 @@ that already exist, so a signal that arrives while a node is still being built (
 model, compiling a MuJoCo world: seconds on a busy machine) was lost and the node ran on
 until SIGKILL. Here a signal sets a flag that the spin loop checks every
 :data:`SPIN_STEP_S`, whenever it arrived. On the way out, callbacks still running finish
-before the node is destroyed. Each node keeps its resident memory flat
-(:func:`~pioneer_push_predictor.ros.memory.keep_resident_size_flat`).
+(for up to :data:`STOP_WAIT_S`) before the node is destroyed. Each node keeps its resident
+memory flat (:func:`~pioneer_push_predictor.ros.memory.keep_resident_size_flat`).
 """
 
 from __future__ import annotations
 
+import concurrent.futures
 import signal
 import threading
 from collections.abc import Callable
@@ -26,6 +27,8 @@ from pioneer_push_predictor.ros.memory import keep_resident_size_flat
 #: Seconds between two checks of the stop flag while spinning.
 SPIN_STEP_S = 0.1
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: Longest wait (s) for callbacks still running when the node stops.
+STOP_WAIT_S = 3.0
 
 
 def spin_node(make_node: Callable[[], Node], args: list[str] | None, threads: int) -> None:
@@ -49,17 +52,19 @@ def spin_node(make_node: Callable[[], Node], args: list[str] | None, threads: in
         pass
     finally:
         if executor is not None:
+            _wait_for_running_callbacks(executor)  # before shutdown destroys its guard
             executor.shutdown()
-            _wait_for_running_callbacks(executor)
         if node is not None:
             node.destroy_node()
         rclpy.utilities.try_shutdown()
 
 
 def _wait_for_running_callbacks(executor: MultiThreadedExecutor) -> None:
-    """Let callbacks still running in the executor's thread pool finish (rclpy's
-    ``shutdown`` does not wait for them): a node destroyed under a running callback makes it
-    fail ("cannot use Destroyable because destruction was requested")."""
-    pool = getattr(executor, "_executor", None)  # the ThreadPoolExecutor of rclpy 7.x
-    if pool is not None and hasattr(pool, "shutdown"):
-        pool.shutdown(wait=True)
+    """Let callbacks still running in the executor's threads finish, for at most
+    :data:`STOP_WAIT_S` (rclpy's ``shutdown`` waits for none: it destroys the executor's guard
+    condition and the caller then the node under them, and they fail with "cannot use
+    Destroyable because destruction was requested"). Nothing new is dispatched: the spin
+    loop has ended."""
+    running = [f for f in getattr(executor, "_futures", []) if hasattr(f, "done")]
+    if running:
+        concurrent.futures.wait(running, timeout=STOP_WAIT_S)
