@@ -1,10 +1,12 @@
-"""Seconds per prediction of the PoE predictor: RO, RO+3OE, RO+5OE; default vs paper budget.
+"""Seconds per prediction of the learned predictors — the improved RO, RO+3OE, RO+5OE and
+the paper's — with the default and the paper budget.
 
-Runs on one core (BLAS threads pinned to 1 before numpy loads) on a synthetic model (the
-carry rule of ``pioneer_push_predictor.learning.synthetic``; swap in a trained model with
-``--model``). Reports the median and spread over ``--repeats`` predictions, both with the
-query density cached (the service's case: one shot, many requests) and built afresh, plus
-the accuracy of each budget on the synthetic rule, and writes JSON.
+Runs on one core (BLAS threads pinned to 1 before numpy loads) on the shipped model
+(``--model synthetic``: a synthetic model, the carry rule of
+``pioneer_push_predictor.learning.synthetic``; or any model file). Reports the median and
+spread over ``--repeats`` predictions, both with the query density cached (the service's
+case: one shot, many requests) and built afresh, and the error against the synthetic
+carry rule (meaningful only with the synthetic model), and writes JSON.
 
     PYTHONPATH=$PWD python bench/bench_predictor.py --out bench/results/predictor.json
 """
@@ -39,8 +41,14 @@ from pioneer_push_predictor.learning.synthetic import (  # noqa: E402
     carry_push,
     synthetic_training_set,
 )
+from pioneer_push_predictor.predictors import (  # noqa: E402
+    PredictorResources,
+    PushQuery,
+    build_predictor,
+)
+from pioneer_push_predictor.training import default_model_path  # noqa: E402
 
-PREDICTORS = {"ro": 0, "ro3oe": 3, "ro5oe": 5}
+PREDICTORS = ("ro", "ro3oe", "ro5oe", "ro_paper", "ro3oe_paper", "ro5oe_paper")
 
 
 def _stats(values: list[float]) -> dict:
@@ -56,7 +64,7 @@ def _stats(values: list[float]) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", help="model file (default: a synthetic model)")
+    parser.add_argument("--model", default="", help="model file or 'synthetic' (default: shipped)")
     parser.add_argument("--repeats", type=int, default=10, help="predictions per default cell")
     parser.add_argument("--paper-repeats", type=int, default=2, help="… per paper-budget cell")
     parser.add_argument("--out", default="bench/results/predictor.json")
@@ -64,10 +72,10 @@ def main() -> None:
     parser.add_argument("--budgets", default="default,paper", help="comma-separated")
     args = parser.parse_args()
 
-    if args.model:
-        model = load_model(args.model)
-    else:
+    if args.model == "synthetic":
         model, _, _, _ = synthetic_training_set(contacts_per_link=30, repeats=3, seed=args.seed)
+    else:
+        model = load_model(args.model or default_model_path())
     size = np.array([0.2, 0.3, 0.3])
     pose = make_pose([1.1, 0.15, 0.15], quat_from_yaw(-0.3))
     features = box_shot(size, pose, SYNTHETIC_CAMERA, rng=args.seed)
@@ -78,24 +86,23 @@ def main() -> None:
     ):
         if budget_name not in args.budgets.split(","):
             continue
-        for name, k in PREDICTORS.items():
+        for name in PREDICTORS:
             cached, fresh, errors = [], [], []
-            predictor = PushPredictor(model, budget)
-            predictor.predict(features, TURN_LEFT, link="front", num_env_contacts=k, rng=0)
+            resources = PredictorResources(model=model, budget=budget)
+            predictor = build_predictor(name, resources)
+            link_pose = PushPredictor(model).query_poses(features, "front", 1).link_poses[0]
+            query = PushQuery(features, "front", link_pose, TURN_LEFT)
+            predictor.predict(query, np.random.default_rng(0))
             for i in range(repeats):
                 t0 = time.perf_counter()
-                p = predictor.predict(
-                    features, TURN_LEFT, link="front", num_env_contacts=k, rng=i + 1
-                )
+                p = predictor.predict(query, np.random.default_rng(i + 1))
                 cached.append(time.perf_counter() - t0)
                 truth = carry_push(p.link_pose, "front", pose, *TURN_LEFT, friction=0.25)
                 errors.append(float(pose_distance(compose(object_displacement(p)[0], pose),
                                                   truth)[0]))  # fmt: skip
             for i in range(max(1, repeats // 3)):
                 t0 = time.perf_counter()
-                PushPredictor(model, budget).predict(
-                    features, TURN_LEFT, link="front", num_env_contacts=k, rng=i + 1
-                )
+                build_predictor(name, resources).predict(query, np.random.default_rng(i + 1))
                 fresh.append(time.perf_counter() - t0)
             results[f"{budget_name}/{name}"] = {
                 "budget": budget.__dict__,
@@ -115,6 +122,7 @@ def main() -> None:
     )
     out = {
         "what": "seconds per prediction, one core, synthetic cuboid shot, TURN_LEFT, front link",
+        "model": args.model or str(default_model_path()),
         "machine": {
             "python": platform.python_version(),
             "cpu": platform.processor(),

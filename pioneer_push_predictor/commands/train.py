@@ -9,8 +9,10 @@ the record of what was tried goes to ``<out>.tuning.json``.
 ``pioneer-push train --default`` is the one command behind the shipped model
 (``pioneer_push_predictor/data/models/default.npz``): it makes the paper's training set
 (seed 0) and validation set (seed 1) under ``--data-dir`` (reusing them when present),
-trains on 500 pushes with seed 0, tunes on the validation set and writes the model with a
-``default.json`` beside it.
+trains on 500 pushes with seed 0, adds a curved model set trained on 500 pushes of the
+training cylinder (its training set made the same way, seed 0; ``--curved-data`` does this
+for any model), tunes on the validation set and writes the model with a ``default.json``
+beside it.
 
 ``pioneer-push train --bags DIR [DIR …] --out model.npz [--base-model M.npz] [--link auto]``
 trains on pushes recorded in rosbag2 bags (each DIR a bag or a folder of bags; see
@@ -37,6 +39,12 @@ from pioneer_push_predictor.commands.run_options import add_run_arguments, run_o
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", type=Path, help="training set (.npz, `collect --training-set`)")
     parser.add_argument("--validation", type=Path, help="validation set: tune bandwidths on it")
+    parser.add_argument(
+        "--curved-data",
+        type=Path,
+        help="training set of a curved object (a cylinder): a second model set in the same "
+        "file, chosen per push by the improved predictors where the surface looks curved",
+    )
     parser.add_argument("--out", type=Path, help="model file to write (.npz)")
     parser.add_argument(
         "--max-pushes",
@@ -125,7 +133,10 @@ def _tune(model, validation_path: Path, args, out: Path):
 
 
 def run(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
     from pioneer_push_predictor.experiments import (
+        CURVED_TRAINING_PLAN,
         TRAINING_PLAN,
         VALIDATION_PLAN,
         load_push_set,
@@ -148,11 +159,17 @@ def run(args: argparse.Namespace) -> int:
             args.data_dir.mkdir(parents=True, exist_ok=True)
             data = args.data_dir / "training_set.npz"
             validation = args.data_dir / "validation_set.npz"
-            for path, plan, seed in ((data, TRAINING_PLAN, 0), (validation, VALIDATION_PLAN, 1)):
+            curved = args.data_dir / "training_cylinder_set.npz"
+            sets = (
+                (data, TRAINING_PLAN, 0),
+                (validation, VALIDATION_PLAN, 1),
+                (curved, CURVED_TRAINING_PLAN, 0),
+            )
+            for path, plan, seed in sets:
                 if not path.exists():
                     print(f"making {path} (seed {seed})", file=sys.stderr)
                     save_push_set(make_push_set(plan, seed, run_options(args)), path, plan, seed)
-            args.data, args.validation = data, validation
+            args.data, args.validation, args.curved_data = data, validation, curved
             args.out = args.out or default_model_path()
             args.max_pushes = args.max_pushes or DEFAULT_MAX_PUSHES
             command = "pioneer-push train --default"
@@ -166,6 +183,11 @@ def run(args: argparse.Namespace) -> int:
         model = train_from_push_set(
             push_set, args.max_pushes, args.seed, info={"command": command}
         )
+        if args.curved_data is not None:
+            curved_model = train_from_push_set(
+                load_push_set(args.curved_data), args.max_pushes, args.seed, model.settings
+            )
+            model = replace(model, curved=curved_model)
         tuning = None
         if args.validation is not None:
             model, tuning = _tune(model, args.validation, args, args.out)

@@ -54,6 +54,7 @@ from pioneer_push_predictor.experiments.trainset import (
 
 __all__ = [
     "ACTION_SETS",
+    "CURVED_TRAINING_PLAN",
     "DATASET_FORMAT_VERSION",
     "PUSH_KEYS",
     "SHOT_FRICTION",

@@ -83,6 +83,8 @@ class PushSetPlan:
 
 
 TRAINING_PLAN = PushSetPlan()
+#: The same plan on the training cylinder (r 0.09 m): the curved model set's training set.
+CURVED_TRAINING_PLAN = PushSetPlan(obj="training_cylinder")
 VALIDATION_PLAN = PushSetPlan(
     shots=(ShotPlan(0.9, 0.6, -0.6, 0.5), ShotPlan(1.5, -0.4, 1.1, -0.25)),
     contacts_per_link=25,

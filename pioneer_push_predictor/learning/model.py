@@ -41,7 +41,10 @@ class ModelSettings:
 
 @dataclass(frozen=True)
 class PushModel:
-    """Contact models per link, the object–environment model, motion models, provenance."""
+    """Contact models per link, the object–environment model, motion models, provenance;
+    ``curved``: a second model set trained on a curved object (a cylinder), which the
+    improved predictors choose per push where the touched surface looks curved
+    (:mod:`~pioneer_push_predictor.learning.selection`); None for one training object."""
 
     contact_models: dict[Link, ContactModel]
     environment_model: ContactModel
@@ -49,6 +52,7 @@ class PushModel:
     settings: ModelSettings
     seed: int
     info: dict = field(default_factory=dict)
+    curved: PushModel | None = None
 
 
 def train_model(
@@ -98,6 +102,9 @@ def with_bandwidths(model: PushModel, bandwidths: MotionBandwidths) -> PushModel
 
 
 def context_model(model: PushModel) -> PushModel:
-    """``model`` with its improved (context) bandwidths in force: what the improved
-    predictors search with (see :mod:`~pioneer_push_predictor.learning.context`)."""
-    return with_bandwidths(model, model.settings.motion.context_bandwidths)
+    """``model`` (and its curved set) with the model's improved (context) bandwidths in
+    force: what the improved predictors search with (see
+    :mod:`~pioneer_push_predictor.learning.context`)."""
+    bandwidths = model.settings.motion.context_bandwidths
+    curved = None if model.curved is None else with_bandwidths(model.curved, bandwidths)
+    return replace(with_bandwidths(model, bandwidths), curved=curved)

@@ -4,7 +4,9 @@ Layout (format version :data:`MODEL_FORMAT_VERSION`): a JSON string ``meta`` wit
 ``format``, ``format_version``, ``seed``, ``settings`` (every setting, bandwidths included),
 ``info`` (free provenance), ``contact_models`` and ``motion_models`` (per model: its
 scalars and the array-name prefix); and float64 arrays ``<prefix>/u``, ``/r``, ``/m``,
-``/weights``, ``/sigma_r`` and, for models with contexts, ``/context``. Version 1 files (no
+``/weights``, ``/sigma_r`` and, for models with contexts, ``/context``; a model with a
+curved model set (:attr:`~pioneer_push_predictor.learning.PushModel.curved`) nests that
+set's meta under ``curved`` and its arrays under the prefix ``curved/``. Version 1 files (no
 contexts) still load; any other version is refused with
 :class:`~pioneer_push_predictor.learning.errors.ModelFileError`.
 """
@@ -58,21 +60,20 @@ def _settings_from_dict(d: dict) -> ModelSettings:
     )
 
 
-def save_model(model: PushModel, path: str | os.PathLike) -> Path:
-    """Write ``model`` to ``path`` (``.npz``; written to a temporary file, then renamed)."""
-    path = Path(path)
-    arrays: dict[str, np.ndarray] = {}
+def _pack(model: PushModel, root: str, arrays: dict[str, np.ndarray]) -> dict:
+    """The meta of ``model`` (arrays added to ``arrays`` under ``root``), with its curved
+    set nested under ``curved/``."""
     contacts = []
     for name, cm in [(lk.value, m) for lk, m in model.contact_models.items()] + [
         ("environment", model.environment_model)
     ]:
-        prefix = f"contact/{name}"
+        prefix = f"{root}contact/{name}"
         contacts.append({"name": name, "prefix": prefix, "sigma_p": cm.sigma_p, "kappa": cm.kappa})
         for key in ("u", "r", "weights", "sigma_r"):
             arrays[f"{prefix}/{key}"] = np.asarray(getattr(cm, key), dtype=np.float64)
     motions = []
     for i, mm in enumerate(model.motion_models):
-        prefix = f"motion/{i}"
+        prefix = f"{root}motion/{i}"
         motions.append(
             {
                 "prefix": prefix,
@@ -87,14 +88,23 @@ def save_model(model: PushModel, path: str | os.PathLike) -> Path:
         if mm.context is not None:
             arrays[f"{prefix}/context"] = np.asarray(mm.context, dtype=np.float64)
     meta = {
-        "format": MODEL_FORMAT,
-        "format_version": MODEL_FORMAT_VERSION,
         "seed": model.seed,
         "settings": asdict(model.settings),
         "info": model.info,
         "contact_models": contacts,
         "motion_models": motions,
     }
+    if model.curved is not None:
+        meta["curved"] = _pack(model.curved, f"{root}curved/", arrays)
+    return meta
+
+
+def save_model(model: PushModel, path: str | os.PathLike) -> Path:
+    """Write ``model`` to ``path`` (``.npz``; written to a temporary file, then renamed)."""
+    path = Path(path)
+    arrays: dict[str, np.ndarray] = {}
+    meta = {"format": MODEL_FORMAT, "format_version": MODEL_FORMAT_VERSION,
+            **_pack(model, "", arrays)}  # fmt: skip
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as fh:
         np.savez_compressed(fh, meta=np.array(json.dumps(meta)), **arrays)
@@ -102,29 +112,7 @@ def save_model(model: PushModel, path: str | os.PathLike) -> Path:
     return path
 
 
-def load_model(path: str | os.PathLike) -> PushModel:
-    """Read a model file; :class:`ModelFileError` says what is wrong with a bad one."""
-    path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            meta = json.loads(str(data["meta"]))
-            arrays = {k: data[k] for k in data.files if k != "meta"}
-    except FileNotFoundError as err:
-        msg = f"model file {path} does not exist"
-        raise ModelFileError(msg) from err
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as err:
-        msg = f"{path} is not a pioneer_push_predictor model file ({err})"
-        raise ModelFileError(msg) from err
-    if meta.get("format") != MODEL_FORMAT:
-        msg = f"{path} is not a pioneer_push_predictor model file (format {meta.get('format')!r})"
-        raise ModelFileError(msg)
-    version = meta.get("format_version")
-    if version not in READABLE_VERSIONS:
-        msg = (
-            f"model file {path} has format version {version}, but this pioneer_push_predictor "
-            f"reads version {MODEL_FORMAT_VERSION}; retrain it with `pioneer-push train`"
-        )
-        raise ModelFileError(msg)
+def _unpack(meta: dict, arrays: dict[str, np.ndarray], path: Path) -> PushModel:
     try:
         settings = _settings_from_dict(meta["settings"])
         contact_models: dict[Link, ContactModel] = {}
@@ -161,4 +149,32 @@ def load_model(path: str | os.PathLike) -> PushModel:
     if env is None:
         msg = f"model file {path} has no object–environment contact model"
         raise ModelFileError(msg)
-    return PushModel(contact_models, env, motions, settings, int(meta["seed"]), meta["info"])
+    curved = _unpack(meta["curved"], arrays, path) if meta.get("curved") else None
+    return PushModel(contact_models, env, motions, settings, int(meta["seed"]), meta["info"],
+                     curved)  # fmt: skip
+
+
+def load_model(path: str | os.PathLike) -> PushModel:
+    """Read a model file; :class:`ModelFileError` says what is wrong with a bad one."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data["meta"]))
+            arrays = {k: data[k] for k in data.files if k != "meta"}
+    except FileNotFoundError as err:
+        msg = f"model file {path} does not exist"
+        raise ModelFileError(msg) from err
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as err:
+        msg = f"{path} is not a pioneer_push_predictor model file ({err})"
+        raise ModelFileError(msg) from err
+    if meta.get("format") != MODEL_FORMAT:
+        msg = f"{path} is not a pioneer_push_predictor model file (format {meta.get('format')!r})"
+        raise ModelFileError(msg)
+    version = meta.get("format_version")
+    if version not in READABLE_VERSIONS:
+        msg = (
+            f"model file {path} has format version {version}, but this pioneer_push_predictor "
+            f"reads version {MODEL_FORMAT_VERSION}; retrain it with `pioneer-push train`"
+        )
+        raise ModelFileError(msg)
+    return _unpack(meta, arrays, path)

@@ -72,13 +72,9 @@ class FlatCurved:
     (:class:`~pioneer_push_predictor.learning.selection.ModelSelector`). The prediction's
     ``notes["model_set"]`` names the set used."""
 
-    def __init__(self, resources: PredictorResources, num_env_contacts: int) -> None:
-        assert resources.model is not None and resources.curved_model is not None
-        models = (resources.model, resources.curved_model)
-        self.selector = ModelSelector(models, FLAT_CURVED_NAMES)
-        self.experts = [
-            ProductOfExperts(PushPredictor(m, resources.budget), num_env_contacts) for m in models
-        ]
+    def __init__(self, predictors: tuple[PushPredictor, PushPredictor], num_env_contacts: int):
+        self.selector = ModelSelector(tuple(p.model for p in predictors), FLAT_CURVED_NAMES)
+        self.experts = [ProductOfExperts(p, num_env_contacts) for p in predictors]
 
     def predict(
         self, query: PushQuery, rng: np.random.Generator, truth: GroundTruth | None = None
@@ -99,20 +95,29 @@ def _poe(k: int):
 
 
 def _improved(k: int):
-    """Factory of the improved RO+kOE: context bandwidths and a calibrated density."""
+    """Factory of the improved RO+kOE: context bandwidths and a calibrated density; with a
+    curved model set in the model file, the flat and the curved set chosen per push."""
 
-    def factory(resources: PredictorResources) -> ProductOfExperts:
+    def factory(resources: PredictorResources) -> ProductOfExperts | FlatCurved:
         assert resources.model is not None
         model = context_model(resources.model)
         density = resources.model.settings.calibration
-        return ProductOfExperts(PushPredictor(model, resources.budget, density=density), k)
+        flat = PushPredictor(model, resources.budget, density=density)
+        if model.curved is None:
+            return ProductOfExperts(flat, k)
+        curved = PushPredictor(model.curved, resources.budget, density=density)
+        return FlatCurved((flat, curved), k)
 
     return factory
 
 
 def _flat_curved(k: int):
+    """Factory of the paper's experts with a flat and a curved model set."""
+
     def factory(resources: PredictorResources) -> FlatCurved:
-        return FlatCurved(resources, k)
+        assert resources.model is not None and resources.curved_model is not None
+        models = (resources.model, resources.curved_model)
+        return FlatCurved(tuple(PushPredictor(m, resources.budget) for m in models), k)
 
     return factory
 

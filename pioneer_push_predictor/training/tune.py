@@ -50,13 +50,18 @@ from pioneer_push_predictor.learning import (
     MotionBandwidths,
     PredictorBudget,
     PushModel,
-    PushPredictor,
     load_model,
     save_model,
     with_bandwidths,
 )
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.metrics import planar_poses, pose_errors, predicted_true_poses
+from pioneer_push_predictor.predictors import (
+    PredictorError,
+    PredictorResources,
+    PushQuery,
+    build_predictor,
+)
 
 #: Candidate values per bandwidth of the paper profile (SI units; κ dimensionless).
 GRID: dict[str, tuple[float, ...]] = {
@@ -73,28 +78,35 @@ CONTEXT_GRID: dict[str, tuple[float, ...]] = {
 }
 #: The budget used while tuning (small: the ranking of bandwidths is what matters).
 TUNING_BUDGET = PredictorBudget(candidates=30, samples_per_candidate=20, iterations=20)
-#: Environment experts of the predictor that scores candidates (RO+3OE).
-TUNING_ENV_CONTACTS = 3
 
 
-@dataclass(frozen=True)
-class ValidationJob:
-    """Predict validation push ``row`` with the model file at ``model_path`` under
-    ``bandwidths``; ``density``: with the Laplace covariances (uncalibrated)."""
+def _candidate(model_path: str, bandwidths: MotionBandwidths):
+    """The predictor that scores ``bandwidths``: the improved RO+3OE when they use a context
+    (with an uncalibrated density), else the paper's RO+3OE; built once per worker."""
 
-    model_path: str
-    validation_path: str
-    bandwidths: MotionBandwidths
-    row: int
-    num_env_contacts: int
-    seed: int
-    density: bool = False
+    def build():
+        model = worker_cache(("model", model_path), lambda: load_model(model_path))
+        resources = PredictorResources(budget=TUNING_BUDGET)
+        if bandwidths.uses_context:
+            settings = replace(
+                model.settings,
+                motion=replace(model.settings.motion, context_bandwidths=bandwidths),
+                calibration=DensityCalibration(),
+            )
+            return build_predictor(
+                "ro3oe", replace(resources, model=replace(model, settings=settings))
+            )
+        return build_predictor(
+            "ro3oe_paper", replace(resources, model=with_bandwidths(model, bandwidths))
+        )
+
+    return worker_cache(("candidate", model_path, bandwidths), build)
 
 
 @dataclass(frozen=True)
 class ValidationResult:
-    """The kept predictions' ``d_norm`` ``(k,)``; with ``density``, the planar truth
-    ``(3,)``, predicted ``(k, 3)`` (true frame), log-likelihoods and Laplace covariances."""
+    """The kept predictions' ``d_norm`` ``(k,)``; with a density, the planar truth ``(3,)``,
+    predicted ``(k, 3)`` (true frame), log-likelihoods and (uncalibrated) covariances."""
 
     row: int
     d_norm: np.ndarray | None
@@ -104,33 +116,42 @@ class ValidationResult:
     laplace: np.ndarray | None = None
 
 
+def _score(predictor, query: PushQuery, start, end, row: int, rng) -> ValidationResult:
+    try:
+        pred = predictor.predict(query, rng)
+    except (LearningError, PredictorError):
+        return ValidationResult(row, None)
+    finals = predicted_true_poses(pred, start)
+    err = pose_errors(end, finals)
+    if pred.covariances is None:
+        return ValidationResult(row, err.d_norm)
+    return ValidationResult(row, err.d_norm, planar_poses(end)[0], planar_poses(finals),
+                            pred.log_likelihoods, pred.covariances)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class ValidationJob:
+    """Predict validation push ``row`` with the model file at ``model_path`` under
+    ``bandwidths`` (:func:`_candidate`)."""
+
+    model_path: str
+    validation_path: str
+    bandwidths: MotionBandwidths
+    row: int
+    seed: int
+
+
 def predict_validation(job: ValidationJob) -> ValidationResult:
     """Run one :class:`ValidationJob` (module-level, for worker processes)."""
-    model = worker_cache(("model", job.model_path), lambda: load_model(job.model_path))
     validation = worker_cache(
         ("validation", job.validation_path), lambda: load_push_set(job.validation_path)
     )
-    density = DensityCalibration(scale=1.0) if job.density else None
-    predictor = PushPredictor(with_bandwidths(model, job.bandwidths), TUNING_BUDGET,
-                              density=density)  # fmt: skip
     push = validation.training_pushes([job.row])[0]
     a = validation.arrays
-    try:
-        pred = predictor.predict(
-            push.features, push.action, link=push.link, link_pose=push.link_pose,
-            num_env_contacts=job.num_env_contacts,
-            rng=np.random.default_rng([job.seed, job.row]),
-        )  # fmt: skip
-    except LearningError:
-        return ValidationResult(job.row, None)
-    finals = predicted_true_poses(pred, a["object_start"][job.row])
-    err = pose_errors(a["object_end"][job.row], finals)
-    if not job.density:
-        return ValidationResult(job.row, err.d_norm)
-    return ValidationResult(
-        job.row, err.d_norm, planar_poses(a["object_end"][job.row])[0], planar_poses(finals),
-        pred.log_likelihoods, pred.covariances,
-    )  # fmt: skip
+    query = PushQuery(push.features, push.link, push.link_pose, push.action)
+    return _score(_candidate(job.model_path, job.bandwidths), query, a["object_start"][job.row],
+                  a["object_end"][job.row], job.row,
+                  np.random.default_rng([job.seed, job.row]))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -147,24 +168,11 @@ class ShapeJob:
 
 def predict_shape(job: ShapeJob) -> ValidationResult:
     """Run one :class:`ShapeJob` (module-level, for worker processes)."""
-    model = worker_cache(("model", job.model_path), lambda: load_model(job.model_path))
-    predictor = PushPredictor(with_bandwidths(model, job.bandwidths), TUNING_BUDGET,
-                              density=DensityCalibration(scale=1.0))  # fmt: skip
     p = job.push
-    try:
-        pred = predictor.predict(
-            job.shot.features, p.action, link=p.link, link_pose=p.link_pose,
-            num_env_contacts=TUNING_ENV_CONTACTS,
-            rng=np.random.default_rng([job.seed, 13, job.row]),
-        )  # fmt: skip
-    except LearningError:
-        return ValidationResult(job.row, None)
-    finals = predicted_true_poses(pred, p.object_start)
-    err = pose_errors(p.object_end, finals)
-    return ValidationResult(
-        job.row, err.d_norm, planar_poses(p.object_end)[0], planar_poses(finals),
-        pred.log_likelihoods, pred.covariances,
-    )  # fmt: skip
+    query = PushQuery(job.shot.features, p.link, p.link_pose, p.action, robot_pose=p.robot_start)
+    return _score(_candidate(job.model_path, job.bandwidths), query, p.object_start,
+                  p.object_end, job.row,
+                  np.random.default_rng([job.seed, 13, job.row]))  # fmt: skip
 
 
 def _summary(results: Sequence[ValidationResult]) -> dict:
@@ -210,17 +218,9 @@ class _Validation:
         self.seed = seed
         self.options = options
 
-    def results(self, bandwidths: MotionBandwidths, density: bool = False):
+    def results(self, bandwidths: MotionBandwidths):
         jobs = [
-            ValidationJob(
-                self.model_path,
-                self.validation_path,
-                bandwidths,
-                i,
-                TUNING_ENV_CONTACTS,
-                self.seed,
-                density,
-            )
+            ValidationJob(self.model_path, self.validation_path, bandwidths, i, self.seed)
             for i in self.rows
         ]
         return run_jobs(predict_validation, jobs, self.options, "validation", "push")
@@ -311,7 +311,7 @@ def tune_model(
         context, context_trials = _descend(
             val, ctx_start, {**CONTEXT_GRID, **GRID}, options.progress
         )
-        results = [r for r in val.results(context, density=True) if r.d_norm is not None]
+        results = [r for r in val.results(context) if r.d_norm is not None]
         jobs = [
             ShapeJob(path, context, sp.shot, push, 1000 * i + j, seed)
             for i, sp in enumerate(shapes) for j, push in enumerate(sp.pushes)
