@@ -28,6 +28,11 @@ from pioneer_push_predictor.experiments.runner import (
     run_jobs,
     worker_cache,
 )
+from pioneer_push_predictor.experiments.shapes import (
+    ShapePushes,
+    shape_pushes,
+    validation_objects,
+)
 from pioneer_push_predictor.experiments.shot import (
     SHOT_FRICTION,
     Shot,
@@ -67,6 +72,7 @@ __all__ = [
     "Rollout",
     "RolloutJob",
     "RunOptions",
+    "ShapePushes",
     "Shot",
     "ShotData",
     "ShotPlan",
@@ -81,8 +87,10 @@ __all__ = [
     "run_jobs",
     "save_push_set",
     "select_pushes",
+    "shape_pushes",
     "simulate",
     "simulate_pushes",
     "take_shot",
+    "validation_objects",
     "worker_cache",
 ]
