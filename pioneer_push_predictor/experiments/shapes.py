@@ -66,7 +66,7 @@ def shape_pushes(
         gen = np.random.default_rng([seed, 11, i])
         x, y, yaw = SHAPE_POSE
         shot = take_shot(world, object_pose_on_ground(world, x, y, yaw), SHAPE_HEADING, gen)
-        contacts = {}
+        contacts: dict[robot.Link, np.ndarray] = {}
         for link, cm in model.contact_models.items():
             if link not in (robot.Link.FRONT, robot.Link.SIDE):
                 continue
