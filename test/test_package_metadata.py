@@ -52,17 +52,26 @@ def test_interface_types_import():
         "num_predictions",
         "use_link_pose",
         "link_pose",
+        "use_object_pose",
+        "object_pose",
+        "predictor",
     ]
     response = srv.PredictPush.Response.get_fields_and_field_types()
     assert list(response) == [
+        "status",
         "success",
         "message",
+        "link",
+        "predictor",
         "object_pose",
         "link_pose",
         "robot_pose",
         "predicted_object_poses",
+        "predicted_motions",
         "log_likelihoods",
+        "covariances",
         "compute_time",
     ]
     reset = srv.ResetWorld.Request.get_fields_and_field_types()
-    assert list(reset) == ["object", "object_pose", "robot_pose", "friction", "seed"]
+    fields = ["object", "object_pose", "robot_pose", "friction", "seed", "keep_object"]
+    assert list(reset) == fields
