@@ -58,9 +58,26 @@ class DepthNoise:
     z0: float = 0.4
     #: Multiplies σ_z; 0 turns noise off, > 1 mimics a worse (real) sensor.
     scale: float = 1.0
+    #: Disparity quantisation (structured-light sensors): depth comes from a disparity
+    #: ``f·b / z`` rounded to steps of this many pixels (Kinect v1: 1/8 px); 0 = off.
+    disparity_step: float = 0.0
+    #: Projector–camera baseline b (m) and focal length f (px) of that disparity.
+    baseline: float = 0.075
+    focal: float = 575.8
 
     def sigma(self, z: FloatArray) -> FloatArray:
         return self.scale * (self.a + self.b * (np.asarray(z) - self.z0) ** 2)
+
+    def quantize(self, z: FloatArray) -> FloatArray:
+        """Depths ``z`` (m, > 0) as the sensor reports them: disparity rounded to
+        ``disparity_step`` px (unchanged when the step is 0). The depth step grows as
+        ``z² · step / (f·b)``: ≈ 4 mm at 1.3 m for a Kinect v1."""
+        z = np.asarray(z, dtype=np.float64)
+        if self.disparity_step <= 0.0:
+            return z
+        fb = self.focal * self.baseline
+        disparity = np.maximum(np.round(fb / z / self.disparity_step), 1.0) * self.disparity_step
+        return fb / disparity
 
 
 #: Default mounting: camera body 0.10 m behind the rotation centre, 0.85 m up, pitched

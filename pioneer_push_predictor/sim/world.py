@@ -39,6 +39,14 @@ from pioneer_push_predictor.geometry import (
 from pioneer_push_predictor.geometry.se3 import FloatArray
 from pioneer_push_predictor.rng import RngLike, as_generator
 from pioneer_push_predictor.sim.errors import SimError, SimulationError
+from pioneer_push_predictor.sim.hidden import (
+    CONDIM_SLIDING,
+    CONDIM_TORSIONAL,
+    HiddenParams,
+    WorldKind,
+    WorldPhysics,
+    parse_world,
+)
 from pioneer_push_predictor.sim.model import (
     BASE_JOINTS,
     GROUND,
@@ -80,6 +88,8 @@ class PushResult:
     friction: float
     twist: FloatArray
     duration: float
+    #: The push's hidden physics (``friction`` is its ground friction).
+    hidden: HiddenParams | None = None
 
     @property
     def touched(self) -> tuple[str, ...]:
@@ -105,7 +115,13 @@ def _finite_pose(pose: ArrayLike, what: str) -> FloatArray:
 
 
 class World:
-    """Robot, ground and one object in MuJoCo. Build with :meth:`from_object`."""
+    """Robot, ground and one object in MuJoCo. Build with :meth:`from_object`.
+
+    ``world``: the hidden physics (:class:`~pioneer_push_predictor.sim.hidden.WorldKind`):
+    ``nominal`` (one friction per push for every pair, the file's mass) or ``perturbed``
+    (every push draws mass, centre of mass, ground and bumper friction, torsional friction
+    and contact softness; the camera is noisier and quantised unless ``noise`` is given).
+    """
 
     def __init__(
         self,
@@ -113,6 +129,7 @@ class World:
         friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE,
         mount: CameraMount | None = None,
         noise: DepthNoise | None = None,
+        world: WorldKind | str = WorldKind.NOMINAL,
     ) -> None:
         lo, hi = friction_range
         if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 < lo <= hi):
@@ -120,8 +137,9 @@ class World:
             raise SimError(msg)
         self.spec = spec
         self.friction_range = (float(lo), float(hi))
+        self.physics = WorldPhysics.of(parse_world(world))
         self.mount = mount if mount is not None else CameraMount()
-        self.noise = noise if noise is not None else DepthNoise()
+        self.noise = noise if noise is not None else self.physics.noise
         self.model = copy.copy(compiled_model(spec))
         self.data = mujoco.MjData(self.model)
         m = self.model
@@ -151,7 +169,20 @@ class World:
         self._ray_dist = np.zeros(len(self._rays_optical))
         self._setpoint = np.zeros(2)
         self._command = np.zeros(2)
+        ground_geom = m.geom(GROUND).id
+        self._ground_pairs = np.flatnonzero(
+            (m.pair_geom1 == ground_geom) | (m.pair_geom2 == ground_geom)
+        )
+        self._robot_pairs = np.setdiff1d(np.arange(m.npair), self._ground_pairs)
+        self._body = m.body("object").id
+        self._nominal_mass = float(m.body_mass[self._body])
+        self._nominal_inertia = m.body_inertia[self._body].copy()
+        self._nominal_ipos = m.body_ipos[self._body].copy()
+        self._nominal_pairs = (
+            m.pair_friction.copy(), m.pair_solref.copy(), m.pair_solimp.copy(), m.pair_dim.copy()
+        )  # fmt: skip
         self.friction = float(np.mean(self.friction_range))
+        self.hidden = HiddenParams.nominal(self.friction)
 
     @classmethod
     def from_object(
@@ -160,10 +191,15 @@ class World:
         friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE,
         mount: CameraMount | None = None,
         noise: DepthNoise | None = None,
+        world: WorldKind | str = WorldKind.NOMINAL,
     ) -> World:
         """A world holding ``obj`` (a spec, a library name or an object file path)."""
         spec = obj if isinstance(obj, ObjectSpec) else load_object(obj)
-        return cls(spec, friction_range, mount, noise)
+        return cls(spec, friction_range, mount, noise, world)
+
+    @property
+    def kind(self) -> WorldKind:
+        return self.physics.kind
 
     # ------------------------------------------------------------------ state
 
@@ -178,15 +214,56 @@ class World:
             return float(self.spec.friction)
         return float(as_generator(rng).uniform(*self.friction_range))
 
+    def sample_hidden(self, rng: RngLike = None) -> HiddenParams:
+        """One push's hidden physics: nominal (:meth:`sample_friction` for every pair, the
+        file's mass) or drawn from the perturbed world's ranges."""
+        if self.kind is WorldKind.PERTURBED:
+            return self.physics.ranges.sample(self.spec.height, rng)
+        return HiddenParams.nominal(self.sample_friction(rng))
+
     def set_friction(self, friction: float) -> None:
-        """Set the sliding friction of every contact pair (robot–object, object–ground)."""
+        """Set the sliding friction of every contact pair (robot–object, object–ground),
+        everything else nominal."""
         if not (np.isfinite(friction) and friction > 0.0):
             msg = f"friction must be positive and finite, got {friction}"
             raise SimError(msg)
-        self.model.pair_friction[:, 0:2] = friction
-        self.friction = float(friction)
+        self.set_hidden(HiddenParams.nominal(friction))
 
-    def place(self, robot_pose: ArrayLike, object_pose: ArrayLike, friction: float) -> None:
+    def set_hidden(self, hidden: HiddenParams) -> None:
+        """Make ``hidden`` the object's physics (mass, centre of mass, pair friction,
+        torsion and softness). The inertia scales with the mass; an offset centre of mass
+        keeps the inertia about it (the object's shape does not change)."""
+        m = self.model
+        friction, solref, solimp, dim = (a.copy() for a in self._nominal_pairs)
+        g, r = self._ground_pairs, self._robot_pairs
+        friction[g, 0:2] = hidden.ground_friction
+        friction[r, 0:2] = hidden.bumper_friction
+        if hidden.torsion > 0.0:
+            friction[g, 2] = hidden.torsion
+            dim[g] = CONDIM_TORSIONAL
+        else:
+            dim[g] = CONDIM_SLIDING
+        solref[g] = hidden.solref
+        solimp[g] = hidden.solimp
+        solref[r] = hidden.bumper_solref
+        solimp[r] = hidden.bumper_solimp
+        m.pair_friction[:] = friction
+        m.pair_solref[:] = solref
+        m.pair_solimp[:] = solimp
+        m.pair_dim[:] = dim
+        mass = self._nominal_mass if hidden.mass is None else float(hidden.mass)
+        m.body_mass[self._body] = mass
+        m.body_inertia[self._body] = self._nominal_inertia * (mass / self._nominal_mass)
+        m.body_ipos[self._body] = self._nominal_ipos + np.asarray(hidden.com_offset)
+        self.friction = float(hidden.ground_friction)
+        self.hidden = hidden
+
+    def place(
+        self,
+        robot_pose: ArrayLike,
+        object_pose: ArrayLike,
+        friction: float | HiddenParams,
+    ) -> None:
         """Reset the state: base at ``robot_pose`` (planar: x, y, yaw), object at ``object_pose``.
 
         An object pose with ``z == 0`` is set on the ground (``z = rest_height``). Both
@@ -197,7 +274,10 @@ class World:
         opose = _finite_pose(object_pose, "object pose")
         if abs(opose[2]) < GROUND_Z_TOL:
             opose[2] = self.spec.rest_height
-        self.set_friction(friction)
+        if isinstance(friction, HiddenParams):
+            self.set_hidden(friction)
+        else:
+            self.set_friction(friction)
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         d.qpos[self._base_qpos] = [rpose[0], rpose[1], yaw_from_quat(rpose[3:])]
@@ -295,17 +375,23 @@ class World:
         duration: float,
         friction: float | None = None,
         rng: RngLike = None,
+        hidden: HiddenParams | None = None,
     ) -> PushResult:
         """Place robot and object, hold ``twist`` for ``duration`` s, return the rollout.
 
-        ``friction`` None samples it (:meth:`sample_friction`) from ``rng``. The same
+        The push's physics: ``hidden`` if given, else the nominal physics with ``friction``,
+        else drawn from ``rng`` (:meth:`sample_hidden`: the world's kind decides). The same
         inputs and seed give the same result.
         """
         if not (np.isfinite(duration) and duration > 0.0):
             msg = f"duration must be positive, got {duration}"
             raise SimError(msg)
-        mu = self.sample_friction(rng) if friction is None else float(friction)
-        self.place(robot_pose, object_pose, mu)
+        if hidden is None:
+            hidden = (
+                self.sample_hidden(rng) if friction is None else HiddenParams.nominal(friction)
+            )
+        mu = hidden.ground_friction
+        self.place(robot_pose, object_pose, hidden)
         self.set_command(twist)
         n = max(1, round(duration / CONTROL_DT))
         g = len(self.robot_geom_names)
@@ -340,6 +426,7 @@ class World:
             friction=mu,
             twist=np.asarray(twist, dtype=np.float64).copy(),
             duration=n * CONTROL_DT,
+            hidden=hidden,
         )
 
     # ------------------------------------------------------------------ camera
@@ -398,6 +485,8 @@ class World:
         hit = np.isfinite(z)
         gen = as_generator(rng)
         z[hit] += self.noise.sigma(z[hit]) * gen.standard_normal(int(hit.sum()))
+        hit &= z > 0.0
+        z[hit] = self.noise.quantize(z[hit])
         valid = hit & (z >= intr.min_range) & (z <= intr.max_range)
         z[~valid] = np.nan
         points = self._rays_optical * z[:, None]

@@ -1,0 +1,500 @@
+"""A collision shape from one depth shot: an upright prism (footprint polygon × height).
+
+Input: what ``/surface_features`` carries — feature positions and their outward normals
+(the feature frames' z axes, oriented towards the camera), in ``odom`` with the ground at
+``z = 0`` — and, when known, the camera's position and the raw object points (they help;
+nothing needs them). Output: a :class:`Reconstruction`.
+
+Method (details and failure cases: ``docs/physics_predictor.md``):
+
+1. **Height** from the top: the median height of the upward-facing features when there are
+   enough of them; else the highest feature plus half the feature spacing (the top edge
+   seen from below).
+2. **Visible footprint**: every point of an upright prism projects into its footprint, so
+   the ground-plane projection of all features, rasterised and closed over the feature
+   spacing, is a part of the footprint. When the top face is seen over most of that
+   region (:attr:`ReconstructionSettings.top_coverage`), it *is* the footprint
+   (:attr:`Completion.TOP`).
+3. **Completion of the unseen side** otherwise, along the viewing direction (from the
+   camera position, or the mean horizontal normal of the side features: they face the
+   camera): a circle when the side features fit one (:attr:`Completion.CIRCLE`); else
+   point symmetry about the midpoint of the two silhouette points (for a centrally
+   symmetric body seen from afar those are antipodal) (:attr:`Completion.SYMMETRY`);
+   when that leaves the object thinner along the view than
+   :attr:`ReconstructionSettings.min_depth_ratio` × its width (one face seen face-on:
+   symmetry adds nothing) the visible front is extruded away from the camera to the prior
+   depth (:attr:`Completion.PRIOR`).
+4. **Free-space carving**: no material is left on a camera ray in front of a surface it
+   saw — cells of the completed footprint that a ray to a seen point crosses below the
+   object's height are removed (with the camera position, exactly; without it, rays
+   descend at :attr:`ReconstructionSettings.assumed_elevation`).
+5. The occupied cells' outline becomes the polygon: the convex hull when that hull is
+   filled to :attr:`ReconstructionSettings.convex_fill` (a convex object), else the
+   traced, simplified outline (a non-convex footprint such as a T or an L).
+
+:meth:`Reconstruction.with_depth_scale` stretches the completed (unseen) part along the
+view, for ensembles that sample what the shot cannot tell.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from enum import Enum
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy import ndimage
+from scipy.spatial import ConvexHull, QhullError, cKDTree
+
+from pioneer_push_predictor.geometry import make_pose, quat_from_yaw
+from pioneer_push_predictor.geometry.se3 import FloatArray
+from pioneer_push_predictor.reconstruction.errors import ReconstructionError
+from pioneer_push_predictor.sim.objects import ObjectSpec, ObjectType, check_polygon, signed_area
+
+
+class Completion(Enum):
+    """How the unseen part of the footprint was filled in (see the module docstring)."""
+
+    TOP = "top"
+    CIRCLE = "circle"
+    SYMMETRY = "symmetry"
+    PRIOR = "prior"
+
+
+@dataclass(frozen=True)
+class ReconstructionSettings:
+    """Every number of the reconstruction (m, rad); defaults chosen on the training cube
+    and cylinder (never on test objects)."""
+
+    #: Features lower than this are ground clutter, not object.
+    min_height: float = 0.008
+    #: Normals within this angle of +z are the top face; within this of horizontal, sides.
+    top_angle: float = float(np.deg2rad(25.0))
+    side_angle: float = float(np.deg2rad(30.0))
+    #: Fewer top features than this: the top is not seen.
+    min_top_features: int = 12
+    #: Raster cell of the footprint (m).
+    cell: float = 0.004
+    #: Closing radius over the feature spacing (× the median nearest-neighbour distance).
+    closing_factor: float = 1.0
+    #: The top counts as seen when it covers this share of the visible footprint and its
+    #: features are not sparser than this × the side features' (a top seen at a grazing
+    #: angle loses its far part: its features thin out first).
+    top_coverage: float = 0.6
+    top_sparse_ratio: float = 1.8
+    #: Circle completion: RMS radial residual at most this (m), normals within this angle
+    #: of radial (rad), visible arc at least this (rad), radius in this range (m).
+    circle_residual: float = 0.004
+    circle_normal_angle: float = float(np.deg2rad(20.0))
+    circle_min_arc: float = float(np.deg2rad(50.0))
+    circle_radius: tuple[float, float] = (0.02, 0.4)
+    #: A completion thinner along the view than this × its width falls back to the prior.
+    min_depth_ratio: float = 0.5
+    #: Prior depth along the view (× the visible width) for what the shot cannot show.
+    prior_depth_ratio: float = 1.0
+    #: Carving without a camera position: rays descend at this elevation (rad).
+    assumed_elevation: float = float(np.deg2rad(25.0))
+    #: Cells this close (m) to a seen point are never carved (noise).
+    carve_margin: float = 0.012
+    #: The footprint's cells are closed over this radius (m) before the convexity test and
+    #: the outline: notches narrower than about twice it are not resolved.
+    outline_closing: float = 0.015
+    #: A convex hull filled to at least this share is used as the footprint.
+    convex_fill: float = 0.9
+    #: Outline simplification tolerance (m).
+    simplify: float = 0.004
+    #: The footprint is grown by this (m): features sit on the surface, not beyond it.
+    edge_margin: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (self.cell > 0.0 and self.closing_factor >= 0.0 and self.simplify >= 0.0):
+            msg = f"reconstruction settings need cell > 0 and non-negative factors: {self}"
+            raise ReconstructionError(msg)
+
+
+@dataclass(frozen=True)
+class Reconstruction:
+    """An upright prism in the world (``odom``) frame.
+
+    ``footprint``: ``(M, 2)`` counter-clockwise polygon (m, world x, y); ``height`` m;
+    ``completion``; ``view``: ``(2,)`` unit horizontal direction from the camera towards
+    the object; ``seen_far``: the largest coordinate along ``view`` of anything seen (m,
+    world); ``width``: extent across the view (m); ``spacing``: median feature spacing (m);
+    ``top_features``: how many upward-facing features there were.
+    """
+
+    footprint: FloatArray
+    height: float
+    completion: Completion
+    view: FloatArray
+    seen_far: float
+    width: float
+    spacing: float
+    top_features: int
+
+    @property
+    def depth(self) -> float:
+        """Extent of the footprint along the view (m)."""
+        w = self.footprint @ self.view
+        return float(w.max() - w.min())
+
+    @property
+    def area(self) -> float:
+        return signed_area(self.footprint)
+
+    @property
+    def centroid(self) -> FloatArray:
+        """``(2,)`` area centroid of the footprint."""
+        p = self.footprint
+        q = np.roll(p, -1, axis=0)
+        cross = p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]
+        a = 0.5 * cross.sum()
+        return np.array(
+            [((p[:, 0] + q[:, 0]) * cross).sum(), ((p[:, 1] + q[:, 1]) * cross).sum()]
+        ) / (6.0 * a)
+
+    def with_depth_scale(self, scale: float) -> Reconstruction:
+        """The same shape with its unseen part (beyond :attr:`seen_far` along the view)
+        stretched by ``scale`` along the view; unchanged for a seen top or a circle."""
+        if self.completion in (Completion.TOP, Completion.CIRCLE) or scale == 1.0:
+            return self
+        w = self.footprint @ self.view
+        beyond = np.maximum(w - self.seen_far, 0.0)
+        moved = self.footprint + np.outer(beyond * (scale - 1.0), self.view)
+        try:
+            check_polygon(moved)
+        except ValueError:
+            return self
+        return replace(self, footprint=moved)
+
+    def frame(self, yaw: float = 0.0) -> FloatArray:
+        """``(7,)`` world pose of the prism's object frame: footprint centroid at mid
+        height, turned by ``yaw``."""
+        c = self.centroid
+        return make_pose([c[0], c[1], 0.5 * self.height], quat_from_yaw(yaw))
+
+    def spec(self, mass: float, yaw: float = 0.0, name: str = "reconstruction") -> ObjectSpec:
+        """The prism as an :class:`ObjectSpec` in :meth:`frame` coordinates."""
+        c, s = np.cos(yaw), np.sin(yaw)
+        local = (self.footprint - self.centroid) @ np.array([[c, -s], [s, c]])
+        return ObjectSpec(
+            name=name,
+            type=ObjectType.PRISM,
+            mass=float(mass),
+            height=float(self.height),
+            polygon=tuple((float(x), float(y)) for x, y in local),
+            source="<reconstruction>",
+        )
+
+
+# ------------------------------------------------------------------------------ helpers
+
+
+def _unit(v: FloatArray) -> FloatArray:
+    n = float(np.linalg.norm(v))
+    return v / n if n > 0.0 else np.array([1.0, 0.0])
+
+
+def _hull_polygon(xy: FloatArray) -> FloatArray:
+    """Counter-clockwise convex hull vertices of ``(N, 2)`` points."""
+    try:
+        hull = ConvexHull(xy)
+    except (QhullError, ValueError) as err:
+        msg = f"the footprint is degenerate ({len(xy)} points on a line or fewer than 3)"
+        raise ReconstructionError(msg) from err
+    return xy[hull.vertices]
+
+
+def _fit_circle(xy: FloatArray, normals: FloatArray, s: ReconstructionSettings):
+    """``(centre (2,), radius)`` if the side points ``xy`` with normals lie on a circle."""
+    if len(xy) < 10:
+        return None
+    a = np.c_[2.0 * xy, np.ones(len(xy))]
+    b = np.sum(xy * xy, axis=1)
+    sol, *_ = np.linalg.lstsq(a, b, rcond=None)
+    centre = sol[:2]
+    radius2 = sol[2] + centre @ centre
+    if radius2 <= 0.0:
+        return None
+    radius = float(np.sqrt(radius2))
+    if not s.circle_radius[0] <= radius <= s.circle_radius[1]:
+        return None
+    rel = xy - centre
+    dist = np.linalg.norm(rel, axis=1)
+    if np.sqrt(np.mean((dist - radius) ** 2)) > s.circle_residual:
+        return None
+    radial = rel / np.maximum(dist[:, None], 1e-9)
+    n = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-9)
+    if (
+        np.median(np.arccos(np.clip(np.sum(radial * n, axis=1), -1.0, 1.0)))
+        > s.circle_normal_angle
+    ):
+        return None
+    angles = np.sort(np.arctan2(rel[:, 1], rel[:, 0]))
+    gaps = np.diff(np.r_[angles, angles[0] + 2.0 * np.pi])
+    if 2.0 * np.pi - gaps.max() < s.circle_min_arc:
+        return None
+    return centre, radius
+
+
+class _Grid:
+    """A raster over the ground plane: cell ``(i, j)`` covers x from ``x0 + i·c``."""
+
+    def __init__(self, lo: FloatArray, hi: FloatArray, cell: float) -> None:
+        self.cell = cell
+        self.lo = lo - 2.0 * cell
+        self.shape = tuple(np.ceil((hi - self.lo) / cell).astype(int) + 3)
+        ii, jj = np.meshgrid(np.arange(self.shape[0]), np.arange(self.shape[1]), indexing="ij")
+        self.centres = self.lo + (np.stack([ii, jj], axis=-1) + 0.5) * cell
+
+    def index(self, xy: FloatArray) -> tuple[np.ndarray, np.ndarray]:
+        ij = np.floor((xy - self.lo) / self.cell).astype(int)
+        ij[:, 0] = np.clip(ij[:, 0], 0, self.shape[0] - 1)
+        ij[:, 1] = np.clip(ij[:, 1], 0, self.shape[1] - 1)
+        return ij[:, 0], ij[:, 1]
+
+    def mark(self, xy: FloatArray) -> np.ndarray:
+        occ = np.zeros(self.shape, dtype=bool)
+        occ[self.index(xy)] = True
+        return occ
+
+    def inside(self, polygon: FloatArray) -> np.ndarray:
+        """Cells whose centre lies inside the convex CCW ``polygon``."""
+        c = self.centres.reshape(-1, 2)
+        inside = np.ones(len(c), dtype=bool)
+        for a, b in zip(polygon, np.roll(polygon, -1, axis=0), strict=True):
+            e = b - a
+            inside &= (e[0] * (c[:, 1] - a[1]) - e[1] * (c[:, 0] - a[0])) >= -1e-12
+        return inside.reshape(self.shape)
+
+
+def _gap(xy: FloatArray) -> float:
+    """The 75th percentile of the points' nearest-neighbour distances (m), ``(N, 2 or 3)``."""
+    dist, _ = cKDTree(xy).query(xy, k=2)
+    return float(np.percentile(dist[:, 1], 75.0))
+
+
+def _closed(grid: _Grid, xy: FloatArray, gap: float, s: ReconstructionSettings) -> np.ndarray:
+    """Cells of ``xy`` closed over ``gap`` (m), holes filled."""
+    disk = _disk(round(s.closing_factor * max(gap, s.cell) / s.cell))
+    return ndimage.binary_fill_holes(ndimage.binary_closing(grid.mark(xy), structure=disk))
+
+
+def _disk(radius_cells: int) -> np.ndarray:
+    r = max(int(radius_cells), 0)
+    yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
+    return (xx * xx + yy * yy) <= r * r
+
+
+def _outline(grid: _Grid, occ: np.ndarray, s: ReconstructionSettings) -> FloatArray:
+    """The footprint polygon of occupied cells (see step 5 of the module docstring)."""
+    pts = grid.centres[occ]
+    if len(pts) < 3:
+        msg = "the reconstructed footprint is empty"
+        raise ReconstructionError(msg)
+    hull = _hull_polygon(pts)
+    hull_cells = grid.inside(hull).sum()
+    occ = ndimage.binary_fill_holes(
+        ndimage.binary_closing(occ, structure=_disk(round(s.outline_closing / grid.cell)))
+    )
+    if hull_cells == 0 or occ.sum() / hull_cells >= s.convex_fill:
+        return _grow(hull, s.edge_margin)
+    import contourpy
+
+    padded = np.pad(occ.astype(float), 1)
+    gen = contourpy.contour_generator(z=padded.T, name="serial")
+    lines = gen.lines(0.5)
+    best, best_area = None, 0.0
+    for line in lines:
+        if len(line) < 4:
+            continue
+        xy = grid.lo + (line - 1.0 + 0.5) * grid.cell
+        area = abs(signed_area(xy))
+        if area > best_area:
+            best, best_area = xy, area
+    if best is None:
+        return _grow(hull, s.edge_margin)
+    poly = _simplify(best[:-1] if np.allclose(best[0], best[-1]) else best, s.simplify)
+    if signed_area(poly) < 0.0:
+        poly = poly[::-1]
+    try:
+        check_polygon(poly)
+    except ValueError:
+        return _grow(hull, s.edge_margin)
+    return poly
+
+
+def _grow(polygon: FloatArray, margin: float) -> FloatArray:
+    """A convex CCW polygon moved outwards by ``margin`` along each vertex's bisector."""
+    if margin <= 0.0:
+        return polygon
+    centre = polygon.mean(axis=0)
+    out = polygon - centre
+    norm = np.linalg.norm(out, axis=1, keepdims=True)
+    return centre + out * (1.0 + margin / np.maximum(norm, 1e-9))
+
+
+def _simplify(poly: FloatArray, tol: float) -> FloatArray:
+    """Douglas–Peucker on a closed polygon (keeps the two points farthest apart)."""
+    if len(poly) <= 4 or tol <= 0.0:
+        return poly
+    start = 0
+    far = int(np.argmax(np.linalg.norm(poly - poly[start], axis=1)))
+
+    def dp(points: FloatArray) -> list[int]:
+        if len(points) <= 2:
+            return list(range(len(points)))
+        a, b = points[0], points[-1]
+        ab = b - a
+        denom = float(np.hypot(*ab)) or 1e-12
+        d = np.abs(ab[0] * (points[:, 1] - a[1]) - ab[1] * (points[:, 0] - a[0])) / denom
+        k = int(np.argmax(d))
+        if d[k] <= tol:
+            return [0, len(points) - 1]
+        left = dp(points[: k + 1])
+        right = dp(points[k:])
+        return left[:-1] + [i + k for i in right]
+
+    first = poly[start : far + 1]
+    second = np.vstack([poly[far:], poly[:1]])
+    keep1 = [start + i for i in dp(first)]
+    keep2 = [(far + i) % len(poly) for i in dp(second)]
+    keep = keep1[:-1] + keep2[:-1]
+    return poly[keep]
+
+
+# ------------------------------------------------------------------------------ main
+
+
+def reconstruct(
+    positions: ArrayLike,
+    normals: ArrayLike,
+    camera_position: ArrayLike | None = None,
+    points: ArrayLike | None = None,
+    settings: ReconstructionSettings | None = None,
+) -> Reconstruction:
+    """An upright prism from one shot's features (see the module docstring).
+
+    ``positions``, ``normals``: ``(N, 3)`` world (``odom``, ground at z = 0);
+    ``camera_position``: ``(3,)`` world, optional; ``points``: ``(M, 3)`` raw object
+    points (world), optional, used for the visible footprint and carving. Raises
+    :class:`ReconstructionError` when too little of the object is seen.
+    """
+    s = settings or ReconstructionSettings()
+    pos = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    nrm = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+    if len(pos) != len(nrm):
+        msg = f"positions {pos.shape} and normals {nrm.shape} differ in length"
+        raise ReconstructionError(msg)
+    keep = np.isfinite(pos).all(axis=1) & np.isfinite(nrm).all(axis=1) & (pos[:, 2] > s.min_height)
+    pos, nrm = pos[keep], nrm[keep]
+    if len(pos) < 10:
+        msg = f"only {len(pos)} object features above the ground: too few to reconstruct"
+        raise ReconstructionError(msg)
+    nrm = nrm / np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
+    dist, _ = cKDTree(pos).query(pos, k=2)
+    spacing = float(np.median(dist[:, 1]))
+    top = nrm[:, 2] > np.cos(s.top_angle)
+    side = np.abs(nrm[:, 2]) < np.sin(s.side_angle)
+    n_top = int(top.sum())
+    if n_top >= s.min_top_features:
+        height = float(np.median(pos[top, 2]))
+    else:
+        height = float(pos[:, 2].max() + 0.5 * spacing)
+    # Features sit on fitted tangent planes: their outline is sharper than the raw points',
+    # which only add free space (carving).
+    cloud = pos
+    if points is not None:
+        raw = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        raw = raw[np.isfinite(raw).all(axis=1) & (raw[:, 2] > s.min_height)]
+        if len(raw) >= 10:
+            cloud = raw
+    xy = pos[:, :2]
+    centroid = pos[:, :2].mean(axis=0)
+    cam = None if camera_position is None else np.asarray(camera_position, dtype=np.float64)
+    if cam is not None:
+        view = _unit(centroid - cam[:2])
+    elif side.any():
+        view = -_unit(nrm[side, :2].sum(axis=0))
+    else:
+        view = _unit(centroid - pos[:, :2].mean(axis=0) + np.array([1e-9, 0.0]))
+    across = np.array([-view[1], view[0]])
+    u, w = xy @ across, xy @ view
+    width = float(u.max() - u.min())
+    seen_far = float(w.max())
+    reach = max(width, 0.05) * max(2.0, s.prior_depth_ratio + 1.0)
+    lo = xy.min(axis=0) - reach
+    hi = xy.max(axis=0) + reach
+    grid = _Grid(lo, hi, s.cell)
+    gap = _gap(pos)
+    seen = _closed(grid, xy, max(gap, _gap(xy)), s)
+    if n_top >= s.min_top_features:
+        top_gap = _gap(pos[top])
+        top_occ = _closed(grid, pos[top, :2], top_gap, s)
+        side_gap = _gap(pos[side]) if side.sum() >= 3 else top_gap
+        dense = top_gap <= s.top_sparse_ratio * side_gap
+        if dense and top_occ.sum() >= s.top_coverage * seen.sum():
+            occ = seen | top_occ
+            return Reconstruction(
+                _outline(grid, occ, s), height, Completion.TOP, view, seen_far, width, spacing,
+                n_top,
+            )  # fmt: skip
+    circle = _fit_circle(pos[side, :2], nrm[side, :2], s)
+    if circle is not None:
+        centre, radius = circle
+        angles = np.linspace(0.0, 2.0 * np.pi, 32, endpoint=False)
+        ring = centre + (radius + s.edge_margin) * np.stack([np.cos(angles), np.sin(angles)], -1)
+        return Reconstruction(
+            ring, height, Completion.CIRCLE, view, seen_far, width, spacing, n_top
+        )
+    lo_i, hi_i = int(np.argmin(u)), int(np.argmax(u))
+    centre = 0.5 * (xy[lo_i] + xy[hi_i])
+    mirrored = 2.0 * centre - xy
+    completed = np.vstack([xy, mirrored])
+    completion = Completion.SYMMETRY
+    cw = completed @ view
+    if cw.max() - cw.min() < s.min_depth_ratio * width:
+        depth = s.prior_depth_ratio * width
+        shift = max(depth - (w.max() - w.min()), 0.0)
+        completed = np.vstack([xy, xy + shift * view])
+        completion = Completion.PRIOR
+    hull = _hull_polygon(completed)
+    occ = grid.inside(hull) | seen
+    occ &= ~_carved(grid, cloud, height, cam, view, s) | seen
+    return Reconstruction(
+        _outline(grid, occ, s), height, completion, view, seen_far, width, spacing, n_top
+    )
+
+
+def _carved(
+    grid: _Grid,
+    cloud: FloatArray,
+    height: float,
+    cam: FloatArray | None,
+    view: FloatArray,
+    s: ReconstructionSettings,
+) -> np.ndarray:
+    """Cells a camera ray to a seen point crosses below ``height`` (free space)."""
+    free = np.zeros(grid.shape, dtype=bool)
+    below = cloud[cloud[:, 2] < height - s.carve_margin]
+    if len(below) == 0:
+        return free
+    if cam is not None:
+        horiz = cam[:2] - below[:, :2]
+        dist = np.linalg.norm(horiz, axis=1)
+        back = horiz / np.maximum(dist[:, None], 1e-9)
+        slope = (cam[2] - below[:, 2]) / np.maximum(dist, 1e-9)
+    else:
+        back = np.tile(-view, (len(below), 1))
+        slope = np.full(len(below), np.tan(s.assumed_elevation))
+        dist = np.full(len(below), np.inf)
+    # Horizontal run (m) along which the ray back to the camera stays below the top.
+    run = np.minimum((height - below[:, 2]) / np.maximum(slope, 1e-6), dist)
+    steps = np.arange(s.carve_margin, max(float(run.max()), s.carve_margin) + s.cell, s.cell)
+    for t in steps:
+        sel = run >= t
+        if not sel.any():
+            break
+        xy = below[sel, :2] + t * back[sel]
+        free[grid.index(xy)] = True
+    return free

@@ -1,0 +1,242 @@
+"""Hidden physics of a push: what the simulated world knows and no predictor sees.
+
+Two worlds (:class:`WorldKind`):
+
+- ``nominal``: the world the models are trained in. The object has its file's mass, its
+  centre of mass at the geometric centre, one friction coefficient for every contact pair
+  (robot–object and object–ground, uniform in the world's friction range per push, or the
+  file's ``friction``), MuJoCo's default contact softness and no torsional friction.
+- ``perturbed``: every push draws its own :class:`HiddenParams` from
+  :data:`PERTURBED_RANGES` — mass, centre-of-mass offset, ground and bumper friction,
+  torsional friction and contact softness — and every camera shot uses a worse depth
+  camera (:data:`PERTURBED_NOISE`: twice the axial noise, with the disparity quantisation
+  of a Kinect v1) on a mount of random height and pitch (:class:`ViewRanges`), so that
+  tall objects show no top face or only a sliver of it.
+
+Every range, with the reason for it, is in ``docs/perturbed_world.md``; :func:`ranges_dict`
+writes them into an evaluation's output.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from pioneer_push_predictor.camera import DEFAULT_MOUNT_XYZRPY, CameraMount, DepthNoise
+from pioneer_push_predictor.geometry.se3 import FloatArray
+from pioneer_push_predictor.rng import RngLike, as_generator
+from pioneer_push_predictor.sim.errors import SimError
+
+#: MuJoCo's default contact softness: ``solref`` (time constant s, damping ratio) and
+#: ``solimp`` (dmin, dmax, width m, midpoint, power).
+DEFAULT_SOLREF = (0.02, 1.0)
+DEFAULT_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
+#: Torsional friction written into the pairs of the nominal world (inactive: condim 3).
+NOMINAL_TORSION = 0.005
+#: Contact dimensions: 3 = sliding friction only, 4 = sliding + torsional.
+CONDIM_SLIDING = 3
+CONDIM_TORSIONAL = 4
+
+
+class WorldKind(Enum):
+    """Which hidden physics a world has (see the module docstring)."""
+
+    NOMINAL = "nominal"
+    PERTURBED = "perturbed"
+
+
+def parse_world(name: str | WorldKind) -> WorldKind:
+    """``"nominal"``/``"perturbed"`` → :class:`WorldKind`; :class:`SimError` naming the
+    choices otherwise."""
+    if isinstance(name, WorldKind):
+        return name
+    try:
+        return WorldKind(name)
+    except ValueError:
+        choices = ", ".join(k.value for k in WorldKind)
+        msg = f"unknown world {name!r}; choose one of {choices}"
+        raise SimError(msg) from None
+
+
+@dataclass(frozen=True)
+class HiddenParams:
+    """The physics of one push. ``mass`` (kg; None: the object file's), ``com_offset``
+    ``(3,)`` m in the object frame (z up), ``ground_friction`` and ``bumper_friction``
+    (sliding coefficients of the object–ground and robot–object pairs), ``torsion`` (m,
+    torsional friction of the object–ground pairs; 0: none, condim 3), ``solref`` /
+    ``solimp`` of the ground pairs and ``bumper_solref`` / ``bumper_solimp`` of the
+    robot–object pairs (MuJoCo's meaning)."""
+
+    ground_friction: float
+    bumper_friction: float
+    mass: float | None = None
+    com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    torsion: float = 0.0
+    solref: tuple[float, float] = DEFAULT_SOLREF
+    solimp: tuple[float, float, float, float, float] = DEFAULT_SOLIMP
+    bumper_solref: tuple[float, float] = DEFAULT_SOLREF
+    bumper_solimp: tuple[float, float, float, float, float] = DEFAULT_SOLIMP
+
+    def __post_init__(self) -> None:
+        for name in ("ground_friction", "bumper_friction"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                msg = f"{name} must be positive and finite, got {value}"
+                raise SimError(msg)
+        if self.mass is not None and not (np.isfinite(self.mass) and self.mass > 0.0):
+            msg = f"mass must be positive and finite, got {self.mass}"
+            raise SimError(msg)
+        if not (np.isfinite(self.torsion) and self.torsion >= 0.0):
+            msg = f"torsion must be >= 0, got {self.torsion}"
+            raise SimError(msg)
+        if not np.all(np.isfinite(self.com_offset)) or len(self.com_offset) != 3:
+            msg = f"com_offset must be 3 finite numbers, got {self.com_offset}"
+            raise SimError(msg)
+
+    @classmethod
+    def nominal(cls, friction: float, mass: float | None = None) -> HiddenParams:
+        """The nominal world's physics: one friction for every pair, defaults elsewhere."""
+        return cls(float(friction), float(friction), mass)
+
+    def as_dict(self) -> dict:
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
+
+
+@dataclass(frozen=True)
+class PerturbationRanges:
+    """Where the perturbed world draws each push's :class:`HiddenParams` (uniform unless
+    said otherwise; reasons in ``docs/perturbed_world.md``).
+
+    ``mass`` kg, log-uniform; ``com_horizontal`` m, the offset's radius (uniform over the
+    disc); ``com_vertical`` m, ±; ``ground_friction``, ``bumper_friction``; ``torsion`` m;
+    ``time_constant`` s and ``damping_ratio`` (solref); ``dmin``, ``dmax`` and ``width`` m
+    (solimp; midpoint and power stay MuJoCo's). Contact softness is drawn separately for
+    the ground pairs and the bumper pairs. ``com_margin``: the centre of mass stays this
+    far (m) inside the object's height.
+    """
+
+    mass: tuple[float, float] = (0.3, 1.5)
+    com_horizontal: float = 0.02
+    com_vertical: float = 0.03
+    com_margin: float = 0.02
+    ground_friction: tuple[float, float] = (0.15, 0.35)
+    bumper_friction: tuple[float, float] = (0.2, 0.6)
+    torsion: tuple[float, float] = (0.0, 0.005)
+    time_constant: tuple[float, float] = (0.01, 0.04)
+    damping_ratio: tuple[float, float] = (0.7, 1.2)
+    dmin: tuple[float, float] = (0.85, 0.95)
+    dmax: tuple[float, float] = (0.95, 0.99)
+    width: tuple[float, float] = (0.0005, 0.005)
+
+    def sample(self, height: float, rng: RngLike = None) -> HiddenParams:
+        """One push's physics for an object ``height`` m tall."""
+        gen = as_generator(rng)
+        lo, hi = np.log(self.mass)
+        mass = float(np.exp(gen.uniform(lo, hi)))
+        radius = self.com_horizontal * np.sqrt(gen.uniform())
+        angle = gen.uniform(0.0, 2.0 * np.pi)
+        dz_max = min(self.com_vertical, max(0.0, 0.5 * height - self.com_margin))
+        dz = gen.uniform(-dz_max, dz_max)
+        offset = (float(radius * np.cos(angle)), float(radius * np.sin(angle)), float(dz))
+
+        def softness() -> tuple[tuple[float, float], tuple[float, ...]]:
+            solref = (
+                float(gen.uniform(*self.time_constant)),
+                float(gen.uniform(*self.damping_ratio)),
+            )
+            dmin = float(gen.uniform(*self.dmin))
+            dmax = float(max(dmin, gen.uniform(*self.dmax)))
+            solimp = (dmin, dmax, float(gen.uniform(*self.width)), *DEFAULT_SOLIMP[3:])
+            return solref, solimp
+
+        ground_ref, ground_imp = softness()
+        bumper_ref, bumper_imp = softness()
+        return HiddenParams(
+            ground_friction=float(gen.uniform(*self.ground_friction)),
+            bumper_friction=float(gen.uniform(*self.bumper_friction)),
+            mass=mass,
+            com_offset=offset,
+            torsion=float(gen.uniform(*self.torsion)),
+            solref=ground_ref,
+            solimp=ground_imp,  # type: ignore[arg-type]
+            bumper_solref=bumper_ref,
+            bumper_solimp=bumper_imp,  # type: ignore[arg-type]
+        )
+
+
+@dataclass(frozen=True)
+class ViewRanges:
+    """Where the perturbed world's camera sits for a shot: mount ``height`` (m, optical
+    centre above the ground), ``distance`` (m, ground distance from the camera to the
+    object's centre), the pitch aimed at ``aim_height`` (m) on the object plus a ``jitter``
+    (rad, ±), the mount's ``x`` on the robot (m, as the default mount)."""
+
+    height: tuple[float, float] = (0.30, 0.90)
+    distance: tuple[float, float] = (0.9, 1.5)
+    aim_height: float = 0.1
+    jitter: float = float(np.deg2rad(4.0))
+    x: float = DEFAULT_MOUNT_XYZRPY[0]
+
+    def sample(self, rng: RngLike = None) -> tuple[CameraMount, float]:
+        """A mount and the distance (m) of ``base_link`` from the object's centre."""
+        gen = as_generator(rng)
+        z = float(gen.uniform(*self.height))
+        dist = float(gen.uniform(*self.distance))
+        pitch = float(
+            np.arctan2(z - self.aim_height, dist) + gen.uniform(-self.jitter, self.jitter)
+        )
+        mount = CameraMount(xyz_rpy=(self.x, 0.0, z, 0.0, pitch, 0.0))
+        return mount, dist - self.x
+
+
+#: The perturbed world's ranges (fixed before any evaluation; see docs/perturbed_world.md).
+PERTURBED_RANGES = PerturbationRanges()
+PERTURBED_VIEWS = ViewRanges()
+#: Kinect v1: disparity in 1/8 px steps (Khoshelham & Elberink 2012) with f·b = 575.8 px ×
+#: 0.075 m; axial noise twice the nominal camera's.
+KINECT_V1_BASELINE = 0.075
+KINECT_V1_DISPARITY_STEP = 0.125
+PERTURBED_NOISE = DepthNoise(
+    scale=2.0, disparity_step=KINECT_V1_DISPARITY_STEP, baseline=KINECT_V1_BASELINE
+)
+
+
+@dataclass(frozen=True)
+class WorldPhysics:
+    """How a world of one kind draws its hidden physics and its camera."""
+
+    kind: WorldKind = WorldKind.NOMINAL
+    ranges: PerturbationRanges = field(default_factory=PerturbationRanges)
+    views: ViewRanges = field(default_factory=ViewRanges)
+    noise: DepthNoise = field(default_factory=DepthNoise)
+
+    @classmethod
+    def of(cls, kind: WorldKind | str) -> WorldPhysics:
+        kind = parse_world(kind)
+        if kind is WorldKind.PERTURBED:
+            return cls(kind, PERTURBED_RANGES, PERTURBED_VIEWS, PERTURBED_NOISE)
+        return cls(kind)
+
+
+def ranges_dict(kind: WorldKind | str) -> dict:
+    """The hidden-physics ranges of a world, for an evaluation's ``protocol``."""
+    physics = WorldPhysics.of(kind)
+    if physics.kind is WorldKind.NOMINAL:
+        return {
+            "world": physics.kind.value,
+            "hidden": "friction of every pair uniform in the friction range per push; "
+            "the object file's mass; centred centre of mass; MuJoCo's default softness",
+            "noise": asdict(physics.noise),
+        }
+    return {
+        "world": physics.kind.value,
+        "ranges": asdict(physics.ranges),
+        "views": asdict(physics.views),
+        "noise": asdict(physics.noise),
+    }
+
+
+def com_offset_array(params: HiddenParams) -> FloatArray:
+    return np.asarray(params.com_offset, dtype=np.float64)
