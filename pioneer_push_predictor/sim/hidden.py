@@ -25,7 +25,6 @@ from enum import Enum
 import numpy as np
 
 from pioneer_push_predictor.camera import DEFAULT_MOUNT_XYZRPY, CameraMount, DepthNoise
-from pioneer_push_predictor.geometry.se3 import FloatArray
 from pioneer_push_predictor.rng import RngLike, as_generator
 from pioneer_push_predictor.sim.errors import SimError
 
@@ -238,5 +237,16 @@ def ranges_dict(kind: WorldKind | str) -> dict:
     }
 
 
-def com_offset_array(params: HiddenParams) -> FloatArray:
-    return np.asarray(params.com_offset, dtype=np.float64)
+
+
+def mark_offset_frame(model, body: int, hidden: HiddenParams) -> None:
+    """Tell MuJoCo that ``body``'s inertial frame is off its body frame when ``hidden``
+    moves the centre of mass (the compiler marks a centred body "same frame" and
+    "simple", and then ignores ``body_ipos``)."""
+    import mujoco
+
+    offset = any(abs(c) > 0.0 for c in hidden.com_offset)
+    model.body_sameframe[body] = (
+        mujoco.mjtSameFrame.mjSAMEFRAME_NONE if offset else mujoco.mjtSameFrame.mjSAMEFRAME_BODY
+    )
+    model.body_simple[body] = 0 if offset else 1

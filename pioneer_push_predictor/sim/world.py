@@ -47,6 +47,7 @@ from pioneer_push_predictor.sim.hidden import (
     WorldPhysics,
     parse_world,
 )
+from pioneer_push_predictor.sim.hidden import mark_offset_frame as _mark_offset_frame
 from pioneer_push_predictor.sim.model import (
     BASE_JOINTS,
     GROUND,
@@ -182,6 +183,7 @@ class World:
             m.pair_friction.copy(), m.pair_solref.copy(), m.pair_solimp.copy(), m.pair_dim.copy()
         )  # fmt: skip
         self.friction = float(np.mean(self.friction_range))
+        self._const_key = (self._nominal_mass, (0.0, 0.0, 0.0))
         self.hidden = HiddenParams.nominal(self.friction)
 
     @classmethod
@@ -255,6 +257,11 @@ class World:
         m.body_mass[self._body] = mass
         m.body_inertia[self._body] = self._nominal_inertia * (mass / self._nominal_mass)
         m.body_ipos[self._body] = self._nominal_ipos + np.asarray(hidden.com_offset)
+        _mark_offset_frame(m, self._body, hidden)
+        if (mass, hidden.com_offset) != self._const_key:
+            # Mass-dependent constants (invweight0: the constraint regulariser's scale).
+            mujoco.mj_setConst(m, self.data)
+            self._const_key = (mass, hidden.com_offset)
         self.friction = float(hidden.ground_friction)
         self.hidden = hidden
 

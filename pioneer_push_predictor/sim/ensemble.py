@@ -1,0 +1,226 @@
+"""Many rollouts of one push at once: the same shape, different hidden physics.
+
+:class:`PushEnsemble` compiles the world of one object (robot, ground, the object) with a
+coarser time step than :class:`~pioneer_push_predictor.sim.world.World` and rolls out one
+push for a list of :class:`~pioneer_push_predictor.sim.hidden.HiddenParams` in a single
+``mujoco.rollout`` call (C loop, one thread). The base follows the same velocity ramp as
+the world's controller, computed up front (the servoed base hardly feels the object, so its
+path does not depend on the rollout). Before the push, an object that overlaps the robot
+(a reconstructed shape is never exact) is moved out along the pushing link's normal.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+from numpy.typing import ArrayLike
+
+from pioneer_push_predictor import robot
+from pioneer_push_predictor.geometry import (
+    make_pose,
+    quat_from_wxyz,
+    quat_rotate,
+    quat_to_wxyz,
+    yaw_from_quat,
+)
+from pioneer_push_predictor.geometry.se3 import FloatArray
+from pioneer_push_predictor.sim.errors import SimError, SimulationError
+from pioneer_push_predictor.sim.hidden import (
+    CONDIM_SLIDING,
+    CONDIM_TORSIONAL,
+    HiddenParams,
+    mark_offset_frame,
+)
+from pioneer_push_predictor.sim.model import BASE_JOINTS, GROUND, OBJECT_JOINT, world_xml
+from pioneer_push_predictor.sim.objects import ObjectSpec
+from pioneer_push_predictor.sim.world import CONTROL_DT
+
+#: Default physics step of ensembles (s): 2.5 × the world's; see docs/physics_predictor.md.
+ENSEMBLE_TIMESTEP = 0.005
+#: Robot–object overlaps deeper than this (m) at the start are resolved by moving the object.
+OVERLAP_TOL = 5e-4
+#: Rounds of overlap resolution.
+OVERLAP_ROUNDS = 4
+
+
+@dataclass(frozen=True)
+class EnsembleResult:
+    """``final_poses`` ``(N, 7)`` world poses of the object frame at the end of each
+    rollout; ``start_pose`` ``(7,)`` where the object started (after overlap resolution);
+    ``stable`` ``(N,)`` the rollout stayed finite and upright (no toppling)."""
+
+    final_poses: FloatArray
+    start_pose: FloatArray
+    stable: np.ndarray
+
+
+def base_controls(twist: ArrayLike, duration: float, yaw0: float, timestep: float) -> FloatArray:
+    """``(S, 3)`` world-frame base velocity commands per physics step: the world's ramp
+    (:data:`~pioneer_push_predictor.robot.MAX_LINEAR_ACCEL` and angular) towards ``twist``
+    ``(vx, wz)`` every :data:`CONTROL_DT`, along the yaw it integrates from ``yaw0``."""
+    cmd = np.clip(
+        np.asarray(twist, dtype=np.float64), -robot.MAX_LINEAR_SPEED, robot.MAX_LINEAR_SPEED
+    )
+    n_ctrl = max(1, round(duration / CONTROL_DT))
+    n_sub = round(CONTROL_DT / timestep)
+    dv = np.array([robot.MAX_LINEAR_ACCEL, robot.MAX_ANGULAR_ACCEL]) * CONTROL_DT
+    setpoint = np.zeros(2)
+    yaw = yaw0
+    out = np.empty((n_ctrl, 3))
+    for k in range(n_ctrl):
+        setpoint += np.clip(cmd - setpoint, -dv, dv)
+        v, w = setpoint
+        out[k] = (v * np.cos(yaw), v * np.sin(yaw), w)
+        yaw += w * CONTROL_DT
+    return np.repeat(out, n_sub, axis=0)
+
+
+class PushEnsemble:
+    """Rollouts of pushes of one object shape (see the module docstring)."""
+
+    def __init__(self, spec: ObjectSpec, timestep: float = ENSEMBLE_TIMESTEP) -> None:
+        n_sub = round(CONTROL_DT / timestep)
+        if n_sub < 1 or abs(n_sub * timestep - CONTROL_DT) > 1e-12:
+            msg = f"ensemble time step {timestep} s must divide the control step {CONTROL_DT} s"
+            raise SimError(msg)
+        try:
+            model = mujoco.MjModel.from_xml_string(world_xml(spec))
+        except ValueError as err:
+            msg = f"the shape {spec.name!r} cannot be simulated: {err}"
+            raise SimError(msg) from err
+        model.opt.timestep = timestep
+        self.spec = spec
+        self.timestep = float(timestep)
+        self.model = model
+        self.data = mujoco.MjData(model)
+        m = model
+        self._base_qpos = [m.jnt_qposadr[m.joint(j).id] for j in BASE_JOINTS]
+        self._obj_qpos = m.jnt_qposadr[m.joint(OBJECT_JOINT).id]
+        ground = m.geom(GROUND).id
+        self._ground_pairs = np.flatnonzero((m.pair_geom1 == ground) | (m.pair_geom2 == ground))
+        self._robot_pairs = np.setdiff1d(np.arange(m.npair), self._ground_pairs)
+        self._body = m.body("object").id
+        self._mass = float(m.body_mass[self._body])
+        self._inertia = m.body_inertia[self._body].copy()
+        self._ipos = m.body_ipos[self._body].copy()
+        first = m.body("object").geomadr[0]
+        self._object_geoms = set(range(first, first + m.body("object").geomnum[0]))
+        self._ground = ground
+        self._spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+    def member_model(self, hidden: HiddenParams) -> mujoco.MjModel:
+        """A copy of the model with ``hidden``'s physics (as the world applies it)."""
+        m = copy.copy(self.model)
+        g, r = self._ground_pairs, self._robot_pairs
+        m.pair_friction[g, 0:2] = hidden.ground_friction
+        m.pair_friction[r, 0:2] = hidden.bumper_friction
+        if hidden.torsion > 0.0:
+            m.pair_friction[g, 2] = hidden.torsion
+            m.pair_dim[g] = CONDIM_TORSIONAL
+        else:
+            m.pair_dim[g] = CONDIM_SLIDING
+        m.pair_solref[g] = hidden.solref
+        m.pair_solimp[g] = hidden.solimp
+        m.pair_solref[r] = hidden.bumper_solref
+        m.pair_solimp[r] = hidden.bumper_solimp
+        mass = self._mass if hidden.mass is None else float(hidden.mass)
+        m.body_mass[self._body] = mass
+        m.body_inertia[self._body] = self._inertia * (mass / self._mass)
+        m.body_ipos[self._body] = self._ipos + np.asarray(hidden.com_offset)
+        mark_offset_frame(m, self._body, hidden)
+        mujoco.mj_setConst(m, self.data)
+        return m
+
+    def _place(self, robot_pose: FloatArray, object_pose: FloatArray) -> None:
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        d.qpos[self._base_qpos] = [robot_pose[0], robot_pose[1], yaw_from_quat(robot_pose[3:])]
+        d.qpos[self._obj_qpos : self._obj_qpos + 3] = object_pose[:3]
+        d.qpos[self._obj_qpos + 3 : self._obj_qpos + 7] = quat_to_wxyz(object_pose[3:])
+        mujoco.mj_forward(m, d)
+
+    def _overlap(self) -> float:
+        """Deepest robot–object penetration (m, ≥ 0) of the current state."""
+        d = self.data
+        depth = 0.0
+        for i in range(d.ncon):
+            g1, g2 = d.contact.geom[i]
+            if self._ground in (g1, g2):
+                continue
+            if (g1 in self._object_geoms) != (g2 in self._object_geoms):
+                depth = max(depth, -float(d.contact.dist[i]))
+        return depth
+
+    def start_pose(self, robot_pose: ArrayLike, object_pose: ArrayLike, push_dir: ArrayLike):
+        """``(7,)`` object pose moved along ``push_dir`` ``(3,)`` (world, unit) until it no
+        longer overlaps the robot at ``robot_pose``."""
+        rpose = np.asarray(robot_pose, dtype=np.float64)
+        opose = np.asarray(object_pose, dtype=np.float64).copy()
+        direction = np.asarray(push_dir, dtype=np.float64)
+        for _ in range(OVERLAP_ROUNDS):
+            self._place(rpose, opose)
+            depth = self._overlap()
+            if depth <= OVERLAP_TOL:
+                break
+            opose[:3] += (depth + OVERLAP_TOL) * direction
+        return opose
+
+    def run(
+        self,
+        robot_pose: ArrayLike,
+        object_pose: ArrayLike,
+        twist: ArrayLike,
+        duration: float,
+        hidden: Sequence[HiddenParams],
+        push_dir: ArrayLike | None = None,
+    ) -> EnsembleResult:
+        """Roll out the push ``twist`` ``(vx, wz)`` for ``duration`` s once per element of
+        ``hidden`` from the base at ``robot_pose`` and the object at ``object_pose``
+        (world ``(7,)``); ``push_dir``: the pushing link's outward normal (world, default
+        the base's heading), along which an overlapping object is moved first."""
+        if not (np.isfinite(duration) and duration > 0.0) or not hidden:
+            msg = f"an ensemble needs a positive duration and members, got {duration}"
+            raise SimError(msg)
+        rpose = np.asarray(robot_pose, dtype=np.float64).reshape(7)
+        if push_dir is None:
+            push_dir = quat_rotate(rpose[3:], np.array([1.0, 0.0, 0.0]))
+        start = self.start_pose(rpose, object_pose, push_dir)
+        self._place(rpose, start)
+        m, d = self.model, self.data
+        state = np.empty(mujoco.mj_stateSize(m, self._spec_state))
+        mujoco.mj_getState(m, d, state, self._spec_state)
+        control = base_controls(twist, duration, float(yaw_from_quat(rpose[3:])), self.timestep)
+        models = [self.member_model(h) for h in hidden]
+        states, _ = rollout.rollout(
+            models, [mujoco.MjData(m)], state[None, :], control[None, :, :],
+            control_spec=mujoco.mjtState.mjSTATE_CTRL,
+        )  # fmt: skip
+        final = states[:, -1, :]
+        q0 = 1 + self._obj_qpos  # state = [time, qpos, ...]
+        pos = final[:, q0 : q0 + 3]
+        quat = quat_from_wxyz(final[:, q0 + 3 : q0 + 7])
+        finite = np.isfinite(final).all(axis=1)
+        up = np.where(finite[:, None], quat, np.array([0.0, 0.0, 0.0, 1.0]))
+        z_axis = quat_rotate(up / np.linalg.norm(up, axis=1, keepdims=True), np.array([0, 0, 1.0]))
+        stable = finite & (z_axis[:, 2] > np.cos(np.deg2rad(30.0)))
+        poses = np.concatenate([pos, quat], axis=1)
+        if not finite.any():
+            msg = "every rollout of the ensemble became unstable"
+            raise SimulationError(msg)
+        return EnsembleResult(poses, start, stable)
+
+
+def upright(pose: FloatArray) -> FloatArray:
+    """``(7,)`` the pose with its tilt removed (x, y, z kept; yaw only)."""
+    return make_pose(pose[:3], np.asarray(_yaw_quat(pose[3:])))
+
+
+def _yaw_quat(q: FloatArray) -> FloatArray:
+    from pioneer_push_predictor.geometry import quat_from_yaw
+
+    return quat_from_yaw(float(yaw_from_quat(q)))
