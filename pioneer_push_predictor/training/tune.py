@@ -17,14 +17,15 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
+from pioneer_push_predictor.experiments.trainset import PushSet, select_pushes
 from pioneer_push_predictor.learning import (
     MotionBandwidths,
     PredictorBudget,
     PushModel,
     PushPredictor,
+    with_bandwidths,
 )
 from pioneer_push_predictor.learning.errors import LearningError
-from pioneer_push_predictor.training.trainset import PushSet, select_pushes
 
 #: Candidate values per bandwidth (SI units; κ dimensionless).
 GRID: dict[str, tuple[float, ...]] = {
@@ -36,25 +37,6 @@ GRID: dict[str, tuple[float, ...]] = {
 }
 #: The budget used while tuning (small: the ranking of bandwidths is what matters).
 TUNING_BUDGET = PredictorBudget(candidates=30, samples_per_candidate=20, iterations=20)
-
-
-def with_bandwidths(model: PushModel, bandwidths: MotionBandwidths) -> PushModel:
-    """``model`` with every motion model's bandwidths replaced (``σ_r`` rescaled by the
-    ratio of the curvature factors, as Scott's rule is linear in it)."""
-    motions = tuple(
-        replace(
-            mm,
-            bandwidths=bandwidths,
-            sigma_r=np.maximum(
-                mm.sigma_r * bandwidths.curvature_factor / mm.bandwidths.curvature_factor, 1e-4
-            ),
-        )
-        for mm in model.motion_models
-    )
-    settings = replace(
-        model.settings, motion=replace(model.settings.motion, bandwidths=bandwidths)
-    )
-    return replace(model, motion_models=motions, settings=settings)
 
 
 @dataclass(frozen=True)
@@ -86,7 +68,7 @@ def validation_score(
     seed: int,
 ) -> dict:
     """Mean ``d_norm`` (kept and best prediction) of the model on validation ``rows``."""
-    from pioneer_push_predictor.evaluation.metrics import pose_errors, predicted_true_poses
+    from pioneer_push_predictor.metrics import pose_errors, predicted_true_poses
 
     predictor = PushPredictor(model, TUNING_BUDGET)
     a = validation.arrays
