@@ -64,6 +64,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=int, default=4, help="per action and query pose")
     parser.add_argument("--budget", default="default", help="predictor budget: default, paper")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--world",
+        choices=("nominal", "perturbed"),
+        default="nominal",
+        help="hidden physics of the test pushes (perturbed: per-push mass, centre of mass, "
+        "frictions, softness; noisier, quantised camera on a random mount)",
+    )
     add_run_arguments(parser)
     parser.add_argument("--out", type=Path, required=True, help="output directory")
 
@@ -98,15 +105,16 @@ def run(args: argparse.Namespace) -> int:
             linear_only=args.linear_only,
             share_repeats=args.share_repeats,
             curved_model=str(args.curved_model),
+            world=args.world,
         )
         objects, outcomes = evaluate(settings, run_options(args))
     except (EvaluationError, ModelFileError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
-    from dataclasses import asdict
+    from pioneer_push_predictor.evaluation.protocol import protocol_dict
 
     names = [o.name for o in objects]
-    protocol = asdict(settings) | {
+    protocol = protocol_dict(settings) | {
         "pushes_per_object": {o.name: len(o.pushes) for o in objects},
         "command": "pioneer-push evaluate " + " ".join(sys.argv[2:]),
     }

@@ -32,6 +32,7 @@ do not depend on how the jobs are run (:class:`~pioneer_push_predictor.experimen
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -40,7 +41,6 @@ from pathlib import Path
 import numpy as np
 
 from pioneer_push_predictor import robot
-from pioneer_push_predictor.camera import DepthNoise
 from pioneer_push_predictor.evaluation.errors import EvaluationError
 from pioneer_push_predictor.experiments import (
     ACTION_SETS,
@@ -83,6 +83,8 @@ from pioneer_push_predictor.predictors import (
     predictor_spec,
 )
 from pioneer_push_predictor.sim import World, load_object
+from pioneer_push_predictor.sim.errors import SimError
+from pioneer_push_predictor.sim.hidden import WorldPhysics, parse_world, ranges_dict
 
 #: The paper's predictors, the default of ``--predictors``.
 PAPER_PREDICTORS = ("baseline", "ro", "ro3oe", "ro5oe", "oracle")
@@ -117,6 +119,8 @@ class EvaluationSettings:
     share_repeats: bool = True
     #: Model trained on the curved object, for the ``*_fc`` predictors.
     curved_model: str = ""
+    #: The world's hidden physics: ``nominal`` or ``perturbed`` (ranges in the output).
+    world: str = "nominal"
 
     def __post_init__(self) -> None:
         unknown = [p for p in self.predictors if p not in predictor_names()]
@@ -135,6 +139,10 @@ class EvaluationSettings:
         if self.query_poses < 1 or self.repeats < 1:
             msg = "query poses and repeats must be at least 1"
             raise EvaluationError(msg)
+        try:
+            parse_world(self.world)
+        except SimError as err:
+            raise EvaluationError(str(err)) from err
 
     def needs(self, need: Needs) -> bool:
         """Does any of the predictors need ``need``?"""
@@ -191,9 +199,9 @@ def test_pushes(
 ) -> ObjectPushes:
     """The shot of ``obj`` and its test pushes (seeded by ``settings.seed`` and ``index``)."""
     spec = load_object(obj)
-    world = World(
-        spec, tuple(settings.friction_range), noise=DepthNoise(scale=settings.noise_scale)
-    )
+    physics = WorldPhysics.of(settings.world)
+    noise = dataclasses.replace(physics.noise, scale=physics.noise.scale * settings.noise_scale)
+    world = World(spec, tuple(settings.friction_range), noise=noise, world=physics.kind)
     gen = np.random.default_rng([settings.seed, index])
     x, y, yaw = settings.test_pose
     shot = take_shot(world, object_pose_on_ground(world, x, y, yaw), settings.test_heading, gen)
@@ -261,6 +269,7 @@ class PredictionJob:
     budget: str
     seed: tuple[int, ...]
     friction_range: tuple[float, float]
+    world: str = "nominal"
 
 
 def predict_job(job: PredictionJob) -> PushPrediction:
@@ -270,7 +279,7 @@ def predict_job(job: PredictionJob) -> PushPrediction:
         job.shot.features, push.link, push.link_pose, push.action, robot_pose=push.robot_start,
         camera_pose=job.shot.camera_pose,
     )  # fmt: skip
-    truth = GroundTruth(push.object_start, job.object_text, job.obj, job.friction_range)
+    truth = GroundTruth(push.object_start, job.object_text, job.obj, job.friction_range, job.world)
     return _predictor(job).predict(query, np.random.default_rng(list(job.seed)), truth)
 
 
@@ -309,7 +318,9 @@ def _predict(job: PredictionJob) -> list[Outcome]:
     for i, p in job.members:
         err = pose_errors(p.object_end, finals)
         cov = coverage(p.object_end, finals, p.object_start)
-        dens = score_density(density, planar_poses(p.object_end)[0], rng=[*job.seed, i])
+        dens = score_density(
+            density, planar_poses(p.object_end)[0], rng=np.random.default_rng([*job.seed, i])
+        )
         out.append(
             Outcome(
                 **common,
@@ -374,6 +385,7 @@ def prediction_jobs(
                             settings.budget,
                             (settings.seed, 7, oi, pi, ki, mi),
                             tuple(settings.friction_range),
+                            settings.world,
                         )
                     )
     return jobs
@@ -419,7 +431,8 @@ def evaluate(
 
 
 def protocol_dict(settings: EvaluationSettings) -> dict:
-    return asdict(settings)
+    """The settings, and the world's hidden-physics ranges (fixed in the code, recorded)."""
+    return {**asdict(settings), "world_physics": ranges_dict(settings.world)}
 
 
 def budget_dict(name: str) -> dict:

@@ -36,6 +36,7 @@ from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.rng import RngLike, as_generator
 from pioneer_push_predictor.sim import World
 from pioneer_push_predictor.sim.errors import SimError
+from pioneer_push_predictor.sim.hidden import HiddenParams
 from pioneer_push_predictor.sim.world import CONTROL_DT, PENETRATION_TOL
 
 #: The paper's action sets (§V-A). The side link is the left one (``Link.SIDE``, at the
@@ -78,6 +79,8 @@ class PushRecord:
     ground_contact: np.ndarray
     touched: np.ndarray
     robot_geoms: tuple[str, ...]
+    #: The push's hidden physics (the perturbed world draws more than the friction).
+    hidden: HiddenParams | None = None
 
 
 def _rollouts(jobs: Sequence[RolloutJob], options: RunOptions, desc: str) -> list[Rollout]:
@@ -165,7 +168,8 @@ def simulate_pushes(
 ) -> list[PushRecord]:
     """Every action of each link's action set, ``repeats`` times, from every contact.
 
-    Friction is sampled per rollout from the world's range (its own seed per push).
+    Each rollout draws its hidden physics (:meth:`World.sample_hidden`: the friction from
+    the world's range, and more in the perturbed world) from its own seed.
     """
     options = options or RunOptions()
     gen = as_generator(rng)
@@ -182,7 +186,8 @@ def simulate_pushes(
             for action in actions[link]:
                 for k in range(repeats):
                     seed = int(gen.integers(2**63 - 1))
-                    mu = world.sample_friction(np.random.default_rng([seed, 1]))
+                    hidden = world.sample_hidden(np.random.default_rng([seed, 1]))
+                    mu = hidden.ground_friction
                     meta.append((link, c, action, k, seed, link_pose, base))
                     jobs.append(
                         RolloutJob(
@@ -197,6 +202,7 @@ def simulate_pushes(
                             friction=mu,
                             sample_every=SAMPLE_EVERY,
                             link=link.value,
+                            hidden=hidden,
                         )
                     )
     results = _rollouts(jobs, options, f"pushes {world.spec.name}")
@@ -220,6 +226,7 @@ def simulate_pushes(
             ground_contact=r.ground_contact,
             touched=r.touched,
             robot_geoms=r.robot_geoms,
+            hidden=r.hidden,
         )
         for (link, c, action, k, seed, link_pose, base), r in zip(meta, results, strict=True)
     ]

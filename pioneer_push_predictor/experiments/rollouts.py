@@ -17,6 +17,7 @@ import numpy as np
 from pioneer_push_predictor.experiments.runner import worker_cache
 from pioneer_push_predictor.geometry.se3 import FloatArray
 from pioneer_push_predictor.sim import World, parse_object
+from pioneer_push_predictor.sim.hidden import HiddenParams
 
 
 @dataclass(frozen=True)
@@ -39,6 +40,8 @@ class RolloutJob:
     friction: float | None = None
     sample_every: int = 10
     link: str | None = None
+    #: The push's hidden physics (overrides ``friction``; None: nominal with ``friction``).
+    hidden: HiddenParams | None = None
 
 
 @dataclass(frozen=True)
@@ -59,6 +62,7 @@ class Rollout:
     touched: np.ndarray
     robot_geoms: tuple[str, ...]
     link_touched: bool
+    hidden: HiddenParams | None = None
 
 
 def rollout_world(object_text: str, object_name: str, friction_range) -> World:
@@ -79,6 +83,7 @@ def simulate(job: RolloutJob) -> Rollout:
         job.duration,
         friction=job.friction,
         rng=np.random.default_rng(job.seed),
+        hidden=job.hidden,
     )
     idx = np.arange(0, len(result.times), job.sample_every)
     touched = result.robot_contacts.any(axis=0)
@@ -97,4 +102,5 @@ def simulate(job: RolloutJob) -> Rollout:
         touched=touched,
         robot_geoms=result.robot_geom_names,
         link_touched=link_touched,
+        hidden=result.hidden,
     )

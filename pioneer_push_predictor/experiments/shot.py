@@ -19,6 +19,7 @@ from pioneer_push_predictor.geometry import make_pose, quat_from_yaw, yaw_from_q
 from pioneer_push_predictor.geometry.se3 import FloatArray
 from pioneer_push_predictor.rng import RngLike, as_generator
 from pioneer_push_predictor.sim import World, contact_faces, robot_pose_for_contact, viewing_pose
+from pioneer_push_predictor.sim.hidden import WorldKind
 
 #: Friction while a shot is taken (nothing moves; any value works).
 SHOT_FRICTION = 0.25
@@ -42,9 +43,16 @@ def object_pose_on_ground(world: World, x: float, y: float, yaw: float) -> Float
 
 def take_shot(world: World, object_pose: FloatArray, heading: float, rng: RngLike = None) -> Shot:
     """Place the object at ``object_pose`` and the robot facing it along world ``heading``
-    (rad) at the viewing distance, take one depth shot and extract the features."""
+    (rad) at the viewing distance, take one depth shot and extract the features.
+
+    In the perturbed world the camera's mount (height, pitch) and the viewing distance are
+    drawn first (the world's view ranges), and the world keeps that mount."""
     gen = as_generator(rng)
-    robot_pose = viewing_pose(object_pose, heading)
+    if world.kind is WorldKind.PERTURBED:
+        world.mount, distance = world.physics.views.sample(gen)
+        robot_pose = viewing_pose(object_pose, heading, distance, world.mount)
+    else:
+        robot_pose = viewing_pose(object_pose, heading)
     world.place(robot_pose, object_pose, SHOT_FRICTION)
     true_pose = world.object_pose()
     cloud = world.depth_cloud(gen)

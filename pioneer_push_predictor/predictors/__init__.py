@@ -1,12 +1,19 @@
 """Push predictors behind one interface, by name: the paper's baseline and learned
-product-of-experts predictors and the physics oracle. Pure core, no ROS.
+product-of-experts predictors, the physics oracle and noise floor, the physics-from-the-shot
+predictor and its hybrid with the learned experts. Pure core, no ROS.
 
 ``build_predictor("ro3oe", PredictorResources(model=...))`` makes one;
 ``predictor_names()`` lists them in table order; each answers ``predict(PushQuery, rng,
 truth)`` with a :class:`~pioneer_push_predictor.learning.PushPrediction`.
 """
 
-from pioneer_push_predictor.predictors import learned, reference  # noqa: F401  (registers)
+from pioneer_push_predictor.predictors import (  # noqa: F401  (registers)
+    hybrid,
+    learned,
+    noise_floor,
+    physics,
+    reference,
+)
 from pioneer_push_predictor.predictors.base import (
     Family,
     GroundTruth,

@@ -89,12 +89,14 @@ class PushQuery:
 @dataclass(frozen=True)
 class GroundTruth:
     """What only the simulator knows: the object's true start pose ``(7,)`` and its object
-    file (YAML text and name) and the world's friction range."""
+    file (YAML text and name), the world's friction range and its kind (``nominal`` or
+    ``perturbed``: how the world draws each push's hidden physics)."""
 
     object_start: FloatArray
     object_text: str = ""
     object_name: str = ""
     friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE
+    world: str = "nominal"
 
 
 class Predictor(Protocol):
@@ -118,6 +120,8 @@ class Family(Enum):
 
     REFERENCE = "reference"
     LEARNED = "learned"
+    PHYSICS = "physics"
+    HYBRID = "hybrid"
 
 
 @dataclass(frozen=True)

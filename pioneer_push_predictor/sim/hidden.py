@@ -237,8 +237,6 @@ def ranges_dict(kind: WorldKind | str) -> dict:
     }
 
 
-
-
 def mark_offset_frame(model, body: int, hidden: HiddenParams) -> None:
     """Tell MuJoCo that ``body``'s inertial frame is off its body frame when ``hidden``
     moves the centre of mass (the compiler marks a centred body "same frame" and

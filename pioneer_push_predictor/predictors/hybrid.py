@@ -1,0 +1,215 @@
+"""The ``hybrid`` predictor: the physics ensemble as proposals, the learned experts as
+judges.
+
+The physics predictor (:mod:`~pioneer_push_predictor.predictors.physics`) says what the
+reconstructed shape does under plausible physics; the learned product of experts says
+what pushes of familiar contacts did in training. The hybrid multiplies the two densities
+— the physics ensemble's kernel density is one more expert in the product — and evaluates
+the product where the physics ensemble put its members:
+
+    log p(m) = log K_physics(m) + β Σ_e log M_e(m)
+
+with ``M_e`` the learned experts of the push (``PushPredictor.experts``: the robot–object
+expert and ``num_env_contacts`` object–environment experts), each clipped below at
+``floor_log_density`` (an expert that has never seen a motion like a physics outcome
+lowers its weight but cannot veto it), tempered by ``β`` (:attr:`HybridSettings.beta`:
+the experts were trained in one world, the physics knows nothing of the training).
+
+Variants (:class:`HybridVariant`):
+
+- ``reweight``: the members keep their poses; importance weights ``∝ exp(β Σ_e log M_e)``
+  re-weight the ensemble's density; the likeliest members under the product are kept;
+- ``refine``: as ``reweight``, then every kept member moves by a few steps of simulated
+  annealing on ``log p`` in the plane (the learned experts pull it to where training
+  pushes of this contact ended), the kernel density of the physics acting as a prior that
+  keeps it near the simulated outcomes.
+
+The experts are used through ``log_density`` only, so the hybrid follows whatever the
+learned models become.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from pioneer_push_predictor.geometry import quat_from_yaw, quat_multiply, relative, yaw_from_quat
+from pioneer_push_predictor.geometry.se3 import FloatArray
+from pioneer_push_predictor.learning import PushModel, PushPrediction, PushPredictor, context_model
+from pioneer_push_predictor.learning.errors import LearningError
+from pioneer_push_predictor.metrics import PlanarMixture
+from pioneer_push_predictor.predictors.base import (
+    Family,
+    GroundTruth,
+    Needs,
+    PredictorResources,
+    PredictorSpec,
+    PushQuery,
+    register,
+)
+from pioneer_push_predictor.predictors.physics import (
+    PhysicsPredictor,
+    PhysicsSettings,
+    kernel_density,
+    prediction_from_planar,
+)
+
+
+class HybridVariant(Enum):
+    REWEIGHT = "reweight"
+    REFINE = "refine"
+
+
+@dataclass(frozen=True)
+class HybridSettings:
+    """``beta``: temper of the learned experts; ``num_env_contacts``: object–environment
+    experts besides the robot–object one; ``floor_log_density``: clip of each expert's
+    log density; ``refine_steps`` and ``refine_step`` ``(m, rad)``: the annealing of
+    ``refine`` (step sizes shrink linearly to a tenth); ``physics``: the proposals."""
+
+    variant: HybridVariant = HybridVariant.REWEIGHT
+    beta: float = 0.3
+    num_env_contacts: int = 3
+    floor_log_density: float = -30.0
+    refine_steps: int = 20
+    refine_step: tuple[float, float] = (0.004, float(np.deg2rad(1.5)))
+    physics: PhysicsSettings = field(default_factory=PhysicsSettings)
+
+
+def weighted_kernel_density(
+    planar: FloatArray, weights: FloatArray, floor: tuple[float, float, float]
+) -> PlanarMixture:
+    """Gaussian kernels on ``planar`` ``(N, 3)`` with ``weights`` ``(N,)``: Scott's
+    bandwidth of the weighted covariance (effective sample size) plus ``floor`` ²."""
+    w = np.asarray(weights, dtype=np.float64)
+    w = w / w.sum()
+    mean = w @ planar
+    d = planar - mean
+    cov = np.einsum("k,ki,kj->ij", w, d, d)
+    n_eff = 1.0 / float(np.sum(w * w))
+    bandwidth = n_eff ** (-2.0 / 7.0) * cov + np.diag(np.square(floor))
+    n = len(planar)
+    return PlanarMixture(w, planar.copy(), np.broadcast_to(bandwidth, (n, 3, 3)).copy())
+
+
+class HybridPredictor:
+    """See the module docstring."""
+
+    def __init__(self, model: PushModel, resources: PredictorResources, settings: HybridSettings):
+        self.settings = settings
+        self.learned = PushPredictor(model, resources.budget)
+        self.physics = PhysicsPredictor(settings.physics)
+
+    def _expert_log_density(self, experts, start: FloatArray, finals: FloatArray) -> FloatArray:
+        s = self.settings
+        m_b = relative(start, finals)
+        total = np.zeros(len(finals))
+        for expert in experts:
+            total += np.maximum(expert.log_density(m_b), s.floor_log_density)
+        return total
+
+    def predict(
+        self, query: PushQuery, rng: np.random.Generator, truth: GroundTruth | None = None
+    ) -> PushPrediction:
+        del truth
+        t0 = time.perf_counter()
+        s = self.settings
+        ens = self.physics.simulate(query, rng)
+        try:
+            experts, _, _ = self.learned.experts(
+                query.features, query.action, query.link, query.link_pose,
+                s.num_env_contacts, rng,
+            )  # fmt: skip
+        except LearningError:
+            experts = []
+        prior = kernel_density(ens.planar, s.physics.floor)
+        learned = (
+            self._expert_log_density(experts, ens.start, ens.finals)
+            if experts
+            else np.zeros(len(ens.finals))
+        )
+        logw = s.beta * learned
+        w = np.exp(logw - logw.max())
+        density = weighted_kernel_density(ens.planar, w, s.physics.floor)
+        finals = ens.finals
+        keep = query.num_predictions or s.physics.keep
+        notes = {
+            "completion": ens.reconstruction.completion.value,
+            "variant": s.variant.value,
+            "experts": str(len(experts)),
+        }
+        if s.variant is HybridVariant.REFINE and experts:
+            finals, planar = self._refine(experts, prior, ens.start, ens.finals, ens.planar, rng)
+            density = weighted_kernel_density(planar, w, s.physics.floor)
+        return prediction_from_planar(query, ens.start, finals, density, keep, t0, notes)
+
+    def _refine(self, experts, prior: PlanarMixture, start, finals, planar, rng):
+        """A few annealing steps per member on log K_physics + β Σ log M_e (planar)."""
+        s = self.settings
+
+        def score(xy_yaw: FloatArray) -> FloatArray:
+            poses = _lift(start, xy_yaw)
+            return prior.log_pdf(xy_yaw) + s.beta * self._expert_log_density(experts, start, poses)
+
+        state = planar.copy()
+        value = score(state)
+        for t in np.linspace(1.0, 0.1, s.refine_steps):
+            prop = state.copy()
+            prop[:, :2] += rng.normal(size=(len(state), 2)) * s.refine_step[0] * t
+            prop[:, 2] += rng.normal(size=len(state)) * s.refine_step[1] * t
+            new = score(prop)
+            accept = new >= value
+            state[accept] = prop[accept]
+            value[accept] = new[accept]
+        return _lift(start, state), state
+
+
+def _lift(start: FloatArray, planar: FloatArray) -> FloatArray:
+    """World poses ``(N, 7)`` of ``start`` at planar ``(x, y, yaw)`` (height and tilt of
+    ``start``)."""
+    yaw0 = float(yaw_from_quat(start[3:]))
+    out = np.empty((len(planar), 7))
+    out[:, :2] = planar[:, :2]
+    out[:, 2] = start[2]
+    turn = quat_from_yaw(planar[:, 2] - yaw0)
+    out[:, 3:] = quat_multiply(turn, np.broadcast_to(start[3:], (len(planar), 4)))
+    return out
+
+
+def _hybrid(**overrides):
+    def factory(resources: PredictorResources) -> HybridPredictor:
+        assert resources.model is not None
+        return HybridPredictor(
+            context_model(resources.model), resources, HybridSettings(**overrides)
+        )
+
+    return factory
+
+
+_MODEL = frozenset({Needs.MODEL})
+HYBRID = register(
+    PredictorSpec(
+        "hybrid", "Hybrid", Family.HYBRID, _hybrid(), _MODEL,
+        "the physics ensemble re-weighted by the learned RO+3OE experts", rank=45,
+    )
+)  # fmt: skip
+HYBRID_REFINE = register(
+    PredictorSpec(
+        "hybrid_refine", "Hybrid (refine)", Family.HYBRID,
+        _hybrid(variant=HybridVariant.REFINE), _MODEL,
+        "the physics ensemble re-weighted by the learned experts, then refined on their "
+        "product", rank=46,
+    )
+)  # fmt: skip
+
+__all__ = [
+    "HYBRID",
+    "HYBRID_REFINE",
+    "HybridPredictor",
+    "HybridSettings",
+    "HybridVariant",
+    "weighted_kernel_density",
+]

@@ -1,0 +1,359 @@
+"""The ``physics`` predictor: reconstruct the object from the shot, simulate the push.
+
+No CAD model and no training. From the shot's features alone (positions and normals, what
+``/surface_features`` carries; the raw points and the camera pose only when
+:attr:`PhysicsSettings.use_points` / :attr:`PhysicsSettings.use_camera` say so) it builds
+an upright prism (:func:`~pioneer_push_predictor.reconstruction.reconstruct`), draws an
+ensemble of plausible hidden physics (:data:`PHYSICS_PRIOR`: mass, centre of mass, ground
+and bumper friction, torsion, softness) and of depths for the part of the shape the shot
+cannot show, rolls the requested push out for every member in one batched MuJoCo call
+(:class:`~pioneer_push_predictor.sim.ensemble.PushEnsemble`) and returns:
+
+- the members' final poses of the tracked object frame (the features' ``object_pose``),
+  the likeliest :attr:`PhysicsSettings.keep` first, with ``log_likelihoods`` the log of a
+  Gaussian kernel density over the whole ensemble at each;
+- ``covariances`` ``(K, 3, 3)`` over the final ``(x, y, yaw)`` such that the mixture of
+  the kept predictions weighted by the softmax of their log-likelihoods (the project's
+  reading of a prediction's density) has the ensemble density's mean and covariance.
+
+Method, settings and failure cases: ``docs/physics_predictor.md``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pioneer_push_predictor.features import SurfaceFeatures
+from pioneer_push_predictor.geometry import (
+    compose,
+    inverse,
+    quat_conjugate,
+    quat_from_yaw,
+    quat_multiply,
+    quat_rotate,
+    quat_to_matrix,
+    relative,
+    wrap_angle,
+    yaw_from_quat,
+)
+from pioneer_push_predictor.geometry.se3 import FloatArray
+from pioneer_push_predictor.learning import PushPrediction
+from pioneer_push_predictor.metrics import PlanarMixture
+from pioneer_push_predictor.predictors.base import (
+    Family,
+    GroundTruth,
+    PredictorResources,
+    PredictorSpec,
+    PushQuery,
+    register,
+)
+from pioneer_push_predictor.predictors.errors import PredictorError
+from pioneer_push_predictor.reconstruction import (
+    Reconstruction,
+    ReconstructionError,
+    ReconstructionSettings,
+    reconstruct,
+)
+from pioneer_push_predictor.sim.ensemble import ENSEMBLE_TIMESTEP, PushEnsemble
+from pioneer_push_predictor.sim.errors import SimError, SimulationError
+from pioneer_push_predictor.sim.hidden import HiddenParams, PerturbationRanges
+
+#: The physics predictor's prior over what a shot cannot show: the plausible range of each
+#: hidden parameter of a household object pushed over a floor by a rubber bumper (the same
+#: reasoning, and so the same numbers, as the perturbed world: docs/perturbed_world.md).
+PHYSICS_PRIOR = PerturbationRanges()
+
+
+@dataclass(frozen=True)
+class PhysicsSettings:
+    """Everything the physics predictor is tuned by (on validation shapes only).
+
+    ``members``: ensemble size; ``keep``: predictions returned (None: every member);
+    ``timestep``: physics step of the rollouts (s); ``prior``: hidden-physics prior;
+    ``depth_scale``: log-uniform range of the stretch of the unseen part of the shape
+    along the view; ``floor``: ``(σ_x, σ_y, σ_yaw)`` added to the kernel bandwidth (m, m,
+    rad) — what the ensemble does not sample (the reconstruction's own error);
+    ``use_points`` / ``use_camera``: use the shot's raw points / the camera position when
+    the query has them (the predictor node has neither).
+    """
+
+    members: int = 12
+    keep: int | None = 10
+    timestep: float = ENSEMBLE_TIMESTEP
+    prior: PerturbationRanges = field(default_factory=PerturbationRanges)
+    depth_scale: tuple[float, float] = (0.75, 1.33)
+    floor: tuple[float, float, float] = (0.008, 0.008, float(np.deg2rad(2.0)))
+    use_points: bool = False
+    use_camera: bool = False
+    reconstruction: ReconstructionSettings = field(default_factory=ReconstructionSettings)
+
+    def __post_init__(self) -> None:
+        if self.members < 1 or (self.keep is not None and self.keep < 1):
+            msg = f"physics settings need members >= 1 and keep >= 1: {self}"
+            raise PredictorError(msg)
+
+
+@dataclass(frozen=True)
+class PhysicsEnsemble:
+    """One push simulated for an ensemble: ``finals`` ``(N, 7)`` final world poses of the
+    tracked frame ``start`` (the features' object pose); ``planar`` ``(N, 3)`` their
+    ``(x, y, yaw)`` with yaw unwrapped about the start; ``hidden`` and ``depth_scales`` of
+    the members; the ``reconstruction``."""
+
+    start: FloatArray
+    finals: FloatArray
+    planar: FloatArray
+    hidden: tuple[HiddenParams, ...]
+    depth_scales: FloatArray
+    reconstruction: Reconstruction
+
+
+def planar_poses(poses: FloatArray, start: FloatArray) -> FloatArray:
+    """``(N, 3)`` ``(x, y, yaw)`` of world poses ``(N, 7)``, yaw within π of ``start``'s."""
+    yaw0 = float(yaw_from_quat(start[3:]))
+    yaw = yaw0 + wrap_angle(yaw_from_quat(poses[:, 3:]) - yaw0)
+    return np.c_[poses[:, :2], yaw]
+
+
+def lift_planar(start: FloatArray, finals: FloatArray) -> FloatArray:
+    """World poses ``(N, 7)`` of ``start`` moved in the plane as ``finals`` moved: their x,
+    y and yaw change; ``start``'s height and tilt."""
+    turn = quat_multiply(finals[:, 3:], quat_conjugate(start[3:]))
+    out = np.empty_like(finals)
+    out[:, :2] = finals[:, :2]
+    out[:, 2] = start[2]
+    out[:, 3:] = quat_multiply(quat_from_yaw(yaw_from_quat(turn)), start[3:])
+    return out
+
+
+def kernel_density(planar: FloatArray, floor: tuple[float, float, float]) -> PlanarMixture:
+    """Equal-weight Gaussian kernels on ``planar`` ``(N, 3)``: Scott's bandwidth of the
+    ensemble's covariance plus ``floor`` ² on the diagonal."""
+    n = len(planar)
+    cov = np.cov(planar.T) if n > 1 else np.zeros((3, 3))
+    scott = n ** (-2.0 / 7.0)
+    bandwidth = scott * cov + np.diag(np.square(floor))
+    return PlanarMixture(
+        np.full(n, 1.0 / n), planar.copy(), np.broadcast_to(bandwidth, (n, 3, 3)).copy()
+    )
+
+
+def _mixture_moments(weights: FloatArray, means: FloatArray, covs: FloatArray):
+    mean = weights @ means
+    d = means - mean
+    return mean, np.einsum("k,ki,kj->ij", weights, d, d) + np.einsum("k,kij->ij", weights, covs)
+
+
+def _psd(matrix: FloatArray, floor: FloatArray) -> FloatArray:
+    vals, vecs = np.linalg.eigh(0.5 * (matrix + matrix.T))
+    out = (vecs * np.maximum(vals, 0.0)) @ vecs.T
+    return out + floor
+
+
+def kept_density(
+    density: PlanarMixture, keep: int | None
+) -> tuple[np.ndarray, FloatArray, FloatArray]:
+    """``(order, log-likelihoods, covariances)`` of the ``keep`` likeliest kernels of an
+    ensemble density, best first: log-likelihoods are the density's log at each centre;
+    the covariances make the softmax-weighted mixture of the kept centres match the full
+    density's mean and covariance (never below its kernel)."""
+    loglik = density.log_pdf(density.means)
+    order = np.argsort(-loglik, kind="stable")
+    if keep is not None:
+        order = order[: min(keep, len(order))]
+    ll = loglik[order]
+    w = np.exp(ll - ll.max())
+    w /= w.sum()
+    _, full = _mixture_moments(density.weights, density.means, density.covariances)
+    centres = density.means[order]
+    _, kept_cov = _mixture_moments(w, centres, np.zeros((len(order), 3, 3)))
+    kernel = density.covariances[0]
+    extra = _psd(full - kept_cov - kernel, np.zeros((3, 3)))
+    covs = np.broadcast_to(kernel + extra, (len(order), 3, 3)).copy()
+    return order, ll, covs
+
+
+class PhysicsPredictor:
+    """See the module docstring. Compiled ensembles are kept per reconstructed shape."""
+
+    def __init__(self, settings: PhysicsSettings | None = None) -> None:
+        self.settings = settings or PhysicsSettings()
+        self._ensembles: dict[tuple, PushEnsemble] = {}
+        self._reconstructions: dict[tuple, Reconstruction] = {}
+
+    # ------------------------------------------------------------------ shape
+
+    def reconstruct(self, query: PushQuery) -> Reconstruction:
+        """The query's shot as a prism (cached per features object)."""
+        s = self.settings
+        features: SurfaceFeatures = query.features
+        camera = None
+        if s.use_camera and query.camera_pose is not None:
+            camera = np.asarray(query.camera_pose, dtype=np.float64)[:3]
+        key = (id(features), camera is not None, s.use_points)
+        if key not in self._reconstructions:
+            normals = quat_to_matrix(features.poses[:, 3:])[:, :, 2]
+            points = features.points if s.use_points else None
+            try:
+                rec = reconstruct(features.positions, normals, camera, points, s.reconstruction)
+            except ReconstructionError as err:
+                msg = f"no collision shape from this shot: {err}"
+                raise PredictorError(msg) from err
+            if len(self._reconstructions) > 16:
+                self._reconstructions.clear()
+            self._reconstructions[key] = rec
+        return self._reconstructions[key]
+
+    def _ensemble(self, rec: Reconstruction, scale: float, yaw: float) -> PushEnsemble:
+        shape = rec.with_depth_scale(scale)
+        key = (shape.footprint.round(5).tobytes(), round(shape.height, 5), round(yaw, 6))
+        if key not in self._ensembles:
+            if len(self._ensembles) > 64:
+                self._ensembles.clear()
+            try:
+                spec = shape.spec(mass=0.5, yaw=yaw)
+                self._ensembles[key] = PushEnsemble(spec, self.settings.timestep)
+            except (SimError, ValueError) as err:
+                msg = f"the reconstructed shape cannot be simulated: {err}"
+                raise PredictorError(msg) from err
+        return self._ensembles[key]
+
+    # ------------------------------------------------------------------ ensemble
+
+    def simulate(self, query: PushQuery, rng: np.random.Generator) -> PhysicsEnsemble:
+        """The query's push for :attr:`PhysicsSettings.members` members."""
+        s = self.settings
+        rec = self.reconstruct(query)
+        b = np.asarray(query.features.object_pose, dtype=np.float64)
+        yaw = float(yaw_from_quat(b[3:]))
+        hidden = tuple(s.prior.sample(rec.height, rng) for _ in range(s.members))
+        lo, hi = np.log(s.depth_scale)
+        if rec.completion.value in ("top", "circle"):
+            scales = np.ones(s.members)
+        else:
+            scales = np.exp(rng.uniform(lo, hi, s.members))
+            scales[0] = 1.0
+        # Members share an ensemble (one rollout call) per distinct shape.
+        groups: dict[float, list[int]] = {}
+        for i, sc in enumerate(np.round(scales, 2)):
+            groups.setdefault(float(sc), []).append(i)
+        finals = np.full((s.members, 7), np.nan)
+        ok = np.zeros(s.members, dtype=bool)
+        a = query.action
+        push_dir = quat_rotate(query.link_pose[3:], np.array([1.0, 0.0, 0.0]))
+        push_dir[2] = 0.0
+        push_dir /= max(float(np.linalg.norm(push_dir)), 1e-9)
+        for scale, idx in groups.items():
+            ensemble = self._ensemble(rec, scale, yaw)
+            frame = rec.with_depth_scale(scale).frame(yaw)
+            try:
+                result = ensemble.run(
+                    query.robot_pose, frame, (a.linear_x, a.angular_z), a.duration,
+                    [hidden[i] for i in idx], push_dir,
+                )  # fmt: skip
+            except (SimError, SimulationError):
+                continue
+            # The object's rigid motion in the world, applied to the tracked frame b.
+            motion = compose(result.final_poses, inverse(result.start_pose))
+            finals[idx] = lift_planar(b, compose(motion, b))
+            ok[idx] = result.stable
+        if not ok.any():
+            msg = "every rollout of the reconstructed shape failed or toppled"
+            raise PredictorError(msg)
+        kept = tuple(h for h, k in zip(hidden, ok, strict=True) if k)
+        return PhysicsEnsemble(b, finals[ok], planar_poses(finals[ok], b), kept, scales[ok], rec)
+
+    # ------------------------------------------------------------------ prediction
+
+    def predict(
+        self, query: PushQuery, rng: np.random.Generator, truth: GroundTruth | None = None
+    ) -> PushPrediction:
+        del truth  # from the shot only
+        t0 = time.perf_counter()
+        ens = self.simulate(query, rng)
+        keep = query.num_predictions or self.settings.keep
+        return prediction_from_planar(
+            query, ens.start, ens.finals, kernel_density(ens.planar, self.settings.floor), keep,
+            t0, {"completion": ens.reconstruction.completion.value,
+                 "members": str(len(ens.finals))},
+        )  # fmt: skip
+
+
+def prediction_from_planar(
+    query: PushQuery,
+    start: FloatArray,
+    finals: FloatArray,
+    density: PlanarMixture,
+    keep: int | None,
+    t0: float,
+    notes: dict[str, str],
+) -> PushPrediction:
+    """A :class:`PushPrediction` of the ``keep`` likeliest of ``finals`` ``(N, 7)`` (world
+    poses of the tracked frame ``start``) under ``density`` (kernels on the finals)."""
+    order, ll, covs = kept_density(density, keep)
+    poses = finals[order]
+    return PushPrediction(
+        poses,
+        ll,
+        relative(start, poses),
+        query.link,
+        query.link_pose,
+        query.robot_pose,
+        start.copy(),
+        np.full(7, np.nan),
+        np.zeros((0, 7)),
+        query.action,
+        time.perf_counter() - t0,
+        covariances=covs,
+        notes=notes,
+    )
+
+
+def _physics(**overrides):
+    def factory(resources: PredictorResources) -> PhysicsPredictor:
+        del resources
+        return PhysicsPredictor(PhysicsSettings(**overrides))
+
+    return factory
+
+
+PHYSICS = register(
+    PredictorSpec(
+        "physics",
+        "Physics",
+        Family.PHYSICS,
+        _physics(),
+        frozenset(),
+        "a prism reconstructed from the shot's features, simulated for an ensemble of "
+        "plausible masses, frictions and centres of mass (no CAD, no training)",
+        rank=40,
+    )
+)
+PHYSICS_SHOT = register(
+    PredictorSpec(
+        "physics_shot",
+        "Physics (points + camera)",
+        Family.PHYSICS,
+        _physics(use_points=True, use_camera=True),
+        frozenset(),
+        "physics, also using the shot's raw points and the camera pose (not on the wire)",
+        rank=41,
+    )
+)
+
+__all__ = [
+    "PHYSICS",
+    "PHYSICS_PRIOR",
+    "PHYSICS_SHOT",
+    "PhysicsEnsemble",
+    "PhysicsPredictor",
+    "PhysicsSettings",
+    "kept_density",
+    "kernel_density",
+    "lift_planar",
+    "planar_poses",
+    "prediction_from_planar",
+]
