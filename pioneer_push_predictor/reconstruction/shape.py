@@ -101,8 +101,9 @@ class ReconstructionSettings:
     outline_closing: float = 0.015
     #: A convex hull filled to at least this share is used as the footprint.
     convex_fill: float = 0.9
-    #: Outline simplification tolerance (m).
+    #: Outline simplification tolerance (m) of non-convex and of convex footprints.
     simplify: float = 0.004
+    convex_simplify: float = 0.0015
     #: The footprint is grown by this (m): features sit on the surface, not beyond it.
     edge_margin: float = 0.0
 
@@ -298,7 +299,7 @@ def _outline(grid: _Grid, occ: np.ndarray, s: ReconstructionSettings) -> FloatAr
         ndimage.binary_closing(occ, structure=_disk(round(s.outline_closing / grid.cell)))
     )
     if hull_cells == 0 or occ.sum() / hull_cells >= s.convex_fill:
-        return _grow(hull, s.edge_margin)
+        return _convex_simplify(_grow(hull, s.edge_margin), s.convex_simplify)
     import contourpy
 
     padded = np.pad(occ.astype(float), 1)
@@ -322,6 +323,27 @@ def _outline(grid: _Grid, occ: np.ndarray, s: ReconstructionSettings) -> FloatAr
     except ValueError:
         return _grow(hull, s.edge_margin)
     return poly
+
+
+def _convex_simplify(polygon: FloatArray, tol: float) -> FloatArray:
+    """Drop vertices of a convex CCW polygon while the area lost per vertex stays below
+    ``tol`` × the neighbours' distance (near-collinear runs along a face become one edge:
+    fewer mesh vertices, fewer ground contacts to simulate)."""
+    poly = [p for p in polygon]
+    changed = True
+    while changed and len(poly) > 3:
+        changed = False
+        best, best_h = -1, tol
+        for i in range(len(poly)):
+            a, b, c = poly[i - 1], poly[i], poly[(i + 1) % len(poly)]
+            ac = c - a
+            h = abs(ac[0] * (b[1] - a[1]) - ac[1] * (b[0] - a[0])) / max(np.hypot(*ac), 1e-12)
+            if h < best_h:
+                best, best_h = i, h
+        if best >= 0:
+            poly.pop(best)
+            changed = True
+    return np.asarray(poly)
 
 
 def _grow(polygon: FloatArray, margin: float) -> FloatArray:

@@ -108,6 +108,7 @@ class PushEnsemble:
         self._mass = float(m.body_mass[self._body])
         self._inertia = m.body_inertia[self._body].copy()
         self._ipos = m.body_ipos[self._body].copy()
+        self._frame_flags = (int(m.body_sameframe[self._body]), int(m.body_simple[self._body]))
         first = m.body("object").geomadr[0]
         self._object_geoms = set(range(first, first + m.body("object").geomnum[0]))
         self._ground = ground
@@ -132,7 +133,7 @@ class PushEnsemble:
         m.body_mass[self._body] = mass
         m.body_inertia[self._body] = self._inertia * (mass / self._mass)
         m.body_ipos[self._body] = self._ipos + np.asarray(hidden.com_offset)
-        mark_offset_frame(m, self._body, hidden)
+        mark_offset_frame(m, self._body, hidden, self._frame_flags)
         mujoco.mj_setConst(m, self.data)
         return m
 

@@ -237,14 +237,15 @@ def ranges_dict(kind: WorldKind | str) -> dict:
     }
 
 
-def mark_offset_frame(model, body: int, hidden: HiddenParams) -> None:
+def mark_offset_frame(model, body: int, hidden: HiddenParams, compiled: tuple[int, int]) -> None:
     """Tell MuJoCo that ``body``'s inertial frame is off its body frame when ``hidden``
-    moves the centre of mass (the compiler marks a centred body "same frame" and
-    "simple", and then ignores ``body_ipos``)."""
+    moves the centre of mass (the compiler may mark a centred body "same frame" and
+    "simple", and then ignores ``body_ipos``); ``compiled``: the body's compiled
+    ``(sameframe, simple)``, restored when the centre of mass is not moved."""
     import mujoco
 
-    offset = any(abs(c) > 0.0 for c in hidden.com_offset)
-    model.body_sameframe[body] = (
-        mujoco.mjtSameFrame.mjSAMEFRAME_NONE if offset else mujoco.mjtSameFrame.mjSAMEFRAME_BODY
-    )
-    model.body_simple[body] = 0 if offset else 1
+    if any(abs(c) > 0.0 for c in hidden.com_offset):
+        model.body_sameframe[body] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
+        model.body_simple[body] = 0
+    else:
+        model.body_sameframe[body], model.body_simple[body] = compiled

@@ -179,6 +179,7 @@ class World:
         self._nominal_mass = float(m.body_mass[self._body])
         self._nominal_inertia = m.body_inertia[self._body].copy()
         self._nominal_ipos = m.body_ipos[self._body].copy()
+        self._frame_flags = (int(m.body_sameframe[self._body]), int(m.body_simple[self._body]))
         self._nominal_pairs = (
             m.pair_friction.copy(), m.pair_solref.copy(), m.pair_solimp.copy(), m.pair_dim.copy()
         )  # fmt: skip
@@ -257,7 +258,7 @@ class World:
         m.body_mass[self._body] = mass
         m.body_inertia[self._body] = self._nominal_inertia * (mass / self._nominal_mass)
         m.body_ipos[self._body] = self._nominal_ipos + np.asarray(hidden.com_offset)
-        _mark_offset_frame(m, self._body, hidden)
+        _mark_offset_frame(m, self._body, hidden, self._frame_flags)
         if (mass, hidden.com_offset) != self._const_key:
             # Mass-dependent constants (invweight0: the constraint regulariser's scale).
             mujoco.mj_setConst(m, self.data)
