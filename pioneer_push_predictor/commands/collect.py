@@ -80,6 +80,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_run_arguments(parser)
     parser.add_argument("--out", type=Path, required=True, help="dataset file (.npz)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--world",
+        choices=("nominal", "perturbed"),
+        default="nominal",
+        help="hidden physics of the pushes (perturbed: per-push mass, centre of mass, "
+        "frictions, softness; the query-density sets also get perturbed shots)",
+    )
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument(
         "--query-density",
@@ -121,7 +128,7 @@ def _run_query_density(args: argparse.Namespace) -> int:
             contacts_per_link=args.contacts,
             repeats=args.rollouts,
         )
-    plan = replace(plan, friction_range=tuple(args.friction))
+    plan = replace(plan, friction_range=tuple(args.friction), world=args.world)
     try:
         summary = save_push_set(
             make_push_set(plan, args.seed, run_options(args)), args.out, plan, args.seed
@@ -152,6 +159,7 @@ def run(args: argparse.Namespace) -> int:
             sample_dt=args.sample_dt,
             seed=args.seed,
             options=run_options(args),
+            world=args.world,
         )
         summary = save_dataset(dataset, args.out)
     except (CollectError, ValueError) as err:

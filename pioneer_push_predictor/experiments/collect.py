@@ -22,6 +22,7 @@ from pioneer_push_predictor.sim import (
     robot_pose_for_contact,
 )
 from pioneer_push_predictor.sim.errors import SimError
+from pioneer_push_predictor.sim.hidden import WorldKind, WorldPhysics
 from pioneer_push_predictor.sim.world import CONTROL_DT, PENETRATION_TOL
 
 #: Placements that fail (robot in collision) are redrawn at most this many times each.
@@ -41,9 +42,14 @@ def collect(
     sample_dt: float = 0.1,
     seed: int = 0,
     options: RunOptions | None = None,
+    world: str = "nominal",
 ) -> dict[str, np.ndarray]:
-    """Run the pushes and return the dataset's arrays (keys as in ``commands.collect``)."""
+    """Run the pushes and return the dataset's arrays (keys as in ``commands.collect``).
+
+    ``world="perturbed"`` draws each push's hidden physics (mass, centre of mass, ground
+    and bumper friction, torsion, softness) from the perturbed world's ranges."""
     spec = obj if isinstance(obj, ObjectSpec) else load_object(obj)
+    physics = WorldPhysics.of(world)
     link_enum = robot.parse_link(link)
     if contacts < 1 or rollouts < 1:
         msg = f"contacts and rollouts must be at least 1, got {contacts} and {rollouts}"
@@ -80,6 +86,9 @@ def collect(
             twist = (speed, np.deg2rad(rate))
             for _ in range(rollouts):
                 s = int(seeds[len(jobs)])
+                hidden = None
+                if physics.kind is WorldKind.PERTURBED:
+                    hidden = physics.ranges.sample(spec.height, np.random.default_rng([s, 1]))
                 jobs.append(
                     RolloutJob(
                         text,
@@ -91,6 +100,7 @@ def collect(
                         duration,
                         s,
                         sample_every=every,
+                        hidden=hidden,
                     )
                 )
                 meta.append((c, face_index, twist, s, robot_pose, object_pose))

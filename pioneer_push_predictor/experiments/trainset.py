@@ -96,6 +96,8 @@ class PushSetPlan:
     friction_range: tuple[float, float] = (0.15, 0.35)
     contact: ContactSettings = field(default_factory=ContactSettings)
     query: QuerySettings = field(default_factory=QuerySettings)
+    #: Hidden physics of the pushes and shots: ``nominal`` or ``perturbed``.
+    world: str = "nominal"
 
 
 TRAINING_PLAN = PushSetPlan()
@@ -111,7 +113,7 @@ def make_push_set(
 ) -> dict[str, np.ndarray]:
     """Generate the pushes of ``plan`` and return the dataset's arrays."""
     spec = load_object(plan.obj)
-    world = World(spec, tuple(plan.friction_range))
+    world = World(spec, tuple(plan.friction_range), world=plan.world)
     root = np.random.SeedSequence(seed)
     shot_seeds = root.spawn(len(plan.shots))
     links = [robot.parse_link(lk) for lk in plan.links]

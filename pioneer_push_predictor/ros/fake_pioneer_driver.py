@@ -16,6 +16,8 @@ answers ``success: false`` with the reason and leaves the world as it was.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry
@@ -35,6 +37,7 @@ from pioneer_push_predictor.ros.pointcloud2 import xyz_to_cloud
 from pioneer_push_predictor.ros.spin import spin_node
 from pioneer_push_predictor.sim import World, load_object
 from pioneer_push_predictor.sim.errors import SimError
+from pioneer_push_predictor.sim.hidden import HiddenParams, WorldKind, parse_world
 from pioneer_push_predictor.sim.world import CONTROL_DT, PENETRATION_TOL
 
 #: Simulated seconds advanced per timer tick when running as fast as possible.
@@ -75,6 +78,14 @@ class FakePioneerDriver(Node):
         p("object", "training_cube", _d("initial object: library name or file"))
         p("object_pose", [1.0, 0.0, 0.0], _d("initial object pose [x, y, yaw] (odom)"))
         p("seed", 0, _d("seed of the initial world"))
+        p(
+            "world",
+            "nominal",
+            _d(
+                "hidden physics: nominal, or perturbed (per-reset mass, "
+                "centre of mass, frictions, softness; noisier camera)"
+            ),
+        )
         self.add_on_set_parameters_callback(self._on_set)
 
         g = self.get_parameter
@@ -91,6 +102,7 @@ class FakePioneerDriver(Node):
             raise ValueError("camera_mount must have 6 numbers [x, y, z, roll, pitch, yaw]")
         self._mount = CameraMount(xyz_rpy=mount_values)
         self._rtf = g("real_time_factor").value
+        self._world_kind = parse_world(g("world").value)
         self._publish_clock = g("publish_clock").value
 
         x, y, yaw = (float(v) for v in g("object_pose").value)
@@ -145,7 +157,7 @@ class FakePioneerDriver(Node):
         return SetParametersResult(successful=True)
 
     def _make_world(self, name: str) -> World:
-        return World(load_object(name), self._friction_range, self._mount)
+        return World(load_object(name), self._friction_range, self._mount, world=self._world_kind)
 
     # ------------------------------------------------------------------ callbacks
 
@@ -218,7 +230,7 @@ class FakePioneerDriver(Node):
         """A new world for the request; raises with the reason, touching nothing."""
         name = request.object or self._world.spec.name
         spec = load_object(name) if name != self._world.spec.name else self._world.spec
-        world = World(spec, self._friction_range, self._mount)
+        world = World(spec, self._friction_range, self._mount, world=self._world_kind)
         robot_pose = conv.pose_from_msg(request.robot_pose)
         object_pose = conv.pose_from_msg(request.object_pose)
         for what, pose in (("robot_pose", robot_pose), ("object_pose", object_pose)):
@@ -228,8 +240,14 @@ class FakePioneerDriver(Node):
             if np.linalg.norm(pose[3:]) < 1e-9:
                 pose[3:] = [0.0, 0.0, 0.0, 1.0]  # an all-zero quaternion means "no rotation"
         rng = np.random.default_rng(request.seed)
-        friction = request.friction if request.friction > 0.0 else world.sample_friction(rng)
-        world.place(robot_pose, object_pose, friction)
+        if world.kind is WorldKind.PERTURBED:
+            hidden = world.sample_hidden(rng)
+            if request.friction > 0.0:
+                hidden = dataclasses.replace(hidden, ground_friction=request.friction)
+        else:
+            friction = request.friction if request.friction > 0.0 else world.sample_friction(rng)
+            hidden = HiddenParams.nominal(friction)
+        world.place(robot_pose, object_pose, hidden)
         _, _, depth = world.contacts()
         if depth > PENETRATION_TOL:
             msg = f"robot and object overlap by {depth * 1000:.1f} mm at these poses"
