@@ -69,6 +69,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--model", type=Path, help="model file (default: the shipped model)")
     parser.add_argument("--json", action="store_true", help="print summary.json, not a table")
+    parser.add_argument(
+        "--world", choices=("nominal", "perturbed"), default="nominal",
+        help="the fake driver's hidden physics (perturbed: per-reset mass, centre of mass, "
+        "frictions, softness; noisier, quantised camera)",
+    )  # fmt: skip
 
 
 # ------------------------------------------------------------------ pure part
@@ -316,7 +321,8 @@ def _run_chain(args: argparse.Namespace, model: Path, specs: list) -> list[PushO
             with log_path.open("w") as log:
                 node_args = {
                     "fake_pioneer_driver": {"camera_rate": "0.0", "odom_rate": "50.0",
-                                            "object": str(specs[0].source)},
+                                            "object": str(specs[0].source),
+                                            "world": getattr(args, "world", "nominal")},
                     "predictor_node": {"seed": str(args.seed)},
                 }  # fmt: skip
                 children = start_chain(config_files(), model=model, node_args=node_args,

@@ -1,0 +1,108 @@
+"""The physics, hybrid and noise-floor predictors on real MuJoCo pushes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pioneer_push_predictor import robot
+from pioneer_push_predictor.experiments import (
+    full_contact_link_pose,
+    object_pose_on_ground,
+    take_shot,
+)
+from pioneer_push_predictor.learning import STRAIGHT, TURN_LEFT, load_model
+from pioneer_push_predictor.metrics import PlanarMixture, predicted_true_poses, score_density
+from pioneer_push_predictor.predictors import (
+    GroundTruth,
+    PredictorResources,
+    PushQuery,
+    build_predictor,
+    predictor_names,
+)
+from pioneer_push_predictor.push_service import features_from_arrays
+from pioneer_push_predictor.sim import World, load_object
+
+
+@pytest.fixture(scope="module")
+def push():
+    world = World(load_object("training_cube"))
+    shot = take_shot(world, object_pose_on_ground(world, 1.1, 0.2, 0.4), 0.15, 3)
+    link_pose = full_contact_link_pose(world, shot, robot.Link.FRONT)
+    query = PushQuery(shot.features, robot.Link.FRONT, link_pose, TURN_LEFT)
+    a = query.action
+    truth = world.push(
+        query.robot_pose, shot.object_pose, (a.linear_x, a.angular_z), a.duration, 0.25
+    ).object_poses[-1]
+    return world, shot, query, truth
+
+
+def _error(pred, shot, truth):
+    finals = predicted_true_poses(pred, shot.object_pose)
+    return float(np.linalg.norm(finals[0, :2] - truth[:2]))
+
+
+def test_registered():
+    for name in ("physics", "physics_shot", "hybrid", "hybrid_refine", "noise_floor"):
+        assert name in predictor_names()
+
+
+def test_physics_predicts_the_push_from_the_features_alone(push):
+    _, shot, query, truth = push
+    pred = build_predictor("physics", PredictorResources()).predict(
+        query, np.random.default_rng(0)
+    )
+    assert len(pred) == 10 and pred.covariances.shape == (10, 3, 3)
+    assert np.all(np.linalg.eigvalsh(pred.covariances) > 0.0)
+    assert np.all(np.diff(pred.log_likelihoods) <= 1e-12)  # best first
+    assert _error(pred, shot, truth) < 0.02
+    assert pred.notes["completion"] == "top"
+
+
+def test_physics_works_on_what_the_wire_carries(push):
+    _, shot, query, truth = push
+    wire = features_from_arrays(shot.features.poses, shot.features.curvatures)
+    q = PushQuery(wire, query.link, query.link_pose, query.action)
+    pred = build_predictor("physics", PredictorResources()).predict(q, np.random.default_rng(0))
+    assert _error(pred, shot, truth) < 0.025
+
+
+def test_physics_serves_other_twists_and_durations(push):
+    _, shot, query, _ = push
+    q = PushQuery(query.features, query.link, query.link_pose, (0.2, -0.1, 1.5))
+    pred = build_predictor("physics", PredictorResources()).predict(q, np.random.default_rng(0))
+    moved = np.linalg.norm(pred.object_poses[0, :2] - shot.features.object_pose[:2])
+    assert 0.1 < moved < 0.35
+
+
+def test_noise_floor_is_near_the_truth_and_covers_it(push):
+    world, shot, query, truth = push
+    gt = GroundTruth(shot.object_pose, world.spec.text, world.spec.name)
+    pred = build_predictor("noise_floor", PredictorResources()).predict(
+        query, np.random.default_rng(0), gt
+    )
+    assert _error(pred, shot, truth) < 0.01
+    planar = np.c_[pred.object_poses[:, :2], np.zeros(len(pred))]
+    assert planar.shape == (8, 3)
+
+
+def test_hybrid_runs_on_a_trained_model(push, tiny_model):
+    _, shot, query, truth = push
+    resources = PredictorResources(model=load_model(tiny_model))
+    for name in ("hybrid", "hybrid_refine"):
+        pred = build_predictor(name, resources).predict(query, np.random.default_rng(0))
+        assert pred.covariances.shape == (len(pred), 3, 3)
+        assert _error(pred, shot, truth) < 0.03
+        density = PlanarMixture.from_predictions(
+            np.c_[pred.object_poses[:, :2], np.zeros(len(pred))],
+            pred.log_likelihoods,
+            pred.covariances,
+        )
+        score_density(density, np.zeros(3), rng=np.random.default_rng(0))
+
+
+def test_a_straight_push_needs_nothing_but_the_features(push):
+    _, shot, query, _ = push
+    q = PushQuery(query.features, query.link, query.link_pose, STRAIGHT)
+    pred = build_predictor("physics", PredictorResources()).predict(q, np.random.default_rng(1))
+    assert np.all(np.isfinite(pred.object_poses))

@@ -1,0 +1,95 @@
+"""Shapes from real MuJoCo shots of validation objects (never the test objects)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pioneer_push_predictor.experiments import object_pose_on_ground
+from pioneer_push_predictor.geometry import quat_to_matrix
+from pioneer_push_predictor.reconstruction import (
+    Completion,
+    ReconstructionError,
+    reconstruct,
+)
+from pioneer_push_predictor.sim import World, load_object, viewing_pose
+from pioneer_push_predictor.sim.objects import signed_area
+
+VALIDATION = "examples/validation_objects"
+
+
+def _shot(name, mount=None, distance=None, yaw=0.5, seed=0):
+    world = World(load_object(name))
+    if mount is not None:
+        world.mount = mount
+    pose = object_pose_on_ground(world, 1.1, 0.2, yaw)
+    from pioneer_push_predictor.experiments.shot import Shot
+    from pioneer_push_predictor.features import extract_features
+
+    robot = viewing_pose(pose, 0.15, distance, world.mount)
+    world.place(robot, pose, 0.25)
+    cloud = world.depth_cloud(seed)
+    features = extract_features(cloud, world.camera_pose(), rng=seed)
+    return world, Shot(features, world.object_pose(), world.camera_pose(), robot)
+
+
+def _normals(features):
+    return quat_to_matrix(features.poses[:, 3:])[:, :, 2]
+
+
+def test_cube_seen_from_above_is_its_top():
+    world, shot = _shot("training_cube")
+    rec = reconstruct(shot.features.positions, _normals(shot.features))
+    assert rec.completion is Completion.TOP
+    assert rec.height == pytest.approx(0.2, abs=0.005)
+    assert rec.area == pytest.approx(0.04, rel=0.08)
+    assert np.linalg.norm(rec.centroid - shot.object_pose[:2]) < 0.005
+
+
+def test_tall_cylinder_seen_from_below_its_top_is_a_circle():
+    from pioneer_push_predictor.camera import CameraMount
+
+    low = CameraMount(xyz_rpy=(-0.1, 0.0, 0.35, 0.0, np.deg2rad(8.0), 0.0))
+    world, shot = _shot(f"{VALIDATION}/val_tall_cylinder.yaml", low, 1.3)
+    rec = reconstruct(shot.features.positions, _normals(shot.features))
+    assert rec.completion is Completion.CIRCLE
+    assert rec.area == pytest.approx(np.pi * 0.09**2, rel=0.1)
+    assert np.linalg.norm(rec.centroid - shot.object_pose[:2]) < 0.01
+
+
+@pytest.mark.parametrize("use_camera", [False, True])
+def test_a_hidden_top_is_completed_not_a_slab(use_camera):
+    world, shot = _shot("training_cube", yaw=0.6)
+    f = shot.features
+    keep = f.positions[:, 2] < 0.17  # the top 3 cm unseen, as from a lower camera
+    cam = shot.camera_pose[:3] if use_camera else None
+    rec = reconstruct(f.positions[keep], _normals(f)[keep], cam)
+    assert rec.completion is not Completion.TOP
+    assert rec.depth > 0.5 * rec.width
+    assert rec.area == pytest.approx(0.04, rel=0.35)
+
+
+def test_l_prism_stays_non_convex():
+    world, shot = _shot(f"{VALIDATION}/val_l_prism.yaml", yaw=0.3)
+    rec = reconstruct(shot.features.positions, _normals(shot.features))
+    true_area = abs(signed_area(load_object(f"{VALIDATION}/val_l_prism.yaml").outline()))
+    assert rec.area == pytest.approx(true_area, rel=0.15)
+    hull = abs(signed_area(rec.footprint[_hull(rec.footprint)]))
+    assert rec.area < 0.9 * hull
+
+
+def _hull(points):
+    from scipy.spatial import ConvexHull
+
+    return ConvexHull(points).vertices
+
+
+def test_too_few_features_is_a_clear_error():
+    with pytest.raises(ReconstructionError, match="too few"):
+        reconstruct(np.zeros((3, 3)) + [1.0, 0.0, 0.1], np.tile([0, 0, 1.0], (3, 1)))
+
+
+def test_a_depth_stretch_leaves_a_seen_top_alone():
+    world, shot = _shot("training_cube")
+    rec = reconstruct(shot.features.positions, _normals(shot.features))
+    assert rec.with_depth_scale(1.3) is rec

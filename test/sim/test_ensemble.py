@@ -1,0 +1,26 @@
+"""Batched rollouts agree with the world's own push."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pioneer_push_predictor.geometry import make_pose, quat_from_yaw, yaw_from_quat
+from pioneer_push_predictor.sim import World, contact_faces, load_object, robot_pose_for_contact
+from pioneer_push_predictor.sim.ensemble import PushEnsemble
+from pioneer_push_predictor.sim.hidden import PERTURBED_RANGES, HiddenParams
+
+
+def test_ensemble_matches_the_world_and_batches_match_singles():
+    spec = load_object("training_cube")
+    world = World(spec)
+    obj = make_pose([1.0, 0.0, spec.rest_height], quat_from_yaw(0.3))
+    start = robot_pose_for_contact(obj, contact_faces(spec)[2], "front", offset=-0.03)
+    truth = world.push(start, obj, (0.1, 0.17), 4.0, friction=0.25).object_poses[-1]
+    ensemble = PushEnsemble(spec, 0.005)
+    hidden = [HiddenParams.nominal(0.25)] + [PERTURBED_RANGES.sample(0.2, s) for s in range(3)]
+    batch = ensemble.run(start, obj, (0.1, 0.17), 4.0, hidden)
+    assert batch.stable.all()
+    assert np.linalg.norm(batch.final_poses[0, :2] - truth[:2]) < 0.003
+    assert abs(yaw_from_quat(batch.final_poses[0, 3:]) - yaw_from_quat(truth[3:])) < 0.01
+    single = ensemble.run(start, obj, (0.1, 0.17), 4.0, hidden[2:3])
+    np.testing.assert_allclose(single.final_poses[0], batch.final_poses[2], atol=1e-9)
