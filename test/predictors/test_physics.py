@@ -102,7 +102,7 @@ def test_hybrid_runs_on_a_trained_model(push, tiny_model):
 
 
 def test_a_straight_push_needs_nothing_but_the_features(push):
-    _, shot, query, _ = push
+    query = push[2]
     q = PushQuery(query.features, query.link, query.link_pose, STRAIGHT)
     pred = build_predictor("physics", PredictorResources()).predict(q, np.random.default_rng(1))
     assert np.all(np.isfinite(pred.object_poses))

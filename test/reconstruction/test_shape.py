@@ -38,7 +38,7 @@ def _normals(features):
 
 
 def test_cube_seen_from_above_is_its_top():
-    world, shot = _shot("training_cube")
+    _, shot = _shot("training_cube")
     rec = reconstruct(shot.features.positions, _normals(shot.features))
     assert rec.completion is Completion.TOP
     assert rec.height == pytest.approx(0.2, abs=0.005)
@@ -50,7 +50,7 @@ def test_tall_cylinder_seen_from_below_its_top_is_a_circle():
     from pioneer_push_predictor.camera import CameraMount
 
     low = CameraMount(xyz_rpy=(-0.1, 0.0, 0.35, 0.0, np.deg2rad(8.0), 0.0))
-    world, shot = _shot(f"{VALIDATION}/val_tall_cylinder.yaml", low, 1.3)
+    _, shot = _shot(f"{VALIDATION}/val_tall_cylinder.yaml", low, 1.3)
     rec = reconstruct(shot.features.positions, _normals(shot.features))
     assert rec.completion is Completion.CIRCLE
     assert rec.area == pytest.approx(np.pi * 0.09**2, rel=0.1)
@@ -59,7 +59,7 @@ def test_tall_cylinder_seen_from_below_its_top_is_a_circle():
 
 @pytest.mark.parametrize("use_camera", [False, True])
 def test_a_hidden_top_is_completed_not_a_slab(use_camera):
-    world, shot = _shot("training_cube", yaw=0.6)
+    _, shot = _shot("training_cube", yaw=0.6)
     f = shot.features
     keep = f.positions[:, 2] < 0.17  # the top 3 cm unseen, as from a lower camera
     cam = shot.camera_pose[:3] if use_camera else None
@@ -70,7 +70,7 @@ def test_a_hidden_top_is_completed_not_a_slab(use_camera):
 
 
 def test_l_prism_stays_non_convex():
-    world, shot = _shot(f"{VALIDATION}/val_l_prism.yaml", yaw=0.3)
+    _, shot = _shot(f"{VALIDATION}/val_l_prism.yaml", yaw=0.3)
     rec = reconstruct(shot.features.positions, _normals(shot.features))
     true_area = abs(signed_area(load_object(f"{VALIDATION}/val_l_prism.yaml").outline()))
     assert rec.area == pytest.approx(true_area, rel=0.15)
@@ -90,6 +90,6 @@ def test_too_few_features_is_a_clear_error():
 
 
 def test_a_depth_stretch_leaves_a_seen_top_alone():
-    world, shot = _shot("training_cube")
+    _, shot = _shot("training_cube")
     rec = reconstruct(shot.features.positions, _normals(shot.features))
     assert rec.with_depth_scale(1.3) is rec
