@@ -84,7 +84,7 @@ from pioneer_push_predictor.predictors import (
 )
 from pioneer_push_predictor.sim import World, load_object
 from pioneer_push_predictor.sim.errors import SimError
-from pioneer_push_predictor.sim.hidden import WorldPhysics, parse_world, ranges_dict
+from pioneer_push_predictor.sim.hidden import WorldKind, WorldPhysics, parse_world, ranges_dict
 
 #: The paper's predictors, the default of ``--predictors``.
 PAPER_PREDICTORS = ("baseline", "ro", "ro3oe", "ro5oe", "oracle")
@@ -204,7 +204,17 @@ def test_pushes(
     world = World(spec, tuple(settings.friction_range), noise=noise, world=physics.kind)
     gen = np.random.default_rng([settings.seed, index])
     x, y, yaw = settings.test_pose
-    shot = take_shot(world, object_pose_on_ground(world, x, y, yaw), settings.test_heading, gen)
+    pose = object_pose_on_ground(world, x, y, yaw)
+    shot = take_shot(world, pose, settings.test_heading, gen)
+    # The experimenter's choice of contacts does not depend on the world's camera: in the
+    # perturbed world they come from a nominal shot of the same pose (the predictors see
+    # only the perturbed one).
+    contact_shot = shot
+    if physics.kind is not WorldKind.NOMINAL:
+        nominal = World(spec, tuple(settings.friction_range))
+        contact_shot = take_shot(
+            nominal, pose, settings.test_heading, np.random.default_rng([settings.seed, index, 1])
+        )
     contacts = {}
     for name in settings.links:
         link = robot.parse_link(name)
@@ -213,7 +223,7 @@ def test_pushes(
             raise EvaluationError(msg)
         contacts[link] = feasible_contacts(
             world,
-            shot,
+            contact_shot,
             model.contact_models[link],
             settings.query_poses,
             model.settings.query,
