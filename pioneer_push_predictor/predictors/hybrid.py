@@ -133,6 +133,10 @@ class HybridPredictor:
         )
         logw = s.beta * learned
         w = np.exp(logw - logw.max())
+        # The experts re-rank the members (the kept ones, and their softmax weights, come
+        # from the weighted density); the spread stays the physics ensemble's: the experts
+        # know the training world, not this push's hidden physics (on validation pushes a
+        # density narrowed by the weights covered the truth far less often).
         density = weighted_kernel_density(ens.planar, w, s.physics.floor)
         finals = ens.finals
         keep = query.num_predictions or s.physics.keep
@@ -144,7 +148,9 @@ class HybridPredictor:
         if s.variant is HybridVariant.REFINE and experts:
             finals, planar = self._refine(experts, prior, ens.start, ens.finals, ens.planar, rng)
             density = weighted_kernel_density(planar, w, s.physics.floor)
-        return prediction_from_planar(query, ens.start, finals, density, keep, t0, notes)
+        return prediction_from_planar(
+            query, ens.start, finals, density, keep, t0, notes, spread=prior
+        )
 
     def _refine(self, experts, prior: PlanarMixture, start, finals, planar, rng):
         """A few annealing steps per member on log K_physics + β Σ log M_e (planar)."""

@@ -73,11 +73,12 @@ class PhysicsSettings:
 
     ``members``: ensemble size; ``keep``: predictions returned (None: every member);
     ``timestep``: physics step of the rollouts (s); ``prior``: hidden-physics prior;
-    ``depth_scale``: log-uniform range of the stretch of the unseen part of the shape
-    along the view; ``floor``: ``(σ_x, σ_y, σ_yaw)`` added to the kernel bandwidth (m, m,
-    rad) — what the ensemble does not sample (the reconstruction's own error);
-    ``use_points`` / ``use_camera``: use the shot's raw points / the camera position when
-    the query has them (the predictor node has neither).
+    ``depth_scale``, ``depth_levels``: the stretch of the unseen part of the shape along
+    the view takes one of this many log-spaced levels over this range; ``floor``:
+    ``(σ_x, σ_y, σ_yaw)`` added to the kernel bandwidth (m, m, rad) — what the ensemble
+    does not sample (the reconstruction's own error); ``use_points`` / ``use_camera``: use
+    the shot's raw points / the camera position when the query has them (the predictor
+    node has neither).
     """
 
     members: int = 12
@@ -85,7 +86,8 @@ class PhysicsSettings:
     timestep: float = ENSEMBLE_TIMESTEP
     prior: PerturbationRanges = field(default_factory=PerturbationRanges)
     depth_scale: tuple[float, float] = (0.75, 1.33)
-    floor: tuple[float, float, float] = (0.008, 0.008, float(np.deg2rad(2.0)))
+    depth_levels: int = 3
+    floor: tuple[float, float, float] = (0.011, 0.011, float(np.deg2rad(3.0)))
     use_points: bool = False
     use_camera: bool = False
     reconstruction: ReconstructionSettings = field(default_factory=ReconstructionSettings)
@@ -154,12 +156,12 @@ def _psd(matrix: FloatArray, floor: FloatArray) -> FloatArray:
 
 
 def kept_density(
-    density: PlanarMixture, keep: int | None
+    density: PlanarMixture, keep: int | None, spread: PlanarMixture | None = None
 ) -> tuple[np.ndarray, FloatArray, FloatArray]:
     """``(order, log-likelihoods, covariances)`` of the ``keep`` likeliest kernels of an
     ensemble density, best first: log-likelihoods are the density's log at each centre;
-    the covariances make the softmax-weighted mixture of the kept centres match the full
-    density's mean and covariance (never below its kernel)."""
+    the covariances make the softmax-weighted mixture of the kept centres match the
+    covariance of ``spread`` (default: the density itself; never below its kernel)."""
     loglik = density.log_pdf(density.means)
     order = np.argsort(-loglik, kind="stable")
     if keep is not None:
@@ -167,7 +169,8 @@ def kept_density(
     ll = loglik[order]
     w = np.exp(ll - ll.max())
     w /= w.sum()
-    _, full = _mixture_moments(density.weights, density.means, density.covariances)
+    ref = density if spread is None else spread
+    _, full = _mixture_moments(ref.weights, ref.means, ref.covariances)
     centres = density.means[order]
     _, kept_cov = _mixture_moments(w, centres, np.zeros((len(order), 3, 3)))
     kernel = density.covariances[0]
@@ -230,15 +233,16 @@ class PhysicsPredictor:
         b = np.asarray(query.features.object_pose, dtype=np.float64)
         yaw = float(yaw_from_quat(b[3:]))
         hidden = tuple(s.prior.sample(rec.height, rng) for _ in range(s.members))
-        lo, hi = np.log(s.depth_scale)
         if rec.completion.value in ("top", "circle"):
             scales = np.ones(s.members)
         else:
-            scales = np.exp(rng.uniform(lo, hi, s.members))
-            scales[0] = 1.0
+            # A few stretch levels (log-spaced over the range), drawn per member: each
+            # level is one compiled shape, kept for the shot's further pushes.
+            levels = np.exp(np.linspace(*np.log(s.depth_scale), s.depth_levels))
+            scales = levels[rng.integers(len(levels), size=s.members)]
         # Members share an ensemble (one rollout call) per distinct shape.
         groups: dict[float, list[int]] = {}
-        for i, sc in enumerate(np.round(scales, 2)):
+        for i, sc in enumerate(np.round(scales, 3)):
             groups.setdefault(float(sc), []).append(i)
         finals = np.full((s.members, 7), np.nan)
         ok = np.zeros(s.members, dtype=bool)
@@ -290,10 +294,12 @@ def prediction_from_planar(
     keep: int | None,
     t0: float,
     notes: dict[str, str],
+    spread: PlanarMixture | None = None,
 ) -> PushPrediction:
     """A :class:`PushPrediction` of the ``keep`` likeliest of ``finals`` ``(N, 7)`` (world
-    poses of the tracked frame ``start``) under ``density`` (kernels on the finals)."""
-    order, ll, covs = kept_density(density, keep)
+    poses of the tracked frame ``start``) under ``density`` (kernels on the finals), with
+    covariances matching ``spread``'s (default ``density``'s)."""
+    order, ll, covs = kept_density(density, keep, spread)
     poses = finals[order]
     return PushPrediction(
         poses,

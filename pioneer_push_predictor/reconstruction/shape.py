@@ -49,7 +49,13 @@ from scipy.spatial import ConvexHull, QhullError, cKDTree
 from pioneer_push_predictor.geometry import make_pose, quat_from_yaw
 from pioneer_push_predictor.geometry.se3 import FloatArray
 from pioneer_push_predictor.reconstruction.errors import ReconstructionError
-from pioneer_push_predictor.sim.objects import ObjectSpec, ObjectType, check_polygon, signed_area
+from pioneer_push_predictor.sim.objects import (
+    ObjectSpec,
+    ObjectType,
+    check_polygon,
+    convex_pieces,
+    signed_area,
+)
 
 
 class Completion(Enum):
@@ -101,8 +107,11 @@ class ReconstructionSettings:
     outline_closing: float = 0.015
     #: A convex hull filled to at least this share is used as the footprint.
     convex_fill: float = 0.9
+    #: A non-convex outline needing more convex pieces than this falls back to the hull
+    #: (each piece is a MuJoCo geom with its own contacts: cost grows with the count).
+    max_pieces: int = 4
     #: Outline simplification tolerance (m) of non-convex and of convex footprints.
-    simplify: float = 0.004
+    simplify: float = 0.006
     convex_simplify: float = 0.0015
     #: The footprint is grown by this (m): features sit on the surface, not beyond it.
     edge_margin: float = 0.0
@@ -320,8 +329,11 @@ def _outline(grid: _Grid, occ: np.ndarray, s: ReconstructionSettings) -> FloatAr
         poly = poly[::-1]
     try:
         check_polygon(poly)
+        pieces = len(convex_pieces(poly))
     except ValueError:
-        return _grow(hull, s.edge_margin)
+        pieces = s.max_pieces + 1
+    if pieces > s.max_pieces:  # a ragged outline, not a clean notch: the hull is safer
+        return _convex_simplify(_grow(hull, s.edge_margin), s.convex_simplify)
     return poly
 
 
