@@ -163,6 +163,8 @@ def run_world(world: str, args, out: Path) -> tuple[dict, list[str]]:
     }
     (out / world).mkdir(parents=True, exist_ok=True)
     write_summary(out / world / "summary.json", all_rows, protocol)
+    result["protocol"] = {"query_poses": args.query_poses, "repeats": args.repeats,
+                          "seed": args.seed}  # fmt: skip
     (out / world / "groups.json").write_text(json.dumps(result, indent=1), encoding="utf-8")
     pics = pictures(pushed, settings, out / "pictures") if args.pictures else []
     return result, pics
@@ -176,7 +178,11 @@ def section(results: list[dict], pics: list[str], args) -> str:
         "",
     ]
     for res in results:
-        lines.append(f"### {res['world']} world ({res['minutes']:.0f} min)")
+        p = res.get("protocol", {})
+        lines.append(
+            f"### {res['world']} world ({res['minutes']:.0f} min; query poses "
+            f"{p.get('query_poses', '?')} per link and object, {p.get('repeats', '?')} repeat)"
+        )
         lines.append("")
         for group, rows in res["groups"].items():
             objs = sorted({r["object"] for r in rows} - {"total"})
@@ -200,11 +206,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-pictures", dest="pictures", action="store_false")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "physics")
     args = parser.parse_args(argv)
-    results, pics = [], []
     for world in args.worlds:
-        res, p = run_world(world, args, args.out)
-        results.append(res)
-        pics += p
+        run_world(world, args, args.out)
+        # The section covers every world run into --out so far (a world may be rerun alone).
+        results = [
+            json.loads((args.out / w / "groups.json").read_text(encoding="utf-8"))
+            for w in ("nominal", "perturbed")
+            if (args.out / w / "groups.json").exists()
+        ]
+        pics = sorted(os.path.relpath(p, ROOT) for p in (args.out / "pictures").glob("*.png"))
         (args.out / "section.md").write_text(section(results, pics, args), encoding="utf-8")
     print((args.out / "section.md").read_text(encoding="utf-8"))
     return 0
