@@ -227,12 +227,16 @@ class FakePioneerDriver(Node):
         return response
 
     def _reset_world(self, request: ResetWorld.Request) -> World:
-        """A new world for the request; raises with the reason, touching nothing."""
+        """A new world for the request; raises with the reason, touching nothing.
+        ``keep_object``: only the robot moves; the object keeps its pose and friction."""
+        keep = request.keep_object
         name = request.object or self._world.spec.name
-        spec = load_object(name) if name != self._world.spec.name else self._world.spec
+        spec = self._world.spec if keep or name == self._world.spec.name else load_object(name)
         world = World(spec, self._friction_range, self._mount, world=self._world_kind)
         robot_pose = conv.pose_from_msg(request.robot_pose)
         object_pose = conv.pose_from_msg(request.object_pose)
+        if keep:
+            object_pose = self._world.object_pose()
         for what, pose in (("robot_pose", robot_pose), ("object_pose", object_pose)):
             if not np.all(np.isfinite(pose)):
                 msg = f"{what} holds non-finite values: {pose.tolist()}"
@@ -240,7 +244,9 @@ class FakePioneerDriver(Node):
             if np.linalg.norm(pose[3:]) < 1e-9:
                 pose[3:] = [0.0, 0.0, 0.0, 1.0]  # an all-zero quaternion means "no rotation"
         rng = np.random.default_rng(request.seed)
-        if world.kind is WorldKind.PERTURBED:
+        if keep:
+            hidden = self._world.hidden
+        elif world.kind is WorldKind.PERTURBED:
             hidden = world.sample_hidden(rng)
             if request.friction > 0.0:
                 hidden = dataclasses.replace(hidden, ground_friction=request.friction)
