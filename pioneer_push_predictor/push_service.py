@@ -95,6 +95,8 @@ class PredictorKind(Enum):
 
     PRODUCT_OF_EXPERTS = "poe"  # the learned RO+kOE predictor
     BASELINE = "baseline"  # the paper's baseline on the estimated object pose
+    #: a predictor of the registry (pioneer_push_predictor.predictors) built on the model
+    REGISTRY = "registry"
 
 
 @dataclass(frozen=True)
@@ -112,6 +114,8 @@ PREDICTORS: dict[str, PredictorChoice] = {
     "ro3oe": PredictorChoice("ro3oe", PredictorKind.PRODUCT_OF_EXPERTS, 3),
     "ro5oe": PredictorChoice("ro5oe", PredictorKind.PRODUCT_OF_EXPERTS, 5),
     "baseline": PredictorChoice("baseline", PredictorKind.BASELINE, 0),
+    "physics": PredictorChoice("physics", PredictorKind.REGISTRY, 0),
+    "hybrid": PredictorChoice("hybrid", PredictorKind.REGISTRY, 3),
 }
 
 
@@ -321,6 +325,7 @@ class PushService:
         self._objects_seen = 0
         self._object_lock = threading.Lock()
         self._predict_lock = threading.Lock()
+        self._registry: dict[tuple[str, int], object] = {}
 
     # ------------------------------------------------------------------ state
 
@@ -446,6 +451,11 @@ class PushService:
                     prediction = BaselinePredictor().predict(
                         action, link=link, link_pose=link_pose, true_object_pose=estimate
                     )
+                elif choice.kind is PredictorKind.REGISTRY:
+                    prediction = self._from_registry(
+                        choice.name, predictor, features, link, link_pose, robot_pose, action,
+                        request.num_predictions or None,
+                    )  # fmt: skip
                 else:
                     prediction = predictor.predict(
                         features, action, link=link, link_pose=link_pose,
@@ -467,6 +477,32 @@ class PushService:
             seen, prediction, choice.name, initial.copy(), finals, motions, covariances,
             robot_pose, backoff,
         )  # fmt: skip
+
+    def _from_registry(
+        self, name: str, predictor: PushPredictor, features: SurfaceFeatures, link: Link,
+        link_pose: FloatArray, robot_pose: FloatArray, action: Action, keep: int | None,
+    ) -> PushPrediction:  # fmt: skip
+        """A registry predictor's answer (built once per model); its failures come out as
+        :class:`PredictionError`."""
+        from pioneer_push_predictor.predictors import (
+            PredictorError,
+            PredictorResources,
+            PushQuery,
+            build_predictor,
+        )
+
+        key = (name, id(predictor.model))
+        if key not in self._registry:
+            resources = PredictorResources(model=predictor.model, budget=predictor.budget)
+            self._registry[key] = build_predictor(name, resources)
+        query = PushQuery(
+            features, link, link_pose, action, robot_pose=robot_pose, num_predictions=keep
+        )
+        try:
+            return self._registry[key].predict(query, np.random.default_rng(self.settings.seed))
+        except PredictorError as err:
+            msg = f"the {name} predictor cannot answer this request: {err}"
+            raise PredictionError(msg) from err
 
     # ------------------------------------------------------------------ checks
 
@@ -495,8 +531,8 @@ class PushService:
         (:class:`PredictionError` ``UNKNOWN_ACTION`` when none has)."""
         model = predictor.model
         links = [request.link] if request.link is not None else list(model.contact_models)
-        if choice.kind is PredictorKind.BASELINE:
-            return links
+        if choice.kind in (PredictorKind.BASELINE, PredictorKind.REGISTRY):
+            return links  # the physics ensemble simulates any command
         kinds = ("robot", "environment") if choice.env_contacts else ("robot",)
         known, reasons = [], []
         for link in links:

@@ -106,3 +106,23 @@ def test_a_straight_push_needs_nothing_but_the_features(push):
     q = PushQuery(query.features, query.link, query.link_pose, STRAIGHT)
     pred = build_predictor("physics", PredictorResources()).predict(q, np.random.default_rng(1))
     assert np.all(np.isfinite(pred.object_poses))
+
+
+def test_the_service_serves_physics_and_hybrid_by_name(push, tiny_model):
+    from pioneer_push_predictor.learning import PushPredictor
+    from pioneer_push_predictor.push_request import PushRequest
+    from pioneer_push_predictor.push_service import PushService, ServiceSettings
+
+    _, shot, query, _ = push
+    service = PushService(PushPredictor(load_model(tiny_model)), ServiceSettings(stale_after=0.0))
+    wire = features_from_arrays(shot.features.poses, shot.features.curvatures)
+    service.set_features(wire, 0.0)
+    assert {"physics", "hybrid"} <= set(service.available_predictors())
+    for name in ("physics", "hybrid"):
+        request = PushRequest(
+            robot.Link.FRONT, 0.1, 0.0, 4.0, 0, 5, query.link_pose, predictor=name
+        )
+        answer = service.predict(request, 0.0)
+        assert answer.predictor == name
+        assert len(answer.prediction) == 5
+        assert answer.prediction.covariances.shape == (5, 3, 3)
