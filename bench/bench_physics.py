@@ -75,6 +75,16 @@ def main() -> None:
         "settings": {"members": PhysicsSettings().members, "timestep": PhysicsSettings().timestep},
         "rows": {},
     }
+    # The machine's speed against a fixed yardstick: one 4 s push of the cube in the world
+    # (2 ms step), CPU seconds; on an idle core of the reference machine this was 35 ms.
+    world = World(load_object("training_cube"))
+    queries = _queries("nominal", args.seed)
+    ref = []
+    for _ in range(5):
+        c0 = time.process_time()
+        world.push(queries[0].robot_pose, world.object_pose(), (0.1, 0.0), 4.0, friction=0.25)
+        ref.append(time.process_time() - c0)
+    results["reference_world_push_cpu_s"] = _stats(ref)
     for world_kind in ("nominal", "perturbed"):
         queries = _queries(world_kind, args.seed)
         for name in ("physics", "hybrid"):

@@ -66,6 +66,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--model", type=Path, help="model file (default: the shipped model)")
     parser.add_argument("--json", action="store_true", help="print summary.json, not a table")
     parser.add_argument(
+        "--predictor", default="",
+        help="the predictor node's predictor by name (e.g. physics, hybrid; default: RO+kOE "
+        "with --env-contacts)",
+    )  # fmt: skip
+    parser.add_argument(
         "--world", choices=("nominal", "perturbed"), default="nominal",
         help="the fake driver's hidden physics (perturbed: per-reset mass, centre of mass, "
         "frictions, softness; noisier, quantised camera)",
@@ -405,7 +410,9 @@ def _one_push(args, client, spec, action, object_pose, view, friction, seed) -> 
         raise DemoError(msg)
     _say(args, f"    {len(features)} surface features; calling /predict_push "
          f"(RO+{args.env_contacts}OE)")  # fmt: skip
-    answer = client.predict(PUSH_SPEED, wz, PUSH_DURATION, args.env_contacts, stamp)
+    answer = client.predict(
+        PUSH_SPEED, wz, PUSH_DURATION, args.env_contacts, stamp, getattr(args, "predictor", "")
+    )
     link_pose, robot_pose = answer["link_pose"], answer["robot_pose"]
     link = Link(answer["link"])
     _say(args, f"    {answer['message']}; {answer['compute_time'] * 1000:.0f} ms in the "
@@ -572,13 +579,17 @@ class _DemoClient:
 
         return conv.pose_from_msg(self._wait_for(self._truth, stamp, "ground truth").pose)
 
-    def predict(self, vx: float, wz: float, duration: float, env: int, stamp: float) -> dict:
-        """The answer for the object seen after ``stamp`` (retries until the predictor has it)."""
+    def predict(
+        self, vx: float, wz: float, duration: float, env: int, stamp: float, predictor: str = ""
+    ) -> dict:
+        """The answer for the object seen after ``stamp`` (retries until the predictor has
+        it); ``predictor``: a name the node serves, "" for its default."""
         from pioneer_push_predictor_interfaces.srv import PredictPush
 
         from pioneer_push_predictor.ros import conversions as conv
 
         request = PredictPush.Request(duration=duration, num_env_contacts=env)
+        request.predictor = predictor
         request.action.linear.x, request.action.angular.z = vx, wz
         deadline = time.monotonic() + STEP_TIMEOUT_S
         # An answer (or a refusal) may be about the previous object — the close-up shot from

@@ -32,6 +32,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--predictions", type=int, default=0, help="predictions to return (0 = 10)"
     )
     parser.add_argument(
+        "--predictor",
+        default="",
+        help="the node's predictor by name (ro, ro3oe, ro5oe, baseline, physics, hybrid; "
+        "default: the node's own)",
+    )
+    parser.add_argument(
         "--link-pose",
         type=float,
         nargs=7,
@@ -56,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
     request.duration = args.duration
     request.num_env_contacts = max(args.env_contacts, 0)
     request.num_predictions = max(args.predictions, 0)
+    request.predictor = args.predictor
     if args.link_pose is not None:
         request.use_link_pose = True
         p = request.link_pose
