@@ -76,7 +76,7 @@ class PushRequest:
     predictor: str = ""
 
 
-_SPEC_LINKS = {"": None, "front": Link.FRONT, "side": Link.SIDE}
+_LINK_NAMES = {"": None, "front": Link.FRONT, "side": Link.SIDE}
 
 
 def validate_request(
@@ -96,7 +96,7 @@ def validate_request(
 ) -> PushRequest:
     """Check every field; raise :class:`RequestError` naming the first bad one."""
     key = link.strip().lower()
-    if key not in _SPEC_LINKS:
+    if key not in _LINK_NAMES:
         msg = f"unknown link {link!r}: use 'front', 'side', or '' for the best of both"
         raise RequestError(msg)
     linear = np.asarray(linear, dtype=float)
@@ -141,7 +141,7 @@ def validate_request(
     own_object = _check_object_pose(object_pose) if use_object_pose else None
     name = predictor.strip().lower()
     return PushRequest(
-        link=_SPEC_LINKS[key],
+        link=_LINK_NAMES[key],
         linear_x=vx,
         angular_z=wz,
         duration=float(duration),
