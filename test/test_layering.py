@@ -28,7 +28,7 @@ PACKAGE_DIR = Path(pioneer_push_predictor.__file__).resolve().parent
 #: the layers below it. A new top-level module or subpackage gets a row here.
 LAYERS: tuple[frozenset[str], ...] = (
     frozenset({"__init__", "geometry", "rng", "robot", "camera", "config"}),
-    frozenset({"features", "density", "sim"}),
+    frozenset({"features", "density", "sim", "reconstruction"}),
     frozenset({"learning", "bags"}),
     frozenset({"predictors", "experiments", "metrics"}),
     frozenset({"training"}),
