@@ -80,6 +80,8 @@ class PushSetPlan:
     friction_range: tuple[float, float] = (0.15, 0.35)
     contact: ContactSettings = field(default_factory=ContactSettings)
     query: QuerySettings = field(default_factory=QuerySettings)
+    #: Hidden physics of the pushes and shots: ``nominal`` or ``perturbed``.
+    world: str = "nominal"
 
 
 TRAINING_PLAN = PushSetPlan()
@@ -97,7 +99,7 @@ def make_push_set(
 ) -> PushDataset:
     """Generate the pushes of ``plan`` and return them as a dataset with its shots."""
     spec = load_object(plan.obj)
-    world = World(spec, (plan.friction_range[0], plan.friction_range[1]))
+    world = World(spec, (plan.friction_range[0], plan.friction_range[1]), world=plan.world)
     root = np.random.SeedSequence(seed)
     shot_seeds = root.spawn(len(plan.shots))
     links = [robot.parse_link(lk) for lk in plan.links]
