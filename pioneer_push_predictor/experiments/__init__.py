@@ -41,6 +41,7 @@ from pioneer_push_predictor.experiments.shot import (
     take_shot,
 )
 from pioneer_push_predictor.experiments.trainset import (
+    CURVED_TRAINING_PLAN,
     TRAINING_PLAN,
     VALIDATION_PLAN,
     PushSet,
