@@ -34,7 +34,9 @@ def test_request_round_trips_through_cdr():
     point = store.types["geometry_msgs/msg/Point"]
     quat = store.types["geometry_msgs/msg/Quaternion"]
     p = pose(position=point(x=1.0, y=2.0, z=0.0), orientation=quat(x=0.0, y=0.0, z=0.0, w=1.0))
-    msg = cls(object="cube", object_pose=p, robot_pose=p, friction=0.25, seed=7)
+    msg = cls(
+        object="cube", object_pose=p, robot_pose=p, friction=0.25, seed=7, keep_object=False
+    )
     back = store.deserialize_cdr(store.serialize_cdr(msg, name), name)
     assert back.object == "cube" and back.seed == 7 and back.object_pose.position.y == 2.0
 
