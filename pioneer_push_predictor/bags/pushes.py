@@ -45,7 +45,7 @@ from pioneer_push_predictor.rng import RngLike
 from pioneer_push_predictor.robot import Link
 
 NS_PER_S = 1_000_000_000
-#: The driver's command timeout (SPEC §3: 0.6 s, as the RosAria port).
+#: The driver's command timeout (0.6 s, as the RosAria port).
 CMD_TIMEOUT_S = 0.6
 #: Twists whose components differ by less than this are "the same command"; a twist
 #: with both components below it is "stop".
@@ -61,8 +61,8 @@ ODOMETRY = "nav_msgs/msg/Odometry"
 
 @dataclass(frozen=True)
 class PushTopics:
-    """Topic names of a push bag (our defaults; a real robot's may differ: ros2aria publishes
-    odometry on ``odom``, p2os-derived drivers and RosAria on ``pose``)."""
+    """Topic names of a push bag (the package's defaults; a real robot's may differ: ros2aria
+    publishes odometry on ``odom``, p2os-derived drivers and the RosAria port on ``pose``)."""
 
     cmd_vel: str = "/cmd_vel"
     odom: str = "/odom"
@@ -71,7 +71,7 @@ class PushTopics:
     description: str = "/object/description"
 
 
-#: The SPEC's topic names.
+#: The package's default topic names (docs/interfaces.md).
 DEFAULT_TOPICS = PushTopics()
 
 

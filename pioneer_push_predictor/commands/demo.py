@@ -14,7 +14,7 @@ model, or ``--model``) as ``pioneer-push bringup`` does, then for each object an
 4. the paper's baseline (§V-C) is computed for the same push from the true initial pose.
 
 Prints a table of the errors (``d_lin``, ``d_ang = 1 − (q·q')²``,
-``d_norm = d_ang/2 + d_lin/(2L)``, ``L = 0.4`` m; :mod:`pioneer_push_predictor.evaluation.metrics`)
+``d_norm = d_ang/2 + d_lin/(2L)``, ``L = 0.4`` m; :mod:`pioneer_push_predictor.metrics`)
 of the best prediction and the baseline, writes one top-view picture per push (as the
 paper's Fig. 3) and ``summary.json`` into ``--out``. The answer's ``predicted_motions``
 (the object's rigid motion) are applied to the object's true initial pose. Refusals are
@@ -72,7 +72,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def pose_errors(predicted: np.ndarray, truth: np.ndarray) -> dict[str, float]:
     """The evaluation's errors of one predicted final pose against the true one."""
-    from pioneer_push_predictor.evaluation.metrics import pose_errors as errors
+    from pioneer_push_predictor.metrics import pose_errors as errors
 
     return {k: float(v[0]) for k, v in errors(truth, predicted)._asdict().items()}
 

@@ -71,7 +71,7 @@ class PredictorBudget:
     """How hard the predictor searches: the one setting that trades time for accuracy.
 
     ``candidates`` × ``samples_per_candidate`` samples, ``iterations`` annealing steps per
-    candidate, ``keep`` predictions returned. Annealing (METHOD_NOTES): temperature linear
+    candidate, ``keep`` predictions returned. Annealing (docs/method.md): temperature linear
     from ``t_start`` to ``t_end``; proposals of ``step_translation · T`` m and rotation
     concentration ``step_kappa / T²``; worse moves accepted with probability
     ``exp(ΔL / (accept_scale · T))``. ``max_expert_kernels`` caps each expert's kernels.
@@ -369,13 +369,14 @@ class PushPredictor:
     def _laplace(self, experts: list[MotionExpert], b: FloatArray, finals: FloatArray):
         """``(K, 3, 3)`` Laplace covariances of the PoE over final ``(x, y, yaw)``."""
         yaw_b = float(yaw_from_quat(b[3:]))
+        poe = ExpertProduct(experts)
 
         def log_likelihood(xyyaw: FloatArray) -> FloatArray:
             poses = np.empty((len(xyyaw), 7))
             poses[:, :2] = xyyaw[:, :2]
             poses[:, 2] = b[2]
             poses[:, 3:] = quat_multiply(quat_from_yaw(xyyaw[:, 2] - yaw_b), b[3:])
-            return poe_log_likelihood(experts, relative(b, poses))
+            return poe(relative(b, poses))
 
         modes = np.column_stack([finals[:, :2], yaw_from_quat(finals[:, 3:])])
         return laplace_covariances(log_likelihood, modes)

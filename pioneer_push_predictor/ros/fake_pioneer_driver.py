@@ -1,4 +1,5 @@
-"""``fake_pioneer_driver``: the MuJoCo world behind a Pioneer driver's ROS interface (SPEC §3).
+"""``fake_pioneer_driver``: the MuJoCo world behind a Pioneer driver's ROS interface
+(docs/interfaces.md).
 
 Subscribes ``cmd_vel`` (Twist, base frame; TwistStamped with ``cmd_vel_stamped``, as
 Jazzy's navigation stack sends), publishes ``odom`` (``odom`` → ``base_link``),
