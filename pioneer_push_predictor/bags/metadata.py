@@ -17,6 +17,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path, PurePath
+from typing import Any
 
 import yaml
 from rosbags.interfaces import Qos
@@ -76,7 +77,7 @@ class _Fields:
     def fail(self, key: str, text: str) -> BagError:
         return BagError(f"{self.path}: field '{self._name(key)}' {text}")
 
-    def get(self, key: str, kind: type | tuple[type, ...], default: object = ...) -> object:
+    def get(self, key: str, kind: type | tuple[type, ...], default: object = ...) -> Any:
         if key not in self.mapping or self.mapping[key] is None:
             if default is ...:
                 raise self.fail(key, "is missing")
@@ -90,10 +91,10 @@ class _Fields:
         return value
 
     def integer(self, key: str, default: object = ..., minimum: int | None = None) -> int:
-        value = self.get(key, int, default)
-        if minimum is not None and isinstance(value, int) and value < minimum:
+        value: int = self.get(key, int, default)
+        if minimum is not None and value < minimum:
             raise self.fail(key, f"must be >= {minimum}, got {value}")
-        return value  # type: ignore[return-value]
+        return value
 
     def sub(self, key: str, default: object = ...) -> _Fields:
         value = self.get(key, dict, default)

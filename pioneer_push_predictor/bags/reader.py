@@ -63,6 +63,8 @@ logger = logging.getLogger(__name__)
 
 #: ``warn(line)``: where the reader's warnings go (default: this module's logger).
 Warn = Callable[[str], None]
+#: One storage file's reader: rosbags' own, or the recovering one for a cut mcap file.
+Storage = McapReader | Sqlite3Reader | RecoveringMcapReader
 
 
 class TopicInfo(NamedTuple):
@@ -232,7 +234,7 @@ class BagReader:
         self.recover = recover
         self._warn_to = warn if warn is not None else logger.warning
         self._warnings: list[str] = []
-        self._storages: list = []
+        self._storages: list[Storage] = []
         self._tmp: tempfile.TemporaryDirectory | None = None
         self._typestore: Typestore | None = None
         self._problems: dict[str, str] = {}
@@ -317,23 +319,23 @@ class BagReader:
             out.append(target)
         return out
 
-    def _open_storage(self, file: Path):
+    def _open_storage(self, file: Path) -> Storage:
         suffix = _suffix(file)
         if suffix not in STORAGE_SUFFIXES and self._metadata is not None:
             suffix = _PLUGIN_SUFFIX[self._metadata.storage]
         if suffix == ".db3":
-            storage = Sqlite3Reader(file)
+            sqlite = Sqlite3Reader(file)
             try:
-                storage.open()
+                sqlite.open()
             # rosbags and apsw report damage with many exception types.
             except Exception as err:
                 msg = f"cannot read bag {self.path}: {file.name}: {_first_line(err)}"
                 raise BagError(msg) from err
-            return storage
-        storage = McapReader(file)
+            return sqlite
+        mcap = McapReader(file)
         try:
-            storage.open()
-            return storage
+            mcap.open()
+            return mcap
         except Exception as err:
             if not self.recover:
                 raise BagError(self._mcap_damage(file, err)) from err
@@ -373,12 +375,12 @@ class BagReader:
                 topic.type_hash = topic.type_hash or t.type_hash
         for index, storage in enumerate(self._storages):
             for c in storage.connections:
-                topic = topics.get(c.topic)
-                if topic is None:
+                if c.topic not in topics:
                     topic = topics[c.topic] = _Topic(c.topic, normal_type(c.msgtype))
                     topic.serialization = getattr(c.ext, "serialization_format", CDR) or CDR
                     if metadata is not None:
                         topic.declared = 0
+                topic = topics[c.topic]
                 topic.stored += c.msgcount
                 topic.connections.append((index, c))
                 topic.qos = topic.qos or tuple(getattr(c.ext, "offered_qos_profiles", ()))
@@ -462,10 +464,12 @@ class BagReader:
             msg = f"cannot read bag {self.path}: {_first_line(err)}"
             raise BagError(msg) from err
 
-    def _stream(self, storage, connections: list[Connection], start: int | None):
+    def _stream(
+        self, storage: Storage, connections: list[Connection], start: int | None
+    ) -> Iterator[BagMessage]:
         per_message = self._compression == "message"
         types = {c.id: self._topics[c.topic].msgtype for c in connections}
-        name = Path(storage.path).name
+        name = Path(str(storage.path)).name
         try:
             for connection, timestamp, data in storage.messages(connections, start, None):
                 raw = zstd.decompress(data) if per_message else bytes(data)

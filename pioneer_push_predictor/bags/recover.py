@@ -22,9 +22,9 @@ import sys
 from collections import defaultdict
 from collections.abc import Collection, Iterator
 from pathlib import Path
-from typing import NamedTuple
+from typing import BinaryIO, NamedTuple
 
-from lz4.frame import LZ4FrameDecompressor
+from lz4.frame import LZ4FrameDecompressor  # type: ignore[import-untyped]
 from rosbags.interfaces import Connection, ConnectionExtRosbag2
 from rosbags.rosbag2.metadata import ReaderMetadata
 from rosbags.rosbag2.storage_mcap import Channel, Schema, decompress, get_msgdef, get_qos
@@ -149,7 +149,7 @@ class RecoveringMcapReader:
         self._schemas: dict[int, Schema] = {}
         self._channels: dict[int, Channel] = {}
         self._schema_of: dict[int, int] = {}
-        self._file = None
+        self._file: BinaryIO | None = None
         self._map: mmap.mmap | None = None
         self._end = (0, False)
 
@@ -160,12 +160,12 @@ class RecoveringMcapReader:
             BagError: the file cannot be opened or is not an mcap file at all.
         """
         try:
-            self._file = self.path.open("rb")
+            self._file = file = self.path.open("rb")
             size = self.path.stat().st_size
-            if size < len(MAGIC) or self._file.read(len(MAGIC)) != MAGIC:
+            if size < len(MAGIC) or file.read(len(MAGIC)) != MAGIC:
                 msg = f"{self.path} is not an mcap file (no mcap magic at its start)"
                 raise BagError(msg)
-            self._map = mmap.mmap(self._file.fileno(), 0, access=mmap.ACCESS_READ)
+            self._map = mmap.mmap(file.fileno(), 0, access=mmap.ACCESS_READ)
         except OSError as err:
             self.close()
             msg = f"cannot open {self.path}: {err}"

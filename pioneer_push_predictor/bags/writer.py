@@ -11,6 +11,7 @@ from collections.abc import Sequence
 from enum import Enum
 from pathlib import Path
 from types import TracebackType
+from typing import Literal
 
 from rosbags.interfaces import Connection, Qos
 from rosbags.rosbag2 import Writer, WriterError
@@ -26,7 +27,7 @@ from pioneer_push_predictor.bags.types import (
 )
 
 #: The rosbag2 metadata version written (Jazzy's).
-BAG_VERSION = 9
+BAG_VERSION: Literal[9] = 9
 
 
 class Storage(Enum):
