@@ -101,6 +101,11 @@ def test_replay_with_driver_errors_are_one_clear_line(tmp_path):
 
 #: What rclpy prints when an executor's callback meets an entity destroyed under it.
 STRAY = ("never retrieved", "Destroyable")
+#: Re-simulated vs recorded for the stamped bag (m). Commands reach the driver with the
+#: machine's scheduling jitter: one 0.1 s command period is 10 mm at 0.1 m/s; measured 1–12 mm
+#: at load 12 on 2 cores, for the Twist and the TwistStamped bag alike. A driver ignoring the
+#: stamped commands would leave the cuboid 0.39 m short.
+STAMPED_TOLERANCE_M = 0.02
 
 
 def _jazzy_robot_bag(src: Path, out: Path) -> Path:
@@ -141,8 +146,8 @@ def test_replay_with_driver_of_stamped_commands_and_odometry_on_pose(tmp_path):
     assert not any(s in result.stderr for s in STRAY), result.stderr
     report = json.loads(result.stdout.strip().splitlines()[-1])
     assert report["recorded"][0] - report["object_start"][0] > 0.3  # the cuboid was pushed
-    assert report["errors"]["resimulated"]["d_lin"] < RESIM_TOLERANCE_M
-    assert report["errors"]["robot"]["d_lin"] < RESIM_TOLERANCE_M
+    assert report["errors"]["resimulated"]["d_lin"] < STAMPED_TOLERANCE_M
+    assert report["errors"]["robot"]["d_lin"] < STAMPED_TOLERANCE_M
     # Without --odom-topic: one line naming the odometry topic the bag has.
     result = _cli("replay", str(bag), "--with-driver", "--predictor-timeout", "0")
     assert result.returncode == 1
