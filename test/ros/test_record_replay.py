@@ -113,9 +113,13 @@ class Collector:
 def test_record_keeps_every_message_when_stopped(ros, tmp_path, storage, sig):
     n = 500
     bag = tmp_path / "bag"
+    # A topic of this test alone: on a shared machine another run's subscriber to /numbers
+    # (same domain id by chance) once matched first, and the burst went out before the
+    # recorder had subscribed ("wrote 0 messages").
+    topic = f"/numbers_{os.getpid()}_{storage}_{int(sig)}"
     node = ros.add(rclpy.create_node("numbers_source", context=ros.context))
-    pub = node.create_publisher(UInt32, "/numbers", QoSProfile(depth=n))
-    proc = _cli("record", "--out", str(bag), "--topics", "/numbers", "--storage", storage)
+    pub = node.create_publisher(UInt32, topic, QoSProfile(depth=n))
+    proc = _cli("record", "--out", str(bag), "--topics", topic, "--storage", storage)
     try:
         _wait_until(lambda: pub.get_subscription_count() > 0, MATCH_TIMEOUT_S, "the recorder")
         for i in range(n):
