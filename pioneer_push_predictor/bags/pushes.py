@@ -61,8 +61,8 @@ ODOMETRY = "nav_msgs/msg/Odometry"
 
 @dataclass(frozen=True)
 class PushTopics:
-    """Topic names of a push bag (our defaults; a real robot's may differ: ros2aria publishes
-    odometry on ``odom``, p2os-derived drivers and RosAria on ``pose``)."""
+    """Topic names of a push bag (the package's defaults; a real robot's may differ: ros2aria
+    publishes odometry on ``odom``, p2os-derived drivers and the RosAria port on ``pose``)."""
 
     cmd_vel: str = "/cmd_vel"
     odom: str = "/odom"

@@ -134,10 +134,10 @@ class PushPrediction:
 
 
 def poe_log_likelihood(experts: list[MotionExpert], m_b: FloatArray) -> FloatArray:
-    """``(C,)`` Σ_e log M_e(m_b): the product of experts in log space."""
+    """``(C,)`` Σ_e w_e log M_e(m_b): the product of (tempered) experts in log space."""
     total = np.zeros(len(m_b))
     for expert in experts:
-        total += expert.log_density(m_b)
+        total += expert.weight * expert.log_density(m_b)
     return total
 
 
@@ -177,8 +177,10 @@ class ExpertProduct:
         self._c2 = np.sum(self._c * self._c, axis=-1)
         self._mu_t = self._mu.transpose(0, 2, 1)
         self._c_t = self._c.transpose(0, 2, 1)
+        self._weight = np.array([x.weight for x in experts])
         self._const = sum(
-            gaussian_log_normalizer(x.sigma_p, 3) + log_vmf_normalizer(x.kappa) - LOG_2
+            x.weight
+            * (gaussian_log_normalizer(x.sigma_p, 3) + log_vmf_normalizer(x.kappa) - LOG_2)
             for x in experts
         )
 
@@ -219,7 +221,7 @@ class ExpertProduct:
         np.exp(log_k, out=log_k)
         with np.errstate(divide="ignore"):
             rows = np.log(np.sum(log_k, axis=-1)) + top[..., 0]
-        return rows.sum(axis=0) + self._const
+        return (rows * self._weight[:, None]).sum(axis=0) + self._const
 
 
 class PushPredictor:
