@@ -32,6 +32,7 @@ import threading
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -55,6 +56,9 @@ from pioneer_push_predictor.learning import (
     object_displacement,
 )
 from pioneer_push_predictor.push_request import PushRequest, RequestError, Status
+
+if TYPE_CHECKING:
+    from pioneer_push_predictor.predictors import Predictor
 from pioneer_push_predictor.robot import (
     Link,
     base_pose_from_link,
@@ -325,7 +329,7 @@ class PushService:
         self._objects_seen = 0
         self._object_lock = threading.Lock()
         self._predict_lock = threading.Lock()
-        self._registry: dict[tuple[str, int], object] = {}
+        self._registry: dict[tuple[str, int], Predictor] = {}
 
     # ------------------------------------------------------------------ state
 

@@ -61,18 +61,18 @@ def collect(
     if not text:
         msg = "the object spec has no YAML text to store in the dataset"
         raise CollectError(msg)
-    world = rollout_world(text, spec.name, friction_range)
-    faces = contact_faces(world.spec)
+    sim = rollout_world(text, spec.name, friction_range)
+    faces = contact_faces(sim.spec)
     rng = np.random.default_rng(seed)
     placements = []
     for _ in range(contacts):
         for _try in range(MAX_PLACEMENT_TRIES):
             face = faces[rng.integers(len(faces))]
             yaw = rng.uniform(-np.pi, np.pi)
-            object_pose = make_pose([0.0, 0.0, world.spec.rest_height], quat_from_yaw(yaw))
+            object_pose = make_pose([0.0, 0.0, sim.spec.rest_height], quat_from_yaw(yaw))
             robot_pose = robot_pose_for_contact(object_pose, face, link_enum)
-            world.place(robot_pose, object_pose, world.friction)
-            if world.contacts()[2] <= PENETRATION_TOL:
+            sim.place(robot_pose, object_pose, sim.friction)
+            if sim.contacts()[2] <= PENETRATION_TOL:
                 placements.append((face.index, robot_pose, object_pose))
                 break
         else:

@@ -318,7 +318,7 @@ def _outline(grid: _Grid, occ: np.ndarray, s: ReconstructionSettings) -> FloatAr
     for line in lines:
         if len(line) < 4:
             continue
-        xy = grid.lo + (line - 1.0 + 0.5) * grid.cell
+        xy = grid.lo + (np.asarray(line, dtype=np.float64) - 1.0 + 0.5) * grid.cell
         area = abs(signed_area(xy))
         if area > best_area:
             best, best_area = xy, area
