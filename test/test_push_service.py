@@ -154,8 +154,8 @@ def test_predictor_choice(service, predictor, features):
     assert service.choose_predictor(named).name == "ro3oe"
     with pytest.raises(RequestError, match="contradicts predictor 'ro3oe'"):
         service.choose_predictor(_request(predictor="ro3oe", num_env_contacts=5))
-    with pytest.raises(RequestError, match="unknown predictor 'physics'"):
-        service.choose_predictor(_request(predictor="physics"))
+    with pytest.raises(RequestError, match="unknown predictor 'telepathy'"):
+        service.choose_predictor(_request(predictor="telepathy"))
     defaulted = PushService(predictor, ServiceSettings(default_predictor="baseline"))
     assert defaulted.choose_predictor(_request()).name == "baseline"
 
