@@ -7,14 +7,20 @@ The centroid of the points a camera sees lies between the object's centre and th
 ground the camera usually sees its whole top face, and for the upright prisms and
 cylinders pushed here the top face's centre is the footprint's centre. So:
 
-1. **Top face**: the points within :data:`TOP_BAND` of the highest one whose normals are
-   within :data:`TOP_NORMAL_DEG` of vertical. If there are at least :data:`TOP_MIN_POINTS`
-   and their ground hull covers at least :data:`TOP_MIN_SHARE` of the hull of all points,
-   the centre is the area centroid of the top points' convex hull (an area centroid, so
-   the uneven point density of an oblique view does not pull it).
+1. **Top face**: the points within :data:`TOP_BAND` of the highest one (and, when normals
+   are given, whose normals are within :data:`TOP_NORMAL_DEG` of vertical — the learned
+   predictors give none: near the camera-side edge the normals tilt towards the side
+   face, and leaving those points out pulls the centre ≈ 8 mm away from the camera). If there are at least :data:`TOP_MIN_POINTS`
+   and their region covers at least :data:`TOP_MIN_SHARE` of the region of all points,
+   the centre is the area centroid of the top points' region.
 2. **Otherwise** (top hidden or partial: a tall object, a low camera): the area centroid of
-   the convex hull of all points projected to the ground — still biased towards the
-   camera, by less than the point centroid.
+   the region of all points projected to the ground — still biased towards the camera, by
+   less than the point centroid.
+
+A region is the set of :data:`CELL` grid cells the points fall in, closed by
+:data:`CLOSING` cells (gaps between sparse points filled) with its holes filled: an area
+centroid, so the uneven point density of an oblique view does not pull it, and right for
+non-convex shapes (an L or a T) where a convex hull's centroid is not.
 
 The height is half the highest point (the object stands on the ground). Used by the
 improved learned predictors (:mod:`pioneer_push_predictor.learning.context`); the
@@ -37,8 +43,29 @@ TOP_BAND = 0.015
 TOP_NORMAL_DEG = 25.0
 #: Fewest top-face points to trust the top face.
 TOP_MIN_POINTS = 8
-#: The top face's hull must cover at least this share of the whole hull's area.
+#: The top face's region must cover at least this share of the whole region's area.
 TOP_MIN_SHARE = 0.3
+#: Grid cell (m) and closing (cells) of a region.
+CELL = 0.01
+CLOSING = 2
+
+
+def _region_centroid(xy: FloatArray) -> tuple[FloatArray, float]:
+    """Area centroid ``(2,)`` and area (m²) of the region covered by ``(N, 2)`` points."""
+    from scipy import ndimage
+
+    lo = xy.min(axis=0) - (CLOSING + 1) * CELL
+    idx = np.floor((xy - lo) / CELL).astype(int)
+    shape = idx.max(axis=0) + CLOSING + 2
+    grid = np.zeros(tuple(shape), dtype=bool)
+    grid[idx[:, 0], idx[:, 1]] = True
+    structure = np.ones((3, 3), dtype=bool)
+    grid = ndimage.binary_closing(grid, structure=structure, iterations=CLOSING)
+    grid = ndimage.binary_fill_holes(grid)
+    cells = np.argwhere(grid)
+    if len(cells) == 0:
+        return xy.mean(axis=0), 0.0
+    return lo + (cells.mean(axis=0) + 0.5) * CELL, float(len(cells)) * CELL * CELL
 
 
 def _hull_centroid(xy: FloatArray) -> tuple[FloatArray, float]:
@@ -74,10 +101,10 @@ def estimate_object_centre(
     if normals is not None:
         n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
         top &= n[:, 2] >= np.cos(np.deg2rad(TOP_NORMAL_DEG))
-    all_centre, all_area = _hull_centroid(pts[:, :2])
+    all_centre, all_area = _region_centroid(pts[:, :2])
     centre = all_centre
     if top.sum() >= TOP_MIN_POINTS:
-        top_centre, top_area = _hull_centroid(pts[top, :2])
+        top_centre, top_area = _region_centroid(pts[top, :2])
         if all_area > 0.0 and top_area >= TOP_MIN_SHARE * all_area:
             centre = top_centre
     return np.array([centre[0], centre[1], ground_z + 0.5 * (top_z - ground_z)])

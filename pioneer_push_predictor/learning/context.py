@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike
 
 from pioneer_push_predictor.features import SurfaceFeatures
 from pioneer_push_predictor.features.centre import estimate_object_centre
-from pioneer_push_predictor.geometry import inverse, quat_to_matrix, transform_points
+from pioneer_push_predictor.geometry import inverse, transform_points
 from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
 
 #: Contact-frame axes kept in a context (y along the surface, z the normal).
@@ -39,8 +39,7 @@ ENVIRONMENT_CONTEXT = 4
 
 def object_centre(features: SurfaceFeatures) -> FloatArray:
     """``(3,)`` the object's centre estimated from the features (world)."""
-    normals = quat_to_matrix(features.poses[:, 3:])[:, :, 2]
-    return estimate_object_centre(features.positions, normals)
+    return estimate_object_centre(features.positions)
 
 
 def _in_frames(frames: FloatArray, point: FloatArray) -> FloatArray:
