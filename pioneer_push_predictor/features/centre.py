@@ -10,8 +10,8 @@ cylinders pushed here the top face's centre is the footprint's centre. So:
 1. **Top face**: the points within :data:`TOP_BAND` of the highest one (and, when normals
    are given, whose normals are within :data:`TOP_NORMAL_DEG` of vertical — the learned
    predictors give none: near the camera-side edge the normals tilt towards the side
-   face, and leaving those points out pulls the centre ≈ 8 mm away from the camera). If there are at least :data:`TOP_MIN_POINTS`
-   and their region covers at least :data:`TOP_MIN_SHARE` of the region of all points,
+   face, and leaving those points out pulls the centre ≈ 8 mm away from the camera). If
+   there are at least :data:`TOP_MIN_POINTS` and their region covers at least :data:`TOP_MIN_SHARE` of the region of all points,
    the centre is the area centroid of the top points' region.
 2. **Otherwise** (top hidden or partial: a tall object, a low camera): the area centroid of
    the region of all points projected to the ground — still biased towards the camera, by
@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.spatial import ConvexHull, QhullError
 
 from pioneer_push_predictor.features.errors import FeaturesError
 from pioneer_push_predictor.geometry.se3 import FloatArray
@@ -66,25 +65,6 @@ def _region_centroid(xy: FloatArray) -> tuple[FloatArray, float]:
     if len(cells) == 0:
         return xy.mean(axis=0), 0.0
     return lo + (cells.mean(axis=0) + 0.5) * CELL, float(len(cells)) * CELL * CELL
-
-
-def _hull_centroid(xy: FloatArray) -> tuple[FloatArray, float]:
-    """Area centroid ``(2,)`` and area of the convex hull of ``(N, 2)`` points (the mean
-    and 0 when the points are degenerate)."""
-    try:
-        hull = ConvexHull(xy)
-    except (QhullError, ValueError):
-        return xy.mean(axis=0), 0.0
-    poly = xy[hull.vertices]
-    x, y = poly[:, 0], poly[:, 1]
-    xn, yn = np.roll(x, -1), np.roll(y, -1)
-    cross = x * yn - xn * y
-    area = 0.5 * cross.sum()
-    if abs(area) < 1e-12:
-        return xy.mean(axis=0), 0.0
-    cx = ((x + xn) * cross).sum() / (6.0 * area)
-    cy = ((y + yn) * cross).sum() / (6.0 * area)
-    return np.array([cx, cy]), abs(float(area))
 
 
 def estimate_object_centre(
