@@ -11,8 +11,9 @@ cylinders pushed here the top face's centre is the footprint's centre. So:
    are given, whose normals are within :data:`TOP_NORMAL_DEG` of vertical — the learned
    predictors give none: near the camera-side edge the normals tilt towards the side
    face, and leaving those points out pulls the centre ≈ 8 mm away from the camera). If
-   there are at least :data:`TOP_MIN_POINTS` and their region covers at least :data:`TOP_MIN_SHARE` of the region of all points,
-   the centre is the area centroid of the top points' region.
+   there are at least :data:`TOP_MIN_POINTS` and their region covers at least
+   :data:`TOP_MIN_SHARE` of the region of all points, the centre is the area centroid of
+   the top points' region.
 2. **Otherwise** (top hidden or partial: a tall object, a low camera): the area centroid of
    the region of all points projected to the ground — still biased towards the camera, by
    less than the point centroid.
