@@ -59,7 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--shape-contacts",
         type=int,
-        default=6,
+        default=4,
         help="contacts per link on each validation shape for the density calibration "
         "(0: calibrate on the validation set alone)",
     )

@@ -10,8 +10,10 @@ bandwidths (:func:`~pioneer_push_predictor.learning.with_bandwidths`), no retrai
    :data:`GRID` from the model's bandwidths, scored by RO+3OE's mean ``d_norm`` (over the
    kept predictions) on the validation pushes.
 2. **Context profile** (the improved predictors): the same over :data:`CONTEXT_GRID` (the
-   context bandwidths) and then :data:`GRID`, from the paper profile's result with the
-   default context bandwidths, scored by the improved RO+3OE.
+   context bandwidths and the familiarity scale) and then :data:`GRID`, from the paper
+   profile's result with the default context bandwidths, scored by the improved RO+3OE on
+   the validation pushes *and* the validation shapes' pushes (so that the improved
+   experts are chosen for new shapes, not only for the cube).
 3. **Density calibration**: with the chosen context profile, the improved RO+3OE predicts
    the validation pushes once more and the pushes of the validation shapes
    (:mod:`~pioneer_push_predictor.experiments.shapes`: how wrong the models are on a new
@@ -71,10 +73,12 @@ GRID: dict[str, tuple[float, ...]] = {
     "contact_kappa": (25.0, 100.0, 400.0),
     "curvature_factor": (0.5, 1.0, 2.0),
 }
-#: The context bandwidths' grid (m); the context profile descends over it, then :data:`GRID`.
+#: The context bandwidths' grid (m; the familiarity scale in nats, 0 = off); the context
+#: profile descends over it, then :data:`GRID`.
 CONTEXT_GRID: dict[str, tuple[float, ...]] = {
     "object_sigma": (0.005, 0.01, 0.02, 0.04),
     "push_sigma": (0.01, 0.02, 0.04, 0.08),
+    "familiarity_scale": (0.0, 1.0, 3.0, 10.0),
 }
 #: The budget used while tuning (small: the ranking of bandwidths is what matters).
 TUNING_BUDGET = PredictorBudget(candidates=30, samples_per_candidate=20, iterations=20)
@@ -211,12 +215,16 @@ class TuningResult:
 class _Validation:
     """Scores bandwidths on fixed validation rows, each candidate once."""
 
-    def __init__(self, model_path: str, validation: PushSet, rows, seed: int, options) -> None:
+    def __init__(
+        self, model_path: str, validation: PushSet, rows, seed: int, options,
+        shapes: Sequence[ShapePushes] = (),
+    ) -> None:  # fmt: skip
         self.model_path = model_path
         self.validation_path = str(validation.path)
         self.rows = [int(i) for i in rows]
         self.seed = seed
         self.options = options
+        self.shapes = tuple(shapes)
 
     def results(self, bandwidths: MotionBandwidths):
         jobs = [
@@ -225,12 +233,27 @@ class _Validation:
         ]
         return run_jobs(predict_validation, jobs, self.options, "validation", "push")
 
-    def score(self, bandwidths: MotionBandwidths) -> dict:
-        return _summary(self.results(bandwidths))
+    def shape_results(self, bandwidths: MotionBandwidths):
+        jobs = [
+            ShapeJob(self.model_path, bandwidths, sp.shot, push, 1000 * i + j, self.seed)
+            for i, sp in enumerate(self.shapes) for j, push in enumerate(sp.pushes)
+        ]  # fmt: skip
+        return run_jobs(predict_shape, jobs, self.options, "validation shapes", "push")
+
+    def score(self, bandwidths: MotionBandwidths, with_shapes: bool = False) -> dict:
+        """Mean d_norm on the validation rows (and, ``with_shapes``, the shapes' pushes)."""
+        results = self.results(bandwidths)
+        if with_shapes and self.shapes:
+            results = [*results, *self.shape_results(bandwidths)]
+        return _summary(results)
 
 
 def _descend(
-    val: _Validation, start: MotionBandwidths, grid: dict[str, Sequence[float]], progress: bool
+    val: _Validation,
+    start: MotionBandwidths,
+    grid: dict[str, Sequence[float]],
+    progress: bool,
+    with_shapes: bool = False,
 ) -> tuple[MotionBandwidths, list[dict]]:
     from tqdm import tqdm
 
@@ -246,7 +269,7 @@ def _descend(
                 candidate = replace(current, **{name: float(value)})
                 key = tuple(asdict(candidate).values())
                 if key not in scores:
-                    scores[key] = val.score(candidate)
+                    scores[key] = val.score(candidate, with_shapes)
                     trials.append({"bandwidths": asdict(candidate), **scores[key]})
                 score = scores[key]["d_norm_mean"]
                 if best_score is None or score < best_score:
@@ -300,7 +323,7 @@ def tune_model(
     rows = select_pushes(validation, max_pushes, seed)
     with tempfile.TemporaryDirectory() as tmp:
         path = str(save_model(model, Path(tmp) / "model.npz"))
-        val = _Validation(path, validation, rows, seed, options)
+        val = _Validation(path, validation, rows, seed, options, shapes)
         paper, paper_trials = _descend(val, model.settings.motion.bandwidths, GRID,
                                        options.progress)  # fmt: skip
         ctx_start = replace(
@@ -309,17 +332,10 @@ def tune_model(
             push_sigma=CONTEXT_BANDWIDTHS.push_sigma,
         )
         context, context_trials = _descend(
-            val, ctx_start, {**CONTEXT_GRID, **GRID}, options.progress
+            val, ctx_start, {**CONTEXT_GRID, **GRID}, options.progress, with_shapes=True
         )
         results = [r for r in val.results(context) if r.d_norm is not None]
-        jobs = [
-            ShapeJob(path, context, sp.shot, push, 1000 * i + j, seed)
-            for i, sp in enumerate(shapes) for j, push in enumerate(sp.pushes)
-        ]  # fmt: skip
-        shape_results = [
-            r for r in run_jobs(predict_shape, jobs, options, "validation shapes", "push")
-            if r.d_norm is not None
-        ]  # fmt: skip
+        shape_results = [r for r in val.shape_results(context) if r.d_norm is not None]
     both = results + shape_results
     calibration, fit = fit_calibration(
         [r.truth for r in both], [r.means for r in both],
