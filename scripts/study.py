@@ -53,30 +53,33 @@ REAL_OBJECTS = ("large_box", "small_box")
 REAL_NOISE_SCALE = 2.5
 
 #: The paper's Table I (500 training pushes), mean ± std of d_norm; our object names.
-PAPER_TABLE = {
-    "cuboid": {"baseline": (0.185, 0.126), "ro": (0.035, 0.041), "ro3oe": (0.036, 0.035),
-               "ro5oe": (0.036, 0.036)},
-    "test_cube": {"baseline": (0.176, 0.127), "ro": (0.059, 0.081), "ro3oe": (0.052, 0.067),
-                  "ro5oe": (0.052, 0.067)},
-    "rounded_triangular_prism": {"baseline": (0.196, 0.141), "ro": (0.057, 0.075),
-                                 "ro3oe": (0.059, 0.068), "ro5oe": (0.061, 0.071)},
-    "triangular_prism": {"baseline": (0.254, 0.130), "ro": (0.153, 0.086),
-                         "ro3oe": (0.124, 0.095), "ro5oe": (0.129, 0.097)},
-    "cylinder": {"baseline": (0.219, 0.111), "ro": (0.129, 0.068), "ro3oe": (0.149, 0.111),
-                 "ro5oe": (0.160, 0.119)},
-    "total": {"baseline": (0.206, 0.131), "ro": (0.087, 0.085), "ro3oe": (0.084, 0.091),
-              "ro5oe": (0.088, 0.096)},
-    "large_box": {"baseline": (0.213, 0.098), "ro": (0.127, 0.027), "ro3oe": (0.161, 0.053),
-                  "ro5oe": (0.163, 0.054)},
-    "small_box": {"baseline": (0.276, 0.077), "ro": (0.064, 0.054), "ro3oe": (0.113, 0.071),
-                  "ro5oe": (0.106, 0.076)},
-    "total_real": {"baseline": (0.244, 0.093), "ro": (0.096, 0.052), "ro3oe": (0.137, 0.066),
-                   "ro5oe": (0.135, 0.072)},
+_PAPER_ROWS = {  # object: baseline, RO, RO+3OE, RO+5OE
+    "cuboid": ((0.185, 0.126), (0.035, 0.041), (0.036, 0.035), (0.036, 0.036)),
+    "test_cube": ((0.176, 0.127), (0.059, 0.081), (0.052, 0.067), (0.052, 0.067)),
+    "rounded_triangular_prism": ((0.196, 0.141), (0.057, 0.075), (0.059, 0.068),
+                                 (0.061, 0.071)),
+    "triangular_prism": ((0.254, 0.130), (0.153, 0.086), (0.124, 0.095), (0.129, 0.097)),
+    "cylinder": ((0.219, 0.111), (0.129, 0.068), (0.149, 0.111), (0.160, 0.119)),
+    "total": ((0.206, 0.131), (0.087, 0.085), (0.084, 0.091), (0.088, 0.096)),
+    "large_box": ((0.213, 0.098), (0.127, 0.027), (0.161, 0.053), (0.163, 0.054)),
+    "small_box": ((0.276, 0.077), (0.064, 0.054), (0.113, 0.071), (0.106, 0.076)),
+    "total_real": ((0.244, 0.093), (0.096, 0.052), (0.137, 0.066), (0.135, 0.072)),
 }  # fmt: skip
+PAPER_TABLE = {
+    obj: dict(zip(("baseline", "ro_paper", "ro3oe_paper", "ro5oe_paper"), row, strict=True))
+    for obj, row in _PAPER_ROWS.items()
+}
 #: The paper's RO+3OE at 500 pushes in components (§V-F): 6.171 cm, 0.031.
 PAPER_RO3OE_COMPONENTS = (0.06171, 0.031)
 #: Every predictor the study runs, in table order.
-STUDY_PREDICTORS = ("baseline", "ro", "ro3oe", "ro5oe", "oracle", "ro_fc", "ro3oe_fc")
+STUDY_PREDICTORS = (
+    "baseline", "ro_paper", "ro3oe_paper", "ro5oe_paper", "oracle", "ro_fc", "ro3oe_fc",
+    "ro", "ro3oe", "ro5oe", "physics",
+)  # fmt: skip
+#: The paper's predictors, run with every training-set size (the others with 500 only).
+PAPER_PREDICTORS = ("ro_paper", "ro3oe_paper", "ro5oe_paper")
+#: Predictors with a column of the paper's numbers beside ours.
+WITH_PAPER = ("baseline", *PAPER_PREDICTORS)
 LABELS = {name: predictor_spec(name).label for name in predictor_names()}
 ORDER = tuple(p for p in predictor_names() if p in STUDY_PREDICTORS)
 
@@ -108,15 +111,20 @@ def make_datasets(data_dir: Path, options: RunOptions) -> dict[str, Path]:
 
 
 def make_models(datasets: dict[str, Path], model_dir: Path) -> dict[str, Path]:
-    runs = {f"cube_{n}": (datasets["cube"], n) for n in SIZES}
+    """The cube's 100- and 200-push models with the shipped model's tuning, the shipped
+    model itself as the 500-push one, and the cylinder's 500-push model (flat + curved)."""
+    from pioneer_push_predictor.training import default_model_path
+
+    shipped = default_model_path()
+    runs = {f"cube_{n}": (datasets["cube"], n) for n in SIZES if n != 500}
     runs["cylinder_500"] = (datasets["cylinder"], 500)
-    out = {}
+    out = {"cube_500": shipped}
     for name, (data, n) in runs.items():
         path = model_dir / f"{name}.npz"
         if not path.exists():
             _log(f"training {path}")
             argv = ["train", "--data", str(data), "--max-pushes", str(n), "--seed", "0",
-                    "--out", str(path)]  # fmt: skip
+                    "--tuning-from", str(shipped), "--out", str(path)]  # fmt: skip
             if cli.main(argv) != 0:
                 msg = f"training {name} failed"
                 raise SystemExit(msg)
@@ -222,6 +230,13 @@ def draw_pictures(objects, settings, out: Path, count: int = 1) -> list[str]:
 # ------------------------------------------------------------------ RESULTS.md
 
 
+def _t(predictor: str, top: int) -> int:
+    """The training size a predictor's rows carry (0 for predictors without a model)."""
+    from pioneer_push_predictor.predictors import Needs
+
+    return top if Needs.MODEL in predictor_spec(predictor).needs else 0
+
+
 def _index(rows):
     return {(r["object"], r["predictor"], r["train_pushes"]): r for r in rows}
 
@@ -246,15 +261,14 @@ def _table_i(rows, objects, top, total_key="total") -> list[str]:
     head = ["Object"]
     for p in preds:
         head.append(f"{LABELS[p]} (ours)")
-        if p in ("baseline", "ro", "ro3oe", "ro5oe"):
+        if p in WITH_PAPER:
             head.append(f"{LABELS[p]} (paper)")
     lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
     for obj in [*objects, "total"]:
         cells = [f"*{obj.capitalize()}*" if obj == "total" else obj]
         for p in preds:
-            t = 0 if p in ("baseline", "oracle") else top
-            cells.append(_cell(idx.get((obj, p, t))))
-            if p in ("baseline", "ro", "ro3oe", "ro5oe"):
+            cells.append(_cell(idx.get((obj, p, _t(p, top)))))
+            if p in WITH_PAPER:
                 cells.append(_paper(total_key if obj == "total" else obj, p))
         lines.append("| " + " | ".join(cells) + " |")
     return lines
@@ -271,7 +285,7 @@ def _component_table(rows, objects, top) -> list[str]:
     for obj in [*objects, "total"]:
         cells = [f"*{obj.capitalize()}*" if obj == "total" else obj]
         for p in preds:
-            r = idx.get((obj, p, 0 if p in ("baseline", "oracle") else top))
+            r = idx.get((obj, p, _t(p, top)))
             if r is None or r.get("d_lin_mean") is None:
                 cells.append("–")
             else:
@@ -310,7 +324,7 @@ def _size_table(rows, objects) -> list[str]:
     idx = _index(rows)
     lines = ["| Predictor | " + " | ".join(str(s) for s in SIZES) + " |",
              "|---" * (len(SIZES) + 1) + "|"]  # fmt: skip
-    for p in ("ro", "ro3oe", "ro5oe"):
+    for p in PAPER_PREDICTORS:
         cells = [_cell(idx.get(("total", p, s))) for s in SIZES]
         lines.append(f"| {LABELS[p]} | " + " | ".join(cells) + " |")
     return lines
@@ -326,7 +340,7 @@ def _calibration_table(rows, objects, top) -> list[str]:
         "|---" * (5 + len(objects)) + "|",
     ]
     for p in preds:
-        t = 0 if p in ("baseline", "oracle") else top
+        t = _t(p, top)
         r = idx.get(("total", p, t))
         if r is None or r.get("cover") is None:
             continue
@@ -338,6 +352,30 @@ def _calibration_table(rows, objects, top) -> list[str]:
             f"{100 * r['cover_yaw']:.1f} % | {100 * r['spread_mean']:.1f} cm | "
             + " | ".join(per_cells)
             + " |"
+        )
+    return lines
+
+
+def _density_table(rows, objects, top) -> list[str]:
+    """The predictive density's scores: cover50/cover90, median NLL, energy score."""
+    idx = _index(rows)
+    preds = [p for p in ORDER if any(r["predictor"] == p for r in rows)]
+    lines = [
+        "| Predictor | cover50 | cover90 | NLL (median) | energy (cm) | "
+        + " | ".join(f"{o} cover90" for o in objects) + " |",
+        "|---" * (5 + len(objects)) + "|",
+    ]  # fmt: skip
+    for p in preds:
+        t = _t(p, top)
+        r = idx.get(("total", p, t))
+        if r is None or r.get("cover90") is None:
+            continue
+        per = [idx.get((o, p, t)) for o in objects]
+        per_cells = [f"{q['cover90']:.2f}" if q and q.get("cover90") is not None else "–"
+                     for q in per]  # fmt: skip
+        lines.append(
+            f"| {LABELS[p]} | {r['cover50']:.2f} | {r['cover90']:.2f} | {r['nll_median']:.1f} "
+            f"| {100 * r['energy']:.1f} | " + " | ".join(per_cells) + " |"
         )
     return lines
 
@@ -383,7 +421,7 @@ def generated_section(summary: dict) -> str:
     for obj in [*objects, "total"]:
         cells = [
             _cell(
-                idx.get((obj, p, 0 if p in ("baseline", "oracle") else top)),
+                idx.get((obj, p, _t(p, top))),
                 "best_d_norm_mean",
                 "best_d_norm_std",
             )
@@ -416,7 +454,7 @@ def generated_section(summary: dict) -> str:
     fc = [p for p in ("ro_fc", "ro3oe_fc") if any(r["predictor"] == p for r in rows)]
     if fc:
         out += ["| Object | " + " | ".join(
-            f"{LABELS[p]} | {LABELS[p].replace(' f+c', '')} | curved model used"
+            f"{LABELS[p]} | {LABELS[p.replace('_fc', '_paper')]} | curved model used"
             for p in fc) + " |",
             "|---" * (3 * len(fc) + 1) + "|"]  # fmt: skip
         for obj in [*objects, "total"]:
@@ -425,7 +463,7 @@ def generated_section(summary: dict) -> str:
                 r = idx.get((obj, p, top))
                 cells += [
                     _cell(r),
-                    _cell(idx.get((obj, p.replace("_fc", ""), top))),
+                    _cell(idx.get((obj, p.replace("_fc", "_paper"), top))),
                     f"{100 * r['curved_fraction']:.0f} %"
                     if r and r.get("curved_fraction") is not None
                     else "–",
@@ -442,6 +480,18 @@ def generated_section(summary: dict) -> str:
         f" predictions from their centroid. {top} training pushes.",
         "",
         *_calibration_table(rows, objects, top),
+        "",
+        "## Predictive density: calibration, NLL and energy score",
+        "",
+        "Each prediction's density: a Gaussian mixture over the final (x, y, yaw), one"
+        " component per kept prediction (softmax of the log-likelihoods), with the"
+        " prediction's covariance; predictors without covariances (the paper's, baseline,"
+        " oracle) as point predictions with σ = 5 mm / 0.5° (`metrics/density.py`)."
+        " cover50 / cover90: share of pushes whose truth lies in the 50 % / 90 % highest-"
+        "density region (calibrated: 0.50 / 0.90); NLL per m² rad; energy score over"
+        " (x, y, 0.1 m · yaw).",
+        "",
+        *_density_table(rows, objects, top),
         "",
     ]
     if real:
@@ -460,6 +510,7 @@ def generated_section(summary: dict) -> str:
         lines = _table_i(rr, robjs, 500, total_key="total_real")
         out += lines
         out += ["", *_calibration_table(rr, robjs, 500), ""]
+        out += [*_density_table(rr, robjs, 500), ""]
     pics = summary.get("pictures", [])
     if pics:
         out += ["## Pushes with predictions (Fig. 3 style; RO+3OE, 500 pushes)", ""]
@@ -547,6 +598,7 @@ def main(argv: list[str] | None = None) -> int:
         budget=args.budget,
         models=cube,
         curved_model=curved,
+        every_model=PAPER_PREDICTORS,
     )
     _log(f"simulated protocol: {objects}, {args.query_poses} query poses, {args.repeats} reps")
     sim_summary, sim_objects, _ = run_protocol(sim, options, args.out / "sim", command)

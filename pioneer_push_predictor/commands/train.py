@@ -40,6 +40,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", type=Path, help="training set (.npz, `collect --training-set`)")
     parser.add_argument("--validation", type=Path, help="validation set: tune bandwidths on it")
     parser.add_argument(
+        "--tuning-from",
+        type=Path,
+        help="take the bandwidths and the density calibration of this (tuned) model "
+        "instead of tuning (e.g. smaller training sets with the shipped model's tuning)",
+    )
+    parser.add_argument(
         "--curved-data",
         type=Path,
         help="training set of a curved object (a cylinder): a second model set in the same "
@@ -189,7 +195,12 @@ def run(args: argparse.Namespace) -> int:
             )
             model = replace(model, curved=curved_model)
         tuning = None
-        if args.validation is not None:
+        if args.tuning_from is not None:
+            from pioneer_push_predictor.learning import load_model
+            from pioneer_push_predictor.training import adopt_tuning
+
+            model = adopt_tuning(model, load_model(args.tuning_from))
+        elif args.validation is not None:
             model, tuning = _tune(model, args.validation, args, args.out)
         args.out.parent.mkdir(parents=True, exist_ok=True)
         save_model(model, args.out)

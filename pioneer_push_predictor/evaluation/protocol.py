@@ -122,6 +122,9 @@ class EvaluationSettings:
     curved_model: str = ""
     #: The world's hidden physics: ``nominal`` or ``perturbed`` (ranges in the output).
     world: str = "nominal"
+    #: Learned predictors that run with every model of ``models`` (the training-size
+    #: study); the others run with the last model only. None: every learned predictor.
+    every_model: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         unknown = [p for p in self.predictors if p not in predictor_names()]
@@ -387,14 +390,16 @@ def prediction_jobs(
     objects: Sequence[ObjectPushes], settings: EvaluationSettings, model_paths: Sequence[str]
 ) -> list[PredictionJob]:
     """One job per (push group, predictor, model): every learned predictor with every
-    model, the flat + curved ones with the last, the others without a model."""
+    model (or those of ``settings.every_model``; the others with the last), the flat +
+    curved ones with the last, the others without a model."""
     jobs = []
     for oi, op in enumerate(objects):
         for members in _groups(op.pushes, settings.share_repeats):
             pi = members[0][0]
             for ki, predictor in enumerate(settings.predictors):
                 needs = predictor_spec(predictor).needs
-                if Needs.CURVED_MODEL in needs:
+                every = settings.every_model is None or predictor in settings.every_model
+                if Needs.CURVED_MODEL in needs or (Needs.MODEL in needs and not every):
                     paths = list(model_paths[-1:])
                 elif Needs.MODEL in needs:
                     paths = list(model_paths)

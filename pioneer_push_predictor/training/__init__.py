@@ -27,6 +27,7 @@ from pioneer_push_predictor.training.tune import (
     GRID,
     TUNING_BUDGET,
     TuningResult,
+    adopt_tuning,
     tune_bandwidths,
     tune_model,
 )
@@ -45,6 +46,7 @@ __all__ = [
     "SkippedPush",
     "TrainingError",
     "TuningResult",
+    "adopt_tuning",
     "default_model_path",
     "find_bags",
     "fit_calibration",

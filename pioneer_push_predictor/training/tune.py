@@ -303,6 +303,19 @@ def tune_bandwidths(
     return TuningResult(chosen, start, tuple(trials), name, len(rows))
 
 
+def adopt_tuning(model: PushModel, tuned: PushModel) -> PushModel:
+    """``model`` with ``tuned``'s bandwidth profiles and density calibration (e.g. the
+    100- and 200-push models of the study, with the shipped model's tuning)."""
+    out = with_bandwidths(model, tuned.settings.motion.bandwidths)
+    settings = replace(
+        out.settings,
+        motion=replace(out.settings.motion,
+                       context_bandwidths=tuned.settings.motion.context_bandwidths),
+        calibration=tuned.settings.calibration,
+    )  # fmt: skip
+    return replace(out, settings=settings)
+
+
 def tune_model(
     model: PushModel,
     validation: PushSet,
