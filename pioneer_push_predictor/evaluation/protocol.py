@@ -32,6 +32,7 @@ do not depend on how the jobs are run (:class:`~pioneer_push_predictor.experimen
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
@@ -40,7 +41,6 @@ from pathlib import Path
 import numpy as np
 
 from pioneer_push_predictor import robot
-from pioneer_push_predictor.camera import DepthNoise
 from pioneer_push_predictor.evaluation.errors import EvaluationError
 from pioneer_push_predictor.experiments import (
     ACTION_SETS,
@@ -84,6 +84,8 @@ from pioneer_push_predictor.predictors import (
     predictor_spec,
 )
 from pioneer_push_predictor.sim import World, load_object
+from pioneer_push_predictor.sim.errors import SimError
+from pioneer_push_predictor.sim.hidden import WorldKind, WorldPhysics, parse_world, ranges_dict
 
 #: The paper's predictors, the default of ``--predictors``.
 PAPER_PREDICTORS = ("baseline", "ro", "ro3oe", "ro5oe", "oracle")
@@ -118,6 +120,11 @@ class EvaluationSettings:
     share_repeats: bool = True
     #: Model trained on the curved object, for the ``*_fc`` predictors.
     curved_model: str = ""
+    #: The world's hidden physics: ``nominal`` or ``perturbed`` (ranges in the output).
+    world: str = "nominal"
+    #: Learned predictors that run with every model of ``models`` (the training-size
+    #: study); the others run with the last model only. None: every learned predictor.
+    every_model: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         unknown = [p for p in self.predictors if p not in predictor_names()]
@@ -136,6 +143,10 @@ class EvaluationSettings:
         if self.query_poses < 1 or self.repeats < 1:
             msg = "query poses and repeats must be at least 1"
             raise EvaluationError(msg)
+        try:
+            parse_world(self.world)
+        except SimError as err:
+            raise EvaluationError(str(err)) from err
 
     def needs(self, need: Needs) -> bool:
         """Does any of the predictors need ``need``?"""
@@ -192,12 +203,22 @@ def test_pushes(
 ) -> ObjectPushes:
     """The shot of ``obj`` and its test pushes (seeded by ``settings.seed`` and ``index``)."""
     spec = load_object(obj)
-    world = World(
-        spec, tuple(settings.friction_range), noise=DepthNoise(scale=settings.noise_scale)
-    )
+    physics = WorldPhysics.of(settings.world)
+    noise = dataclasses.replace(physics.noise, scale=physics.noise.scale * settings.noise_scale)
+    world = World(spec, tuple(settings.friction_range), noise=noise, world=physics.kind)
     gen = np.random.default_rng([settings.seed, index])
     x, y, yaw = settings.test_pose
-    shot = take_shot(world, object_pose_on_ground(world, x, y, yaw), settings.test_heading, gen)
+    pose = object_pose_on_ground(world, x, y, yaw)
+    shot = take_shot(world, pose, settings.test_heading, gen)
+    # The experimenter's choice of contacts does not depend on the world's camera: in the
+    # perturbed world they come from a nominal shot of the same pose (the predictors see
+    # only the perturbed one).
+    contact_shot = shot
+    if physics.kind is not WorldKind.NOMINAL:
+        nominal = World(spec, tuple(settings.friction_range))
+        contact_shot = take_shot(
+            nominal, pose, settings.test_heading, np.random.default_rng([settings.seed, index, 1])
+        )
     contacts = {}
     for name in settings.links:
         link = robot.parse_link(name)
@@ -206,7 +227,7 @@ def test_pushes(
             raise EvaluationError(msg)
         contacts[link] = feasible_contacts(
             world,
-            shot,
+            contact_shot,
             model.contact_models[link],
             settings.query_poses,
             model.settings.query,
@@ -262,6 +283,7 @@ class PredictionJob:
     budget: str
     seed: tuple[int, ...]
     friction_range: tuple[float, float]
+    world: str = "nominal"
     #: An error-budget variant (:data:`VARIANTS`): "" as evaluated, "perception": the true
     #: object frame and centre, "contact": the feature the link's face centre touches.
     variant: str = ""
@@ -288,7 +310,7 @@ def predict_job(job: PredictionJob) -> PushPrediction:
         features, push.link, push.link_pose, push.action, robot_pose=push.robot_start,
         camera_pose=job.shot.camera_pose, **extra,
     )  # fmt: skip
-    truth = GroundTruth(push.object_start, job.object_text, job.obj, job.friction_range)
+    truth = GroundTruth(push.object_start, job.object_text, job.obj, job.friction_range, job.world)
     return _predictor(job).predict(query, np.random.default_rng(list(job.seed)), truth)
 
 
@@ -368,14 +390,16 @@ def prediction_jobs(
     objects: Sequence[ObjectPushes], settings: EvaluationSettings, model_paths: Sequence[str]
 ) -> list[PredictionJob]:
     """One job per (push group, predictor, model): every learned predictor with every
-    model, the flat + curved ones with the last, the others without a model."""
+    model (or those of ``settings.every_model``; the others with the last), the flat +
+    curved ones with the last, the others without a model."""
     jobs = []
     for oi, op in enumerate(objects):
         for members in _groups(op.pushes, settings.share_repeats):
             pi = members[0][0]
             for ki, predictor in enumerate(settings.predictors):
                 needs = predictor_spec(predictor).needs
-                if Needs.CURVED_MODEL in needs:
+                every = settings.every_model is None or predictor in settings.every_model
+                if Needs.CURVED_MODEL in needs or (Needs.MODEL in needs and not every):
                     paths = list(model_paths[-1:])
                 elif Needs.MODEL in needs:
                     paths = list(model_paths)
@@ -394,6 +418,7 @@ def prediction_jobs(
                             settings.budget,
                             (settings.seed, 7, oi, pi, ki, mi),
                             tuple(settings.friction_range),
+                            settings.world,
                         )
                     )
     return jobs
@@ -447,7 +472,8 @@ def evaluate(
 
 
 def protocol_dict(settings: EvaluationSettings) -> dict:
-    return asdict(settings)
+    """The settings, and the world's hidden-physics ranges (fixed in the code, recorded)."""
+    return {**asdict(settings), "world_physics": ranges_dict(settings.world)}
 
 
 def budget_dict(name: str) -> dict:

@@ -41,6 +41,7 @@ from pioneer_push_predictor.experiments.shot import (
     take_shot,
 )
 from pioneer_push_predictor.experiments.trainset import (
+    CURVED_TRAINING_PLAN,
     TRAINING_PLAN,
     VALIDATION_PLAN,
     PushSet,
@@ -54,6 +55,7 @@ from pioneer_push_predictor.experiments.trainset import (
 
 __all__ = [
     "ACTION_SETS",
+    "CURVED_TRAINING_PLAN",
     "DATASET_FORMAT_VERSION",
     "PUSH_KEYS",
     "SHOT_FRICTION",

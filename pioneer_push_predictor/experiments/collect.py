@@ -22,6 +22,7 @@ from pioneer_push_predictor.sim import (
     robot_pose_for_contact,
 )
 from pioneer_push_predictor.sim.errors import SimError
+from pioneer_push_predictor.sim.hidden import WorldKind, WorldPhysics
 from pioneer_push_predictor.sim.world import CONTROL_DT, PENETRATION_TOL
 
 #: Placements that fail (robot in collision) are redrawn at most this many times each.
@@ -40,9 +41,14 @@ def collect(
     sample_dt: float = 0.1,
     seed: int = 0,
     options: RunOptions | None = None,
+    world: str = "nominal",
 ) -> PushDataset:
-    """Run the pushes and return them as a dataset (no shots)."""
+    """Run the pushes and return them as a dataset (no shots).
+
+    ``world="perturbed"`` draws each push's hidden physics (mass, centre of mass, ground
+    and bumper friction, torsion, softness) from the perturbed world's ranges."""
     spec = obj if isinstance(obj, ObjectSpec) else load_object(obj)
+    physics = WorldPhysics.of(world)
     link_enum = robot.parse_link(link)
     if contacts < 1 or rollouts < 1:
         msg = f"contacts and rollouts must be at least 1, got {contacts} and {rollouts}"
@@ -55,18 +61,18 @@ def collect(
     if not text:
         msg = "the object spec has no YAML text to store in the dataset"
         raise CollectError(msg)
-    world = rollout_world(text, spec.name, friction_range)
-    faces = contact_faces(world.spec)
+    sim = rollout_world(text, spec.name, friction_range)
+    faces = contact_faces(sim.spec)
     rng = np.random.default_rng(seed)
     placements = []
     for _ in range(contacts):
         for _try in range(MAX_PLACEMENT_TRIES):
             face = faces[rng.integers(len(faces))]
             yaw = rng.uniform(-np.pi, np.pi)
-            object_pose = make_pose([0.0, 0.0, world.spec.rest_height], quat_from_yaw(yaw))
+            object_pose = make_pose([0.0, 0.0, sim.spec.rest_height], quat_from_yaw(yaw))
             robot_pose = robot_pose_for_contact(object_pose, face, link_enum)
-            world.place(robot_pose, object_pose, world.friction)
-            if world.contacts()[2] <= PENETRATION_TOL:
+            sim.place(robot_pose, object_pose, sim.friction)
+            if sim.contacts()[2] <= PENETRATION_TOL:
                 placements.append((face.index, robot_pose, object_pose))
                 break
         else:
@@ -80,6 +86,9 @@ def collect(
             twist = (speed, np.deg2rad(rate))
             for _ in range(rollouts):
                 s = int(seeds[len(jobs)])
+                hidden = None
+                if physics.kind is WorldKind.PERTURBED:
+                    hidden = physics.ranges.sample(spec.height, np.random.default_rng([s, 1]))
                 jobs.append(
                     RolloutJob(
                         text,
@@ -91,6 +100,7 @@ def collect(
                         duration,
                         s,
                         sample_every=every,
+                        hidden=hidden,
                     )
                 )
                 meta.append((c, face_index, twist, s, robot_pose, object_pose))

@@ -10,8 +10,10 @@ bandwidths (:func:`~pioneer_push_predictor.learning.with_bandwidths`), no retrai
    :data:`GRID` from the model's bandwidths, scored by RO+3OE's mean ``d_norm`` (over the
    kept predictions) on the validation pushes.
 2. **Context profile** (the improved predictors): the same over :data:`CONTEXT_GRID` (the
-   context bandwidths) and then :data:`GRID`, from the paper profile's result with the
-   default context bandwidths, scored by the improved RO+3OE.
+   context bandwidths and the familiarity scale) and then :data:`GRID`, from the paper
+   profile's result with the default context bandwidths, scored by the improved RO+3OE on
+   the validation pushes *and* the validation shapes' pushes (so that the improved
+   experts are chosen for new shapes, not only for the cube).
 3. **Density calibration**: with the chosen context profile, the improved RO+3OE predicts
    the validation pushes once more and the pushes of the validation shapes
    (:mod:`~pioneer_push_predictor.experiments.shapes`: how wrong the models are on a new
@@ -50,13 +52,18 @@ from pioneer_push_predictor.learning import (
     MotionBandwidths,
     PredictorBudget,
     PushModel,
-    PushPredictor,
     load_model,
     save_model,
     with_bandwidths,
 )
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.metrics import planar_poses, pose_errors, predicted_true_poses
+from pioneer_push_predictor.predictors import (
+    PredictorError,
+    PredictorResources,
+    PushQuery,
+    build_predictor,
+)
 
 #: Candidate values per bandwidth of the paper profile (SI units; κ dimensionless).
 GRID: dict[str, tuple[float, ...]] = {
@@ -66,35 +73,44 @@ GRID: dict[str, tuple[float, ...]] = {
     "contact_kappa": (25.0, 100.0, 400.0),
     "curvature_factor": (0.5, 1.0, 2.0),
 }
-#: The context bandwidths' grid (m); the context profile descends over it, then :data:`GRID`.
+#: The context bandwidths' grid (m; the familiarity scale in nats, 0 = off); the context
+#: profile descends over it, then :data:`GRID`.
 CONTEXT_GRID: dict[str, tuple[float, ...]] = {
     "object_sigma": (0.005, 0.01, 0.02, 0.04),
     "push_sigma": (0.01, 0.02, 0.04, 0.08),
+    "familiarity_scale": (0.0, 1.0, 3.0, 10.0),
 }
 #: The budget used while tuning (small: the ranking of bandwidths is what matters).
 TUNING_BUDGET = PredictorBudget(candidates=30, samples_per_candidate=20, iterations=20)
-#: Environment experts of the predictor that scores candidates (RO+3OE).
-TUNING_ENV_CONTACTS = 3
 
 
-@dataclass(frozen=True)
-class ValidationJob:
-    """Predict validation push ``row`` with the model file at ``model_path`` under
-    ``bandwidths``; ``density``: with the Laplace covariances (uncalibrated)."""
+def _candidate(model_path: str, bandwidths: MotionBandwidths):
+    """The predictor that scores ``bandwidths``: the improved RO+3OE when they use a context
+    (with an uncalibrated density), else the paper's RO+3OE; built once per worker."""
 
-    model_path: str
-    validation_path: str
-    bandwidths: MotionBandwidths
-    row: int
-    num_env_contacts: int
-    seed: int
-    density: bool = False
+    def build():
+        model = worker_cache(("model", model_path), lambda: load_model(model_path))
+        resources = PredictorResources(budget=TUNING_BUDGET)
+        if bandwidths.uses_context:
+            settings = replace(
+                model.settings,
+                motion=replace(model.settings.motion, context_bandwidths=bandwidths),
+                calibration=DensityCalibration(),
+            )
+            return build_predictor(
+                "ro3oe", replace(resources, model=replace(model, settings=settings))
+            )
+        return build_predictor(
+            "ro3oe_paper", replace(resources, model=with_bandwidths(model, bandwidths))
+        )
+
+    return worker_cache(("candidate", model_path, bandwidths), build)
 
 
 @dataclass(frozen=True)
 class ValidationResult:
-    """The kept predictions' ``d_norm`` ``(k,)``; with ``density``, the planar truth
-    ``(3,)``, predicted ``(k, 3)`` (true frame), log-likelihoods and Laplace covariances."""
+    """The kept predictions' ``d_norm`` ``(k,)``; with a density, the planar truth ``(3,)``,
+    predicted ``(k, 3)`` (true frame), log-likelihoods and (uncalibrated) covariances."""
 
     row: int
     d_norm: np.ndarray | None
@@ -104,33 +120,42 @@ class ValidationResult:
     laplace: np.ndarray | None = None
 
 
+def _score(predictor, query: PushQuery, start, end, row: int, rng) -> ValidationResult:
+    try:
+        pred = predictor.predict(query, rng)
+    except (LearningError, PredictorError):
+        return ValidationResult(row, None)
+    finals = predicted_true_poses(pred, start)
+    err = pose_errors(end, finals)
+    if pred.covariances is None:
+        return ValidationResult(row, err.d_norm)
+    return ValidationResult(row, err.d_norm, planar_poses(end)[0], planar_poses(finals),
+                            pred.log_likelihoods, pred.covariances)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class ValidationJob:
+    """Predict validation push ``row`` with the model file at ``model_path`` under
+    ``bandwidths`` (:func:`_candidate`)."""
+
+    model_path: str
+    validation_path: str
+    bandwidths: MotionBandwidths
+    row: int
+    seed: int
+
+
 def predict_validation(job: ValidationJob) -> ValidationResult:
     """Run one :class:`ValidationJob` (module-level, for worker processes)."""
-    model = worker_cache(("model", job.model_path), lambda: load_model(job.model_path))
     validation = worker_cache(
         ("validation", job.validation_path), lambda: load_push_set(job.validation_path)
     )
-    density = DensityCalibration(scale=1.0) if job.density else None
-    predictor = PushPredictor(with_bandwidths(model, job.bandwidths), TUNING_BUDGET,
-                              density=density)  # fmt: skip
     push = validation.training_pushes([job.row])[0]
     a = validation.arrays
-    try:
-        pred = predictor.predict(
-            push.features, push.action, link=push.link, link_pose=push.link_pose,
-            num_env_contacts=job.num_env_contacts,
-            rng=np.random.default_rng([job.seed, job.row]),
-        )  # fmt: skip
-    except LearningError:
-        return ValidationResult(job.row, None)
-    finals = predicted_true_poses(pred, a["object_start"][job.row])
-    err = pose_errors(a["object_end"][job.row], finals)
-    if not job.density:
-        return ValidationResult(job.row, err.d_norm)
-    return ValidationResult(
-        job.row, err.d_norm, planar_poses(a["object_end"][job.row])[0], planar_poses(finals),
-        pred.log_likelihoods, pred.covariances,
-    )  # fmt: skip
+    query = PushQuery(push.features, push.link, push.link_pose, push.action)
+    return _score(_candidate(job.model_path, job.bandwidths), query, a["object_start"][job.row],
+                  a["object_end"][job.row], job.row,
+                  np.random.default_rng([job.seed, job.row]))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -147,24 +172,11 @@ class ShapeJob:
 
 def predict_shape(job: ShapeJob) -> ValidationResult:
     """Run one :class:`ShapeJob` (module-level, for worker processes)."""
-    model = worker_cache(("model", job.model_path), lambda: load_model(job.model_path))
-    predictor = PushPredictor(with_bandwidths(model, job.bandwidths), TUNING_BUDGET,
-                              density=DensityCalibration(scale=1.0))  # fmt: skip
     p = job.push
-    try:
-        pred = predictor.predict(
-            job.shot.features, p.action, link=p.link, link_pose=p.link_pose,
-            num_env_contacts=TUNING_ENV_CONTACTS,
-            rng=np.random.default_rng([job.seed, 13, job.row]),
-        )  # fmt: skip
-    except LearningError:
-        return ValidationResult(job.row, None)
-    finals = predicted_true_poses(pred, p.object_start)
-    err = pose_errors(p.object_end, finals)
-    return ValidationResult(
-        job.row, err.d_norm, planar_poses(p.object_end)[0], planar_poses(finals),
-        pred.log_likelihoods, pred.covariances,
-    )  # fmt: skip
+    query = PushQuery(job.shot.features, p.link, p.link_pose, p.action, robot_pose=p.robot_start)
+    return _score(_candidate(job.model_path, job.bandwidths), query, p.object_start,
+                  p.object_end, job.row,
+                  np.random.default_rng([job.seed, 13, job.row]))  # fmt: skip
 
 
 def _summary(results: Sequence[ValidationResult]) -> dict:
@@ -203,34 +215,45 @@ class TuningResult:
 class _Validation:
     """Scores bandwidths on fixed validation rows, each candidate once."""
 
-    def __init__(self, model_path: str, validation: PushSet, rows, seed: int, options) -> None:
+    def __init__(
+        self, model_path: str, validation: PushSet, rows, seed: int, options,
+        shapes: Sequence[ShapePushes] = (),
+    ) -> None:  # fmt: skip
         self.model_path = model_path
         self.validation_path = str(validation.path)
         self.rows = [int(i) for i in rows]
         self.seed = seed
         self.options = options
+        self.shapes = tuple(shapes)
 
-    def results(self, bandwidths: MotionBandwidths, density: bool = False):
+    def results(self, bandwidths: MotionBandwidths):
         jobs = [
-            ValidationJob(
-                self.model_path,
-                self.validation_path,
-                bandwidths,
-                i,
-                TUNING_ENV_CONTACTS,
-                self.seed,
-                density,
-            )
+            ValidationJob(self.model_path, self.validation_path, bandwidths, i, self.seed)
             for i in self.rows
         ]
         return run_jobs(predict_validation, jobs, self.options, "validation", "push")
 
-    def score(self, bandwidths: MotionBandwidths) -> dict:
-        return _summary(self.results(bandwidths))
+    def shape_results(self, bandwidths: MotionBandwidths):
+        jobs = [
+            ShapeJob(self.model_path, bandwidths, sp.shot, push, 1000 * i + j, self.seed)
+            for i, sp in enumerate(self.shapes) for j, push in enumerate(sp.pushes)
+        ]  # fmt: skip
+        return run_jobs(predict_shape, jobs, self.options, "validation shapes", "push")
+
+    def score(self, bandwidths: MotionBandwidths, with_shapes: bool = False) -> dict:
+        """Mean d_norm on the validation rows (and, ``with_shapes``, the shapes' pushes)."""
+        results = self.results(bandwidths)
+        if with_shapes and self.shapes:
+            results = [*results, *self.shape_results(bandwidths)]
+        return _summary(results)
 
 
 def _descend(
-    val: _Validation, start: MotionBandwidths, grid: dict[str, Sequence[float]], progress: bool
+    val: _Validation,
+    start: MotionBandwidths,
+    grid: dict[str, Sequence[float]],
+    progress: bool,
+    with_shapes: bool = False,
 ) -> tuple[MotionBandwidths, list[dict]]:
     from tqdm import tqdm
 
@@ -246,7 +269,7 @@ def _descend(
                 candidate = replace(current, **{name: float(value)})
                 key = tuple(asdict(candidate).values())
                 if key not in scores:
-                    scores[key] = val.score(candidate)
+                    scores[key] = val.score(candidate, with_shapes)
                     trials.append({"bandwidths": asdict(candidate), **scores[key]})
                 score = scores[key]["d_norm_mean"]
                 if best_score is None or score < best_score:
@@ -280,6 +303,19 @@ def tune_bandwidths(
     return TuningResult(chosen, start, tuple(trials), name, len(rows))
 
 
+def adopt_tuning(model: PushModel, tuned: PushModel) -> PushModel:
+    """``model`` with ``tuned``'s bandwidth profiles and density calibration (e.g. the
+    100- and 200-push models of the study, with the shipped model's tuning)."""
+    out = with_bandwidths(model, tuned.settings.motion.bandwidths)
+    settings = replace(
+        out.settings,
+        motion=replace(out.settings.motion,
+                       context_bandwidths=tuned.settings.motion.context_bandwidths),
+        calibration=tuned.settings.calibration,
+    )  # fmt: skip
+    return replace(out, settings=settings)
+
+
 def tune_model(
     model: PushModel,
     validation: PushSet,
@@ -300,7 +336,7 @@ def tune_model(
     rows = select_pushes(validation, max_pushes, seed)
     with tempfile.TemporaryDirectory() as tmp:
         path = str(save_model(model, Path(tmp) / "model.npz"))
-        val = _Validation(path, validation, rows, seed, options)
+        val = _Validation(path, validation, rows, seed, options, shapes)
         paper, paper_trials = _descend(val, model.settings.motion.bandwidths, GRID,
                                        options.progress)  # fmt: skip
         ctx_start = replace(
@@ -309,17 +345,10 @@ def tune_model(
             push_sigma=CONTEXT_BANDWIDTHS.push_sigma,
         )
         context, context_trials = _descend(
-            val, ctx_start, {**CONTEXT_GRID, **GRID}, options.progress
+            val, ctx_start, {**CONTEXT_GRID, **GRID}, options.progress, with_shapes=True
         )
-        results = [r for r in val.results(context, density=True) if r.d_norm is not None]
-        jobs = [
-            ShapeJob(path, context, sp.shot, push, 1000 * i + j, seed)
-            for i, sp in enumerate(shapes) for j, push in enumerate(sp.pushes)
-        ]  # fmt: skip
-        shape_results = [
-            r for r in run_jobs(predict_shape, jobs, options, "validation shapes", "push")
-            if r.d_norm is not None
-        ]  # fmt: skip
+        results = [r for r in val.results(context) if r.d_norm is not None]
+        shape_results = [r for r in val.shape_results(context) if r.d_norm is not None]
     both = results + shape_results
     calibration, fit = fit_calibration(
         [r.truth for r in both], [r.means for r in both],
