@@ -114,7 +114,7 @@ def main() -> None:
         "machine": {
             "python": platform.python_version(),
             "cores_visible": os.cpu_count(),
-            "load_average_at_end": os.getloadavg(),
+            "load_average_at_end": [round(v, 2) for v in os.getloadavg()],
         },
         "results": results,
     }

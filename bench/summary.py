@@ -102,6 +102,23 @@ def collect() -> dict:
     service = _load("service.json")
     if service:
         out["service_round_trip"] = {k: v for k, v in service.items() if k not in ("machine",)}
+    driver = _load("driver.json")
+    if driver:
+        out["driver_real_time"] = {
+            "command": driver.get("command", ""),
+            "load_average_at_end": driver.get("machine", {}).get("load_average_at_end"),
+            **{c: {"hog_workers": r["hog_workers"], **r["summary"]}
+               for c, r in driver["results"].items()},
+        }  # fmt: skip
+    memory = _load("driver_memory.json")
+    if memory:
+        out["driver_memory"] = {k: memory[k] for k in ("command", "min_mb", "max_mb",
+                                                       "slope_mb_per_100_resets")}  # fmt: skip
+    soak = _load("soak/soak.json")
+    if soak:
+        out["soak"] = {k: soak[k] for k in ("command", "duration_s", "drift", "rss_growth_mb",
+                                            "misses")}  # fmt: skip
+        out["soak"]["predict_push"] = soak["predict_push"]
     return out
 
 
@@ -178,6 +195,53 @@ def markdown(s: dict) -> str:
                 f"| {1e3 * ct['p50']:.1f} | {rt['n']} | {r.get('errors', '')} |"
             )
         lines.append("")
+    if "driver_real_time" in s:
+        d = s["driver_real_time"]
+        lines += [
+            "## The fake driver keeps real time (free-space 4 s pushes at 0.1 m/s over DDS)",
+            "",
+            f"`{d['command']}`; the ramp model: 0.383 m at the stop, 0.400 m at rest; load "
+            f"average at the end {d.get('load_average_at_end')}.",
+            "",
+            "| condition | hog | n | at the stop: error median (min…max) | at rest | odom Hz "
+            "received (min) | odom Hz by stamps | longest odom gap s |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for c in ("idle", "busy"):
+            if c not in d:
+                continue
+            r = d[c]
+            stop = r["error_at_stop"]
+            lines.append(
+                f"| {c} | {r['hog_workers']} | {r['n']} "
+                f"| {100 * stop['median']:+.2f} % ({100 * stop['min']:+.2f}"
+                f"…{100 * stop['max']:+.2f}) "
+                f"| {100 * r['error_at_rest']['median']:+.2f} % "
+                f"| {r['odom_rate_hz']['median']:.2f} ({r['odom_rate_hz']['min']:.2f}) "
+                f"| {r['odom_stamp_rate_hz']['median']:.2f} | {r['odom_max_gap_s']['max']:.3f} |"
+            )
+        lines.append("")
+    if "driver_memory" in s:
+        m = s["driver_memory"]
+        lines += [
+            "## The fake driver's memory over resets",
+            "",
+            f"`{m['command']}`: RSS {m['min_mb']:.0f}–{m['max_mb']:.0f} MB, slope "
+            f"{m['slope_mb_per_100_resets']:+.1f} MB per 100 resets.",
+            "",
+        ]
+    if "soak" in s:
+        k = s["soak"]
+        lat = k["predict_push"]["latency_s"]
+        lines += [
+            "## Soak (bench/results/soak/soak.md)",
+            "",
+            f"`{k['command']}`: {k['predict_push']['total']} predict_push calls, "
+            f"{k['predict_push']['failed']} failed; p50/p99 {lat['p50']:.3f}/{lat['p99']:.3f} s; "
+            f"drift {100 * k['drift']:+.3f} %; targets "
+            + ("met." if not k["misses"] else "missed: " + "; ".join(k["misses"])),
+            "",
+        ]
     return "\n".join(lines)
 
 
