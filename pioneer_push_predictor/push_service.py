@@ -55,6 +55,8 @@ from pioneer_push_predictor.learning import (
     find_motion_model,
     object_displacement,
 )
+from pioneer_push_predictor.predictors import PushQuery
+from pioneer_push_predictor.predictors.learned import improved, improved_predictors
 from pioneer_push_predictor.push_request import PushRequest, RequestError, Status
 
 if TYPE_CHECKING:
@@ -97,7 +99,8 @@ class PredictionError(RuntimeError):
 class PredictorKind(Enum):
     """How a served predictor answers."""
 
-    PRODUCT_OF_EXPERTS = "poe"  # the learned RO+kOE predictor
+    PRODUCT_OF_EXPERTS = "poe"  # the paper's RO+kOE (the service's own PushPredictor)
+    LEARNED = "learned"  # the improved RO+kOE (contexts, density; the model's curved set)
     BASELINE = "baseline"  # the paper's baseline on the estimated object pose
     #: a predictor of the registry (pioneer_push_predictor.predictors) built on the model
     REGISTRY = "registry"
@@ -114,9 +117,12 @@ class PredictorChoice:
 
 #: The predictors the service serves by name (with a model loaded).
 PREDICTORS: dict[str, PredictorChoice] = {
-    "ro": PredictorChoice("ro", PredictorKind.PRODUCT_OF_EXPERTS, 0),
-    "ro3oe": PredictorChoice("ro3oe", PredictorKind.PRODUCT_OF_EXPERTS, 3),
-    "ro5oe": PredictorChoice("ro5oe", PredictorKind.PRODUCT_OF_EXPERTS, 5),
+    "ro": PredictorChoice("ro", PredictorKind.LEARNED, 0),
+    "ro3oe": PredictorChoice("ro3oe", PredictorKind.LEARNED, 3),
+    "ro5oe": PredictorChoice("ro5oe", PredictorKind.LEARNED, 5),
+    "ro_paper": PredictorChoice("ro_paper", PredictorKind.PRODUCT_OF_EXPERTS, 0),
+    "ro3oe_paper": PredictorChoice("ro3oe_paper", PredictorKind.PRODUCT_OF_EXPERTS, 3),
+    "ro5oe_paper": PredictorChoice("ro5oe_paper", PredictorKind.PRODUCT_OF_EXPERTS, 5),
     "baseline": PredictorChoice("baseline", PredictorKind.BASELINE, 0),
     "physics": PredictorChoice("physics", PredictorKind.REGISTRY, 0),
     "hybrid": PredictorChoice("hybrid", PredictorKind.REGISTRY, 3),
@@ -330,6 +336,7 @@ class PushService:
         self._object_lock = threading.Lock()
         self._predict_lock = threading.Lock()
         self._registry: dict[tuple[str, int], Predictor] = {}
+        self._improved_searches: tuple[int, tuple[PushPredictor, ...]] | None = None
 
     # ------------------------------------------------------------------ state
 
@@ -415,7 +422,7 @@ class PushService:
         name = request.predictor or self.settings.default_predictor
         k = request.num_env_contacts
         if not name:
-            return PredictorChoice(poe_name(k), PredictorKind.PRODUCT_OF_EXPERTS, k)
+            return PredictorChoice(poe_name(k), PredictorKind.LEARNED, k)
         choice = PREDICTORS.get(name)
         if choice is None:
             msg = (
@@ -455,6 +462,14 @@ class PushService:
                     prediction = BaselinePredictor().predict(
                         action, link=link, link_pose=link_pose, true_object_pose=estimate
                     )
+                elif choice.kind is PredictorKind.LEARNED:
+                    query = PushQuery(
+                        features, link, link_pose, action, robot_pose=robot_pose,
+                        num_predictions=request.num_predictions or None,
+                    )  # fmt: skip
+                    prediction = improved(self._improved(predictor), choice.env_contacts).predict(
+                        query, np.random.default_rng(self.settings.seed)
+                    )
                 elif choice.kind is PredictorKind.REGISTRY:
                     prediction = self._from_registry(
                         choice.name, predictor, features, link, link_pose, robot_pose, action,
@@ -481,6 +496,15 @@ class PushService:
             seen, prediction, choice.name, initial.copy(), finals, motions, covariances,
             robot_pose, backoff,
         )  # fmt: skip
+
+    def _improved(self, predictor: PushPredictor) -> tuple[PushPredictor, ...]:
+        """The improved predictors' searches on ``predictor``'s model (built once per
+        model; the first shares ``predictor``'s per-shot cache)."""
+        key = id(predictor.model)
+        if self._improved_searches is None or self._improved_searches[0] != key:
+            searches = improved_predictors(predictor.model, predictor.budget, predictor)
+            self._improved_searches = (key, searches)
+        return self._improved_searches[1]
 
     def _from_registry(
         self, name: str, predictor: PushPredictor, features: SurfaceFeatures, link: Link,

@@ -224,6 +224,19 @@ class ExpertProduct:
         return (rows * self._weight[:, None]).sum(axis=0) + self._const
 
 
+class ShotCache:
+    """What a predictor computes once per shot (the last features object seen)."""
+
+    def __init__(self) -> None:
+        self._entry: tuple[int, dict] | None = None
+
+    def of(self, features: SurfaceFeatures) -> dict:
+        """The cache of ``features`` (a new, empty one for other features)."""
+        if self._entry is None or self._entry[0] != id(features):
+            self._entry = (id(features), {"features": features})  # keeps the id valid
+        return self._entry[1]
+
+
 class PushPredictor:
     """Predicts object poses after a push from one shot's features (the paper's RO+kOE).
 
@@ -236,6 +249,7 @@ class PushPredictor:
         budget: PredictorBudget = DEFAULT_BUDGET,
         search: str = "se2",
         density: DensityCalibration | None = None,
+        shot_cache: ShotCache | None = None,
     ) -> None:
         if search not in SEARCH_SPACES:
             msg = f"search must be one of {SEARCH_SPACES}, got {search!r}"
@@ -246,8 +260,18 @@ class PushPredictor:
         #: With a calibration, every prediction carries a covariance (Laplace, calibrated).
         self.density = density
         #: Per-shot results, for the last features object seen: query densities per link
-        #: (built when first asked for) and the environment contacts' ``Q^E``.
-        self._cache: tuple[int, dict[Link | str, object]] | None = None
+        #: (built when first asked for) and the environment contacts' ``Q^E`` — shared
+        #: with the variants of this predictor (:meth:`variant`).
+        self._shot = shot_cache or ShotCache()
+
+    def variant(self, model: PushModel, density: DensityCalibration | None) -> PushPredictor:
+        """A predictor on ``model`` — the same contact models with other motion models or
+        bandwidths (e.g. :func:`~pioneer_push_predictor.learning.context_model`) — that
+        shares this one's per-shot cache, so a new shot's query densities are built once."""
+        if model.contact_models is not self.model.contact_models:
+            msg = "a predictor variant must keep the contact models (they shape the cache)"
+            raise LearningError(msg)
+        return PushPredictor(model, self.budget, self.search, density, self._shot)
 
     # ------------------------------------------------------------------ query poses
 
@@ -266,9 +290,7 @@ class PushPredictor:
         return cached[link]
 
     def _shot_cache(self, features: SurfaceFeatures) -> dict:
-        if self._cache is None or self._cache[0] != id(features):
-            self._cache = (id(features), {"features": features})  # keeps the id valid
-        return self._cache[1]
+        return self._shot.of(features)
 
     def _environment_log_q(self, features: SurfaceFeatures) -> tuple[np.ndarray, FloatArray]:
         cached = self._shot_cache(features)

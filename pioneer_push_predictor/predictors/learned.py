@@ -18,6 +18,7 @@ import dataclasses
 import numpy as np
 
 from pioneer_push_predictor.learning import (
+    PredictorBudget,
     PushModel,
     PushPrediction,
     PushPredictor,
@@ -94,19 +95,35 @@ def _poe(k: int):
     return factory
 
 
+def improved_predictors(
+    model: PushModel, budget: PredictorBudget, base: PushPredictor | None = None
+) -> tuple[PushPredictor, ...]:
+    """The improved predictors' search(es) on ``model``: context bandwidths and its density
+    calibration; a second one on the curved set when the model has one. ``base``: a
+    predictor on ``model`` whose per-shot cache the first shares."""
+    ctx = context_model(model)
+    density = model.settings.calibration
+    flat = (base.variant(ctx, density) if base is not None
+            else PushPredictor(ctx, budget, density=density))  # fmt: skip
+    if ctx.curved is None:
+        return (flat,)
+    return flat, PushPredictor(ctx.curved, budget, density=density)
+
+
+def improved(searches: tuple[PushPredictor, ...], k: int) -> ProductOfExperts | FlatCurved:
+    """The improved RO+kOE over :func:`improved_predictors`' searches."""
+    if len(searches) == 1:
+        return ProductOfExperts(searches[0], k)
+    return FlatCurved((searches[0], searches[1]), k)
+
+
 def _improved(k: int):
     """Factory of the improved RO+kOE: context bandwidths and a calibrated density; with a
     curved model set in the model file, the flat and the curved set chosen per push."""
 
     def factory(resources: PredictorResources) -> ProductOfExperts | FlatCurved:
         assert resources.model is not None
-        model = context_model(resources.model)
-        density = resources.model.settings.calibration
-        flat = PushPredictor(model, resources.budget, density=density)
-        if model.curved is None:
-            return ProductOfExperts(flat, k)
-        curved = PushPredictor(model.curved, resources.budget, density=density)
-        return FlatCurved((flat, curved), k)
+        return improved(improved_predictors(resources.model, resources.budget), k)
 
     return factory
 
@@ -177,4 +194,6 @@ __all__ = [
     "RO_PAPER",
     "FlatCurved",
     "ProductOfExperts",
+    "improved",
+    "improved_predictors",
 ]
