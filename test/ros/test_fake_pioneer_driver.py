@@ -12,6 +12,7 @@ rclpy = pytest.importorskip("rclpy")
 from geometry_msgs.msg import PoseStamped, Twist  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from pioneer_push_predictor_interfaces.srv import ResetWorld  # noqa: E402
+from rclpy.duration import Duration  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 from sensor_msgs.msg import PointCloud2  # noqa: E402
@@ -93,7 +94,10 @@ def test_drive_then_silence_stops_the_robot(ros):
     assert moving.header.frame_id == "odom" and moving.child_frame_id == "base_link"
     assert moving.pose.pose.position.x > 0.3
     assert moving.twist.twist.linear.x == pytest.approx(0.2, abs=0.02)
-    # Silence: after the 0.6 s (simulated) timeout the base decelerates to a stop.
+    # Silence: after the 0.6 s (simulated) timeout the base decelerates to a stop. A command
+    # still in flight (a loaded machine delays delivery) is not silence: let it land first.
+    client.cmd.wait_for_all_acked(Duration(seconds=TIMEOUT_S))
+    time.sleep(1.0)
     client.wait_for(lambda: abs(client.odom[-1].twist.twist.linear.x) < 1e-3)
     stopped = client.odom[-1]
     x_then = stopped.pose.pose.position.x

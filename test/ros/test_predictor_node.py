@@ -19,11 +19,14 @@ from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
 from pioneer_push_predictor.features import extract_features  # noqa: E402
 from pioneer_push_predictor.geometry import compose, make_pose, quat_from_yaw, relative  # noqa: E402
 from pioneer_push_predictor.learning import (  # noqa: E402
+    DEFAULT_BUDGET,
     PushPredictor,
     QuerySettings,
     collides_with_object,
     load_model,
 )
+from pioneer_push_predictor.predictors import PushQuery  # noqa: E402
+from pioneer_push_predictor.predictors.learned import improved, improved_predictors  # noqa: E402
 from pioneer_push_predictor.push_service import features_from_arrays  # noqa: E402
 from pioneer_push_predictor.robot import LINK_Z_CENTRE, Link, link_pose_from_base  # noqa: E402
 from pioneer_push_predictor.ros import conversions as conv  # noqa: E402
@@ -137,10 +140,14 @@ def test_service_answers_what_the_core_predicts(ros, small_model_file, cylinder_
     # The same features (as on the wire) and seed through the pure predictor.
     poses, curvatures = cloud_to_features(msg)
     features = features_from_arrays(poses, curvatures, conv.time_from_msg(msg.header.stamp))
-    expected = PushPredictor(load_model(small_model_file)).predict(
-        features, (0.1, math.radians(10.0), 4.0), num_env_contacts=3, num_predictions=5,
-        rng=np.random.default_rng(SEED),
-    )  # fmt: skip
+    # The default is the improved RO+3OE, from the best query pose over both links.
+    model = load_model(small_model_file)
+    action = (0.1, math.radians(10.0), 4.0)
+    contact = PushPredictor(model).predict(features, action, rng=np.random.default_rng(SEED))
+    query = PushQuery(features, contact.link, contact.link_pose, action, num_predictions=5)
+    expected = improved(improved_predictors(model, DEFAULT_BUDGET), 3).predict(
+        query, np.random.default_rng(SEED)
+    )
     np.testing.assert_allclose(_poses(response.predicted_object_poses), expected.object_poses)
     np.testing.assert_allclose(response.log_likelihoods, expected.log_likelihoods)
     for got, want in (
@@ -223,7 +230,7 @@ def test_every_bad_request_is_refused_with_a_reason(ros, small_model_file, cylin
         ({"link": link.value, "link_pose": no_rotation}, B, "not a unit quaternion"),
         ({"link": link.value, "link_pose": centre}, NFC, "overlaps the object"),
         ({"link": link.value, "link_pose": away}, NFC, "from the object"),
-        ({"predictor": "nope"}, B, "ro, ro3oe, ro5oe, baseline"),
+        ({"predictor": "nope"}, B, "this node serves ro, ro3oe, ro5oe, ro_paper"),
         ({"predictor": "ro3oe", "env": 5}, B, "contradicts predictor 'ro3oe'"),
         ({"object_pose": far}, B, "from the centre of the object seen"),
         ({"vx": 0.2}, PredictPush.Response.UNKNOWN_ACTION, "no motion model"),
