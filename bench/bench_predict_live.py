@@ -81,7 +81,8 @@ def main() -> None:
                 continue
             latencies.append(time.perf_counter() - t0)
             name = {0: "OK", 1: "NO_OBJECT", 2: "STALE_OBJECT"}.get(
-                future.result().status, str(future.result().status))
+                future.result().status, str(future.result().status)
+            )
             statuses[name] = statuses.get(name, 0) + 1
             time.sleep(0.5)
     finally:
@@ -106,8 +107,11 @@ def main() -> None:
         "statuses": statuses,
         "objects_received": predictor.features_received,
         "latency_s": (
-            {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)),
-             "max": float(a.max())}
+            {
+                "p50": float(np.percentile(a, 50)),
+                "p99": float(np.percentile(a, 99)),
+                "max": float(a.max()),
+            }
             if len(a)
             else {}
         ),

@@ -61,8 +61,12 @@ def random_layout(draw, names=XYZ):
     chosen = wanted + [draw(st.sampled_from(FIELD_NAMES)) for _ in range(n)]
     small = st.integers(0, 40)
     fields = [
-        (name, draw(st.one_of(small, uint32)), draw(st.sampled_from(DATATYPES + [7] * 8)),
-         draw(st.one_of(st.just(1), st.integers(0, 3), uint32)))
+        (
+            name,
+            draw(st.one_of(small, uint32)),
+            draw(st.sampled_from(DATATYPES + [7] * 8)),
+            draw(st.one_of(st.just(1), st.integers(0, 3), uint32)),
+        )
         for name in chosen
     ]
     return fields, draw(st.one_of(small, uint32))
@@ -71,7 +75,7 @@ def random_layout(draw, names=XYZ):
 def _pack(fields, point_step, height, width, row_step, bigendian, values) -> bytearray:
     """Bytes of a cloud whose fields hold ``values`` (cycled; clipped for integer fields)."""
     data = np.zeros(row_step * height, dtype=np.uint8)
-    points = (np.arange(height)[:, None] * row_step + np.arange(width)[None, :] * point_step)
+    points = np.arange(height)[:, None] * row_step + np.arange(width)[None, :] * point_step
     points = points.reshape(-1)
     order = ">" if bigendian else "<"
     cycled = np.resize(np.asarray(values, dtype=np.float64), len(points) * max(1, len(fields)))
@@ -156,9 +160,28 @@ def pointcloud2(draw, names=XYZ, frame_id="camera_depth_optical_frame", max_side
 # ---------------------------------------------------------------------- PredictPush requests
 
 request_floats = st.one_of(
-    st.sampled_from([0.0, -0.0, 0.1, -0.1, 0.05, 1.2, 1.21, 10.0, math.radians(10.0),
-                     math.nan, math.inf, -math.inf, 1e308, -1.7976931348623157e308, 1e200,
-                     -1e-300, 5e-324, 1e-200]),
+    st.sampled_from(
+        [
+            0.0,
+            -0.0,
+            0.1,
+            -0.1,
+            0.05,
+            1.2,
+            1.21,
+            10.0,
+            math.radians(10.0),
+            math.nan,
+            math.inf,
+            -math.inf,
+            1e308,
+            -1.7976931348623157e308,
+            1e200,
+            -1e-300,
+            5e-324,
+            1e-200,
+        ]
+    ),
     st.floats(allow_nan=True, allow_infinity=True),
     st.floats(min_value=-2.0, max_value=2.0),
 )

@@ -273,8 +273,9 @@ class _SoakClients:
         stop = threading.Event()
         seeds = rng.integers(2**31 - 1, size=len(self.clients))
         threads = [
-            threading.Thread(target=self._client_loop, args=(service, int(seed), stop, report),
-                             daemon=True)
+            threading.Thread(
+                target=self._client_loop, args=(service, int(seed), stop, report), daemon=True
+            )
             for service, seed in zip(self._client_services, seeds, strict=True)
         ]
         for t in threads:
@@ -394,7 +395,8 @@ class _SoakClients:
         while True:
             response, seconds = self._call(self._predict, ask)
             fresh = response is not None and (
-                conv.time_from_msg(response.object_pose.header.stamp) >= before)
+                conv.time_from_msg(response.object_pose.header.stamp) >= before
+            )
             if response is None or fresh or time.monotonic() > deadline:
                 break
             time.sleep(0.1)

@@ -160,8 +160,10 @@ class SoakReport:
             },
             "rss_growth_mb": self.rss_growth_mb(),
             "rss_cold_mb": {n: v / MB for n, v in self.rss_cold.items()},
-            "rss_samples_mb": {n: [(round(t, 1), round(v / MB, 1)) for t, v in samples]
-                               for n, samples in self.rss_samples.items()},
+            "rss_samples_mb": {
+                n: [(round(t, 1), round(v / MB, 1)) for t, v in samples]
+                for n, samples in self.rss_samples.items()
+            },
             "nodes_alive_at_end": self.nodes_alive_at_end,
             "load_average": self.load_average,
             "targets": asdict(self.targets),

@@ -40,8 +40,11 @@ FUZZ = settings(
     deadline=None,
     derandomize=True,
     database=None,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
-                           HealthCheck.function_scoped_fixture],
+    suppress_health_check=[
+        HealthCheck.too_slow,
+        HealthCheck.data_too_large,
+        HealthCheck.function_scoped_fixture,
+    ],
 )
 #: Decoded or refused, per decoder (checked at the end: both paths must be exercised).
 OUTCOMES: dict[str, dict[str, int]] = {}
@@ -65,9 +68,7 @@ def context():
 def cloud_node(context):
     from pioneer_push_predictor.ros.pointcloud_node import PointCloudNode
 
-    node = PointCloudNode(
-        context=context, parameter_overrides=[Parameter("odom_wait", value=0.0)]
-    )
+    node = PointCloudNode(context=context, parameter_overrides=[Parameter("odom_wait", value=0.0)])
     for k in range(23):  # odometry 0 … 11 s (the generated stamps lie in 0 … 11 s)
         odom = Odometry()
         odom.header.stamp = conv.time_to_msg(0.5 * k)
