@@ -17,7 +17,8 @@ the drift of the driver's simulated time against its steady clock (from its
 ``diagnostics``), and each node's resident memory at the start and the end; writes
 ``soak.json``, ``soak.md`` and the nodes' log into ``--out``; exits 1 when a target is missed
 (0 failed calls, ≥ 300 calls, ≥ 60 resets, ≥ 60 pushes, RSS growth ≤ 50 MB per node,
-drift < 1 %; the counts scale with ``--duration`` below 600 s).
+drift < 1 %; the counts scale with ``--duration`` below 600 s, or are set with
+``--min-calls``, ``--min-resets``, ``--min-pushes``).
 """
 
 from __future__ import annotations
@@ -66,15 +67,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--model", type=Path, help="model file (default: the shipped model)")
     parser.add_argument("--seed", type=int, default=0, help="seed of objects, poses, requests")
     parser.add_argument("--out", type=Path, default=Path("soak_out"), help="output folder")
+    parser.add_argument("--warm-up", type=int, default=WARM_UP_CYCLES,
+                        help=f"scenario cycles before memory is first measured "
+                             f"({WARM_UP_CYCLES})")  # fmt: skip
+    parser.add_argument("--min-calls", type=int,
+                        help="predict_push calls to reach (default: 300, scaled down for "
+                             "runs shorter than 600 s)")  # fmt: skip
+    parser.add_argument("--min-resets", type=int, help="resets to reach (default: 60, scaled)")
+    parser.add_argument("--min-pushes", type=int,
+                        help="executed pushes to reach (default: 60, scaled)")  # fmt: skip
 
 
 def run(args: argparse.Namespace) -> int:
     from pioneer_push_predictor.push_service import shipped_model_path
     from pioneer_push_predictor.soak.report import SoakTargets
 
+    least = (args.min_calls, args.min_resets, args.min_pushes)
     if not (args.duration > 0 and args.clients >= 1 and args.hog_workers >= 0
-            and args.push_duration > 0):  # fmt: skip
-        print("soak: --duration, --clients, --push-duration must be > 0, --hog-workers >= 0",
+            and args.push_duration > 0 and args.warm_up >= 0
+            and all(n is None or n >= 0 for n in least)):  # fmt: skip
+        print("soak: --duration, --clients, --push-duration must be > 0; --hog-workers, "
+              "--warm-up, --min-calls, --min-resets, --min-pushes >= 0",
               file=sys.stderr)  # fmt: skip
         return 2
     model = args.model if args.model is not None else shipped_model_path()
@@ -83,11 +96,10 @@ def run(args: argparse.Namespace) -> int:
         return 2
     scale = min(1.0, args.duration / FULL_DURATION_S)
     full = SoakTargets()
-    targets = SoakTargets(
-        min_predict_calls=math.ceil(full.min_predict_calls * scale),
-        min_resets=math.ceil(full.min_resets * scale),
-        min_pushes=math.ceil(full.min_pushes * scale),
-    )
+    scaled = (math.ceil(full.min_predict_calls * scale), math.ceil(full.min_resets * scale),
+              math.ceil(full.min_pushes * scale))  # fmt: skip
+    calls, resets, pushes = (v if n is None else n for n, v in zip(least, scaled, strict=True))
+    targets = SoakTargets(min_predict_calls=calls, min_resets=resets, min_pushes=pushes)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # loopback only, children too
     args.out.mkdir(parents=True, exist_ok=True)
     report = _soak(args, model, targets)
@@ -133,8 +145,8 @@ def _soak(args: argparse.Namespace, model: Path, targets):
                 for c in children:
                     report.rss_cold[c.name] = rss_bytes(c.process.pid)
                 rng = np.random.default_rng(args.seed)
-                _say(f"warm-up: {WARM_UP_CYCLES} scenario cycles")
-                for _ in range(WARM_UP_CYCLES):
+                _say(f"warm-up: {args.warm_up} scenario cycles")
+                for _ in range(args.warm_up):
                     client.scenario(rng, args.push_duration, report, warm_up=True)
                 for c in children:
                     report.rss_start[c.name] = rss_bytes(c.process.pid)

@@ -11,9 +11,9 @@ memory flat (:func:`~pioneer_push_predictor.ros.memory.keep_resident_size_flat`)
 
 from __future__ import annotations
 
-import concurrent.futures
 import signal
 import threading
+import time
 from collections.abc import Callable
 
 import rclpy
@@ -29,6 +29,8 @@ SPIN_STEP_S = 0.1
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 #: Longest wait (s) for callbacks still running when the node stops.
 STOP_WAIT_S = 3.0
+#: Seconds between two looks at those callbacks.
+STOP_POLL_S = 0.01
 
 
 def spin_node(make_node: Callable[[], Node], args: list[str] | None, threads: int) -> None:
@@ -65,6 +67,9 @@ def _wait_for_running_callbacks(executor: MultiThreadedExecutor) -> None:
     condition and the caller then the node under them, and they fail with "cannot use
     Destroyable because destruction was requested"). Nothing new is dispatched: the spin
     loop has ended."""
+    # rclpy's handlers are ``rclpy.task.Task`` objects (no ``concurrent.futures`` waiting):
+    # poll them.
     running = [f for f in getattr(executor, "_futures", []) if hasattr(f, "done")]
-    if running:
-        concurrent.futures.wait(running, timeout=STOP_WAIT_S)
+    deadline = time.monotonic() + STOP_WAIT_S
+    while any(not (f.done() or f.cancelled()) for f in running) and time.monotonic() < deadline:
+        time.sleep(STOP_POLL_S)
