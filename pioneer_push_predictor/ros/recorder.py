@@ -95,8 +95,10 @@ class BagRecorder(Node):
     def drain(self, executor, idle_s: float = 0.05) -> None:
         """Stop discovering and write what is already queued: spin until ``idle_s`` passes
         without a message. Messages acknowledged to a publisher but not yet taken from the
-        middleware are in the bag after this."""
+        middleware are in the bag after this. The timers stop first: a flush (or a scan)
+        taking a spin would look like an idle middleware and end the drain early."""
         self._timer.cancel()
+        self._flush_timer.cancel()
         while True:
             before = sum(self.writer.counts.values())
             executor.spin_once(timeout_sec=idle_s)

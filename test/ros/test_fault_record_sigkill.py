@@ -11,6 +11,7 @@ delivery slack) are all there.
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -104,3 +105,43 @@ def test_sigkilled_recording_is_recovered_up_to_the_last_flush(tmp_path, storage
         f"{storage}: recovered {len(values)} of {len(sent)} sent; every one older than "
         f"{FLUSH_PERIOD_S + SLACK_S:g} s before the kill ({len(must_have)}) should be there"
     )
+
+
+def test_stopping_drains_every_queued_message_while_flushes_are_due(tmp_path):
+    """On a stop the recorder writes what the middleware already holds, even when a flush is
+    due at every spin (a flush once took the drain's spin, the drain saw no new message and
+    ended: a recording stopped on a loaded machine kept 0 of 500 acknowledged messages)."""
+    from std_msgs.msg import UInt32
+
+    from pioneer_push_predictor.bags import BagWriter, Storage
+    from pioneer_push_predictor.ros.recorder import BagRecorder
+
+    n = 200
+    topic = f"/drain_numbers_{os.getpid()}"
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    source = rclpy.create_node("drain_source", context=context)
+    writer = BagWriter(tmp_path / "bag", Storage.SQLITE3)
+    recorder = None
+    try:
+        pub = source.create_publisher(UInt32, topic, QoSProfile(depth=n))
+        recorder = BagRecorder(writer, [topic], flush_period_s=1e-3, context=context)
+        deadline = time.monotonic() + STARTUP_S
+        while pub.get_subscription_count() == 0:
+            assert time.monotonic() < deadline, "the recorder did not subscribe"
+            recorder.discover()
+            time.sleep(0.05)
+        for i in range(n):
+            pub.publish(UInt32(data=i))
+        assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
+        time.sleep(0.05)  # the flush timer is due
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(recorder)
+        recorder.drain(executor, 0.05)
+        assert writer.counts.get(topic, 0) == n
+    finally:
+        if recorder is not None:
+            recorder.destroy_node()
+        writer.close()
+        source.destroy_node()
+        rclpy.shutdown(context=context)

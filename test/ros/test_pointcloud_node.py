@@ -171,7 +171,9 @@ def test_malformed_input_is_rejected_and_the_node_lives_on(harness):
         (_mutated(200, point_step=20), "row_step 80 < point_step 20"),
         (_mutated(200, fields=_small_cloud(0).fields[:2]), "no field(s) z"),
         (_fields(_small_cloud(200), datatype=PointField.FLOAT64), "need float32"),
-        (_mutated(200, is_bigendian=True), "big-endian"),
+        # Big-endian clouds are decoded (test_pointcloud2.py); these little-endian bytes read
+        # as big-endian hold no point at a plausible depth.
+        (_mutated(200, is_bigendian=True), "no valid point"),
         (_mutated(200, width=0, row_step=0, data=b""), "empty"),
         (
             _mutated(200, header=Header(frame_id="base_link", stamp=Time(sec=200))),

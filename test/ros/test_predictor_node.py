@@ -247,14 +247,16 @@ def test_every_bad_request_is_refused_with_a_reason(ros, small_model_file, cylin
 
 
 def test_stale_object_and_missing_model(ros, small_model_file, cylinder_features, tmp_path):
-    node = _node(ros, small_model_file, stale_after=2.0)
+    # stale_after is long enough for the calls below on a loaded machine (2 s was not: the
+    # good object went stale before the third call).
+    node = _node(ros, small_model_file, stale_after=20.0)
     client = Client(ros)
-    client.publish(cylinder_features, age=5.0)
+    client.publish(cylinder_features, age=50.0)
     wait_for(lambda: node.features_received == 1, what="features at the node")
     response = client.call()
     assert not response.success and response.status == PredictPush.Response.STALE_OBJECT
-    assert "the latest object was seen 5." in response.message
-    assert "stale_after = 2 s" in response.message
+    assert "the latest object was seen 50." in response.message
+    assert "stale_after = 20 s" in response.message
     client.publish(cylinder_features)
     wait_for(lambda: node.features_received == 2, what="fresh features")
     assert client.call().success
