@@ -31,15 +31,46 @@ from pioneer_push_predictor.training import default_model_path  # noqa: E402
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--model", default=str(default_model_path()))
-    parser.add_argument("--training-set", default=str(ROOT / "build/datasets/training_set.npz"))
+    parser.add_argument(
+        "--model",
+        default=str(default_model_path()),
+        help="the model file (default: the shipped model)",
+    )
+    parser.add_argument(
+        "--training-set",
+        default=str(ROOT / "build/datasets/training_set.npz"),
+        help="the push set the model was trained on (for the model floor)",
+    )
     parser.add_argument("--objects", default="", help="comma-separated (default: the paper's 5)")
-    parser.add_argument("--query-poses", type=int, default=6)
-    parser.add_argument("--repeats", type=int, default=2)
-    parser.add_argument("--search-groups", type=int, default=3)
-    parser.add_argument("--floor-pushes", type=int, default=100)
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--out", type=Path, default=ROOT / "results/error_budget")
+    parser.add_argument(
+        "--query-poses", type=int, default=6, help="query poses per link and object (default 6)"
+    )
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=2,
+        help="pushes per (query pose, action), friction resampled (default 2)",
+    )
+    parser.add_argument(
+        "--search-groups",
+        type=int,
+        default=3,
+        help="(query pose, action) groups per object searched with the paper's"
+        " budget too (default 3; it costs ~25x the default)",
+    )
+    parser.add_argument(
+        "--floor-pushes",
+        type=int,
+        default=100,
+        help="training pushes predicted for the model floor (default 100)",
+    )
+    parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=ROOT / "results/error_budget",
+        help="output folder (default results/error_budget)",
+    )
     args = parser.parse_args(argv)
     extra = {"objects": tuple(args.objects.split(","))} if args.objects else {}
     settings = BudgetSettings(

@@ -87,7 +87,9 @@ from pioneer_push_predictor.sim import World, load_object
 from pioneer_push_predictor.sim.errors import SimError
 from pioneer_push_predictor.sim.hidden import WorldKind, WorldPhysics, parse_world, ranges_dict
 
-#: The paper's predictors, the default of ``--predictors``.
+#: The default of ``--predictors``: the baseline, the learned predictors (0, 3, 5 environment
+#: experts) and the oracle; the paper's own experts are ``ro_paper``, ``ro3oe_paper``,
+#: ``ro5oe_paper``.
 PAPER_PREDICTORS = ("baseline", "ro", "ro3oe", "ro5oe", "oracle")
 #: Test object pose ``(x, y, yaw)`` and camera heading (rad): none of the training or
 #: validation poses.
