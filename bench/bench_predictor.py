@@ -4,7 +4,8 @@ the paper's — with the default and the paper budget.
 Runs on one core (BLAS threads pinned to 1 before numpy loads) on the shipped model
 (``--model synthetic``: a synthetic model, the carry rule of
 ``pioneer_push_predictor.learning.synthetic``; or any model file). Reports the median and
-spread over ``--repeats`` predictions, both with the query density cached (the service's
+spread over ``--repeats`` predictions (wall time, and the process's CPU time, which is what
+to read on a loaded machine), both with the query density cached (the service's
 case: one shot, many requests) and built afresh, and the error against the synthetic
 carry rule (meaningful only with the synthetic model), and writes JSON.
 
@@ -87,16 +88,17 @@ def main() -> None:
         if budget_name not in args.budgets.split(","):
             continue
         for name in PREDICTORS:
-            cached, fresh, errors = [], [], []
+            cached, fresh, errors, cpu = [], [], [], []
             resources = PredictorResources(model=model, budget=budget)
             predictor = build_predictor(name, resources)
             link_pose = PushPredictor(model).query_poses(features, "front", 1).link_poses[0]
             query = PushQuery(features, "front", link_pose, TURN_LEFT)
             predictor.predict(query, np.random.default_rng(0))
             for i in range(repeats):
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 p = predictor.predict(query, np.random.default_rng(i + 1))
                 cached.append(time.perf_counter() - t0)
+                cpu.append(time.process_time() - c0)
                 truth = carry_push(p.link_pose, "front", pose, *TURN_LEFT, friction=0.25)
                 errors.append(float(pose_distance(compose(object_displacement(p)[0], pose),
                                                   truth)[0]))  # fmt: skip
@@ -108,10 +110,12 @@ def main() -> None:
                 "budget": budget.__dict__,
                 "seconds_cached_query_density": _stats(cached),
                 "seconds_with_query_density": _stats(fresh),
+                "cpu_seconds_cached_query_density": _stats(cpu),
                 "best_d_lin_m_mean": float(np.mean(errors)),
             }
             print(
-                f"{budget_name:8s} {name:6s} {np.median(cached):7.3f} s (cached Q)  "
+                f"{budget_name:8s} {name:11s} {np.median(cached):7.3f} s (cached Q; CPU "
+                f"{np.median(cpu):.3f} s)  "
                 f"{np.median(fresh):7.3f} s (fresh Q)  d_lin {np.mean(errors) * 100:5.2f} cm",
                 flush=True,
             )
@@ -121,7 +125,8 @@ def main() -> None:
         for a in (m.u, m.r, m.weights)
     )
     out = {
-        "what": "seconds per prediction, one core, synthetic cuboid shot, TURN_LEFT, front link",
+        "what": "seconds per prediction (wall; cpu_*: process CPU time, which a loaded machine "
+        "inflates less), one core, synthetic cuboid shot, TURN_LEFT, front link",
         "model": args.model or str(default_model_path()),
         "machine": {
             "python": platform.python_version(),
