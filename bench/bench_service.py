@@ -87,25 +87,25 @@ def _cylinder_features(seed: int):
 
 
 def _request(i: int):
-    from pioneer_push_predictor_interfaces.srv import PredictPush
+    from pioneer_push_predictor.ros.client import predict_request
 
     link, wz_deg = REQUESTS[i % len(REQUESTS)]
-    request = PredictPush.Request(link=link, duration=DURATION_S, num_env_contacts=ENV_CONTACTS)
-    request.action.linear.x = 0.1
-    request.action.angular.z = math.radians(wz_deg)
-    return request
+    return predict_request(
+        (0.1, math.radians(wz_deg)), DURATION_S, link=link, num_env_contacts=ENV_CONTACTS
+    )
 
 
 def _call(client, request):
     """(seconds, response or None)."""
-    done = threading.Event()
+    from pioneer_push_predictor.ros.client import call
+    from pioneer_push_predictor.ros.errors import NoAnswerError
+
     t0 = time.perf_counter()
-    future = client.call_async(request)
-    future.add_done_callback(lambda _f: done.set())
-    if not done.wait(TIMEOUT_S):
-        client.remove_pending_request(future)
+    try:
+        response = call(client, request, TIMEOUT_S)
+    except NoAnswerError:
         return time.perf_counter() - t0, None
-    return time.perf_counter() - t0, future.result()
+    return time.perf_counter() - t0, response
 
 
 def main() -> None:
@@ -119,14 +119,14 @@ def main() -> None:
 
     import rclpy
     from pioneer_push_predictor_interfaces.srv import PredictPush
-    from rclpy.executors import MultiThreadedExecutor
     from sensor_msgs.msg import PointCloud2
 
-    from pioneer_push_predictor.commands.bringup import node_command
     from pioneer_push_predictor.config import config_files
     from pioneer_push_predictor.ros import conversions as conv
     from pioneer_push_predictor.ros.pointcloud2 import features_to_cloud
     from pioneer_push_predictor.ros.predictor_node import LATCHED_QOS
+    from pioneer_push_predictor.ros.processes import node_command
+    from pioneer_push_predictor.ros.spin import Spinner
 
     workdir = Path(tempfile.mkdtemp(prefix="bench_service_"))
     model, kind = _model(args.model, workdir)
@@ -140,11 +140,7 @@ def main() -> None:
     )
     rclpy.init(args=["--ros-args"])
     nodes = [rclpy.create_node(f"bench_service_{i}") for i in range(CLIENTS)]
-    executor = MultiThreadedExecutor(num_threads=CLIENTS + 1)
-    for node in nodes:
-        executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
+    spinner = Spinner(nodes=nodes, threads=CLIENTS + 1)
     results = {}
     try:
         node = nodes[0]
@@ -232,7 +228,7 @@ def main() -> None:
                 flush=True,
             )
     finally:
-        executor.shutdown(timeout_sec=5.0)
+        spinner.stop()
         for node in nodes:
             node.destroy_node()
         rclpy.utilities.try_shutdown()

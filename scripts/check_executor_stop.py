@@ -5,7 +5,7 @@ executor, destroys the nodes and shuts rclpy down; rclpy prints "The following e
 was never retrieved: cannot use Destroyable because destruction was requested" for each
 callback that met a destroyed entity. ``multi``: rclpy's ``MultiThreadedExecutor`` stopped
 with ``shutdown()`` (what ``replay --with-driver`` did); ``spinner``: the single-threaded
-spinner it uses now (``ros/replay_with_driver.py``)::
+spinner, one per node, it uses now (``ros/spin.py``)::
 
     python scripts/check_executor_stop.py multi --runs 100
     python scripts/check_executor_stop.py spinner --runs 100
@@ -26,7 +26,7 @@ def _run_once(mode: str, i: int) -> None:
     import rclpy
     from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 
-    from pioneer_push_predictor.ros.replay_with_driver import NodeSpinner
+    from pioneer_push_predictor.ros.spin import Spinner
 
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -50,9 +50,10 @@ def _run_once(mode: str, i: int) -> None:
         executor.shutdown(timeout_sec=5.0)
         thread.join(timeout=5.0)
     else:
-        spinner = NodeSpinner(context, nodes)
+        spinners = [Spinner(context, [node]) for node in nodes]
         time.sleep(0.1)
-        spinner.stop()
+        for spinner in spinners:
+            spinner.stop()
     for node in nodes:
         node.destroy_node()
     rclpy.try_shutdown(context=context)

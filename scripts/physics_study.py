@@ -89,8 +89,9 @@ def _per_object(rows, objects) -> list[str]:
 
 def pictures(objects, settings, out: Path, names=("physics", "hybrid")) -> list[str]:
     """The first front and side push of every object, for each of ``names``."""
-    from pioneer_push_predictor.commands.demo import PushOutcome, draw_push
+    from pioneer_push_predictor.evaluation.plots import draw_push
     from pioneer_push_predictor.evaluation.protocol import _groups, predict_job, prediction_jobs
+    from pioneer_push_predictor.evaluation.push_outcome import PushOutcome
     from pioneer_push_predictor.learning import BaselinePredictor
     from pioneer_push_predictor.metrics import predicted_true_poses
     from pioneer_push_predictor.sim import load_object
@@ -125,7 +126,7 @@ def pictures(objects, settings, out: Path, names=("physics", "hybrid")) -> list[
                     features_xy=op.shot.features.positions[::4, :2].tolist(),
                     compute_time=pred.compute_time,
                 )  # fmt: skip
-                outcome.score()
+                outcome = outcome.scored()
                 path = out / f"{settings.world}_{op.name}_{push.link.value}_{name}.png"
                 draw_push(outcome, outline, path)
                 written.append(os.path.relpath(path, ROOT))

@@ -26,7 +26,6 @@ import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -135,8 +134,8 @@ def _env() -> dict[str, str]:
 
 
 def _driver_command(params_file: Path) -> list[str]:
-    from pioneer_push_predictor.commands.bringup import node_command
     from pioneer_push_predictor.config import config_files
+    from pioneer_push_predictor.ros.processes import node_command
 
     return node_command(
         "pioneer_push_predictor.ros.fake_pioneer_driver", [*config_files(), params_file], []
@@ -162,54 +161,27 @@ def _driver_params(object_file: Path, pose: np.ndarray, seed: int) -> str:
 
 
 class Pusher:
-    """This script's node: description publisher, cmd_vel publisher, reset client, monitor."""
+    """This script's side: the package's chain client (reset, hold a twist on cmd_vel,
+    odometry, ground truth and camera shots) and the object's description."""
 
     def __init__(self, context) -> None:
-        import rclpy
-        from geometry_msgs.msg import PoseStamped, Twist
-        from nav_msgs.msg import Odometry
-        from pioneer_push_predictor_interfaces.srv import ResetWorld
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
-        from sensor_msgs.msg import PointCloud2
+        from rclpy.qos import DurabilityPolicy, QoSProfile
         from std_msgs.msg import String
 
-        self.node = rclpy.create_node("sample_bag_pusher", context=context)
+        from pioneer_push_predictor.ros.client import ChainClient, Stream
+
+        self.client = ChainClient(
+            context, name="sample_bag_pusher", cmd_vel=True, timeout=TIMEOUT_S,
+            streams=(Stream.ODOM, Stream.GROUND_TRUTH, Stream.CLOUD),
+        )  # fmt: skip
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.description = self.node.create_publisher(String, DESCRIPTION_TOPIC, latched)
-        self.cmd = self.node.create_publisher(Twist, "/cmd_vel", QoSProfile(depth=10))
-        self.reset = self.node.create_client(ResetWorld, "/fake_pioneer/reset")
-        self.odom: list = []
-        self.truth: list = []
-        self.clouds = 0
-        self.node.create_subscription(Odometry, "/odom", self.odom.append, 10)
-        self.node.create_subscription(PoseStamped, "/object/ground_truth", self.truth.append, 10)
-        self.node.create_subscription(
-            PointCloud2, "/camera/depth/points", self._on_cloud, qos_profile_sensor_data
-        )
-        self._twist = Twist
-        self._request = ResetWorld.Request
+        self.description = self.client.node.create_publisher(String, DESCRIPTION_TOPIC, latched)
         self._string = String
-        self.executor = SingleThreadedExecutor(context=context)
-        self.executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
-
-        try:
-            self.executor.spin()
-        except ExternalShutdownException:
-            pass
-
-    def _on_cloud(self, _msg) -> None:
-        self.clouds += 1
 
     def recorder_listens(self) -> bool:
         """Whether the recorder subscribed to every topic (ours and the driver's)."""
         for topic in TOPICS:
-            infos = self.node.get_subscriptions_info_by_topic(topic)
+            infos = self.client.node.get_subscriptions_info_by_topic(topic)
             if not any(i.node_name == "bag_recorder" for i in infos):
                 return False
         return True
@@ -217,47 +189,14 @@ class Pusher:
     def publish_description(self, text: str) -> None:
         self.description.publish(self._string(data=text))
 
-    def call_reset(self, object_file: Path, robot_pose, object_pose, friction, seed) -> None:
-        from pioneer_push_predictor.ros import conversions as conv
-
-        if not self.reset.wait_for_service(timeout_sec=TIMEOUT_S):
-            raise RuntimeError("no /fake_pioneer/reset service")
-        request = self._request(object=str(object_file), friction=friction, seed=seed)
-        request.robot_pose = conv.pose_to_msg(robot_pose)
-        request.object_pose = conv.pose_to_msg(object_pose)
-        done = threading.Event()
-        future = self.reset.call_async(request)
-        future.add_done_callback(lambda _f: done.set())
-        if not done.wait(TIMEOUT_S):
-            raise RuntimeError("no answer from /fake_pioneer/reset")
-        reply = future.result()
-        if not reply.success:
-            raise RuntimeError(f"reset refused: {reply.message}")
-
-    def hold(self, twist: tuple[float, float], duration: float) -> None:
-        """Publish ``twist`` at :data:`CMD_RATE_HZ` for ``duration`` s, then a zero twist."""
-        msg = self._twist()
-        msg.linear.x, msg.angular.z = twist
-        period = 1.0 / CMD_RATE_HZ
-        start = time.monotonic()
-        for k in range(round(duration * CMD_RATE_HZ)):
-            time.sleep(max(0.0, start + k * period - time.monotonic()))
-            self.cmd.publish(msg)
-        time.sleep(max(0.0, start + duration - time.monotonic()))
-        self.cmd.publish(self._twist())
-
     def close(self) -> None:
-        self.executor.shutdown(timeout_sec=5.0)
-        self._thread.join(timeout=5.0)
-        self.node.destroy_node()
+        self.client.close()
 
 
 def wait_until(predicate, what: str, timeout: float = TIMEOUT_S) -> None:
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise RuntimeError(f"timed out waiting for {what}")
-        time.sleep(0.02)
+    from pioneer_push_predictor.ros.client import wait_until as wait
+
+    wait(predicate, timeout, what)
 
 
 def _stop(proc: subprocess.Popen, sig: int = signal.SIGINT) -> tuple[int, str]:
@@ -277,6 +216,7 @@ def record(sample: SamplePush, out: Path) -> Path:
 
     from pioneer_push_predictor.geometry import make_pose
     from pioneer_push_predictor.ros import conversions as conv
+    from pioneer_push_predictor.ros.client import Stream
 
     bag = out / sample.name
     if bag.exists():
@@ -299,8 +239,9 @@ def record(sample: SamplePush, out: Path) -> Path:
         rclpy.init(context=context)
         pusher = Pusher(context)
         try:
+            client = pusher.client
             pusher.publish_description(text)
-            wait_until(lambda: pusher.odom, "the driver's /odom")
+            wait_until(lambda: client.count(Stream.ODOM) > 0, "the driver's /odom")
             recorder = subprocess.Popen(
                 _python("-m", "pioneer_push_predictor.cli", "record", "--out", str(bag),
                         "--topics", *TOPICS, "--compression", "zstd"),
@@ -313,16 +254,18 @@ def record(sample: SamplePush, out: Path) -> Path:
             time.sleep(0.5)  # a few /odom before anything happens: the start state
             robot_start = make_pose([0.0, 0.0, 0.0])
             object_start = make_pose([pose[0], pose[1], 0.0], _yaw_quat(pose[2]))
-            shots = pusher.clouds
-            pusher.call_reset(object_file, robot_start, object_start, sample.friction, sample.seed)
-            wait_until(lambda: pusher.clouds > shots, "the 'before' shot")
-            pusher.hold(sample.twist, sample.duration)
+            shots = client.count(Stream.CLOUD)
+            client.reset(str(object_file), object_start, robot_start, friction=sample.friction,
+                         seed=sample.seed)  # fmt: skip
+            client.wait_count(Stream.CLOUD, shots, what="the 'before' shot")
+            client.hold(sample.twist, sample.duration, CMD_RATE_HZ)
             time.sleep(SETTLE_S)
-            robot_end = conv.pose_from_msg(pusher.odom[-1].pose.pose)
-            object_end = conv.pose_from_msg(pusher.truth[-1].pose)
-            shots = pusher.clouds
-            pusher.call_reset(object_file, robot_end, object_end, sample.friction, sample.seed + 1)
-            wait_until(lambda: pusher.clouds > shots, "the 'after' shot")
+            robot_end = conv.pose_from_msg(client.latest(Stream.ODOM).pose.pose)
+            object_end = conv.pose_from_msg(client.latest(Stream.GROUND_TRUTH).pose)
+            shots = client.count(Stream.CLOUD)
+            client.reset(str(object_file), object_end, robot_end, friction=sample.friction,
+                         seed=sample.seed + 1)  # fmt: skip
+            client.wait_count(Stream.CLOUD, shots, what="the 'after' shot")
             time.sleep(0.5)
         finally:
             code, log = _stop(recorder) if recorder is not None else (1, "")

@@ -160,12 +160,13 @@ def draw_pictures(objects, settings, out: Path, count: int = 1) -> list[str]:
     """Fig. 3-style pictures: the first ``count`` front and side pushes of every object,
     RO+3OE (last model) predictions (same seeds as in the evaluation), and for the
     cylinder also the flat + curved RO+3OE."""
-    from pioneer_push_predictor.commands.demo import PushOutcome, draw_push
+    from pioneer_push_predictor.evaluation.plots import draw_push
     from pioneer_push_predictor.evaluation.protocol import (
         _groups,
         predict_job,
         prediction_jobs,
     )
+    from pioneer_push_predictor.evaluation.push_outcome import PushOutcome
     from pioneer_push_predictor.learning import BaselinePredictor
     from pioneer_push_predictor.metrics import predicted_true_poses
     from pioneer_push_predictor.sim import load_object
@@ -212,7 +213,7 @@ def draw_pictures(objects, settings, out: Path, count: int = 1) -> list[str]:
                     features_xy=op.shot.features.positions[::4, :2].tolist(),
                     compute_time=pred.compute_time,
                 )
-                outcome.score()
+                outcome = outcome.scored()
                 name = f"{op.name}_{push.link.value}_{action}_{predictor}.png"
                 draw_push(outcome, outline, out / name)
                 written.append(os.path.relpath(out / name, ROOT))

@@ -7,7 +7,6 @@ each other, and discovery is limited to this host.
 from __future__ import annotations
 
 import os
-import threading
 from collections.abc import Iterator
 
 import pytest
@@ -18,35 +17,23 @@ os.environ.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "0")
 
 
 class RosHarness:
-    """Nodes added here are spun by one executor in a background thread."""
+    """Nodes added here are spun by one multi-threaded executor in a background thread
+    (the package's :class:`~pioneer_push_predictor.ros.spin.Spinner`), and destroyed at the
+    end of the test."""
 
     def __init__(self, context) -> None:
-        from rclpy.executors import MultiThreadedExecutor
+        from pioneer_push_predictor.ros.spin import Spinner
 
         self.context = context
-        self.executor = MultiThreadedExecutor(num_threads=4, context=context)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._spinner = Spinner(context, threads=4)
         self._nodes = []
-
-    def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
-
-        try:
-            self.executor.spin()
-        except ExternalShutdownException:
-            pass
 
     def add(self, node):
         self._nodes.append(node)
-        self.executor.add_node(node)
-        if not self._thread.is_alive():
-            self._thread.start()
-        return node
+        return self._spinner.add(node)
 
     def close(self) -> None:
-        self.executor.shutdown(timeout_sec=5.0)
-        if self._thread.is_alive():
-            self._thread.join(timeout=5.0)
+        self._spinner.stop()
         for node in self._nodes:
             node.destroy_node()
 

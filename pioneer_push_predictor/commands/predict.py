@@ -51,35 +51,31 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
     import rclpy
     from pioneer_push_predictor_interfaces.srv import PredictPush
 
-    from pioneer_push_predictor.ros.service_client import call_service
+    from pioneer_push_predictor.ros.client import call_once, predict_request
+    from pioneer_push_predictor.ros.errors import NoAnswerError
 
-    request = PredictPush.Request()
-    request.link = args.link
-    request.action.linear.x = args.vx
-    request.action.angular.z = math.radians(args.wz_deg)
-    request.duration = args.duration
-    request.num_env_contacts = max(args.env_contacts, 0)
-    request.num_predictions = max(args.predictions, 0)
-    request.predictor = args.predictor
-    if args.link_pose is not None:
-        request.use_link_pose = True
-        p = request.link_pose
-        p.position.x, p.position.y, p.position.z = args.link_pose[:3]
-        o = p.orientation
-        o.x, o.y, o.z, o.w = args.link_pose[3:]
-
+    request = predict_request(
+        (args.vx, math.radians(args.wz_deg)),
+        args.duration,
+        link=args.link,
+        num_env_contacts=max(args.env_contacts, 0),
+        num_predictions=max(args.predictions, 0),
+        predictor=args.predictor,
+        link_pose=None if args.link_pose is None else np.asarray(args.link_pose),
+    )
     rclpy.init(args=["--ros-args"])
     try:
-        response = call_service(PredictPush, args.service, request, args.timeout)
-    finally:
-        rclpy.utilities.try_shutdown()
-    if response is None:
+        response = call_once(PredictPush, args.service, request, args.timeout)
+    except NoAnswerError:
         print(f"predict: no answer from {args.service} within {args.timeout:g} s "
               "(is `pioneer-push bringup` running?)", file=sys.stderr)  # fmt: skip
         return 2
+    finally:
+        rclpy.utilities.try_shutdown()
     answer = response_to_dict(response)
     if args.json:
         print(json.dumps(answer, indent=2))

@@ -156,30 +156,19 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run_with_driver(args: argparse.Namespace) -> int:
-    import rclpy
-
-    from pioneer_push_predictor.bags import BagError, BagReader
-    from pioneer_push_predictor.ros.dds import use_large_message_profile
+    from pioneer_push_predictor.bags import BagError
     from pioneer_push_predictor.ros.replay_with_driver import (
         DriverReplayOptions,
         format_comparison,
-        replay_with_driver,
+        replay_bag_with_driver,
     )
 
-    unsupported = [
-        flag
-        for flag, used in (
-            ("--loop", args.loop),
-            ("--topics", bool(args.topics)),
-            ("--start-offset", args.start_offset != 0.0),
-            ("--clock", args.clock > 0),
-        )
-        if used
-    ]
+    used = {"--loop": args.loop, "--topics": bool(args.topics),
+            "--start-offset": args.start_offset != 0.0, "--clock": args.clock > 0}  # fmt: skip
+    unsupported = [flag for flag, on in used.items() if on]
     if unsupported:
         print(f"replay: --with-driver does not take {', '.join(unsupported)}", file=sys.stderr)
         return 2
-    context = rclpy.Context()
     try:
         options = DriverReplayOptions(
             push=args.push,
@@ -192,21 +181,13 @@ def _run_with_driver(args: argparse.Namespace) -> int:
             predictor_timeout_s=args.predictor_timeout,
             topics=push_topics(args),
         )
-        with BagReader(args.bag, warn=_warn) as reader:
-            print(f"replay: re-simulating push {args.push} of {args.bag} with the fake driver",
-                  flush=True)  # fmt: skip
-            use_large_message_profile()
-            rclpy.init(context=context)
-            node = rclpy.create_node("bag_player", context=context)
-            try:
-                comparison = replay_with_driver(node, reader, options)
-            finally:
-                node.destroy_node()
+        say = f"replay: re-simulating push {args.push} of {args.bag} with the fake driver"
+        comparison = replay_bag_with_driver(
+            args.bag, options, warn=_warn, say=lambda: print(say, flush=True)
+        )
     except BagError as err:
         print(f"replay: {err}", file=sys.stderr)
         return 1
-    finally:
-        rclpy.try_shutdown(context=context)
     print(format_comparison(comparison))
     if args.json:
         print(json.dumps(comparison.to_dict()))

@@ -28,20 +28,14 @@ from __future__ import annotations
 
 import math
 import tempfile
-import threading
-import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Odometry
-from pioneer_push_predictor_interfaces.srv import PredictPush, ResetWorld
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
+from rclpy.context import Context
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, qos_profile_sensor_data
-from rosgraph_msgs.msg import Clock as ClockMsg
+from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
 
 from pioneer_push_predictor import robot
@@ -58,8 +52,17 @@ from pioneer_push_predictor.bags.pushes import (
 )
 from pioneer_push_predictor.geometry import make_pose, pose_distance, quat_from_yaw, yaw_from_quat
 from pioneer_push_predictor.ros import conversions as conv
+from pioneer_push_predictor.ros.client import (
+    ChainClient,
+    ChainNames,
+    Service,
+    Stream,
+    predict_request,
+)
+from pioneer_push_predictor.ros.errors import NoAnswerError, RefusedError, RosError
 from pioneer_push_predictor.ros.player import BagPublisher
 from pioneer_push_predictor.ros.pointcloud2 import xyz_to_cloud
+from pioneer_push_predictor.ros.spin import Spinner
 from pioneer_push_predictor.sim import DEFAULT_FRICTION_RANGE, SimError, load_object
 
 #: Longest wait for the driver's service, its first messages and the predictor's answer.
@@ -68,10 +71,6 @@ TIMEOUT_S = 30.0
 RESET_ATTEMPTS = 3
 #: Where the point-cloud node of ``pioneer-push bringup`` listens for the camera.
 CHAIN_CLOUD_TOPIC = "/camera/depth/points"
-#: Seconds per spin step of the executors: how quickly a stop is noticed.
-SPIN_STEP_S = 0.05
-#: Longest wait for a spin thread to finish its callback when stopping.
-STOP_TIMEOUT_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -196,60 +195,6 @@ def format_comparison(c: Comparison) -> str:
     return "\n".join(lines)
 
 
-class _Listener:
-    """Latest driver output (odometry, ground truth, simulated time)."""
-
-    def __init__(self, node: Node, topics: PushTopics) -> None:
-        self.odom: Odometry | None = None
-        self.truth: PoseStamped | None = None
-        self.truth_count = 0
-        self.sim_time = -math.inf
-        self._ticked = threading.Condition()
-        node.create_subscription(Odometry, topics.odom, self._on_odom, QoSProfile(depth=10))
-        node.create_subscription(
-            PoseStamped, topics.ground_truth, self._on_truth, QoSProfile(depth=10)
-        )
-        node.create_subscription(ClockMsg, "/clock", self._on_clock, QoSProfile(depth=10))
-
-    def _on_clock(self, msg: ClockMsg) -> None:
-        with self._ticked:
-            self.sim_time = conv.time_from_msg(msg.clock)
-            self._ticked.notify_all()
-
-    def wait_sim_time(self, t: float, timeout: float = TIMEOUT_S) -> None:
-        """Block until the driver's clock reaches ``t`` (s)."""
-        with self._ticked:
-            if not self._ticked.wait_for(lambda: self.sim_time >= t, timeout):
-                msg = f"the driver's clock stopped at {self.sim_time:.3f} s (waiting for {t:.3f})"
-                raise BagError(msg)
-
-    def _on_odom(self, msg: Odometry) -> None:
-        self.odom = msg
-
-    def _on_truth(self, msg: PoseStamped) -> None:
-        self.truth = msg
-        self.truth_count += 1
-
-
-def _wait(predicate, timeout: float, what: str) -> None:
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            msg = f"timed out after {timeout:g} s waiting for {what}"
-            raise BagError(msg)
-        time.sleep(0.01)
-
-
-def _call(node: Node, client, request, timeout: float):
-    done = threading.Event()
-    future = client.call_async(request)
-    future.add_done_callback(lambda _f: done.set())
-    if not done.wait(timeout):
-        client.remove_pending_request(future)
-        return None
-    return future.result()
-
-
 def _start_object(push: RecordedPush, seed: int) -> tuple[np.ndarray, str]:
     if push.object_before is not None:
         return push.object_before, "ground truth"
@@ -273,11 +218,14 @@ def _recorded_end(push: RecordedPush, seed: int) -> tuple[np.ndarray | None, str
 
 
 def replay_with_driver(
-    node: Node, reader: BagReader, options: DriverReplayOptions = DriverReplayOptions()
+    reader: BagReader,
+    options: DriverReplayOptions = DriverReplayOptions(),
+    context: Context | None = None,
 ) -> Comparison:
     """Re-simulate one recorded push with a fake driver and compare (module docstring).
 
-    ``node`` must not be spinning; it is spun here, with the driver, until the end.
+    ``context``: an initialised rclpy context (default: the default context); the driver
+    and the client's node live in it until the end.
 
     Raises:
         BagError: no such push, no robot pose, unknown object, a refused reset, or a
@@ -302,8 +250,37 @@ def replay_with_driver(
         friction = options.friction or spec.friction or float(np.mean(DEFAULT_FRICTION_RANGE))
         object_start, _source = _start_object(push, options.seed)
         link = robot.parse_link(options.link) if options.link else _link(push, options.seed)
-        return _run(node, reader, options, push, object_ref, object_name, friction,
+        return _run(context, reader, options, push, object_ref, object_name, friction,
                     object_start, link)  # fmt: skip
+
+
+def replay_bag_with_driver(
+    bag: str | Path,
+    options: DriverReplayOptions = DriverReplayOptions(),
+    warn: Callable[[str], None] | None = None,
+    say: Callable[[], None] | None = None,
+) -> Comparison:
+    """:func:`replay_with_driver` on the bag at ``bag`` (``warn`` gets the reader's
+    warnings; ``say()`` is called once the bag is open), in a context of its own with the
+    large-message DDS profile.
+
+    Raises:
+        BagError: as :func:`replay_with_driver`, and for a bag that cannot be read.
+    """
+    import rclpy
+
+    from pioneer_push_predictor.ros.dds import use_large_message_profile
+
+    context = Context()
+    try:
+        with BagReader(bag, warn=warn) as reader:
+            if say is not None:
+                say()
+            use_large_message_profile()
+            rclpy.init(context=context)
+            return replay_with_driver(reader, options, context)
+    finally:
+        rclpy.try_shutdown(context=context)
 
 
 def _object_file(reader: BagReader, options: DriverReplayOptions, tmp: Path) -> tuple[str, str]:
@@ -332,47 +309,8 @@ def _link(push: RecordedPush, seed: int) -> robot.Link:
     return link
 
 
-class NodeSpinner:
-    """Spins each node on its own single-threaded executor, in its own thread, until
-    :meth:`stop`. A single-threaded executor runs every callback in its spin thread, so once
-    the threads are joined no callback is in flight: the executors can be shut down and the
-    nodes destroyed without a callback meeting a destroyed entity (with a multi-threaded
-    executor one could, and rclpy then prints "The following exception was never
-    retrieved: cannot use Destroyable because destruction was requested")."""
-
-    def __init__(self, context, nodes: list[Node]) -> None:
-        self._context = context
-        self._stop = threading.Event()
-        self._executors = []
-        self._threads = []
-        for node in nodes:
-            executor = SingleThreadedExecutor(context=context)
-            executor.add_node(node)
-            thread = threading.Thread(
-                target=self._spin, args=(executor,), daemon=True, name=f"spin {node.get_name()}"
-            )
-            self._executors.append(executor)
-            self._threads.append(thread)
-        for thread in self._threads:
-            thread.start()
-
-    def _spin(self, executor: SingleThreadedExecutor) -> None:
-        try:
-            while not self._stop.is_set() and self._context.ok():
-                executor.spin_once(timeout_sec=SPIN_STEP_S)
-        except ExternalShutdownException:
-            pass
-
-    def stop(self) -> None:
-        """Stop spinning; returns when every callback has returned (≤ STOP_TIMEOUT_S each)."""
-        self._stop.set()
-        for thread in self._threads:
-            thread.join(timeout=STOP_TIMEOUT_S)
-        for executor in self._executors:
-            executor.shutdown(timeout_sec=0.0)
-
-
-def _run(node, reader, options, push, object_ref, object_name, friction, object_start, link):
+def _run(context, reader, options, push, object_ref, object_name, friction, object_start,
+         link):  # fmt: skip
     from pioneer_push_predictor.ros.fake_pioneer_driver import FakePioneerDriver
 
     topics = options.topics
@@ -389,48 +327,39 @@ def _run(node, reader, options, push, object_ref, object_name, friction, object_
         Parameter("odom_topic", value=topics.odom),
         Parameter("ground_truth_topic", value=topics.ground_truth),
     ]
-    driver = FakePioneerDriver(context=node.context, parameter_overrides=overrides)
-    listener = _Listener(node, topics)
-    reset = node.create_client(ResetWorld, "/fake_pioneer/reset")
-    # The shot goes to the point-cloud node's input, whatever the bag called its camera topic.
-    camera = node.create_publisher(PointCloud2, CHAIN_CLOUD_TOPIC, qos_profile_sensor_data)
-    spinner = NodeSpinner(node.context, [driver, node])
+    names = ChainNames(odom=topics.odom, ground_truth=topics.ground_truth, cmd_vel=topics.cmd_vel)
+    # The driver and this client each on their own single-threaded executor (ros/spin.py):
+    # stopping leaves no callback in flight, and neither waits for the other's callbacks.
+    client = ChainClient(context, name="bag_player", names=names, timeout=TIMEOUT_S,
+                         streams=(Stream.ODOM, Stream.GROUND_TRUTH, Stream.CLOCK))  # fmt: skip
+    driver = FakePioneerDriver(context=context, parameter_overrides=overrides)
+    spinner = Spinner(context, [driver])
     try:
-        log = node.get_logger()
-        if not reset.wait_for_service(timeout_sec=TIMEOUT_S):
-            raise BagError("the fake driver's /fake_pioneer/reset did not appear")
-        request = ResetWorld.Request(object=str(object_ref), friction=friction, seed=options.seed)
-        request.robot_pose = conv.pose_to_msg(push.robot_start)
-        request.object_pose = conv.pose_to_msg(object_start)
-        seen = listener.truth_count
-        # A service found by discovery may not be matched both ways yet: a request or its
-        # answer can then be lost, so ask again rather than wait for the whole timeout.
-        reply = None
-        for attempt in range(1, RESET_ATTEMPTS + 1):
-            log.info(f"resetting the fake driver to the bag's start state (try {attempt})")
-            reply = _call(node, reset, request, TIMEOUT_S / RESET_ATTEMPTS)
-            if reply is not None:
-                break
-        if reply is None or not reply.success:
-            why = "no answer" if reply is None else reply.message
-            raise BagError(f"the fake driver refused the bag's start state: {why}")
-        _wait(lambda: listener.truth_count > seen, TIMEOUT_S, "the driver's ground truth")
-        object_placed = conv.pose_from_msg(listener.truth.pose)
+        # The shot goes to the point-cloud node's input, whatever the bag called its camera.
+        camera = client.node.create_publisher(
+            PointCloud2, CHAIN_CLOUD_TOPIC, qos_profile_sensor_data
+        )
+        log = client.node.get_logger()
+        object_placed = _reset(client, push, object_ref, object_start, friction, options)
         shot = push.shot_before
         if shot is not None:  # stamped in the driver's time, as its odometry
-            stamp = conv.time_to_msg(max(listener.sim_time, 0.0))
+            stamp = conv.time_to_msg(max(client.sim_time(), 0.0))
             camera.publish(xyz_to_cloud(shot.points, shot.frame_id, stamp, dense=False))
         log.info("world reset; asking the predictor")
-        predicted, status = _predict(node, push, link, options)
+        predicted, status = _predict(client, push, link, options)
         log.info("replaying the push's cmd_vel")
-        end = _replay_commands(node, reader, push, options, listener)
-        listener.wait_sim_time(end + options.settle_s)
-        seen = listener.truth_count
-        _wait(lambda: listener.truth_count > seen, TIMEOUT_S, "the driver's ground truth")
-        resimulated = conv.pose_from_msg(listener.truth.pose)
-        robot_end = conv.pose_from_msg(listener.odom.pose.pose) if listener.odom else None
+        end = _replay_commands(client, reader, push, options)
+        client.wait_sim_time(end + options.settle_s)
+        seen = client.count(Stream.GROUND_TRUTH)
+        truth = client.wait_count(Stream.GROUND_TRUTH, seen, what="the driver's ground truth")
+        resimulated = conv.pose_from_msg(truth.pose)
+        odom = client.latest(Stream.ODOM)
+        robot_end = conv.pose_from_msg(odom.pose.pose) if odom is not None else None
+    except RosError as err:
+        raise BagError(str(err)) from err
     finally:
         spinner.stop()
+        client.close()
         driver.destroy_node()
     recorded, source = _recorded_end(push, options.seed)
     return Comparison(
@@ -452,55 +381,86 @@ def _run(node, reader, options, push, object_ref, object_name, friction, object_
     )
 
 
-def _predict(node: Node, push: RecordedPush, link: robot.Link, options: DriverReplayOptions):
+def _reset(
+    client: ChainClient,
+    push: RecordedPush,
+    object_ref: str,
+    object_start: np.ndarray,
+    friction: float,
+    options: DriverReplayOptions,
+) -> np.ndarray:
+    """Reset the driver to the bag's start state; the object's pose it then reports."""
+    if not client.wait_for_server(Service.RESET, TIMEOUT_S):
+        raise BagError("the fake driver's /fake_pioneer/reset did not appear")
+    seen = client.count(Stream.GROUND_TRUTH)
+    # A service found by discovery may not be matched both ways yet: a request or its
+    # answer can then be lost, so ask again rather than wait for the whole timeout.
+    why = "no answer"
+    for attempt in range(1, RESET_ATTEMPTS + 1):
+        client.node.get_logger().info(
+            f"resetting the fake driver to the bag's start state (try {attempt})"
+        )
+        try:
+            client.reset(str(object_ref), object_start, push.robot_start, friction=friction,
+                         seed=options.seed, timeout=TIMEOUT_S / RESET_ATTEMPTS)  # fmt: skip
+            break
+        except NoAnswerError:
+            continue
+        except RefusedError as err:
+            why = err.message
+            raise BagError(f"the fake driver refused the bag's start state: {why}") from err
+    else:
+        raise BagError(f"the fake driver refused the bag's start state: {why}")
+    truth = client.wait_count(Stream.GROUND_TRUTH, seen, what="the driver's ground truth")
+    return conv.pose_from_msg(truth.pose)
+
+
+def _predict(
+    client: ChainClient, push: RecordedPush, link: robot.Link, options: DriverReplayOptions
+) -> tuple[np.ndarray | None, str]:
     """``(best predicted final pose or None, status text)``."""
     if options.predictor_timeout_s <= 0:
         return None, "not asked (--predictor-timeout 0)"
-    client = node.create_client(PredictPush, "/predict_push")
-    try:
-        if not client.wait_for_service(timeout_sec=options.predictor_timeout_s):
-            return None, (
-                f"no /predict_push service within {options.predictor_timeout_s:g} s "
-                "(start one with `pioneer-push bringup --no-driver`)"
-            )
-        request = PredictPush.Request(
-            link="side" if link is not robot.Link.FRONT else "front",
-            duration=float(push.duration),
-            num_env_contacts=int(options.num_env_contacts),
-            num_predictions=1,
-            use_link_pose=True,
+    if not client.wait_for_server(Service.PREDICT, options.predictor_timeout_s):
+        return None, (
+            f"no /predict_push service within {options.predictor_timeout_s:g} s "
+            "(start one with `pioneer-push bringup --no-driver`)"
         )
-        request.action.linear.x = float(push.twist[0])
-        request.action.angular.z = float(push.twist[1])
-        request.link_pose = conv.pose_to_msg(robot.link_pose_from_base(push.robot_start, link))
-        reply = _call(node, client, request, TIMEOUT_S)
-        if reply is None:
-            return None, f"/predict_push did not answer within {TIMEOUT_S:g} s"
-        if not reply.success:
-            return None, reply.message or "refused without a reason"
-        if not reply.predicted_object_poses.poses:
-            return None, "answered with no prediction"
-        return conv.pose_from_msg(reply.predicted_object_poses.poses[0]), "ok"
-    finally:
-        node.destroy_client(client)
+    request = predict_request(
+        push.twist,
+        push.duration,
+        link="side" if link is not robot.Link.FRONT else "front",
+        num_env_contacts=options.num_env_contacts,
+        num_predictions=1,
+        link_pose=robot.link_pose_from_base(push.robot_start, link),
+    )
+    try:
+        answer = client.predict(request, timeout=TIMEOUT_S)
+    except NoAnswerError:
+        return None, f"/predict_push did not answer within {TIMEOUT_S:g} s"
+    except RefusedError as err:
+        return None, err.message or "refused without a reason"
+    if not len(answer.predicted_object_poses):
+        return None, "answered with no prediction"
+    return answer.predicted_object_poses[0], "ok"
 
 
-def _replay_commands(node, reader, push, options, listener: _Listener) -> float:
+def _replay_commands(client: ChainClient, reader, push, options) -> float:
     """Publish the push's cmd_vel messages and the one ending it, bytes as recorded, each
     when the driver's clock reaches its time; returns the simulated time of the push's end."""
     topic = options.topics.cmd_vel
     info = reader.info.topic(topic)
-    publisher = BagPublisher(node, [info])
+    publisher = BagPublisher(client.node, [info])
     try:
         if not publisher.wait_for_subscribers(TIMEOUT_S):
             raise BagError(f"the fake driver did not subscribe to {topic}")
         window = (
             m for m in reader.messages([topic]) if push.start_ns <= m.timestamp_ns <= push.end_ns
         )
-        listener.wait_sim_time(0.0)
-        t0 = listener.sim_time
+        client.wait_sim_time(0.0)
+        t0 = client.sim_time()
         for message in window:
-            listener.wait_sim_time(t0 + (message.timestamp_ns - push.start_ns) / 1e9)
+            client.wait_sim_time(t0 + (message.timestamp_ns - push.start_ns) / 1e9)
             publisher.publish_recorded(message)
         publisher.flush()
         return t0 + push.duration

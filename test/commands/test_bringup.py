@@ -6,17 +6,18 @@ import os
 import signal
 import subprocess
 import sys
-import threading
-import time
 from pathlib import Path
 
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
-from pioneer_push_predictor_interfaces.srv import PredictPush, ResetWorld  # noqa: E402
 
 from pioneer_push_predictor.geometry import make_pose, quat_from_yaw  # noqa: E402
-from pioneer_push_predictor.ros import conversions as conv  # noqa: E402
+from pioneer_push_predictor.ros.client import (  # noqa: E402
+    ChainClient,
+    Service,
+    predict_request,
+)
 from pioneer_push_predictor.sim import viewing_pose  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
@@ -52,14 +53,6 @@ def _alive(pid: int) -> bool:
     return stat.rsplit(")", 1)[1].split()[0] != "Z"
 
 
-def _call(client, request):
-    done = threading.Event()
-    future = client.call_async(request)
-    future.add_done_callback(lambda _f: done.set())
-    assert done.wait(TIMEOUT_S), f"no answer from {client.srv_name}"
-    return future.result()
-
-
 def test_bringup_serves_a_push_on_a_brought_object_and_stops_on_sigint(
     ros, tmp_path, small_model_file
 ):
@@ -72,43 +65,41 @@ def test_bringup_serves_a_push_on_a_brought_object_and_stops_on_sigint(
          "--model", str(small_model_file)],
         env=env, stdout=log, stderr=subprocess.STDOUT, cwd=tmp_path,
     )  # fmt: skip
+    client = ChainClient(ros.context, name="bringup_test", timeout=TIMEOUT_S)
     try:
-        node = ros.add(rclpy.create_node("bringup_test", context=ros.context))
-        reset = node.create_client(ResetWorld, "fake_pioneer/reset")
-        predict = node.create_client(PredictPush, "predict_push")
-        assert reset.wait_for_service(timeout_sec=TIMEOUT_S), "no driver"
-        assert predict.wait_for_service(timeout_sec=TIMEOUT_S), "no predictor"
+        assert client.wait_for_server(Service.RESET), "no driver"
+        assert client.wait_for_server(Service.PREDICT), "no predictor"
         children = _children(bringup.pid)
         assert len(children) == 4, children  # driver, point cloud, predictor, executor
+        # A second chain in this ROS domain (another test run whose ROS_DOMAIN_ID came out
+        # the same) would answer our requests about its own object.
+        nodes = [name for name, _ns in client.node.get_node_names_and_namespaces()]
+        for name in ("fake_pioneer_driver", "predictor_node"):
+            assert nodes.count(name) == 1, f"another node chain shares this domain: {nodes}"
 
         object_pose = make_pose([1.2, -0.1, 0.0], quat_from_yaw(0.5))
-        request = ResetWorld.Request(object=str(object_file), friction=0.25, seed=1)
-        request.object_pose = conv.pose_to_msg(object_pose)
-        request.robot_pose = conv.pose_to_msg(viewing_pose(object_pose, heading=0.0))
-        before = node.get_clock().now().nanoseconds * 1e-9
-        answer = _call(reset, request)
-        assert answer.success, answer.message
-        assert "flat_box" in answer.message
-
-        push = PredictPush.Request(duration=4.0, num_env_contacts=3)
-        push.action.linear.x = 0.1
-        deadline = time.monotonic() + TIMEOUT_S
-        while True:  # until the predictor has the object of this reset
-            response = _call(predict, push)
-            if (
-                response.success
-                and conv.time_from_msg(response.object_pose.header.stamp) >= before
-            ):
-                break
-            assert time.monotonic() < deadline, response.message
-            time.sleep(0.2)
-        assert len(response.predicted_object_poses.poses) == 10
-        estimate = conv.pose_from_msg(response.object_pose.pose)
-        assert abs(estimate[0] - 1.2) < 0.12 and abs(estimate[1] + 0.1) < 0.12
+        reset = client.reset(
+            str(object_file),
+            object_pose,
+            viewing_pose(object_pose, heading=0.0),
+            friction=0.25,
+            seed=1,
+        )
+        assert "flat_box" in reset.message
+        # The driver shoots periodically (camera_rate 1 Hz): a shot taken after this moment
+        # is of the new world. (One taken between the request and the reset shows the old
+        # world, and the odometry interpolated across the robot's jump puts it elsewhere.)
+        after_reset = client.now()
+        push = predict_request((0.1, 0.0), 4.0, num_env_contacts=3)
+        response = client.predict(push, after=after_reset)  # asks until it has the new shot
+        assert len(response.predicted_object_poses) == 10
+        estimate = response.object_pose
+        assert abs(estimate[0] - 1.2) < 0.12 and abs(estimate[1] + 0.1) < 0.12, estimate
     finally:
         bringup.send_signal(signal.SIGINT)
         code = bringup.wait(timeout=30.0)
         log.close()
+        client.close()
     output = (tmp_path / "bringup.log").read_text()
     assert code == 0, output
     assert "all nodes stopped" in output

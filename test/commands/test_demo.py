@@ -9,10 +9,12 @@ import pytest
 pytest.importorskip("rclpy")
 
 from pioneer_push_predictor.cli import main
-from pioneer_push_predictor.commands.demo import (
+from pioneer_push_predictor.commands import demo as demo_command
+from pioneer_push_predictor.evaluation.push_outcome import (
+    NAMED_ACTIONS,
     PushOutcome,
-    format_table,
-    pose_errors,
+    errors_of,
+    outcome_table,
 )
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -44,16 +46,23 @@ def test_demo_runs_one_push_and_writes_a_picture(tmp_path, capsys, small_model_f
     assert push["picture"] == str(picture)
     assert picture.read_bytes()[:8] == PNG_MAGIC
     assert "executing the push" in captured.err  # progress goes to stderr with --json
-    assert "mean d_norm" in format_table([PushOutcome(**p) for p in summary["pushes"]])
+    assert "mean d_norm" in outcome_table([PushOutcome(**p) for p in summary["pushes"]])
 
 
-def test_pose_errors_follow_spec_section_8():
+def test_pose_errors_of_one_push_are_the_metrics():
     identity = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
     turned = [0.4, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]  # 180° about z, 0.4 m away
-    errors = pose_errors(turned, identity)
+    errors = errors_of(turned, identity)
     assert errors["d_lin"] == pytest.approx(0.4)
     assert errors["d_ang"] == pytest.approx(1.0)
     assert errors["d_norm"] == pytest.approx(0.5 + 0.5)
+
+
+def test_the_command_offers_the_named_pushes():
+    from pioneer_push_predictor.ros.demo import DemoSettings
+
+    assert demo_command.ACTION_CHOICES == tuple(NAMED_ACTIONS)
+    assert DemoSettings.__dataclass_fields__["actions"].default == demo_command.DEFAULT_ACTIONS
 
 
 def test_demo_without_a_model_says_what_to_do(tmp_path, capsys):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import threading
 import time
 
 import numpy as np
@@ -16,6 +15,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 from sensor_msgs.msg import PointCloud2  # noqa: E402
 
+from pioneer_push_predictor.ros.client import call, wait_until  # noqa: E402
 from pioneer_push_predictor.ros.fake_pioneer_driver import FakePioneerDriver  # noqa: E402
 from pioneer_push_predictor.ros.pointcloud2 import cloud_to_xyz  # noqa: E402
 from pioneer_push_predictor.sim.objects import LIBRARY_DIR  # noqa: E402
@@ -40,12 +40,7 @@ class Client:
         self.reset = self.node.create_client(ResetWorld, "/fake_pioneer/reset")
 
     def wait_for(self, predicate, timeout: float = TIMEOUT_S) -> None:
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if predicate():
-                return
-            time.sleep(0.02)
-        raise AssertionError("timed out waiting")
+        wait_until(predicate, timeout, "the driver")
 
     def call_reset(self, **fields) -> ResetWorld.Response:
         assert self.reset.wait_for_service(timeout_sec=TIMEOUT_S)
@@ -55,11 +50,7 @@ class Client:
         request.object_pose.orientation.w = 1.0
         request.robot_pose.position.x, request.robot_pose.position.y = rx, ry
         request.robot_pose.orientation.w = 1.0
-        done = threading.Event()
-        future = self.reset.call_async(request)
-        future.add_done_callback(lambda _f: done.set())
-        assert done.wait(TIMEOUT_S), "no answer from the reset service"
-        return future.result()
+        return call(self.reset, request, TIMEOUT_S)
 
 
 def _driver(ros, **params) -> FakePioneerDriver:

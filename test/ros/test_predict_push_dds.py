@@ -8,6 +8,7 @@ rclpy = pytest.importorskip("rclpy")
 from pioneer_push_predictor_interfaces.srv import PredictPush  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
+from pioneer_push_predictor.ros.client import call  # noqa: E402
 from pioneer_push_predictor.ros.predictor_node import PredictorNode  # noqa: E402
 
 CALL_TIMEOUT_S = 20.0
@@ -26,17 +27,7 @@ def test_predict_push_round_trip_without_model(ros, tmp_path):
 
     request = PredictPush.Request(link="front", duration=4.0)
     request.action.linear.x = 0.1
-    future = client.call_async(request)
-    response = _wait(future)
+    response = call(client, request, CALL_TIMEOUT_S)
 
     assert response.success is False
     assert response.message.startswith(f"no model at {missing}")
-
-
-def _wait(future, timeout: float = CALL_TIMEOUT_S):
-    import threading
-
-    done = threading.Event()
-    future.add_done_callback(lambda _f: done.set())
-    assert done.wait(timeout), "no answer over DDS"
-    return future.result()

@@ -27,6 +27,7 @@ from pioneer_push_predictor.learning import (  # noqa: E402
 from pioneer_push_predictor.push_service import features_from_arrays  # noqa: E402
 from pioneer_push_predictor.robot import LINK_Z_CENTRE, Link, link_pose_from_base  # noqa: E402
 from pioneer_push_predictor.ros import conversions as conv  # noqa: E402
+from pioneer_push_predictor.ros.client import wait_future, wait_until  # noqa: E402
 from pioneer_push_predictor.ros.pointcloud2 import (  # noqa: E402
     cloud_to_features,
     features_to_cloud,
@@ -108,17 +109,11 @@ def request(
 
 
 def wait(future, timeout: float = CALL_TIMEOUT_S):
-    done = threading.Event()
-    future.add_done_callback(lambda _f: done.set())
-    assert done.wait(timeout), "no answer over DDS"
-    return future.result()
+    return wait_future(future, timeout, "/predict_push over DDS")
 
 
 def wait_for(condition, timeout: float = CALL_TIMEOUT_S, what: str = "condition") -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        time.sleep(0.02)
+    wait_until(condition, timeout, what)
 
 
 def _poses(pose_array) -> np.ndarray:

@@ -18,6 +18,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 
 from pioneer_push_predictor.geometry import make_pose  # noqa: E402
 from pioneer_push_predictor.ros import conversions as conv  # noqa: E402
+from pioneer_push_predictor.ros.client import wait_future  # noqa: E402
 from pioneer_push_predictor.ros.fake_pioneer_driver import FakePioneerDriver  # noqa: E402
 from pioneer_push_predictor.ros.push_executor import PushExecutor  # noqa: E402
 
@@ -59,10 +60,7 @@ class Client:
 
 
 def _wait(future, timeout: float = TIMEOUT_S):
-    done = threading.Event()
-    future.add_done_callback(lambda _f: done.set())
-    assert done.wait(timeout), "no answer over DDS"
-    return future.result()
+    return wait_future(future, timeout, "execute_push over DDS")
 
 
 def test_push_from_a_start_pose_reports_robot_and_object(ros):

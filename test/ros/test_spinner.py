@@ -1,4 +1,5 @@
-"""Stopping the executors of ``replay --with-driver``: no callback may meet a destroyed entity.
+"""Stopping the package's spinner (``ros/spin.py``, used by ``replay --with-driver`` and the
+chain client): no callback may meet a destroyed entity.
 
 With rclpy's multi-threaded executor, ``shutdown()`` returns while pool threads may still be
 running callbacks (and destroys its guard condition under them); rclpy then prints "The
@@ -25,7 +26,7 @@ RUNS = 30
 SCRIPT = f"""
 import gc, time
 import rclpy
-from pioneer_push_predictor.ros.replay_with_driver import NodeSpinner
+from pioneer_push_predictor.ros.spin import Spinner
 for i in range({RUNS}):
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -33,13 +34,14 @@ for i in range({RUNS}):
     busy.create_timer(0.001, lambda: time.sleep(0.002))
     other = rclpy.create_node(f"other_{{i}}", context=context)
     other.create_timer(0.001, lambda: None)
-    spinner = NodeSpinner(context, [busy, other])
+    spinners = [Spinner(context, [busy]), Spinner(context, [other])]
     time.sleep(0.1)
-    spinner.stop()
+    for spinner in spinners:
+        spinner.stop()
     busy.destroy_node()
     other.destroy_node()
     rclpy.try_shutdown(context=context)
-    del spinner
+    del spinners, spinner
     gc.collect()
 print("done")
 """
