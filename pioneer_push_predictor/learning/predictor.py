@@ -134,10 +134,10 @@ class PushPrediction:
 
 
 def poe_log_likelihood(experts: list[MotionExpert], m_b: FloatArray) -> FloatArray:
-    """``(C,)`` Σ_e log M_e(m_b): the product of experts in log space."""
+    """``(C,)`` Σ_e w_e log M_e(m_b): the product of (tempered) experts in log space."""
     total = np.zeros(len(m_b))
     for expert in experts:
-        total += expert.log_density(m_b)
+        total += expert.weight * expert.log_density(m_b)
     return total
 
 
@@ -177,8 +177,10 @@ class ExpertProduct:
         self._c2 = np.sum(self._c * self._c, axis=-1)
         self._mu_t = self._mu.transpose(0, 2, 1)
         self._c_t = self._c.transpose(0, 2, 1)
+        self._weight = np.array([x.weight for x in experts])
         self._const = sum(
-            gaussian_log_normalizer(x.sigma_p, 3) + log_vmf_normalizer(x.kappa) - LOG_2
+            x.weight
+            * (gaussian_log_normalizer(x.sigma_p, 3) + log_vmf_normalizer(x.kappa) - LOG_2)
             for x in experts
         )
 
@@ -219,7 +221,20 @@ class ExpertProduct:
         np.exp(log_k, out=log_k)
         with np.errstate(divide="ignore"):
             rows = np.log(np.sum(log_k, axis=-1)) + top[..., 0]
-        return rows.sum(axis=0) + self._const
+        return (rows * self._weight[:, None]).sum(axis=0) + self._const
+
+
+class ShotCache:
+    """What a predictor computes once per shot (the last features object seen)."""
+
+    def __init__(self) -> None:
+        self._entry: tuple[int, dict] | None = None
+
+    def of(self, features: SurfaceFeatures) -> dict:
+        """The cache of ``features`` (a new, empty one for other features)."""
+        if self._entry is None or self._entry[0] != id(features):
+            self._entry = (id(features), {"features": features})  # keeps the id valid
+        return self._entry[1]
 
 
 class PushPredictor:
@@ -234,6 +249,7 @@ class PushPredictor:
         budget: PredictorBudget = DEFAULT_BUDGET,
         search: str = "se2",
         density: DensityCalibration | None = None,
+        shot_cache: ShotCache | None = None,
     ) -> None:
         if search not in SEARCH_SPACES:
             msg = f"search must be one of {SEARCH_SPACES}, got {search!r}"
@@ -244,8 +260,18 @@ class PushPredictor:
         #: With a calibration, every prediction carries a covariance (Laplace, calibrated).
         self.density = density
         #: Per-shot results, for the last features object seen: query densities per link
-        #: (built when first asked for) and the environment contacts' ``Q^E``.
-        self._cache: tuple[int, dict[Link | str, object]] | None = None
+        #: (built when first asked for) and the environment contacts' ``Q^E`` — shared
+        #: with the variants of this predictor (:meth:`variant`).
+        self._shot = shot_cache or ShotCache()
+
+    def variant(self, model: PushModel, density: DensityCalibration | None) -> PushPredictor:
+        """A predictor on ``model`` — the same contact models with other motion models or
+        bandwidths (e.g. :func:`~pioneer_push_predictor.learning.context_model`) — that
+        shares this one's per-shot cache, so a new shot's query densities are built once."""
+        if model.contact_models is not self.model.contact_models:
+            msg = "a predictor variant must keep the contact models (they shape the cache)"
+            raise LearningError(msg)
+        return PushPredictor(model, self.budget, self.search, density, self._shot)
 
     # ------------------------------------------------------------------ query poses
 
@@ -264,9 +290,7 @@ class PushPredictor:
         return cached[link]
 
     def _shot_cache(self, features: SurfaceFeatures) -> dict:
-        if self._cache is None or self._cache[0] != id(features):
-            self._cache = (id(features), {"features": features})  # keeps the id valid
-        return self._cache[1]
+        return self._shot.of(features)
 
     def _environment_log_q(self, features: SurfaceFeatures) -> tuple[np.ndarray, FloatArray]:
         cached = self._shot_cache(features)
