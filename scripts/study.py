@@ -261,9 +261,9 @@ def _table_i(rows, objects, top, total_key="total") -> list[str]:
     preds = [p for p in ORDER if any(r["predictor"] == p for r in rows)]
     head = ["Object"]
     for p in preds:
-        head.append(f"{LABELS[p]} (ours)")
+        head.append(LABELS[p])
         if p in WITH_PAPER:
-            head.append(f"{LABELS[p]} (paper)")
+            head.append(f"{LABELS[p].removesuffix(' (paper)')}: the paper's number")
     lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
     for obj in [*objects, "total"]:
         cells = [f"*{obj.capitalize()}*" if obj == "total" else obj]
