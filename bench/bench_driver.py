@@ -50,10 +50,10 @@ def main() -> None:
     import rclpy
     from rclpy.executors import MultiThreadedExecutor
 
-    from pioneer_push_predictor.commands.bringup import node_command
     from pioneer_push_predictor.config import config_files
     from pioneer_push_predictor.ros.dds import use_large_message_profile
     from pioneer_push_predictor.ros.drive_probe import DriveProbe
+    from pioneer_push_predictor.ros.processes import node_command
     from pioneer_push_predictor.soak import CpuHog, cpu_seconds
 
     use_large_message_profile()

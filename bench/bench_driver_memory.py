@@ -35,11 +35,11 @@ def main() -> None:
     from pioneer_push_predictor_interfaces.srv import ResetWorld
     from rclpy.executors import MultiThreadedExecutor
 
-    from pioneer_push_predictor.commands.bringup import node_command
     from pioneer_push_predictor.config import config_files
     from pioneer_push_predictor.geometry import make_pose, quat_from_yaw
     from pioneer_push_predictor.ros import conversions as conv
     from pioneer_push_predictor.ros.dds import use_large_message_profile
+    from pioneer_push_predictor.ros.processes import node_command
     from pioneer_push_predictor.sim import viewing_pose
     from pioneer_push_predictor.soak import rss_bytes
 

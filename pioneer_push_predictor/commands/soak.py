@@ -118,8 +118,8 @@ def _soak(args: argparse.Namespace, model: Path, targets):
     import numpy as np
     import rclpy
 
-    from pioneer_push_predictor.commands.bringup import start_chain, stop_chain
     from pioneer_push_predictor.config import config_files
+    from pioneer_push_predictor.ros.processes import start_chain, stop_chain
     from pioneer_push_predictor.soak import CpuHog, SoakError, rss_bytes
     from pioneer_push_predictor.soak.report import SoakReport
 
@@ -138,8 +138,7 @@ def _soak(args: argparse.Namespace, model: Path, targets):
         _say(f"starting the chain (model {model}); node logs in {log_path}")
         with log_path.open("w") as log:
             node_args = {"predictor_node": {"seed": str(args.seed)}}
-            children = start_chain(config_files(), model=model, node_args=node_args,
-                                   output=log, announce=False)  # fmt: skip
+            children = start_chain(config_files(), model=model, node_args=node_args, output=log)
             try:
                 client.wait_for_chain(children)
                 for c in children:

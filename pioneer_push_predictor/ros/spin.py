@@ -1,9 +1,10 @@
-"""The one way this package's nodes run as executables (``main()`` of each node module).
+"""How this package spins nodes: as an executable (:func:`spin_node`, the ``main()`` of each
+node module) and in the background of a program or test (:class:`Spinner`).
 
-SIGINT and SIGTERM are handled here, not by rclpy: rclpy's own handler only wakes executors
-that already exist, so a signal that arrives while a node is still being built (loading a
-model, compiling a MuJoCo world: seconds on a busy machine) was lost and the node ran on
-until SIGKILL. Here a signal sets a flag that the spin loop checks every
+:func:`spin_node` handles SIGINT and SIGTERM itself, not rclpy: rclpy's own handler only
+wakes executors that already exist, so a signal that arrives while a node is still being
+built (loading a model, compiling a MuJoCo world: seconds on a busy machine) was lost and
+the node ran on until SIGKILL. Here a signal sets a flag that the spin loop checks every
 :data:`SPIN_STEP_S`, whenever it arrived. On the way out, callbacks still running finish
 (for up to :data:`STOP_WAIT_S`) before the node is destroyed. Each node keeps its resident
 memory flat (:func:`~pioneer_push_predictor.ros.memory.keep_resident_size_flat`).
@@ -14,23 +15,34 @@ from __future__ import annotations
 import signal
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
+from types import TracebackType
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.context import Context
+from rclpy.executors import (
+    Executor,
+    ExternalShutdownException,
+    MultiThreadedExecutor,
+    SingleThreadedExecutor,
+)
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from pioneer_push_predictor.ros.dds import use_large_message_profile
 from pioneer_push_predictor.ros.memory import keep_resident_size_flat
 
-#: Seconds between two checks of the stop flag while spinning.
-SPIN_STEP_S = 0.1
+#: Seconds per spin step (of :func:`spin_node` and a :class:`Spinner`): how quickly a stop
+#: is noticed.
+SPIN_STEP_S = 0.05
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-#: Longest wait (s) for callbacks still running when the node stops.
+#: Longest wait (s) of :func:`spin_node` for callbacks still running when the node stops
+#: (below the 5 s grace ``pioneer-push bringup`` gives a node before SIGKILL).
 STOP_WAIT_S = 3.0
-#: Seconds between two looks at those callbacks.
-STOP_POLL_S = 0.01
+#: Longest wait for a spin thread (or a pool) to finish its callbacks when stopping (s).
+STOP_TIMEOUT_S = 5.0
+#: Poll period while waiting for a pool's callbacks (s).
+POLL_S = 0.005
 
 
 def spin_node(make_node: Callable[[], Node], args: list[str] | None, threads: int) -> None:
@@ -54,22 +66,87 @@ def spin_node(make_node: Callable[[], Node], args: list[str] | None, threads: in
         pass
     finally:
         if executor is not None:
-            _wait_for_running_callbacks(executor)  # before shutdown destroys its guard
+            # rclpy's shutdown waits for no callback (Jazzy): it destroys the executor's
+            # guard condition, and the caller then the node, under them ("cannot use
+            # Destroyable because destruction was requested"). Nothing new is dispatched:
+            # the spin loop has ended.
+            _wait_for_callbacks(executor, STOP_WAIT_S)
             executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.utilities.try_shutdown()
 
 
-def _wait_for_running_callbacks(executor: MultiThreadedExecutor) -> None:
-    """Let callbacks still running in the executor's threads finish, for at most
-    :data:`STOP_WAIT_S` (rclpy's ``shutdown`` waits for none: it destroys the executor's guard
-    condition and the caller then the node under them, and they fail with "cannot use
-    Destroyable because destruction was requested"). Nothing new is dispatched: the spin
-    loop has ended."""
-    # rclpy's handlers are ``rclpy.task.Task`` objects (no ``concurrent.futures`` waiting):
-    # poll them.
-    running = [f for f in getattr(executor, "_futures", []) if hasattr(f, "done")]
-    deadline = time.monotonic() + STOP_WAIT_S
-    while any(not (f.done() or f.cancelled()) for f in running) and time.monotonic() < deadline:
-        time.sleep(STOP_POLL_S)
+def _wait_for_callbacks(executor: Executor, timeout: float) -> None:
+    """Wait (at most ``timeout`` s) for the callbacks ``executor`` handed to its pool. They
+    are rclpy tasks, not ``concurrent.futures`` futures (handed to
+    ``concurrent.futures.wait`` they raised an ``AttributeError``): polled."""
+    deadline = time.monotonic() + timeout
+    for task in list(getattr(executor, "_futures", ())):
+        while not (task.done() or task.cancelled()) and time.monotonic() < deadline:
+            time.sleep(POLL_S)
+
+
+class Spinner:
+    """Spins nodes on one executor in a background thread until :meth:`stop`.
+
+    ``threads`` 1 (the default) uses a single-threaded executor: every callback runs in the
+    spin thread, so once :meth:`stop` has joined it no callback is in flight and the nodes
+    can be destroyed without a callback meeting a destroyed entity (which makes rclpy print
+    "The following exception was never retrieved: cannot use Destroyable because
+    destruction was requested"). ``threads`` > 1 uses a multi-threaded executor, for nodes
+    whose callback groups must run side by side (``predictor_node``'s long service call
+    beside its subscriptions); rclpy's ``shutdown()`` does not wait for its pool, so
+    :meth:`stop` waits for the callbacks it handed out (at most :data:`STOP_TIMEOUT_S`).
+    Give nodes that must not wait for each other's callbacks a spinner each.
+    """
+
+    def __init__(
+        self, context: Context | None = None, nodes: Iterable[Node] = (), *, threads: int = 1
+    ) -> None:
+        self._context = context if context is not None else rclpy.utilities.get_default_context()
+        self._executor: Executor = (
+            SingleThreadedExecutor(context=self._context)
+            if threads == 1
+            else MultiThreadedExecutor(num_threads=threads, context=self._context)
+        )
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True, name="spinner")
+        for node in nodes:
+            self.add(node)
+        self._thread.start()
+
+    def add(self, node: Node) -> Node:
+        """Spin ``node`` too (from now on); returns it."""
+        self._executor.add_node(node)
+        return node
+
+    def _spin(self) -> None:
+        try:
+            while not self._stop.is_set() and self._context.ok():
+                self._executor.spin_once(timeout_sec=SPIN_STEP_S)
+        except ExternalShutdownException:
+            pass
+
+    def stop(self) -> None:
+        """Stop spinning; returns when the spin thread has finished its callback (at most
+        :data:`STOP_TIMEOUT_S`). The nodes stay; their owner destroys them."""
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=STOP_TIMEOUT_S)
+        # A multi-threaded executor's pool may still run callbacks the spin thread handed
+        # it, and its shutdown() does not wait for them (Jazzy): wait here, as long as a
+        # join may take.
+        _wait_for_callbacks(self._executor, STOP_TIMEOUT_S)
+        self._executor.shutdown(timeout_sec=STOP_TIMEOUT_S)
+
+    def __enter__(self) -> Spinner:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.stop()

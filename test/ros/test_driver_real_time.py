@@ -20,9 +20,9 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 
-from pioneer_push_predictor.commands.bringup import node_command  # noqa: E402
 from pioneer_push_predictor.config import config_files  # noqa: E402
 from pioneer_push_predictor.ros.drive_probe import DriveProbe, ramp_distance  # noqa: E402
+from pioneer_push_predictor.ros.processes import node_command  # noqa: E402
 from pioneer_push_predictor.soak import CpuHog  # noqa: E402
 
 #: The targets: distance within 2 % of the ramp, odometry at 10 Hz ± 5 %.
