@@ -21,6 +21,17 @@ link's action set (front: straight, ±10°/s; side: straight, +10°/s) instead o
 ``--yaw-rates``. Those datasets also carry the shots' features and contact poses
 (:data:`pioneer_push_predictor.experiments.SHOT_KEYS`; ``face_index`` −1), which
 ``pioneer-push train`` needs.
+
+``--action-range`` (with one of those three) draws each contact's actions from a range
+instead: ``--actions-per-contact`` actions per contact (default 20 for the training set, 8
+for the validation set), each pushed once (``--query-density``: ``--rollouts`` times),
+speed and duration log-uniform, turn rate uniform in ``--speed-range`` (m/s),
+``--turn-range`` (deg/s) and
+``--duration-range`` (s); defaults 0.05–0.30 m/s, −20…+20°/s, 1–6 s (the side link only
+turns left: its turn range is the non-negative part). ``--training-set --action-range``
+(2,000 front + 2,000 side pushes) and ``--validation-set --action-range`` (800) are what
+``pioneer-push train --action-data … --action-validation …`` trains and tunes the
+action-conditioned motion models on.
 """
 
 from __future__ import annotations
@@ -60,6 +71,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="hidden physics of the pushes (perturbed: per-push mass, centre of mass, "
         "frictions, softness; the query-density sets also get perturbed shots)",
     )
+    ranges = parser.add_argument_group("actions drawn from a range (with --action-range)")
+    ranges.add_argument(
+        "--action-range",
+        action="store_true",
+        help="draw each contact's actions from a range (with --training-set, "
+        "--validation-set or --query-density)",
+    )
+    ranges.add_argument("--actions-per-contact", type=int, default=None, help="drawn actions")
+    ranges.add_argument("--speed-range", type=float, nargs=2, default=None, metavar=("LO", "HI"))
+    ranges.add_argument(
+        "--turn-range", type=float, nargs=2, default=None, metavar=("LO", "HI"), help="deg/s"
+    )
+    ranges.add_argument(
+        "--duration-range", type=float, nargs=2, default=None, metavar=("LO", "HI"), help="s"
+    )
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument(
         "--query-density",
@@ -78,30 +104,74 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def action_ranges(args: argparse.Namespace, links) -> dict:
+    """Each link's :class:`~pioneer_push_predictor.learning.ActionRange` from the range
+    options (defaults: :data:`~pioneer_push_predictor.learning.ACTION_RANGES`); the side
+    link keeps only the left turns of ``--turn-range``, its mirror image the right ones."""
+    import math
+    from dataclasses import replace
+
+    from pioneer_push_predictor.learning import ACTION_RANGES
+    from pioneer_push_predictor.robot import Link, parse_link
+
+    out = {}
+    for name in links:
+        link = parse_link(name)
+        r = ACTION_RANGES[link]
+        if args.speed_range is not None:
+            r = replace(r, speed=tuple(args.speed_range))
+        if args.duration_range is not None:
+            r = replace(r, duration=tuple(args.duration_range))
+        if args.turn_range is not None:
+            lo, hi = (math.radians(v) for v in args.turn_range)
+            if link is Link.SIDE:
+                lo = max(lo, 0.0)
+            elif link is Link.SIDE_RIGHT:
+                hi = min(hi, 0.0)
+            r = replace(r, turn_rate=(lo, hi))
+        out[link.value] = r
+    return out
+
+
 def _run_query_density(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from pioneer_push_predictor.experiments import (
+        ACTION_TRAINING_PLAN,
+        ACTION_VALIDATION_PLAN,
         TRAINING_PLAN,
         VALIDATION_PLAN,
         ExperimentError,
         make_push_set,
         save_push_set,
     )
+    from pioneer_push_predictor.learning import LearningError
 
+    ranged = args.action_range
     if args.training_set:
-        plan = TRAINING_PLAN
+        plan = ACTION_TRAINING_PLAN if ranged else TRAINING_PLAN
     elif args.validation_set:
-        plan = VALIDATION_PLAN
+        plan = ACTION_VALIDATION_PLAN if ranged else VALIDATION_PLAN
     else:
         plan = replace(
-            TRAINING_PLAN,
+            ACTION_TRAINING_PLAN if ranged else TRAINING_PLAN,
             obj=args.object,
             links=(args.link,),
             contacts_per_link=args.contacts,
             repeats=args.rollouts,
         )
     plan = replace(plan, friction_range=tuple(args.friction), world=args.world)
+    try:
+        if ranged:
+            plan = replace(plan, action_ranges=action_ranges(args, plan.links))
+            if args.actions_per_contact is not None:
+                plan = replace(plan, actions_per_contact=args.actions_per_contact)
+            if plan.actions_per_contact < 1:
+                print("error: --actions-per-contact must be at least 1", file=sys.stderr)
+                return 2
+    except LearningError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     try:
         summary = save_push_set(
             make_push_set(plan, args.seed, run_options(args)), args.out, plan, args.seed
@@ -117,6 +187,12 @@ def _run_query_density(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     if args.query_density or args.training_set or args.validation_set:
         return _run_query_density(args)
+    if args.action_range:
+        print(
+            "error: --action-range needs --training-set, --validation-set or --query-density",
+            file=sys.stderr,
+        )
+        return 2
     from pioneer_push_predictor.experiments import CollectError, collect
 
     try:

@@ -6,7 +6,11 @@ default: the shipped model); ``--objects`` library names or object files. ``--cu
 adds the flat + curved predictors ``ro_fc``/``ro3oe_fc`` (with the last ``--model``);
 ``--noise-scale`` multiplies the test shots' depth noise; ``--linear-only`` keeps only the
 straight pushes (the paper's real-robot rows); ``--no-share-repeats`` predicts every repeat
-separately (see :mod:`pioneer_push_predictor.evaluation.protocol`).
+separately (see :mod:`pioneer_push_predictor.evaluation.protocol`). ``--actions
+V:W_DEG:T,...`` pushes with those actions (m/s, deg/s, s) instead of the links' action sets
+(each link with those its trained range holds), and adds a table per action to
+``table.md`` and ``action_rows`` to ``summary.json``: ``d_lin`` over the commanded travel
+``v·T`` and ``d_norm`` normalised by each action's own length ``L = v·T``.
 """
 
 from __future__ import annotations
@@ -20,6 +24,31 @@ from pioneer_push_predictor.commands.run_options import add_run_arguments, run_o
 
 def _csv(text: str) -> tuple[str, ...]:
     return tuple(s.strip() for s in text.split(",") if s.strip())
+
+
+def parse_actions(text: str) -> tuple[tuple[float, float, float], ...]:
+    """``V:W_DEG:T,...`` (m/s, deg/s, s) → ``((v, ω rad/s, T), ...)``; ``paper`` stands for
+    the paper's five actions' three twists (0.1 m/s, 0 and ±10°/s, 4 s)."""
+    import math
+
+    out = []
+    for item in _csv(text):
+        if item == "paper":
+            out += [(0.1, 0.0, 4.0), (0.1, math.radians(10.0), 4.0),
+                    (0.1, math.radians(-10.0), 4.0)]  # fmt: skip
+            continue
+        parts = item.split(":")
+        try:
+            if len(parts) != 3:
+                raise ValueError
+            v, w, t = (float(p) for p in parts)
+        except ValueError:
+            msg = f"an action is V:W_DEG:T (m/s, deg/s, s), e.g. 0.15:-10:3; got {item!r}"
+            raise argparse.ArgumentTypeError(msg) from None
+        out.append((v, math.radians(w), t))
+    if not out:
+        raise argparse.ArgumentTypeError("--actions needs at least one V:W_DEG:T")
+    return tuple(out)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -58,6 +87,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         dest="share_repeats",
         action="store_false",
         help="predict every repeat separately (default: once per query pose and action)",
+    )
+    parser.add_argument(
+        "--actions",
+        type=parse_actions,
+        default=(),
+        help="actions V:W_DEG:T (m/s, deg/s, s), comma-separated, e.g. 0.15:-10:3,0.07:7:2 "
+        "('paper': the paper's; default: each link's action set)",
     )
     parser.add_argument("--links", type=_csv, default=("front", "side"))
     parser.add_argument("--query-poses", type=int, default=50, help="per link and object")
@@ -106,6 +142,7 @@ def run(args: argparse.Namespace) -> int:
             share_repeats=args.share_repeats,
             curved_model=str(args.curved_model),
             world=args.world,
+            actions=args.actions,
         )
         objects, outcomes = evaluate(settings, run_options(args))
     except (EvaluationError, ModelFileError, ValueError) as err:
@@ -120,8 +157,16 @@ def run(args: argparse.Namespace) -> int:
     }
     rows = summary_rows(outcomes, names)
     args.out.mkdir(parents=True, exist_ok=True)
-    write_summary(args.out / "summary.json", rows, protocol)
+    extra = {}
+    if settings.actions:
+        from pioneer_push_predictor.evaluation.report import action_rows, action_table_markdown
+
+        extra["action_rows"] = action_rows(outcomes)
+    write_summary(args.out / "summary.json", rows, protocol, **extra)
     write_table(args.out / "table.md", rows, names, protocol)
+    if settings.actions:
+        with open(args.out / "table.md", "a", encoding="utf-8") as fh:
+            fh.write("\n" + action_table_markdown(extra["action_rows"]))
     write_plots(args.out, rows, names)
     print((args.out / "table.md").read_text(encoding="utf-8"))
     print(f"wrote {args.out / 'summary.json'}, table.md and plots")

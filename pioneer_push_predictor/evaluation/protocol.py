@@ -15,6 +15,11 @@ density of the model's contact model on that shot, every action of the link's ac
   :class:`~pioneer_push_predictor.learning.selection.ModelSelector`; per push the set whose
   contact model finds the contact most familiar predicts, with 0 or 3 OE experts.
 
+Actions: by default every action of the link's action set (the paper's five); with
+``actions`` (``evaluate --actions V:W_DEG:T,...``) each link pushes with those of the actions
+its trained range holds (:data:`~pioneer_push_predictor.learning.ACTION_RANGES`: the side
+link only turns left), and a link whose range holds none of them is not used.
+
 Repeats: the pushes of one (query pose, action) differ only in the friction sampled for
 the simulation, which no predictor sees, so with ``share_repeats`` (default) each
 predictor predicts once per (query pose, action) — seeded as the first repeat — and that
@@ -56,8 +61,10 @@ from pioneer_push_predictor.experiments import (
     worker_cache,
 )
 from pioneer_push_predictor.learning import (
+    ACTION_RANGES,
     BUDGETS,
     STRAIGHT,
+    Action,
     PredictorBudget,
     PushModel,
     PushPrediction,
@@ -122,8 +129,26 @@ class EvaluationSettings:
     curved_model: str = ""
     #: The world's hidden physics: ``nominal`` or ``perturbed`` (ranges in the output).
     world: str = "nominal"
+    #: Actions ``(v m/s, ω rad/s, T s)`` to push with instead of the links' action sets
+    #: (empty: the action sets); each link uses those its range holds (module docstring).
+    actions: tuple[tuple[float, float, float], ...] = ()
 
     def __post_init__(self) -> None:
+        actions = tuple(tuple(float(x) for x in a) for a in self.actions)
+        object.__setattr__(self, "actions", actions)
+        if actions and self.linear_only:
+            msg = "give either actions or linear_only, not both"
+            raise EvaluationError(msg)
+        for a in actions:
+            if len(a) != 3 or not all(np.isfinite(a)) or a[0] <= 0.0 or a[2] <= 0.0:
+                msg = f"an action needs a speed > 0, a turn rate and a duration > 0, got {a}"
+                raise EvaluationError(msg)
+            if not any(self.action_links(a)):
+                ranges = "; ".join(
+                    f"{lk}: {ACTION_RANGES[robot.parse_link(lk)].describe()}" for lk in self.links
+                )
+                msg = f"action {Action(*a).describe()} lies outside every link's range ({ranges})"
+                raise EvaluationError(msg)
         unknown = [p for p in self.predictors if p not in predictor_names()]
         if unknown:
             msg = f"unknown predictor(s) {unknown}; choose from {', '.join(predictor_names())}"
@@ -144,6 +169,22 @@ class EvaluationSettings:
             parse_world(self.world)
         except SimError as err:
             raise EvaluationError(str(err)) from err
+
+    def action_links(self, action: Sequence[float]) -> list[str]:
+        """The links whose range holds ``action``."""
+        return [lk for lk in self.links if ACTION_RANGES[robot.parse_link(lk)].contains(action)]
+
+    def link_actions(self) -> dict[robot.Link, tuple[Action, ...]] | None:
+        """The actions each link pushes with (None: the links' action sets)."""
+        if not self.actions:
+            return None
+        out: dict[robot.Link, tuple[Action, ...]] = {}
+        for name in self.links:
+            link = robot.parse_link(name)
+            mine = tuple(Action(*a) for a in self.actions if name in self.action_links(a))
+            if mine:
+                out[link] = mine
+        return out
 
     def needs(self, need: Needs) -> bool:
         """Does any of the predictors need ``need``?"""
@@ -217,8 +258,11 @@ def test_pushes(
             nominal, pose, settings.test_heading, np.random.default_rng([settings.seed, index, 1])
         )
     contacts = {}
+    link_actions = settings.link_actions()
     for name in settings.links:
         link = robot.parse_link(name)
+        if link_actions is not None and link not in link_actions:
+            continue
         if link not in model.contact_models:
             msg = f"the model has no contact model for the {name} link"
             raise EvaluationError(msg)
@@ -231,7 +275,7 @@ def test_pushes(
             options,
             gen,
         )
-    actions = {lk: (STRAIGHT,) for lk in ACTION_SETS} if settings.linear_only else None
+    actions = {lk: (STRAIGHT,) for lk in ACTION_SETS} if settings.linear_only else link_actions
     pushes = simulate_pushes(world, 0, shot, contacts, settings.repeats, options, gen, actions)
     return ObjectPushes(spec.name, spec.text or "", shot, tuple(pushes))
 

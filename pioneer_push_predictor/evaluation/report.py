@@ -102,10 +102,85 @@ def summary_rows(outcomes: Sequence[Outcome], objects: Sequence[str]) -> list[di
     return rows
 
 
-def write_summary(path: Path, rows: list[dict], protocol: dict) -> None:
+def write_summary(path: Path, rows: list[dict], protocol: dict, **extra) -> None:
+    """``summary.json``: ``rows``, ``protocol`` and any ``extra`` keys (e.g. ``action_rows``)."""
     path.write_text(
-        json.dumps({"rows": rows, "protocol": protocol}, indent=2) + "\n", encoding="utf-8"
+        json.dumps({"rows": rows, "protocol": protocol, **extra}, indent=2) + "\n",
+        encoding="utf-8",
     )
+
+
+def action_rows(outcomes: Sequence[Outcome]) -> list[dict]:
+    """Rows per (action, predictor, train_pushes) over every object, actions in the order
+    first seen: ``speed`` (m/s), ``turn_rate_deg`` (deg/s), ``duration`` (s), ``length``
+    ``L = v·T`` (m); ``d_norm_mean`` (``L`` = 0.4 m, as everywhere), ``d_norm_own_mean``
+    (``d_ang/2 + d_lin/(2 v T)``: normalised by the action's own length), ``d_lin_mean``,
+    ``d_lin_per_length`` (mean of ``d_lin / (v T)``), ``d_ang_mean``, ``best_d_norm_mean``;
+    over every kept prediction, ``n`` pushes, ``failed`` refusals."""
+    groups: dict[tuple, list[Outcome]] = defaultdict(list)
+    for o in outcomes:
+        groups[(tuple(o.action), o.predictor, o.train_pushes)].append(o)
+    first = {}
+    for o in outcomes:
+        first.setdefault(tuple(o.action), len(first))
+    rows = []
+    for key in sorted(groups, key=lambda k: (first[k[0]], _rank(k[1]), k[2])):
+        (v, w, t), predictor, train = key
+        length = v * t
+        ok = [o for o in groups[key] if not o.error]
+        row = {
+            "speed": v, "turn_rate_deg": float(np.rad2deg(w)), "duration": t, "length": length,
+            "predictor": predictor, "train_pushes": train, "n": len(ok),
+            "failed": len(groups[key]) - len(ok),
+        }  # fmt: skip
+        if ok:
+            d_lin = np.concatenate([o.d_lin for o in ok])
+            d_ang = np.concatenate([o.d_ang for o in ok])
+            row |= {
+                "d_norm_mean": float(np.concatenate([o.d_norm for o in ok]).mean()),
+                "d_norm_own_mean": float(np.mean(0.5 * d_ang + d_lin / (2.0 * length))),
+                "d_lin_mean": float(d_lin.mean()),
+                "d_lin_per_length": float(d_lin.mean() / length),
+                "d_ang_mean": float(d_ang.mean()),
+                "best_d_norm_mean": float(np.mean([o.d_norm[0] for o in ok])),
+            }
+        errors = sorted({o.error for o in groups[key] if o.error})
+        if errors:
+            row["errors"] = errors[:3]
+        rows.append(row)
+    return rows
+
+
+def action_table_markdown(rows: Sequence[dict]) -> str:
+    """Per action and predictor: ``d_norm`` (L = 0.4 m) / ``d_norm`` (L = v·T) /
+    ``d_lin`` / ``d_lin`` ÷ ``v·T``."""
+    columns = sorted({(r["predictor"], r["train_pushes"]) for r in rows},
+                     key=lambda c: (_rank(c[0]), c[1]))  # fmt: skip
+    actions = list(dict.fromkeys((r["speed"], r["turn_rate_deg"], r["duration"]) for r in rows))
+    index = {
+        ((r["speed"], r["turn_rate_deg"], r["duration"]), r["predictor"], r["train_pushes"]): r
+        for r in rows
+    }
+    lines = [
+        "# Per action: d_norm (L = 0.4 m) / d_norm (L = v·T) / d_lin (m) / d_lin ÷ v·T",
+        "",
+        "| action (m/s, °/s, s) | v·T (m) | "
+        + " | ".join(predictor_label(p) for p, _ in columns)
+        + " |",
+        "|---" * (len(columns) + 2) + "|",
+    ]
+    for a in actions:
+        cells = []
+        for c in columns:
+            r = index.get((a, *c))
+            if r is None or "d_norm_mean" not in r:
+                cells.append("–" if r is None else f"refused ({r['failed']})")
+            else:
+                cells.append(f"{r['d_norm_mean']:.3f} / {r['d_norm_own_mean']:.3f} / "
+                             f"{r['d_lin_mean']:.3f} / {r['d_lin_per_length']:.3f}")  # fmt: skip
+        lines.append(f"| {a[0]:g}, {a[1]:+.0f}, {a[2]:g} | {a[0] * a[2]:.2f} | "
+                     + " | ".join(cells) + " |")  # fmt: skip
+    return "\n".join(lines) + "\n"
 
 
 def table_markdown(rows: list[dict], objects: Sequence[str], best: bool = False) -> str:

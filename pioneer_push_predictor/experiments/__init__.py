@@ -41,6 +41,8 @@ from pioneer_push_predictor.experiments.shot import (
     take_shot,
 )
 from pioneer_push_predictor.experiments.trainset import (
+    ACTION_TRAINING_PLAN,
+    ACTION_VALIDATION_PLAN,
     CURVED_TRAINING_PLAN,
     TRAINING_PLAN,
     VALIDATION_PLAN,
@@ -55,6 +57,8 @@ from pioneer_push_predictor.experiments.trainset import (
 
 __all__ = [
     "ACTION_SETS",
+    "ACTION_TRAINING_PLAN",
+    "ACTION_VALIDATION_PLAN",
     "CURVED_TRAINING_PLAN",
     "DATASET_FORMAT_VERSION",
     "PUSH_KEYS",

@@ -168,8 +168,11 @@ def simulate_pushes(
     options: RunOptions | None = None,
     rng: RngLike = None,
     actions: dict[robot.Link, Sequence[Action]] | None = None,
+    contact_actions: dict[robot.Link, Sequence[Sequence[Action]]] | None = None,
 ) -> list[PushRecord]:
-    """Every action of each link's action set, ``repeats`` times, from every contact.
+    """Every action of each link's action set, ``repeats`` times, from every contact;
+    ``contact_actions[link][c]``, when given for a link, are contact ``c``'s own actions
+    (e.g. drawn from an action range) instead of the link's set.
 
     Each rollout draws its hidden physics (:meth:`World.sample_hidden`: the friction from
     the world's range, and more in the perturbed world) from its own seed.
@@ -177,6 +180,14 @@ def simulate_pushes(
     options = options or RunOptions()
     gen = as_generator(rng)
     action_sets: dict[robot.Link, Sequence[Action]] = dict(actions or ACTION_SETS)
+    per_contact = dict(contact_actions or {})
+    for link, lists in per_contact.items():
+        if len(lists) != len(contacts.get(link, ())):
+            msg = (
+                f"{len(lists)} action lists for the {link.value} link's "
+                f"{len(contacts.get(link, ()))} contacts"
+            )
+            raise ExperimentError(msg)
     text = world.spec.text or ""
     if not text:
         msg = f"object {world.spec.name!r} has no YAML text (needed by worker processes)"
@@ -186,7 +197,8 @@ def simulate_pushes(
         for c, link_pose in enumerate(poses):
             base = robot.base_pose_from_link(link_pose, link)
             base[2] = 0.0
-            for action in action_sets[link]:
+            mine = per_contact[link][c] if link in per_contact else action_sets[link]
+            for action in mine:
                 for k in range(repeats):
                     seed = int(gen.integers(2**63 - 1))
                     hidden = world.sample_hidden(np.random.default_rng([seed, 1]))

@@ -10,6 +10,13 @@ each with every action of the link's action set, ``repeats`` times with sampled 
   side pushes (the paper's 2,500).
 - :data:`VALIDATION_PLAN`: two other cube poses seen from other headings, 25 contacts per
   link and shot, 4 repeats → 1,000 pushes (the paper's validation set size).
+- :data:`ACTION_TRAINING_PLAN`, :data:`ACTION_VALIDATION_PLAN`: the same shots and
+  contacts, but each contact pushed once with each of ``actions_per_contact`` actions of its
+  own, drawn from the link's :class:`~pioneer_push_predictor.learning.ActionRange`
+  (:data:`~pioneer_push_predictor.learning.ACTION_RANGES`: 0.05–0.30 m/s, 1–6 s, the front
+  link −20…+20°/s, the side link 0…+20°/s; the paper's five actions lie inside): 20 per
+  contact → 2,000 front + 2,000 side pushes; 8 per contact → 800 validation pushes. They
+  train the action-conditioned motion models (:mod:`~pioneer_push_predictor.learning.actions`).
 
 The result is a :class:`~pioneer_push_predictor.experiments.dataset.PushDataset` with its
 shots (:class:`~pioneer_push_predictor.experiments.dataset.ShotData`), which make it
@@ -46,7 +53,9 @@ from pioneer_push_predictor.experiments.shot import (
 )
 from pioneer_push_predictor.features import SurfaceFeatures
 from pioneer_push_predictor.learning import (
+    ACTION_RANGES,
     Action,
+    ActionRange,
     ContactSettings,
     QuerySettings,
     TrainingPush,
@@ -82,6 +91,16 @@ class PushSetPlan:
     query: QuerySettings = field(default_factory=QuerySettings)
     #: Hidden physics of the pushes and shots: ``nominal`` or ``perturbed``.
     world: str = "nominal"
+    #: Actions drawn per contact from the link's range, each pushed ``repeats`` times
+    #: (0: every action of the link's action set, the paper's).
+    actions_per_contact: int = 0
+    #: The range each link's actions are drawn from, by link name (missing links:
+    #: :data:`~pioneer_push_predictor.learning.ACTION_RANGES`).
+    action_ranges: dict[str, ActionRange] = field(default_factory=dict)
+
+    def action_range(self, link: robot.Link) -> ActionRange:
+        """The range ``link``'s actions are drawn from."""
+        return self.action_ranges.get(link.value, ACTION_RANGES[link])
 
 
 TRAINING_PLAN = PushSetPlan()
@@ -91,6 +110,12 @@ VALIDATION_PLAN = PushSetPlan(
     shots=(ShotPlan(0.9, 0.6, -0.6, 0.5), ShotPlan(1.5, -0.4, 1.1, -0.25)),
     contacts_per_link=25,
     repeats=4,
+)
+#: The training set over the action range: 100 contacts per link, 20 drawn actions each.
+ACTION_TRAINING_PLAN = PushSetPlan(contacts_per_link=100, repeats=1, actions_per_contact=20)
+#: The validation set over the action range: the validation shots, 8 drawn actions each.
+ACTION_VALIDATION_PLAN = PushSetPlan(
+    shots=VALIDATION_PLAN.shots, contacts_per_link=25, repeats=1, actions_per_contact=8
 )
 
 
@@ -103,8 +128,11 @@ def make_push_set(
     root = np.random.SeedSequence(seed)
     shot_seeds = root.spawn(len(plan.shots))
     links = [robot.parse_link(lk) for lk in plan.links]
+    if plan.actions_per_contact < 0:
+        msg = f"actions per contact must be >= 0, got {plan.actions_per_contact}"
+        raise ExperimentError(msg)
     for link in links:
-        if link not in ACTION_SETS:
+        if link not in ACTION_SETS and not plan.actions_per_contact:
             msg = f"no action set for the {link.value} link; use one of front, side"
             raise ExperimentError(msg)
     shots: list[Shot] = []
@@ -137,7 +165,18 @@ def make_push_set(
             )
             for link in links
         }
-        records += simulate_pushes(world, s, shot, contacts, plan.repeats, options, gen)
+        contact_actions = None
+        if plan.actions_per_contact:
+            contact_actions = {
+                link: [
+                    plan.action_range(link).sample(plan.actions_per_contact, gen)
+                    for _ in range(len(contacts[link]))
+                ]
+                for link in links
+            }
+        records += simulate_pushes(
+            world, s, shot, contacts, plan.repeats, options, gen, contact_actions=contact_actions
+        )
     return _dataset(spec, shots, records, contact_poses)
 
 

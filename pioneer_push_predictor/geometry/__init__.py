@@ -1,6 +1,7 @@
 """SE(3) geometry core: poses ``[x, y, z, qx, qy, qz, qw]`` on numpy arrays (no ROS)."""
 
 from pioneer_push_predictor.geometry.errors import GeometryError
+from pioneer_push_predictor.geometry.screw import pose_exp, pose_log, pose_power
 from pioneer_push_predictor.geometry.se3 import (
     IDENTITY_POSE,
     IDENTITY_QUAT,
@@ -47,8 +48,11 @@ __all__ = [
     "matrix_to_pose",
     "matrix_to_quat",
     "pose_distance",
+    "pose_exp",
     "pose_from_se2",
+    "pose_log",
     "pose_position",
+    "pose_power",
     "pose_quat",
     "pose_to_matrix",
     "pose_to_se2",

@@ -1,6 +1,18 @@
 """The learning core (paper §IV): contact models, query densities, motion models, the
 product-of-experts predictor, the baseline and model files. Pure core, no ROS."""
 
+from pioneer_push_predictor.learning.actions import (
+    ACTION_RANGES,
+    ActionBandwidths,
+    ActionMotionModel,
+    ActionRange,
+    MotionModelAt,
+    action_models,
+    discrete_model,
+    discrete_models,
+    train_action_motion_models,
+    with_action_bandwidths,
+)
 from pioneer_push_predictor.learning.baseline import BaselinePredictor, baseline_translation
 from pioneer_push_predictor.learning.calibration import DensityCalibration, laplace_covariances
 from pioneer_push_predictor.learning.contact import (
@@ -66,6 +78,7 @@ from pioneer_push_predictor.learning.query import (
 )
 
 __all__ = [
+    "ACTION_RANGES",
     "BUDGETS",
     "CONTEXT_BANDWIDTHS",
     "DEFAULT_BUDGET",
@@ -75,6 +88,9 @@ __all__ = [
     "TURN_LEFT",
     "TURN_RIGHT",
     "Action",
+    "ActionBandwidths",
+    "ActionMotionModel",
+    "ActionRange",
     "BaselinePredictor",
     "ContactBandwidths",
     "ContactFrame",
@@ -88,6 +104,7 @@ __all__ = [
     "MotionBandwidths",
     "MotionExpert",
     "MotionModel",
+    "MotionModelAt",
     "MotionSettings",
     "PredictorBudget",
     "PushModel",
@@ -97,6 +114,7 @@ __all__ = [
     "QueryPoses",
     "QuerySettings",
     "TrainingPush",
+    "action_models",
     "baseline_translation",
     "build_query_density",
     "choose_contact_frame",
@@ -104,6 +122,8 @@ __all__ = [
     "contact_frame_at",
     "contact_frames",
     "context_model",
+    "discrete_model",
+    "discrete_models",
     "features_to_world",
     "find_motion_model",
     "frame_motion_from_object_poses",
@@ -118,7 +138,9 @@ __all__ = [
     "project_to_reachable",
     "sample_environment_frames",
     "save_model",
+    "train_action_motion_models",
     "train_model",
     "train_motion_models",
+    "with_action_bandwidths",
     "with_bandwidths",
 ]

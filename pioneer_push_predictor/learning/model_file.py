@@ -4,10 +4,13 @@ Layout (format version :data:`MODEL_FORMAT_VERSION`): a JSON string ``meta`` wit
 ``format``, ``format_version``, ``seed``, ``settings`` (every setting, bandwidths included),
 ``info`` (free provenance), ``contact_models`` and ``motion_models`` (per model: its
 scalars and the array-name prefix); and float64 arrays ``<prefix>/u``, ``/r``, ``/m``,
-``/weights``, ``/sigma_r`` and, for models with contexts, ``/context``; a model with a
-curved model set (:attr:`~pioneer_push_predictor.learning.PushModel.curved`) nests that
-set's meta under ``curved`` and its arrays under the prefix ``curved/``. Version 1 files (no
-contexts) still load; any other version is refused with
+``/weights``, ``/sigma_r`` and, for models with contexts, ``/context``; an
+action-conditioned motion model (:mod:`~pioneer_push_predictor.learning.actions`) has
+``"action": null``, a ``conditioned`` entry (``action_range``, ``action_bandwidths``) and
+the array ``/actions`` (each kernel's ``(v, ω, T)``); a model with a curved model set
+(:attr:`~pioneer_push_predictor.learning.PushModel.curved`) nests that set's meta under
+``curved`` and its arrays under the prefix ``curved/``. Version 1 files (no contexts) and 2
+(no action-conditioned models) still load; any other version is refused with
 :class:`~pioneer_push_predictor.learning.errors.ModelFileError`.
 """
 
@@ -21,6 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
+from pioneer_push_predictor.learning.actions import (
+    ANY_ACTION,
+    ActionBandwidths,
+    ActionMotionModel,
+    ActionRange,
+)
 from pioneer_push_predictor.learning.calibration import DensityCalibration
 from pioneer_push_predictor.learning.contact import (
     ContactBandwidths,
@@ -39,9 +48,10 @@ from pioneer_push_predictor.learning.query import QuerySettings
 from pioneer_push_predictor.robot import Link
 
 MODEL_FORMAT = "pioneer_push_predictor.model"
-MODEL_FORMAT_VERSION = 2
-#: Older versions this one still reads (version 1: no contexts, one bandwidth profile).
-READABLE_VERSIONS = (1, 2)
+MODEL_FORMAT_VERSION = 3
+#: Older versions this one still reads (version 1: no contexts, one bandwidth profile;
+#: version 2: no action-conditioned motion models).
+READABLE_VERSIONS = (1, 2, 3)
 
 
 def _settings_from_dict(d: dict) -> ModelSettings:
@@ -74,15 +84,21 @@ def _pack(model: PushModel, root: str, arrays: dict[str, np.ndarray]) -> dict:
     motions = []
     for i, mm in enumerate(model.motion_models):
         prefix = f"{root}motion/{i}"
-        motions.append(
-            {
-                "prefix": prefix,
-                "link": mm.link.value,
-                "action": list(mm.action),
-                "kind": mm.kind,
-                "bandwidths": asdict(mm.bandwidths),
+        entry = {
+            "prefix": prefix,
+            "link": mm.link.value,
+            "action": list(mm.action),
+            "kind": mm.kind,
+            "bandwidths": asdict(mm.bandwidths),
+        }
+        if isinstance(mm, ActionMotionModel):
+            entry["action"] = None
+            entry["conditioned"] = {
+                "action_range": asdict(mm.action_range),
+                "action_bandwidths": asdict(mm.action_bandwidths),
             }
-        )
+            arrays[f"{prefix}/actions"] = np.asarray(mm.actions, dtype=np.float64)
+        motions.append(entry)
         for key in ("u", "r", "m", "weights", "sigma_r"):
             arrays[f"{prefix}/{key}"] = np.asarray(getattr(mm, key), dtype=np.float64)
         if mm.context is not None:
@@ -112,6 +128,33 @@ def save_model(model: PushModel, path: str | os.PathLike) -> Path:
     return path
 
 
+def _motion_model(m: dict, arrays: dict[str, np.ndarray]) -> MotionModel:
+    """One motion model of the meta's ``motion_models`` (discrete or action-conditioned)."""
+    p = m["prefix"]
+    args = (
+        Link(m["link"]),
+        ANY_ACTION if m["action"] is None else Action(*m["action"]),
+        m["kind"],
+        arrays[f"{p}/u"],
+        arrays[f"{p}/r"],
+        arrays[f"{p}/m"],
+        arrays[f"{p}/weights"],
+        arrays[f"{p}/sigma_r"],
+        MotionBandwidths(**m["bandwidths"]),
+        arrays.get(f"{p}/context"),
+    )
+    conditioned = m.get("conditioned")
+    if not conditioned:
+        return MotionModel(*args)
+    ranges = {k: tuple(v) for k, v in conditioned["action_range"].items()}
+    return ActionMotionModel(
+        *args,
+        actions=arrays[f"{p}/actions"],
+        action_range=ActionRange(**ranges),
+        action_bandwidths=ActionBandwidths(**conditioned["action_bandwidths"]),
+    )
+
+
 def _unpack(meta: dict, arrays: dict[str, np.ndarray], path: Path) -> PushModel:
     try:
         settings = _settings_from_dict(meta["settings"])
@@ -128,21 +171,7 @@ def _unpack(meta: dict, arrays: dict[str, np.ndarray], path: Path) -> PushModel:
                 env = cm
             else:
                 contact_models[link] = cm
-        motions = tuple(
-            MotionModel(
-                Link(m["link"]),
-                Action(*m["action"]),
-                m["kind"],
-                arrays[f"{m['prefix']}/u"],
-                arrays[f"{m['prefix']}/r"],
-                arrays[f"{m['prefix']}/m"],
-                arrays[f"{m['prefix']}/weights"],
-                arrays[f"{m['prefix']}/sigma_r"],
-                MotionBandwidths(**m["bandwidths"]),
-                arrays.get(f"{m['prefix']}/context"),
-            )
-            for m in meta["motion_models"]
-        )
+        motions = tuple(_motion_model(m, arrays) for m in meta["motion_models"])
     except (KeyError, TypeError, ValueError) as err:
         msg = f"model file {path} is damaged: {err}"
         raise ModelFileError(msg) from err

@@ -54,6 +54,7 @@ from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.query import (
     QuerySettings,
     choose_contact_frame,
+    environment_log_q,
     sample_environment_frames,
 )
 from pioneer_push_predictor.rng import RngLike, as_generator
@@ -402,6 +403,8 @@ def train_motion_models(
     settings = settings or MotionSettings()
     gen = as_generator(rng)
     groups: dict[tuple[Link, Action], dict[str, list]] = {}
+    # Q^E depends on the features alone: computed once per shot (pushes share its features).
+    log_q: dict[int, tuple] = {}
     for push in pushes:
         key = next(
             (k for k in groups if k[0] == push.link and k[1].matches(push.action)),
@@ -426,9 +429,13 @@ def train_motion_models(
         g["m"].append(frame_motion_from_object_poses(v, push.object_start, push.object_end))
         g["c"].append(None if centre is None else robot_context(v, centre))
         if environment_model is not None and push.features is not None:
+            shot = id(push.features)
+            if shot not in log_q:
+                log_q[shot] = environment_log_q(environment_model, push.features,
+                                                contact_settings or ContactSettings())  # fmt: skip
             ef = sample_environment_frames(
                 environment_model, push.features, settings.oe_frames_per_push,
-                contact_settings, gen,
+                contact_settings, gen, log_q=log_q[shot],
             )  # fmt: skip
             g["ue"].append(ef.u)
             g["re"].append(ef.r)
@@ -457,16 +464,15 @@ def train_motion_models(
     return models
 
 
-def find_motion_model(
-    models: Sequence[MotionModel], link: Link, action: Action, kind: str
-) -> MotionModel:
-    """The model of (link, action, kind); :class:`LearningError` listing the known actions."""
+def find_motion_model(models: Sequence[MotionModel], link: Link, action: Action, kind: str):
+    """The model of (link, action, kind): the discrete model trained on ``action`` exactly,
+    else an action-conditioned model whose range holds it, at that action
+    (:func:`~pioneer_push_predictor.learning.actions.conditioned_motion_model`, a
+    :class:`~pioneer_push_predictor.learning.actions.MotionModelAt`);
+    :class:`LearningError` naming the known actions and ranges otherwise."""
     for model in models:
         if model.link == link and model.kind == kind and model.action.matches(action):
             return model
-    known = sorted({m.action.describe() for m in models if m.link == link and m.kind == kind})
-    msg = (
-        f"no {kind} motion model for the {link.value} link and action {action.describe()}; "
-        f"known: {'; '.join(known) or 'none'}"
-    )
-    raise LearningError(msg)
+    from pioneer_push_predictor.learning.actions import conditioned_motion_model
+
+    return conditioned_motion_model(models, link, action, kind)

@@ -7,7 +7,8 @@ experts, and the flat + curved pair that picks a model set per push.
   bandwidths, and a calibrated density (a covariance per prediction,
   :mod:`~pioneer_push_predictor.learning.calibration`);
 - ``ro_paper``, ``ro3oe_paper``, ``ro5oe_paper``: the paper's experts as published (contact
-  pose and curvature only, the model's paper bandwidths, no density);
+  pose and curvature only, the model's paper bandwidths, no density, only the discrete
+  motion models of the trained actions);
 - ``ro_fc``, ``ro3oe_fc``: the paper's experts with a flat and a curved model set.
 """
 
@@ -22,6 +23,7 @@ from pioneer_push_predictor.learning import (
     PushPrediction,
     PushPredictor,
     context_model,
+    discrete_model,
 )
 from pioneer_push_predictor.learning.selection import ModelSelector
 from pioneer_push_predictor.predictors.base import (
@@ -89,7 +91,9 @@ def _poe(k: int):
 
     def factory(resources: PredictorResources) -> ProductOfExperts:
         assert resources.model is not None
-        return ProductOfExperts(PushPredictor(resources.model, resources.budget), k)
+        return ProductOfExperts(
+            PushPredictor(discrete_model(resources.model), resources.budget), k
+        )
 
     return factory
 
@@ -116,7 +120,7 @@ def _flat_curved(k: int):
 
     def factory(resources: PredictorResources) -> FlatCurved:
         assert resources.model is not None and resources.curved_model is not None
-        models = (resources.model, resources.curved_model)
+        models = (discrete_model(resources.model), discrete_model(resources.curved_model))
         return FlatCurved(tuple(PushPredictor(m, resources.budget) for m in models), k)
 
     return factory

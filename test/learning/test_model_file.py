@@ -35,7 +35,8 @@ def test_other_version_is_refused(synthetic, tmp_path):
     meta = json.loads(str(arrays.pop("meta")))
     meta["format_version"] = MODEL_FORMAT_VERSION + 1
     np.savez(tmp_path / "future.npz", meta=np.array(json.dumps(meta)), **arrays)
-    with pytest.raises(ModelFileError, match=r"format version 3.*reads version 2.*retrain"):
+    v = MODEL_FORMAT_VERSION
+    with pytest.raises(ModelFileError, match=rf"format version {v + 1}.*reads version {v}.*retrain"):
         load_model(tmp_path / "future.npz")
 
 

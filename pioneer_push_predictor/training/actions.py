@@ -1,0 +1,216 @@
+"""Action-conditioned motion models from a training set over an action range, and their
+action bandwidths tuned on a validation set over the same range (never on test objects).
+
+:func:`add_action_models` learns one
+:class:`~pioneer_push_predictor.learning.ActionMotionModel` per (link, kind) from a push set
+whose actions were drawn from ranges (``pioneer-push collect --training-set
+--action-range``) with the model's own contact models, object–environment model and
+settings, and adds them to the model beside its discrete (paper) motion models: an action
+trained exactly is still predicted by its discrete model, any other action inside the range
+by the action-conditioned one (:func:`~pioneer_push_predictor.learning.find_motion_model`).
+
+:func:`tune_action_bandwidths` is one pass of coordinate descent over :data:`ACTION_GRID`
+(the :class:`~pioneer_push_predictor.learning.ActionBandwidths`), scored — as the other
+bandwidths (:mod:`~pioneer_push_predictor.training.tune`) — by the improved RO+3OE's mean
+``d_norm`` over the kept predictions of validation pushes, with the tuning budget. The
+contact and motion bandwidths stay those of the model's profiles.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from pioneer_push_predictor import robot
+from pioneer_push_predictor.experiments import RunOptions, run_jobs, worker_cache
+from pioneer_push_predictor.experiments.trainset import PushSet, load_push_set, select_pushes
+from pioneer_push_predictor.learning import (
+    ActionBandwidths,
+    ActionRange,
+    PushModel,
+    action_models,
+    discrete_models,
+    load_model,
+    save_model,
+    train_action_motion_models,
+    with_action_bandwidths,
+)
+from pioneer_push_predictor.learning.errors import LearningError
+from pioneer_push_predictor.predictors import PredictorResources, PushQuery, build_predictor
+from pioneer_push_predictor.training.errors import TrainingError
+from pioneer_push_predictor.training.tune import (
+    TUNING_BUDGET,
+    ValidationResult,
+    _descend,
+    _score,
+    _summary,
+)
+
+#: Candidate values of the action bandwidths (α dimensionless, σ_d and σ_v of log ratios,
+#: σ_θ in rad; 0 drops a term).
+ACTION_GRID: dict[str, tuple[float, ...]] = {
+    "scaling": (0.0, 0.5, 1.0),
+    "travel_sigma": (0.1, 0.2, 0.4, 0.8),
+    "turn_sigma": (0.05, 0.1, 0.2, 0.4),
+    "speed_sigma": (0.25, 0.5, 1.0, 0.0),
+}
+
+
+def plan_ranges(push_set: PushSet) -> dict[robot.Link, ActionRange] | None:
+    """The action ranges recorded with a push set (its ``.json`` plan), None when absent."""
+    import json
+
+    summary = push_set.path.with_suffix(".json")
+    if not summary.exists():
+        return None
+    plan = json.loads(summary.read_text(encoding="utf-8")).get("plan") or {}
+    if not plan.get("actions_per_contact"):
+        return None
+    from pioneer_push_predictor.learning import ACTION_RANGES
+
+    out = {}
+    for name in plan.get("links", ()):
+        link = robot.parse_link(name)
+        given = (plan.get("action_ranges") or {}).get(link.value)
+        out[link] = (
+            ActionRange(**{k: tuple(v) for k, v in given.items()})
+            if given
+            else ACTION_RANGES[link]
+        )
+    return out
+
+
+def add_action_models(
+    model: PushModel,
+    push_set: PushSet,
+    max_pushes: int | None = None,
+    seed: int = 0,
+    ranges: dict[robot.Link, ActionRange] | None = None,
+    bandwidths: ActionBandwidths | None = None,
+) -> PushModel:
+    """``model`` with action-conditioned motion models learned from (at most
+    ``max_pushes`` of) ``push_set`` (module docstring) in addition to its own; previous
+    action-conditioned models are replaced. ``ranges``: the range each link answers
+    (default: the push set's plan, else the smallest holding its pushes)."""
+    rows = select_pushes(push_set, max_pushes, seed)
+    pushes = push_set.training_pushes(rows)
+    ranges = ranges if ranges is not None else plan_ranges(push_set)
+    s = model.settings
+    try:
+        trained = train_action_motion_models(
+            pushes, model.contact_models, model.environment_model, s.motion, s.contact, s.query,
+            np.random.default_rng([seed, 15]), ranges, bandwidths,
+        )  # fmt: skip
+    except LearningError as err:
+        msg = f"training action-conditioned motion models on {push_set.path} failed: {err}"
+        raise TrainingError(msg) from err
+    kept = discrete_models(model.motion_models)
+    info = {
+        **model.info,
+        "action_models": {
+            "dataset": str(push_set.path),
+            "train_pushes": len(rows),
+            "pushes_available": len(push_set),
+            "ranges": {m.link.value: asdict(m.action_range) for m in trained if m.kind == "robot"},
+        },
+    }
+    return replace(model, motion_models=kept + tuple(trained), info=info)
+
+
+def _candidate(model_path: str, bandwidths: ActionBandwidths):
+    """The improved RO+3OE with ``bandwidths`` on the model's action-conditioned models."""
+
+    def build():
+        model = worker_cache(("model", model_path), lambda: load_model(model_path))
+        candidate = replace(
+            model, motion_models=with_action_bandwidths(model.motion_models, bandwidths)
+        )
+        return build_predictor("ro3oe", PredictorResources(model=candidate, budget=TUNING_BUDGET))
+
+    return worker_cache(("action candidate", model_path, bandwidths), build)
+
+
+@dataclass(frozen=True)
+class ActionValidationJob:
+    """Predict validation push ``row`` under action ``bandwidths``."""
+
+    model_path: str
+    validation_path: str
+    bandwidths: ActionBandwidths
+    row: int
+    seed: int
+
+
+def predict_action_validation(job: ActionValidationJob) -> ValidationResult:
+    """Run one :class:`ActionValidationJob` (module-level, for worker processes)."""
+    validation = worker_cache(
+        ("validation", job.validation_path), lambda: load_push_set(job.validation_path)
+    )
+    push = validation.training_pushes([job.row])[0]
+    a = validation.arrays
+    query = PushQuery(push.features, push.link, push.link_pose, push.action)
+    return _score(_candidate(job.model_path, job.bandwidths), query, a["object_start"][job.row],
+                  a["object_end"][job.row], job.row,
+                  np.random.default_rng([job.seed, job.row]))  # fmt: skip
+
+
+class _ActionValidation:
+    """Scores action bandwidths on fixed validation rows."""
+
+    def __init__(self, model_path: str, validation: PushSet, rows, seed: int, options) -> None:
+        self.model_path = model_path
+        self.validation_path = str(validation.path)
+        self.rows = [int(i) for i in rows]
+        self.seed = seed
+        self.options = options
+
+    def results(self, bandwidths: ActionBandwidths) -> list[ValidationResult]:
+        jobs = [
+            ActionValidationJob(self.model_path, self.validation_path, bandwidths, i, self.seed)
+            for i in self.rows
+        ]
+        return run_jobs(predict_action_validation, jobs, self.options, "validation", "push")
+
+    def score(self, bandwidths: ActionBandwidths) -> dict:
+        return _summary(self.results(bandwidths))
+
+
+def tune_action_bandwidths(
+    model: PushModel,
+    validation: PushSet,
+    max_pushes: int = 120,
+    seed: int = 0,
+    options: RunOptions | None = None,
+    grid: dict[str, Sequence[float]] | None = None,
+    start: ActionBandwidths | None = None,
+) -> tuple[PushModel, dict]:
+    """Coordinate descent over ``grid`` (default :data:`ACTION_GRID`) from ``start``
+    (default the model's current action bandwidths) on (at most ``max_pushes``) validation
+    pushes over the action range: the model with the chosen bandwidths and a record of
+    every trial."""
+    options = options or RunOptions()
+    present = action_models(model.motion_models)
+    if not present:
+        msg = "the model has no action-conditioned motion models to tune"
+        raise TrainingError(msg)
+    start = start or present[0].action_bandwidths
+    rows = select_pushes(validation, max_pushes, seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = str(save_model(model, Path(tmp) / "model.npz"))
+        val = _ActionValidation(path, validation, rows, seed, options)
+        chosen, trials = _descend(val, start, grid or ACTION_GRID, options.progress)
+    tuned = replace(model, motion_models=with_action_bandwidths(model.motion_models, chosen))
+    record = {
+        "validation": str(validation.path),
+        "validation_pushes": len(rows),
+        "predictor": "ro3oe",
+        "budget": asdict(TUNING_BUDGET),
+        "start": asdict(start),
+        "chosen": asdict(chosen),
+        "trials": trials,
+    }
+    return tuned, record

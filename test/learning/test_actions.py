@@ -1,0 +1,164 @@
+"""Action-conditioned motion models: ranges, weights over actions, motion scaling against
+the synthetic carry rule, refusals, files, and the paper's predictors left discrete."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from pioneer_push_predictor.geometry import compose
+from pioneer_push_predictor.learning import (
+    ACTION_RANGES,
+    STRAIGHT,
+    TURN_LEFT,
+    TURN_RIGHT,
+    Action,
+    ActionBandwidths,
+    ActionMotionModel,
+    ActionRange,
+    LearningError,
+    MotionModelAt,
+    PushPredictor,
+    TrainingPush,
+    action_models,
+    discrete_model,
+    find_motion_model,
+    load_model,
+    object_displacement,
+    save_model,
+    train_action_motion_models,
+    with_action_bandwidths,
+)
+from pioneer_push_predictor.learning.actions import merge_action_models
+from pioneer_push_predictor.learning.synthetic import carry_push, synthetic_cube_shot
+from pioneer_push_predictor.predictors import PredictorResources, PushQuery, build_predictor
+from pioneer_push_predictor.robot import Link
+
+DEG = np.pi / 180.0
+
+
+@pytest.fixture(scope="module")
+def conditioned(synthetic):
+    """The synthetic model (the paper's five actions) with action-conditioned models over
+    the default ranges merged from its discrete ones."""
+    model = synthetic[0]
+    merged = merge_action_models(
+        model.motion_models, ACTION_RANGES, ActionBandwidths(),
+        model.contact_models, model.environment_model,
+    )  # fmt: skip
+    return replace(model, motion_models=model.motion_models + tuple(merged))
+
+
+def test_ranges_hold_the_papers_actions_and_sample_inside():
+    for action in (STRAIGHT, TURN_LEFT, TURN_RIGHT):
+        assert ACTION_RANGES[Link.FRONT].contains(action)
+    assert ACTION_RANGES[Link.SIDE].contains(TURN_LEFT)
+    assert not ACTION_RANGES[Link.SIDE].contains(TURN_RIGHT)
+    r = ActionRange()
+    drawn = np.array(r.sample(500, rng=0))
+    assert all(r.contains(a) for a in drawn)
+    # log-uniform speed: as many pushes below the geometric mean as above it
+    assert abs(np.mean(drawn[:, 0] < np.sqrt(0.05 * 0.30)) - 0.5) < 0.08
+    assert ActionRange.of_actions([STRAIGHT, TURN_LEFT]).turn_rate == (0.0, 10 * DEG)
+    assert r.describe() == "vx 0.05..0.3 m/s, wz -20..20 deg/s, 1..6 s"
+    with pytest.raises(LearningError, match="speed range must be above 0"):
+        ActionRange(speed=(0.0, 0.3))
+    with pytest.raises(LearningError, match="low <= high"):
+        ActionRange(duration=(5.0, 1.0))
+
+
+def test_exact_actions_stay_discrete_others_fall_back(conditioned):
+    models = conditioned.motion_models
+    exact = find_motion_model(models, Link.FRONT, STRAIGHT, "robot")
+    assert not isinstance(exact, (ActionMotionModel, MotionModelAt))
+    other = find_motion_model(models, Link.FRONT, Action(0.12, 3 * DEG, 2.5), "environment")
+    assert isinstance(other, MotionModelAt) and other.kind == "environment"
+    with pytest.raises(LearningError, match=r"outside the trained range \(vx 0.05..0.3 m/s"):
+        find_motion_model(models, Link.FRONT, Action(0.5, 0.0, 3.0), "robot")
+    with pytest.raises(LearningError, match=r"wz 0..20 deg/s"):
+        find_motion_model(models, Link.SIDE, Action(0.1, -5 * DEG, 3.0), "robot")
+    # Without action-conditioned models the old refusal lists the trained actions.
+    with pytest.raises(LearningError, match=r"known: vx=0.1 m/s, wz=-10 deg/s"):
+        find_motion_model(discrete_model(conditioned).motion_models, Link.FRONT,
+                          Action(0.2, 0.0, 4.0), "robot")  # fmt: skip
+
+
+def test_weights_follow_the_nearer_action(conditioned):
+    ro = find_motion_model(conditioned.motion_models, Link.FRONT, Action(0.1, 8 * DEG, 4.0),
+                           "robot")  # fmt: skip
+    w = np.exp(ro.conditional_log_weights(ro.model.u[0], ro.model.r[0]))
+    assert w.sum() == pytest.approx(1.0)
+    turn = ro.model.actions[:, 1]
+    assert w[np.isclose(turn, 10 * DEG)].sum() > 0.9
+    assert w[np.isclose(turn, -10 * DEG)].sum() < 1e-3
+
+
+@pytest.mark.parametrize("scaling, tolerance", [(1.0, 0.02), (0.0, None)])
+def test_motion_scaling_follows_the_carry_rule(conditioned, scaling, tolerance):
+    """A 2.5 s straight push predicted from 4 s kernels: scaled along their screws the
+    kernels land where the carry rule puts the object; unscaled they overshoot."""
+    model = replace(conditioned, motion_models=with_action_bandwidths(
+        conditioned.motion_models, ActionBandwidths(scaling=scaling)))  # fmt: skip
+    features, pose = synthetic_cube_shot(3)
+    predictor = PushPredictor(model)
+    link_pose = predictor.query_poses(features, "front", 1).link_poses[0]
+    action = Action(0.1, 0.0, 2.5)
+    pred = predictor.predict(features, action, link="front", link_pose=link_pose, rng=0)
+    final = compose(object_displacement(pred), pose)
+    truth = carry_push(link_pose, "front", pose, *action, 0.25)
+    error = np.linalg.norm(final[:, :2] - truth[:2], axis=1).mean()
+    if tolerance is not None:
+        assert error < tolerance
+    else:
+        assert error > 0.1  # the 4 s kernels' 0.38 m against the truth's 0.23 m
+
+
+def test_round_trip_keeps_action_models(conditioned, tmp_path):
+    loaded = load_model(save_model(conditioned, tmp_path / "m.npz"))
+    a, b = action_models(conditioned.motion_models), action_models(loaded.motion_models)
+    assert len(a) == len(b) == 4
+    for x, y in zip(a, b, strict=True):
+        assert x.action_range == y.action_range and x.action_bandwidths == y.action_bandwidths
+        np.testing.assert_array_equal(x.actions, y.actions)
+    features, _ = synthetic_cube_shot(4)
+    action = Action(0.2, -7 * DEG, 3.0)
+    p = [PushPredictor(m).predict(features, action, link="front", num_env_contacts=3, rng=2)
+         for m in (conditioned, loaded)]  # fmt: skip
+    np.testing.assert_array_equal(p[0].object_poses, p[1].object_poses)
+
+
+def test_papers_predictors_keep_to_the_trained_actions(conditioned):
+    features, _ = synthetic_cube_shot(5)
+    resources = PredictorResources(model=conditioned)
+    link_pose = PushPredictor(conditioned).query_poses(features, "front", 1).link_poses[0]
+    query = PushQuery.make(features, "front", link_pose, Action(0.15, 0.0, 3.0))
+    rng = np.random.default_rng(0)
+    assert len(build_predictor("ro3oe", resources).predict(query, rng)) > 0
+    with pytest.raises(LearningError, match="known: vx=0.1 m/s"):
+        build_predictor("ro3oe_paper", resources).predict(query, rng)
+
+
+def test_training_refuses_pushes_it_cannot_use(synthetic):
+    model, pushes = synthetic[0], synthetic[1][:4]
+    back = [replace(pushes[0], action=Action(-0.1, 0.0, 4.0))]
+    with pytest.raises(LearningError, match="speed > 0"):
+        train_action_motion_models(back, model.contact_models)
+    narrow = {Link.FRONT: ActionRange(speed=(0.2, 0.3)), Link.SIDE: ActionRange()}
+    with pytest.raises(LearningError, match=r"outside the range vx 0.2..0.3"):
+        train_action_motion_models(pushes, model.contact_models, ranges=narrow)
+
+
+def test_trained_from_pushes_each_kernel_keeps_its_action(synthetic):
+    model, pushes = synthetic[0], synthetic[1]
+    front = [p for p in pushes if p.link is Link.FRONT][:12]
+    varied = [replace(p, action=Action(0.05 + 0.01 * i, 0.0, 1.0 + 0.25 * i))
+              for i, p in enumerate(front)]  # fmt: skip
+    assert isinstance(varied[0], TrainingPush)
+    trained = train_action_motion_models(
+        varied, model.contact_models, model.environment_model, rng=0
+    )
+    ro, oe = (m for m in trained)
+    assert ro.kind == "robot" and len(ro) == 12 and oe.kind == "environment" and len(oe) == 60
+    np.testing.assert_allclose(ro.actions, np.array([p.action for p in varied]))
+    np.testing.assert_allclose(oe.actions[::5], ro.actions)
+    assert ro.action_range == ActionRange.of_actions([p.action for p in varied])
