@@ -100,6 +100,19 @@ def tiny_set(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def tiny_action_set(tmp_path_factory):
+    """The tiny training set over the action range (test/tiny_training.py), made once."""
+    from tiny_training import TINY_ACTION_PLAN, TINY_SEED
+
+    from pioneer_push_predictor.experiments import make_push_set, save_push_set
+
+    path = tmp_path_factory.mktemp("data") / "tiny_actions.npz"
+    save_push_set(make_push_set(TINY_ACTION_PLAN, seed=TINY_SEED), path, TINY_ACTION_PLAN,
+                  TINY_SEED)  # fmt: skip
+    return path
+
+
+@pytest.fixture(scope="session")
 def tiny_model(tiny_set, tmp_path_factory):
     """A model trained on ``tiny_set`` (3 environment frames per push), saved once."""
     from pioneer_push_predictor.experiments import load_push_set

@@ -14,6 +14,16 @@ training cylinder (its training set made the same way, seed 0; ``--curved-data``
 for any model), tunes on the validation set and writes the model with a ``default.json``
 beside it.
 
+Any twist and duration (:mod:`pioneer_push_predictor.learning.actions`): ``--action-data
+SET.npz`` (``collect --training-set --action-range``) adds action-conditioned motion models
+learned from that set (at most ``--action-pushes``, default 4,000) beside the discrete
+ones; ``--action-validation VAL.npz`` (``collect --validation-set --action-range --seed
+1``) then tunes their action bandwidths (``--action-tune-pushes`` pushes, the record under
+``actions`` in ``<out>.tuning.json``). With ``--base-model M.npz`` and no ``--data`` the
+action models are added to that model as it is (its contact models, settings and discrete
+models kept). ``--default --action-range`` makes both sets under ``--data-dir`` as well
+and ships an action-conditioned default model.
+
 ``pioneer-push train --bags DIR [DIR …] --out model.npz [--base-model M.npz] [--link auto]``
 trains on pushes recorded in rosbag2 bags (each DIR a bag or a folder of bags; see
 :mod:`pioneer_push_predictor.training.bags`): the contact models come from the base model
@@ -74,6 +84,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=Path("build/datasets"),
         help="where --default keeps its datasets",
     )
+    actions = parser.add_argument_group("any twist and duration: action-conditioned models")
+    actions.add_argument(
+        "--action-data", type=Path, help="training set over an action range (.npz)"
+    )
+    actions.add_argument(
+        "--action-validation", type=Path, help="validation set over the range: tune on it"
+    )
+    actions.add_argument(
+        "--action-pushes", type=int, default=None, help="at most this many action pushes"
+    )
+    actions.add_argument(
+        "--action-tune-pushes", type=int, default=120, help="validation pushes for tuning"
+    )
+    actions.add_argument(
+        "--action-range",
+        action="store_true",
+        help="with --default: also make and train on the action-range sets",
+    )
     add_run_arguments(parser)
     parser.add_argument(
         "--bags",
@@ -85,7 +113,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--base-model",
         type=Path,
         default=None,
-        help="with --bags: the model whose contact models are kept (default: the shipped one)",
+        help="with --bags: the model whose contact models are kept (default: the shipped one);"
+        " with --action-data and no --data: the model the action models are added to",
     )
     parser.add_argument(
         "--link",
@@ -136,6 +165,8 @@ def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from pioneer_push_predictor.experiments import (
+        ACTION_TRAINING_PLAN,
+        ACTION_VALIDATION_PLAN,
         CURVED_TRAINING_PLAN,
         TRAINING_PLAN,
         VALIDATION_PLAN,
@@ -154,6 +185,8 @@ def run(args: argparse.Namespace) -> int:
     command = "pioneer-push train " + shlex.join(sys.argv[2:] if len(sys.argv) > 2 else [])
     if args.bags:
         return _run_bags(args, command)
+    if args.action_data is not None and args.data is None and not args.default:
+        return _run_add_actions(args, command)
     try:
         if args.default:
             args.data_dir.mkdir(parents=True, exist_ok=True)
@@ -165,6 +198,13 @@ def run(args: argparse.Namespace) -> int:
                 (validation, VALIDATION_PLAN, 1),
                 (curved, CURVED_TRAINING_PLAN, 0),
             )
+            if args.action_range:
+                args.action_data = args.data_dir / "action_training_set.npz"
+                args.action_validation = args.data_dir / "action_validation_set.npz"
+                sets += (
+                    (args.action_data, ACTION_TRAINING_PLAN, 0),
+                    (args.action_validation, ACTION_VALIDATION_PLAN, 1),
+                )
             for path, plan, seed in sets:
                 if not path.exists():
                     print(f"making {path} (seed {seed})", file=sys.stderr)
@@ -172,7 +212,9 @@ def run(args: argparse.Namespace) -> int:
             args.data, args.validation, args.curved_data = data, validation, curved
             args.out = args.out or default_model_path()
             args.max_pushes = args.max_pushes or DEFAULT_MAX_PUSHES
-            command = "pioneer-push train --default"
+            command = "pioneer-push train --default" + (
+                " --action-range" if args.action_range else ""
+            )
         if args.data is None or args.out is None:
             print("error: give --data and --out (or --default)", file=sys.stderr)
             return 2
@@ -188,9 +230,14 @@ def run(args: argparse.Namespace) -> int:
                 load_push_set(args.curved_data), args.max_pushes, args.seed, model.settings
             )
             model = replace(model, curved=curved_model)
+        if args.action_data is not None:
+            model = _add_actions(model, args)
         tuning = None
         if args.validation is not None:
             model, tuning = _tune(model, args.validation, args, args.out)
+        if args.action_validation is not None:
+            model, action_tuning = _tune_actions(model, args, args.out)
+            tuning = {**(tuning or {}), "actions": action_tuning}
         args.out.parent.mkdir(parents=True, exist_ok=True)
         save_model(model, args.out)
     except (TrainingError, ModelFileError, ValueError) as err:
@@ -207,14 +254,87 @@ def run(args: argparse.Namespace) -> int:
     if tuning is not None:
         tuning_path = args.out.with_name(args.out.stem + ".tuning.json")
         tuning_path.write_text(json.dumps(tuning, indent=2) + "\n", encoding="utf-8")
-        report["tuning"] = {
-            "record": str(tuning_path),
-            "paper": tuning["paper"]["chosen"],
-            "context": tuning["context"]["chosen"],
-            "calibration": tuning["calibration"],
-        }
+        report["tuning"] = {"record": str(tuning_path)}
+        for key in ("paper", "context", "actions"):
+            if key in tuning:
+                report["tuning"][key] = tuning[key]["chosen"]
+        if "calibration" in tuning:
+            report["tuning"]["calibration"] = tuning["calibration"]
+    if "action_models" in model.info:
+        report["action_models"] = model.info["action_models"]
     args.out.with_suffix(".json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
     print(json.dumps({k: report[k] for k in ("model", "train_pushes", "seed")}, indent=2))
+    return 0
+
+
+#: Action pushes the action-conditioned models train on by default (the action-range
+#: training set's 4,000).
+DEFAULT_ACTION_PUSHES = 4000
+
+
+def _add_actions(model, args):
+    """``model`` with action-conditioned motion models from ``--action-data`` (and its
+    curved set unchanged)."""
+    from pioneer_push_predictor.experiments import load_push_set
+    from pioneer_push_predictor.training.actions import add_action_models
+
+    pushes = args.action_pushes or DEFAULT_ACTION_PUSHES
+    return add_action_models(model, load_push_set(args.action_data), pushes, args.seed)
+
+
+def _tune_actions(model, args, out: Path):
+    from dataclasses import replace
+
+    from pioneer_push_predictor.experiments import load_push_set
+    from pioneer_push_predictor.training.actions import tune_action_bandwidths
+
+    tuned, record = tune_action_bandwidths(
+        model, load_push_set(args.action_validation), args.action_tune_pushes, seed=args.seed,
+        options=run_options(args),
+    )  # fmt: skip
+    info = {**tuned.info}
+    info["action_models"] = {**info.get("action_models", {}), "tuning": record["chosen"],
+                             "record": out.name.replace(".npz", ".tuning.json")}  # fmt: skip
+    return replace(tuned, info=info), record
+
+
+def _run_add_actions(args: argparse.Namespace, command: str) -> int:
+    """``train --action-data SET [--action-validation VAL] [--base-model M] --out OUT``."""
+    from dataclasses import replace
+
+    from pioneer_push_predictor.learning import ModelFileError, load_model, save_model
+    from pioneer_push_predictor.training import TrainingError, default_model_path
+
+    if args.out is None or args.out.suffix != ".npz":
+        print(f"error: give --out ending in .npz, got {args.out}", file=sys.stderr)
+        return 2
+    base_path = args.base_model or default_model_path()
+    try:
+        base = load_model(base_path)
+        model = _add_actions(base, args)
+        model = replace(model, info={**model.info, "command": command,
+                                     "base_model": str(base_path)})  # fmt: skip
+        tuning = None
+        if args.action_validation is not None:
+            model, tuning = _tune_actions(model, args, args.out)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        save_model(model, args.out)
+    except (TrainingError, ModelFileError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    report = {
+        "model": str(args.out),
+        "base_model": str(base_path),
+        "seed": model.seed,
+        "command": command,
+        "action_models": model.info["action_models"],
+    }
+    if tuning is not None:
+        tuning_path = args.out.with_name(args.out.stem + ".tuning.json")
+        tuning_path.write_text(json.dumps({"actions": tuning}, indent=2) + "\n", "utf-8")
+        report["tuning"] = {"record": str(tuning_path), "actions": tuning["chosen"]}
+    args.out.with_suffix(".json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    print(json.dumps({k: report[k] for k in ("model", "base_model", "action_models")}, indent=2))
     return 0
 
 

@@ -25,7 +25,12 @@
 A push that cannot be used raises :class:`PushSkippedError` with a :class:`SkipReason`;
 :func:`training_pushes_from_bags` collects them per bag into a :class:`BagPushes` summary.
 :func:`train_from_bags` keeps the base model's contact models (the paper learns them from
-the one training shot in simulation) and learns the motion models from the pushes.
+the one training shot in simulation) and learns the motion models from the pushes: a
+discrete model per (link, action) recorded, and — where a link's pushes hold more than one
+twist or duration — an action-conditioned model per (link, kind) over all of them
+(:mod:`~pioneer_push_predictor.learning.actions`), answering any action inside the range
+they span (the smallest range holding the recorded actions; a robot driven by hand gives
+each push its own twist and duration).
 """
 
 from __future__ import annotations
@@ -57,7 +62,14 @@ from pioneer_push_predictor.features import SurfaceFeatures, extract_features
 from pioneer_push_predictor.features.errors import FeaturesError
 from pioneer_push_predictor.geometry import compose, quat_from_yaw, quat_multiply, yaw_from_quat
 from pioneer_push_predictor.geometry.se3 import FloatArray
-from pioneer_push_predictor.learning import Action, PushModel, TrainingPush, train_motion_models
+from pioneer_push_predictor.learning import (
+    Action,
+    ActionBandwidths,
+    PushModel,
+    TrainingPush,
+    train_action_motion_models,
+    train_motion_models,
+)
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.query import choose_contact_frame, environment_log_q
 from pioneer_push_predictor.rng import RngLike, as_generator
@@ -333,13 +345,31 @@ def without_environment(push: TrainingPush, base: PushModel, rng: RngLike = None
     return replace(push, features=None, contact_frame=cf.frame, curvature=cf.r)
 
 
+def conditioned_links(pushes: Sequence[TrainingPush]) -> list[robot.Link]:
+    """Links whose forward pushes (speed > 0) hold more than one action: they get an
+    action-conditioned motion model."""
+    actions: dict[robot.Link, set[tuple[float, ...]]] = {}
+    for p in pushes:
+        if p.action.linear_x > 0.0 and p.action.duration > 0.0:
+            actions.setdefault(p.link, set()).add(tuple(round(x, 9) for x in p.action))
+    return [link for link, acts in actions.items() if len(acts) > 1]
+
+
 def train_from_bags(
-    base: PushModel, pushes: Sequence[TrainingPush], seed: int = 0, info: dict | None = None
+    base: PushModel,
+    pushes: Sequence[TrainingPush],
+    seed: int = 0,
+    info: dict | None = None,
+    action_bandwidths: ActionBandwidths | None = None,
 ) -> PushModel:
     """A model with ``base``'s contact models and settings and motion models learned from
     ``pushes`` (every (link, action) among them; the base model's motion models are not
-    kept). Pushes without features near the ground train the robot–object models only
-    (:func:`without_environment`); ``info["environment_pushes"]`` counts the others.
+    kept), plus an action-conditioned model per (link, kind) for the links of
+    :func:`conditioned_links` (``action_bandwidths``: its action kernel; default the base
+    model's action-conditioned models', else the defaults). Pushes without features near the
+    ground train the robot–object models only (:func:`without_environment`);
+    ``info["environment_pushes"]`` counts the others, ``info["action_models"]`` gives the
+    ranges of the action-conditioned models.
 
     Raises:
         TrainingError: no pushes, or the learning core refuses them.
@@ -360,11 +390,32 @@ def train_from_bags(
             ready, base.contact_models, base.environment_model, s.motion, s.contact, s.query,
             gen,
         )  # fmt: skip
+        links = conditioned_links(ready)
+        varied = [p for p in ready if p.link in links and p.action.linear_x > 0.0]
+        conditioned = []
+        if varied:
+            from pioneer_push_predictor.learning import action_models
+
+            present = action_models(base.motion_models)
+            bandwidths = action_bandwidths or (
+                present[0].action_bandwidths if present else ActionBandwidths()
+            )
+            conditioned = train_action_motion_models(
+                varied, base.contact_models, base.environment_model, s.motion, s.contact,
+                s.query, np.random.default_rng([seed, 15]), bandwidths=bandwidths,
+            )  # fmt: skip
     except LearningError as err:
         msg = f"training on the bags' pushes failed: {err}"
         raise TrainingError(msg) from err
     provenance = dict(info or {})
     provenance["environment_pushes"] = sum(p.features is not None for p in ready)
+    if conditioned:
+        provenance["action_models"] = {
+            "train_pushes": len(varied),
+            "ranges": {m.link.value: m.action_range.describe() for m in conditioned
+                       if m.kind == "robot"},
+        }  # fmt: skip
+    motion = list(motion) + list(conditioned)
     return PushModel(
         dict(base.contact_models), base.environment_model, tuple(motion), s, int(seed),
         provenance,

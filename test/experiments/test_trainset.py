@@ -79,3 +79,33 @@ def test_face_middle_dataset_is_refused_for_training(tmp_path):
         load_push_set(path)
     with pytest.raises(ExperimentError, match="does not exist"):
         load_push_set(tmp_path / "missing.npz")
+
+
+def test_action_range_set_draws_each_contacts_own_actions(tiny_action_set):
+    import json
+
+    from pioneer_push_predictor.learning import ACTION_RANGES
+
+    push_set = load_push_set(tiny_action_set)
+    a = push_set.arrays
+    links, counts = np.unique(a["link"], return_counts=True)
+    assert dict(zip(links.tolist(), counts.tolist(), strict=True)) == {"front": 9, "side": 9}
+    pushes = push_set.training_pushes()
+    for push in pushes:
+        assert ACTION_RANGES[push.link].contains(push.action), push.action
+    # Every push its own action (drawn per contact), durations on the control grid.
+    assert len({p.action for p in pushes}) == len(pushes)
+    assert np.allclose(a["duration"] * 500, np.round(a["duration"] * 500))
+    assert a["link_touched"].mean() > 0.8
+    plan = json.loads(tiny_action_set.with_suffix(".json").read_text())["plan"]
+    assert plan["actions_per_contact"] == 3
+
+
+def test_action_lists_must_match_the_contacts():
+    from pioneer_push_predictor.experiments import simulate_pushes
+    from pioneer_push_predictor.sim import World, load_object
+
+    world = World(load_object("training_cube"), (0.15, 0.35))
+    contacts = {Link.FRONT: np.zeros((2, 7))}
+    with pytest.raises(ExperimentError, match="1 action lists for the front link's 2 contacts"):
+        simulate_pushes(world, 0, None, contacts, 1, contact_actions={Link.FRONT: [[TURN_LEFT]]})

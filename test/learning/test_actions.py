@@ -134,7 +134,7 @@ def test_papers_predictors_keep_to_the_trained_actions(conditioned):
     query = PushQuery.make(features, "front", link_pose, Action(0.15, 0.0, 3.0))
     rng = np.random.default_rng(0)
     assert len(build_predictor("ro3oe", resources).predict(query, rng)) > 0
-    with pytest.raises(LearningError, match="known: vx=0.1 m/s"):
+    with pytest.raises(LearningError, match=r"known: vx=0\.1 m/s"):
         build_predictor("ro3oe_paper", resources).predict(query, rng)
 
 

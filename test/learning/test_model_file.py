@@ -36,7 +36,8 @@ def test_other_version_is_refused(synthetic, tmp_path):
     meta["format_version"] = MODEL_FORMAT_VERSION + 1
     np.savez(tmp_path / "future.npz", meta=np.array(json.dumps(meta)), **arrays)
     v = MODEL_FORMAT_VERSION
-    with pytest.raises(ModelFileError, match=rf"format version {v + 1}.*reads version {v}.*retrain"):
+    refusal = rf"format version {v + 1}.*reads version {v}.*retrain"
+    with pytest.raises(ModelFileError, match=refusal):
         load_model(tmp_path / "future.npz")
 
 

@@ -272,3 +272,46 @@ def test_train_bags_prints_every_skipped_push_when_none_is_usable(tmp_path, caps
     ), err
     assert "error: none of the 1 pushes found in 1 bag(s) is usable (reasons above)" in err
     assert not (tmp_path / "m.npz").exists()
+
+
+def test_bags_of_any_twist_and_duration_train_an_action_conditioned_model(
+    tiny_action_set, tiny_set, tmp_path
+):
+    """Pushes recorded with their own twist and duration each: the bag model answers any
+    action inside the range they span, and refuses one outside it."""
+    from pioneer_push_predictor.learning import (
+        Action,
+        ActionRange,
+        LearningError,
+        action_models,
+        find_motion_model,
+    )
+
+    push_set = load_push_set(tiny_action_set)
+    world = World(load_object(TINY_PLAN.obj), tuple(TINY_PLAN.friction_range))
+    cloud, robot_pose, _camera, _gen = _shot(world)  # the same cube pose and seed
+    a = push_set.arrays
+    for i in range(len(push_set)):
+        push = PushToWrite(
+            cloud, robot_pose, a["robot_start"][i], a["twist"][i], float(a["duration"][i]),
+            a["robot_end"][i], a["object_start"][i], a["object_end"][i],
+        )  # fmt: skip
+        write_push_bag(tmp_path / f"push_{i:03d}", [push])
+    found = training_pushes_from_bags([tmp_path], links=LINKS, seed=0)
+    assert len(found.pushes) == len(push_set) and not found.skipped
+    memory = push_set.training_pushes()
+    for recorded, m in zip(found.pushes, memory, strict=True):
+        np.testing.assert_allclose(recorded.action[:2], m.action[:2], atol=1e-12)
+        assert abs(recorded.action.duration - m.action.duration) < 0.1 + 1e-9
+    base = train_from_push_set(load_push_set(tiny_set), None, 0)
+    model = train_from_bags(base, found.pushes, seed=0)
+    added = action_models(model.motion_models)
+    assert len(added) == 4
+    front = next(m for m in added if m.link is robot.Link.FRONT and m.kind == "robot")
+    spanned = ActionRange.of_actions([p.action for p in found.pushes if p.link is front.link])
+    assert front.action_range == spanned
+    inside = Action(*np.mean(np.array(front.actions), axis=0))
+    assert find_motion_model(model.motion_models, front.link, inside, "robot").model is front
+    with pytest.raises(LearningError, match="outside the trained range"):
+        find_motion_model(model.motion_models, front.link, Action(0.3, 0.0, 6.0), "robot")
+    assert model.info["action_models"]["train_pushes"] == len(push_set)

@@ -97,3 +97,37 @@ def test_the_shipped_model_loads():
     assert "tuning" in model.info
     assert default_model_path().stat().st_size < 5_000_000
     assert load_push_set  # the datasets it came from are made by `train --default`
+
+
+def test_train_adds_action_models_to_a_base_model(tiny_model, tiny_action_set, tmp_path):
+    from pioneer_push_predictor.learning import (
+        ACTION_RANGES,
+        Action,
+        LearningError,
+        action_models,
+        find_motion_model,
+    )
+    from pioneer_push_predictor.robot import Link
+
+    out = tmp_path / "actions.npz"
+    code = main(["train", "--base-model", str(tiny_model), "--action-data", str(tiny_action_set),
+                 "--out", str(out)])  # fmt: skip
+    assert code == 0
+    model, base = load_model(out), load_model(tiny_model)
+    added = action_models(model.motion_models)
+    assert {(m.link, m.kind) for m in added} == {(lk, k) for lk in (Link.FRONT, Link.SIDE)
+                                                for k in ("robot", "environment")}  # fmt: skip
+    assert sum(len(m) for m in added if m.kind == "robot") == 18
+    assert all(m.action_range == ACTION_RANGES[m.link] for m in added)  # the set's plan
+    # The discrete models of the base model are kept as they were.
+    assert len(model.motion_models) == len(base.motion_models) + 4
+    found = find_motion_model(model.motion_models, Link.FRONT, Action(0.2, -0.2, 5.5), "robot")
+    assert found.model in added
+    try:
+        find_motion_model(model.motion_models, Link.SIDE, Action(0.2, -0.2, 5.5), "robot")
+    except LearningError as err:
+        assert "outside the trained range (vx 0.05..0.3 m/s, wz 0..20 deg/s, 1..6 s)" in str(err)
+    else:
+        raise AssertionError("a right turn of the side link must be refused")
+    report = json.loads(out.with_suffix(".json").read_text())
+    assert report["action_models"]["train_pushes"] == 18
