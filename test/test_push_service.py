@@ -154,8 +154,8 @@ def test_predictor_choice(service, predictor, features):
     assert service.choose_predictor(named).name == "ro3oe"
     with pytest.raises(RequestError, match="contradicts predictor 'ro3oe'"):
         service.choose_predictor(_request(predictor="ro3oe", num_env_contacts=5))
-    with pytest.raises(RequestError, match="unknown predictor 'physics'"):
-        service.choose_predictor(_request(predictor="physics"))
+    with pytest.raises(RequestError, match="unknown predictor 'telepathy'"):
+        service.choose_predictor(_request(predictor="telepathy"))
     defaulted = PushService(predictor, ServiceSettings(default_predictor="baseline"))
     assert defaulted.choose_predictor(_request()).name == "baseline"
 
@@ -211,3 +211,29 @@ def test_settings_are_checked():
         ServiceSettings(start_standoff=0.1, max_start_backoff=0.05)
     with pytest.raises(ValueError, match="default_predictor must be"):
         ServiceSettings(default_predictor="nope")
+
+
+def test_any_action_inside_the_trained_range(predictor, features):
+    """A model with action-conditioned motion models: the improved predictors answer an
+    untrained action inside the range, the paper's refuse it (trained actions only), and an
+    action outside the range is refused naming it."""
+    from pioneer_push_predictor.learning import ACTION_RANGES, ActionBandwidths
+    from pioneer_push_predictor.learning.actions import merge_action_models
+
+    model = predictor.model
+    merged = merge_action_models(
+        model.motion_models, ACTION_RANGES, ActionBandwidths(), model.contact_models,
+        model.environment_model,
+    )  # fmt: skip
+    conditioned = replace(model, motion_models=model.motion_models + tuple(merged))
+    s = PushService(PushPredictor(conditioned, BUDGET), ServiceSettings(seed=4))
+    s.set_features(features, STAMP + 0.5, tag="header")
+    untrained = dict(linear=[0.15, 0.0, 0.0], angular=[0.0, 0.0, 0.1], duration=3.0)
+    answer = s.predict(_request(**untrained, predictor="ro3oe"), STAMP + 1.0)
+    assert answer.predictor == "ro3oe" and len(answer.prediction) == 3
+    with pytest.raises(PredictionError, match=r"known: vx=0\.1 m/s") as info:
+        s.predict(_request(**untrained, predictor="ro_paper"), STAMP + 1.0)
+    assert info.value.status is Status.UNKNOWN_ACTION
+    with pytest.raises(PredictionError, match=r"outside the trained range \(vx 0.05") as info:
+        s.predict(_request(duration=0.5, predictor="ro"), STAMP + 1.0)
+    assert info.value.status is Status.UNKNOWN_ACTION

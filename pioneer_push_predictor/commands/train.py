@@ -21,8 +21,9 @@ ones; ``--action-validation VAL.npz`` (``collect --validation-set --action-range
 1``) then tunes their action bandwidths (``--action-tune-pushes`` pushes, the record under
 ``actions`` in ``<out>.tuning.json``). With ``--base-model M.npz`` and no ``--data`` the
 action models are added to that model as it is (its contact models, settings and discrete
-models kept). ``--default --action-range`` makes both sets under ``--data-dir`` as well
-and ships an action-conditioned default model.
+models kept). ``--tuning-from`` a model with action-conditioned models takes their action
+bandwidths too (unless ``--action-validation`` tunes them). ``--default --action-range``
+makes both sets under ``--data-dir`` as well and ships an action-conditioned default model.
 
 ``pioneer-push train --bags DIR [DIR …] --out model.npz [--base-model M.npz] [--link auto]``
 trains on pushes recorded in rosbag2 bags (each DIR a bag or a folder of bags; see
@@ -50,6 +51,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", type=Path, help="training set (.npz, `collect --training-set`)")
     parser.add_argument("--validation", type=Path, help="validation set: tune bandwidths on it")
     parser.add_argument(
+        "--tuning-from",
+        type=Path,
+        help="take the bandwidths and the density calibration of this (tuned) model "
+        "instead of tuning (e.g. smaller training sets with the shipped model's tuning)",
+    )
+    parser.add_argument(
         "--curved-data",
         type=Path,
         help="training set of a curved object (a cylinder): a second model set in the same "
@@ -69,7 +76,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--shape-contacts",
         type=int,
-        default=6,
+        default=4,
         help="contacts per link on each validation shape for the density calibration "
         "(0: calibrate on the validation set alone)",
     )
@@ -233,7 +240,22 @@ def run(args: argparse.Namespace) -> int:
         if args.action_data is not None:
             model = _add_actions(model, args)
         tuning = None
-        if args.validation is not None:
+        if args.tuning_from is not None:
+            from pioneer_push_predictor.learning import (
+                action_models,
+                load_model,
+                with_action_bandwidths,
+            )
+            from pioneer_push_predictor.training import adopt_tuning
+
+            source = load_model(args.tuning_from)
+            model = adopt_tuning(model, source)
+            tuned_actions = action_models(source.motion_models)
+            if tuned_actions and args.action_validation is None:
+                bandwidths = tuned_actions[0].action_bandwidths
+                motions = with_action_bandwidths(model.motion_models, bandwidths)
+                model = replace(model, motion_models=motions)
+        elif args.validation is not None:
             model, tuning = _tune(model, args.validation, args, args.out)
         if args.action_validation is not None:
             model, action_tuning = _tune_actions(model, args, args.out)

@@ -94,7 +94,9 @@ from pioneer_push_predictor.sim import World, load_object
 from pioneer_push_predictor.sim.errors import SimError
 from pioneer_push_predictor.sim.hidden import WorldKind, WorldPhysics, parse_world, ranges_dict
 
-#: The paper's predictors, the default of ``--predictors``.
+#: The default of ``--predictors``: the baseline, the learned predictors (0, 3, 5 environment
+#: experts) and the oracle; the paper's own experts are ``ro_paper``, ``ro3oe_paper``,
+#: ``ro5oe_paper``.
 PAPER_PREDICTORS = ("baseline", "ro", "ro3oe", "ro5oe", "oracle")
 #: Test object pose ``(x, y, yaw)`` and camera heading (rad): none of the training or
 #: validation poses.
@@ -132,6 +134,9 @@ class EvaluationSettings:
     #: Actions ``(v m/s, ω rad/s, T s)`` to push with instead of the links' action sets
     #: (empty: the action sets); each link uses those its range holds (module docstring).
     actions: tuple[tuple[float, float, float], ...] = ()
+    #: Learned predictors that run with every model of ``models`` (the training-size
+    #: study); the others run with the last model only. None: every learned predictor.
+    every_model: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         actions = tuple(tuple(float(x) for x in a) for a in self.actions)
@@ -431,14 +436,16 @@ def prediction_jobs(
     objects: Sequence[ObjectPushes], settings: EvaluationSettings, model_paths: Sequence[str]
 ) -> list[PredictionJob]:
     """One job per (push group, predictor, model): every learned predictor with every
-    model, the flat + curved ones with the last, the others without a model."""
+    model (or those of ``settings.every_model``; the others with the last), the flat +
+    curved ones with the last, the others without a model."""
     jobs = []
     for oi, op in enumerate(objects):
         for members in _groups(op.pushes, settings.share_repeats):
             pi = members[0][0]
             for ki, predictor in enumerate(settings.predictors):
                 needs = predictor_spec(predictor).needs
-                if Needs.CURVED_MODEL in needs:
+                every = settings.every_model is None or predictor in settings.every_model
+                if Needs.CURVED_MODEL in needs or (Needs.MODEL in needs and not every):
                     paths = list(model_paths[-1:])
                 elif Needs.MODEL in needs:
                     paths = list(model_paths)

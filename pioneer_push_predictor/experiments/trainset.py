@@ -165,7 +165,7 @@ def make_push_set(
             )
             for link in links
         }
-        contact_actions = None
+        contact_actions: dict[robot.Link, Sequence[Sequence[Action]]] | None = None
         if plan.actions_per_contact:
             contact_actions = {
                 link: [

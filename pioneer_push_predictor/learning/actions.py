@@ -277,7 +277,9 @@ class MotionModelAt:
         context: ArrayLike | None = None,
     ) -> MotionExpert:
         """The expert of contact ``(u, r)`` at this action, its kernels' motions scaled
-        (see :meth:`~pioneer_push_predictor.learning.motion.MotionModel.expert`)."""
+        (see :meth:`~pioneer_push_predictor.learning.motion.MotionModel.expert`; an
+        object–environment expert's familiarity weight is that of its contact among all
+        the model's kernels, whatever their action)."""
         logw = self.conditional_log_weights(u, r, context)
         order = np.argsort(-logw, kind="stable")[:max_kernels]
         order = order[logw[order] >= logw[order[0]] - EXPERT_LOG_WEIGHT_RANGE]
@@ -285,6 +287,7 @@ class MotionModelAt:
         if self.model.action_bandwidths.scaling != 0.0:
             m = pose_power(m, self._terms[1][order])
         b = self.model.bandwidths
+        weight = 1.0 if self.kind == "robot" else self.model.familiarity_weight(u, r, context)
         return MotionExpert(
             _as_float(h, 7, "h").reshape(7),
             np.ascontiguousarray(m[:, :3]),
@@ -292,6 +295,7 @@ class MotionModelAt:
             logw[order] - logsumexp_rows(logw[order]),
             b.motion_sigma_p,
             b.motion_kappa,
+            weight,
         )
 
 

@@ -9,9 +9,10 @@ action-conditioned motion model (:mod:`~pioneer_push_predictor.learning.actions`
 ``"action": null``, a ``conditioned`` entry (``action_range``, ``action_bandwidths``) and
 the array ``/actions`` (each kernel's ``(v, ω, T)``); a model with a curved model set
 (:attr:`~pioneer_push_predictor.learning.PushModel.curved`) nests that set's meta under
-``curved`` and its arrays under the prefix ``curved/``. Version 1 files (no contexts) and 2
-(no action-conditioned models) still load; any other version is refused with
-:class:`~pioneer_push_predictor.learning.errors.ModelFileError`.
+``curved`` and its arrays under the prefix ``curved/``. A model without action-conditioned
+motion models is written as version 2 (:func:`format_version`). Version 1 files (no
+contexts) and 2 (no action-conditioned models) still load; any other version is refused
+with :class:`~pioneer_push_predictor.learning.errors.ModelFileError`.
 """
 
 from __future__ import annotations
@@ -115,11 +116,20 @@ def _pack(model: PushModel, root: str, arrays: dict[str, np.ndarray]) -> dict:
     return meta
 
 
+def format_version(model: PushModel) -> int:
+    """The version ``model`` is written in: :data:`MODEL_FORMAT_VERSION` with
+    action-conditioned motion models, else 2 (the same layout, so readers of version 2 load
+    it)."""
+    sets = [model] if model.curved is None else [model, model.curved]
+    conditioned = any(isinstance(m, ActionMotionModel) for s in sets for m in s.motion_models)
+    return MODEL_FORMAT_VERSION if conditioned else 2
+
+
 def save_model(model: PushModel, path: str | os.PathLike) -> Path:
     """Write ``model`` to ``path`` (``.npz``; written to a temporary file, then renamed)."""
     path = Path(path)
     arrays: dict[str, np.ndarray] = {}
-    meta = {"format": MODEL_FORMAT, "format_version": MODEL_FORMAT_VERSION,
+    meta = {"format": MODEL_FORMAT, "format_version": format_version(model),
             **_pack(model, "", arrays)}  # fmt: skip
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as fh:

@@ -62,6 +62,8 @@ from pioneer_push_predictor.robot import Link, link_pose_from_base, parse_link
 
 #: Two actions are the same when velocities and duration agree to this (SI units).
 ACTION_TOLERANCE = 1e-6
+#: Training contacts less supported than this quantile of them count as unfamiliar.
+FAMILIAR_QUANTILE = 0.1
 #: Conditional weights below ``max − this`` (log) are dropped from an expert.
 EXPERT_LOG_WEIGHT_RANGE = 25.0
 
@@ -173,6 +175,10 @@ class MotionBandwidths:
     Context (:mod:`~pioneer_push_predictor.learning.context`; 0 = not used, the paper's
     models): ``object_sigma`` (m) of the object centre's position in the contact frame,
     ``push_sigma`` (m) of the link's position in an object–environment frame.
+
+    ``familiarity_scale`` (nats; 0 = off): object–environment experts whose contact is
+    less familiar than most training contacts speak with less weight
+    (:meth:`MotionModel.familiarity_weight`).
     """
 
     contact_sigma_p: float = 0.01
@@ -182,6 +188,7 @@ class MotionBandwidths:
     motion_kappa: float = 1000.0
     object_sigma: float = 0.0
     push_sigma: float = 0.0
+    familiarity_scale: float = 0.0
 
     @property
     def uses_context(self) -> bool:
@@ -261,11 +268,10 @@ class MotionModel:
             blocks.append(GaussianBlock(self.context[:, used], sigma[used]))
         return ProductKDE.from_weights(tuple(blocks), self.weights)
 
-    def conditional_log_weights(
+    def _log_kernels(
         self, u: ArrayLike, r: ArrayLike, context: ArrayLike | None = None
     ) -> FloatArray:
-        """``(K,)`` normalised log ``w̃_j ∝ w_j 𝒦(c | c_j)`` for one contact ``(7,)``, ``(2,)``
-        (and its context ``(C,)`` when the bandwidths use one)."""
+        """``(K,)`` unnormalised log ``w_j 𝒦(c | c_j)``."""
         u = _as_float(u, 7, "contact pose").reshape(1, 7)
         r = np.asarray(r, dtype=np.float64).reshape(1, 2)
         queries = [u[:, :3], u[:, 3:], r]
@@ -276,8 +282,41 @@ class MotionModel:
                 raise LearningError(msg)
             c = np.asarray(context, dtype=np.float64).reshape(1, -1)
             queries.append(c[:, np.isfinite(sigma)])
-        logk = self._contact_kde.log_kernel_matrix(*queries)[0]
+        return self._contact_kde.log_kernel_matrix(*queries)[0]
+
+    def conditional_log_weights(
+        self, u: ArrayLike, r: ArrayLike, context: ArrayLike | None = None
+    ) -> FloatArray:
+        """``(K,)`` normalised log ``w̃_j ∝ w_j 𝒦(c | c_j)`` for one contact ``(7,)``, ``(2,)``
+        (and its context ``(C,)`` when the bandwidths use one)."""
+        logk = self._log_kernels(u, r, context)
         return logk - logsumexp_rows(logk)
+
+    @cached_property
+    def _familiar_support(self) -> float:
+        """The 10th percentile, over the training kernels, of the log contact density at
+        each kernel's own contact from all the others (leave-one-out): how well a
+        typical training contact is supported."""
+        queries = [self.u[:, :3], self.u[:, 3:], self.r]
+        sigma = self.context_sigma
+        if sigma is not None:
+            queries.append(self.context[:, np.isfinite(sigma)])
+        logk = self._contact_kde.log_kernel_matrix(*queries)
+        np.fill_diagonal(logk, -np.inf)
+        return float(np.quantile(logsumexp_rows(logk), FAMILIAR_QUANTILE))
+
+    def familiarity_weight(
+        self, u: ArrayLike, r: ArrayLike, context: ArrayLike | None = None
+    ) -> float:
+        """The weight of this contact's expert in the product: 1 when its log contact
+        density is at least that of the least familiar 10 % of training contacts, and
+        ``exp(−deficit / familiarity_scale)`` below (1 with the scale 0)."""
+        scale = self.bandwidths.familiarity_scale
+        if scale <= 0.0 or len(self.u) < 2:
+            return 1.0
+        support = float(logsumexp_rows(self._log_kernels(u, r, context)))
+        deficit = self._familiar_support - support
+        return 1.0 if deficit <= 0.0 else float(np.exp(-deficit / scale))
 
     def expert(
         self,
@@ -297,6 +336,7 @@ class MotionModel:
         order = np.argsort(-logw, kind="stable")[:max_kernels]
         order = order[logw[order] >= logw[order[0]] - EXPERT_LOG_WEIGHT_RANGE]
         b = self.bandwidths
+        weight = 1.0 if self.kind == "robot" else self.familiarity_weight(u, r, context)
         return MotionExpert(
             _as_float(h, 7, "h").reshape(7),
             self.m[order, :3],
@@ -304,6 +344,7 @@ class MotionModel:
             logw[order] - logsumexp_rows(logw[order]),
             b.motion_sigma_p,
             b.motion_kappa,
+            weight,
         )
 
 
@@ -312,7 +353,9 @@ class MotionExpert:
     """One expert's density over object motions ``m_b`` (object frame, ``(…, 7)`` poses).
 
     ``h``: ``(7,)`` contact frame → object, ``h = v⁻¹ ∘ b``; ``m_pos``/``m_quat``: ``(K, 3)``,
-    ``(K, 4)`` contact-frame motion kernels; ``log_w`` ``(K,)`` normalised.
+    ``(K, 4)`` contact-frame motion kernels; ``log_w`` ``(K,)`` normalised; ``weight``: the
+    exponent of the expert's density in the product (1: a full vote; an unfamiliar
+    object–environment contact gets less, :meth:`MotionModel.familiarity_weight`).
     """
 
     h: FloatArray
@@ -321,6 +364,7 @@ class MotionExpert:
     log_w: FloatArray
     sigma_p: float
     kappa: float
+    weight: float = 1.0
 
     def frame_motion(self, m_b: ArrayLike) -> FloatArray:
         """``m_v = h ∘ m_b ∘ h⁻¹``."""

@@ -19,11 +19,14 @@ import dataclasses
 import numpy as np
 
 from pioneer_push_predictor.learning import (
+    LearningError,
+    PredictorBudget,
     PushModel,
     PushPrediction,
     PushPredictor,
     context_model,
     discrete_model,
+    find_motion_model,
 )
 from pioneer_push_predictor.learning.selection import ModelSelector
 from pioneer_push_predictor.predictors.base import (
@@ -51,6 +54,16 @@ class ProductOfExperts:
     def model(self) -> PushModel:
         return self.predictor.model
 
+    def answers(self, query: PushQuery) -> bool:
+        """Does the model have the motion models this push needs (its link and action)?"""
+        kinds = ("robot", "environment") if self.num_env_contacts else ("robot",)
+        try:
+            for kind in kinds:
+                find_motion_model(self.model.motion_models, query.link, query.action, kind)
+        except LearningError:
+            return False
+        return True
+
     def predict(
         self, query: PushQuery, rng: np.random.Generator, truth: GroundTruth | None = None
     ) -> PushPrediction:
@@ -71,8 +84,9 @@ class ProductOfExperts:
 class FlatCurved:
     """Two model sets (flat: the cube's, curved: a cylinder's); per push the set whose
     training contacts look most like the touched surface predicts
-    (:class:`~pioneer_push_predictor.learning.selection.ModelSelector`). The prediction's
-    ``notes["model_set"]`` names the set used."""
+    (:class:`~pioneer_push_predictor.learning.selection.ModelSelector`), unless only the
+    flat set has a motion model for the push's action (its action-conditioned models). The
+    prediction's ``notes["model_set"]`` names the set used."""
 
     def __init__(self, predictors: tuple[PushPredictor, PushPredictor], num_env_contacts: int):
         self.selector = ModelSelector(tuple(p.model for p in predictors), FLAT_CURVED_NAMES)
@@ -82,8 +96,13 @@ class FlatCurved:
         self, query: PushQuery, rng: np.random.Generator, truth: GroundTruth | None = None
     ) -> PushPrediction:
         choice = self.selector.choose(query.features, query.link, query.link_pose, rng)
-        pred = self.experts[choice.index].predict(query, rng, truth)
-        return dataclasses.replace(pred, notes={**pred.notes, "model_set": choice.name})
+        index, name = choice.index, choice.name
+        if not self.experts[index].answers(query) and self.experts[0].answers(query):
+            # Only the flat set has the action-conditioned models: an action not trained
+            # exactly is the flat set's to predict.
+            index, name = 0, FLAT_CURVED_NAMES[0]
+        pred = self.experts[index].predict(query, rng, truth)
+        return dataclasses.replace(pred, notes={**pred.notes, "model_set": name})
 
 
 def _poe(k: int):
@@ -98,19 +117,35 @@ def _poe(k: int):
     return factory
 
 
+def improved_predictors(
+    model: PushModel, budget: PredictorBudget, base: PushPredictor | None = None
+) -> tuple[PushPredictor, ...]:
+    """The improved predictors' search(es) on ``model``: context bandwidths and its density
+    calibration; a second one on the curved set when the model has one. ``base``: a
+    predictor on ``model`` whose per-shot cache the first shares."""
+    ctx = context_model(model)
+    density = model.settings.calibration
+    flat = (base.variant(ctx, density) if base is not None
+            else PushPredictor(ctx, budget, density=density))  # fmt: skip
+    if ctx.curved is None:
+        return (flat,)
+    return flat, PushPredictor(ctx.curved, budget, density=density)
+
+
+def improved(searches: tuple[PushPredictor, ...], k: int) -> ProductOfExperts | FlatCurved:
+    """The improved RO+kOE over :func:`improved_predictors`' searches."""
+    if len(searches) == 1:
+        return ProductOfExperts(searches[0], k)
+    return FlatCurved((searches[0], searches[1]), k)
+
+
 def _improved(k: int):
     """Factory of the improved RO+kOE: context bandwidths and a calibrated density; with a
     curved model set in the model file, the flat and the curved set chosen per push."""
 
     def factory(resources: PredictorResources) -> ProductOfExperts | FlatCurved:
         assert resources.model is not None
-        model = context_model(resources.model)
-        density = resources.model.settings.calibration
-        flat = PushPredictor(model, resources.budget, density=density)
-        if model.curved is None:
-            return ProductOfExperts(flat, k)
-        curved = PushPredictor(model.curved, resources.budget, density=density)
-        return FlatCurved((flat, curved), k)
+        return improved(improved_predictors(resources.model, resources.budget), k)
 
     return factory
 
@@ -181,4 +216,6 @@ __all__ = [
     "RO_PAPER",
     "FlatCurved",
     "ProductOfExperts",
+    "improved",
+    "improved_predictors",
 ]

@@ -162,3 +162,35 @@ def test_trained_from_pushes_each_kernel_keeps_its_action(synthetic):
     np.testing.assert_allclose(ro.actions, np.array([p.action for p in varied]))
     np.testing.assert_allclose(oe.actions[::5], ro.actions)
     assert ro.action_range == ActionRange.of_actions([p.action for p in varied])
+
+
+def test_flat_curved_leaves_an_untrained_action_to_the_flat_set(conditioned):
+    """The curved set has only discrete models: chosen for a push whose action it was not
+    trained on, the flat set (with the action-conditioned models) predicts instead."""
+    from pioneer_push_predictor.predictors.learned import FlatCurved
+
+    unfamiliar = {  # flat contacts the cube's surface does not look like: curved is chosen
+        lk: replace(cm, r=cm.r + np.array([0.05, 0.0]))
+        for lk, cm in conditioned.contact_models.items()
+    }
+    flat = replace(conditioned, contact_models=unfamiliar)
+    pair = FlatCurved((PushPredictor(flat), PushPredictor(discrete_model(conditioned))), 0)
+    features, _ = synthetic_cube_shot(5)
+    link_pose = PushPredictor(conditioned).query_poses(features, "front", 1).link_poses[0]
+    rng = np.random.default_rng(0)
+    trained = pair.predict(PushQuery.make(features, "front", link_pose, STRAIGHT), rng)
+    assert trained.notes["model_set"] == "curved"
+    query = PushQuery.make(features, "front", link_pose, Action(0.15, 0.0, 3.0))
+    assert not pair.experts[1].answers(query) and pair.experts[0].answers(query)
+    assert pair.predict(query, rng).notes["model_set"] == "flat"
+
+
+def test_files_without_action_models_stay_version_2(conditioned, tmp_path):
+    """Readers of version 2 load a model without action-conditioned models."""
+    import json
+
+    for model, version in ((conditioned, 3), (discrete_model(conditioned), 2)):
+        path = save_model(model, tmp_path / f"v{version}.npz")
+        with np.load(path) as data:
+            assert json.loads(str(data["meta"]))["format_version"] == version
+        assert len(load_model(path).motion_models) == len(model.motion_models)
