@@ -106,3 +106,43 @@ def test_evaluate_refuses_unknown_predictors(tiny_model, tmp_path, capsys):
     )
     assert code == 1
     assert "magic" in capsys.readouterr().err
+
+
+def test_evaluate_any_actions_per_action_rows(tiny_model, tmp_path, capsys):
+    """``--actions``: the tiny model with action-conditioned models (merged from its
+    discrete ones) answers untrained actions, the paper's predictor refuses them, and an
+    action outside every link's range is refused before anything runs."""
+    from dataclasses import replace
+
+    from pioneer_push_predictor.learning import (
+        ACTION_RANGES,
+        ActionBandwidths,
+        load_model,
+        save_model,
+    )
+    from pioneer_push_predictor.learning.actions import merge_action_models
+
+    base = load_model(tiny_model)
+    merged = merge_action_models(
+        base.motion_models, ACTION_RANGES, ActionBandwidths(), base.contact_models,
+        base.environment_model,
+    )  # fmt: skip
+    path = save_model(replace(base, motion_models=base.motion_models + tuple(merged)),
+                      tmp_path / "actions.npz")  # fmt: skip
+    out = tmp_path / "eval"
+    args = ["evaluate", "--model", str(path), "--objects", "cuboid", "--links", "front,side",
+            "--predictors", "baseline,ro,ro_paper", "--query-poses", "1",
+            "--repeats", "1"]  # fmt: skip
+    assert main([*args, "--actions", "0.15:5:3,0.08:-15:2", "--out", str(out)]) == 0
+    rows = json.loads((out / "summary.json").read_text())["action_rows"]
+    by = {(r["speed"], round(r["turn_rate_deg"]), r["predictor"]): r for r in rows}
+    # 0.15 m/s, +5°/s: front and side; 0.08 m/s, −15°/s: the front link only.
+    assert by[(0.15, 5, "ro")]["n"] == 2 and by[(0.08, -15, "ro")]["n"] == 1
+    assert by[(0.15, 5, "ro_paper")]["failed"] == 2 and by[(0.15, 5, "ro_paper")]["n"] == 0
+    row = by[(0.08, -15, "baseline")]
+    assert row["length"] == 0.08 * 2
+    assert row["d_lin_per_length"] == row["d_lin_mean"] / row["length"]
+    assert "0.08, -15, 2 | 0.16 |" in (out / "table.md").read_text()
+    capsys.readouterr()
+    assert main([*args, "--actions", "0.15:5:9", "--out", str(tmp_path / "o")]) == 1
+    assert "lies outside every link's range" in capsys.readouterr().err

@@ -194,3 +194,18 @@ def test_files_without_action_models_stay_version_2(conditioned, tmp_path):
         with np.load(path) as data:
             assert json.loads(str(data["meta"]))["format_version"] == version
         assert len(load_model(path).motion_models) == len(model.motion_models)
+
+
+@pytest.mark.parametrize("name", ["ro3oe", "ro3oe_paper"])
+def test_trained_actions_predict_as_without_action_models(conditioned, name):
+    """At a trained action the discrete models answer: the same predictions, bit for bit,
+    as the model without its action-conditioned models."""
+    features, _ = synthetic_cube_shot(6)
+    link_pose = PushPredictor(conditioned).query_poses(features, "side", 1).link_poses[0]
+    query = PushQuery.make(features, "side", link_pose, TURN_LEFT)
+    p = [
+        build_predictor(name, PredictorResources(model=m)).predict(query, np.random.default_rng(3))
+        for m in (conditioned, discrete_model(conditioned))
+    ]
+    np.testing.assert_array_equal(p[0].object_poses, p[1].object_poses)
+    np.testing.assert_array_equal(p[0].log_likelihoods, p[1].log_likelihoods)
