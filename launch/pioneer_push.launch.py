@@ -50,8 +50,6 @@ def generate_launch_description() -> LaunchDescription:
                 parameters=[*config, {"model_path": model_path}],
                 output="screen",
             ),
-            Node(
-                package=PACKAGE, executable="push_executor", parameters=config, output="screen"
-            ),
+            Node(package=PACKAGE, executable="push_executor", parameters=config, output="screen"),
         ]
     )
