@@ -175,7 +175,8 @@ class _ActionValidation:
         ]
         return run_jobs(predict_action_validation, jobs, self.options, "validation", "push")
 
-    def score(self, bandwidths: ActionBandwidths) -> dict:
+    def score(self, bandwidths: ActionBandwidths, with_shapes: bool = False) -> dict:
+        del with_shapes  # the validation shapes score the motion profiles, not these
         return _summary(self.results(bandwidths))
 
 

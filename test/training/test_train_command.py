@@ -131,3 +131,28 @@ def test_train_adds_action_models_to_a_base_model(tiny_model, tiny_action_set, t
         raise AssertionError("a right turn of the side link must be refused")
     report = json.loads(out.with_suffix(".json").read_text())
     assert report["action_models"]["train_pushes"] == 18
+
+
+def test_action_bandwidths_are_tuned_on_the_validation_set(
+    tiny_model, tiny_action_set, tmp_path, monkeypatch
+):
+    from pioneer_push_predictor.learning import action_models
+    from pioneer_push_predictor.training import actions as actions_module
+
+    monkeypatch.setattr(actions_module, "ACTION_GRID", {"scaling": (0.0, 1.0),
+                                                        "turn_sigma": (0.1, 0.4)})  # fmt: skip
+    out = tmp_path / "tuned.npz"
+    code = main(["train", "--base-model", str(tiny_model), "--action-data", str(tiny_action_set),
+                 "--action-validation", str(tiny_action_set), "--action-tune-pushes", "4",
+                 "--out", str(out)])  # fmt: skip
+    assert code == 0
+    record = json.loads((tmp_path / "tuned.tuning.json").read_text())["actions"]
+    assert record["validation_pushes"] == 4 and len(record["trials"]) == 3  # 1 shared start
+    scores = {(t["bandwidths"]["scaling"], t["bandwidths"]["turn_sigma"]): t["d_norm_mean"]
+              for t in record["trials"]}  # fmt: skip
+    chosen = record["chosen"]
+    assert scores[(chosen["scaling"], chosen["turn_sigma"])] == min(scores.values())
+    assert all(m.action_bandwidths.scaling == chosen["scaling"]
+               for m in action_models(load_model(out).motion_models))  # fmt: skip
+    report = json.loads(out.with_suffix(".json").read_text())
+    assert report["tuning"]["actions"] == chosen
