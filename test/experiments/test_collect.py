@@ -59,3 +59,26 @@ def test_bad_object_fails_cleanly(tmp_path, capsys):
     code = main(["collect", "--object", "nothing_like_it", "--out", str(tmp_path / "y.npz")])
     assert code == 1
     assert "unknown object" in capsys.readouterr().err
+
+
+def test_collect_action_range_draws_inside_the_given_ranges(tmp_path, capsys):
+    """``--action-range`` with narrowed ranges: the side link keeps only left turns."""
+    import json
+
+    from pioneer_push_predictor.experiments import load_push_set
+
+    out = tmp_path / "a.npz"
+    args = ["collect", "--query-density", "--object", "training_cube", "--link", "side",
+            "--contacts", "2", "--rollouts", "1", "--action-range", "--actions-per-contact",
+            "2", "--speed-range", "0.1", "0.2", "--duration-range", "1", "2"]  # fmt: skip
+    assert main([*args, "--turn-range", "-10", "15", "--out", str(out), "--seed", "1"]) == 0
+    pushes = load_push_set(out).training_pushes()
+    assert len(pushes) == 4 and len({p.action for p in pushes}) == 4
+    for p in pushes:
+        assert 0.1 <= p.action.linear_x <= 0.2 and 1.0 <= p.action.duration <= 2.0 + 1e-9
+        assert 0.0 <= p.action.angular_z <= np.deg2rad(15.0)
+    turn = json.loads(out.with_suffix(".json").read_text())["plan"]["action_ranges"]["side"]
+    assert turn["turn_rate"] == [0.0, np.deg2rad(15.0)]
+    capsys.readouterr()
+    bad = main([*args, "--turn-range", "-10", "-5", "--out", str(tmp_path / "b.npz")])
+    assert bad == 2 and "turn rate range must be finite with low <= high" in capsys.readouterr()[1]
