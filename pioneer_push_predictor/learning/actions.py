@@ -50,6 +50,7 @@ from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.model import PushModel
 from pioneer_push_predictor.learning.motion import (
     EXPERT_LOG_WEIGHT_RANGE,
+    FAMILIAR_QUANTILE,
     Action,
     MotionBandwidths,
     MotionExpert,
@@ -67,6 +68,10 @@ from pioneer_push_predictor.robot import Link, parse_link
 ANY_ACTION = Action(float("nan"), float("nan"), float("nan"))
 #: An action lies inside a range when it is at most this far outside (SI units).
 RANGE_TOLERANCE = 1e-6
+#: Kernels whose leave-one-out support sets the familiarity threshold (evenly spaced).
+FAMILIARITY_QUERIES = 2000
+#: Query kernels per block of that computation.
+FAMILIARITY_BLOCK = 250
 #: The turn rate bound of the default ranges: 20°/s.
 MAX_TURN_RATE = float(np.deg2rad(20.0))
 
@@ -195,6 +200,27 @@ class ActionMotionModel(MotionModel):
 
     def covers(self, action: Action | ArrayLike) -> bool:
         return self.action_range.contains(action)
+
+    @cached_property
+    def _familiar_support(self) -> float:
+        """As the discrete models' (leave-one-out support, 10th percentile), over at most
+        :data:`FAMILIARITY_QUERIES` evenly spaced kernels and in blocks: a model over a range
+        holds tens of thousands of object–environment kernels, too many for the full
+        ``K × K`` matrix."""
+        k = len(self.u)
+        idx = np.unique(np.linspace(0, k - 1, min(k, FAMILIARITY_QUERIES)).round().astype(int))
+        sigma = self.context_sigma
+        used = None if sigma is None else np.isfinite(sigma)
+        support = []
+        for rows in np.array_split(idx, -(-len(idx) // FAMILIARITY_BLOCK)):
+            queries = [self.u[rows, :3], self.u[rows, 3:], self.r[rows]]
+            if used is not None:
+                assert self.context is not None  # context_sigma is None without contexts
+                queries.append(self.context[rows][:, used])
+            logk = self._contact_kde.log_kernel_matrix(*queries)
+            logk[np.arange(len(rows)), rows] = -np.inf
+            support.append(logsumexp_rows(logk))
+        return float(np.quantile(np.concatenate(support), FAMILIAR_QUANTILE))
 
     def at(self, action: Action | ArrayLike) -> MotionModelAt:
         """The model at ``action``; :class:`LearningError` naming the range outside it."""

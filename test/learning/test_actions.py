@@ -209,3 +209,21 @@ def test_trained_actions_predict_as_without_action_models(conditioned, name):
     ]
     np.testing.assert_array_equal(p[0].object_poses, p[1].object_poses)
     np.testing.assert_array_equal(p[0].log_likelihoods, p[1].log_likelihoods)
+
+
+def test_familiarity_threshold_in_blocks_equals_the_full_one(conditioned):
+    """Below FAMILIARITY_QUERIES kernels the blocked leave-one-out support is the discrete
+    models' full-matrix one."""
+    from pioneer_push_predictor.learning import MotionModel
+    from pioneer_push_predictor.learning.actions import FAMILIARITY_BLOCK, FAMILIARITY_QUERIES
+
+    oe = next(m for m in action_models(conditioned.motion_models) if m.kind == "environment")
+    assert FAMILIARITY_BLOCK < len(oe) <= FAMILIARITY_QUERIES
+    full = MotionModel._familiar_support.func(oe)  # type: ignore[attr-defined]
+    assert oe._familiar_support == pytest.approx(full, rel=1e-12, abs=1e-9)
+    scaled = replace(oe, bandwidths=replace(oe.bandwidths, familiarity_scale=1.0))
+    i = len(oe) // 2
+    c = None if oe.context is None else oe.context[i]
+    near = scaled.familiarity_weight(oe.u[i], oe.r[i], c)
+    far = scaled.familiarity_weight(oe.u[i], oe.r[i] + 0.05, c)
+    assert far < near  # an unfamiliar curvature speaks with less weight
