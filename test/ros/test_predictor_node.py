@@ -332,7 +332,9 @@ def test_features_keep_flowing_during_a_long_prediction(ros, small_model_file,
             time.sleep(0.1)
 
     streamer = threading.Thread(target=stream)
-    future = client.call_async()
+    # The paper's RO: the node's own (slow) predictor answers it; the improved ones run on
+    # variants of it (PushPredictor.variant), which do not sleep.
+    future = client.call_async(predictor="ro_paper")
     time.sleep(0.2)
     before = node.features_received
     streamer.start()
