@@ -52,6 +52,7 @@ from pioneer_push_predictor.learning import (
     QueryPoses,
     QuerySettings,
     collides_with_object,
+    discrete_models,
     find_motion_model,
     object_displacement,
 )
@@ -602,18 +603,22 @@ class PushService:
         predictor: PushPredictor, request: PushRequest, choice: PredictorChoice, action: Action
     ) -> list[Link]:
         """The links that may push: the request's, or every link with a contact model; for
-        the learned predictor only those with motion models for ``action``
+        the learned predictor only those with motion models for ``action`` — the paper's
+        predictors only the discrete models of the trained actions
         (:class:`PredictionError` ``UNKNOWN_ACTION`` when none has)."""
         model = predictor.model
         links = [request.link] if request.link is not None else list(model.contact_models)
         if choice.kind in (PredictorKind.BASELINE, PredictorKind.REGISTRY):
             return links  # the physics ensemble simulates any command
+        motion_models = model.motion_models
+        if choice.kind is PredictorKind.PRODUCT_OF_EXPERTS:
+            motion_models = discrete_models(motion_models)
         kinds = ("robot", "environment") if choice.env_contacts else ("robot",)
         known, reasons = [], []
         for link in links:
             try:
                 for kind in kinds:
-                    find_motion_model(model.motion_models, link, action, kind)
+                    find_motion_model(motion_models, link, action, kind)
             except LearningError as err:
                 reasons.append(str(err))
                 continue

@@ -7,7 +7,8 @@ experts, and the flat + curved pair that picks a model set per push.
   bandwidths, and a calibrated density (a covariance per prediction,
   :mod:`~pioneer_push_predictor.learning.calibration`);
 - ``ro_paper``, ``ro3oe_paper``, ``ro5oe_paper``: the paper's experts as published (contact
-  pose and curvature only, the model's paper bandwidths, no density);
+  pose and curvature only, the model's paper bandwidths, no density, only the discrete
+  motion models of the trained actions);
 - ``ro_fc``, ``ro3oe_fc``: the paper's experts with a flat and a curved model set.
 """
 
@@ -18,11 +19,14 @@ import dataclasses
 import numpy as np
 
 from pioneer_push_predictor.learning import (
+    LearningError,
     PredictorBudget,
     PushModel,
     PushPrediction,
     PushPredictor,
     context_model,
+    discrete_model,
+    find_motion_model,
 )
 from pioneer_push_predictor.learning.selection import ModelSelector
 from pioneer_push_predictor.predictors.base import (
@@ -50,6 +54,16 @@ class ProductOfExperts:
     def model(self) -> PushModel:
         return self.predictor.model
 
+    def answers(self, query: PushQuery) -> bool:
+        """Does the model have the motion models this push needs (its link and action)?"""
+        kinds = ("robot", "environment") if self.num_env_contacts else ("robot",)
+        try:
+            for kind in kinds:
+                find_motion_model(self.model.motion_models, query.link, query.action, kind)
+        except LearningError:
+            return False
+        return True
+
     def predict(
         self, query: PushQuery, rng: np.random.Generator, truth: GroundTruth | None = None
     ) -> PushPrediction:
@@ -70,8 +84,9 @@ class ProductOfExperts:
 class FlatCurved:
     """Two model sets (flat: the cube's, curved: a cylinder's); per push the set whose
     training contacts look most like the touched surface predicts
-    (:class:`~pioneer_push_predictor.learning.selection.ModelSelector`). The prediction's
-    ``notes["model_set"]`` names the set used."""
+    (:class:`~pioneer_push_predictor.learning.selection.ModelSelector`), unless only the
+    flat set has a motion model for the push's action (its action-conditioned models). The
+    prediction's ``notes["model_set"]`` names the set used."""
 
     def __init__(self, predictors: tuple[PushPredictor, PushPredictor], num_env_contacts: int):
         self.selector = ModelSelector(tuple(p.model for p in predictors), FLAT_CURVED_NAMES)
@@ -81,8 +96,13 @@ class FlatCurved:
         self, query: PushQuery, rng: np.random.Generator, truth: GroundTruth | None = None
     ) -> PushPrediction:
         choice = self.selector.choose(query.features, query.link, query.link_pose, rng)
-        pred = self.experts[choice.index].predict(query, rng, truth)
-        return dataclasses.replace(pred, notes={**pred.notes, "model_set": choice.name})
+        index, name = choice.index, choice.name
+        if not self.experts[index].answers(query) and self.experts[0].answers(query):
+            # Only the flat set has the action-conditioned models: an action not trained
+            # exactly is the flat set's to predict.
+            index, name = 0, FLAT_CURVED_NAMES[0]
+        pred = self.experts[index].predict(query, rng, truth)
+        return dataclasses.replace(pred, notes={**pred.notes, "model_set": name})
 
 
 def _poe(k: int):
@@ -90,7 +110,9 @@ def _poe(k: int):
 
     def factory(resources: PredictorResources) -> ProductOfExperts:
         assert resources.model is not None
-        return ProductOfExperts(PushPredictor(resources.model, resources.budget), k)
+        return ProductOfExperts(
+            PushPredictor(discrete_model(resources.model), resources.budget), k
+        )
 
     return factory
 
@@ -133,7 +155,7 @@ def _flat_curved(k: int):
 
     def factory(resources: PredictorResources) -> FlatCurved:
         assert resources.model is not None and resources.curved_model is not None
-        models = (resources.model, resources.curved_model)
+        models = (discrete_model(resources.model), discrete_model(resources.curved_model))
         return FlatCurved(tuple(PushPredictor(m, resources.budget) for m in models), k)
 
     return factory
