@@ -45,10 +45,11 @@ DENSE_CHUNK_PAIRS = 2_000_000
 
 @dataclass(frozen=True)
 class GaussianBlock:
-    """``K`` Gaussian kernel centres ``(K, d)`` with bandwidths ``σ`` ``(d,)``."""
+    """``K`` Gaussian kernel centres ``(K, d)`` with bandwidths ``σ`` ``(d,)`` (given as a
+    float: the same σ in every dimension; stored as ``(d,)``)."""
 
     centres: FloatArray
-    sigma: FloatArray
+    sigma: FloatArray | float
 
     def __post_init__(self) -> None:
         c = np.asarray(self.centres, dtype=np.float64)

@@ -52,6 +52,7 @@ from pioneer_push_predictor.learning.motion import (
     EXPERT_LOG_WEIGHT_RANGE,
     FAMILIAR_QUANTILE,
     Action,
+    ActionLike,
     MotionBandwidths,
     MotionExpert,
     MotionModel,
@@ -101,7 +102,7 @@ class ActionRange:
         object.__setattr__(self, "turn_rate", _interval(self.turn_rate, "turn rate", False))
         object.__setattr__(self, "duration", _interval(self.duration, "duration", True))
 
-    def contains(self, action: Action | ArrayLike) -> bool:
+    def contains(self, action: ActionLike) -> bool:
         """Is ``action`` ``(v, ω, T)`` inside (within :data:`RANGE_TOLERANCE`)?"""
         a = Action(*map(float, action))
         bounds = (self.speed, self.turn_rate, self.duration)
@@ -122,13 +123,15 @@ class ActionRange:
         """``n`` actions: speed and duration log-uniform (short and slow pushes as densely
         covered, relative to their size, as long and fast ones), turn rate uniform."""
         gen = as_generator(rng)
-        v = np.exp(gen.uniform(*np.log(self.speed), size=n))
+        v_lo, v_hi = np.log(self.speed)
+        v = np.exp(gen.uniform(v_lo, v_hi, size=n))
         w = gen.uniform(*self.turn_rate, size=n)
-        t = np.exp(gen.uniform(*np.log(self.duration), size=n))
+        t_lo, t_hi = np.log(self.duration)
+        t = np.exp(gen.uniform(t_lo, t_hi, size=n))
         return [Action(float(a), float(b), float(c)) for a, b, c in zip(v, w, t, strict=True)]
 
     @classmethod
-    def of_actions(cls, actions: Iterable[Action | ArrayLike]) -> ActionRange:
+    def of_actions(cls, actions: Iterable[ActionLike]) -> ActionRange:
         """The smallest range holding every one of ``actions``."""
         a = np.array([tuple(map(float, x)) for x in actions], dtype=np.float64).reshape(-1, 3)
         if len(a) == 0:
@@ -198,7 +201,7 @@ class ActionMotionModel(MotionModel):
             raise LearningError(msg)
         object.__setattr__(self, "actions", a)
 
-    def covers(self, action: Action | ArrayLike) -> bool:
+    def covers(self, action: ActionLike) -> bool:
         return self.action_range.contains(action)
 
     @cached_property
@@ -222,7 +225,7 @@ class ActionMotionModel(MotionModel):
             support.append(logsumexp_rows(logk))
         return float(np.quantile(np.concatenate(support), FAMILIAR_QUANTILE))
 
-    def at(self, action: Action | ArrayLike) -> MotionModelAt:
+    def at(self, action: ActionLike) -> MotionModelAt:
         """The model at ``action``; :class:`LearningError` naming the range outside it."""
         action = Action(*map(float, action))
         if not self.covers(action):
@@ -233,7 +236,7 @@ class ActionMotionModel(MotionModel):
             raise LearningError(msg)
         return MotionModelAt(self, action)
 
-    def action_terms(self, action: Action | ArrayLike) -> tuple[FloatArray, FloatArray]:
+    def action_terms(self, action: ActionLike) -> tuple[FloatArray, FloatArray]:
         """``(K,)`` log ``𝒜(a | a_j)`` and ``(K,)`` motion powers ``s_j`` for ``action``."""
         v, w, t = (float(x) for x in action)
         if not (v > 0.0 and t > 0.0):
@@ -455,7 +458,9 @@ def train_action_motion_models(
     return merge_action_models(models, chosen, bandwidths, contact_models, environment_model)
 
 
-def with_action_bandwidths(models: Iterable[MotionModel], bandwidths: ActionBandwidths):
+def with_action_bandwidths(
+    models: Iterable[MotionModel], bandwidths: ActionBandwidths
+) -> tuple[MotionModel, ...]:
     """``models`` with every action-conditioned model's action kernel replaced."""
     return tuple(
         replace(m, action_bandwidths=bandwidths) if isinstance(m, ActionMotionModel) else m

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 
 from pioneer_push_predictor.geometry import make_pose, pose_to_se2, quat_conjugate, quat_rotate
 from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
-from pioneer_push_predictor.learning.motion import Action
+from pioneer_push_predictor.learning.motion import Action, ActionLike
 from pioneer_push_predictor.learning.predictor import PushPrediction
 from pioneer_push_predictor.robot import Link, base_pose_from_link, parse_link
 
@@ -38,7 +38,7 @@ class BaselinePredictor:
 
     def predict(
         self,
-        action: Action | ArrayLike,
+        action: ActionLike,
         *,
         link: Link | str,
         link_pose: ArrayLike,

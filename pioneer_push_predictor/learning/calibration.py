@@ -92,4 +92,5 @@ def laplace_covariances(
     cov = np.einsum("kij,kj,klj->kil", vecs, 1.0 / vals, vecs)
     sigma = np.sqrt(np.clip(np.diagonal(cov, axis1=1, axis2=2), 0.0, None))
     scale = np.clip(sigma, MIN_SIGMA, MAX_SIGMA) / np.maximum(sigma, 1e-300)
-    return cov * scale[:, :, None] * scale[:, None, :]
+    out: FloatArray = cov * scale[:, :, None] * scale[:, None, :]
+    return out

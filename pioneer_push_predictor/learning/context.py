@@ -51,7 +51,8 @@ def _in_frames(frames: FloatArray, point: FloatArray) -> FloatArray:
 def robot_context(frame: ArrayLike, centre: ArrayLike) -> FloatArray:
     """``(2,)`` the object's centre in the robot–object contact frame ``(7,)``."""
     f = _as_float(frame, 7, "contact frame").reshape(1, 7)
-    return _in_frames(f, np.asarray(centre, dtype=np.float64).reshape(3))[0]
+    out: FloatArray = _in_frames(f, np.asarray(centre, dtype=np.float64).reshape(3))[0]
+    return out
 
 
 def environment_context(frames: ArrayLike, centre: ArrayLike, link_pose: ArrayLike) -> FloatArray:

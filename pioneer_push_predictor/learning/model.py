@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -51,7 +52,7 @@ class PushModel:
     motion_models: tuple[MotionModel, ...]
     settings: ModelSettings
     seed: int
-    info: dict = field(default_factory=dict)
+    info: dict[str, Any] = field(default_factory=dict)
     curved: PushModel | None = None
 
 
@@ -61,7 +62,7 @@ def train_model(
     pushes: Sequence[TrainingPush],
     settings: ModelSettings | None = None,
     seed: int = 0,
-    info: dict | None = None,
+    info: dict[str, Any] | None = None,
 ) -> PushModel:
     """Learn a :class:`PushModel` from the training object's single shot and its pushes.
 

@@ -23,6 +23,7 @@ import zipfile
 import zlib
 from dataclasses import asdict
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -56,7 +57,7 @@ MODEL_FORMAT_VERSION = 3
 READABLE_VERSIONS = (1, 2, 3)
 
 
-def _settings_from_dict(d: dict) -> ModelSettings:
+def _settings_from_dict(d: dict[str, Any]) -> ModelSettings:
     contact = dict(d["contact"])
     contact["bandwidths"] = ContactBandwidths(**contact["bandwidths"])
     motion = dict(d["motion"])
@@ -72,7 +73,7 @@ def _settings_from_dict(d: dict) -> ModelSettings:
     )
 
 
-def _pack(model: PushModel, root: str, arrays: dict[str, np.ndarray]) -> dict:
+def _pack(model: PushModel, root: str, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
     """The meta of ``model`` (arrays added to ``arrays`` under ``root``), with its curved
     set nested under ``curved/``."""
     contacts = []
@@ -86,7 +87,7 @@ def _pack(model: PushModel, root: str, arrays: dict[str, np.ndarray]) -> dict:
     motions = []
     for i, mm in enumerate(model.motion_models):
         prefix = f"{root}motion/{i}"
-        entry = {
+        entry: dict[str, Any] = {
             "prefix": prefix,
             "link": mm.link.value,
             "action": list(mm.action),
@@ -126,7 +127,7 @@ def format_version(model: PushModel) -> int:
     return MODEL_FORMAT_VERSION if conditioned else 2
 
 
-def save_model(model: PushModel, path: str | os.PathLike) -> Path:
+def save_model(model: PushModel, path: str | os.PathLike[str]) -> Path:
     """Write ``model`` to ``path`` (``.npz``; written to a temporary file, then renamed)."""
     path = Path(path)
     arrays: dict[str, np.ndarray] = {}
@@ -134,12 +135,13 @@ def save_model(model: PushModel, path: str | os.PathLike) -> Path:
             **_pack(model, "", arrays)}  # fmt: skip
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as fh:
-        np.savez_compressed(fh, meta=np.array(json.dumps(meta)), **arrays)
+        # The ignore: mypy cannot tell that no key of ``arrays`` is "allow_pickle".
+        np.savez_compressed(fh, meta=np.array(json.dumps(meta)), **arrays)  # type: ignore[arg-type]
     tmp.replace(path)
     return path
 
 
-def _motion_model(m: dict, arrays: dict[str, np.ndarray]) -> MotionModel:
+def _motion_model(m: dict[str, Any], arrays: dict[str, np.ndarray]) -> MotionModel:
     """One motion model of the meta's ``motion_models`` (discrete or action-conditioned)."""
     p = m["prefix"]
     args = (
@@ -166,7 +168,7 @@ def _motion_model(m: dict, arrays: dict[str, np.ndarray]) -> MotionModel:
     )
 
 
-def _unpack(meta: dict, arrays: dict[str, np.ndarray], path: Path) -> PushModel:
+def _unpack(meta: dict[str, Any], arrays: dict[str, np.ndarray], path: Path) -> PushModel:
     try:
         settings = _settings_from_dict(meta["settings"])
         contact_models: dict[Link, ContactModel] = {}
@@ -194,7 +196,7 @@ def _unpack(meta: dict, arrays: dict[str, np.ndarray], path: Path) -> PushModel:
                      curved)  # fmt: skip
 
 
-def load_model(path: str | os.PathLike) -> PushModel:
+def load_model(path: str | os.PathLike[str]) -> PushModel:
     """Read a model file; :class:`ModelFileError` says what is wrong with a bad one."""
     path = Path(path)
     try:

@@ -21,7 +21,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, TypeAlias
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -33,6 +33,7 @@ from pioneer_push_predictor.density import (
     logsumexp_rows,
     sample_antipodal_vmf,
 )
+from pioneer_push_predictor.density.kde import Block
 from pioneer_push_predictor.density.kernels import (
     gaussian_log_normalizer,
     log_antipodal_vmf_from_dot,
@@ -60,6 +61,9 @@ from pioneer_push_predictor.learning.query import (
 from pioneer_push_predictor.rng import RngLike, as_generator
 from pioneer_push_predictor.robot import Link, link_pose_from_base, parse_link
 
+if TYPE_CHECKING:
+    from pioneer_push_predictor.learning.actions import MotionModelAt
+
 #: Two actions are the same when velocities and duration agree to this (SI units).
 ACTION_TOLERANCE = 1e-6
 #: Training contacts less supported than this quantile of them count as unfamiliar.
@@ -84,6 +88,9 @@ class Action(NamedTuple):
             f"{self.duration:g} s"
         )
 
+
+#: An :class:`Action` or any ``(v, ω, T)`` sequence or ``(3,)`` array.
+ActionLike: TypeAlias = Action | Sequence[float] | FloatArray
 
 #: The paper's actions (§V-A): 0.1 m/s for 4 s, straight and ±10°/s.
 STRAIGHT = Action(0.1, 0.0, 4.0)
@@ -257,13 +264,14 @@ class MotionModel:
     @cached_property
     def _contact_kde(self) -> ProductKDE:
         b = self.bandwidths
-        blocks = [
+        blocks: list[Block] = [
             GaussianBlock(self.u[:, :3], b.contact_sigma_p),
             QuaternionBlock(self.u[:, 3:], b.contact_kappa),
             GaussianBlock(self.r, self.sigma_r),
         ]
         sigma = self.context_sigma
         if sigma is not None:
+            assert self.context is not None  # context_sigma is None without contexts
             used = np.isfinite(sigma)
             blocks.append(GaussianBlock(self.context[:, used], sigma[used]))
         return ProductKDE.from_weights(tuple(blocks), self.weights)
@@ -282,7 +290,8 @@ class MotionModel:
                 raise LearningError(msg)
             c = np.asarray(context, dtype=np.float64).reshape(1, -1)
             queries.append(c[:, np.isfinite(sigma)])
-        return self._contact_kde.log_kernel_matrix(*queries)[0]
+        out: FloatArray = self._contact_kde.log_kernel_matrix(*queries)[0]
+        return out
 
     def conditional_log_weights(
         self, u: ArrayLike, r: ArrayLike, context: ArrayLike | None = None
@@ -300,6 +309,7 @@ class MotionModel:
         queries = [self.u[:, :3], self.u[:, 3:], self.r]
         sigma = self.context_sigma
         if sigma is not None:
+            assert self.context is not None  # context_sigma is None without contexts
             queries.append(self.context[:, np.isfinite(sigma)])
         logk = self._contact_kde.log_kernel_matrix(*queries)
         np.fill_diagonal(logk, -np.inf)
@@ -418,12 +428,14 @@ def _curvature_sigma(
     contact model (pushes given with their contact frames) is Scott's rule over ``r`` used.
     """
     if contact_model is not None:
-        return float(factor) * np.asarray(contact_model.sigma_r, dtype=np.float64)
+        scaled: FloatArray = float(factor) * np.asarray(contact_model.sigma_r, dtype=np.float64)
+        return scaled
     r = np.asarray(r, dtype=np.float64).reshape(-1, 2)
     if len(r) < 2:
         return np.full(2, MIN_CURVATURE_SIGMA)
     sigma = factor * len(r) ** (-1.0 / 6.0) * r.std(axis=0, ddof=1)
-    return np.maximum(sigma, MIN_CURVATURE_SIGMA)
+    out: FloatArray = np.maximum(sigma, MIN_CURVATURE_SIGMA)
+    return out
 
 
 def train_motion_models(
@@ -446,9 +458,10 @@ def train_motion_models(
     """
     settings = settings or MotionSettings()
     gen = as_generator(rng)
-    groups: dict[tuple[Link, Action], dict[str, list]] = {}
+    # Per (link, action): lists of arrays (the context lists hold None without features).
+    groups: dict[tuple[Link, Action], dict[str, list[Any]]] = {}
     # Q^E depends on the features alone: computed once per shot (pushes share its features).
-    log_q: dict[int, tuple] = {}
+    log_q: dict[int, tuple[np.ndarray, FloatArray]] = {}
     for push in pushes:
         key = next(
             (k for k in groups if k[0] == push.link and k[1].matches(push.action)),
@@ -458,11 +471,12 @@ def train_motion_models(
         centre = None if push.features is None else object_centre(push.features)
         if push.contact_frame is not None:
             v = _as_float(push.contact_frame, 7, "contact frame").reshape(7)
-            r = np.asarray(push.curvature, dtype=np.float64).reshape(2)
+            r: FloatArray = np.asarray(push.curvature, dtype=np.float64).reshape(2)
         else:
             if push.link not in contact_models:
                 msg = f"no contact model for link {push.link.value!r}"
                 raise LearningError(msg)
+            assert push.features is not None  # a push without a contact frame has features
             cf = choose_contact_frame(
                 contact_models[push.link], push.features, push.link_pose, query_settings,
                 contact_settings, gen,
@@ -473,6 +487,7 @@ def train_motion_models(
         g["m"].append(frame_motion_from_object_poses(v, push.object_start, push.object_end))
         g["c"].append(None if centre is None else robot_context(v, centre))
         if environment_model is not None and push.features is not None:
+            assert centre is not None  # the features' centre
             shot = id(push.features)
             if shot not in log_q:
                 log_q[shot] = environment_log_q(environment_model, push.features,
@@ -508,7 +523,9 @@ def train_motion_models(
     return models
 
 
-def find_motion_model(models: Sequence[MotionModel], link: Link, action: Action, kind: str):
+def find_motion_model(
+    models: Sequence[MotionModel], link: Link, action: Action, kind: str
+) -> MotionModel | MotionModelAt:
     """The model of (link, action, kind): the discrete model trained on ``action`` exactly,
     else an action-conditioned model whose range holds it, at that action
     (:func:`~pioneer_push_predictor.learning.actions.conditioned_motion_model`, a

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -49,7 +50,12 @@ from pioneer_push_predictor.learning.context import (
 )
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.model import PushModel
-from pioneer_push_predictor.learning.motion import Action, MotionExpert, find_motion_model
+from pioneer_push_predictor.learning.motion import (
+    Action,
+    ActionLike,
+    MotionExpert,
+    find_motion_model,
+)
 from pioneer_push_predictor.learning.query import (
     ContactFrame,
     QueryDensity,
@@ -221,16 +227,17 @@ class ExpertProduct:
         np.exp(log_k, out=log_k)
         with np.errstate(divide="ignore"):
             rows = np.log(np.sum(log_k, axis=-1)) + top[..., 0]
-        return (rows * self._weight[:, None]).sum(axis=0) + self._const
+        out: FloatArray = (rows * self._weight[:, None]).sum(axis=0) + self._const
+        return out
 
 
 class ShotCache:
     """What a predictor computes once per shot (the last features object seen)."""
 
     def __init__(self) -> None:
-        self._entry: tuple[int, dict] | None = None
+        self._entry: tuple[int, dict[Link | str, Any]] | None = None
 
-    def of(self, features: SurfaceFeatures) -> dict:
+    def of(self, features: SurfaceFeatures) -> dict[Link | str, Any]:
         """The cache of ``features`` (a new, empty one for other features)."""
         if self._entry is None or self._entry[0] != id(features):
             self._entry = (id(features), {"features": features})  # keeps the id valid
@@ -287,9 +294,10 @@ class PushPredictor:
                 self.model.contact_models[link], features, self.model.settings.query,
                 rng=self.model.seed,
             )  # fmt: skip
-        return cached[link]
+        density: QueryDensity = cached[link]
+        return density
 
-    def _shot_cache(self, features: SurfaceFeatures) -> dict:
+    def _shot_cache(self, features: SurfaceFeatures) -> dict[Link | str, Any]:
         return self._shot.of(features)
 
     def _environment_log_q(self, features: SurfaceFeatures) -> tuple[np.ndarray, FloatArray]:
@@ -298,7 +306,8 @@ class PushPredictor:
             cached["environment"] = environment_log_q(
                 self.model.environment_model, features, self.model.settings.contact
             )
-        return cached["environment"]
+        log_q: tuple[np.ndarray, FloatArray] = cached["environment"]
+        return log_q
 
     def query_poses(self, features: SurfaceFeatures, link: Link | str, n: int) -> QueryPoses:
         """The ``n`` best query poses of ``link`` on ``features``, best first."""
@@ -326,7 +335,7 @@ class PushPredictor:
     def predict(
         self,
         features: SurfaceFeatures,
-        action: Action | ArrayLike,
+        action: ActionLike,
         *,
         link: Link | str | None = None,
         link_pose: ArrayLike | None = None,
@@ -357,15 +366,16 @@ class PushPredictor:
             else:
                 best = self._best_over_links(features)
             choice = max(best, key=lambda q: q.log_q[0])
-            link, link_pose = choice.link, choice.link_poses[0]
+            link = choice.link
+            pose: FloatArray = choice.link_poses[0]
         else:
             if link is None:
                 msg = "a given link pose needs its link (front or side)"
                 raise LearningError(msg)
             link = parse_link(link)
-            link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
+            pose = _as_float(link_pose, 7, "link pose").reshape(7)
         experts, env_frames, cf = self.experts(
-            features, action, link, link_pose, num_env_contacts, gen, centre, contact_index
+            features, action, link, pose, num_env_contacts, gen, centre, contact_index
         )
         b = features.object_pose
         motions, loglik = self._search(experts, b, gen)
@@ -380,8 +390,8 @@ class PushPredictor:
             loglik,
             motions,
             link,
-            link_pose,
-            base_pose_from_link(link_pose, link),
+            pose,
+            base_pose_from_link(pose, link),
             b.copy(),
             cf.frame,
             env_frames,
@@ -390,7 +400,9 @@ class PushPredictor:
             covariances,
         )
 
-    def _laplace(self, experts: list[MotionExpert], b: FloatArray, finals: FloatArray):
+    def _laplace(
+        self, experts: list[MotionExpert], b: FloatArray, finals: FloatArray
+    ) -> FloatArray:
         """``(K, 3, 3)`` Laplace covariances of the PoE over final ``(x, y, yaw)``."""
         yaw_b = float(yaw_from_quat(b[3:]))
         poe = ExpertProduct(experts)

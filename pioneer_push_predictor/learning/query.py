@@ -115,12 +115,12 @@ _RECTS = _footprint_rectangles()
 
 def _footprint_box() -> FloatArray:
     """``(2, 2)`` [[x_min, y_min], [x_max, y_max]] in ``base_link`` around every rectangle."""
-    corners = []
+    rows = []
     for rx, ry, ryaw, hx, hy in _RECTS:
         c, s = np.cos(ryaw), np.sin(ryaw)
         for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
-            corners.append([rx + c * sx * hx - s * sy * hy, ry + s * sx * hx + c * sy * hy])
-    corners = np.array(corners)
+            rows.append([rx + c * sx * hx - s * sy * hy, ry + s * sx * hx + c * sy * hy])
+    corners = np.array(rows)
     return np.stack([corners.min(axis=0), corners.max(axis=0)])
 
 
@@ -505,14 +505,14 @@ def sample_environment_frames(
         return EnvironmentFrames(np.zeros(0, int), np.zeros((0, 7)), np.zeros((0, 7)),
                                  np.zeros((0, 2)))  # fmt: skip
     gen = as_generator(rng)
-    cand, log_q = environment_log_q(model, features, cs) if log_q is None else log_q
+    cand, log_qv = environment_log_q(model, features, cs) if log_q is None else log_q
     if len(cand) < n:
         msg = (
             f"only {len(cand)} features lie near the ground; cannot draw {n} object–environment "
             "contacts (is the object's lower part visible?)"
         )
         raise LearningError(msg)
-    p = np.exp(log_q - log_q.max())
+    p = np.exp(log_qv - log_qv.max())
     p /= p.sum()
     n_positive = int(np.count_nonzero(p))
     pick = gen.choice(len(cand), size=n, replace=n > n_positive, p=p)

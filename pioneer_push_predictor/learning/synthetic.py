@@ -10,7 +10,8 @@ robot closed an initial ``gap``, plus a friction-dependent turn for off-centre c
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -35,6 +36,10 @@ from pioneer_push_predictor.robot import (
     base_pose_from_link,
     link_pose_from_base,
 )
+
+if TYPE_CHECKING:
+    from pioneer_push_predictor.learning.model import PushModel
+    from pioneer_push_predictor.learning.motion import Action, TrainingPush
 
 #: Curvature descriptor on an edge (descriptor units) and the band it decays over (m).
 EDGE_CURVATURE = 0.3
@@ -207,7 +212,9 @@ SYNTHETIC_CAMERA = np.array([0.0, 0.0, 0.85])
 CUBE_SIZE = np.array([0.2, 0.2, 0.2])
 
 
-def synthetic_cube_shot(rng: RngLike = 0, size: ArrayLike = CUBE_SIZE, yaw: float = 0.4):
+def synthetic_cube_shot(
+    rng: RngLike = 0, size: ArrayLike = CUBE_SIZE, yaw: float = 0.4
+) -> tuple[SurfaceFeatures, FloatArray]:
     """The training object's shot: a box ``size`` 1 m ahead of the camera, turned ``yaw``."""
     size = np.asarray(size, dtype=np.float64)
     pose = make_pose([1.0, 0.0, 0.5 * size[2]], quat_from_yaw(yaw))
@@ -217,11 +224,11 @@ def synthetic_cube_shot(rng: RngLike = 0, size: ArrayLike = CUBE_SIZE, yaw: floa
 def synthetic_training_set(
     contacts_per_link: int = 20,
     repeats: int = 2,
-    actions: dict | None = None,
+    actions: dict[Link, Sequence[Action]] | None = None,
     rule: SyntheticRule = SyntheticRule(),  # noqa: B008 - immutable NamedTuple
     friction_range: tuple[float, float] = (0.15, 0.35),
     seed: int = 0,
-):
+) -> tuple[PushModel, list[TrainingPush], SurfaceFeatures, FloatArray]:
     """A model trained on the synthetic cube with pushes following ``rule``.
 
     Returns ``(model, pushes, cube_features, cube_pose)``. Contacts come from the query
@@ -229,7 +236,7 @@ def synthetic_training_set(
     (contact, action) with friction uniform in ``friction_range``.
     """
     from pioneer_push_predictor.learning.contact import learn_robot_contact_model
-    from pioneer_push_predictor.learning.model import ModelSettings, PushModel, train_model
+    from pioneer_push_predictor.learning.model import ModelSettings, train_model
     from pioneer_push_predictor.learning.motion import (
         STRAIGHT,
         TURN_LEFT,
