@@ -26,9 +26,10 @@ the truth is within a few millimetres of a prediction.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from pioneer_push_predictor.geometry import wrap_angle
 from pioneer_push_predictor.geometry.se3 import FloatArray
@@ -78,7 +79,7 @@ class PlanarMixture:
             cov = np.asarray(covariances, dtype=np.float64).reshape(-1, 3, 3)
         return cls(w, means, cov)
 
-    def _chol(self) -> tuple[FloatArray, FloatArray]:
+    def _chol(self) -> tuple[NDArray[np.floating[Any]], FloatArray]:
         sym = 0.5 * (self.covariances + np.swapaxes(self.covariances, -1, -2))
         chol = np.linalg.cholesky(sym + 1e-12 * np.eye(3))
         logdet = 2.0 * np.log(np.diagonal(chol, axis1=-2, axis2=-1)).sum(-1)

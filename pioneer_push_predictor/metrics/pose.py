@@ -93,8 +93,8 @@ def _hull_2d(points: FloatArray) -> FloatArray:
     if len(pts) <= 2:
         return pts
 
-    def half(seq):
-        out: list = []
+    def half(seq: FloatArray) -> list[FloatArray]:
+        out: list[FloatArray] = []
         for p in seq:
             while len(out) >= 2:
                 a, b = out[-2], out[-1]
