@@ -32,6 +32,7 @@ from pioneer_push_predictor.learning import (
     PushModel,
     PushPrediction,
 )
+from pioneer_push_predictor.learning.motion import ActionLike
 from pioneer_push_predictor.predictors.errors import PredictorError
 from pioneer_push_predictor.robot import Link, base_pose_from_link, parse_link
 
@@ -85,7 +86,7 @@ class PushQuery:
         features: SurfaceFeatures,
         link: Link | str,
         link_pose: ArrayLike,
-        action: Action | ArrayLike,
+        action: ActionLike,
         **kwargs,
     ) -> PushQuery:
         return cls(features, parse_link(link), np.asarray(link_pose), Action(*action), **kwargs)

@@ -155,8 +155,9 @@ def _flat_curved(k: int):
 
     def factory(resources: PredictorResources) -> FlatCurved:
         assert resources.model is not None and resources.curved_model is not None
-        models = (discrete_model(resources.model), discrete_model(resources.curved_model))
-        return FlatCurved(tuple(PushPredictor(m, resources.budget) for m in models), k)
+        flat, curved = discrete_model(resources.model), discrete_model(resources.curved_model)
+        budget = resources.budget
+        return FlatCurved((PushPredictor(flat, budget), PushPredictor(curved, budget)), k)
 
     return factory
 

@@ -12,9 +12,11 @@ of the world's randomness would say.
 from __future__ import annotations
 
 import time
+from typing import cast
 
 import numpy as np
 
+from pioneer_push_predictor.geometry.se3 import FloatArray
 from pioneer_push_predictor.learning import PushPrediction
 from pioneer_push_predictor.predictors.base import (
     Family,
@@ -47,13 +49,15 @@ class NoiseFloor:
         self._worlds: dict[tuple, World] = {}
 
     def _world(self, truth: GroundTruth) -> World:
-        key = (truth.object_text, truth.object_name, tuple(truth.friction_range), truth.world)
+        # cast: tuple() turns a given list into a tuple; it stays the (low, high) pair.
+        friction = cast("tuple[float, float]", tuple(truth.friction_range))
+        key = (truth.object_text, truth.object_name, friction, truth.world)
         if key not in self._worlds:
             if not truth.object_text:
                 msg = "the noise floor needs the object file's text"
                 raise PredictorError(msg)
             spec = parse_object(truth.object_text, name=truth.object_name)
-            self._worlds[key] = World(spec, tuple(truth.friction_range), world=truth.world)
+            self._worlds[key] = World(spec, friction, world=truth.world)
         return self._worlds[key]
 
     def predict(
@@ -66,7 +70,8 @@ class NoiseFloor:
         world = self._world(truth)
         a = query.action
         start = np.asarray(truth.object_start, dtype=np.float64).reshape(7)
-        finals = []
+        kept: list[FloatArray] = []
+        assert query.robot_pose is not None  # set in PushQuery.__post_init__
         for _ in range(self.draws):
             try:
                 result = world.push(
@@ -75,11 +80,11 @@ class NoiseFloor:
                 )  # fmt: skip
             except (SimError, SimulationError):
                 continue
-            finals.append(result.object_poses[-1])
-        if not finals:
+            kept.append(result.object_poses[-1])
+        if not kept:
             msg = "every re-simulation of the push failed"
             raise PredictorError(msg)
-        finals = np.asarray(finals)
+        finals = np.asarray(kept)
         density = kernel_density(planar_poses(finals, start), NOISE_FLOOR_KERNEL)
         return prediction_from_planar(
             query, start, finals, density, None, t0, {"draws": str(len(finals))}

@@ -238,7 +238,8 @@ class PhysicsPredictor:
         else:
             # A few stretch levels (log-spaced over the range), drawn per member: each
             # level is one compiled shape, kept for the shot's further pushes.
-            levels = np.exp(np.linspace(*np.log(s.depth_scale), s.depth_levels))
+            lo, hi = np.log(s.depth_scale)
+            levels = np.exp(np.linspace(lo, hi, s.depth_levels))
             scales = levels[rng.integers(len(levels), size=s.members)]
         # Members share an ensemble (one rollout call) per distinct shape.
         groups: dict[float, list[int]] = {}
@@ -250,6 +251,7 @@ class PhysicsPredictor:
         push_dir = quat_rotate(query.link_pose[3:], np.array([1.0, 0.0, 0.0]))
         push_dir[2] = 0.0
         push_dir /= max(float(np.linalg.norm(push_dir)), 1e-9)
+        assert query.robot_pose is not None  # set in PushQuery.__post_init__
         for scale, idx in groups.items():
             ensemble = self._ensemble(rec, scale, yaw)
             frame = rec.with_depth_scale(scale).frame(yaw)
@@ -301,6 +303,7 @@ def prediction_from_planar(
     covariances matching ``spread``'s (default ``density``'s)."""
     order, ll, covs = kept_density(density, keep, spread)
     poses = finals[order]
+    assert query.robot_pose is not None  # set in PushQuery.__post_init__
     return PushPrediction(
         poses,
         ll,

@@ -4,6 +4,7 @@ the physics oracle."""
 from __future__ import annotations
 
 import time
+from typing import cast
 
 import numpy as np
 
@@ -57,13 +58,15 @@ class Oracle:
         self._worlds: dict[tuple[str, str, tuple[float, float]], World] = {}
 
     def _world(self, truth: GroundTruth) -> World:
-        key = (truth.object_text, truth.object_name, tuple(truth.friction_range))
+        # cast: tuple() turns a given list into a tuple; it stays the (low, high) pair.
+        friction = cast("tuple[float, float]", tuple(truth.friction_range))
+        key = (truth.object_text, truth.object_name, friction)
         if key not in self._worlds:
             if not truth.object_text:
                 msg = "the oracle needs the object file's text"
                 raise PredictorError(msg)
             spec = parse_object(truth.object_text, name=truth.object_name)
-            self._worlds[key] = World(spec, tuple(truth.friction_range))
+            self._worlds[key] = World(spec, friction)
         return self._worlds[key]
 
     def predict(
@@ -72,6 +75,7 @@ class Oracle:
         del rng  # deterministic
         t0 = time.perf_counter()
         truth = _require_truth("oracle", truth)
+        assert query.robot_pose is not None  # set in PushQuery.__post_init__
         a = query.action
         result = self._world(truth).push(
             query.robot_pose,
