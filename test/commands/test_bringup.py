@@ -6,6 +6,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -73,8 +74,15 @@ def test_bringup_serves_a_push_on_a_brought_object_and_stops_on_sigint(
         assert len(children) == 4, children  # driver, point cloud, predictor, executor
         # A second chain in this ROS domain (another test run whose ROS_DOMAIN_ID came out
         # the same) would answer our requests about its own object.
-        nodes = [name for name, _ns in client.node.get_node_names_and_namespaces()]
-        for name in ("fake_pioneer_driver", "predictor_node"):
+        # Node names are discovered separately from services (and may lag behind them).
+        wanted = ("fake_pioneer_driver", "predictor_node")
+        end = time.monotonic() + TIMEOUT_S
+        while True:
+            nodes = [name for name, _ns in client.node.get_node_names_and_namespaces()]
+            if all(name in nodes for name in wanted) or time.monotonic() > end:
+                break
+            time.sleep(0.2)
+        for name in wanted:
             assert nodes.count(name) == 1, f"another node chain shares this domain: {nodes}"
 
         object_pose = make_pose([1.2, -0.1, 0.0], quat_from_yaw(0.5))
