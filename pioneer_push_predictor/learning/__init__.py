@@ -10,6 +10,7 @@ from pioneer_push_predictor.learning.actions import (
     action_models,
     discrete_model,
     discrete_models,
+    find_motion_model,
     train_action_motion_models,
     with_action_bandwidths,
 )
@@ -48,7 +49,6 @@ from pioneer_push_predictor.learning.motion import (
     MotionSettings,
     TrainingPush,
     features_to_world,
-    find_motion_model,
     frame_motion_from_object_poses,
     train_motion_models,
 )

@@ -29,7 +29,7 @@ as they are). The bandwidths are chosen on a validation set over the same range
 
 A model answers only inside its range: :meth:`ActionMotionModel.at` refuses any other
 action with a message naming the range. :func:`conditioned_motion_model` is what
-:func:`~pioneer_push_predictor.learning.motion.find_motion_model` falls back to when no
+:func:`find_motion_model` falls back to when no
 discrete model was trained on the action exactly.
 """
 
@@ -260,7 +260,7 @@ class ActionMotionModel(MotionModel):
 @dataclass(frozen=True)
 class MotionModelAt:
     """An :class:`ActionMotionModel` at one ``action``: what
-    :func:`~pioneer_push_predictor.learning.motion.find_motion_model` returns for an action
+    :func:`find_motion_model` returns for an action
     not trained exactly. It answers as a discrete model does (``context_sigma``,
     :meth:`conditional_log_weights`, :meth:`expert`)."""
 
@@ -471,3 +471,16 @@ def with_action_bandwidths(
 def action_models(models: Iterable[MotionModel]) -> tuple[ActionMotionModel, ...]:
     """The action-conditioned models among ``models``."""
     return tuple(m for m in models if isinstance(m, ActionMotionModel))
+
+
+def find_motion_model(
+    models: Sequence[MotionModel], link: Link, action: Action, kind: str
+) -> MotionModel | MotionModelAt:
+    """The model of (link, action, kind): the discrete model trained on ``action`` exactly,
+    else an action-conditioned model whose range holds it, at that action
+    (:func:`conditioned_motion_model`, a :class:`MotionModelAt`);
+    :class:`LearningError` naming the known actions and ranges otherwise."""
+    for model in models:
+        if model.link == link and model.kind == kind and model.action.matches(action):
+            return model
+    return conditioned_motion_model(models, link, action, kind)

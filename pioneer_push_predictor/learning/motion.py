@@ -21,7 +21,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING, Any, NamedTuple, TypeAlias
+from typing import Any, NamedTuple, TypeAlias
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -60,9 +60,6 @@ from pioneer_push_predictor.learning.query import (
 )
 from pioneer_push_predictor.rng import RngLike, as_generator
 from pioneer_push_predictor.robot import Link, link_pose_from_base, parse_link
-
-if TYPE_CHECKING:
-    from pioneer_push_predictor.learning.actions import MotionModelAt
 
 #: Two actions are the same when velocities and duration agree to this (SI units).
 ACTION_TOLERANCE = 1e-6
@@ -521,19 +518,3 @@ def train_motion_models(
             sigma_r = _curvature_sigma(r, b.curvature_factor, source)
             models.append(MotionModel(link, action, kind, u, r, m, w, sigma_r, b, context))
     return models
-
-
-def find_motion_model(
-    models: Sequence[MotionModel], link: Link, action: Action, kind: str
-) -> MotionModel | MotionModelAt:
-    """The model of (link, action, kind): the discrete model trained on ``action`` exactly,
-    else an action-conditioned model whose range holds it, at that action
-    (:func:`~pioneer_push_predictor.learning.actions.conditioned_motion_model`, a
-    :class:`~pioneer_push_predictor.learning.actions.MotionModelAt`);
-    :class:`LearningError` naming the known actions and ranges otherwise."""
-    for model in models:
-        if model.link == link and model.kind == kind and model.action.matches(action):
-            return model
-    from pioneer_push_predictor.learning.actions import conditioned_motion_model
-
-    return conditioned_motion_model(models, link, action, kind)

@@ -42,6 +42,7 @@ from pioneer_push_predictor.geometry import (
     yaw_from_quat,
 )
 from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.learning.actions import find_motion_model
 from pioneer_push_predictor.learning.calibration import DensityCalibration, laplace_covariances
 from pioneer_push_predictor.learning.context import (
     environment_context,
@@ -54,7 +55,6 @@ from pioneer_push_predictor.learning.motion import (
     Action,
     ActionLike,
     MotionExpert,
-    find_motion_model,
 )
 from pioneer_push_predictor.learning.query import (
     ContactFrame,
