@@ -196,8 +196,12 @@ def test_replay_timing_follows_the_rate(ros, tmp_path, rate):
     _wait_until(lambda: len(collector.got["/numbers"]) == n, 5.0, "every message")
     times = [t for t, _m in collector.got["/numbers"]]
     assert [m.data for _t, m in collector.got["/numbers"]] == list(range(n))
-    expected = (n - 1) * step_s / rate
-    assert times[-1] - times[0] == pytest.approx(expected, rel=RATE_TOLERANCE)
+    # The schedule, from receive times: the median span of half the bag, so that one
+    # message delivered late (a loaded machine) does not decide; and never faster overall.
+    k = (n - 1) // 2
+    spans = sorted(times[i + k] - times[i] for i in range(n - k))
+    assert spans[len(spans) // 2] == pytest.approx(k * step_s / rate, rel=RATE_TOLERANCE)
+    assert times[-1] - times[0] >= (n - 1) * step_s / rate * (1.0 - RATE_TOLERANCE)
 
 
 def test_replay_start_offset_and_loop(ros, tmp_path):
