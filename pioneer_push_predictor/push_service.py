@@ -46,6 +46,7 @@ from pioneer_push_predictor.learning import (
     Action,
     BaselinePredictor,
     LearningError,
+    NoContactError,
     PredictorBudget,
     PushPrediction,
     PushPredictor,
@@ -530,6 +531,9 @@ class PushService:
                         num_predictions=request.num_predictions,
                         rng=np.random.default_rng(self.settings.seed),
                     )  # fmt: skip
+            except NoContactError as err:
+                msg = f"no contact for this request on the object seen: {err}"
+                raise PredictionError(msg, Status.NO_FEASIBLE_CONTACT) from err
             except LearningError as err:
                 msg = f"the predictor cannot answer this request: {err}"
                 raise PredictionError(msg) from err

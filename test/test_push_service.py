@@ -175,6 +175,21 @@ def test_pushes_the_model_cannot_answer(service, features):
         service.predict(_request(use_link_pose=True, link_pose=inside), STAMP + 1.0)
 
 
+def test_no_ground_contact_is_a_refusal_not_a_failure(predictor, features):
+    # The object's lower part hidden (a low obstacle in front, say): no feature near the
+    # ground, so no object-environment experts can be drawn.
+    keep = features.positions[:, 2] > 0.11  # the candidates lie within 0.1 m of the ground
+    high = features_from_arrays(
+        features.poses[keep],
+        features.curvatures[keep], STAMP,
+    )  # fmt: skip
+    service = PushService(predictor, ServiceSettings(seed=4))
+    service.set_features(high, STAMP + 0.5, tag="header")
+    with pytest.raises(PredictionError, match="near the ground") as info:
+        service.predict(_request(num_env_contacts=3), STAMP + 1.0)
+    assert info.value.status is Status.NO_FEASIBLE_CONTACT
+
+
 def test_query_poses_of_both_links(service):
     poses = service.query_poses(service.latest, 4)
     assert set(poses) == {Link.FRONT, Link.SIDE}

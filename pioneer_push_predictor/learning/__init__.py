@@ -23,7 +23,7 @@ from pioneer_push_predictor.learning.contact import (
     learn_environment_contact_model,
     learn_robot_contact_model,
 )
-from pioneer_push_predictor.learning.errors import LearningError, ModelFileError
+from pioneer_push_predictor.learning.errors import LearningError, ModelFileError, NoContactError
 from pioneer_push_predictor.learning.frames import contact_frames, ground_frames
 from pioneer_push_predictor.learning.model import (
     ModelSettings,
@@ -106,6 +106,7 @@ __all__ = [
     "MotionModel",
     "MotionModelAt",
     "MotionSettings",
+    "NoContactError",
     "PredictorBudget",
     "PushModel",
     "PushPrediction",

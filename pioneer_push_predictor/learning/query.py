@@ -28,7 +28,7 @@ from pioneer_push_predictor.geometry import (
 )
 from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
 from pioneer_push_predictor.learning.contact import ContactModel, ContactSettings
-from pioneer_push_predictor.learning.errors import LearningError
+from pioneer_push_predictor.learning.errors import LearningError, NoContactError
 from pioneer_push_predictor.learning.frames import contact_frames, ground_frames
 from pioneer_push_predictor.rng import RngLike, as_generator
 from pioneer_push_predictor.robot import (
@@ -511,7 +511,7 @@ def sample_environment_frames(
             f"only {len(cand)} features lie near the ground; cannot draw {n} object–environment "
             "contacts (is the object's lower part visible?)"
         )
-        raise LearningError(msg)
+        raise NoContactError(msg)
     p = np.exp(log_qv - log_qv.max())
     p /= p.sum()
     n_positive = int(np.count_nonzero(p))
