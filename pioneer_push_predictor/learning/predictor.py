@@ -148,86 +148,114 @@ def poe_log_likelihood(experts: list[MotionExpert], m_b: FloatArray) -> FloatArr
 
 
 #: Candidates evaluated per block by :class:`ExpertProduct` (its arrays stay in the cache).
-POE_BLOCK = 128
+POE_BLOCK = 64
 #: ``log1p(e^{−2t})`` is added only where ``t`` is below this (above, it is < 1e-26).
 LOG1P_CUTOFF = 30.0
+#: Exponents below this are clipped before ``exp`` (numpy's underflow path is slow).
+MIN_EXPONENT = -700.0
 
 
 class ExpertProduct:
     """``Σ_e log M_e(m_b)`` of a list of experts, all at once: the same values as
-    :func:`poe_log_likelihood`, several times faster.
+    :func:`poe_log_likelihood` (to rounding), several times faster.
 
     Each expert evaluates its kernels at ``m_v = h ∘ m_b ∘ h⁻¹``. The kernels are moved
     into the object frame once instead: with ``a = R_hᵀ t_h``, ``‖p_v − c_k‖ =
-    ‖t_b + a − R_b a − R_hᵀ c_k‖`` and ``⟨q_v, μ_k⟩ = ⟨q_b, q_h* μ_k q_h⟩``, so one
-    evaluation needs one rotation matrix per candidate and one batched product per
-    expert block, not two pose compositions per expert.
+    ‖t_b + a − R_b a − R_hᵀ c_k‖`` and ``⟨q_v, μ_k⟩ = ⟨q_b, q_h* μ_k q_h⟩``. In units of
+    each expert's σ, with ``x = (t_b + a − R_b a)/σ`` and ``c_k`` scaled alike,
+
+        log k = (log w_k − ½‖c_k‖²) + ⟨x, c_k⟩ − ½‖x‖² + s + log1p(e^{−2s}),
+        s = κ|⟨q_b, μ_k⟩|,
+
+    so a block of candidates costs two small matrix products (the first two terms from
+    ``[x, 1]`` per expert, the rotation term for all experts at once); ``−½‖x‖²`` is
+    added per candidate after the sum over kernels, and the ``log1p`` term (only for
+    kernels almost antipodal to the candidate) is a factor after ``exp``. The kernels of
+    all experts sit side by side, unpadded, in work arrays reused from block to block
+    (fresh arrays of this size cost page faults on every call).
     """
 
     def __init__(self, experts: list[MotionExpert]) -> None:
-        n_e, n_k = len(experts), max(len(x.log_w) for x in experts)
         h = np.stack([x.h for x in experts])
         h_conj = quat_conjugate(h[:, 3:])
         self._a = quat_rotate(h_conj, h[:, :3])  # (E, 3)
         self._inv_sigma = np.array([1.0 / x.sigma_p for x in experts])
-        self._kappa = np.array([x.kappa for x in experts])
-        self._c = np.zeros((n_e, n_k, 3))
-        self._mu = np.zeros((n_e, n_k, 4))
-        self._mu[..., 3] = 1.0
-        self._log_w = np.full((n_e, n_k), -np.inf)  # padding kernels weigh nothing
+        sizes = np.array([len(x.log_w) for x in experts])
+        self._starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        self._ends = self._starts + sizes
+        self._sizes = sizes
+        n = int(sizes.sum())
+        #: Per expert ``(4, K_e)``: ``[c_kᵀ; log w_k − ½‖c_k‖²]`` (position terms).
+        self._lin: list[FloatArray] = []
+        #: ``(4, ΣK)``: ``κ_e μ_kᵀ`` of every expert's kernels (rotation terms).
+        self._kmu = np.empty((4, n))
         for i, x in enumerate(experts):
-            k = len(x.log_w)
-            self._c[i, :k] = quat_rotate(h_conj[i], x.m_pos) * self._inv_sigma[i]
-            self._mu[i, :k] = quat_multiply(quat_multiply(h_conj[i], x.m_quat), h[i, 3:])
-            self._log_w[i, :k] = x.log_w
-        self._c2 = np.sum(self._c * self._c, axis=-1)
-        self._mu_t = self._mu.transpose(0, 2, 1)
-        self._c_t = self._c.transpose(0, 2, 1)
+            c = quat_rotate(h_conj[i], x.m_pos) * self._inv_sigma[i]
+            lin = np.empty((4, len(c)))
+            lin[:3] = c.T
+            lin[3] = x.log_w - 0.5 * np.sum(c * c, axis=-1)
+            self._lin.append(lin)
+            mu = quat_multiply(quat_multiply(h_conj[i], x.m_quat), h[i, 3:])
+            self._kmu[:, self._starts[i] : self._ends[i]] = (x.kappa * mu).T
         self._weight = np.array([x.weight for x in experts])
         self._const = sum(
             x.weight
             * (gaussian_log_normalizer(x.sigma_p, 3) + log_vmf_normalizer(x.kappa) - LOG_2)
             for x in experts
         )
+        self._work: dict[int, tuple[FloatArray, FloatArray, np.ndarray]] = {}
 
     def __call__(self, m_b: ArrayLike) -> FloatArray:
         """``(C,)`` PoE log-likelihoods of object motions ``m_b`` ``(C, 7)``."""
         m_b = _as_float(m_b, 7, "object motions").reshape(-1, 7)
-        out = np.empty(len(m_b))
-        for lo in range(0, len(m_b), POE_BLOCK):
-            out[lo : lo + POE_BLOCK] = self._block(m_b[lo : lo + POE_BLOCK])
-        return out
-
-    def _block(self, m_b: FloatArray) -> FloatArray:
+        n_e = len(self._lin)
         rot = quat_to_matrix(m_b[:, 3:])  # (C, 3, 3)
         rotated_a = np.einsum("cij,ej->eci", rot, self._a)
-        x = (m_b[None, :, :3] + self._a[:, None, :] - rotated_a) * self._inv_sigma[:, None, None]
-        # log k = log w − d²/2 + log cosh(κ⟨q, μ⟩), in place on (E, C, K) arrays: log cosh t =
-        # |t| + log1p(e^{−2|t|}) − log 2 (the constant is in _const). Exponents are clipped
-        # where the term is far below the rounding of what it is added to (e^{−60} next to
-        # |t| ≥ 30, e^{−700} next to the row's maximum term 1): the same numbers, without
-        # numpy's slow underflow path. Blocks of POE_BLOCK candidates stay in the cache.
-        t = x @ self._c_t
-        t *= -2.0
-        t += np.sum(x * x, axis=-1)[..., None]
-        t += self._c2[:, None, :]
-        np.maximum(t, 0.0, out=t)
-        log_k = np.multiply(t, -0.5, out=t)
-        log_k += self._log_w[:, None, :]
-        kd = m_b[None, :, 3:] @ self._mu_t
+        # [x, 1] per expert and candidate, x = (t_b + a − R_b a)/σ.
+        x1 = np.empty((n_e, len(m_b), 4))
+        x1[..., :3] = m_b[None, :, :3] + self._a[:, None, :]
+        x1[..., :3] -= rotated_a
+        x1[..., :3] *= self._inv_sigma[:, None, None]
+        x1[..., 3] = 1.0
+        half_x2 = 0.5 * np.einsum("eci,eci->ce", x1[..., :3], x1[..., :3])
+        rows = np.empty((len(m_b), n_e))
+        for lo in range(0, len(m_b), POE_BLOCK):
+            hi = lo + POE_BLOCK
+            rows[lo:hi] = self._block(x1[:, lo:hi], m_b[lo:hi, 3:])
+        rows -= half_x2
+        out: FloatArray = rows @ self._weight + self._const
+        return out
+
+    def _buffers(self, n_c: int) -> tuple[FloatArray, FloatArray, np.ndarray]:
+        work = self._work.get(n_c)
+        if work is None:
+            shape = (n_c, self._kmu.shape[1])
+            work = (np.empty(shape), np.empty(shape), np.empty(shape, bool))
+            self._work[n_c] = work
+        return work
+
+    def _block(self, x1: FloatArray, q: FloatArray) -> FloatArray:
+        """``(C, E)`` log Σ_k of each expert's kernels but ``−½‖x‖²``, for ``[x, 1]``
+        ``(E, C, 4)`` and quaternions ``q`` ``(C, 4)``."""
+        log_k, kd, mask = self._buffers(len(q))
+        # log k of every candidate (rows) and kernel (columns, the experts side by side):
+        # the position terms, then κ|⟨q, μ⟩|.
+        for i, lin in enumerate(self._lin):
+            np.matmul(x1[i], lin, out=log_k[:, self._starts[i] : self._ends[i]])
+        np.matmul(q, self._kmu, out=kd)
         np.abs(kd, out=kd)
-        kd *= self._kappa[:, None, None]
         log_k += kd
-        near = kd < LOG1P_CUTOFF  # elsewhere log1p(e^{−2|t|}) < 1e-26: nothing to add
-        log_k[near] += np.log1p(np.exp(-2.0 * kd[near]))
-        top = np.max(log_k, axis=-1, keepdims=True)
-        top = np.where(np.isfinite(top), top, 0.0)
-        log_k -= top
-        np.maximum(log_k, -700.0, out=log_k)
+        top = np.maximum.reduceat(log_k, self._starts, axis=1)  # (C, E)
+        log_k -= np.repeat(top, self._sizes, axis=1)
+        # Exponents far below the maximum are clipped (numpy's underflow path is slow).
+        np.less(log_k, MIN_EXPONENT, out=mask)
+        np.copyto(log_k, MIN_EXPONENT, where=mask)
         np.exp(log_k, out=log_k)
-        with np.errstate(divide="ignore"):
-            rows = np.log(np.sum(log_k, axis=-1)) + top[..., 0]
-        out: FloatArray = (rows * self._weight[:, None]).sum(axis=0) + self._const
+        np.less(kd, LOG1P_CUTOFF, out=mask)  # elsewhere log1p(e^{−2|t|}) < 1e-26
+        if mask.any():
+            log_k[mask] *= 1.0 + np.exp(-2.0 * kd[mask])
+        out: FloatArray = np.log(np.add.reduceat(log_k, self._starts, axis=1))
+        out += top
         return out
 
 
