@@ -69,17 +69,14 @@ def quat_multiply(a: ArrayLike, b: ArrayLike) -> FloatArray:
     """Hamilton product ``a ⊗ b`` (rotate by ``b`` first, then ``a``)."""
     a = _as_float(a, 4, "quaternion")
     b = _as_float(b, 4, "quaternion")
-    ax, ay, az, aw = np.moveaxis(a, -1, 0)
-    bx, by, bz, bw = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ],
-        axis=-1,
-    )
+    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    out: FloatArray = np.empty((*np.broadcast_shapes(a.shape[:-1], b.shape[:-1]), 4))
+    out[..., 0] = aw * bx + ax * bw + ay * bz - az * by
+    out[..., 1] = aw * by - ax * bz + ay * bw + az * bx
+    out[..., 2] = aw * bz + ax * by - ay * bx + az * bw
+    out[..., 3] = aw * bw - ax * bx - ay * by - az * bz
+    return out
 
 
 def quat_rotate(q: ArrayLike, v: ArrayLike) -> FloatArray:
@@ -88,7 +85,8 @@ def quat_rotate(q: ArrayLike, v: ArrayLike) -> FloatArray:
     v = _as_float(v, 3, "vector")
     xyz = q[..., :3]
     w = q[..., 3:4]
-    t = 2.0 * _cross(xyz, v)
+    t = _cross(xyz, v)
+    t *= 2.0
     return v + w * t + _cross(xyz, t)
 
 
@@ -97,13 +95,17 @@ def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
     batches: it moves axes around on every call)."""
     ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
     bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
+    out: FloatArray = np.empty((*np.broadcast_shapes(a.shape[:-1], b.shape[:-1]), 3))
+    out[..., 0] = ay * bz - az * by
+    out[..., 1] = az * bx - ax * bz
+    out[..., 2] = ax * by - ay * bx
+    return out
 
 
 def quat_to_matrix(q: ArrayLike) -> FloatArray:
     """Rotation matrices ``(..., 3, 3)`` of unit quaternions ``(..., 4)``."""
     q = _as_float(q, 4, "quaternion")
-    x, y, z, w = np.moveaxis(q, -1, 0)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     xx, yy, zz = x * x, y * y, z * z
     xy, xz, yz = x * y, x * z, y * z
     wx, wy, wz = w * x, w * y, w * z
@@ -262,12 +264,10 @@ def compose(a: ArrayLike, b: ArrayLike) -> FloatArray:
     """``a ∘ b``: the pose ``b`` expressed in ``a``'s parent frame."""
     a = _as_float(a, 7, "pose")
     b = _as_float(b, 7, "pose")
-    position = a[..., :3] + quat_rotate(a[..., 3:], b[..., :3])
-    quat = quat_multiply(a[..., 3:], b[..., 3:])
-    batch = np.broadcast_shapes(position.shape[:-1], quat.shape[:-1])
-    return np.concatenate(
-        [np.broadcast_to(position, (*batch, 3)), np.broadcast_to(quat, (*batch, 4))], axis=-1
-    )
+    out: FloatArray = np.empty((*np.broadcast_shapes(a.shape[:-1], b.shape[:-1]), 7))
+    out[..., :3] = a[..., :3] + quat_rotate(a[..., 3:], b[..., :3])
+    out[..., 3:] = quat_multiply(a[..., 3:], b[..., 3:])
+    return out
 
 
 def inverse(pose: ArrayLike) -> FloatArray:
