@@ -17,8 +17,9 @@ height and tilt (``search="se2"``); densities are always evaluated on the SE(3) 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -55,6 +56,7 @@ from pioneer_push_predictor.learning.motion import (
     Action,
     ActionLike,
     MotionExpert,
+    MotionModel,
 )
 from pioneer_push_predictor.learning.query import (
     ContactFrame,
@@ -62,6 +64,7 @@ from pioneer_push_predictor.learning.query import (
     QueryPoses,
     build_query_density,
     choose_contact_frame,
+    contact_candidates,
     contact_frame_at,
     environment_log_q,
     sample_environment_frames,
@@ -70,6 +73,11 @@ from pioneer_push_predictor.rng import RngLike, as_generator
 from pioneer_push_predictor.robot import Link, base_pose_from_link, parse_link
 
 SEARCH_SPACES = ("se2", "se3")
+#: Per shot and kind, results kept by :meth:`ShotCache.memo` (contact candidates per link
+#: pose, experts per contact): requests on one shot reuse them.
+SHOT_MEMO_LIMIT = 64
+
+_T = TypeVar("_T")
 
 
 @dataclass(frozen=True)
@@ -271,6 +279,25 @@ class ShotCache:
             self._entry = (id(features), {"features": features})  # keeps the id valid
         return self._entry[1]
 
+    def memo(
+        self,
+        features: SurfaceFeatures,
+        kind: str,
+        key: Hashable,
+        compute: Callable[[], _T],
+        limit: int = SHOT_MEMO_LIMIT,
+    ) -> _T:
+        """``compute()`` once per ``key`` of ``kind`` on ``features`` (at most ``limit``
+        keys of a kind are kept per shot, the oldest dropped first)."""
+        entries: dict[Hashable, _T] = self.of(features).setdefault(kind, {})
+        if key in entries:
+            return entries[key]
+        value = compute()
+        if len(entries) >= limit:
+            del entries[next(iter(entries))]
+        entries[key] = value
+        return value
+
 
 class PushPredictor:
     """Predicts object poses after a push from one shot's features (the paper's RO+kOE).
@@ -463,22 +490,28 @@ class PushPredictor:
         relative to ``features.object_pose``."""
         settings = self.model.settings
         b = features.object_pose
+        link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
+        contact_model = self.model.contact_models[link]
         if contact_index is None:
+            candidates = self._shot.memo(
+                features, "contact candidates",
+                (link, link_pose.tobytes(), settings.query, settings.contact),
+                lambda: contact_candidates(contact_model, features, link_pose, settings.query,
+                                           settings.contact),
+            )  # fmt: skip
             cf = choose_contact_frame(
-                self.model.contact_models[link], features, link_pose, settings.query,
-                settings.contact, rng,
+                contact_model, features, link_pose, settings.query, settings.contact, rng,
+                candidates,
             )  # fmt: skip
         else:
-            cf = contact_frame_at(self.model.contact_models[link], features, link_pose,
-                                  contact_index)  # fmt: skip
+            cf = contact_frame_at(contact_model, features, link_pose, contact_index)
         ro = find_motion_model(self.model.motion_models, link, action, "robot")
-        cap = self.budget.max_expert_kernels
         if centre is not None:
             centre = np.asarray(centre, dtype=np.float64).reshape(3)
         elif ro.context_sigma is not None:
-            centre = object_centre(features)
+            centre = self._object_centre(features)
         context = None if centre is None else robot_context(cf.frame, centre)
-        experts = [ro.expert(cf.u, cf.r, relative(cf.frame, b), cap, context)]
+        experts = [self._expert(features, ro, cf.u, cf.r, relative(cf.frame, b), context)]
         env_frames = np.zeros((0, 7))
         if num_env_contacts:
             oe = find_motion_model(self.model.motion_models, link, action, "environment")
@@ -489,12 +522,38 @@ class PushPredictor:
             env_frames = ef.frames
             contexts = [None] * len(ef)
             if oe.context_sigma is not None:
-                centre = object_centre(features) if centre is None else centre
+                centre = self._object_centre(features) if centre is None else centre
                 contexts = list(environment_context(ef.frames, centre, link_pose))
             for i in range(len(ef)):
                 h = relative(ef.frames[i], b)
-                experts.append(oe.expert(ef.u[i], ef.r[i], h, cap, contexts[i]))
+                experts.append(self._expert(features, oe, ef.u[i], ef.r[i], h, contexts[i]))
         return experts, env_frames, cf
+
+    def _object_centre(self, features: SurfaceFeatures) -> FloatArray:
+        """The features' centre (:func:`object_centre`, once per shot)."""
+        centre: FloatArray = self._shot.memo(features, "centre", None,
+                                             lambda: object_centre(features))  # fmt: skip
+        return centre
+
+    def _expert(
+        self,
+        features: SurfaceFeatures,
+        model: MotionModel,
+        u: FloatArray,
+        r: FloatArray,
+        h: FloatArray,
+        context: FloatArray | None,
+    ) -> MotionExpert:
+        """``model.expert(u, r, h, cap, context)``, once per shot and argument values."""
+        cap = self.budget.max_expert_kernels
+        key = (id(model), u.tobytes(), r.tobytes(), h.tobytes(), cap,
+               None if context is None else np.asarray(context).tobytes())  # fmt: skip
+        kept: tuple[MotionModel, MotionExpert] = self._shot.memo(
+            features, "experts", key, lambda: (model, model.expert(u, r, h, cap, context))
+        )
+        if kept[0] is not model:  # another model at a reused address
+            return model.expert(u, r, h, cap, context)
+        return kept[1]
 
     # ------------------------------------------------------------------ search
 

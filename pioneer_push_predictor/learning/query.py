@@ -357,27 +357,41 @@ class ContactFrame:
     log_q: float
 
 
-def choose_contact_frame(
+@dataclass(frozen=True)
+class ContactCandidates:
+    """The features a link pose may touch and their scores: what
+    :func:`choose_contact_frame` computes before its annealing (a function of the contact
+    model, the features and the link pose alone, so it can be kept per shot).
+
+    ``index`` ``(M,)`` into the features; ``frames``/``u`` ``(M, 7)`` their contact frames
+    and the link pose relative to them; ``score`` ``(M,)`` log ``C^L(u, r)``;
+    ``distances`` ``(M, M)`` between their positions and ``extent`` the largest extent of
+    those positions along an axis (the annealing's neighbourhoods).
+    """
+
+    index: np.ndarray
+    frames: FloatArray
+    u: FloatArray
+    score: FloatArray
+    distances: FloatArray
+    extent: float
+
+
+def contact_candidates(
     model: ContactModel,
     features: SurfaceFeatures,
     link_pose: ArrayLike,
     settings: QuerySettings | None = None,
     contact_settings: ContactSettings | None = None,
-    rng: RngLike = None,
-) -> ContactFrame:
-    """``v^L``: the feature maximising ``Q^L(v) ∝ C^L(v⁻¹ ∘ s, r_v)`` for link pose ``s``.
-
-    Candidates are the features within the receptive field of the link face (doubled up
-    to ``frame_search_widenings`` times when none is); simulated annealing walks over
-    them, proposing neighbours within a radius that shrinks with the temperature, and
-    keeps the best seen.
-    """
+) -> ContactCandidates:
+    """The candidate contact frames of link pose ``s``: the features within the
+    receptive field of the link face (doubled up to ``frame_search_widenings`` times when
+    none is), scored by ``C^L(v⁻¹ ∘ s, r_v)``."""
     settings = settings or QuerySettings()
     contact_settings = contact_settings or ContactSettings()
     if model.link is None:
         msg = "choosing a link contact frame needs a robot–object contact model"
         raise LearningError(msg)
-    gen = as_generator(rng)
     link_pose = _as_float(link_pose, 7, "link pose")
     d = distance_to_link_face(features.positions, link_pose, model.link)
     radius = contact_settings.receptive_field
@@ -395,9 +409,37 @@ def choose_contact_frame(
     frames = contact_frames(features.poses[cand])
     u = relative(frames, link_pose)
     score = model.log_density(u, features.curvatures[cand])
-    best = _anneal_discrete(score, features.positions[cand], settings.frame_sa_iterations, gen)
-    j = cand[best]
-    return ContactFrame(int(j), frames[best], u[best], features.curvatures[j], float(score[best]))
+    positions = features.positions[cand]
+    distances = np.linalg.norm(positions[None, :, :] - positions[:, None, :], axis=-1)
+    extent = float(np.max(np.ptp(positions, axis=0))) or 1.0
+    return ContactCandidates(cand, frames, u, score, distances, extent)
+
+
+def choose_contact_frame(
+    model: ContactModel,
+    features: SurfaceFeatures,
+    link_pose: ArrayLike,
+    settings: QuerySettings | None = None,
+    contact_settings: ContactSettings | None = None,
+    rng: RngLike = None,
+    candidates: ContactCandidates | None = None,
+) -> ContactFrame:
+    """``v^L``: the feature maximising ``Q^L(v) ∝ C^L(v⁻¹ ∘ s, r_v)`` for link pose ``s``.
+
+    Candidates are :func:`contact_candidates` (pass them as ``candidates`` to reuse them
+    for the same model, features, link pose and settings); simulated annealing walks over
+    them, proposing neighbours within a radius that shrinks with the temperature, and
+    keeps the best seen.
+    """
+    settings = settings or QuerySettings()
+    gen = as_generator(rng)
+    if candidates is None:
+        candidates = contact_candidates(model, features, link_pose, settings, contact_settings)
+    c = candidates
+    best = _anneal_discrete(c.score, c.distances, c.extent, settings.frame_sa_iterations, gen)
+    j = c.index[best]
+    return ContactFrame(int(j), c.frames[best], c.u[best], features.curvatures[j],
+                        float(c.score[best]))  # fmt: skip
 
 
 def contact_frame_at(
@@ -429,17 +471,22 @@ def nearest_contact_index(features: SurfaceFeatures, link_pose: ArrayLike, link:
 
 
 def _anneal_discrete(
-    score: FloatArray, positions: FloatArray, iterations: int, gen: np.random.Generator
+    score: FloatArray,
+    distances: FloatArray,
+    extent: float,
+    iterations: int,
+    gen: np.random.Generator,
 ) -> int:
-    """Simulated annealing over candidates (docs/method.md schedule); index of the best seen."""
+    """Simulated annealing over candidates (docs/method.md schedule) with pairwise
+    distances ``distances`` ``(n, n)`` and proposal radius ``t · extent``; index of the best
+    seen."""
     n = len(score)
     if n == 1:
         return 0
-    extent = float(np.max(np.ptp(positions, axis=0))) or 1.0
     state = int(gen.integers(n))
     best = state
     for t in np.linspace(1.0, 0.1, max(iterations, 1)):
-        near = np.flatnonzero(np.linalg.norm(positions - positions[state], axis=1) <= t * extent)
+        near = np.flatnonzero(distances[state] <= t * extent)
         proposal = int(near[gen.integers(len(near))])
         delta = score[proposal] - score[state]
         if delta >= 0.0 or gen.uniform() < np.exp(delta / (0.05 * t)):
