@@ -65,13 +65,20 @@ def quat_conjugate(q: ArrayLike) -> FloatArray:
     return out
 
 
+def _batch(a: FloatArray, b: FloatArray) -> tuple[int, ...]:
+    """The broadcast batch shape of two ``(..., n)`` arrays (the common case first)."""
+    if a.shape[:-1] == b.shape[:-1]:
+        return a.shape[:-1]
+    return np.broadcast_shapes(a.shape[:-1], b.shape[:-1])
+
+
 def quat_multiply(a: ArrayLike, b: ArrayLike) -> FloatArray:
     """Hamilton product ``a ⊗ b`` (rotate by ``b`` first, then ``a``)."""
     a = _as_float(a, 4, "quaternion")
     b = _as_float(b, 4, "quaternion")
     ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    out: FloatArray = np.empty((*np.broadcast_shapes(a.shape[:-1], b.shape[:-1]), 4))
+    out: FloatArray = np.empty((*_batch(a, b), 4))
     out[..., 0] = aw * bx + ax * bw + ay * bz - az * by
     out[..., 1] = aw * by - ax * bz + ay * bw + az * bx
     out[..., 2] = aw * bz + ax * by - ay * bx + az * bw
@@ -95,7 +102,7 @@ def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
     batches: it moves axes around on every call)."""
     ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
     bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
-    out: FloatArray = np.empty((*np.broadcast_shapes(a.shape[:-1], b.shape[:-1]), 3))
+    out: FloatArray = np.empty((*_batch(a, b), 3))
     out[..., 0] = ay * bz - az * by
     out[..., 1] = az * bx - ax * bz
     out[..., 2] = ax * by - ay * bx
@@ -264,7 +271,7 @@ def compose(a: ArrayLike, b: ArrayLike) -> FloatArray:
     """``a ∘ b``: the pose ``b`` expressed in ``a``'s parent frame."""
     a = _as_float(a, 7, "pose")
     b = _as_float(b, 7, "pose")
-    out: FloatArray = np.empty((*np.broadcast_shapes(a.shape[:-1], b.shape[:-1]), 7))
+    out: FloatArray = np.empty((*_batch(a, b), 7))
     out[..., :3] = a[..., :3] + quat_rotate(a[..., 3:], b[..., :3])
     out[..., 3:] = quat_multiply(a[..., 3:], b[..., 3:])
     return out

@@ -325,6 +325,9 @@ class PushPredictor:
         #: (built when first asked for) and the environment contacts' ``Q^E`` — shared
         #: with the variants of this predictor (:meth:`variant`).
         self._shot = shot_cache or ShotCache()
+        #: The last experts scored and their product (the search's, reused by the Laplace
+        #: covariances of the same prediction).
+        self._last_product: tuple[list[MotionExpert], ExpertProduct] | None = None
 
     def variant(self, model: PushModel, density: DensityCalibration | None) -> PushPredictor:
         """A predictor on ``model`` — the same contact models with other motion models or
@@ -460,7 +463,7 @@ class PushPredictor:
     ) -> FloatArray:
         """``(K, 3, 3)`` Laplace covariances of the PoE over final ``(x, y, yaw)``."""
         yaw_b = float(yaw_from_quat(b[3:]))
-        poe = ExpertProduct(experts)
+        poe = self._product(experts)
 
         def log_likelihood(xyyaw: FloatArray) -> FloatArray:
             poses = np.empty((len(xyyaw), 7))
@@ -573,14 +576,15 @@ class PushPredictor:
         finals = compose(b, samples)  # object poses after the push (world)
         if self.search == "se2":
             finals = self._lift_planar(finals, b)
-        poe = ExpertProduct(experts)
-        loglik = poe(relative(b, finals)).reshape(n_c, n_s)
+        poe = self._product(experts)
+        b_inv = inverse(b)  # relative(b, x) = compose(b_inv, x), b_inv once
+        loglik = poe(compose(b_inv, finals)).reshape(n_c, n_s)
         pick = np.argmax(loglik, axis=1)
         state = finals.reshape(n_c, n_s, 7)[np.arange(n_c), pick]
         score = loglik[np.arange(n_c), pick]
         for t in np.linspace(bud.t_start, bud.t_end, bud.iterations):
             proposal = self._perturb(state, t, gen)
-            new = poe(relative(b, proposal))
+            new = poe(compose(b_inv, proposal))
             delta = new - score
             with np.errstate(over="ignore"):
                 accept = (delta >= 0.0) | (
@@ -588,7 +592,16 @@ class PushPredictor:
                 )
             state = np.where(accept[:, None], proposal, state)
             score = np.where(accept, new, score)
-        return relative(b, state), score
+        return compose(b_inv, state), score
+
+    def _product(self, experts: list[MotionExpert]) -> ExpertProduct:
+        """The :class:`ExpertProduct` of ``experts`` (built once per list of experts)."""
+        last = self._last_product
+        if last is not None and last[0] is experts:
+            return last[1]
+        poe = ExpertProduct(experts)
+        self._last_product = (experts, poe)
+        return poe
 
     @staticmethod
     def _lift_planar(finals: FloatArray, b: FloatArray) -> FloatArray:

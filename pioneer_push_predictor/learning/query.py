@@ -148,14 +148,32 @@ def collides_with_object(
     pts = pts[::stride, :2]
     bx, by, byaw = pose_to_se2(base_pose_from_link(poses, link)).T
     cb, sb = np.cos(byaw), np.sin(byaw)
+    out = np.zeros(len(poses), dtype=bool)
+    # Poses in chunks whose (poses × points) arrays stay in the cache.
+    chunk = max(1, COLLISION_CHUNK_PAIRS // len(pts))
+    for lo in range(0, len(poses), chunk):
+        part = slice(lo, lo + chunk)
+        out[part] = _collides(pts, bx[part], by[part], cb[part], sb[part],
+                              settings.collision_tolerance)  # fmt: skip
+    return out
+
+
+#: (pose, point) pairs per chunk of :func:`collides_with_object`.
+COLLISION_CHUNK_PAIRS = 32_768
+
+
+def _collides(
+    pts: FloatArray, bx: FloatArray, by: FloatArray, cb: FloatArray, sb: FloatArray, tol: float
+) -> np.ndarray:
+    """``(N,)``: do ground points ``(M, 2)`` fall in the footprint at base poses
+    ``(bx, by)`` with heading cosines/sines ``(cb, sb)`` (rectangles shrunk by ``tol``)?"""
     # The points in each base frame once (N, M); each rectangle is then a fixed 2-D
     # rotation of those (no trigonometry per pose and rectangle).
     dx = pts[None, :, 0] - bx[:, None]
     dy = pts[None, :, 1] - by[:, None]
     px = cb[:, None] * dx + sb[:, None] * dy
     py = -sb[:, None] * dx + cb[:, None] * dy
-    out = np.zeros(len(poses), dtype=bool)
-    tol = settings.collision_tolerance
+    out = np.zeros(len(bx), dtype=bool)
     # Only poses with a point inside the footprint's bounding box can collide.
     lo, hi = _BOX[0] + tol, _BOX[1] - tol
     rows = np.flatnonzero(((px > lo[0]) & (px < hi[0]) & (py > lo[1]) & (py < hi[1])).any(axis=1))
