@@ -85,6 +85,8 @@ PLANAR_Z_STD = 0.002
 PLANAR_TILT_STD = math.radians(0.5)
 #: Step (m) of the search for the start pose's back-off.
 BACKOFF_STEP = 0.0005
+#: Start poses kept per object (by link pose; the oldest dropped first).
+START_POSE_MEMO = 64
 
 
 def shipped_model_path() -> Path:
@@ -372,6 +374,8 @@ class PushService:
         self._waiting_lock = threading.Lock()
         self._registry: dict[tuple[str, int], Predictor] = {}
         self._improved_searches: tuple[int, tuple[PushPredictor, ...]] | None = None
+        #: Start poses of the current object (its number, then by link pose).
+        self._start_poses: tuple[int, dict[tuple, tuple[FloatArray, float]]] = (0, {})
 
     # ------------------------------------------------------------------ state
 
@@ -444,15 +448,30 @@ class PushService:
     def query_poses(self, seen: ObjectSeen, n: int) -> dict[Link, QueryPoses]:
         """The ``n`` best query poses of each link on ``seen``, best first. A link with no
         feasible pose is left out; :class:`PredictionError` when no link has one."""
+        out = self._query_poses(seen, n, give_way=False)
+        assert out is not None  # only a query that gives way stops early
+        return out
+
+    def query_poses_giving_way(self, seen: ObjectSeen, n: int) -> dict[Link, QueryPoses] | None:
+        """:meth:`query_poses`, link by link, giving way to predictions: None when one
+        was waiting before a link (the links done so far stay cached; call again)."""
+        return self._query_poses(seen, n, give_way=True)
+
+    def _query_poses(
+        self, seen: ObjectSeen, n: int, give_way: bool
+    ) -> dict[Link, QueryPoses] | None:
         predictor = self._require_predictor()
         out, errors = {}, []
-        with self._predict_lock:
-            for link in QUERY_LINKS:
-                if link in predictor.model.contact_models:
-                    try:
-                        out[link] = predictor.query_poses(seen.features, link, n)
-                    except LearningError as err:
-                        errors.append(str(err))
+        for link in QUERY_LINKS:
+            if link not in predictor.model.contact_models:
+                continue
+            if give_way and self.predictions_waiting:
+                return None
+            with self._predict_lock:
+                try:
+                    out[link] = predictor.query_poses(seen.features, link, n)
+                except LearningError as err:
+                    errors.append(str(err))
         if not out:
             msg = "; ".join(errors) or "the model has no link contact model"
             raise PredictionError(msg, Status.NO_FEASIBLE_CONTACT)
@@ -501,10 +520,7 @@ class PushService:
         with _Held(self._predict_lock):
             links = self._links_for(predictor, request, choice, action)
             link, link_pose = self._contact(predictor, request, links, features)
-            robot_pose, backoff = start_pose_with_standoff(
-                link_pose, link, features.positions, self.settings.start_standoff,
-                self.settings.max_start_backoff,
-            )  # fmt: skip
+            robot_pose, backoff = self._start_pose(seen, link, link_pose)
             self._check_reaches(link, backoff, action)
             try:
                 if choice.kind is PredictorKind.BASELINE:
@@ -548,6 +564,27 @@ class PushService:
             seen, prediction, choice.name, initial.copy(), finals, motions, covariances,
             robot_pose, backoff,
         )  # fmt: skip
+
+    def _start_pose(
+        self, seen: ObjectSeen, link: Link, link_pose: FloatArray
+    ) -> tuple[FloatArray, float]:
+        """:func:`start_pose_with_standoff` on ``seen``, once per object, link pose and
+        settings (requests on one shot mostly push from the same query poses)."""
+        settings = self.settings
+        key = (link, np.asarray(link_pose, dtype=np.float64).tobytes(),
+               settings.start_standoff, settings.max_start_backoff)  # fmt: skip
+        if self._start_poses[0] != seen.number:
+            self._start_poses = (seen.number, {})
+        kept = self._start_poses[1]
+        if key not in kept:
+            if len(kept) >= START_POSE_MEMO:
+                del kept[next(iter(kept))]
+            kept[key] = start_pose_with_standoff(
+                link_pose, link, seen.features.positions, settings.start_standoff,
+                settings.max_start_backoff,
+            )  # fmt: skip
+        pose, backoff = kept[key]
+        return pose.copy(), backoff
 
     def _improved(self, predictor: PushPredictor) -> tuple[PushPredictor, ...]:
         """The improved predictors' searches on ``predictor``'s model (built once per

@@ -199,6 +199,29 @@ def test_query_poses_of_both_links(service):
         np.testing.assert_allclose(q.link_poses[:, 2], LINK_Z_CENTRE, atol=1e-9)
 
 
+def test_query_poses_give_way_to_a_waiting_prediction(service):
+    service._waiting = 1  # a prediction waits for the predictor
+    assert service.query_poses_giving_way(service.latest, 4) is None
+    service._waiting = 0
+    poses = service.query_poses_giving_way(service.latest, 4)
+    assert poses is not None and set(poses) == {Link.FRONT, Link.SIDE}
+    for link, q in service.query_poses(service.latest, 4).items():
+        np.testing.assert_array_equal(q.link_poses, poses[link].link_poses)
+
+
+def test_answers_on_one_shot_repeat_the_fresh_answer(predictor, service, features):
+    """Per-shot memos (start poses, contact candidates, experts) change no answer."""
+    request = _request(num_env_contacts=3, link="")
+    warm = [service.predict(request, STAMP + 1.0) for _ in range(2)][-1]
+    fresh = PushService(PushPredictor(predictor.model, BUDGET), ServiceSettings(seed=4))
+    fresh.set_features(replace(features), STAMP + 0.5)
+    cold = fresh.predict(request, STAMP + 1.0)
+    np.testing.assert_array_equal(warm.robot_pose, cold.robot_pose)
+    np.testing.assert_array_equal(warm.object_poses, cold.object_poses)
+    np.testing.assert_array_equal(warm.prediction.log_likelihoods,
+                                  cold.prediction.log_likelihoods)  # fmt: skip
+
+
 def test_a_new_object_can_arrive_while_a_prediction_runs(service, features):
     moved = replace(features, stamp=STAMP + 3.0)
     errors: list[BaseException] = []

@@ -317,15 +317,22 @@ class PredictorNode(Node):
         if self._core.predictions_waiting:
             self._query_deferred = True  # the service triggers again when it is done
             return
-        self._query_done = seen.number
         try:
-            by_link = self._core.query_poses(seen, self._config.query_pose_count)
+            by_link = self._core.query_poses_giving_way(seen, self._config.query_pose_count)
         except Exception as err:  # never die on an object
+            self._query_done = seen.number
             self.get_logger().warning(
                 f"no query poses for object {seen.number}: {err}",
                 throttle_duration_sec=LOG_THROTTLE_S,
             )
             return
+        if by_link is None:  # a prediction came first (query densities stay cached)
+            self._query_deferred = True
+            if not self._core.predictions_waiting:  # it ended meanwhile
+                self._query_deferred = False
+                self._query_guard.trigger()
+            return
+        self._query_done = seen.number
         header = self._answer_header(seen.tag)
         merged = []
         for link, query in by_link.items():
