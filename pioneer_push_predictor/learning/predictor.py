@@ -38,7 +38,6 @@ from pioneer_push_predictor.geometry import (
     quat_from_yaw,
     quat_multiply,
     quat_rotate,
-    quat_to_matrix,
     relative,
     yaw_from_quat,
 )
@@ -163,6 +162,36 @@ LOG1P_CUTOFF = 30.0
 MIN_EXPONENT = -700.0
 
 
+def _quat_products_to_matrix() -> FloatArray:
+    """``(16, 9)``: rotation matrix entries (row-major, less the identity) as linear
+    combinations of the products ``q_i q_j`` of a quaternion's components."""
+    at = {c: i for i, c in enumerate("xyzw")}
+    entries = (
+        ((-2, "yy"), (-2, "zz")), ((2, "xy"), (-2, "wz")), ((2, "xz"), (2, "wy")),
+        ((2, "xy"), (2, "wz")), ((-2, "xx"), (-2, "zz")), ((2, "yz"), (-2, "wx")),
+        ((2, "xz"), (-2, "wy")), ((2, "yz"), (2, "wx")), ((-2, "xx"), (-2, "yy")),
+    )  # fmt: skip
+    out = np.zeros((16, 9))
+    for k, terms in enumerate(entries):
+        for coef, (a, b) in terms:
+            out[4 * at[a] + at[b], k] = coef
+    return out
+
+
+_QUAT_PRODUCTS_TO_MATRIX = _quat_products_to_matrix()
+_IDENTITY_ROW = np.eye(3).reshape(9)
+
+
+def _rotation_matrices(q: FloatArray) -> FloatArray:
+    """``(C, 3, 3)`` rotation matrices of unit quaternions ``(C, 4)``: the values of
+    :func:`~pioneer_push_predictor.geometry.quat_to_matrix` in three array operations
+    (the ±2 factors and sums of two products are exact in either form)."""
+    products = (q[:, :, None] * q[:, None, :]).reshape(-1, 16)
+    rows = products @ _QUAT_PRODUCTS_TO_MATRIX
+    rows += _IDENTITY_ROW
+    return rows.reshape(-1, 3, 3)
+
+
 class ExpertProduct:
     """``Σ_e log M_e(m_b)`` of a list of experts, all at once: the same values as
     :func:`poe_log_likelihood` (to rounding), several times faster.
@@ -217,7 +246,7 @@ class ExpertProduct:
         """``(C,)`` PoE log-likelihoods of object motions ``m_b`` ``(C, 7)``."""
         m_b = _as_float(m_b, 7, "object motions").reshape(-1, 7)
         n_e = len(self._lin)
-        rot = quat_to_matrix(m_b[:, 3:])  # (C, 3, 3)
+        rot = _rotation_matrices(m_b[:, 3:])  # (C, 3, 3)
         rotated_a = np.einsum("cij,ej->eci", rot, self._a)
         # [x, 1] per expert and candidate, x = (t_b + a − R_b a)/σ.
         x1 = np.empty((n_e, len(m_b), 4))
