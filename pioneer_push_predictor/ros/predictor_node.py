@@ -26,6 +26,7 @@ It needs only ``/surface_features``: nothing that only the fake driver publishes
 
 from __future__ import annotations
 
+import threading
 import traceback
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,8 +47,13 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
-from pioneer_push_predictor.features import FeaturesError
-from pioneer_push_predictor.learning import ModelFileError, PushPredictor, load_model
+from pioneer_push_predictor.features import FeaturesError, SurfaceFeatures
+from pioneer_push_predictor.learning import (
+    ModelFileError,
+    PushPrediction,
+    PushPredictor,
+    load_model,
+)
 from pioneer_push_predictor.push_request import (
     RequestError,
     RequestLimits,
@@ -233,6 +239,13 @@ class PredictorNode(Node):
         )
         self._service = self.create_service(
             PredictPush, "predict_push", self._on_predict, callback_group=self._work_group
+        )
+        # Markers of the latest answer are drawn after the answer has gone out (drawing
+        # the shot's points costs several ms that the caller need not wait for).
+        self._markers_lock = threading.Lock()
+        self._markers_job: tuple[PushPrediction, SurfaceFeatures, Header] | None = None
+        self._markers_guard = self.create_guard_condition(
+            self._publish_markers, callback_group=MutuallyExclusiveCallbackGroup()
         )
 
     # ------------------------------------------------------------------ parameters
@@ -424,11 +437,23 @@ class PredictorNode(Node):
         response.covariances = answer.covariances.reshape(-1).tolist()
         response.compute_time = float(prediction.compute_time)
         self.predictions += 1
-        try:
-            self._marker_pub.publish(prediction_markers(prediction, seen.features, frame, stamp))
-        except Exception as err:  # drawing must not cost the answer
-            self.get_logger().warning(f"no markers for this prediction: {err}")
+        with self._markers_lock:
+            self._markers_job = (prediction, seen.features, header)
+        self._markers_guard.trigger()
         return response
+
+    def _publish_markers(self) -> None:
+        """The markers of the latest answer (older ones not drawn yet are skipped)."""
+        with self._markers_lock:
+            job, self._markers_job = self._markers_job, None
+        if job is None:
+            return
+        prediction, features, header = job
+        try:
+            markers = prediction_markers(prediction, features, header.frame_id, header.stamp)
+            self._marker_pub.publish(markers)
+        except Exception as err:  # drawing must not cost the node
+            self.get_logger().warning(f"no markers for this prediction: {err}")
 
 
 def main(args: list[str] | None = None) -> None:
