@@ -22,6 +22,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -72,6 +73,8 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--budgets", default="default,paper", help="comma-separated")
     args = parser.parse_args()
+    command = "PYTHONPATH=$PWD python " + " ".join(sys.argv)
+    load_start = os.getloadavg()[0]
 
     if args.model == "synthetic":
         model, _, _, _ = synthetic_training_set(contacts_per_link=30, repeats=3, seed=args.seed)
@@ -127,11 +130,13 @@ def main() -> None:
     out = {
         "what": "seconds per prediction (wall; cpu_*: process CPU time, which a loaded machine "
         "inflates less), one core, synthetic cuboid shot, TURN_LEFT, front link",
+        "command": command,
         "model": args.model or str(default_model_path()),
         "machine": {
             "python": platform.python_version(),
             "cpu": platform.processor(),
             "cores_visible": os.cpu_count(),
+            "load_average_1min": [load_start, os.getloadavg()[0]],
         },
         "model_kernel_bytes": int(model_bytes),
         "results": results,

@@ -16,6 +16,10 @@ answer) and the predictor's own ``compute_time``:
 - ``concurrent_4``: 4 client nodes, each sending ``--calls`` / 2 requests back to back at
   the same time; errors are answers other than ``OK`` and calls without an answer.
 
+Beside the times, each measurement reports the node process's CPU seconds per call (user +
+system, from ``/proc``: what a loaded machine inflates least) and the load average before
+and after it.
+
     PYTHONPATH=$PWD python bench/bench_service.py --out bench/results/service.json
 """
 
@@ -54,6 +58,12 @@ def _stats(values: list[float]) -> dict:
         "max": float(a.max()),
         "n": len(a),
     }
+
+
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds of process ``pid`` so far (all its threads)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def _model(path: Path | None, workdir: Path) -> tuple[Path, str]:
@@ -116,6 +126,7 @@ def main() -> None:
     parser.add_argument("--budget", default="default", choices=["default", "paper"])
     parser.add_argument("--out", type=Path, default=Path("bench/results/service.json"))
     args = parser.parse_args()
+    command = "PYTHONPATH=$PWD python " + " ".join(sys.argv)
 
     import rclpy
     from pioneer_push_predictor_interfaces.srv import PredictPush
@@ -159,9 +170,21 @@ def main() -> None:
         def about(response, stamp: float) -> bool:
             return abs(conv.time_from_msg(response.object_pose.header.stamp) - stamp) < 1e-6
 
+        def phase_start() -> tuple[float, float]:
+            return _cpu_seconds(node_process.pid), os.getloadavg()[0]
+
+        def phase_end(start: tuple[float, float], calls: int) -> dict:
+            return {
+                "node_cpu_s_per_call": (_cpu_seconds(node_process.pid) - start[0]) / calls,
+                "load_average_1min": [start[1], os.getloadavg()[0]],
+            }
+
         # First request after each new shot (the first shot also warms the node up).
         first, first_compute = [], []
+        start = phase_start()
         for k, features in enumerate(shots):
+            if k == 1:
+                start = phase_start()
             t0 = time.perf_counter()
             stamp = publish(features)
             while True:
@@ -180,10 +203,12 @@ def main() -> None:
                 first_compute.append(response.compute_time)
         results["first_after_new_shot"] = {
             "round_trip_s": _stats(first), "compute_time_s": _stats(first_compute), "errors": 0,
+            **phase_end(start, len(first)),
         }  # fmt: skip
 
         # Repeated requests on the last shot.
         repeated, repeated_compute = [], []
+        start = phase_start()
         for i in range(args.calls):
             seconds, response = _call(clients[0], _request(i))
             if response is None or response.status != PredictPush.Response.OK:
@@ -192,7 +217,7 @@ def main() -> None:
             repeated_compute.append(response.compute_time)
         results["repeated"] = {
             "round_trip_s": _stats(repeated), "compute_time_s": _stats(repeated_compute),
-            "errors": 0,
+            "errors": 0, **phase_end(start, args.calls),
         }  # fmt: skip
 
         # 4 clients at once.
@@ -211,6 +236,7 @@ def main() -> None:
                         together_compute.append(response.compute_time)
 
         threads = [threading.Thread(target=worker, args=(c,)) for c in range(CLIENTS)]
+        start = phase_start()
         for t in threads:
             t.start()
         for t in threads:
@@ -218,13 +244,16 @@ def main() -> None:
         results["concurrent_4"] = {
             "round_trip_s": _stats(together), "compute_time_s": _stats(together_compute),
             "errors": len(errors), "calls": CLIENTS * per_client,
+            **phase_end(start, CLIENTS * per_client),
         }  # fmt: skip
         for name, r in results.items():
             rt = r["round_trip_s"]
             print(
                 f"{name:>22}: round trip p50 {rt['p50'] * 1000:6.1f} ms, p99 "
                 f"{rt['p99'] * 1000:6.1f} ms (n {rt['n']}, errors {r['errors']}); in the "
-                f"predictor p50 {r['compute_time_s']['p50'] * 1000:6.1f} ms",
+                f"predictor p50 {r['compute_time_s']['p50'] * 1000:6.1f} ms; node CPU "
+                f"{r['node_cpu_s_per_call'] * 1000:6.1f} ms per call; load "
+                f"{r['load_average_1min'][0]:.1f} -> {r['load_average_1min'][1]:.1f}",
                 flush=True,
             )
     finally:
@@ -242,6 +271,7 @@ def main() -> None:
             "seconds per /predict_push call (4 s pushes, RO+3OE, both links) from clients in "
             "another process than predictor_node, cylinder shots"
         ),
+        "command": command,
         "model": str(model),
         "model_kind": kind,
         "budget": args.budget,
