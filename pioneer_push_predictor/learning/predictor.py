@@ -651,8 +651,15 @@ class PushPredictor:
         kappa = bud.step_kappa / (t * t)
         if self.search == "se2":
             out[:, :2] += gen.normal(size=(len(state), 2)) * step
-            dyaw = gen.normal(size=len(state)) * (2.0 / np.sqrt(kappa))
-            out[:, 3:] = quat_multiply(quat_from_yaw(dyaw), state[:, 3:])
+            half = 0.5 * (gen.normal(size=len(state)) * (2.0 / np.sqrt(kappa)))
+            # quat_multiply(quat_from_yaw(dyaw), q) with the yaw quaternion's zero x, y
+            # terms left out (the same values: adding a zero product changes nothing).
+            sz, cw = np.sin(half), np.cos(half)
+            x, y, z, w = state[:, 3], state[:, 4], state[:, 5], state[:, 6]
+            out[:, 3] = cw * x - sz * y
+            out[:, 4] = cw * y + sz * x
+            out[:, 5] = cw * z + sz * w
+            out[:, 6] = cw * w - sz * z
         else:
             out[:, :3] += gen.normal(size=(len(state), 3)) * step
             delta = sample_vmf_about_identity(kappa, len(state), gen)
