@@ -316,7 +316,9 @@ class MotionModelAt:
         if self.model.action_bandwidths.scaling != 0.0:
             m = pose_power(m, self._terms[1][order])
         b = self.model.bandwidths
-        weight = 1.0 if self.kind == "robot" else self.model.familiarity_weight(u, r, context)
+        deficit = self.model.familiarity_deficit(u, r, context)
+        scale = b.familiarity_scale
+        weight = 1.0 if self.kind == "robot" or scale <= 0.0 else float(np.exp(-deficit / scale))
         return MotionExpert(
             _as_float(h, 7, "h").reshape(7),
             np.ascontiguousarray(m[:, :3]),
@@ -325,6 +327,7 @@ class MotionModelAt:
             b.motion_sigma_p,
             b.motion_kappa,
             weight,
+            deficit,
         )
 
 

@@ -15,6 +15,18 @@ with :class:`DensityCalibration` ``(scale, sigma_xy, sigma_yaw)`` fitted on the 
 set by minimising the negative log density of the true outcomes
 (:func:`pioneer_push_predictor.training.calibrate.fit_calibration`) and stored in the
 model file.
+
+One scale for every push is too wide where the models know the contact and too narrow
+where they do not (the errors on an unfamiliar shape are several times those on the
+training shape). So the whole covariance also grows with the robot–object contact's
+familiarity deficit ``d`` (nats below the least familiar tenth of the training contacts,
+0 for a familiar contact; :meth:`~pioneer_push_predictor.learning.motion.MotionModel.familiarity_deficit`):
+
+    Σ(d) = (1 + familiarity_gain · log(1 + d)) · Σ,
+
+the logarithm because a kernel density's deficit grows with the square of the distance
+to the training contacts while the motion error grows with the distance. ``familiarity_gain``
+is fitted with the rest (0: one scale for all, the behaviour of models calibrated before).
 """
 
 from __future__ import annotations
@@ -36,21 +48,31 @@ MAX_SIGMA = np.array([0.3, 0.3, np.pi])
 
 @dataclass(frozen=True)
 class DensityCalibration:
-    """``Σ = scale · Σ_laplace + diag(sigma_xy², sigma_xy², sigma_yaw²)`` (m, rad)."""
+    """``Σ = (1 + familiarity_gain · log(1 + d)) · (scale · Σ_laplace + diag(sigma_xy²,
+    sigma_xy², sigma_yaw²))`` (m, rad; ``d`` the contact's familiarity deficit, nats)."""
 
     scale: float = 1.0
     sigma_xy: float = 0.0
     sigma_yaw: float = 0.0
+    familiarity_gain: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (self.scale >= 0.0 and self.sigma_xy >= 0.0 and self.sigma_yaw >= 0.0):
+        values = (self.scale, self.sigma_xy, self.sigma_yaw, self.familiarity_gain)
+        if not all(v >= 0.0 for v in values):
             msg = f"density calibration needs non-negative values, got {self}"
             raise ValueError(msg)
 
-    def apply(self, laplace: FloatArray) -> FloatArray:
-        """``(K, 3, 3)`` calibrated covariances of Laplace covariances ``(K, 3, 3)``."""
+    def inflation(self, deficit: float | None) -> float:
+        """The factor ``1 + familiarity_gain · log(1 + d)`` of a contact's deficit ``d``."""
+        d = 0.0 if deficit is None or not np.isfinite(deficit) else max(float(deficit), 0.0)
+        return 1.0 + self.familiarity_gain * float(np.log1p(d))
+
+    def apply(self, laplace: FloatArray, deficit: float | None = None) -> FloatArray:
+        """``(K, 3, 3)`` calibrated covariances of Laplace covariances ``(K, 3, 3)`` of a
+        push whose robot–object contact has familiarity ``deficit`` (nats; None: 0)."""
         floor = np.diag([self.sigma_xy**2, self.sigma_xy**2, self.sigma_yaw**2])
-        return self.scale * laplace + floor
+        out: FloatArray = self.inflation(deficit) * (self.scale * laplace + floor)
+        return out
 
 
 def laplace_covariances(

@@ -312,18 +312,27 @@ class MotionModel:
         np.fill_diagonal(logk, -np.inf)
         return float(np.quantile(logsumexp_rows(logk), FAMILIAR_QUANTILE))
 
+    def familiarity_deficit(
+        self, u: ArrayLike, r: ArrayLike, context: ArrayLike | None = None
+    ) -> float:
+        """How much less familiar this contact is than the least familiar 10 % of training
+        contacts: their log contact density minus this one's (nats), 0 when it is at least
+        as well supported (and for a model of fewer than two kernels)."""
+        if len(self.u) < 2:
+            return 0.0
+        support = float(logsumexp_rows(self._log_kernels(u, r, context)))
+        return max(0.0, self._familiar_support - support)
+
     def familiarity_weight(
         self, u: ArrayLike, r: ArrayLike, context: ArrayLike | None = None
     ) -> float:
-        """The weight of this contact's expert in the product: 1 when its log contact
-        density is at least that of the least familiar 10 % of training contacts, and
-        ``exp(−deficit / familiarity_scale)`` below (1 with the scale 0)."""
+        """The weight of this contact's expert in the product: 1 when it is familiar, and
+        ``exp(−deficit / familiarity_scale)`` below (:meth:`familiarity_deficit`; 1 with
+        the scale 0)."""
         scale = self.bandwidths.familiarity_scale
-        if scale <= 0.0 or len(self.u) < 2:
+        if scale <= 0.0:
             return 1.0
-        support = float(logsumexp_rows(self._log_kernels(u, r, context)))
-        deficit = self._familiar_support - support
-        return 1.0 if deficit <= 0.0 else float(np.exp(-deficit / scale))
+        return float(np.exp(-self.familiarity_deficit(u, r, context) / scale))
 
     def expert(
         self,
@@ -343,7 +352,9 @@ class MotionModel:
         order = np.argsort(-logw, kind="stable")[:max_kernels]
         order = order[logw[order] >= logw[order[0]] - EXPERT_LOG_WEIGHT_RANGE]
         b = self.bandwidths
-        weight = 1.0 if self.kind == "robot" else self.familiarity_weight(u, r, context)
+        deficit = self.familiarity_deficit(u, r, context)
+        scale = b.familiarity_scale
+        weight = 1.0 if self.kind == "robot" or scale <= 0.0 else float(np.exp(-deficit / scale))
         return MotionExpert(
             _as_float(h, 7, "h").reshape(7),
             self.m[order, :3],
@@ -352,6 +363,7 @@ class MotionModel:
             b.motion_sigma_p,
             b.motion_kappa,
             weight,
+            deficit,
         )
 
 
@@ -362,7 +374,8 @@ class MotionExpert:
     ``h``: ``(7,)`` contact frame → object, ``h = v⁻¹ ∘ b``; ``m_pos``/``m_quat``: ``(K, 3)``,
     ``(K, 4)`` contact-frame motion kernels; ``log_w`` ``(K,)`` normalised; ``weight``: the
     exponent of the expert's density in the product (1: a full vote; an unfamiliar
-    object–environment contact gets less, :meth:`MotionModel.familiarity_weight`).
+    object–environment contact gets less, :meth:`MotionModel.familiarity_weight`);
+    ``deficit``: its contact's :meth:`MotionModel.familiarity_deficit` (nats).
     """
 
     h: FloatArray
@@ -372,6 +385,7 @@ class MotionExpert:
     sigma_p: float
     kappa: float
     weight: float = 1.0
+    deficit: float = 0.0
 
     def frame_motion(self, m_b: ArrayLike) -> FloatArray:
         """``m_v = h ∘ m_b ∘ h⁻¹``."""

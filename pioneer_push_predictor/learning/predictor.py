@@ -118,7 +118,10 @@ class PushPrediction:
     ``environment_frames`` ``(k, 7)``); ``initial_object_pose``; ``compute_time`` (s);
     ``covariances`` ``(N, 3, 3)`` of each prediction's final ``(x, y, yaw)`` (m, m, rad)
     when the predictor has a density (None otherwise); ``notes``: short facts about how
-    it was made (e.g. which model set predicted).
+    it was made (e.g. which model set predicted); ``familiarity_deficit``: how unfamiliar
+    the robot–object contact was (nats, 0 = familiar;
+    :meth:`~pioneer_push_predictor.learning.motion.MotionModel.familiarity_deficit`), None
+    when the predictor has no such notion.
     """
 
     object_poses: FloatArray
@@ -134,6 +137,7 @@ class PushPrediction:
     compute_time: float
     covariances: FloatArray | None = None
     notes: dict[str, str] = field(default_factory=dict)
+    familiarity_deficit: float | None = None
 
     def __len__(self) -> int:
         return len(self.object_poses)
@@ -383,8 +387,9 @@ class PushPredictor:
         motions, loglik = motions[order], loglik[order]
         finals = compose(b, motions)
         covariances = None
+        deficit = experts[0].deficit
         if self.density is not None:
-            covariances = self.density.apply(self._laplace(experts, b, finals))
+            covariances = self.density.apply(self._laplace(experts, b, finals), deficit)
         return PushPrediction(
             finals,
             loglik,
@@ -398,6 +403,7 @@ class PushPredictor:
             action,
             time.perf_counter() - t0,
             covariances,
+            familiarity_deficit=deficit,
         )
 
     def _laplace(

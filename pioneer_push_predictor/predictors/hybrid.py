@@ -10,7 +10,8 @@ the product where the physics ensemble put its members:
     log p(m) = log K_physics(m) + β Σ_e log M_e(m)
 
 with ``M_e`` the learned experts of the push (``PushPredictor.experts``: the robot–object
-expert and ``num_env_contacts`` object–environment experts), each clipped below at
+expert and ``num_env_contacts`` object–environment experts, each raised to its familiarity
+weight as in the learned product), each clipped below at
 ``floor_log_density`` (an expert that has never seen a motion like a physics outcome
 lowers its weight but cannot veto it), tempered by ``β`` (:attr:`HybridSettings.beta`:
 the experts were trained in one world, the physics knows nothing of the training).
@@ -108,7 +109,9 @@ class HybridPredictor:
         m_b = relative(start, finals)
         total = np.zeros(len(finals))
         for expert in experts:
-            total += np.maximum(expert.log_density(m_b), s.floor_log_density)
+            # An object–environment expert of an unfamiliar contact votes with its
+            # familiarity weight, as in the learned product (MotionExpert.weight).
+            total += expert.weight * np.maximum(expert.log_density(m_b), s.floor_log_density)
         return total
 
     def predict(

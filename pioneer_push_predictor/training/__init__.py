@@ -28,6 +28,7 @@ from pioneer_push_predictor.training.tune import (
     TUNING_BUDGET,
     TuningResult,
     adopt_tuning,
+    recalibrate_model,
     tune_bandwidths,
     tune_model,
 )
@@ -50,6 +51,7 @@ __all__ = [
     "default_model_path",
     "find_bags",
     "fit_calibration",
+    "recalibrate_model",
     "train_from_bags",
     "train_from_push_set",
     "training_push_from_recorded",

@@ -118,6 +118,8 @@ class ValidationResult:
     means: np.ndarray | None = None
     log_likelihoods: np.ndarray | None = None
     laplace: np.ndarray | None = None
+    deficit: float = 0.0
+    model_set: str = ""
 
 
 def _score(predictor, query: PushQuery, start, end, row: int, rng) -> ValidationResult:
@@ -130,7 +132,9 @@ def _score(predictor, query: PushQuery, start, end, row: int, rng) -> Validation
     if pred.covariances is None:
         return ValidationResult(row, err.d_norm)
     return ValidationResult(row, err.d_norm, planar_poses(end)[0], planar_poses(finals),
-                            pred.log_likelihoods, pred.covariances)  # fmt: skip
+                            pred.log_likelihoods, pred.covariances,
+                            pred.familiarity_deficit or 0.0,
+                            pred.notes.get("model_set", ""))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -316,6 +320,49 @@ def adopt_tuning(model: PushModel, tuned: PushModel) -> PushModel:
     return replace(out, settings=settings)
 
 
+def _calibrate(val: _Validation, context: MotionBandwidths) -> tuple[DensityCalibration, dict]:
+    """The density calibration of the improved predictors with bandwidths ``context``,
+    fitted on ``val``'s validation pushes and shape pushes, and its record."""
+    from pioneer_push_predictor.training.calibrate import fit_calibration
+
+    results = [r for r in val.results(context) if r.d_norm is not None]
+    shape_results = [r for r in val.shape_results(context) if r.d_norm is not None]
+    both = results + shape_results
+    calibration, fit = fit_calibration(
+        [r.truth for r in both], [r.means for r in both],
+        [r.log_likelihoods for r in both], [r.laplace for r in both],
+        [r.deficit for r in both],
+    )  # fmt: skip
+    fit["validation_pushes"] = len(results)
+    fit["shape_pushes"] = {sp.name: len(sp.pushes) for sp in val.shapes}
+    fit["shape_d_norm_mean"] = _summary(shape_results)["d_norm_mean"]
+    return calibration, fit
+
+
+def recalibrate_model(
+    model: PushModel,
+    validation: PushSet,
+    max_pushes: int = 200,
+    seed: int = 0,
+    options: RunOptions | None = None,
+    shapes: Sequence[ShapePushes] | None = None,
+) -> tuple[PushModel, dict]:
+    """``model`` (already tuned) with its density calibration fitted again, on the same
+    pushes as :func:`tune_model` fits it (same ``max_pushes``, ``seed`` and ``shapes``),
+    and the calibration's record: what :func:`tune_model` would give when only the
+    calibration changed (the bandwidths do not depend on it)."""
+    options = options or RunOptions()
+    if shapes is None:
+        shapes = shape_pushes(model, seed=seed, options=options)
+    rows = select_pushes(validation, max_pushes, seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = str(save_model(model, Path(tmp) / "model.npz"))
+        val = _Validation(path, validation, rows, seed, options, shapes)
+        calibration, fit = _calibrate(val, model.settings.motion.context_bandwidths)
+    tuned = replace(model, settings=replace(model.settings, calibration=calibration))
+    return tuned, {"chosen": asdict(calibration), **fit}
+
+
 def tune_model(
     model: PushModel,
     validation: PushSet,
@@ -328,8 +375,6 @@ def tune_model(
     tuned model and a record of every trial. ``shapes``: pushes of the validation shapes
     (:func:`~pioneer_push_predictor.experiments.shape_pushes`; None: made here with the
     model's contact models) that the calibration is fitted on beside the validation set."""
-    from pioneer_push_predictor.training.calibrate import fit_calibration
-
     options = options or RunOptions()
     if shapes is None:
         shapes = shape_pushes(model, seed=seed, options=options)
@@ -347,16 +392,7 @@ def tune_model(
         context, context_trials = _descend(
             val, ctx_start, {**CONTEXT_GRID, **GRID}, options.progress, with_shapes=True
         )
-        results = [r for r in val.results(context) if r.d_norm is not None]
-        shape_results = [r for r in val.shape_results(context) if r.d_norm is not None]
-    both = results + shape_results
-    calibration, fit = fit_calibration(
-        [r.truth for r in both], [r.means for r in both],
-        [r.log_likelihoods for r in both], [r.laplace for r in both],
-    )  # fmt: skip
-    fit["validation_pushes"] = len(results)
-    fit["shape_pushes"] = {sp.name: len(sp.pushes) for sp in shapes}
-    fit["shape_d_norm_mean"] = _summary(shape_results)["d_norm_mean"]
+        calibration, fit = _calibrate(val, context)
     tuned = with_bandwidths(model, paper)
     settings = replace(
         tuned.settings,

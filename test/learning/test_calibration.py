@@ -1,0 +1,79 @@
+"""The density calibration: the familiarity-dependent inflation and its fit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pioneer_push_predictor.learning import DensityCalibration
+from pioneer_push_predictor.metrics import PlanarMixture, score_density
+from pioneer_push_predictor.training import fit_calibration
+
+
+def test_without_gain_the_deficit_changes_nothing():
+    lap = np.broadcast_to(np.diag([1e-4, 2e-4, 3e-3]), (2, 3, 3))
+    cal = DensityCalibration(2.0, 0.01, 0.05)
+    assert np.allclose(cal.apply(lap, 7.0), cal.apply(lap))
+    assert np.allclose(cal.apply(lap), 2.0 * lap + np.diag([1e-4, 1e-4, 2.5e-3]))
+
+
+def test_the_inflation_grows_with_the_log_of_the_deficit():
+    cal = DensityCalibration(1.0, 0.0, 0.0, familiarity_gain=2.0)
+    lap = np.eye(3)[None] * 1e-4
+    assert cal.inflation(0.0) == 1.0 and cal.inflation(None) == 1.0
+    assert cal.inflation(float("nan")) == 1.0 and cal.inflation(-3.0) == 1.0
+    assert cal.inflation(np.e - 1.0) == pytest.approx(3.0)
+    assert np.allclose(cal.apply(lap, np.e - 1.0), 3.0 * lap)
+
+
+def test_negative_values_are_refused():
+    with pytest.raises(ValueError, match="non-negative"):
+        DensityCalibration(1.0, 0.0, 0.0, familiarity_gain=-1.0)
+
+
+def _pushes(gain: float, n: int, rng: np.random.Generator):
+    """Synthetic validation pushes: one kept prediction at the origin with a Laplace σ of
+    1 cm / 0.05 rad; the truth scattered with that σ inflated by the true ``gain``."""
+    lap = np.diag([1e-4, 1e-4, 2.5e-3])
+    deficits = np.where(rng.random(n) < 0.5, 0.0, rng.exponential(5.0, n))
+    truths, means, lls, laps = [], [], [], []
+    for d in deficits:
+        cov = (1.0 + gain * np.log1p(d)) * lap
+        truths.append(rng.multivariate_normal(np.zeros(3), cov))
+        means.append(np.zeros((1, 3)))
+        lls.append(np.zeros(1))
+        laps.append(lap[None].copy())
+    return truths, means, lls, laps, list(deficits)
+
+
+def _cover90(cal, truths, means, lls, laps, deficits, select):
+    out = []
+    for i in np.flatnonzero(select):
+        mix = PlanarMixture.from_predictions(means[i], lls[i], cal.apply(laps[i], deficits[i]))
+        out.append(score_density(mix, truths[i], rng=int(i)).cover90)
+    return float(np.mean(out))
+
+
+def test_the_fit_finds_the_gain_and_covers_familiar_and_unfamiliar_pushes():
+    rng = np.random.default_rng(3)
+    truths, means, lls, laps, deficits = _pushes(3.0, 120, rng)
+    cal, record = fit_calibration(truths, means, lls, laps, deficits)
+    assert 1.5 < cal.familiarity_gain < 6.0
+    one_scale, _ = fit_calibration(truths, means, lls, laps, deficits, familiarity=False)
+    assert one_scale.familiarity_gain == 0.0
+    assert record["calibrated"]["nll"] < record["uncalibrated"]["nll"]
+    # Fresh pushes of the same kind: covered as often as the 90 % region says, both where
+    # the contact was familiar and where it was not; one scale for all misses one of them.
+    test = _pushes(3.0, 120, np.random.default_rng(4))
+    unfamiliar = np.log1p(np.asarray(test[4])) > 1.5
+    for select in (~unfamiliar, unfamiliar):
+        assert 0.8 <= _cover90(cal, *test, select) <= 0.98
+    worst = min(_cover90(one_scale, *test, s) for s in (~unfamiliar, unfamiliar))
+    assert worst < 0.8
+
+
+def test_without_deficits_three_numbers_are_fitted():
+    rng = np.random.default_rng(5)
+    truths, means, lls, laps, _ = _pushes(0.0, 60, rng)
+    cal, record = fit_calibration(truths, means, lls, laps)
+    assert cal.familiarity_gain == 0.0 and "familiarity_gain" not in record["start"]
