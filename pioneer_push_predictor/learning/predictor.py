@@ -42,7 +42,7 @@ from pioneer_push_predictor.geometry import (
     yaw_from_quat,
 )
 from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
-from pioneer_push_predictor.learning.actions import find_motion_model
+from pioneer_push_predictor.learning.actions import MotionModelAt, find_motion_model
 from pioneer_push_predictor.learning.calibration import DensityCalibration, laplace_covariances
 from pioneer_push_predictor.learning.context import (
     environment_context,
@@ -177,8 +177,8 @@ def _quat_products_to_matrix() -> FloatArray:
     )  # fmt: skip
     out = np.zeros((16, 9))
     for k, terms in enumerate(entries):
-        for coef, (a, b) in terms:
-            out[4 * at[a] + at[b], k] = coef
+        for coef, pair in terms:
+            out[4 * at[pair[0]] + at[pair[1]], k] = coef
     return out
 
 
@@ -576,7 +576,7 @@ class PushPredictor:
     def _expert(
         self,
         features: SurfaceFeatures,
-        model: MotionModel,
+        model: MotionModel | MotionModelAt,
         u: FloatArray,
         r: FloatArray,
         h: FloatArray,
@@ -584,12 +584,14 @@ class PushPredictor:
     ) -> MotionExpert:
         """``model.expert(u, r, h, cap, context)``, once per shot and argument values."""
         cap = self.budget.max_expert_kernels
-        key = (id(model), u.tobytes(), r.tobytes(), h.tobytes(), cap,
+        # A model at an untrained action is made afresh per request: key by its source.
+        owner = model.model if isinstance(model, MotionModelAt) else model
+        key = (id(owner), model.kind, model.action, u.tobytes(), r.tobytes(), h.tobytes(), cap,
                None if context is None else np.asarray(context).tobytes())  # fmt: skip
-        kept: tuple[MotionModel, MotionExpert] = self._shot.memo(
-            features, "experts", key, lambda: (model, model.expert(u, r, h, cap, context))
+        kept: tuple[object, MotionExpert] = self._shot.memo(
+            features, "experts", key, lambda: (owner, model.expert(u, r, h, cap, context))
         )
-        if kept[0] is not model:  # another model at a reused address
+        if kept[0] is not owner:  # another model at a reused address
             return model.expert(u, r, h, cap, context)
         return kept[1]
 
