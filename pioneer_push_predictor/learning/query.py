@@ -456,8 +456,8 @@ def choose_contact_frame(
     c = candidates
     best = _anneal_discrete(c.score, c.distances, c.extent, settings.frame_sa_iterations, gen)
     j = c.index[best]
-    return ContactFrame(int(j), c.frames[best], c.u[best], features.curvatures[j],
-                        float(c.score[best]))  # fmt: skip
+    return ContactFrame(int(j), c.frames[best].copy(), c.u[best].copy(),
+                        features.curvatures[j], float(c.score[best]))  # fmt: skip
 
 
 def contact_frame_at(
