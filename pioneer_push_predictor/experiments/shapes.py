@@ -57,26 +57,28 @@ def shape_pushes(
     contacts_per_link: int = 6,
     seed: int = 0,
     options: RunOptions | None = None,
+    world: str = "nominal",
 ) -> list[ShapePushes]:
-    """``contacts_per_link`` feasible contacts per link on each shape, every action once."""
+    """``contacts_per_link`` feasible contacts per link on each shape, every action once,
+    in the ``world`` (``nominal`` or ``perturbed``: its shots and hidden physics)."""
     out = []
     for i, obj in enumerate(objects if objects is not None else validation_objects()):
         spec = load_object(str(obj))
-        world = World(spec)
+        sim = World(spec, world=world)
         gen = np.random.default_rng([seed, 11, i])
         x, y, yaw = SHAPE_POSE
-        shot = take_shot(world, object_pose_on_ground(world, x, y, yaw), SHAPE_HEADING, gen)
+        shot = take_shot(sim, object_pose_on_ground(sim, x, y, yaw), SHAPE_HEADING, gen)
         contacts: dict[robot.Link, np.ndarray] = {}
         for link, cm in model.contact_models.items():
             if link not in (robot.Link.FRONT, robot.Link.SIDE):
                 continue
             try:
                 contacts[link] = feasible_contacts(
-                    world, shot, cm, contacts_per_link, model.settings.query, options, gen
+                    sim, shot, cm, contacts_per_link, model.settings.query, options, gen
                 )
             except ExperimentError:
                 continue  # a link that cannot push this shape: its pushes are left out
         if contacts:
-            pushes = simulate_pushes(world, 0, shot, contacts, 1, options, gen)
+            pushes = simulate_pushes(sim, 0, shot, contacts, 1, options, gen)
             out.append(ShapePushes(spec.name, shot, tuple(pushes)))
     return out

@@ -20,7 +20,7 @@ One scale for every push is too wide where the models know the contact and too n
 where they do not (the errors on an unfamiliar shape are several times those on the
 training shape). So the whole covariance also grows with the robot–object contact's
 familiarity deficit ``d`` (nats below the least familiar tenth of the training contacts,
-0 for a familiar contact; :meth:`~pioneer_push_predictor.learning.motion.MotionModel.familiarity_deficit`):
+0 for a familiar contact; ``MotionModel.familiarity_deficit``):
 
     Σ(d) = (1 + familiarity_gain · log(1 + d)) · Σ,
 

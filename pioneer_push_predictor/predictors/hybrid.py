@@ -128,7 +128,8 @@ class HybridPredictor:
             )  # fmt: skip
         except LearningError:
             experts = []
-        prior = kernel_density(ens.planar, s.physics.floor)
+        floor = s.physics.floor_for(ens.reconstruction.completion)
+        prior = kernel_density(ens.planar, floor)
         learned = (
             self._expert_log_density(experts, ens.start, ens.finals)
             if experts
@@ -140,7 +141,7 @@ class HybridPredictor:
         # from the weighted density); the spread stays the physics ensemble's: the experts
         # know the training world, not this push's hidden physics (on validation pushes a
         # density narrowed by the weights covered the truth far less often).
-        density = weighted_kernel_density(ens.planar, w, s.physics.floor)
+        density = weighted_kernel_density(ens.planar, w, floor)
         finals = ens.finals
         keep = query.num_predictions or s.physics.keep
         notes = {
@@ -150,7 +151,7 @@ class HybridPredictor:
         }
         if s.variant is HybridVariant.REFINE and experts:
             finals, planar = self._refine(experts, prior, ens.start, ens.finals, ens.planar, rng)
-            density = weighted_kernel_density(planar, w, s.physics.floor)
+            density = weighted_kernel_density(planar, w, floor)
         return prediction_from_planar(
             query, ens.start, finals, density, keep, t0, notes, spread=prior
         )

@@ -22,6 +22,7 @@ Method, settings and failure cases: ``docs/physics_predictor.md``.
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,6 +53,7 @@ from pioneer_push_predictor.predictors.base import (
 )
 from pioneer_push_predictor.predictors.errors import PredictorError
 from pioneer_push_predictor.reconstruction import (
+    Completion,
     Reconstruction,
     ReconstructionError,
     ReconstructionSettings,
@@ -65,6 +67,9 @@ from pioneer_push_predictor.sim.hidden import HiddenParams, PerturbationRanges
 #: hidden parameter of a household object pushed over a floor by a rubber bumper (the same
 #: reasoning, and so the same numbers, as the perturbed world: docs/perturbed_world.md).
 PHYSICS_PRIOR = PerturbationRanges()
+#: Kernel floors ``(σ_x, σ_y, σ_yaw)`` per completion, fitted on validation shapes in both
+#: worlds (``scripts/physics_calibration.py``, results/physics_calibration/summary.json).
+COMPLETION_FLOORS: dict[str, tuple[float, float, float]] = {}
 
 
 @dataclass(frozen=True)
@@ -76,9 +81,12 @@ class PhysicsSettings:
     ``depth_scale``, ``depth_levels``: the stretch of the unseen part of the shape along
     the view takes one of this many log-spaced levels over this range; ``floor``:
     ``(σ_x, σ_y, σ_yaw)`` added to the kernel bandwidth (m, m, rad) — what the ensemble
-    does not sample (the reconstruction's own error); ``use_points`` / ``use_camera``: use
-    the shot's raw points / the camera position when the query has them (the predictor
-    node has neither).
+    does not sample (the reconstruction's own error) — and ``completion_floors`` the floor
+    per kind of completion (``Completion`` value → floor; a kind not listed gets
+    ``floor``), fitted on validation shapes by ``scripts/physics_calibration.py``: a
+    footprint read from a seen top is nearly exact, a completed one is not;
+    ``use_points`` / ``use_camera``: use the shot's raw points / the camera position when
+    the query has them (the predictor node has neither).
     """
 
     members: int = 12
@@ -88,6 +96,9 @@ class PhysicsSettings:
     depth_scale: tuple[float, float] = (0.75, 1.33)
     depth_levels: int = 3
     floor: tuple[float, float, float] = (0.011, 0.011, float(np.deg2rad(3.0)))
+    completion_floors: Mapping[str, tuple[float, float, float]] = field(
+        default_factory=lambda: dict(COMPLETION_FLOORS)
+    )
     use_points: bool = False
     use_camera: bool = False
     reconstruction: ReconstructionSettings = field(default_factory=ReconstructionSettings)
@@ -96,6 +107,11 @@ class PhysicsSettings:
         if self.members < 1 or (self.keep is not None and self.keep < 1):
             msg = f"physics settings need members >= 1 and keep >= 1: {self}"
             raise PredictorError(msg)
+
+    def floor_for(self, completion: Completion | str) -> tuple[float, float, float]:
+        """The kernel floor of a reconstruction completed as ``completion``."""
+        key = completion.value if isinstance(completion, Completion) else str(completion)
+        return tuple(self.completion_floors.get(key, self.floor))  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
@@ -282,7 +298,9 @@ class PhysicsPredictor:
         ens = self.simulate(query, rng)
         keep = query.num_predictions or self.settings.keep
         return prediction_from_planar(
-            query, ens.start, ens.finals, kernel_density(ens.planar, self.settings.floor), keep,
+            query, ens.start, ens.finals,
+            kernel_density(ens.planar, self.settings.floor_for(ens.reconstruction.completion)),
+            keep,
             t0, {"completion": ens.reconstruction.completion.value,
                  "members": str(len(ens.finals))},
         )  # fmt: skip

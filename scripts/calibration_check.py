@@ -1,0 +1,126 @@
+"""Does the familiarity-dependent density calibration generalise? A cross-check on validation.
+
+Two independent draws of the calibration's pushes (the validation set's pushes and the
+validation shapes' pushes, seeds ``--seeds``), each predicted by the shipped model's
+improved RO+3OE with the raw Laplace covariances. On each draw the calibration is fitted
+twice — one scale for all (``familiarity=False``) and with the familiarity gain — and
+scored on the *other* draw: mean NLL, cover50 and cover90 in total and per shape. Only
+validation data is used. Writes ``summary.json`` under ``--out``.
+
+    PYTHONPATH=$PWD python scripts/calibration_check.py --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def draw(model, validation, seed: int, contacts: int, pushes: int, options) -> list[dict]:
+    """One draw of validation predictions: group, truth, means, log-likelihoods, Laplace
+    covariances and deficit of every push the predictor answered."""
+    from pioneer_push_predictor.experiments import shape_pushes
+    from pioneer_push_predictor.learning import save_model
+    from pioneer_push_predictor.training.tune import _Validation, select_pushes
+
+    shapes = shape_pushes(model, contacts_per_link=contacts, seed=seed, options=options)
+    rows = select_pushes(validation, pushes, seed)
+    ctx = model.settings.motion.context_bandwidths
+    with tempfile.TemporaryDirectory() as tmp:
+        path = str(save_model(model, Path(tmp) / "model.npz"))
+        val = _Validation(path, validation, rows, seed, options, shapes)
+        results = [("validation_cube", r) for r in val.results(ctx)]
+        names = [sp.name for sp in shapes for _ in sp.pushes]
+        results += list(zip(names, val.shape_results(ctx), strict=True))
+    return [{"group": g, "truth": r.truth, "means": r.means, "ll": r.log_likelihoods,
+             "laplace": r.laplace, "deficit": r.deficit}
+            for g, r in results if r.d_norm is not None]  # fmt: skip
+
+
+def score(rows: list[dict], cal) -> dict:
+    from pioneer_push_predictor.metrics import PlanarMixture, score_density
+
+    s = []
+    for i, r in enumerate(rows):
+        mix = PlanarMixture.from_predictions(r["means"], r["ll"],
+                                             cal.apply(r["laplace"], r["deficit"]))  # fmt: skip
+        s.append(score_density(mix, r["truth"], rng=i))
+    return {
+        "pushes": len(rows),
+        "cover50": float(np.mean([x.cover50 for x in s])),
+        "cover90": float(np.mean([x.cover90 for x in s])),
+        "nll": float(np.mean([x.nll for x in s])),
+    }
+
+
+def fit(rows: list[dict], familiarity: bool):
+    from pioneer_push_predictor.training import fit_calibration
+
+    cal, _ = fit_calibration([r["truth"] for r in rows], [r["means"] for r in rows],
+                             [r["ll"] for r in rows], [r["laplace"] for r in rows],
+                             [r["deficit"] for r in rows], familiarity=familiarity)  # fmt: skip
+    return cal
+
+
+def main() -> int:
+    from pioneer_push_predictor.experiments import RunOptions, load_push_set
+    from pioneer_push_predictor.learning import load_model
+    from pioneer_push_predictor.training import default_model_path
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs=2, default=(0, 1))
+    parser.add_argument("--shape-contacts", type=int, default=5)
+    parser.add_argument("--pushes", type=int, default=120, help="validation-set pushes")
+    parser.add_argument("--validation", type=Path,
+                        default=ROOT / "build/datasets/validation_set.npz")  # fmt: skip
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "calibration")
+    args = parser.parse_args()
+    t0 = time.perf_counter()
+    options = RunOptions(workers=args.workers)
+    model = load_model(default_model_path())
+    validation = load_push_set(args.validation)
+    draws = [draw(model, validation, s, args.shape_contacts, args.pushes, options)
+             for s in args.seeds]  # fmt: skip
+    out: dict = {"command": "PYTHONPATH=$PWD python scripts/calibration_check.py "
+                 f"--seeds {args.seeds[0]} {args.seeds[1]} --shape-contacts "
+                 f"{args.shape_contacts} --pushes {args.pushes} --workers {args.workers}",
+                 "checks": []}  # fmt: skip
+    for a, b in ((0, 1), (1, 0)):
+        check: dict = {"fitted_on_seed": args.seeds[a], "scored_on_seed": args.seeds[b]}
+        for name, familiarity in (("one_scale", False), ("familiarity", True)):
+            cal = fit(draws[a], familiarity)
+            groups = sorted({r["group"] for r in draws[b]})
+            check[name] = {
+                "calibration": asdict(cal),
+                "total": score(draws[b], cal),
+                "per_group": {
+                    g: score([r for r in draws[b] if r["group"] == g], cal) for g in groups
+                },
+            }
+        out["checks"].append(check)
+    out["minutes"] = round((time.perf_counter() - t0) / 60.0, 1)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "check.json").write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
+    for check in out["checks"]:
+        print(f"fitted on seed {check['fitted_on_seed']}, scored on {check['scored_on_seed']}:")
+        for name in ("one_scale", "familiarity"):
+            t = check[name]["total"]
+            cyl = check[name]["per_group"].get("val_cylinder", {})
+            print(
+                f"  {name:12s} nll {t['nll']:.2f} cover50 {t['cover50']:.2f} cover90 "
+                f"{t['cover90']:.2f}; val_cylinder cover90 {cyl.get('cover90', float('nan')):.2f}"
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

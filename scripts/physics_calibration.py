@@ -1,0 +1,267 @@
+"""Fit the physics predictor's density floor per kind of reconstruction, on validation shapes.
+
+The physics ensemble samples the hidden physics but not the reconstruction's own error, so
+its kernels get a floor ``(σ_xy, σ_xy, σ_yaw)``. That error depends on how much of the shape
+the shot showed: a footprint read from a seen top face is nearly exact; one completed by a
+circle fit, by symmetry or by the prior for the unseen side is not. One floor for all was
+too wide on the first and too narrow on the others (cover90 1.00 on the library objects,
+0.60 on the example shapes in the perturbed world). So the floor is chosen per completion
+(:class:`~pioneer_push_predictor.reconstruction.Completion`).
+
+Pushes: the validation shapes only (``pioneer_push_predictor/data/validation_objects``,
+``examples/validation_objects``, the training cube and cylinder), in the nominal and the
+perturbed world, contacts from the shipped model's query density, every action once. For
+each push the ensemble's members are kept; the floor of each completion minimises the mean
+negative log density of the truths under the predictions' mixtures (as ``evaluate`` scores
+them). Writes ``summary.json`` (floors, per completion and world: pushes, cover50, cover90,
+NLL before and after) under ``--out``.
+
+    PYTHONPATH=$PWD python scripts/physics_calibration.py --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+SHAPES = (
+    "training_cube",
+    "training_cylinder",
+    *sorted(
+        str(p) for p in (ROOT / "pioneer_push_predictor/data/validation_objects").glob("*.yaml")
+    ),
+    *sorted(str(p) for p in (ROOT / "examples/validation_objects").glob("*.yaml")),
+)
+
+
+@dataclass(frozen=True)
+class Job:
+    features: object
+    link: object
+    link_pose: np.ndarray
+    action: object
+    robot_start: np.ndarray
+    object_start: np.ndarray
+    object_end: np.ndarray
+    seed: int
+
+
+def member_poses(job: Job):
+    """For one push: the ensemble's members as planar ``(x, y, yaw)`` of the true object
+    frame, the truth, the completion, each member's d_norm and the learned experts' log
+    density at each member (the hybrid's judges: RO+3OE with their familiarity weights,
+    each clipped as the hybrid clips it); None when the physics predictor refuses."""
+    from pioneer_push_predictor.experiments import worker_cache
+    from pioneer_push_predictor.geometry import compose, inverse
+    from pioneer_push_predictor.learning import LearningError, load_model
+    from pioneer_push_predictor.metrics import planar_poses, pose_errors
+    from pioneer_push_predictor.predictors import PredictorError, PredictorResources, PushQuery
+    from pioneer_push_predictor.predictors.hybrid import HybridPredictor, HybridSettings
+    from pioneer_push_predictor.training import default_model_path
+
+    def build():
+        from pioneer_push_predictor.learning import context_model
+
+        model = load_model(default_model_path())
+        return HybridPredictor(context_model(model), PredictorResources(model=model),
+                               HybridSettings())  # fmt: skip
+
+    hybrid = worker_cache(("hybrid", "default"), build)
+    query = PushQuery(job.features, job.link, job.link_pose, job.action,
+                      robot_pose=job.robot_start)  # fmt: skip
+    rng = np.random.default_rng(job.seed)
+    try:
+        ens = hybrid.physics.simulate(query, rng)
+    except PredictorError:
+        return None
+    # The members' world motions applied to the true start (as `evaluate` scores them).
+    finals = compose(compose(ens.finals, inverse(ens.start)), job.object_start)
+    try:
+        experts, _, _ = hybrid.learned.experts(
+            job.features, job.action, job.link, job.link_pose, 3, rng
+        )
+        learned = hybrid._expert_log_density(experts, ens.start, ens.finals)
+    except LearningError:
+        learned = np.zeros(len(finals))
+    return {
+        "planar": planar_poses(finals),
+        "truth": planar_poses(job.object_end[None])[0],
+        "completion": ens.reconstruction.completion.value,
+        "d_norm": pose_errors(job.object_end, finals).d_norm,
+        "learned": learned,
+    }
+
+
+def scores(rows, floor):
+    """cover50, cover90, mean NLL of ``rows`` (members, truth) with kernel ``floor``."""
+    from pioneer_push_predictor.metrics import PlanarMixture, score_density
+    from pioneer_push_predictor.predictors.physics import (
+        PhysicsSettings,
+        kept_density,
+        kernel_density,
+    )
+
+    keep = PhysicsSettings().keep
+    out = []
+    for i, (planar, truth) in enumerate(rows):
+        density = kernel_density(planar, floor)
+        order, ll, covs = kept_density(density, keep)
+        mix = PlanarMixture.from_predictions(density.means[order], ll, covs)
+        out.append(score_density(mix, truth, rng=i))
+    return {
+        "pushes": len(rows),
+        "cover50": float(np.mean([s.cover50 for s in out])),
+        "cover90": float(np.mean([s.cover90 for s in out])),
+        "nll": float(np.mean([s.nll for s in out])),
+    }
+
+
+def fit_floor(rows, start):
+    """The ``(σ_xy, σ_xy, σ_yaw)`` floor minimising the mean NLL of ``rows``."""
+    from scipy.optimize import minimize
+
+    from pioneer_push_predictor.metrics import PlanarMixture
+    from pioneer_push_predictor.predictors.physics import (
+        PhysicsSettings,
+        kept_density,
+        kernel_density,
+    )
+
+    keep = PhysicsSettings().keep
+    lo, hi = np.log([1e-3, np.deg2rad(0.2)]), np.log([0.1, np.deg2rad(30.0)])
+
+    def nll(z):
+        sxy, syaw = np.exp(np.clip(z, lo, hi))
+        total = 0.0
+        for planar, truth in rows:
+            density = kernel_density(planar, (sxy, sxy, syaw))
+            order, ll, covs = kept_density(density, keep)
+            mix = PlanarMixture.from_predictions(density.means[order], ll, covs)
+            total -= float(mix.log_pdf(truth)[0])
+        return total / len(rows)
+
+    z0 = np.log([start[0], start[2]])
+    res = minimize(nll, z0, method="Nelder-Mead", options={"xatol": 1e-3, "fatol": 1e-4})
+    sxy, syaw = map(float, np.exp(np.clip(res.x, lo, hi)))
+    return (sxy, sxy, syaw)
+
+
+def main() -> int:
+    from pioneer_push_predictor.experiments import RunOptions, run_jobs, shape_pushes
+    from pioneer_push_predictor.learning import load_model
+    from pioneer_push_predictor.predictors.physics import PhysicsSettings
+    from pioneer_push_predictor.training import default_model_path
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--contacts", type=int, default=2, help="contacts per link and shape")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--shapes", help="comma-separated objects (default: validation shapes)")
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "physics_calibration")
+    args = parser.parse_args()
+    t0 = time.perf_counter()
+    options = RunOptions(workers=args.workers)
+    model = load_model(default_model_path())
+    objects = args.shapes.split(",") if args.shapes else list(SHAPES)
+    groups: dict[tuple[str, str], list] = defaultdict(list)
+    for w, world in enumerate(("nominal", "perturbed")):
+        shapes = shape_pushes(model, objects, args.contacts, args.seed + w, options, world)
+        jobs = [Job(sp.shot.features, p.link, p.link_pose, p.action, p.robot_start,
+                    p.object_start, p.object_end, 1000 * i + j)
+                for i, sp in enumerate(shapes) for j, p in enumerate(sp.pushes)]  # fmt: skip
+        for result in run_jobs(member_poses, jobs, options, f"physics {world}", "push"):
+            if result is not None:
+                groups[(result["completion"], world)].append(result)
+    default = PhysicsSettings().floor
+    completions = sorted({c for c, _ in groups})
+    floors, record = {}, {}
+    pairs = {k: [(r["planar"], r["truth"]) for r in v] for k, v in groups.items()}
+    for c in completions:
+        rows = [r for (cc, _), v in pairs.items() if cc == c for r in v]
+        floors[c] = fit_floor(rows, default)
+        for world in ("nominal", "perturbed"):
+            mine = pairs.get((c, world), [])
+            if mine:
+                record[f"{c}/{world}"] = {"before": scores(mine, default),
+                                          "after": scores(mine, floors[c])}  # fmt: skip
+    every = [r for v in groups.values() for r in v]
+    betas = hybrid_betas(groups, floors)
+    summary = {
+        "command": "PYTHONPATH=$PWD python scripts/physics_calibration.py "
+        f"--contacts {args.contacts} --seed {args.seed} --workers {args.workers}",
+        "shapes": [Path(s).stem for s in objects],
+        "default_floor": list(default),
+        "floors": {c: list(f) for c, f in floors.items()},
+        "groups": record,
+        "hybrid_beta": betas,
+        "pushes": len(every),
+        "minutes": round((time.perf_counter() - t0) / 60.0, 1),
+    }
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", "utf-8")
+    print(json.dumps({k: summary[k] for k in ("floors", "pushes", "minutes")}, indent=2))
+    for key, v in record.items():
+        b, a = v["before"], v["after"]
+        print(
+            f"{key:22s} n={b['pushes']:3d} cover50 {b['cover50']:.2f}->{a['cover50']:.2f} "
+            f"cover90 {b['cover90']:.2f}->{a['cover90']:.2f} nll {b['nll']:.2f}->{a['nll']:.2f}"
+        )
+    for key, v in betas.items():
+        print(key, json.dumps(v))
+    return 0
+
+
+#: The hybrid's temper values compared (0: physics alone, the experts only break ties).
+BETAS = (0.0, 0.1, 0.3, 1.0, 3.0)
+
+
+def hybrid_betas(groups, floors) -> dict:
+    """Per world: the hybrid's best-prediction d_norm, cover90 and NLL for each β of
+    :data:`BETAS` (the ``reweight`` variant as ``HybridPredictor`` runs it), with the
+    fitted floors."""
+    from pioneer_push_predictor.metrics import PlanarMixture, score_density
+    from pioneer_push_predictor.predictors.hybrid import weighted_kernel_density
+    from pioneer_push_predictor.predictors.physics import (
+        PhysicsSettings,
+        kept_density,
+        kernel_density,
+    )
+
+    keep = PhysicsSettings().keep
+    out: dict = {}
+    for world in ("nominal", "perturbed"):
+        rows = [(c, r) for (c, w), v in groups.items() if w == world for r in v]
+        per = {}
+        for beta in BETAS:
+            best, cover90, nll = [], [], []
+            for i, (c, r) in enumerate(rows):
+                floor = floors.get(c, PhysicsSettings().floor)
+                prior = kernel_density(r["planar"], floor)
+                logw = beta * r["learned"]
+                w = np.exp(logw - logw.max())
+                density = weighted_kernel_density(r["planar"], w, floor)
+                order, ll, covs = kept_density(density, keep, prior)
+                best.append(float(r["d_norm"][order[0]]))
+                mix = PlanarMixture.from_predictions(density.means[order], ll, covs)
+                sc = score_density(mix, r["truth"], rng=i)
+                cover90.append(sc.cover90)
+                nll.append(sc.nll)
+            per[str(beta)] = {
+                "pushes": len(rows),
+                "best_d_norm": float(np.mean(best)),
+                "cover90": float(np.mean(cover90)),
+                "nll": float(np.mean(nll)),
+            }
+        out[world] = per
+    return out
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
