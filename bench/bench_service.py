@@ -12,7 +12,8 @@ answer) and the predictor's own ``compute_time``:
   cylinder, each from its own seed and pose), the time from publishing the shot's
   ``/surface_features`` to the answer about it (a request sent right after the shot; the
   answer's object stamp tells which shot it is about — an answer about the old shot is
-  asked again, and the time still counts from the publication);
+  asked again, and the time still counts from the publication; ``requests_per_shot``
+  says how many it took);
 - ``concurrent_4``: 4 client nodes, each sending ``--calls`` / 2 requests back to back at
   the same time; errors are answers other than ``OK`` and calls without an answer.
 
@@ -180,14 +181,16 @@ def main() -> None:
             }
 
         # First request after each new shot (the first shot also warms the node up).
-        first, first_compute = [], []
+        first, first_compute, asks = [], [], []
         start = phase_start()
         for k, features in enumerate(shots):
             if k == 1:
                 start = phase_start()
             t0 = time.perf_counter()
             stamp = publish(features)
+            n_asks = 0
             while True:
+                n_asks += 1
                 _seconds, response = _call(clients[0], _request(k))
                 if response is None:
                     sys.exit("bench_service: no answer")
@@ -201,9 +204,10 @@ def main() -> None:
             if k > 0:
                 first.append(time.perf_counter() - t0)
                 first_compute.append(response.compute_time)
+                asks.append(n_asks)
         results["first_after_new_shot"] = {
             "round_trip_s": _stats(first), "compute_time_s": _stats(first_compute), "errors": 0,
-            **phase_end(start, len(first)),
+            "requests_per_shot": asks, **phase_end(start, len(first)),
         }  # fmt: skip
 
         # Repeated requests on the last shot.
