@@ -41,7 +41,8 @@ def draw(model, validation, seed: int, contacts: int, pushes: int, options) -> l
         names = [sp.name for sp in shapes for _ in sp.pushes]
         results += list(zip(names, val.shape_results(ctx), strict=True))
     return [{"group": g, "truth": r.truth, "means": r.means, "ll": r.log_likelihoods,
-             "laplace": r.laplace, "deficit": r.deficit}
+             "laplace": r.laplace, "deficit": r.deficit, "model_set": r.model_set,
+             "d_norm": float(r.d_norm[0])}
             for g, r in results if r.d_norm is not None]  # fmt: skip
 
 
@@ -107,6 +108,20 @@ def main() -> int:
                 },
             }
         out["checks"].append(check)
+    out["draws"] = [
+        {
+            g: {
+                "pushes": len(mine),
+                "best_d_norm": float(np.mean([r["d_norm"] for r in mine])),
+                "deficit_median": float(np.median([r["deficit"] for r in mine])),
+                "model_sets": {m: sum(r["model_set"] == m for r in mine)
+                               for m in sorted({r["model_set"] for r in mine})},
+            }
+            for g in sorted({r["group"] for r in rows})
+            for mine in [[r for r in rows if r["group"] == g]]
+        }
+        for rows in draws
+    ]  # fmt: skip
     out["minutes"] = round((time.perf_counter() - t0) / 60.0, 1)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "check.json").write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")

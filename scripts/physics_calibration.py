@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+VALIDATION_DIR = "pioneer_push_predictor/data/validation_objects"
 SHAPES = (
     "training_cube",
     "training_cylinder",

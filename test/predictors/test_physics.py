@@ -126,3 +126,13 @@ def test_the_service_serves_physics_and_hybrid_by_name(push, tiny_model):
         assert answer.predictor == name
         assert len(answer.prediction) == 5
         assert answer.prediction.covariances.shape == (5, 3, 3)
+
+
+def test_the_kernel_floor_follows_the_completion():
+    from pioneer_push_predictor.predictors.physics import PhysicsSettings
+    from pioneer_push_predictor.reconstruction import Completion
+
+    settings = PhysicsSettings(completion_floors={"top": (0.002, 0.002, 0.01)})
+    assert settings.floor_for(Completion.TOP) == (0.002, 0.002, 0.01)
+    assert settings.floor_for("top") == (0.002, 0.002, 0.01)
+    assert settings.floor_for(Completion.PRIOR) == settings.floor

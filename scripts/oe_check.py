@@ -1,0 +1,124 @@
+"""Do the object–environment experts help, per model set? A check on validation shapes.
+
+The improved RO+kOE chooses the flat (cube) or the curved (cylinder) model set per push.
+This script predicts the validation shapes' pushes (``pioneer_push_predictor/data/
+validation_objects`` and ``examples/validation_objects``; contacts from the shipped model's
+query density, every action once) with ``ro`` and ``ro3oe`` and reports the best
+prediction's mean d_norm per model set and shape: where the OE experts make a set worse,
+that set should predict with fewer of them. Only validation data is used. Writes
+``summary.json`` under ``--out``.
+
+    PYTHONPATH=$PWD python scripts/oe_check.py --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+VALIDATION_DIR = "pioneer_push_predictor/data/validation_objects"
+SHAPES = (
+    *sorted(
+        str(p) for p in (ROOT / "pioneer_push_predictor/data/validation_objects").glob("*.yaml")
+    ),
+    *sorted(str(p) for p in (ROOT / "examples/validation_objects").glob("*.yaml")),
+)
+PREDICTORS = ("ro", "ro3oe")
+
+
+@dataclass(frozen=True)
+class Job:
+    shape: str
+    features: object
+    link: object
+    link_pose: np.ndarray
+    action: object
+    robot_start: np.ndarray
+    object_start: np.ndarray
+    object_end: np.ndarray
+    seed: int
+
+
+def predict(job: Job) -> list[tuple[str, str, float]]:
+    """``(predictor, model set, best d_norm)`` of each predictor that answered."""
+    from pioneer_push_predictor.experiments import worker_cache
+    from pioneer_push_predictor.learning import LearningError, load_model
+    from pioneer_push_predictor.metrics import pose_errors, predicted_true_poses
+    from pioneer_push_predictor.predictors import (
+        PredictorError,
+        PredictorResources,
+        PushQuery,
+        build_predictor,
+    )
+    from pioneer_push_predictor.training import default_model_path
+
+    model = worker_cache(("model", "default"), lambda: load_model(default_model_path()))
+    query = PushQuery(job.features, job.link, job.link_pose, job.action,
+                      robot_pose=job.robot_start)  # fmt: skip
+    out = []
+    for name in PREDICTORS:
+        predictor = worker_cache(
+            ("predictor", name), lambda n=name: build_predictor(n, PredictorResources(model=model))
+        )
+        try:
+            pred = predictor.predict(query, np.random.default_rng(job.seed))
+        except (LearningError, PredictorError):
+            continue
+        err = pose_errors(job.object_end, predicted_true_poses(pred, job.object_start))
+        out.append((name, pred.notes.get("model_set", "flat"), float(err.d_norm[0])))
+    return out
+
+
+def main() -> int:
+    from pioneer_push_predictor.experiments import RunOptions, run_jobs, shape_pushes
+    from pioneer_push_predictor.learning import load_model
+    from pioneer_push_predictor.training import default_model_path
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--contacts", type=int, default=5, help="contacts per link and shape")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "oe_check")
+    args = parser.parse_args()
+    t0 = time.perf_counter()
+    options = RunOptions(workers=args.workers)
+    model = load_model(default_model_path())
+    shapes = shape_pushes(model, SHAPES, args.contacts, args.seed, options)
+    jobs = [Job(sp.name, sp.shot.features, p.link, p.link_pose, p.action, p.robot_start,
+                p.object_start, p.object_end, 1000 * i + j)
+            for i, sp in enumerate(shapes) for j, p in enumerate(sp.pushes)]  # fmt: skip
+    table: dict = defaultdict(lambda: defaultdict(list))
+    for job, result in zip(jobs, run_jobs(predict, jobs, options, "validation", "push"),
+                           strict=True):  # fmt: skip
+        answered = dict((name, (ms, d)) for name, ms, d in result)
+        if len(answered) < len(PREDICTORS):
+            continue  # compare on the pushes both answered
+        model_set = answered["ro3oe"][0]
+        for name, (_, d) in answered.items():
+            table[model_set][name].append(d)
+            table[f"{model_set}/{job.shape}"][name].append(d)
+    rows = {key: {name: {"pushes": len(v), "best_d_norm": float(np.mean(v))}
+                  for name, v in per.items()} for key, per in sorted(table.items())}  # fmt: skip
+    summary = {
+        "command": f"PYTHONPATH=$PWD python scripts/oe_check.py --contacts {args.contacts} "
+        f"--seed {args.seed} --workers {args.workers}",
+        "rows": rows,
+        "minutes": round((time.perf_counter() - t0) / 60.0, 1),
+    }
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", "utf-8")
+    for key, per in rows.items():
+        cells = "  ".join(f"{n} {v['best_d_norm']:.3f}" for n, v in per.items())
+        print(f"{key:40s} n={next(iter(per.values()))['pushes']:3d}  {cells}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
