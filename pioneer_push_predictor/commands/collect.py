@@ -104,36 +104,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def action_ranges(args: argparse.Namespace, links) -> dict:
-    """Each link's :class:`~pioneer_push_predictor.learning.ActionRange` from the range
-    options (defaults: :data:`~pioneer_push_predictor.learning.ACTION_RANGES`); the side
-    link keeps only the left turns of ``--turn-range``, its mirror image the right ones."""
-    import math
-    from dataclasses import replace
-
-    from pioneer_push_predictor.learning import ACTION_RANGES
-    from pioneer_push_predictor.robot import Link, parse_link
-
-    out = {}
-    for name in links:
-        link = parse_link(name)
-        r = ACTION_RANGES[link]
-        if args.speed_range is not None:
-            r = replace(r, speed=tuple(args.speed_range))
-        if args.duration_range is not None:
-            r = replace(r, duration=tuple(args.duration_range))
-        if args.turn_range is not None:
-            lo, hi = (math.radians(v) for v in args.turn_range)
-            if link is Link.SIDE:
-                lo = max(lo, 0.0)
-            elif link is Link.SIDE_RIGHT:
-                hi = min(hi, 0.0)
-            r = replace(r, turn_rate=(lo, hi))
-        out[link.value] = r
-    return out
+def _pair(values) -> tuple[float, float] | None:
+    return None if values is None else (values[0], values[1])
 
 
 def _run_query_density(args: argparse.Namespace) -> int:
+    import math
     from dataclasses import replace
 
     from pioneer_push_predictor.experiments import (
@@ -163,7 +139,10 @@ def _run_query_density(args: argparse.Namespace) -> int:
     plan = replace(plan, friction_range=tuple(args.friction), world=args.world)
     try:
         if ranged:
-            plan = replace(plan, action_ranges=action_ranges(args, plan.links))
+            turn = None if args.turn_range is None else tuple(map(math.radians, args.turn_range))
+            plan = plan.with_action_bounds(
+                _pair(args.speed_range), _pair(turn), _pair(args.duration_range)
+            )
             if args.actions_per_contact is not None:
                 plan = replace(plan, actions_per_contact=args.actions_per_contact)
             if plan.actions_per_contact < 1:

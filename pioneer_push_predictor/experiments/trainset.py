@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 
@@ -101,6 +101,38 @@ class PushSetPlan:
     def action_range(self, link: robot.Link) -> ActionRange:
         """The range ``link``'s actions are drawn from."""
         return self.action_ranges.get(link.value, ACTION_RANGES[link])
+
+    def with_action_bounds(
+        self,
+        speed: tuple[float, float] | None = None,
+        turn_rate: tuple[float, float] | None = None,
+        duration: tuple[float, float] | None = None,
+    ) -> PushSetPlan:
+        """This plan with every link's action range (from
+        :data:`~pioneer_push_predictor.learning.ACTION_RANGES`) bounded by the given
+        intervals instead (m/s, rad/s, s; None: the link's own). The side link keeps only
+        the left turns of ``turn_rate``, its mirror image the right ones.
+
+        Raises:
+            LearningError: an interval is not finite with low <= high (or not positive).
+        """
+        ranges = {}
+        for name in self.links:
+            link = robot.parse_link(name)
+            r = ACTION_RANGES[link]
+            if speed is not None:
+                r = replace(r, speed=speed)
+            if duration is not None:
+                r = replace(r, duration=duration)
+            if turn_rate is not None:
+                lo, hi = turn_rate
+                if link is robot.Link.SIDE:
+                    lo = max(lo, 0.0)
+                elif link is robot.Link.SIDE_RIGHT:
+                    hi = min(hi, 0.0)
+                r = replace(r, turn_rate=(lo, hi))
+            ranges[link.value] = r
+        return replace(self, action_ranges=ranges)
 
 
 TRAINING_PLAN = PushSetPlan()

@@ -109,3 +109,19 @@ def test_action_lists_must_match_the_contacts():
     contacts = {Link.FRONT: np.zeros((2, 7))}
     with pytest.raises(ExperimentError, match="1 action lists for the front link's 2 contacts"):
         simulate_pushes(world, 0, None, contacts, 1, contact_actions={Link.FRONT: [[TURN_LEFT]]})
+
+
+def test_action_bounds_keep_each_side_links_turning_direction():
+    from pioneer_push_predictor.learning import ACTION_RANGES, LearningError
+
+    plan = replace(TRAINING_PLAN, links=("front", "side", "side_right"))
+    bounded = plan.with_action_bounds(turn_rate=(-0.2, 0.3), duration=(2.0, 3.0))
+    turns = {name: r.turn_rate for name, r in bounded.action_ranges.items()}
+    assert turns == {"front": (-0.2, 0.3), "side": (0.0, 0.3), "side_right": (-0.2, 0.0)}
+    assert all(r.duration == (2.0, 3.0) for r in bounded.action_ranges.values())
+    assert bounded.action_range(Link.FRONT).speed == ACTION_RANGES[Link.FRONT].speed
+    assert plan.with_action_bounds().action_ranges == {
+        name: ACTION_RANGES[Link(name)] for name in plan.links
+    }
+    with pytest.raises(LearningError, match="speed range"):
+        plan.with_action_bounds(speed=(0.3, 0.1))
