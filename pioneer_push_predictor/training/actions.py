@@ -27,7 +27,7 @@ import numpy as np
 
 from pioneer_push_predictor import robot
 from pioneer_push_predictor.experiments import RunOptions, run_jobs, worker_cache
-from pioneer_push_predictor.experiments.trainset import PushSet, load_push_set, select_pushes
+from pioneer_push_predictor.experiments.trainset import PushSet, select_pushes
 from pioneer_push_predictor.learning import (
     ActionBandwidths,
     ActionRange,
@@ -40,14 +40,14 @@ from pioneer_push_predictor.learning import (
     with_action_bandwidths,
 )
 from pioneer_push_predictor.learning.errors import LearningError
-from pioneer_push_predictor.predictors import PredictorResources, PushQuery, build_predictor
+from pioneer_push_predictor.predictors import PredictorResources, build_predictor
 from pioneer_push_predictor.training.errors import TrainingError
 from pioneer_push_predictor.training.tune import (
     TUNING_BUDGET,
     ValidationResult,
     _descend,
-    _score,
     _summary,
+    score_validation_push,
 )
 
 #: Candidate values of the action bandwidths (α dimensionless, σ_d and σ_v of log ratios,
@@ -147,15 +147,9 @@ class ActionValidationJob:
 
 def predict_action_validation(job: ActionValidationJob) -> ValidationResult:
     """Run one :class:`ActionValidationJob` (module-level, for worker processes)."""
-    validation = worker_cache(
-        ("validation", job.validation_path), lambda: load_push_set(job.validation_path)
+    return score_validation_push(
+        lambda: _candidate(job.model_path, job.bandwidths), job.validation_path, job.row, job.seed
     )
-    push = validation.training_pushes([job.row])[0]
-    a = validation.arrays
-    query = PushQuery(push.features, push.link, push.link_pose, push.action)
-    return _score(_candidate(job.model_path, job.bandwidths), query, a["object_start"][job.row],
-                  a["object_end"][job.row], job.row,
-                  np.random.default_rng([job.seed, job.row]))  # fmt: skip
 
 
 class _ActionValidation:

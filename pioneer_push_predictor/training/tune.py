@@ -147,15 +147,24 @@ class ValidationJob:
 
 def predict_validation(job: ValidationJob) -> ValidationResult:
     """Run one :class:`ValidationJob` (module-level, for worker processes)."""
-    validation = worker_cache(
-        ("validation", job.validation_path), lambda: load_push_set(job.validation_path)
+    return score_validation_push(
+        lambda: _candidate(job.model_path, job.bandwidths), job.validation_path, job.row, job.seed
     )
-    push = validation.training_pushes([job.row])[0]
+
+
+def score_validation_push(
+    candidate, validation_path: str, row: int, seed: int
+) -> ValidationResult:
+    """Score the predictor ``candidate()`` builds on push ``row`` of the validation set at
+    ``validation_path`` (read once per worker), with the generator seeded ``(seed, row)``."""
+    validation = worker_cache(
+        ("validation", validation_path), lambda: load_push_set(validation_path)
+    )
+    push = validation.training_pushes([row])[0]
     a = validation.arrays
     query = PushQuery(push.features, push.link, push.link_pose, push.action)
-    return _score(_candidate(job.model_path, job.bandwidths), query, a["object_start"][job.row],
-                  a["object_end"][job.row], job.row,
-                  np.random.default_rng([job.seed, job.row]))  # fmt: skip
+    return _score(candidate(), query, a["object_start"][row], a["object_end"][row], row,
+                  np.random.default_rng([seed, row]))  # fmt: skip
 
 
 @dataclass(frozen=True)
