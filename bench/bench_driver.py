@@ -17,9 +17,7 @@ import argparse
 import json
 import os
 import platform
-import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -47,28 +45,12 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("bench/results/driver.json"))
     args = parser.parse_args()
 
-    import rclpy
-    from rclpy.executors import MultiThreadedExecutor
-
-    from pioneer_push_predictor.config import config_files
-    from pioneer_push_predictor.ros.dds import use_large_message_profile
     from pioneer_push_predictor.ros.drive_probe import DriveProbe
-    from pioneer_push_predictor.ros.processes import node_command
+    from pioneer_push_predictor.ros.processes import driver_with_node
     from pioneer_push_predictor.soak import CpuHog, cpu_seconds
 
-    use_large_message_profile()
-    driver = subprocess.Popen(
-        node_command("pioneer_push_predictor.ros.fake_pioneer_driver", config_files(), []),
-        start_new_session=True,
-    )
-    rclpy.init(args=["--ros-args"])
-    node = rclpy.create_node("bench_driver")
-    executor = MultiThreadedExecutor(num_threads=2)
-    executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
     results: dict = {}
-    try:
+    with driver_with_node("bench_driver") as (driver, node):
         probe = DriveProbe(node)
         probe.wait_ready(TIMEOUT_S)
         for condition in args.conditions:
@@ -98,15 +80,6 @@ def main() -> None:
                 "summary": _summary(rows),
                 "pushes": rows,
             }
-    finally:
-        executor.shutdown(timeout_sec=5.0)
-        node.destroy_node()
-        rclpy.utilities.try_shutdown()
-        driver.send_signal(2)
-        try:
-            driver.wait(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            driver.kill()
     report = {
         "what": "free-space pushes (0.1 m/s, 20 Hz, 4 s by the wall clock) through a "
         "fake_pioneer_driver process over DDS vs the 0.3 m/s^2 ramp",

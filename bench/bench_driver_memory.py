@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 import threading
 import time
@@ -31,30 +30,16 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("bench/results/driver_memory.json"))
     args = parser.parse_args()
 
-    import rclpy
     from pioneer_push_predictor_interfaces.srv import ResetWorld
-    from rclpy.executors import MultiThreadedExecutor
 
-    from pioneer_push_predictor.config import config_files
     from pioneer_push_predictor.geometry import make_pose, quat_from_yaw
     from pioneer_push_predictor.ros import conversions as conv
-    from pioneer_push_predictor.ros.dds import use_large_message_profile
-    from pioneer_push_predictor.ros.processes import node_command
+    from pioneer_push_predictor.ros.processes import driver_with_node
     from pioneer_push_predictor.sim import viewing_pose
     from pioneer_push_predictor.soak import rss_bytes
 
-    use_large_message_profile()
-    driver = subprocess.Popen(
-        node_command("pioneer_push_predictor.ros.fake_pioneer_driver", config_files(), []),
-        start_new_session=True,
-    )
-    rclpy.init(args=["--ros-args"])
-    node = rclpy.create_node("bench_driver_memory")
-    executor = MultiThreadedExecutor(num_threads=2)
-    executor.add_node(node)
-    threading.Thread(target=executor.spin, daemon=True).start()
     samples = []
-    try:
+    with driver_with_node("bench_driver_memory") as (driver, node):
         client = node.create_client(ResetWorld, "fake_pioneer/reset")
         if not client.wait_for_service(timeout_sec=TIMEOUT_S):
             sys.exit("bench_driver_memory: the driver did not come up")
@@ -70,15 +55,6 @@ def main() -> None:
             if k % args.every == 0:
                 samples.append((k, rss_bytes(driver.pid) / 2**20))
                 print(f"reset {k:4d}: RSS {samples[-1][1]:.1f} MB", flush=True)
-    finally:
-        executor.shutdown(timeout_sec=5.0)
-        node.destroy_node()
-        rclpy.utilities.try_shutdown()
-        driver.send_signal(2)
-        try:
-            driver.wait(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            driver.kill()
     k, mb = np.array(samples).T
     slope = float(np.polyfit(k, mb, 1)[0]) if len(k) > 1 else float("nan")
     report = {

@@ -4,7 +4,8 @@ Each node (:data:`NODES`) runs its module's ``main()`` in a fresh interpreter wi
 given parameter file as ``--params-file`` (a file's ``/**:`` section is shared,
 ``<node>:`` sections are each node's), in its own session so that a terminal's Ctrl-C
 reaches only the parent, which then stops the children: SIGINT, then SIGTERM, then SIGKILL,
-each given ``grace`` seconds.
+each given ``grace`` seconds. :func:`driver_with_node` runs the driver alone beside a node
+of this process (for the benchmarks that talk to it).
 """
 
 from __future__ import annotations
@@ -12,11 +13,13 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 #: (node name, module with main()) in start order.
 NODES = (
@@ -142,3 +145,38 @@ def run_chain(
     stop_chain(children, grace)
     say("all nodes stopped")
     return exit_code
+
+
+@contextmanager
+def driver_with_node(node_name: str) -> Iterator[tuple[subprocess.Popen[bytes], Any]]:
+    """``(driver, node)``: ``fake_pioneer_driver`` as a child process (own session, the
+    shipped configuration) and a node ``node_name`` of this process spinning on a two-thread
+    executor in a background thread. On the way out the executor is shut down, the node
+    destroyed and rclpy shut down, then the driver gets SIGINT (SIGKILL after 10 s)."""
+    import rclpy
+    from rclpy.executors import MultiThreadedExecutor
+
+    from pioneer_push_predictor.config import config_files
+    from pioneer_push_predictor.ros.dds import use_large_message_profile
+
+    use_large_message_profile()
+    driver = subprocess.Popen(
+        node_command("pioneer_push_predictor.ros.fake_pioneer_driver", config_files(), []),
+        start_new_session=True,
+    )
+    rclpy.init(args=["--ros-args"])
+    node = rclpy.create_node(node_name)
+    executor = MultiThreadedExecutor(num_threads=2)
+    executor.add_node(node)
+    threading.Thread(target=executor.spin, daemon=True).start()
+    try:
+        yield driver, node
+    finally:
+        executor.shutdown(timeout_sec=5.0)
+        node.destroy_node()
+        rclpy.utilities.try_shutdown()
+        driver.send_signal(signal.SIGINT)
+        try:
+            driver.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            driver.kill()
