@@ -31,7 +31,7 @@ from __future__ import annotations
 import bisect
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -154,7 +154,7 @@ def command_segments(
     return segments
 
 
-def xyz_points(msg: object) -> FloatArray:
+def xyz_points(msg: Any) -> FloatArray:
     """``(H, W, 3)`` float32 points of a rosbags ``sensor_msgs/PointCloud2``.
 
     Raises:
@@ -184,12 +184,12 @@ def xyz_points(msg: object) -> FloatArray:
     return raw[:, :, :12].copy().view("<f4").reshape(msg.height, msg.width, 3)
 
 
-def _pose(msg: object) -> FloatArray:
+def _pose(msg: Any) -> FloatArray:
     p, o = msg.position, msg.orientation
     return np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w], dtype=np.float64)
 
 
-def _stamp(header: object) -> float:
+def _stamp(header: Any) -> float:
     return header.stamp.sec + header.stamp.nanosec / NS_PER_S
 
 
@@ -252,7 +252,7 @@ def odometry_hint(reader: BagReader, topics: PushTopics = PushTopics()) -> str:
     return f"the bag has no {topics.odom}{_hint(reader, (ODOMETRY,), '--odom-topic')}"
 
 
-def twist_of(msg: object, msgtype: str) -> tuple[float, float]:
+def twist_of(msg: Any, msgtype: str) -> tuple[float, float]:
     """``(vx, wz)`` of a rosbags ``Twist`` or ``TwistStamped`` message.
 
     Raises:

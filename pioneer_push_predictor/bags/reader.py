@@ -33,7 +33,7 @@ import tempfile
 from collections.abc import Callable, Collection, Iterable, Iterator
 from pathlib import Path
 from types import TracebackType
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from rosbags.interfaces import Connection, MessageDefinitionFormat, Qos
 from rosbags.rosbag2.storage_mcap import McapReader
@@ -74,7 +74,7 @@ class TopicInfo(NamedTuple):
 
     name: str
     msgtype: str
-    count: int
+    count: int  # type: ignore[assignment]  # the field hides tuple.count, as intended
     offered_qos: tuple[Qos, ...]
     declared: int | None = None
     serialization_format: str = CDR
@@ -539,7 +539,7 @@ class BagReader:
         """Why ``topic``'s messages cannot be decoded here, or None when they can."""
         return self.type_problems().get(topic)
 
-    def decode(self, message: BagMessage) -> object:
+    def decode(self, message: BagMessage) -> Any:
         """The rosbags message object of ``message`` (for the pure core; no rclpy).
 
         Raises:

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from enum import Enum
 from pathlib import Path
 from types import TracebackType
-from typing import Literal
+from typing import Any, Literal
 
 from rosbags.interfaces import Connection, Qos
 from rosbags.rosbag2 import Writer, WriterError
@@ -164,7 +164,7 @@ class BagWriter:
         with self._lock:
             if self._closed:
                 return
-            storage = getattr(self._writer, "storage", None)
+            storage: Any = getattr(self._writer, "storage", None)
             try:
                 chunk = getattr(storage, "chunk", None)
                 if chunk is not None and hasattr(storage, "close_chunk"):  # mcap

@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -81,6 +82,7 @@ class ObjectSpec:
     def outline(self) -> FloatArray:
         """``(M, 2)`` counter-clockwise footprint polygon (rounded; a 32-gon for cylinders)."""
         if self.type is ObjectType.BOX:
+            assert self.size is not None  # every box has one (load_object)
             hx, hy = 0.5 * self.size[0], 0.5 * self.size[1]
             return np.array([[hx, -hy], [hx, hy], [-hx, hy], [-hx, -hy]])
         if self.type is ObjectType.CYLINDER:
@@ -176,15 +178,15 @@ def _spec_from_mapping(data: dict, name: str, source: str, text: str) -> ObjectS
     mass = _positive(data, "mass")
     friction = _positive(data, "friction") if "friction" in data else None
     name = str(data.get("name", name))
-    common = {"name": name, "type": otype, "mass": mass, "friction": friction}
+    common: dict[str, Any] = {"name": name, "type": otype, "mass": mass, "friction": friction}
     common |= {"source": source, "text": text}
     if otype is ObjectType.BOX:
         size = data.get("size")
         if not isinstance(size, list) or len(size) != 3:
             msg = f"'size' must be a list [x, y, z], got {size!r}"
             raise ValueError(msg)
-        dims = tuple(_positive({"size": s}, "size") for s in size)
-        return ObjectSpec(height=dims[2], size=dims, **common)
+        sx, sy, sz = (_positive({"size": s}, "size") for s in size)
+        return ObjectSpec(height=sz, size=(sx, sy, sz), **common)
     if otype is ObjectType.CYLINDER:
         return ObjectSpec(
             height=_positive(data, "height"), radius=_positive(data, "radius"), **common

@@ -30,7 +30,7 @@ class Face(NamedTuple):
     """A vertical face in the object frame: ``midpoint`` ``(2,)``, outward unit ``normal``
     ``(2,)``, ``length`` (m, 0 for a cylinder's tangent line)."""
 
-    index: int
+    index: int  # type: ignore[assignment]  # the field hides tuple.index, as intended
     midpoint: FloatArray
     normal: FloatArray
     length: float
@@ -43,7 +43,7 @@ def contact_faces(spec: ObjectSpec) -> list[Face]:
         normals = np.stack([np.cos(angles), np.sin(angles)], axis=-1)
         return [Face(i, spec.radius * n, n, 0.0) for i, n in enumerate(normals)]
     outline = spec.outline()
-    faces = []
+    faces: list[Face] = []
     for i in convex_hull_edges(outline):
         a, b = outline[i], outline[(i + 1) % len(outline)]
         edge = b - a

@@ -95,7 +95,7 @@ class PushResult:
     @property
     def touched(self) -> tuple[str, ...]:
         """Robot geoms that touched the object at any time during the push."""
-        hit = self.robot_contacts.any(axis=0)
+        hit = np.asarray(self.robot_contacts.any(axis=0))
         return tuple(n for n, h in zip(self.robot_geom_names, hit, strict=True) if h)
 
 
@@ -426,7 +426,7 @@ class World:
         rob[:, 2] = 0.0
         rob[:, 3:] = quat_from_yaw(base[:, 2])
         return PushResult(
-            times=np.arange(n + 1) * CONTROL_DT,
+            times=np.arange(n + 1, dtype=np.float64) * CONTROL_DT,
             object_poses=obj,
             robot_poses=rob,
             robot_contacts=touch,
