@@ -32,6 +32,7 @@ from pioneer_push_predictor.evaluation.protocol import (
     EvaluationSettings,
     ObjectPushes,
     Outcome,
+    PredictionJob,
     _groups,
     all_test_pushes,
     prediction_jobs,
@@ -139,6 +140,7 @@ def predict_floor(job: FloorJob) -> dict:
         lambda: build_predictor(job.predictor, PredictorResources(model=model)),
     )
     push = push_set.training_pushes([job.row])[0]
+    assert push.features is not None  # a push set's pushes carry their shot's features
     a = push_set.arrays
     query = PushQuery(push.features, push.link, push.link_pose, push.action)
     pred = predictor.predict(query, np.random.default_rng([job.seed, job.row]))
@@ -218,7 +220,7 @@ def error_budget(settings: BudgetSettings, options: RunOptions | None = None,
         outcomes = [o for g in run_jobs(score_job, jobs, options, label, "pred") for o in g]
         rows += list(_rows(outcomes, label).values())
     # Search: the same groups with the default and with the paper's budget.
-    firsts = {}
+    firsts: dict[tuple[str, str], list[PredictionJob]] = {}
     for j in base_jobs:
         if j.predictor in settings.predictors:
             firsts.setdefault((j.obj, j.predictor), []).append(j)

@@ -42,6 +42,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -248,7 +249,7 @@ def test_pushes(
     spec = load_object(obj)
     physics = WorldPhysics.of(settings.world)
     noise = dataclasses.replace(physics.noise, scale=physics.noise.scale * settings.noise_scale)
-    world = World(spec, tuple(settings.friction_range), noise=noise, world=physics.kind)
+    world = World(spec, _pair(settings.friction_range), noise=noise, world=physics.kind)
     gen = np.random.default_rng([settings.seed, index])
     x, y, yaw = settings.test_pose
     pose = object_pose_on_ground(world, x, y, yaw)
@@ -258,7 +259,7 @@ def test_pushes(
     # only the perturbed one).
     contact_shot = shot
     if physics.kind is not WorldKind.NOMINAL:
-        nominal = World(spec, tuple(settings.friction_range))
+        nominal = World(spec, _pair(settings.friction_range))
         contact_shot = take_shot(
             nominal, pose, settings.test_heading, np.random.default_rng([settings.seed, index, 1])
         )
@@ -283,6 +284,12 @@ def test_pushes(
     actions = {lk: (STRAIGHT,) for lk in ACTION_SETS} if settings.linear_only else link_actions
     pushes = simulate_pushes(world, 0, shot, contacts, settings.repeats, options, gen, actions)
     return ObjectPushes(spec.name, spec.text or "", shot, tuple(pushes))
+
+
+def _pair(values: Sequence[float]) -> tuple[float, float]:
+    """``(lo, hi)`` of a friction range given as any sequence of two."""
+    lo, hi = values
+    return (lo, hi)
 
 
 def _model(path: str) -> PushModel:
@@ -366,8 +373,8 @@ def score_job(job: PredictionJob) -> list[Outcome]:
     a = push.action
     t0 = time.perf_counter()
     train_pushes = _train_pushes(job.model_path)
-    common = {"obj": job.obj, "action": tuple(a), "predictor": job.predictor,
-              "train_pushes": train_pushes}  # fmt: skip
+    common: dict[str, Any] = {"obj": job.obj, "action": tuple(a), "predictor": job.predictor,
+                              "train_pushes": train_pushes}  # fmt: skip
     try:
         pred = predict_job(job)
     except (LearningError, PredictorError) as err:
@@ -393,7 +400,7 @@ def score_job(job: PredictionJob) -> list[Outcome]:
     )
     out = []
     for i, p in job.members:
-        err = pose_errors(p.object_end, finals)
+        errors = pose_errors(p.object_end, finals)
         cov = coverage(p.object_end, finals, p.object_start)
         dens = score_density(
             density, planar_poses(p.object_end)[0], rng=np.random.default_rng([*job.seed, i])
@@ -403,9 +410,9 @@ def score_job(job: PredictionJob) -> list[Outcome]:
                 **common,
                 push=i,
                 link=p.link.value,
-                d_lin=err.d_lin,
-                d_ang=err.d_ang,
-                d_norm=err.d_norm,
+                d_lin=errors.d_lin,
+                d_ang=errors.d_ang,
+                d_norm=errors.d_norm,
                 time=dt,
                 covered_position=cov.position,
                 covered_yaw=cov.yaw,
@@ -463,7 +470,7 @@ def prediction_jobs(
                             settings.curved_model if Needs.CURVED_MODEL in needs else "",
                             settings.budget,
                             (settings.seed, 7, oi, pi, ki, mi),
-                            tuple(settings.friction_range),
+                            _pair(settings.friction_range),
                             settings.world,
                         )
                     )

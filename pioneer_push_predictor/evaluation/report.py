@@ -27,6 +27,7 @@ import json
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -47,7 +48,7 @@ def _rank(name: str) -> int:
 
 def _stats(group: Sequence[Outcome]) -> dict:
     ok = [o for o in group if not o.error]
-    row = {"n": len(ok), "failed": len(group) - len(ok)}
+    row: dict[str, Any] = {"n": len(ok), "failed": len(group) - len(ok)}
     if not ok:
         return row | {
             "d_norm_mean": None,
@@ -120,7 +121,7 @@ def action_rows(outcomes: Sequence[Outcome]) -> list[dict]:
     groups: dict[tuple, list[Outcome]] = defaultdict(list)
     for o in outcomes:
         groups[(tuple(o.action), o.predictor, o.train_pushes)].append(o)
-    first = {}
+    first: dict[tuple[float, ...], int] = {}
     for o in outcomes:
         first.setdefault(tuple(o.action), len(first))
     rows = []

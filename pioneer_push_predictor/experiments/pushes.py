@@ -13,7 +13,7 @@ drawn up front (its friction too), so the result does not depend on how they are
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -167,7 +167,7 @@ def simulate_pushes(
     repeats: int,
     options: RunOptions | None = None,
     rng: RngLike = None,
-    actions: dict[robot.Link, Sequence[Action]] | None = None,
+    actions: Mapping[robot.Link, Sequence[Action]] | None = None,
     contact_actions: dict[robot.Link, Sequence[Sequence[Action]]] | None = None,
 ) -> list[PushRecord]:
     """Every action of each link's action set, ``repeats`` times, from every contact;
