@@ -20,6 +20,7 @@ import argparse
 import json
 import sys
 import time
+from typing import Any
 
 PROG = "bag-info"
 
@@ -64,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     except BagError as err:
         print(f"{PROG}: {err}", file=sys.stderr)
         return 1
-    topics = [
+    topics: list[dict[str, Any]] = [
         {
             "name": t.name,
             "type": t.msgtype,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from typing import Any
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -15,7 +16,7 @@ def run(args: argparse.Namespace) -> int:
     from pioneer_push_predictor.sim.errors import ObjectFileError
     from pioneer_push_predictor.sim.objects import library, load_object
 
-    rows = []
+    rows: list[dict[str, Any]] = []
     for name, path in library().items():
         try:
             spec = load_object(path)

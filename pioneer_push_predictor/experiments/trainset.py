@@ -305,7 +305,9 @@ class PushSet:
     def __len__(self) -> int:
         return len(self.dataset)
 
-    def training_pushes(self, index: Sequence[int] | None = None) -> list[TrainingPush]:
+    def training_pushes(
+        self, index: Sequence[int] | np.ndarray | None = None
+    ) -> list[TrainingPush]:
         """:class:`TrainingPush` records (all, or rows ``index``), features of their shot."""
         d, s = self.dataset, self.shots
         rows = range(len(self)) if index is None else index

@@ -7,7 +7,9 @@ Message classes are found by type name; QoS profiles are converted between rclpy
 from __future__ import annotations
 
 import importlib
+from enum import Enum
 from pathlib import Path
+from typing import TypeVar
 
 from rclpy.duration import Duration
 from rclpy.qos import (
@@ -20,6 +22,9 @@ from rclpy.qos import (
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
 
 from pioneer_push_predictor.bags import BagError, time_from_ns, time_to_ns
+
+#: A rosbags QoS enum.
+_E = TypeVar("_E", bound=Enum)
 
 
 def message_class(msgtype: str) -> type:
@@ -63,7 +68,7 @@ def find_msg_definition(msgtype: str) -> str | None:
     return path.read_text(encoding="utf-8") if path.is_file() else None
 
 
-def _enum(target: type, name: str, fallback: object) -> object:
+def _enum(target: type[_E], name: str, fallback: _E) -> _E:
     return target.__members__.get(name, fallback)
 
 

@@ -119,7 +119,7 @@ def call_once(
 
 
 def predict_request(
-    twist: Sequence[float],
+    twist: Sequence[float] | np.ndarray,
     duration: float,
     *,
     link: str = "",

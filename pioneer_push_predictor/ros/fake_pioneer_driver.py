@@ -236,7 +236,8 @@ class FakePioneerDriver(Node):
         self.create_subscription(
             TwistStamped if stamped else Twist,
             g("cmd_vel_topic").value,
-            self._on_cmd_vel_stamped if stamped else self._on_cmd_vel,
+            # rclpy hands a two-argument callback the message info too; its stubs omit that.
+            self._on_cmd_vel_stamped if stamped else self._on_cmd_vel,  # type: ignore[arg-type]
             reliable,
             callback_group=commands,
         )

@@ -102,12 +102,10 @@ def cloud_to_xyz(msg: PointCloud2) -> np.ndarray:
     little-endian, else a native-order copy of just those fields. NaNs are kept.
     """
     view = structured_view(msg, XYZ)
-    ox = view.dtype.fields["x"][1]
-    if (
-        not msg.is_bigendian
-        and view.dtype.fields["y"][1] == ox + 4
-        and view.dtype.fields["z"][1] == ox + 8
-    ):
+    fields = view.dtype.fields
+    assert fields is not None  # a structured dtype
+    ox = fields["x"][1]
+    if not msg.is_bigendian and fields["y"][1] == ox + 4 and fields["z"][1] == ox + 8:
         return np.ndarray(
             (msg.height, msg.width, 3),
             dtype="<f4",

@@ -159,7 +159,8 @@ class PointCloudNode(Node):
                     return SetParametersResult(
                         successful=False, reason="camera_mount must be finite"
                     )
-                mount = CameraMount(tuple(float(v) for v in p.value))
+                x, y, z, roll, pitch, yaw = (float(v) for v in p.value)
+                mount = CameraMount((x, y, z, roll, pitch, yaw))
             elif p.name.startswith(_FEATURE_PARAM_PREFIX):
                 overrides[p.name[len(_FEATURE_PARAM_PREFIX) :]] = p.value
         new_params = None

@@ -4,8 +4,7 @@ Each node (:data:`NODES`) runs its module's ``main()`` in a fresh interpreter wi
 given parameter file as ``--params-file`` (a file's ``/**:`` section is shared,
 ``<node>:`` sections are each node's), in its own session so that a terminal's Ctrl-C
 reaches only the parent, which then stops the children: SIGINT, then SIGTERM, then SIGKILL,
-each given ``grace`` seconds. :func:`driver_with_node` runs the driver alone beside a node
-of this process (for the benchmarks that talk to it).
+each given ``grace`` seconds.
 """
 
 from __future__ import annotations
@@ -149,10 +148,11 @@ def run_chain(
 
 @contextmanager
 def driver_with_node(node_name: str) -> Iterator[tuple[subprocess.Popen[bytes], Any]]:
-    """``(driver, node)``: ``fake_pioneer_driver`` as a child process (own session, the
-    shipped configuration) and a node ``node_name`` of this process spinning on a two-thread
-    executor in a background thread. On the way out the executor is shut down, the node
-    destroyed and rclpy shut down, then the driver gets SIGINT (SIGKILL after 10 s)."""
+    """For benchmarks that talk to the driver alone: ``(driver, node)``, the
+    ``fake_pioneer_driver`` as a child process (own session, the shipped configuration) and
+    a node ``node_name`` of this process spinning on a two-thread executor in a background
+    thread. On the way out the executor is shut down, the node destroyed and rclpy shut
+    down, then the driver gets SIGINT (SIGKILL after 10 s)."""
     import rclpy
     from rclpy.executors import MultiThreadedExecutor
 

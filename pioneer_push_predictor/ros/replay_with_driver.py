@@ -302,6 +302,7 @@ def _object_file(reader: BagReader, options: DriverReplayOptions, tmp: Path) -> 
 def _link(push: RecordedPush, seed: int) -> robot.Link:
     if push.shot_before is None:
         return robot.Link.FRONT
+    assert push.robot_start is not None  # replay_with_driver checked it
     try:
         link, _distance = nearest_link(push.shot_before, push.robot_start, rng=seed)
     except BagError:
@@ -390,6 +391,7 @@ def _reset(
     options: DriverReplayOptions,
 ) -> np.ndarray:
     """Reset the driver to the bag's start state; the object's pose it then reports."""
+    assert push.robot_start is not None  # replay_with_driver checked it
     if not client.wait_for_server(Service.RESET, TIMEOUT_S):
         raise BagError("the fake driver's /fake_pioneer/reset did not appear")
     seen = client.count(Stream.GROUND_TRUTH)
@@ -426,6 +428,7 @@ def _predict(
             f"no /predict_push service within {options.predictor_timeout_s:g} s "
             "(start one with `pioneer-push bringup --no-driver`)"
         )
+    assert push.robot_start is not None  # replay_with_driver checked it
     request = predict_request(
         push.twist,
         push.duration,

@@ -51,6 +51,7 @@ from pioneer_push_predictor.experiments import (
     TRAINING_PLAN,
     VALIDATION_PLAN,
     RunOptions,
+    ShapePushes,
     load_push_set,
     make_push_set,
     save_push_set,
@@ -282,7 +283,7 @@ def _tune(
     options: RunOptions,
 ) -> tuple[PushModel, dict[str, Any]]:  # fmt: skip
     validation = load_push_set(validation_path)
-    shapes = None if inputs.shape_contacts else []
+    shapes: list[ShapePushes] | None = None if inputs.shape_contacts else []
     if inputs.shape_contacts:
         shapes = shape_pushes(model, contacts_per_link=inputs.shape_contacts, seed=inputs.seed,
                               options=options)  # fmt: skip
