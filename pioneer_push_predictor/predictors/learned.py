@@ -88,9 +88,19 @@ class FlatCurved:
     flat set has a motion model for the push's action (its action-conditioned models). The
     prediction's ``notes["model_set"]`` names the set used."""
 
-    def __init__(self, predictors: tuple[PushPredictor, PushPredictor], num_env_contacts: int):
+    def __init__(
+        self,
+        predictors: tuple[PushPredictor, PushPredictor],
+        num_env_contacts: int,
+        curved_env_contacts: int | None = None,
+    ) -> None:
+        """``curved_env_contacts``: the curved set's OE experts (None: ``num_env_contacts``)."""
         self.selector = ModelSelector(tuple(p.model for p in predictors), FLAT_CURVED_NAMES)
-        self.experts = [ProductOfExperts(p, num_env_contacts) for p in predictors]
+        curved = num_env_contacts if curved_env_contacts is None else curved_env_contacts
+        self.experts = [
+            ProductOfExperts(predictors[0], num_env_contacts),
+            ProductOfExperts(predictors[1], curved),
+        ]
 
     def predict(
         self, query: PushQuery, rng: np.random.Generator, truth: GroundTruth | None = None
@@ -132,11 +142,18 @@ def improved_predictors(
     return flat, PushPredictor(ctx.curved, budget, density=density)
 
 
+#: Object–environment experts of the improved predictors' curved set, whatever k: on the
+#: validation shapes the curved set's OE experts made it worse (best d_norm 0.109 with 3,
+#: 0.097 without, 42 pushes; ``python scripts/oe_check.py --workers 2``).
+CURVED_ENV_CONTACTS = 0
+
+
 def improved(searches: tuple[PushPredictor, ...], k: int) -> ProductOfExperts | FlatCurved:
-    """The improved RO+kOE over :func:`improved_predictors`' searches."""
+    """The improved RO+kOE over :func:`improved_predictors`' searches (the curved set with
+    :data:`CURVED_ENV_CONTACTS` OE experts)."""
     if len(searches) == 1:
         return ProductOfExperts(searches[0], k)
-    return FlatCurved((searches[0], searches[1]), k)
+    return FlatCurved((searches[0], searches[1]), k, min(k, CURVED_ENV_CONTACTS))
 
 
 def _improved(k: int):

@@ -185,6 +185,18 @@ def test_flat_curved_leaves_an_untrained_action_to_the_flat_set(conditioned):
     assert pair.predict(query, rng).notes["model_set"] == "flat"
 
 
+def test_the_improved_curved_set_predicts_without_oe_experts(conditioned):
+    """RO+kOE's curved set uses CURVED_ENV_CONTACTS OE experts (validation: fewer is
+    better there); the flat set keeps k; the paper's f+c keeps k on both."""
+    from pioneer_push_predictor.predictors.learned import CURVED_ENV_CONTACTS, FlatCurved, improved
+
+    searches = (PushPredictor(conditioned), PushPredictor(discrete_model(conditioned)))
+    pair = improved(searches, 3)
+    assert isinstance(pair, FlatCurved)
+    assert [e.num_env_contacts for e in pair.experts] == [3, min(3, CURVED_ENV_CONTACTS)]
+    assert [e.num_env_contacts for e in FlatCurved(searches, 3).experts] == [3, 3]
+
+
 def test_files_without_action_models_stay_version_2(conditioned, tmp_path):
     """Readers of version 2 load a model without action-conditioned models."""
     import json
