@@ -5,7 +5,9 @@
   the last object) and keeps the latest object. Its pose is estimated from the feature
   positions (:func:`~pioneer_push_predictor.push_service.features_from_arrays`).
 - For each new object publishes ``query_poses`` (PoseArray of link poses, both links merged,
-  best first) and ``query_poses/front``, ``query_poses/side`` (each link's own).
+  best first) and ``query_poses/front``, ``query_poses/side`` (each link's own) — while
+  any of them has a subscriber: each shot's query poses cost about as much CPU as a
+  prediction, and with a shot every second they kept a loaded machine's predictor busy.
 - Serves ``predict_push``: every request is checked
   (:func:`~pioneer_push_predictor.push_request.validate_request`, then no object / stale
   object / a link pose the robot cannot take); a refusal or a failure answers
@@ -72,6 +74,8 @@ from pioneer_push_predictor.ros.spin import spin_node
 NO_MODEL_MESSAGE = "no model loaded"
 #: Fewer features than this are not an object.
 MIN_FEATURES = 3
+#: Seconds between two looks for new subscribers of ``query_poses``.
+QUERY_LISTENER_CHECK_S = 1.0
 LOG_THROTTLE_S = 2.0
 LATCHED_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -227,9 +231,16 @@ class PredictorNode(Node):
         # Query poses run beside the service and give way to waiting predictions: in one
         # group with the service, a new object every second kept the group busy with query
         # poses and a prediction waited for a minute on a loaded machine.
+        # They cost as much as a prediction's own search (each shot's query densities): they
+        # are computed only while someone subscribes to them (checked on every new object
+        # and every QUERY_LISTENER_CHECK_S, so a late subscriber gets the current object's).
         self._query_deferred = False
+        query_group = MutuallyExclusiveCallbackGroup()
         self._query_guard = self.create_guard_condition(
-            self._publish_query_poses, callback_group=MutuallyExclusiveCallbackGroup()
+            self._publish_query_poses, callback_group=query_group
+        )
+        self._query_timer = self.create_timer(
+            QUERY_LISTENER_CHECK_S, self._publish_query_poses, callback_group=query_group
         )
         self._service = self.create_service(
             PredictPush, "predict_push", self._on_predict, callback_group=self._work_group
@@ -310,10 +321,17 @@ class PredictorNode(Node):
         self.features_received += 1
         self._query_guard.trigger()
 
+    def query_listeners(self) -> int:
+        """Subscriptions matched to ``query_poses`` and its per-link topics."""
+        pubs = (self._query_pub, *self._query_link_pubs.values())
+        return sum(p.get_subscription_count() for p in pubs)
+
     def _publish_query_poses(self) -> None:
         seen = self._core.latest
         if seen is None or seen.number == self._query_done or not self._core.has_model:
             return
+        if not self.query_listeners():
+            return  # nobody listens: not worth a prediction's worth of work per shot
         if self._core.predictions_waiting:
             self._query_deferred = True  # the service triggers again when it is done
             return

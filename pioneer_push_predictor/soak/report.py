@@ -103,6 +103,23 @@ class SoakReport:
     load_average: list[float] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     targets: SoakTargets = field(default_factory=SoakTargets)
+    #: Where the time went: CPU seconds of each process (the nodes, ``cpu_hog``, ``soak``)
+    #: over ``load_wall_s`` wall seconds of load; the predictor's own ``compute_time`` of
+    #: every answered ``predict_push``; seconds of each phase of the scenario loop
+    #: (``reset``, ``features``, ``predict``, ``push``).
+    cpu_s: dict[str, float] = field(default_factory=dict)
+    load_wall_s: float = 0.0
+    compute_times: list[float] = field(default_factory=list)
+    phases: dict[str, list[float]] = field(default_factory=dict)
+
+    def phase(self, name: str, seconds: float) -> None:
+        self.phases.setdefault(name, []).append(float(seconds))
+
+    def cpu_cores(self) -> dict[str, float]:
+        """Mean cores each process used during the load (CPU seconds / wall seconds)."""
+        if self.load_wall_s <= 0.0:
+            return {}
+        return {n: v / self.load_wall_s for n, v in self.cpu_s.items()}
 
     @property
     def drift(self) -> float:
@@ -166,10 +183,35 @@ class SoakReport:
             },
             "nodes_alive_at_end": self.nodes_alive_at_end,
             "load_average": self.load_average,
+            "cpu_s": self.cpu_s,
+            "load_wall_s": self.load_wall_s,
+            "cpu_cores": self.cpu_cores(),
+            "compute_time_s": percentiles(self.compute_times),
+            "scenario_phases_s": {n: percentiles(v) for n, v in self.phases.items()},
             "targets": asdict(self.targets),
             "misses": self.misses(),
             "notes": self.notes,
         }
+
+    def _time_lines(self) -> list[str]:
+        """Where the time went: CPU per process, the predictor's compute time, the phases."""
+        lines: list[str] = []
+        cores = self.cpu_cores()
+        if cores:
+            lines += ["", f"CPU during the {self.load_wall_s:.0f} s of load (mean cores):",
+                      "", "| process | CPU s | cores |", "|---|---|---|"]  # fmt: skip
+            for n, v in sorted(cores.items(), key=lambda kv: -kv[1]):
+                lines.append(f"| {n} | {self.cpu_s[n]:.1f} | {v:.2f} |")
+        if self.compute_times:
+            c = percentiles(self.compute_times)
+            lines += ["", f"predict_push compute_time (the predictor's search, s): p50 "
+                      f"{c['p50']:.3f}, p90 {c['p90']:.3f}, p99 {c['p99']:.3f} "
+                      f"(n = {c['n']})."]  # fmt: skip
+        if self.phases:
+            parts = [f"{n} p50 {percentiles(v)['p50']:.2f} (max {max(v):.2f})"
+                     for n, v in self.phases.items()]  # fmt: skip
+            lines += ["", "Scenario loop, seconds per phase: " + ", ".join(parts) + "."]
+        return lines
 
     def markdown(self) -> str:
         lat = self.predict.summary()["latency_s"]
@@ -218,6 +260,7 @@ class SoakReport:
                          f"{self.rss_start[n] / MB:.1f} | "
                          f"{'—' if end is None else f'{end / MB:.1f}'} | "
                          f"{growth.get(n, math.nan):+.1f} | {samples} |")  # fmt: skip
+        lines += self._time_lines()
         misses = self.misses()
         lines += ["", "Targets: " + ("all met." if not misses else "MISSED: " + "; ".join(misses))]
         failures = self.predict.failures + self.resets.failures + self.pushes.failures
