@@ -18,13 +18,16 @@ import os
 import sys
 from pathlib import Path
 
-from pioneer_push_predictor.soak.settings import FULL_DURATION_S, WARM_UP_CYCLES
+from pioneer_push_predictor.soak.settings import CLIENT_PERIOD_S, FULL_DURATION_S, WARM_UP_CYCLES
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=FULL_DURATION_S,
                         help="seconds of load (default 600)")  # fmt: skip
     parser.add_argument("--clients", type=int, default=4, help="predict_push clients (4)")
+    parser.add_argument("--client-period", type=float, default=CLIENT_PERIOD_S,
+                        help=f"seconds between the starts of two calls of a client "
+                             f"({CLIENT_PERIOD_S:g})")  # fmt: skip
     parser.add_argument("--hog-workers", type=int, default=os.cpu_count() or 2,
                         help="busy loops of the CPU hog (default: one per core)")  # fmt: skip
     parser.add_argument("--push-duration", type=float, default=2.0,
@@ -52,8 +55,8 @@ def run(args: argparse.Namespace) -> int:
         settings = SoakSettings(
             duration=args.duration, clients=args.clients, hog_workers=args.hog_workers,
             push_duration=args.push_duration, model=args.model, seed=args.seed, out=args.out,
-            warm_up=args.warm_up, min_calls=args.min_calls, min_resets=args.min_resets,
-            min_pushes=args.min_pushes,
+            warm_up=args.warm_up, client_period=args.client_period, min_calls=args.min_calls,
+            min_resets=args.min_resets, min_pushes=args.min_pushes,
         )  # fmt: skip
     except SoakError as err:
         print(f"soak: {err}", file=sys.stderr)

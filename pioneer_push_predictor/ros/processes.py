@@ -4,11 +4,13 @@ Each node (:data:`NODES`) runs its module's ``main()`` in a fresh interpreter wi
 given parameter file as ``--params-file`` (a file's ``/**:`` section is shared,
 ``<node>:`` sections are each node's), in its own session so that a terminal's Ctrl-C
 reaches only the parent, which then stops the children: SIGINT, then SIGTERM, then SIGKILL,
-each given ``grace`` seconds.
+each given ``grace`` seconds. Each node runs with one compute thread
+(:data:`NODE_THREAD_ENV`) unless the environment says otherwise.
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -27,6 +29,12 @@ NODES = (
 )
 #: How often :func:`run_chain` looks at its children (s).
 POLL_S = 0.2
+#: Compute threads per node (OpenMP: open3d's normals and clustering; BLAS: numpy), unless
+#: the caller's environment sets them. Each node is its own process on a machine with few
+#: cores: a pool of worker threads per process oversubscribes them, and the idle workers
+#: spin. With one thread, one shot's feature extraction took half the CPU (0.18 s instead
+#: of 0.36 s on a loaded 2-core machine; docs/reliability.md).
+NODE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
 @dataclass(frozen=True)
@@ -44,6 +52,15 @@ def node_command(module: str, params_files: list[Path], extra: list[str]) -> lis
     for path in params_files:
         cmd += ["--params-file", str(path)]
     return cmd + extra
+
+
+def node_environment(base: dict[str, str] | None = None) -> dict[str, str]:
+    """The environment of a node process: ``base`` (default: this process's) with
+    :data:`NODE_THREAD_ENV` for the variables it does not set."""
+    env = dict(os.environ if base is None else base)
+    for key, value in NODE_THREAD_ENV.items():
+        env.setdefault(key, value)
+    return env
 
 
 def start_chain(
@@ -78,6 +95,7 @@ def start_chain(
         process = subprocess.Popen(
             node_command(module, params, extra),
             start_new_session=True,
+            env=node_environment(),
             stdout=output,
             stderr=subprocess.STDOUT if output is not None else None,
         )

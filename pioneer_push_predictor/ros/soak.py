@@ -2,12 +2,12 @@
 
 :func:`run_soak` starts the chain as ``pioneer-push bringup`` does (``fake_pioneer_driver``,
 ``pointcloud_node``, ``predictor_node``, ``push_executor``; discovery limited to this
-machine) and a bounded CPU hog (one busy loop per core by default, each in a session of its
-own like the nodes), then for the settings' ``duration``:
+machine) and a bounded CPU hog (one busy loop per core by default), then for the settings'
+``duration``:
 
 - ``clients`` clients (each its own node) call ``/predict_push`` with random valid pushes
-  (best link, front or side; straight, left or right; RO or RO+3OE), pausing 0.2–2 s
-  after each answer;
+  (best link, front or side; straight, left or right; RO or RO+3OE), each starting a call
+  every ``client_period`` s (staggered; a slow answer delays the next call);
 - a scenario loop resets the world (a library object at a random yaw 1.2 m ahead, the
   robot where the camera sees it), waits for the new object's surface features, asks
   ``/predict_push`` for a push on it and executes that push with ``execute_push``.
@@ -51,7 +51,6 @@ from pioneer_push_predictor.soak.report import ClockSample, Counter, SoakReport
 from pioneer_push_predictor.soak.settings import (
     ACTIONS,
     CALL_TIMEOUT_S,
-    CLIENT_PAUSE_S,
     OBJECT_DISTANCE,
     PREDICT_DURATION_S,
     RSS_SAMPLE_S,
@@ -125,10 +124,10 @@ def _measure(
     soak.children = children
     say(f"load for {settings.duration:g} s: {settings.clients} clients, scenario loop, "
         f"CPU hog of {settings.hog_workers}")  # fmt: skip
-    with CpuHog(settings.hog_workers, settings.duration + HOG_MARGIN_S, own_sessions=True) as hog:
+    with CpuHog(settings.hog_workers, settings.duration + HOG_MARGIN_S) as hog:
         cpu_before = _cpu_seconds(children)
         wall_before = time.monotonic()
-        soak.run(settings.duration, rng, settings.push_duration, report, say)
+        soak.run(settings, rng, report, say)
         report.load_wall_s = time.monotonic() - wall_before
         for name, seconds in _cpu_seconds(children).items():
             report.cpu_s[name] = seconds - cpu_before.get(name, 0.0)
@@ -250,17 +249,22 @@ class SoakClients:
     # ------------------------------------------------------------------ load
 
     def run(
-        self, duration: float, rng: np.random.Generator, push_duration: float,
-        report: SoakReport, say: Callable[[str], None] = print,
+        self, settings: SoakSettings, rng: np.random.Generator, report: SoakReport,
+        say: Callable[[str], None] = print,
     ) -> None:  # fmt: skip
-        """The clients and the scenario loop for ``duration`` s, counted into ``report``."""
+        """The clients and the scenario loop for ``settings.duration`` s, counted into
+        ``report``."""
+        duration, push_duration = settings.duration, settings.push_duration
         stop = threading.Event()
         seeds = rng.integers(2**31 - 1, size=len(self.clients))
+        period, n = settings.client_period, len(self.clients)
         threads = [
             threading.Thread(
-                target=self._client_loop, args=(service, int(seed), stop, report), daemon=True
+                target=self._client_loop,
+                args=(service, int(seed), stop, report, period, k * period / n),
+                daemon=True,
             )
-            for service, seed in zip(self._client_services, seeds, strict=True)
+            for k, (service, seed) in enumerate(zip(self._client_services, seeds, strict=True))
         ]
         for t in threads:
             t.start()
@@ -321,14 +325,17 @@ class SoakClients:
         return request
 
     def _client_loop(
-        self, service: Any, seed: int, stop: threading.Event, report: SoakReport
-    ) -> None:
+        self, service: Any, seed: int, stop: threading.Event, report: SoakReport,
+        period: float, offset: float,
+    ) -> None:  # fmt: skip
+        """Start a call every ``period`` s (the first after ``offset`` s) until ``stop``."""
         rng = np.random.default_rng(seed)
-        while not stop.is_set():
+        due = time.monotonic() + offset
+        while not stop.wait(max(0.0, due - time.monotonic())):
+            due = time.monotonic() + period
             response, seconds = self._call(service, self._request(rng))
             with self._lock:
                 self._classify(response, seconds, report.predict, "predict_push", report)
-            stop.wait(float(rng.uniform(*CLIENT_PAUSE_S)))
 
     def scenario(
         self, rng: np.random.Generator, push_duration: float, report: SoakReport,

@@ -39,14 +39,19 @@ PREDICT_DURATION_S = 4.0
 #: Objects the scenario loop uses (small enough to see whole from the viewing pose).
 SCENARIO_OBJECTS = ("test_cube", "cuboid", "triangular_prism", "rounded_triangular_prism",
                     "cylinder", "training_cube")  # fmt: skip
-#: Seconds a client pauses after each answer (drawn uniformly from this range).
-CLIENT_PAUSE_S = (0.2, 2.0)
+#: Seconds from the start of one call of a client to the start of its next (a call that
+#: takes longer delays the next one: never more than one call of a client is open). The
+#: soak offers a set load — 4 clients, 0.57 calls/s, at most 344 calls in 600 s — rather
+#: than as many calls as the predictor can answer: clients that called again as soon as
+#: they had an answer kept the one prediction queue full, and the scenario loop's own
+#: prediction waited behind them (docs/reliability.md).
+CLIENT_PERIOD_S = 7.0
 
 
 @dataclass(frozen=True)
 class SoakSettings:
     """One soak run. ``duration`` (s of load), ``clients`` (``predict_push`` callers, each
-    pausing :data:`CLIENT_PAUSE_S` after an answer), ``hog_workers`` (busy loops),
+    starting a call every ``client_period`` s), ``hog_workers`` (busy loops),
     ``push_duration`` (s each executed push holds its twist), ``model`` (None: the shipped
     model), ``seed`` (objects, poses, requests), ``out`` (folder for the results),
     ``warm_up`` (scenario cycles before memory is first measured), ``min_calls``,
@@ -60,18 +65,19 @@ class SoakSettings:
     seed: int = 0
     out: Path = Path("soak_out")
     warm_up: int = WARM_UP_CYCLES
+    client_period: float = CLIENT_PERIOD_S
     min_calls: int | None = None
     min_resets: int | None = None
     min_pushes: int | None = None
 
     def __post_init__(self) -> None:
         least = (self.min_calls, self.min_resets, self.min_pushes)
-        positive = (self.duration, self.push_duration)
+        positive = (self.duration, self.push_duration, self.client_period)
         if not (all(math.isfinite(v) and v > 0 for v in positive) and self.clients >= 1
                 and self.hog_workers >= 0 and self.warm_up >= 0
                 and all(n is None or n >= 0 for n in least)):  # fmt: skip
             msg = (
-                "--duration, --clients, --push-duration must be > 0; "
+                "--duration, --clients, --push-duration, --client-period must be > 0; "
                 "--hog-workers, --warm-up, --min-calls, --min-resets, --min-pushes >= 0"
             )
             raise SoakError(msg)
