@@ -50,6 +50,8 @@ DEFAULT_TIMEOUT_S = 30.0
 KEEP = 5
 #: Poll period of :func:`wait_until` (s).
 POLL_S = 0.01
+#: How often a waiting :class:`ChainClient` calls its ``check`` (s).
+CHECK_S = 0.25
 #: Pause between two ``/predict_push`` requests waiting for a new shot (s).
 PREDICT_RETRY_S = 0.1
 #: Rate of :meth:`ChainClient.hold` (Hz; a Pioneer driver wants at least 10 Hz).
@@ -293,7 +295,9 @@ class ChainClient:
 
     ``streams``: what to subscribe to (:class:`Stream`); ``cmd_vel``: publish twists
     (:meth:`hold`); ``timeout``: the default longest wait of every method (s);
-    ``threads``: the executor's threads (1: single-threaded, see ``Spinner``).
+    ``threads``: the executor's threads (1: single-threaded, see ``Spinner``);
+    ``check``: called every :data:`CHECK_S` while waiting for a stream or the clock, may
+    raise (a node's process died) to end the wait at once.
     Service clients are made on first use.
     """
 
@@ -307,9 +311,11 @@ class ChainClient:
         names: ChainNames = ChainNames(),
         timeout: float = DEFAULT_TIMEOUT_S,
         threads: int = 1,
+        check: Callable[[], None] | None = None,
     ) -> None:
         self.names = names
         self.timeout = timeout
+        self.check = check
         self.node = rclpy.create_node(name, context=context)
         self._changed = threading.Condition()
         self._stores = {stream: _Store() for stream in streams}
@@ -391,11 +397,13 @@ class ChainClient:
                 found = pick(store)
                 if found is not None:
                     return found
+                if self.check is not None:
+                    self.check()
                 remaining = deadline - time.monotonic()
                 if remaining <= 0.0:
                     msg = f"timed out after {timeout:g} s waiting for {what}"
                     raise NoAnswerError(msg)
-                self._changed.wait(remaining)
+                self._changed.wait(min(remaining, CHECK_S))
 
     def wait_count(
         self, stream: Stream, seen: int, timeout: float | None = None, what: str = ""

@@ -103,6 +103,13 @@ def start_chain(
     return children
 
 
+def exit_description(code: int | None) -> str:
+    """``"exited (signal 9)"``, ``"exited (code 1)"``, or ``"is running"`` (``None``)."""
+    if code is None:
+        return "is running"
+    return f"exited ({f'signal {-code}' if code < 0 else f'code {code}'})"
+
+
 def exited(children: list[Child]) -> list[Child]:
     """The children whose process has ended."""
     return [c for c in children if c.process.poll() is not None]

@@ -3,8 +3,9 @@
 :func:`replay_with_driver` takes one push of a bag (:mod:`pioneer_push_predictor.bags.pushes`)
 and
 
-1. starts a :class:`FakePioneerDriver` in this process (camera only on reset, running at
-   ``rate`` × real time) and resets it over ``/fake_pioneer/reset`` to the bag's state at the
+1. starts ``fake_pioneer_driver`` as a process of its own, as ``pioneer-push bringup``
+   does (camera only on reset, running at ``rate`` × real time, publishing ``/clock``), and
+   resets it over ``/fake_pioneer/reset`` to the bag's state at the
    push's start: robot from ``/odom``, object from ``/object/ground_truth`` — or, without
    ground truth, estimated from the shot before the push; the object's shape from the bag's
    ``/object/description`` or the caller's object name/file;
@@ -22,11 +23,18 @@ and
 
 The :class:`Comparison` holds the recorded, re-simulated and predicted final object poses
 and the robot's recorded vs. re-simulated final pose; :func:`format_comparison` prints it.
+
+A driver that dies on the way (killed, crashed) ends the replay within a quarter second
+(:data:`~pioneer_push_predictor.ros.client.CHECK_S`):
+no further command is sent and the :class:`BagError` names it ("fake_pioneer_driver exited
+(signal 9)") and how far the push had come.
 """
 
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -34,7 +42,6 @@ from pathlib import Path
 
 import numpy as np
 from rclpy.context import Context
-from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
 
@@ -62,7 +69,13 @@ from pioneer_push_predictor.ros.client import (
 from pioneer_push_predictor.ros.errors import NoAnswerError, RefusedError, RosError
 from pioneer_push_predictor.ros.player import BagPublisher
 from pioneer_push_predictor.ros.pointcloud2 import xyz_to_cloud
-from pioneer_push_predictor.ros.spin import Spinner
+from pioneer_push_predictor.ros.processes import (
+    Child,
+    exit_description,
+    node_command,
+    node_environment,
+    stop_chain,
+)
 from pioneer_push_predictor.sim import DEFAULT_FRICTION_RANGE, SimError, load_object
 
 #: Longest wait for the driver's service, its first messages and the predictor's answer.
@@ -71,6 +84,9 @@ TIMEOUT_S = 30.0
 RESET_ATTEMPTS = 3
 #: Where the point-cloud node of ``pioneer-push bringup`` listens for the camera.
 CHAIN_CLOUD_TOPIC = "/camera/depth/points"
+DRIVER_MODULE = "pioneer_push_predictor.ros.fake_pioneer_driver"
+#: Seconds each stop signal may take when the driver is stopped at the end.
+DRIVER_STOP_GRACE_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -309,32 +325,64 @@ def _link(push: RecordedPush, seed: int) -> robot.Link:
     return link
 
 
+def _parameter_text(value: bool | float | int | str) -> str:
+    """A ``-p name:=value`` value as the ROS command line reads it back (YAML)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def _start_driver(options: DriverReplayOptions, object_ref: str, stamped: bool) -> Child:
+    """``fake_pioneer_driver`` as a child process (own session; output to our stderr)."""
+    topics = options.topics
+    params: dict[str, bool | float | int | str] = {
+        "camera_rate": 0.0,
+        "odom_rate": 20.0,
+        "real_time_factor": float(options.rate),
+        "publish_clock": True,
+        "object": str(object_ref),
+        "seed": int(options.seed),
+        "cmd_vel_topic": topics.cmd_vel,
+        "cmd_vel_stamped": stamped,
+        "odom_topic": topics.odom,
+        "ground_truth_topic": topics.ground_truth,
+    }
+    extra = []
+    for name, value in params.items():
+        extra += ["-p", f"{name}:={_parameter_text(value)}"]
+    process = subprocess.Popen(
+        node_command(DRIVER_MODULE, [], extra),
+        start_new_session=True,
+        env=node_environment(),
+        stdin=subprocess.DEVNULL,
+        stdout=sys.stderr,
+    )
+    return Child("fake_pioneer_driver", process)
+
+
+def _alive(driver: Child) -> Callable[[], None]:
+    """A check that raises :class:`RosError` once the driver's process has ended."""
+
+    def check() -> None:
+        if driver.process.poll() is not None:
+            raise RosError(f"{driver.name} {exit_description(driver.process.returncode)}")
+
+    return check
+
+
 def _run(context, reader, options, push, object_ref, object_name, friction, object_start,
          link):  # fmt: skip
-    from pioneer_push_predictor.ros.fake_pioneer_driver import FakePioneerDriver
-
     topics = options.topics
     stamped = reader.info.topic(topics.cmd_vel).msgtype == TWIST_STAMPED
-    overrides = [
-        Parameter("camera_rate", value=0.0),
-        Parameter("odom_rate", value=20.0),
-        Parameter("real_time_factor", value=float(options.rate)),
-        Parameter("publish_clock", value=True),
-        Parameter("object", value=str(object_ref)),
-        Parameter("seed", value=int(options.seed)),
-        Parameter("cmd_vel_topic", value=topics.cmd_vel),
-        Parameter("cmd_vel_stamped", value=stamped),
-        Parameter("odom_topic", value=topics.odom),
-        Parameter("ground_truth_topic", value=topics.ground_truth),
-    ]
     names = ChainNames(odom=topics.odom, ground_truth=topics.ground_truth, cmd_vel=topics.cmd_vel)
-    # The driver and this client each on their own single-threaded executor (ros/spin.py):
-    # stopping leaves no callback in flight, and neither waits for the other's callbacks.
-    client = ChainClient(context, name="bag_player", names=names, timeout=TIMEOUT_S,
-                         streams=(Stream.ODOM, Stream.GROUND_TRUTH, Stream.CLOCK))  # fmt: skip
-    driver = FakePioneerDriver(context=context, parameter_overrides=overrides)
-    spinner = Spinner(context, [driver])
+    driver = _start_driver(options, object_ref, stamped)
+    client = None
     try:
+        client = ChainClient(context, name="bag_player", names=names, timeout=TIMEOUT_S,
+                             streams=(Stream.ODOM, Stream.GROUND_TRUTH, Stream.CLOCK),
+                             check=_alive(driver))  # fmt: skip
         # The shot goes to the point-cloud node's input, whatever the bag called its camera.
         camera = client.node.create_publisher(
             PointCloud2, CHAIN_CLOUD_TOPIC, qos_profile_sensor_data
@@ -356,11 +404,13 @@ def _run(context, reader, options, push, object_ref, object_name, friction, obje
         odom = client.latest(Stream.ODOM)
         robot_end = conv.pose_from_msg(odom.pose.pose) if odom is not None else None
     except RosError as err:
-        raise BagError(str(err)) from err
+        dead = driver.process.poll() is not None and driver.name not in str(err)
+        why = f"; {driver.name} {exit_description(driver.process.returncode)}" if dead else ""
+        raise BagError(f"{err}{why}") from err
     finally:
-        spinner.stop()
-        client.close()
-        driver.destroy_node()
+        if client is not None:
+            client.close()
+        stop_chain([driver], grace=DRIVER_STOP_GRACE_S)
     recorded, source = _recorded_end(push, options.seed)
     return Comparison(
         bag=str(reader.path),
@@ -390,8 +440,7 @@ def _reset(
     options: DriverReplayOptions,
 ) -> np.ndarray:
     """Reset the driver to the bag's start state; the object's pose it then reports."""
-    if not client.wait_for_server(Service.RESET, TIMEOUT_S):
-        raise BagError("the fake driver's /fake_pioneer/reset did not appear")
+    client.wait_for_servers([Service.RESET], TIMEOUT_S, check=client.check)
     seen = client.count(Stream.GROUND_TRUTH)
     # A service found by discovery may not be matched both ways yet: a request or its
     # answer can then be lost, so ask again rather than wait for the whole timeout.
@@ -459,9 +508,17 @@ def _replay_commands(client: ChainClient, reader, push, options) -> float:
         )
         client.wait_sim_time(0.0)
         t0 = client.sim_time()
-        for message in window:
-            client.wait_sim_time(t0 + (message.timestamp_ns - push.start_ns) / 1e9)
-            publisher.publish_recorded(message)
+        try:
+            for message in window:
+                client.wait_sim_time(t0 + (message.timestamp_ns - push.start_ns) / 1e9)
+                publisher.publish_recorded(message)
+        except RosError as err:
+            done = max(client.sim_time() - t0, 0.0)
+            msg = (
+                f"push {push.index} stopped after {done:.2f} of {push.duration:.2f} s, no "
+                f"further {topic} sent: {err}"
+            )
+            raise RosError(msg) from err
         publisher.flush()
         return t0 + push.duration
     finally:
