@@ -10,7 +10,8 @@ the product where the physics ensemble put its members:
     log p(m) = log K_physics(m) + β Σ_e log M_e(m)
 
 with ``M_e`` the learned experts of the push (``PushPredictor.experts``: the robot–object
-expert and ``num_env_contacts`` object–environment experts), each clipped below at
+expert and ``num_env_contacts`` object–environment experts, each raised to its familiarity
+weight as in the learned product), each clipped below at
 ``floor_log_density`` (an expert that has never seen a motion like a physics outcome
 lowers its weight but cannot veto it), tempered by ``β`` (:attr:`HybridSettings.beta`:
 the experts were trained in one world, the physics knows nothing of the training).
@@ -108,7 +109,9 @@ class HybridPredictor:
         m_b = relative(start, finals)
         total = np.zeros(len(finals))
         for expert in experts:
-            total += np.maximum(expert.log_density(m_b), s.floor_log_density)
+            # An object–environment expert of an unfamiliar contact votes with its
+            # familiarity weight, as in the learned product (MotionExpert.weight).
+            total += expert.weight * np.maximum(expert.log_density(m_b), s.floor_log_density)
         return total
 
     def predict(
@@ -125,7 +128,8 @@ class HybridPredictor:
             )  # fmt: skip
         except LearningError:
             experts = []
-        prior = kernel_density(ens.planar, s.physics.floor)
+        floor = s.physics.floor_for(ens.reconstruction.completion)
+        prior = kernel_density(ens.planar, floor)
         learned = (
             self._expert_log_density(experts, ens.start, ens.finals)
             if experts
@@ -137,7 +141,7 @@ class HybridPredictor:
         # from the weighted density); the spread stays the physics ensemble's: the experts
         # know the training world, not this push's hidden physics (on validation pushes a
         # density narrowed by the weights covered the truth far less often).
-        density = weighted_kernel_density(ens.planar, w, s.physics.floor)
+        density = weighted_kernel_density(ens.planar, w, floor)
         finals = ens.finals
         keep = query.num_predictions or s.physics.keep
         notes = {
@@ -147,7 +151,7 @@ class HybridPredictor:
         }
         if s.variant is HybridVariant.REFINE and experts:
             finals, planar = self._refine(experts, prior, ens.start, ens.finals, ens.planar, rng)
-            density = weighted_kernel_density(planar, w, s.physics.floor)
+            density = weighted_kernel_density(planar, w, floor)
         return prediction_from_planar(
             query, ens.start, finals, density, keep, t0, notes, spread=prior
         )
