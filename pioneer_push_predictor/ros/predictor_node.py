@@ -21,7 +21,10 @@
 Threads: features arrive in their own callback group, predictions run in another and
 query poses in a third, on a :class:`~rclpy.executors.MultiThreadedExecutor`, so features
 keep flowing during a long prediction. Concurrent service calls are answered one after the
-other; query poses give way to waiting predictions (published when none waits).
+other; query poses give way to waiting predictions (published when none waits). Running
+predictions side by side would not make them faster — the node's process gets its share of
+a busy machine whatever its thread count, and the GIL — and the per-shot cache holds one
+shot (docs/reliability.md).
 
 It needs only ``/surface_features``: nothing that only the fake driver publishes.
 """
