@@ -17,8 +17,9 @@ height and tilt (``search="se2"``); densities are always evaluated on the SE(3) 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -37,12 +38,11 @@ from pioneer_push_predictor.geometry import (
     quat_from_yaw,
     quat_multiply,
     quat_rotate,
-    quat_to_matrix,
     relative,
     yaw_from_quat,
 )
 from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
-from pioneer_push_predictor.learning.actions import find_motion_model
+from pioneer_push_predictor.learning.actions import MotionModelAt, find_motion_model
 from pioneer_push_predictor.learning.calibration import DensityCalibration, laplace_covariances
 from pioneer_push_predictor.learning.context import (
     environment_context,
@@ -55,6 +55,7 @@ from pioneer_push_predictor.learning.motion import (
     Action,
     ActionLike,
     MotionExpert,
+    MotionModel,
 )
 from pioneer_push_predictor.learning.query import (
     ContactFrame,
@@ -62,6 +63,7 @@ from pioneer_push_predictor.learning.query import (
     QueryPoses,
     build_query_density,
     choose_contact_frame,
+    contact_candidates,
     contact_frame_at,
     environment_log_q,
     sample_environment_frames,
@@ -70,6 +72,11 @@ from pioneer_push_predictor.rng import RngLike, as_generator
 from pioneer_push_predictor.robot import Link, base_pose_from_link, parse_link
 
 SEARCH_SPACES = ("se2", "se3")
+#: Per shot and kind, results kept by :meth:`ShotCache.memo` (contact candidates per link
+#: pose, experts per contact): requests on one shot reuse them.
+SHOT_MEMO_LIMIT = 64
+
+_T = TypeVar("_T")
 
 
 @dataclass(frozen=True)
@@ -152,86 +159,144 @@ def poe_log_likelihood(experts: list[MotionExpert], m_b: FloatArray) -> FloatArr
 
 
 #: Candidates evaluated per block by :class:`ExpertProduct` (its arrays stay in the cache).
-POE_BLOCK = 128
+POE_BLOCK = 64
 #: ``log1p(e^{−2t})`` is added only where ``t`` is below this (above, it is < 1e-26).
 LOG1P_CUTOFF = 30.0
+#: Exponents below this are clipped before ``exp`` (numpy's underflow path is slow).
+MIN_EXPONENT = -700.0
+
+
+def _quat_products_to_matrix() -> FloatArray:
+    """``(16, 9)``: rotation matrix entries (row-major, less the identity) as linear
+    combinations of the products ``q_i q_j`` of a quaternion's components."""
+    at = {c: i for i, c in enumerate("xyzw")}
+    entries = (
+        ((-2, "yy"), (-2, "zz")), ((2, "xy"), (-2, "wz")), ((2, "xz"), (2, "wy")),
+        ((2, "xy"), (2, "wz")), ((-2, "xx"), (-2, "zz")), ((2, "yz"), (-2, "wx")),
+        ((2, "xz"), (-2, "wy")), ((2, "yz"), (2, "wx")), ((-2, "xx"), (-2, "yy")),
+    )  # fmt: skip
+    out = np.zeros((16, 9))
+    for k, terms in enumerate(entries):
+        for coef, pair in terms:
+            out[4 * at[pair[0]] + at[pair[1]], k] = coef
+    return out
+
+
+_QUAT_PRODUCTS_TO_MATRIX = _quat_products_to_matrix()
+_IDENTITY_ROW = np.eye(3).reshape(9)
+
+
+def _rotation_matrices(q: FloatArray) -> FloatArray:
+    """``(C, 3, 3)`` rotation matrices of unit quaternions ``(C, 4)``: the values of
+    :func:`~pioneer_push_predictor.geometry.quat_to_matrix` in three array operations
+    (the ±2 factors and sums of two products are exact in either form)."""
+    products = (q[:, :, None] * q[:, None, :]).reshape(-1, 16)
+    rows = products @ _QUAT_PRODUCTS_TO_MATRIX
+    rows += _IDENTITY_ROW
+    return rows.reshape(-1, 3, 3)
 
 
 class ExpertProduct:
     """``Σ_e log M_e(m_b)`` of a list of experts, all at once: the same values as
-    :func:`poe_log_likelihood`, several times faster.
+    :func:`poe_log_likelihood` (to rounding), several times faster.
 
     Each expert evaluates its kernels at ``m_v = h ∘ m_b ∘ h⁻¹``. The kernels are moved
     into the object frame once instead: with ``a = R_hᵀ t_h``, ``‖p_v − c_k‖ =
-    ‖t_b + a − R_b a − R_hᵀ c_k‖`` and ``⟨q_v, μ_k⟩ = ⟨q_b, q_h* μ_k q_h⟩``, so one
-    evaluation needs one rotation matrix per candidate and one batched product per
-    expert block, not two pose compositions per expert.
+    ‖t_b + a − R_b a − R_hᵀ c_k‖`` and ``⟨q_v, μ_k⟩ = ⟨q_b, q_h* μ_k q_h⟩``. In units of
+    each expert's σ, with ``x = (t_b + a − R_b a)/σ`` and ``c_k`` scaled alike,
+
+        log k = (log w_k − ½‖c_k‖²) + ⟨x, c_k⟩ − ½‖x‖² + s + log1p(e^{−2s}),
+        s = κ|⟨q_b, μ_k⟩|,
+
+    so a block of candidates costs two small matrix products (the first two terms from
+    ``[x, 1]`` per expert, the rotation term for all experts at once); ``−½‖x‖²`` is
+    added per candidate after the sum over kernels, and the ``log1p`` term (only for
+    kernels almost antipodal to the candidate) is a factor after ``exp``. The kernels of
+    all experts sit side by side, unpadded, in work arrays reused from block to block
+    (fresh arrays of this size cost page faults on every call).
     """
 
     def __init__(self, experts: list[MotionExpert]) -> None:
-        n_e, n_k = len(experts), max(len(x.log_w) for x in experts)
         h = np.stack([x.h for x in experts])
         h_conj = quat_conjugate(h[:, 3:])
         self._a = quat_rotate(h_conj, h[:, :3])  # (E, 3)
         self._inv_sigma = np.array([1.0 / x.sigma_p for x in experts])
-        self._kappa = np.array([x.kappa for x in experts])
-        self._c = np.zeros((n_e, n_k, 3))
-        self._mu = np.zeros((n_e, n_k, 4))
-        self._mu[..., 3] = 1.0
-        self._log_w = np.full((n_e, n_k), -np.inf)  # padding kernels weigh nothing
+        sizes = np.array([len(x.log_w) for x in experts])
+        self._starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        self._ends = self._starts + sizes
+        self._sizes = sizes
+        n = int(sizes.sum())
+        #: Per expert ``(4, K_e)``: ``[c_kᵀ; log w_k − ½‖c_k‖²]`` (position terms).
+        self._lin: list[FloatArray] = []
+        #: ``(4, ΣK)``: ``κ_e μ_kᵀ`` of every expert's kernels (rotation terms).
+        self._kmu = np.empty((4, n))
         for i, x in enumerate(experts):
-            k = len(x.log_w)
-            self._c[i, :k] = quat_rotate(h_conj[i], x.m_pos) * self._inv_sigma[i]
-            self._mu[i, :k] = quat_multiply(quat_multiply(h_conj[i], x.m_quat), h[i, 3:])
-            self._log_w[i, :k] = x.log_w
-        self._c2 = np.sum(self._c * self._c, axis=-1)
-        self._mu_t = self._mu.transpose(0, 2, 1)
-        self._c_t = self._c.transpose(0, 2, 1)
+            c = quat_rotate(h_conj[i], x.m_pos) * self._inv_sigma[i]
+            lin = np.empty((4, len(c)))
+            lin[:3] = c.T
+            lin[3] = x.log_w - 0.5 * np.sum(c * c, axis=-1)
+            self._lin.append(lin)
+            mu = quat_multiply(quat_multiply(h_conj[i], x.m_quat), h[i, 3:])
+            self._kmu[:, self._starts[i] : self._ends[i]] = (x.kappa * mu).T
         self._weight = np.array([x.weight for x in experts])
         self._const = sum(
             x.weight
             * (gaussian_log_normalizer(x.sigma_p, 3) + log_vmf_normalizer(x.kappa) - LOG_2)
             for x in experts
         )
+        self._work: dict[int, tuple[FloatArray, FloatArray, np.ndarray]] = {}
 
     def __call__(self, m_b: ArrayLike) -> FloatArray:
         """``(C,)`` PoE log-likelihoods of object motions ``m_b`` ``(C, 7)``."""
         m_b = _as_float(m_b, 7, "object motions").reshape(-1, 7)
-        out = np.empty(len(m_b))
+        n_e = len(self._lin)
+        rot = _rotation_matrices(m_b[:, 3:])  # (C, 3, 3)
+        rotated_a = np.einsum("cij,ej->eci", rot, self._a)
+        # [x, 1] per expert and candidate, x = (t_b + a − R_b a)/σ.
+        x1 = np.empty((n_e, len(m_b), 4))
+        x1[..., :3] = m_b[None, :, :3] + self._a[:, None, :]
+        x1[..., :3] -= rotated_a
+        x1[..., :3] *= self._inv_sigma[:, None, None]
+        x1[..., 3] = 1.0
+        half_x2 = 0.5 * np.einsum("eci,eci->ce", x1[..., :3], x1[..., :3])
+        rows = np.empty((len(m_b), n_e))
         for lo in range(0, len(m_b), POE_BLOCK):
-            out[lo : lo + POE_BLOCK] = self._block(m_b[lo : lo + POE_BLOCK])
+            hi = lo + POE_BLOCK
+            rows[lo:hi] = self._block(x1[:, lo:hi], m_b[lo:hi, 3:])
+        rows -= half_x2
+        out: FloatArray = rows @ self._weight + self._const
         return out
 
-    def _block(self, m_b: FloatArray) -> FloatArray:
-        rot = quat_to_matrix(m_b[:, 3:])  # (C, 3, 3)
-        rotated_a = np.einsum("cij,ej->eci", rot, self._a)
-        x = (m_b[None, :, :3] + self._a[:, None, :] - rotated_a) * self._inv_sigma[:, None, None]
-        # log k = log w − d²/2 + log cosh(κ⟨q, μ⟩), in place on (E, C, K) arrays: log cosh t =
-        # |t| + log1p(e^{−2|t|}) − log 2 (the constant is in _const). Exponents are clipped
-        # where the term is far below the rounding of what it is added to (e^{−60} next to
-        # |t| ≥ 30, e^{−700} next to the row's maximum term 1): the same numbers, without
-        # numpy's slow underflow path. Blocks of POE_BLOCK candidates stay in the cache.
-        t = x @ self._c_t
-        t *= -2.0
-        t += np.sum(x * x, axis=-1)[..., None]
-        t += self._c2[:, None, :]
-        np.maximum(t, 0.0, out=t)
-        log_k = np.multiply(t, -0.5, out=t)
-        log_k += self._log_w[:, None, :]
-        kd = m_b[None, :, 3:] @ self._mu_t
+    def _buffers(self, n_c: int) -> tuple[FloatArray, FloatArray, np.ndarray]:
+        work = self._work.get(n_c)
+        if work is None:
+            shape = (n_c, self._kmu.shape[1])
+            work = (np.empty(shape), np.empty(shape), np.empty(shape, bool))
+            self._work[n_c] = work
+        return work
+
+    def _block(self, x1: FloatArray, q: FloatArray) -> FloatArray:
+        """``(C, E)`` log Σ_k of each expert's kernels but ``−½‖x‖²``, for ``[x, 1]``
+        ``(E, C, 4)`` and quaternions ``q`` ``(C, 4)``."""
+        log_k, kd, mask = self._buffers(len(q))
+        # log k of every candidate (rows) and kernel (columns, the experts side by side):
+        # the position terms, then κ|⟨q, μ⟩|.
+        for i, lin in enumerate(self._lin):
+            np.matmul(x1[i], lin, out=log_k[:, self._starts[i] : self._ends[i]])
+        np.matmul(q, self._kmu, out=kd)
         np.abs(kd, out=kd)
-        kd *= self._kappa[:, None, None]
         log_k += kd
-        near = kd < LOG1P_CUTOFF  # elsewhere log1p(e^{−2|t|}) < 1e-26: nothing to add
-        log_k[near] += np.log1p(np.exp(-2.0 * kd[near]))
-        top = np.max(log_k, axis=-1, keepdims=True)
-        top = np.where(np.isfinite(top), top, 0.0)
-        log_k -= top
-        np.maximum(log_k, -700.0, out=log_k)
+        top = np.maximum.reduceat(log_k, self._starts, axis=1)  # (C, E)
+        log_k -= np.repeat(top, self._sizes, axis=1)
+        # Exponents far below the maximum are clipped (numpy's underflow path is slow).
+        np.less(log_k, MIN_EXPONENT, out=mask)
+        np.copyto(log_k, MIN_EXPONENT, where=mask)
         np.exp(log_k, out=log_k)
-        with np.errstate(divide="ignore"):
-            rows = np.log(np.sum(log_k, axis=-1)) + top[..., 0]
-        out: FloatArray = (rows * self._weight[:, None]).sum(axis=0) + self._const
+        np.less(kd, LOG1P_CUTOFF, out=mask)  # elsewhere log1p(e^{−2|t|}) < 1e-26
+        if mask.any():
+            log_k[mask] *= 1.0 + np.exp(-2.0 * kd[mask])
+        out: FloatArray = np.log(np.add.reduceat(log_k, self._starts, axis=1))
+        out += top
         return out
 
 
@@ -246,6 +311,25 @@ class ShotCache:
         if self._entry is None or self._entry[0] != id(features):
             self._entry = (id(features), {"features": features})  # keeps the id valid
         return self._entry[1]
+
+    def memo(
+        self,
+        features: SurfaceFeatures,
+        kind: str,
+        key: Hashable,
+        compute: Callable[[], _T],
+        limit: int = SHOT_MEMO_LIMIT,
+    ) -> _T:
+        """``compute()`` once per ``key`` of ``kind`` on ``features`` (at most ``limit``
+        keys of a kind are kept per shot, the oldest dropped first)."""
+        entries: dict[Hashable, _T] = self.of(features).setdefault(kind, {})
+        if key in entries:
+            return entries[key]
+        value = compute()
+        if len(entries) >= limit:
+            del entries[next(iter(entries))]
+        entries[key] = value
+        return value
 
 
 class PushPredictor:
@@ -274,6 +358,9 @@ class PushPredictor:
         #: (built when first asked for) and the environment contacts' ``Q^E`` — shared
         #: with the variants of this predictor (:meth:`variant`).
         self._shot = shot_cache or ShotCache()
+        #: The last experts scored and their product (the search's, reused by the Laplace
+        #: covariances of the same prediction).
+        self._last_product: tuple[list[MotionExpert], ExpertProduct] | None = None
 
     def variant(self, model: PushModel, density: DensityCalibration | None) -> PushPredictor:
         """A predictor on ``model`` — the same contact models with other motion models or
@@ -411,7 +498,7 @@ class PushPredictor:
     ) -> FloatArray:
         """``(K, 3, 3)`` Laplace covariances of the PoE over final ``(x, y, yaw)``."""
         yaw_b = float(yaw_from_quat(b[3:]))
-        poe = ExpertProduct(experts)
+        poe = self._product(experts)
 
         def log_likelihood(xyyaw: FloatArray) -> FloatArray:
             poses = np.empty((len(xyyaw), 7))
@@ -441,22 +528,28 @@ class PushPredictor:
         relative to ``features.object_pose``."""
         settings = self.model.settings
         b = features.object_pose
+        link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
+        contact_model = self.model.contact_models[link]
         if contact_index is None:
+            candidates = self._shot.memo(
+                features, "contact candidates",
+                (link, link_pose.tobytes(), settings.query, settings.contact),
+                lambda: contact_candidates(contact_model, features, link_pose, settings.query,
+                                           settings.contact),
+            )  # fmt: skip
             cf = choose_contact_frame(
-                self.model.contact_models[link], features, link_pose, settings.query,
-                settings.contact, rng,
+                contact_model, features, link_pose, settings.query, settings.contact, rng,
+                candidates,
             )  # fmt: skip
         else:
-            cf = contact_frame_at(self.model.contact_models[link], features, link_pose,
-                                  contact_index)  # fmt: skip
+            cf = contact_frame_at(contact_model, features, link_pose, contact_index)
         ro = find_motion_model(self.model.motion_models, link, action, "robot")
-        cap = self.budget.max_expert_kernels
         if centre is not None:
             centre = np.asarray(centre, dtype=np.float64).reshape(3)
         elif ro.context_sigma is not None:
-            centre = object_centre(features)
+            centre = self._object_centre(features)
         context = None if centre is None else robot_context(cf.frame, centre)
-        experts = [ro.expert(cf.u, cf.r, relative(cf.frame, b), cap, context)]
+        experts = [self._expert(features, ro, cf.u, cf.r, relative(cf.frame, b), context)]
         env_frames = np.zeros((0, 7))
         if num_env_contacts:
             oe = find_motion_model(self.model.motion_models, link, action, "environment")
@@ -467,12 +560,40 @@ class PushPredictor:
             env_frames = ef.frames
             contexts = [None] * len(ef)
             if oe.context_sigma is not None:
-                centre = object_centre(features) if centre is None else centre
+                centre = self._object_centre(features) if centre is None else centre
                 contexts = list(environment_context(ef.frames, centre, link_pose))
             for i in range(len(ef)):
                 h = relative(ef.frames[i], b)
-                experts.append(oe.expert(ef.u[i], ef.r[i], h, cap, contexts[i]))
+                experts.append(self._expert(features, oe, ef.u[i], ef.r[i], h, contexts[i]))
         return experts, env_frames, cf
+
+    def _object_centre(self, features: SurfaceFeatures) -> FloatArray:
+        """The features' centre (:func:`object_centre`, once per shot)."""
+        centre: FloatArray = self._shot.memo(features, "centre", None,
+                                             lambda: object_centre(features))  # fmt: skip
+        return centre
+
+    def _expert(
+        self,
+        features: SurfaceFeatures,
+        model: MotionModel | MotionModelAt,
+        u: FloatArray,
+        r: FloatArray,
+        h: FloatArray,
+        context: FloatArray | None,
+    ) -> MotionExpert:
+        """``model.expert(u, r, h, cap, context)``, once per shot and argument values."""
+        cap = self.budget.max_expert_kernels
+        # A model at an untrained action is made afresh per request: key by its source.
+        owner = model.model if isinstance(model, MotionModelAt) else model
+        key = (id(owner), model.kind, model.action, u.tobytes(), r.tobytes(), h.tobytes(), cap,
+               None if context is None else np.asarray(context).tobytes())  # fmt: skip
+        kept: tuple[object, MotionExpert] = self._shot.memo(
+            features, "experts", key, lambda: (owner, model.expert(u, r, h, cap, context))
+        )
+        if kept[0] is not owner:  # another model at a reused address
+            return model.expert(u, r, h, cap, context)
+        return kept[1]
 
     # ------------------------------------------------------------------ search
 
@@ -492,14 +613,15 @@ class PushPredictor:
         finals = compose(b, samples)  # object poses after the push (world)
         if self.search == "se2":
             finals = self._lift_planar(finals, b)
-        poe = ExpertProduct(experts)
-        loglik = poe(relative(b, finals)).reshape(n_c, n_s)
+        poe = self._product(experts)
+        b_inv = inverse(b)  # relative(b, x) = compose(b_inv, x), b_inv once
+        loglik = poe(compose(b_inv, finals)).reshape(n_c, n_s)
         pick = np.argmax(loglik, axis=1)
         state = finals.reshape(n_c, n_s, 7)[np.arange(n_c), pick]
         score = loglik[np.arange(n_c), pick]
         for t in np.linspace(bud.t_start, bud.t_end, bud.iterations):
             proposal = self._perturb(state, t, gen)
-            new = poe(relative(b, proposal))
+            new = poe(compose(b_inv, proposal))
             delta = new - score
             with np.errstate(over="ignore"):
                 accept = (delta >= 0.0) | (
@@ -507,7 +629,16 @@ class PushPredictor:
                 )
             state = np.where(accept[:, None], proposal, state)
             score = np.where(accept, new, score)
-        return relative(b, state), score
+        return compose(b_inv, state), score
+
+    def _product(self, experts: list[MotionExpert]) -> ExpertProduct:
+        """The :class:`ExpertProduct` of ``experts`` (built once per list of experts)."""
+        last = self._last_product
+        if last is not None and last[0] is experts:
+            return last[1]
+        poe = ExpertProduct(experts)
+        self._last_product = (experts, poe)
+        return poe
 
     @staticmethod
     def _lift_planar(finals: FloatArray, b: FloatArray) -> FloatArray:
@@ -528,8 +659,15 @@ class PushPredictor:
         kappa = bud.step_kappa / (t * t)
         if self.search == "se2":
             out[:, :2] += gen.normal(size=(len(state), 2)) * step
-            dyaw = gen.normal(size=len(state)) * (2.0 / np.sqrt(kappa))
-            out[:, 3:] = quat_multiply(quat_from_yaw(dyaw), state[:, 3:])
+            half = 0.5 * (gen.normal(size=len(state)) * (2.0 / np.sqrt(kappa)))
+            # quat_multiply(quat_from_yaw(dyaw), q) with the yaw quaternion's zero x, y
+            # terms left out (the same values: adding a zero product changes nothing).
+            sz, cw = np.sin(half), np.cos(half)
+            x, y, z, w = state[:, 3], state[:, 4], state[:, 5], state[:, 6]
+            out[:, 3] = cw * x - sz * y
+            out[:, 4] = cw * y + sz * x
+            out[:, 5] = cw * z + sz * w
+            out[:, 6] = cw * w - sz * z
         else:
             out[:, :3] += gen.normal(size=(len(state), 3)) * step
             delta = sample_vmf_about_identity(kappa, len(state), gen)

@@ -318,6 +318,7 @@ def _object_file(reader: BagReader, options: DriverReplayOptions, tmp: Path) -> 
 def _link(push: RecordedPush, seed: int) -> robot.Link:
     if push.shot_before is None:
         return robot.Link.FRONT
+    assert push.robot_start is not None  # replay_with_driver checked it
     try:
         link, _distance = nearest_link(push.shot_before, push.robot_start, rng=seed)
     except BagError:
@@ -440,6 +441,7 @@ def _reset(
     options: DriverReplayOptions,
 ) -> np.ndarray:
     """Reset the driver to the bag's start state; the object's pose it then reports."""
+    assert push.robot_start is not None  # replay_with_driver checked it
     client.wait_for_servers([Service.RESET], TIMEOUT_S, check=client.check)
     seen = client.count(Stream.GROUND_TRUTH)
     # A service found by discovery may not be matched both ways yet: a request or its
@@ -475,6 +477,7 @@ def _predict(
             f"no /predict_push service within {options.predictor_timeout_s:g} s "
             "(start one with `pioneer-push bringup --no-driver`)"
         )
+    assert push.robot_start is not None  # replay_with_driver checked it
     request = predict_request(
         push.twist,
         push.duration,
