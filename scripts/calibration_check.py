@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import tempfile
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -28,15 +27,11 @@ def draw(model, validation, seed: int, contacts: int, pushes: int, options) -> l
     """One draw of validation predictions: group, truth, means, log-likelihoods, Laplace
     covariances and deficit of every push the predictor answered."""
     from pioneer_push_predictor.experiments import shape_pushes
-    from pioneer_push_predictor.learning import save_model
-    from pioneer_push_predictor.training.tune import _Validation, select_pushes
+    from pioneer_push_predictor.training.tune import _validation_run
 
     shapes = shape_pushes(model, contacts_per_link=contacts, seed=seed, options=options)
-    rows = select_pushes(validation, pushes, seed)
     ctx = model.settings.motion.context_bandwidths
-    with tempfile.TemporaryDirectory() as tmp:
-        path = str(save_model(model, Path(tmp) / "model.npz"))
-        val = _Validation(path, validation, rows, seed, options, shapes)
+    with _validation_run(model, validation, pushes, seed, options, shapes) as val:
         results = [("validation_cube", r) for r in val.results(ctx)]
         names = [sp.name for sp in shapes for _ in sp.pushes]
         results += list(zip(names, val.shape_results(ctx), strict=True))

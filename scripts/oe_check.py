@@ -22,12 +22,14 @@ from pathlib import Path
 
 import numpy as np
 
+from pioneer_push_predictor.experiments import PushRecord, validation_objects
+from pioneer_push_predictor.features import SurfaceFeatures
+
 ROOT = Path(__file__).resolve().parent.parent
-VALIDATION_DIR = "pioneer_push_predictor/data/validation_objects"
+#: The validation shapes: the package's (``experiments.validation_objects``) and the
+#: examples' (none of them a test object).
 SHAPES = (
-    *sorted(
-        str(p) for p in (ROOT / "pioneer_push_predictor/data/validation_objects").glob("*.yaml")
-    ),
+    *(str(p) for p in validation_objects()),
     *sorted(str(p) for p in (ROOT / "examples/validation_objects").glob("*.yaml")),
 )
 PREDICTORS = ("ro", "ro3oe")
@@ -35,14 +37,11 @@ PREDICTORS = ("ro", "ro3oe")
 
 @dataclass(frozen=True)
 class Job:
+    """One validation push: its shape's name, the shot's features, the push, a seed."""
+
     shape: str
-    features: object
-    link: object
-    link_pose: np.ndarray
-    action: object
-    robot_start: np.ndarray
-    object_start: np.ndarray
-    object_end: np.ndarray
+    features: SurfaceFeatures
+    push: PushRecord
     seed: int
 
 
@@ -60,8 +59,8 @@ def predict(job: Job) -> list[tuple[str, str, float]]:
     from pioneer_push_predictor.training import default_model_path
 
     model = worker_cache(("model", "default"), lambda: load_model(default_model_path()))
-    query = PushQuery(job.features, job.link, job.link_pose, job.action,
-                      robot_pose=job.robot_start)  # fmt: skip
+    p = job.push
+    query = PushQuery(job.features, p.link, p.link_pose, p.action, robot_pose=p.robot_start)
     out = []
     for name in PREDICTORS:
         predictor = worker_cache(
@@ -71,7 +70,7 @@ def predict(job: Job) -> list[tuple[str, str, float]]:
             pred = predictor.predict(query, np.random.default_rng(job.seed))
         except (LearningError, PredictorError):
             continue
-        err = pose_errors(job.object_end, predicted_true_poses(pred, job.object_start))
+        err = pose_errors(p.object_end, predicted_true_poses(pred, p.object_start))
         out.append((name, pred.notes.get("model_set", "flat"), float(err.d_norm[0])))
     return out
 
@@ -91,8 +90,7 @@ def main() -> int:
     options = RunOptions(workers=args.workers)
     model = load_model(default_model_path())
     shapes = shape_pushes(model, SHAPES, args.contacts, args.seed, options)
-    jobs = [Job(sp.name, sp.shot.features, p.link, p.link_pose, p.action, p.robot_start,
-                p.object_start, p.object_end, 1000 * i + j)
+    jobs = [Job(sp.name, sp.shot.features, p, 1000 * i + j)
             for i, sp in enumerate(shapes) for j, p in enumerate(sp.pushes)]  # fmt: skip
     table: dict = defaultdict(lambda: defaultdict(list))
     for job, result in zip(jobs, run_jobs(predict, jobs, options, "validation", "push"),

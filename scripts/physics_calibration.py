@@ -30,27 +30,27 @@ from pathlib import Path
 
 import numpy as np
 
+from pioneer_push_predictor.experiments import PushRecord, validation_objects
+from pioneer_push_predictor.features import SurfaceFeatures
+
 ROOT = Path(__file__).resolve().parent.parent
-VALIDATION_DIR = "pioneer_push_predictor/data/validation_objects"
+#: The validation shapes: the package's (``experiments.validation_objects``) and the
+#: examples' (none of them a test object).
 SHAPES = (
     "training_cube",
     "training_cylinder",
-    *sorted(
-        str(p) for p in (ROOT / "pioneer_push_predictor/data/validation_objects").glob("*.yaml")
-    ),
+    *(str(p) for p in validation_objects()),
     *sorted(str(p) for p in (ROOT / "examples/validation_objects").glob("*.yaml")),
 )
 
 
 @dataclass(frozen=True)
 class Job:
-    features: object
-    link: object
-    link_pose: np.ndarray
-    action: object
-    robot_start: np.ndarray
-    object_start: np.ndarray
-    object_end: np.ndarray
+    """One validation push: its shape's name, the shot's features, the push, a seed."""
+
+    shape: str
+    features: SurfaceFeatures
+    push: PushRecord
     seed: int
 
 
@@ -75,27 +75,25 @@ def member_poses(job: Job):
                                HybridSettings())  # fmt: skip
 
     hybrid = worker_cache(("hybrid", "default"), build)
-    query = PushQuery(job.features, job.link, job.link_pose, job.action,
-                      robot_pose=job.robot_start)  # fmt: skip
+    p = job.push
+    query = PushQuery(job.features, p.link, p.link_pose, p.action, robot_pose=p.robot_start)
     rng = np.random.default_rng(job.seed)
     try:
         ens = hybrid.physics.simulate(query, rng)
     except PredictorError:
         return None
     # The members' world motions applied to the true start (as `evaluate` scores them).
-    finals = compose(compose(ens.finals, inverse(ens.start)), job.object_start)
+    finals = compose(compose(ens.finals, inverse(ens.start)), p.object_start)
     try:
-        experts, _, _ = hybrid.learned.experts(
-            job.features, job.action, job.link, job.link_pose, 3, rng
-        )
+        experts, _, _ = hybrid.learned.experts(job.features, p.action, p.link, p.link_pose, 3, rng)
         learned = hybrid._expert_log_density(experts, ens.start, ens.finals)
     except LearningError:
         learned = np.zeros(len(finals))
     return {
         "planar": planar_poses(finals),
-        "truth": planar_poses(job.object_end[None])[0],
+        "truth": planar_poses(p.object_end[None])[0],
         "completion": ens.reconstruction.completion.value,
-        "d_norm": pose_errors(job.object_end, finals).d_norm,
+        "d_norm": pose_errors(p.object_end, finals).d_norm,
         "learned": learned,
     }
 
@@ -174,8 +172,7 @@ def main() -> int:
     groups: dict[tuple[str, str], list] = defaultdict(list)
     for w, world in enumerate(("nominal", "perturbed")):
         shapes = shape_pushes(model, objects, args.contacts, args.seed + w, options, world)
-        jobs = [Job(sp.shot.features, p.link, p.link_pose, p.action, p.robot_start,
-                    p.object_start, p.object_end, 1000 * i + j)
+        jobs = [Job(sp.name, sp.shot.features, p, 1000 * i + j)
                 for i, sp in enumerate(shapes) for j, p in enumerate(sp.pushes)]  # fmt: skip
         for result in run_jobs(member_poses, jobs, options, f"physics {world}", "push"):
             if result is not None:

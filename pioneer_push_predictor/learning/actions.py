@@ -294,8 +294,16 @@ class MotionModelAt:
         self, u: ArrayLike, r: ArrayLike, context: ArrayLike | None = None
     ) -> FloatArray:
         """``(K,)`` normalised log ``w̃_j ∝ w_j 𝒦(c | c_j) 𝒜(a | a_j)``."""
-        logw = self.model.conditional_log_weights(u, r, context) + self._terms[0]
-        return logw - logsumexp_rows(logw)
+        return self._log_weights(u, r, context)[0]
+
+    def _log_weights(
+        self, u: ArrayLike, r: ArrayLike, context: ArrayLike | None
+    ) -> tuple[FloatArray, float]:
+        """:meth:`conditional_log_weights` and the contact's familiarity deficit among all
+        the model's kernels, whatever their action."""
+        contact, deficit = self.model.contact_log_weights(u, r, context)
+        logw = contact + self._terms[0]
+        return logw - logsumexp_rows(logw), deficit
 
     def expert(
         self,
@@ -309,16 +317,14 @@ class MotionModelAt:
         (see :meth:`~pioneer_push_predictor.learning.motion.MotionModel.expert`; an
         object–environment expert's familiarity weight is that of its contact among all
         the model's kernels, whatever their action)."""
-        logw = self.conditional_log_weights(u, r, context)
+        logw, deficit = self._log_weights(u, r, context)
         order = np.argsort(-logw, kind="stable")[:max_kernels]
         order = order[logw[order] >= logw[order[0]] - EXPERT_LOG_WEIGHT_RANGE]
         m = self.model.m[order]
         if self.model.action_bandwidths.scaling != 0.0:
             m = pose_power(m, self._terms[1][order])
         b = self.model.bandwidths
-        deficit = self.model.familiarity_deficit(u, r, context)
-        scale = b.familiarity_scale
-        weight = 1.0 if self.kind == "robot" or scale <= 0.0 else float(np.exp(-deficit / scale))
+        weight = 1.0 if self.kind == "robot" else self.model.weight_of_deficit(deficit)
         return MotionExpert(
             _as_float(h, 7, "h").reshape(7),
             np.ascontiguousarray(m[:, :3]),

@@ -295,8 +295,17 @@ class MotionModel:
     ) -> FloatArray:
         """``(K,)`` normalised log ``w̃_j ∝ w_j 𝒦(c | c_j)`` for one contact ``(7,)``, ``(2,)``
         (and its context ``(C,)`` when the bandwidths use one)."""
+        return self.contact_log_weights(u, r, context)[0]
+
+    def contact_log_weights(
+        self, u: ArrayLike, r: ArrayLike, context: ArrayLike | None = None
+    ) -> tuple[FloatArray, float]:
+        """:meth:`conditional_log_weights` and :meth:`familiarity_deficit` of one contact,
+        from one evaluation of the contact kernels."""
         logk = self._log_kernels(u, r, context)
-        return logk - logsumexp_rows(logk)
+        support = logsumexp_rows(logk)
+        deficit = 0.0 if len(self.u) < 2 else max(0.0, self._familiar_support - float(support))
+        return logk - support, deficit
 
     @cached_property
     def _familiar_support(self) -> float:
@@ -318,10 +327,7 @@ class MotionModel:
         """How much less familiar this contact is than the least familiar 10 % of training
         contacts: their log contact density minus this one's (nats), 0 when it is at least
         as well supported (and for a model of fewer than two kernels)."""
-        if len(self.u) < 2:
-            return 0.0
-        support = float(logsumexp_rows(self._log_kernels(u, r, context)))
-        return max(0.0, self._familiar_support - support)
+        return self.contact_log_weights(u, r, context)[1]
 
     def familiarity_weight(
         self, u: ArrayLike, r: ArrayLike, context: ArrayLike | None = None
@@ -329,10 +335,12 @@ class MotionModel:
         """The weight of this contact's expert in the product: 1 when it is familiar, and
         ``exp(−deficit / familiarity_scale)`` below (:meth:`familiarity_deficit`; 1 with
         the scale 0)."""
+        return self.weight_of_deficit(self.familiarity_deficit(u, r, context))
+
+    def weight_of_deficit(self, deficit: float) -> float:
+        """``exp(−deficit / familiarity_scale)`` (1 with the scale 0)."""
         scale = self.bandwidths.familiarity_scale
-        if scale <= 0.0:
-            return 1.0
-        return float(np.exp(-self.familiarity_deficit(u, r, context) / scale))
+        return 1.0 if scale <= 0.0 else float(np.exp(-deficit / scale))
 
     def expert(
         self,
@@ -348,13 +356,11 @@ class MotionModel:
         Keeps at most ``max_kernels`` kernels with the largest conditional weights (and
         only those within ``EXPERT_LOG_WEIGHT_RANGE`` of the largest), renormalised.
         """
-        logw = self.conditional_log_weights(u, r, context)
+        logw, deficit = self.contact_log_weights(u, r, context)
         order = np.argsort(-logw, kind="stable")[:max_kernels]
         order = order[logw[order] >= logw[order[0]] - EXPERT_LOG_WEIGHT_RANGE]
         b = self.bandwidths
-        deficit = self.familiarity_deficit(u, r, context)
-        scale = b.familiarity_scale
-        weight = 1.0 if self.kind == "robot" or scale <= 0.0 else float(np.exp(-deficit / scale))
+        weight = 1.0 if self.kind == "robot" else self.weight_of_deficit(deficit)
         return MotionExpert(
             _as_float(h, 7, "h").reshape(7),
             self.m[order, :3],

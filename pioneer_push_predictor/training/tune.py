@@ -30,7 +30,8 @@ Contact-model bandwidths (which shape the query density) are not tuned.
 from __future__ import annotations
 
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -294,6 +295,23 @@ def _descend(
     return current, trials
 
 
+@contextmanager
+def _validation_run(
+    model: PushModel,
+    validation: PushSet,
+    max_pushes: int,
+    seed: int,
+    options: RunOptions,
+    shapes: Sequence[ShapePushes] = (),
+) -> Iterator[_Validation]:
+    """A :class:`_Validation` of ``model`` (saved to a temporary file for the workers) on at
+    most ``max_pushes`` validation pushes and the ``shapes``' pushes."""
+    rows = select_pushes(validation, max_pushes, seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = str(save_model(model, Path(tmp) / "model.npz"))
+        yield _Validation(path, validation, rows, seed, options, shapes)
+
+
 def tune_bandwidths(
     model: PushModel,
     validation: PushSet,
@@ -306,14 +324,11 @@ def tune_bandwidths(
     """Coordinate descent over ``grid`` (default :data:`GRID`) from ``start`` (default the
     model's paper profile) on (at most ``max_pushes``) validation pushes."""
     options = options or RunOptions()
-    rows = select_pushes(validation, max_pushes, seed)
     start = start or model.settings.motion.bandwidths
-    with tempfile.TemporaryDirectory() as tmp:
-        path = str(save_model(model, Path(tmp) / "model.npz"))
-        val = _Validation(path, validation, rows, seed, options)
+    with _validation_run(model, validation, max_pushes, seed, options) as val:
         chosen, trials = _descend(val, start, grid or GRID, options.progress)
     name = "ro3oe" if start.uses_context else "ro3oe_paper"
-    return TuningResult(chosen, start, tuple(trials), name, len(rows))
+    return TuningResult(chosen, start, tuple(trials), name, len(val.rows))
 
 
 def adopt_tuning(model: PushModel, tuned: PushModel) -> PushModel:
@@ -363,10 +378,7 @@ def recalibrate_model(
     options = options or RunOptions()
     if shapes is None:
         shapes = shape_pushes(model, seed=seed, options=options)
-    rows = select_pushes(validation, max_pushes, seed)
-    with tempfile.TemporaryDirectory() as tmp:
-        path = str(save_model(model, Path(tmp) / "model.npz"))
-        val = _Validation(path, validation, rows, seed, options, shapes)
+    with _validation_run(model, validation, max_pushes, seed, options, shapes) as val:
         calibration, fit = _calibrate(val, model.settings.motion.context_bandwidths)
     tuned = replace(model, settings=replace(model.settings, calibration=calibration))
     return tuned, {"chosen": asdict(calibration), **fit}
@@ -387,10 +399,7 @@ def tune_model(
     options = options or RunOptions()
     if shapes is None:
         shapes = shape_pushes(model, seed=seed, options=options)
-    rows = select_pushes(validation, max_pushes, seed)
-    with tempfile.TemporaryDirectory() as tmp:
-        path = str(save_model(model, Path(tmp) / "model.npz"))
-        val = _Validation(path, validation, rows, seed, options, shapes)
+    with _validation_run(model, validation, max_pushes, seed, options, shapes) as val:
         paper, paper_trials = _descend(val, model.settings.motion.bandwidths, GRID,
                                        options.progress)  # fmt: skip
         ctx_start = replace(
@@ -411,7 +420,7 @@ def tune_model(
     tuned = replace(tuned, settings=settings)
     record = {
         "validation": str(validation.path),
-        "validation_pushes": len(rows),
+        "validation_pushes": len(val.rows),
         "budget": asdict(TUNING_BUDGET),
         "paper": {"predictor": "ro3oe_paper", "start": asdict(model.settings.motion.bandwidths),
                   "chosen": asdict(paper), "trials": paper_trials},
