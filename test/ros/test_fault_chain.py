@@ -198,7 +198,10 @@ def test_demo_whose_driver_dies_mid_push_says_so_and_fails(tmp_path):
         for line in demo.stdout:
             lines.append(line)
             if "executing the push" in line and killed is None:
-                time.sleep(1.0)  # mid-push
+                # Mid-push: the executor first resets the robot to the start pose (which
+                # needs the driver's odometry), then pushes for 4 s; 2 s in is past the
+                # reset even when the machine is slow, and well before the end.
+                time.sleep(2.0)
                 killed = _kill_child(demo.pid, "fake_pioneer_driver")
             assert time.monotonic() < deadline, "".join(lines)
         demo.wait(timeout=60.0)
