@@ -271,6 +271,14 @@ class PushExecutor(Node):
         return time.monotonic()
 
     def _go_to_start(self, start: np.ndarray) -> None:
+        with self._lock:
+            # Just started (no odometry yet): give the driver's reset service and odometry
+            # a moment to be discovered before deciding how to reach the start pose.
+            self._lock.wait_for(
+                lambda: self._odom.msg is not None
+                or (self._reset is not None and self._reset.service_is_ready()),
+                RESET_TIMEOUT_S,
+            )
         if self._reset is not None and self._reset.service_is_ready():
             request = ResetWorld.Request(keep_object=True)
             request.robot_pose = conv.pose_to_msg(start)
