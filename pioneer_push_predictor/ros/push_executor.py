@@ -275,8 +275,10 @@ class PushExecutor(Node):
             # Just started (no odometry yet): give the driver's reset service and odometry
             # a moment to be discovered before deciding how to reach the start pose.
             self._lock.wait_for(
-                lambda: self._odom.msg is not None
-                or (self._reset is not None and self._reset.service_is_ready()),
+                lambda: (
+                    self._odom.msg is not None
+                    or (self._reset is not None and self._reset.service_is_ready())
+                ),
                 RESET_TIMEOUT_S,
             )
         if self._reset is not None and self._reset.service_is_ready():
