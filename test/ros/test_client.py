@@ -147,7 +147,10 @@ def test_client_resets_the_driver_and_executes_a_push(ros):
     overrides = [Parameter("odom_rate", value=20.0), Parameter("camera_rate", value=0.0),
                  Parameter("object_pose", value=[1.0, 0.0, 0.0])]  # fmt: skip
     ros.add(FakePioneerDriver(context=ros.context, parameter_overrides=overrides))
-    ros.add(PushExecutor(context=ros.context))
+    # A lenient odometry watchdog: it is tested in test_push_executor, and a loaded
+    # machine (every node spun by this process) can stall odometry for most of a second.
+    lenient = [Parameter("odom_timeout", value=3.0)]
+    ros.add(PushExecutor(context=ros.context, parameter_overrides=lenient))
     streams = (Stream.GROUND_TRUTH, Stream.ODOM)
     with ChainClient(ros.context, name="client_test", streams=streams,
                      timeout=TIMEOUT_S) as client:  # fmt: skip

@@ -24,6 +24,9 @@ from pioneer_push_predictor.ros.push_executor import PushExecutor  # noqa: E402
 
 TIMEOUT_S = 30.0
 R = ExecutePush.Result
+# The odometry watchdog where it is not under test: generous, so that a loaded machine
+# (a test process spinning every node, 20 Hz odometry) does not trip it.
+LENIENT_WATCHDOG_S = 3.0
 
 
 def _executor(ros, **params) -> PushExecutor:
@@ -65,7 +68,7 @@ def _wait(future, timeout: float = TIMEOUT_S):
 
 def test_push_from_a_start_pose_reports_robot_and_object(ros):
     _driver(ros)
-    _executor(ros)
+    _executor(ros, odom_timeout=LENIENT_WATCHDOG_S)
     client = Client(ros)
     feedback = []
     start = make_pose([0.66, 0.0, 0.0])  # the cube's face is at 0.9 m, the bumper's at +0.23
@@ -90,7 +93,7 @@ def test_push_from_a_start_pose_reports_robot_and_object(ros):
 
 def test_bad_goals_and_cancel_stop_the_robot(ros):
     _driver(ros)
-    _executor(ros)
+    _executor(ros, odom_timeout=LENIENT_WATCHDOG_S)
     client = Client(ros)
     for fields, reason in (
         ({"vx": float("nan")}, "non-finite"),
