@@ -558,6 +558,10 @@ class PushService:
         initial = estimate if own is None else own
         finals = compose(motions, initial[None]) if own is not None else prediction.object_poses
         planar = getattr(prediction, "covariances", None)
+        weight, scale = getattr(prediction, "density_tail", (0.0, 1.0))
+        if planar is not None and weight > 0.0:
+            # One matrix per prediction: the covariance of its core and tail together.
+            planar = (1.0 - weight + weight * scale) * planar
         offset = None if own is None else compose(inverse(estimate), own)
         covariances = pose_covariances(planar, prediction.object_poses, offset)
         return ServiceAnswer(

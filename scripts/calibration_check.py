@@ -3,8 +3,8 @@
 Two independent draws of the calibration's pushes (the validation set's pushes and the
 validation shapes' pushes, seeds ``--seeds``), each predicted by the shipped model's
 improved RO+3OE with the raw Laplace covariances. On each draw the calibration is fitted
-twice — one scale for all (``familiarity=False``) and with the familiarity gain — and
-scored on the *other* draw: mean NLL, cover50 and cover90 in total and per shape. Only
+three times — one scale for all (``familiarity=False``), with the familiarity gain, and
+with the gain and a heavy tail (the shipped form) — and scored on the *other* draw: mean NLL, cover50 and cover90 in total and per shape. Only
 validation data is used. Writes ``summary.json`` under ``--out``.
 
     PYTHONPATH=$PWD python scripts/calibration_check.py --workers 2
@@ -21,6 +21,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+#: The calibration forms compared: name, familiarity gain, tail.
+VARIANTS = (("one_scale", False, False), ("familiarity", True, False),
+            ("familiarity_tails", True, True))  # fmt: skip
 
 
 def draw(model, validation, seed: int, contacts: int, pushes: int, options) -> list[dict]:
@@ -47,7 +50,8 @@ def score(rows: list[dict], cal) -> dict:
     s = []
     for i, r in enumerate(rows):
         mix = PlanarMixture.from_predictions(r["means"], r["ll"],
-                                             cal.apply(r["laplace"], r["deficit"]))  # fmt: skip
+                                             cal.apply(r["laplace"], r["deficit"]),
+                                             cal.tail)  # fmt: skip
         s.append(score_density(mix, r["truth"], rng=i))
     return {
         "pushes": len(rows),
@@ -57,12 +61,13 @@ def score(rows: list[dict], cal) -> dict:
     }
 
 
-def fit(rows: list[dict], familiarity: bool):
+def fit(rows: list[dict], familiarity: bool, tails: bool):
     from pioneer_push_predictor.training import fit_calibration
 
     cal, _ = fit_calibration([r["truth"] for r in rows], [r["means"] for r in rows],
                              [r["ll"] for r in rows], [r["laplace"] for r in rows],
-                             [r["deficit"] for r in rows], familiarity=familiarity)  # fmt: skip
+                             [r["deficit"] for r in rows], familiarity=familiarity,
+                             tails=tails)  # fmt: skip
     return cal
 
 
@@ -92,8 +97,8 @@ def main() -> int:
                  "checks": []}  # fmt: skip
     for a, b in ((0, 1), (1, 0)):
         check: dict = {"fitted_on_seed": args.seeds[a], "scored_on_seed": args.seeds[b]}
-        for name, familiarity in (("one_scale", False), ("familiarity", True)):
-            cal = fit(draws[a], familiarity)
+        for name, familiarity, tails in VARIANTS:
+            cal = fit(draws[a], familiarity, tails)
             groups = sorted({r["group"] for r in draws[b]})
             check[name] = {
                 "calibration": asdict(cal),
@@ -122,11 +127,11 @@ def main() -> int:
     (args.out / "check.json").write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
     for check in out["checks"]:
         print(f"fitted on seed {check['fitted_on_seed']}, scored on {check['scored_on_seed']}:")
-        for name in ("one_scale", "familiarity"):
+        for name, _, _ in VARIANTS:
             t = check[name]["total"]
             cyl = check[name]["per_group"].get("val_cylinder", {})
             print(
-                f"  {name:12s} nll {t['nll']:.2f} cover50 {t['cover50']:.2f} cover90 "
+                f"  {name:18s} nll {t['nll']:.2f} cover50 {t['cover50']:.2f} cover90 "
                 f"{t['cover90']:.2f}; val_cylinder cover90 {cyl.get('cover90', float('nan')):.2f}"
             )
     return 0

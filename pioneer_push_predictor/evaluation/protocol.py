@@ -396,7 +396,7 @@ def score_job(job: PredictionJob) -> list[Outcome]:
     finals = predicted_true_poses(pred, push.object_start)
     dt = time.perf_counter() - t0
     density = PlanarMixture.from_predictions(
-        planar_poses(finals), pred.log_likelihoods, pred.covariances
+        planar_poses(finals), pred.log_likelihoods, pred.covariances, pred.density_tail
     )
     out = []
     for i, p in job.members:

@@ -27,6 +27,20 @@ familiarity deficit ``d`` (nats below the least familiar tenth of the training c
 the logarithm because a kernel density's deficit grows with the square of the distance
 to the training contacts while the motion error grows with the distance. ``familiarity_gain``
 is fitted with the rest (0: one scale for all, the behaviour of models calibrated before).
+
+The errors are heavy-tailed: most pushes are predicted within the kernels' width, a few
+(a contact that looks familiar but is not, a push that turns the other way) are off by
+several times that. One Gaussian fitted to both is too wide for the many and still too
+narrow for the few (on validation pushes: truths inside the 50 % region 75–82 % of the
+time, inside the 90 % region 89 %). So each prediction's density is a scale mixture of a
+core and a tail with the same shape,
+
+    (1 − tail_weight) · N(μ, Σ(d)) + tail_weight · N(μ, tail_scale · Σ(d)),
+
+``tail_weight`` and ``tail_scale`` (a variance factor) fitted with the rest (weight 0: one
+Gaussian, the behaviour of models calibrated before). Its covariance, for consumers that
+want one matrix (the ``predict_push`` service), is
+``(1 − tail_weight + tail_weight · tail_scale) · Σ(d)`` (:meth:`DensityCalibration.spread`).
 """
 
 from __future__ import annotations
@@ -49,18 +63,36 @@ MAX_SIGMA = np.array([0.3, 0.3, np.pi])
 @dataclass(frozen=True)
 class DensityCalibration:
     """``Σ = (1 + familiarity_gain · log(1 + d)) · (scale · Σ_laplace + diag(sigma_xy²,
-    sigma_xy², sigma_yaw²))`` (m, rad; ``d`` the contact's familiarity deficit, nats)."""
+    sigma_xy², sigma_yaw²))`` (m, rad; ``d`` the contact's familiarity deficit, nats), the
+    core of a prediction's density; a share ``tail_weight`` of it has ``tail_scale`` × that
+    covariance (module docstring)."""
 
     scale: float = 1.0
     sigma_xy: float = 0.0
     sigma_yaw: float = 0.0
     familiarity_gain: float = 0.0
+    tail_weight: float = 0.0
+    tail_scale: float = 1.0
 
     def __post_init__(self) -> None:
         values = (self.scale, self.sigma_xy, self.sigma_yaw, self.familiarity_gain)
         if not all(v >= 0.0 for v in values):
             msg = f"density calibration needs non-negative values, got {self}"
             raise ValueError(msg)
+        if not (0.0 <= self.tail_weight < 1.0 and self.tail_scale >= 1.0):
+            msg = f"density calibration needs 0 <= tail_weight < 1 and tail_scale >= 1, got {self}"
+            raise ValueError(msg)
+
+    @property
+    def tail(self) -> tuple[float, float]:
+        """``(tail_weight, tail_scale)``: the share of each prediction's density that is
+        ``tail_scale`` times wider (in variance)."""
+        return (float(self.tail_weight), float(self.tail_scale))
+
+    def spread(self) -> float:
+        """The factor from the core covariance to the covariance of core and tail
+        together: ``1 − tail_weight + tail_weight · tail_scale``."""
+        return 1.0 - self.tail_weight + self.tail_weight * self.tail_scale
 
     def inflation(self, deficit: float | None) -> float:
         """The factor ``1 + familiarity_gain · log(1 + d)`` of a contact's deficit ``d``."""

@@ -128,7 +128,10 @@ class PushPrediction:
     it was made (e.g. which model set predicted); ``familiarity_deficit``: how unfamiliar
     the robot–object contact was (nats, 0 = familiar;
     :meth:`~pioneer_push_predictor.learning.motion.MotionModel.familiarity_deficit`), None
-    when the predictor has no such notion.
+    when the predictor has no such notion; ``density_tail`` ``(weight, scale)``: a share
+    ``weight`` of each prediction's density has ``scale`` × its covariance
+    (:class:`~pioneer_push_predictor.learning.calibration.DensityCalibration`; weight 0:
+    none).
     """
 
     object_poses: FloatArray
@@ -145,6 +148,7 @@ class PushPrediction:
     covariances: FloatArray | None = None
     notes: dict[str, str] = field(default_factory=dict)
     familiarity_deficit: float | None = None
+    density_tail: tuple[float, float] = (0.0, 1.0)
 
     def __len__(self) -> int:
         return len(self.object_poses)
@@ -474,9 +478,11 @@ class PushPredictor:
         motions, loglik = motions[order], loglik[order]
         finals = compose(b, motions)
         covariances = None
+        tail = (0.0, 1.0)
         deficit = experts[0].deficit
         if self.density is not None:
             covariances = self.density.apply(self._laplace(experts, b, finals), deficit)
+            tail = self.density.tail
         return PushPrediction(
             finals,
             loglik,
@@ -491,6 +497,7 @@ class PushPredictor:
             time.perf_counter() - t0,
             covariances,
             familiarity_deficit=deficit,
+            density_tail=tail,
         )
 
     def _laplace(

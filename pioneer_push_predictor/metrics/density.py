@@ -2,7 +2,8 @@
 
 A prediction's density is a Gaussian mixture (:class:`PlanarMixture`): one component per
 kept prediction, weighted by the softmax of the log-likelihoods, each with the
-prediction's covariance over ``(x, y, yaw)`` (m, m, rad). Yaw lives on the circle: a
+prediction's covariance over ``(x, y, yaw)`` (m, m, rad) — and, where the predictor's
+density has a tail, a second, wider component per prediction with a share of its weight. Yaw lives on the circle: a
 component is evaluated at the nearest turn of the yaw (a wrapped normal with ``σ_yaw`` well
 below π), and samples are wrapped to [−π, π).
 
@@ -64,9 +65,12 @@ class PlanarMixture:
         poses_xyyaw: ArrayLike,
         log_likelihoods: ArrayLike,
         covariances: ArrayLike | None = None,
+        tail: tuple[float, float] = (0.0, 1.0),
     ) -> PlanarMixture:
         """The density of predictions ``(K, 3)`` with their log-likelihoods ``(K,)`` and
-        covariances ``(K, 3, 3)`` (None: point predictions, :data:`POINT_SIGMA`)."""
+        covariances ``(K, 3, 3)`` (None: point predictions, :data:`POINT_SIGMA`).
+        ``tail`` ``(weight, scale)``: a share ``weight`` of each prediction's mass has
+        ``scale`` × its covariance (``weight`` 0: none)."""
         means = np.asarray(poses_xyyaw, dtype=np.float64).reshape(-1, 3)
         ll = np.asarray(log_likelihoods, dtype=np.float64).reshape(-1)
         if not np.isfinite(ll).all():
@@ -77,6 +81,14 @@ class PlanarMixture:
             cov = np.broadcast_to(np.diag(np.square(POINT_SIGMA)), (len(means), 3, 3)).copy()
         else:
             cov = np.asarray(covariances, dtype=np.float64).reshape(-1, 3, 3)
+        weight, scale = float(tail[0]), float(tail[1])
+        if not (0.0 <= weight < 1.0 and scale > 0.0):
+            msg = f"a density tail needs 0 <= weight < 1 and scale > 0, got {tail}"
+            raise ValueError(msg)
+        if weight > 0.0:
+            w = np.concatenate([(1.0 - weight) * w, weight * w])
+            means = np.concatenate([means, means])
+            cov = np.concatenate([cov, scale * cov])
         return cls(w, means, cov)
 
     def _chol(self) -> tuple[NDArray[np.floating[Any]], FloatArray]:

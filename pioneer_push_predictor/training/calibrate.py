@@ -3,11 +3,15 @@
 For each validation push: the true final ``(x, y, yaw)``, the kept predictions ``(k, 3)``
 (applied to the true start), their log-likelihoods, Laplace covariances and the
 robot–object contact's familiarity deficit. The calibration ``(scale, σ_xy, σ_yaw,
-familiarity_gain)`` (:class:`~pioneer_push_predictor.learning.DensityCalibration`)
-minimises the mean negative log density of the truths under the mixtures
+familiarity_gain, tail_weight, tail_scale)``
+(:class:`~pioneer_push_predictor.learning.DensityCalibration`) minimises the mean negative
+log density of the truths under the mixtures
 (:class:`~pioneer_push_predictor.metrics.PlanarMixture`), found by Nelder–Mead over the
-logarithms of the four numbers from a start where the floors match the errors' spread
-(without deficits, or with ``familiarity=False``, the gain stays 0 and three are fitted).
+logarithms of the numbers in two stages: first the core alone (one Gaussian per
+prediction) from a start where the floors match the errors' spread, then, from that core
+narrowed by half, core and tail together (without deficits, or with
+``familiarity=False``, the gain stays 0; with ``tails=False`` the second stage is
+skipped and the density has no tail).
 """
 
 from __future__ import annotations
@@ -22,10 +26,52 @@ from pioneer_push_predictor.learning import DensityCalibration
 from pioneer_push_predictor.metrics import PlanarMixture, score_density
 from pioneer_push_predictor.training.errors import TrainingError
 
-#: Bounds of the fitted values: scale, σ_xy (m), σ_yaw (rad), familiarity gain.
+#: Bounds of the fitted core values: scale, σ_xy (m), σ_yaw (rad), familiarity gain.
 BOUNDS = ((1e-3, 1e3), (1e-4, 0.3), (1e-4, 1.0), (1e-4, 1e2))
-#: Where the familiarity gain starts.
+#: Bounds of the tail: its weight and its variance factor.
+TAIL_BOUNDS = ((1e-3, 0.5), (1.5, 1e3))
+#: Where the familiarity gain starts, and the tail (weight, variance factor).
 GAIN_START = 0.5
+TAIL_START = (0.2, 10.0)
+
+
+class _TruthDensity:
+    """The mean NLL of the truths under every push's calibrated mixture, all pushes'
+    components in one batch (what :meth:`PlanarMixture.log_pdf` computes push by push; the
+    fit evaluates it thousands of times)."""
+
+    def __init__(self, truths, means, log_likelihoods, laplace, deficits) -> None:
+        self.pushes = len(truths)
+        sizes = np.array([len(m) for m in means])
+        self.push = np.repeat(np.arange(self.pushes), sizes)
+        self.starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        self.laplace = np.concatenate(laplace).reshape(-1, 3, 3)
+        diff = np.repeat(np.array(truths), sizes, axis=0) - np.concatenate(means)
+        diff[:, 2] = wrap_angle(diff[:, 2])
+        self.diff = diff
+        mixes = [PlanarMixture.from_predictions(m, w, c) for m, w, c in
+                 zip(means, log_likelihoods, laplace, strict=True)]  # fmt: skip
+        self.log_w = np.log(np.maximum(np.concatenate([x.weights for x in mixes]), 1e-300))
+        self.deficits = np.asarray(deficits, dtype=np.float64)
+
+    def nll(self, cal: DensityCalibration) -> float:
+        inflation = np.array([cal.inflation(d) for d in self.deficits])[self.push]
+        floor = np.diag([cal.sigma_xy**2, cal.sigma_xy**2, cal.sigma_yaw**2])
+        cov = inflation[:, None, None] * (cal.scale * self.laplace + floor)
+        cov = 0.5 * (cov + np.swapaxes(cov, -1, -2)) + 1e-12 * np.eye(3)
+        chol = np.linalg.cholesky(cov)
+        logdet = 2.0 * np.log(np.diagonal(chol, axis1=-2, axis2=-1)).sum(-1)
+        z = np.linalg.solve(chol, self.diff[..., None])[..., 0]
+        q = np.sum(z * z, -1)
+        log_k = -0.5 * q - 0.5 * logdet - 1.5 * np.log(2.0 * np.pi) + self.log_w
+        weight, scale = cal.tail
+        if weight > 0.0:
+            wide = -0.5 * q / scale - 0.5 * (logdet + 3.0 * np.log(scale))
+            wide += self.log_w - 1.5 * np.log(2.0 * np.pi) + np.log(weight)
+            log_k = np.logaddexp(log_k + np.log1p(-weight), wide)
+        top = np.maximum.reduceat(log_k, self.starts)
+        total = top + np.log(np.add.reduceat(np.exp(log_k - top[self.push]), self.starts))
+        return float(-np.mean(total))
 
 
 def fit_calibration(
@@ -35,6 +81,7 @@ def fit_calibration(
     laplace: Sequence[np.ndarray],
     deficits: Sequence[float] | None = None,
     familiarity: bool = True,
+    tails: bool = True,
 ) -> tuple[DensityCalibration, dict]:
     """The calibration with the lowest mean NLL, and a record (NLL, coverage before and
     after, on these pushes). ``deficits``: each push's familiarity deficit (nats)."""
@@ -52,12 +99,10 @@ def fit_calibration(
     with_gain = familiarity and deficits is not None and any(x > 0.0 for x in dfs)
 
     def mixtures(cal: DensityCalibration):
-        return [PlanarMixture.from_predictions(m, w, cal.apply(c, df))
+        return [PlanarMixture.from_predictions(m, w, cal.apply(c, df), cal.tail)
                 for m, w, c, df in zip(mu, ll, lap, dfs, strict=True)]  # fmt: skip
 
-    def nll(cal: DensityCalibration) -> float:
-        return float(np.mean([-mix.log_pdf(x)[0] for mix, x in zip(mixtures(cal), t,
-                                                                     strict=True)]))  # fmt: skip
+    nll = _TruthDensity(t, mu, ll, lap, dfs).nll
 
     best = np.array([m[0] for m in mu])
     err = np.array([x for x in t]) - best
@@ -65,16 +110,30 @@ def fit_calibration(
     start = np.log([1.0, max(np.sqrt(np.mean(err[:, :2] ** 2)), 1e-3),
                     max(np.sqrt(np.mean(err[:, 2] ** 2)), 1e-3), GAIN_START])  # fmt: skip
     n = 4 if with_gain else 3
+    core_bounds = BOUNDS[:n]
+
+    def calibration(z: np.ndarray, bounds) -> DensityCalibration:
+        lo, hi = np.log([b[0] for b in bounds]), np.log([b[1] for b in bounds])
+        v = np.exp(np.clip(z, lo, hi))
+        core = [*v[:n], *([0.0] * (4 - n))]
+        return DensityCalibration(*map(float, core), *map(float, v[n:]))
+
+    def fit(start: np.ndarray, bounds) -> tuple[DensityCalibration, int]:
+        res = minimize(lambda z: nll(calibration(z, bounds)), start, method="Nelder-Mead",
+                       options={"xatol": 1e-3, "fatol": 1e-4,
+                                "maxiter": 150 * len(start)})  # fmt: skip
+        return calibration(res.x, bounds), int(res.nit)
+
     start = start[:n]
-    lo, hi = np.log([b[0] for b in BOUNDS[:n]]), np.log([b[1] for b in BOUNDS[:n]])
-
-    def objective(z: np.ndarray) -> float:
-        z = np.clip(z, lo, hi)
-        return nll(DensityCalibration(*np.exp(z)))
-
-    res = minimize(objective, start, method="Nelder-Mead",
-                   options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 150 * n})  # fmt: skip
-    chosen = DensityCalibration(*map(float, np.exp(np.clip(res.x, lo, hi))))
+    chosen, iterations = fit(start, core_bounds)
+    if tails:
+        core = np.log([chosen.scale, chosen.sigma_xy, chosen.sigma_yaw,
+                       chosen.familiarity_gain][:n])  # fmt: skip
+        both = np.concatenate([core + np.log(0.5) * (np.arange(n) < 3), np.log(TAIL_START)])
+        with_tail, more = fit(both, core_bounds + TAIL_BOUNDS)
+        iterations += more
+        if nll(with_tail) < nll(chosen):
+            chosen = with_tail
 
     def coverage(cal: DensityCalibration) -> dict:
         pairs = zip(mixtures(cal), t, strict=True)
@@ -89,10 +148,11 @@ def fit_calibration(
     record = {
         "pushes": len(t),
         "start": dict(zip(names, map(float, np.exp(start)), strict=True)),
+        "tails": tails,
         "deficit_median": float(np.median(dfs)),
         "deficit_p90": float(np.percentile(dfs, 90)),
         "uncalibrated": coverage(DensityCalibration()),
         "calibrated": coverage(chosen),
-        "iterations": int(res.nit),
+        "iterations": iterations,
     }
     return chosen, record

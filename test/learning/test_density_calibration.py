@@ -1,4 +1,5 @@
-"""The density calibration: the familiarity-dependent inflation and its fit."""
+"""The density calibration: the familiarity-dependent inflation, the heavy tail, and
+their fit."""
 
 from __future__ import annotations
 
@@ -49,7 +50,8 @@ def _pushes(gain: float, n: int, rng: np.random.Generator):
 def _cover90(cal, truths, means, lls, laps, deficits, select):
     out = []
     for i in np.flatnonzero(select):
-        mix = PlanarMixture.from_predictions(means[i], lls[i], cal.apply(laps[i], deficits[i]))
+        cov = cal.apply(laps[i], deficits[i])
+        mix = PlanarMixture.from_predictions(means[i], lls[i], cov, cal.tail)
         out.append(score_density(mix, truths[i], rng=int(i)).cover90)
     return float(np.mean(out))
 
@@ -77,3 +79,55 @@ def test_without_deficits_three_numbers_are_fitted():
     truths, means, lls, laps, _ = _pushes(0.0, 60, rng)
     cal, record = fit_calibration(truths, means, lls, laps)
     assert cal.familiarity_gain == 0.0 and "familiarity_gain" not in record["start"]
+
+
+def test_the_tail_is_a_wider_share_of_each_prediction():
+    means = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.5]])
+    cov = np.broadcast_to(np.diag([1e-4, 1e-4, 1e-3]), (2, 3, 3)).copy()
+    ll = np.log([0.75, 0.25])
+    plain = PlanarMixture.from_predictions(means, ll, cov)
+    tailed = PlanarMixture.from_predictions(means, ll, cov, (0.2, 25.0))
+    assert len(tailed.weights) == 4 and tailed.weights.sum() == pytest.approx(1.0)
+    np.testing.assert_allclose(tailed.weights, [0.6, 0.2, 0.15, 0.05])
+    wide = PlanarMixture.from_predictions(means, ll, 25.0 * cov)
+    x = np.array([[0.0, 0.0, 0.0], [0.05, 0.02, 0.1], [0.3, -0.2, 2.0]])
+    expected = np.logaddexp(np.log(0.8) + plain.log_pdf(x), np.log(0.2) + wide.log_pdf(x))
+    np.testing.assert_allclose(tailed.log_pdf(x), expected)
+    cal = DensityCalibration(tail_weight=0.2, tail_scale=25.0)
+    assert cal.tail == (0.2, 25.0) and cal.spread() == pytest.approx(0.8 + 0.2 * 25.0)
+    assert DensityCalibration().spread() == 1.0
+    with pytest.raises(ValueError, match="tail"):
+        DensityCalibration(tail_weight=1.0)
+    with pytest.raises(ValueError, match="tail"):
+        DensityCalibration(tail_scale=0.5)
+    with pytest.raises(ValueError, match="tail"):
+        PlanarMixture.from_predictions(means, ll, cov, (-0.1, 2.0))
+
+
+def _heavy_tailed(n: int, rng: np.random.Generator):
+    """Pushes whose errors are a Laplace-σ Gaussian 80 % of the time and 6 × wider 20 %."""
+    lap = np.diag([1e-4, 1e-4, 2.5e-3])
+    truths = [rng.multivariate_normal(np.zeros(3), (36.0 if rng.random() < 0.2 else 1.0) * lap)
+              for _ in range(n)]  # fmt: skip
+    return truths, [np.zeros((1, 3))] * n, [np.zeros(1)] * n, [lap[None].copy()] * n
+
+
+def _coverage(cal, truths, means, lls, laps):
+    s = [score_density(PlanarMixture.from_predictions(m, w, cal.apply(c), cal.tail), t, rng=i)
+         for i, (t, m, w, c) in enumerate(zip(truths, means, lls, laps, strict=True))]
+    return np.mean([x.cover50 for x in s]), np.mean([x.cover90 for x in s])
+
+
+def test_on_heavy_tailed_errors_the_tail_makes_both_regions_right():
+    train = _heavy_tailed(300, np.random.default_rng(7))
+    cal, record = fit_calibration(*train)
+    assert 0.1 < cal.tail_weight < 0.35 and 15.0 < cal.tail_scale < 80.0
+    one, _ = fit_calibration(*train, tails=False)
+    assert one.tail_weight == 0.0 and not _["tails"]
+    assert record["calibrated"]["nll"] < _["calibrated"]["nll"]
+    # Fresh pushes: with the tail the 50 % and the 90 % regions hold what they say; one
+    # Gaussian fitted to the same pushes is too wide for the core.
+    test = _heavy_tailed(300, np.random.default_rng(8))
+    c50, c90 = _coverage(cal, *test)
+    assert 0.4 <= c50 <= 0.6 and 0.85 <= c90 <= 0.95
+    assert _coverage(one, *test)[0] > 0.6
