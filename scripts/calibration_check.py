@@ -4,8 +4,9 @@ Two independent draws of the calibration's pushes (the validation set's pushes a
 validation shapes' pushes, seeds ``--seeds``), each predicted by the shipped model's
 improved RO+3OE with the raw Laplace covariances. On each draw the calibration is fitted
 three times — one scale for all (``familiarity=False``), with the familiarity gain, and
-with the gain and a heavy tail (the shipped form) — and scored on the *other* draw: mean NLL, cover50 and cover90 in total and per shape. Only
-validation data is used. Writes ``summary.json`` under ``--out``.
+with the gain and a heavy tail (the shipped form) — and scored on the *other* draw: mean
+NLL, cover50 and cover90 in total and per shape. Only validation data is used. Writes
+``check.json`` under ``--out``.
 
     PYTHONPATH=$PWD python scripts/calibration_check.py --workers 2
 """

@@ -3,9 +3,9 @@
 A prediction's density is a Gaussian mixture (:class:`PlanarMixture`): one component per
 kept prediction, weighted by the softmax of the log-likelihoods, each with the
 prediction's covariance over ``(x, y, yaw)`` (m, m, rad) — and, where the predictor's
-density has a tail, a second, wider component per prediction with a share of its weight. Yaw lives on the circle: a
-component is evaluated at the nearest turn of the yaw (a wrapped normal with ``σ_yaw`` well
-below π), and samples are wrapped to [−π, π).
+density has a tail, a second, wider component per prediction with a share of its weight.
+Yaw lives on the circle: a component is evaluated at the nearest turn of the yaw (a
+wrapped normal with ``σ_yaw`` well below π), and samples are wrapped to [−π, π).
 
 The scores (lower is better for the last two):
 

@@ -113,8 +113,10 @@ def _heavy_tailed(n: int, rng: np.random.Generator):
 
 
 def _coverage(cal, truths, means, lls, laps):
-    s = [score_density(PlanarMixture.from_predictions(m, w, cal.apply(c), cal.tail), t, rng=i)
-         for i, (t, m, w, c) in enumerate(zip(truths, means, lls, laps, strict=True))]
+    s = [
+        score_density(PlanarMixture.from_predictions(m, w, cal.apply(c), cal.tail), t, rng=i)
+        for i, (t, m, w, c) in enumerate(zip(truths, means, lls, laps, strict=True))
+    ]
     return np.mean([x.cover50 for x in s]), np.mean([x.cover90 for x in s])
 
 
