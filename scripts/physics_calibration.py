@@ -8,13 +8,19 @@ too wide on the first and too narrow on the others (cover90 1.00 on the library 
 0.60 on the example shapes in the perturbed world). So the floor is chosen per completion
 (:class:`~pioneer_push_predictor.reconstruction.Completion`).
 
+The errors are heavy-tailed besides (a reconstruction gone wrong moves a few pushes far
+from every member), so the script also fits one floor and a tail ``(weight, variance
+factor)`` for all completions — the form of ``PHYSICS_TAIL`` — and checks it held out:
+fitted on every other push, scored on the rest, both ways round (``tail_check``).
+
 Pushes: the validation shapes only (``pioneer_push_predictor/data/validation_objects``,
 ``examples/validation_objects``, the training cube and cylinder), in the nominal and the
 perturbed world, contacts from the shipped model's query density, every action once. For
 each push the ensemble's members are kept; the floor of each completion minimises the mean
 negative log density of the truths under the predictions' mixtures (as ``evaluate`` scores
 them). Writes ``summary.json`` (floors, per completion and world: pushes, cover50, cover90,
-NLL before and after) under ``--out``.
+NLL before and after; the tail and its held-out check) under ``--out``. ``--cache`` keeps
+the simulated members in a file, so that a refit need not simulate again.
 
     PYTHONPATH=$PWD python scripts/physics_calibration.py --workers 2
 """
@@ -23,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import pickle
 import time
 from collections import defaultdict
 from dataclasses import dataclass
@@ -98,8 +105,9 @@ def member_poses(job: Job):
     }
 
 
-def scores(rows, floor):
-    """cover50, cover90, mean NLL of ``rows`` (members, truth) with kernel ``floor``."""
+def scores(rows, floor, tail=(0.0, 1.0)):
+    """cover50, cover90, mean NLL of ``rows`` (members, truth) with kernel ``floor`` and
+    density ``tail``."""
     from pioneer_push_predictor.metrics import PlanarMixture, score_density
     from pioneer_push_predictor.predictors.physics import (
         PhysicsSettings,
@@ -112,7 +120,7 @@ def scores(rows, floor):
     for i, (planar, truth) in enumerate(rows):
         density = kernel_density(planar, floor)
         order, ll, covs = kept_density(density, keep)
-        mix = PlanarMixture.from_predictions(density.means[order], ll, covs)
+        mix = PlanarMixture.from_predictions(density.means[order], ll, covs, tail)
         out.append(score_density(mix, truth, rng=i))
     return {
         "pushes": len(rows),
@@ -152,6 +160,65 @@ def fit_floor(rows, start):
     return (sxy, sxy, syaw)
 
 
+def fit_tail(rows, start):
+    """One ``(σ_xy, σ_xy, σ_yaw)`` floor and a tail ``(weight, variance factor)``
+    minimising the mean NLL of ``rows``."""
+    from scipy.optimize import minimize
+
+    from pioneer_push_predictor.metrics import PlanarMixture
+    from pioneer_push_predictor.predictors.physics import (
+        PhysicsSettings,
+        kept_density,
+        kernel_density,
+    )
+
+    keep = PhysicsSettings().keep
+    lo = np.log([1e-3, np.deg2rad(0.2), 1e-3, 1.5])
+    hi = np.log([0.1, np.deg2rad(30.0), 0.5, 1e3])
+
+    def unpack(z):
+        sxy, syaw, w, tau = map(float, np.exp(np.clip(z, lo, hi)))
+        return (sxy, sxy, syaw), (w, tau)
+
+    def nll(z):
+        floor, tail = unpack(z)
+        total = 0.0
+        for planar, truth in rows:
+            density = kernel_density(planar, floor)
+            order, ll, covs = kept_density(density, keep)
+            mix = PlanarMixture.from_predictions(density.means[order], ll, covs, tail)
+            total -= float(mix.log_pdf(truth)[0])
+        return total / len(rows)
+
+    z0 = np.log([0.5 * start[0], 0.5 * start[2], 0.2, 10.0])
+    res = minimize(nll, z0, method="Nelder-Mead",
+                   options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 600})  # fmt: skip
+    return unpack(res.x)
+
+
+def tail_check(pairs) -> dict:
+    """The floor + tail form fitted on every push (``chosen``), and held out: fitted on
+    the even pushes and scored on the odd ones and the other way round, against the
+    default floor without a tail, in total and per completion and world."""
+    from pioneer_push_predictor.predictors.physics import PhysicsSettings
+
+    default = PhysicsSettings().floor
+    rows = [(key, r) for key, v in sorted(pairs.items()) for r in v]
+    every = [r for _, r in rows]
+    floor, tail = fit_tail(every, default)
+    out: dict = {"chosen": {"floor": list(floor), "tail": list(tail)}, "held_out": []}
+    for fit_part, score_part in ((0, 1), (1, 0)):
+        f, t = fit_tail([r for i, (_, r) in enumerate(rows) if i % 2 == fit_part], default)
+        mine = [(k, r) for i, (k, r) in enumerate(rows) if i % 2 == score_part]
+        check: dict = {"fitted": {"floor": list(f), "tail": list(t)}}
+        for name, args in (("default", (default,)), ("tail", (f, t))):
+            groups = {f"{c}/{w}": [r for k, r in mine if k == (c, w)] for c, w in pairs}
+            check[name] = {"total": scores([r for _, r in mine], *args),
+                           **{g: scores(v, *args) for g, v in groups.items() if v}}  # fmt: skip
+        out["held_out"].append(check)
+    return out
+
+
 def main() -> int:
     from pioneer_push_predictor.experiments import RunOptions, run_jobs, shape_pushes
     from pioneer_push_predictor.learning import load_model
@@ -164,19 +231,28 @@ def main() -> int:
     parser.add_argument("--shapes", help="comma-separated objects (default: validation shapes)")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "physics_calibration")
+    parser.add_argument("--cache", type=Path, help="file of simulated members (made if absent)")
     args = parser.parse_args()
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
     model = load_model(default_model_path())
     objects = args.shapes.split(",") if args.shapes else list(SHAPES)
     groups: dict[tuple[str, str], list] = defaultdict(list)
+    if args.cache is not None and args.cache.exists():
+        with args.cache.open("rb") as f:
+            groups.update(pickle.load(f))
     for w, world in enumerate(("nominal", "perturbed")):
+        if groups:
+            break
         shapes = shape_pushes(model, objects, args.contacts, args.seed + w, options, world)
         jobs = [Job(sp.name, sp.shot.features, p, 1000 * i + j)
                 for i, sp in enumerate(shapes) for j, p in enumerate(sp.pushes)]  # fmt: skip
         for result in run_jobs(member_poses, jobs, options, f"physics {world}", "push"):
             if result is not None:
                 groups[(result["completion"], world)].append(result)
+    if args.cache is not None and not args.cache.exists():
+        with args.cache.open("wb") as f:
+            pickle.dump(dict(groups), f)
     default = PhysicsSettings().floor
     completions = sorted({c for c, _ in groups})
     floors, record = {}, {}
@@ -191,6 +267,7 @@ def main() -> int:
                                           "after": scores(mine, floors[c])}  # fmt: skip
     every = [r for v in groups.values() for r in v]
     betas = hybrid_betas(groups, floors)
+    tails = tail_check(pairs)
     summary = {
         "command": "PYTHONPATH=$PWD python scripts/physics_calibration.py "
         f"--contacts {args.contacts} --seed {args.seed} --workers {args.workers}",
@@ -199,6 +276,7 @@ def main() -> int:
         "floors": {c: list(f) for c, f in floors.items()},
         "groups": record,
         "hybrid_beta": betas,
+        "tail_check": tails,
         "pushes": len(every),
         "minutes": round((time.perf_counter() - t0) / 60.0, 1),
     }
@@ -213,6 +291,13 @@ def main() -> int:
         )
     for key, v in betas.items():
         print(key, json.dumps(v))
+    print("floor + tail:", json.dumps(tails["chosen"]))
+    for check in tails["held_out"]:
+        d, t = check["default"]["total"], check["tail"]["total"]
+        print(
+            f"held out: cover50 {d['cover50']:.2f}->{t['cover50']:.2f} cover90 "
+            f"{d['cover90']:.2f}->{t['cover90']:.2f} nll {d['nll']:.2f}->{t['nll']:.2f}"
+        )
     return 0
 
 

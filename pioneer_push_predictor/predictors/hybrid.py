@@ -153,8 +153,9 @@ class HybridPredictor:
             finals, planar = self._refine(experts, prior, ens.start, ens.finals, ens.planar, rng)
             density = weighted_kernel_density(planar, w, floor)
         return prediction_from_planar(
-            query, ens.start, finals, density, keep, t0, notes, spread=prior
-        )
+            query, ens.start, finals, density, keep, t0, notes, spread=prior,
+            tail=self.physics.settings.tail,
+        )  # fmt: skip
 
     def _refine(self, experts, prior: PlanarMixture, start, finals, planar, rng):
         """A few annealing steps per member on log K_physics + β Σ log M_e (planar)."""

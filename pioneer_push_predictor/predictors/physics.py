@@ -70,6 +70,10 @@ PHYSICS_PRIOR = PerturbationRanges()
 #: Kernel floors ``(σ_x, σ_y, σ_yaw)`` per completion, fitted on validation shapes in both
 #: worlds (``scripts/physics_calibration.py``, results/physics_calibration/summary.json).
 COMPLETION_FLOORS: dict[str, tuple[float, float, float]] = {}
+#: The density's heavy tail ``(weight, variance factor)``: a share of each kept
+#: prediction's mass is that much wider — what a reconstruction gone wrong does to a few
+#: pushes (``scripts/physics_calibration.py``; weight 0: no tail).
+PHYSICS_TAIL: tuple[float, float] = (0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -85,8 +89,9 @@ class PhysicsSettings:
     per kind of completion (``Completion`` value → floor; a kind not listed gets
     ``floor``), fitted on validation shapes by ``scripts/physics_calibration.py``: a
     footprint read from a seen top is nearly exact, a completed one is not;
-    ``use_points`` / ``use_camera``: use the shot's raw points / the camera position when
-    the query has them (the predictor node has neither).
+    ``tail``: the density's heavy tail ``(weight, variance factor)``
+    (:data:`PHYSICS_TAIL`); ``use_points`` / ``use_camera``: use the shot's raw points /
+    the camera position when the query has them (the predictor node has neither).
     """
 
     members: int = 12
@@ -99,6 +104,7 @@ class PhysicsSettings:
     completion_floors: Mapping[str, tuple[float, float, float]] = field(
         default_factory=lambda: dict(COMPLETION_FLOORS)
     )
+    tail: tuple[float, float] = PHYSICS_TAIL
     use_points: bool = False
     use_camera: bool = False
     reconstruction: ReconstructionSettings = field(default_factory=ReconstructionSettings)
@@ -303,6 +309,7 @@ class PhysicsPredictor:
             keep,
             t0, {"completion": ens.reconstruction.completion.value,
                  "members": str(len(ens.finals))},
+            tail=self.settings.tail,
         )  # fmt: skip
 
 
@@ -315,10 +322,12 @@ def prediction_from_planar(
     t0: float,
     notes: dict[str, str],
     spread: PlanarMixture | None = None,
+    tail: tuple[float, float] = (0.0, 1.0),
 ) -> PushPrediction:
     """A :class:`PushPrediction` of the ``keep`` likeliest of ``finals`` ``(N, 7)`` (world
     poses of the tracked frame ``start``) under ``density`` (kernels on the finals), with
-    covariances matching ``spread``'s (default ``density``'s)."""
+    covariances matching ``spread``'s (default ``density``'s) and the density ``tail``
+    ``(weight, variance factor)``."""
     order, ll, covs = kept_density(density, keep, spread)
     poses = finals[order]
     assert query.robot_pose is not None  # set in PushQuery.__post_init__
@@ -336,6 +345,7 @@ def prediction_from_planar(
         time.perf_counter() - t0,
         covariances=covs,
         notes=notes,
+        density_tail=tail,
     )
 
 
