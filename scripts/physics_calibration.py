@@ -238,11 +238,12 @@ def main() -> int:
     model = load_model(default_model_path())
     objects = args.shapes.split(",") if args.shapes else list(SHAPES)
     groups: dict[tuple[str, str], list] = defaultdict(list)
-    if args.cache is not None and args.cache.exists():
+    cached = args.cache is not None and args.cache.exists()
+    if cached:
         with args.cache.open("rb") as f:
             groups.update(pickle.load(f))
     for w, world in enumerate(("nominal", "perturbed")):
-        if groups:
+        if cached:
             break
         shapes = shape_pushes(model, objects, args.contacts, args.seed + w, options, world)
         jobs = [Job(sp.name, sp.shot.features, p, 1000 * i + j)
@@ -250,7 +251,7 @@ def main() -> int:
         for result in run_jobs(member_poses, jobs, options, f"physics {world}", "push"):
             if result is not None:
                 groups[(result["completion"], world)].append(result)
-    if args.cache is not None and not args.cache.exists():
+    if args.cache is not None and not cached:
         with args.cache.open("wb") as f:
             pickle.dump(dict(groups), f)
     default = PhysicsSettings().floor
