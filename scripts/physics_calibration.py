@@ -10,8 +10,11 @@ too wide on the first and too narrow on the others (cover90 1.00 on the library 
 
 The errors are heavy-tailed besides (a reconstruction gone wrong moves a few pushes far
 from every member), so the script also fits one floor and a tail ``(weight, variance
-factor)`` for all completions — the form of ``PHYSICS_TAIL`` — and checks it held out:
-fitted on every other push, scored on the rest, both ways round (``tail_check``).
+factor)`` for all completions — the form of ``PHYSICS_TAIL`` — on the perturbed world's
+pushes (a real robot's world is not the simulator's nominal one: the nominal world's exact
+physics would make the fit too narrow for it), and checks it held out: fitted on every
+other push, scored on the rest, both ways round, and on the nominal world
+(``tail_check``).
 
 Pushes: the validation shapes only (``pioneer_push_predictor/data/validation_objects``,
 ``examples/validation_objects``, the training cube and cylinder), in the nominal and the
@@ -41,6 +44,9 @@ from pioneer_push_predictor.experiments import PushRecord, validation_objects
 from pioneer_push_predictor.features import SurfaceFeatures
 
 ROOT = Path(__file__).resolve().parent.parent
+#: The kernel floor every fit starts from and is compared with: the physics predictor's
+#: first, hand-set floor (11 mm, 3°), used before the floor + tail were fitted.
+START_FLOOR = (0.011, 0.011, float(np.deg2rad(3.0)))
 #: The validation shapes: the package's (``experiments.validation_objects``) and the
 #: examples' (none of them a test object).
 SHAPES = (
@@ -196,24 +202,26 @@ def fit_tail(rows, start):
     return unpack(res.x)
 
 
-def tail_check(pairs) -> dict:
-    """The floor + tail form fitted on every push (``chosen``), and held out: fitted on
-    the even pushes and scored on the odd ones and the other way round, against the
-    default floor without a tail, in total and per completion and world."""
-    from pioneer_push_predictor.predictors.physics import PhysicsSettings
+def tail_check(pairs, world: str = "perturbed") -> dict:
+    """The floor + tail form fitted on every push of ``world`` (``chosen``), and held out:
+    fitted on its even pushes and scored on its odd ones (and the other way round) and on
+    every push of the other world, against the default floor without a tail, in total
+    and per completion and world."""
 
-    default = PhysicsSettings().floor
+    default = START_FLOOR
     rows = [(key, r) for key, v in sorted(pairs.items()) for r in v]
-    every = [r for _, r in rows]
-    floor, tail = fit_tail(every, default)
-    out: dict = {"chosen": {"floor": list(floor), "tail": list(tail)}, "held_out": []}
+    mine = [(k, r) for k, r in rows if k[1] == world]
+    floor, tail = fit_tail([r for _, r in mine], default)
+    out: dict = {"fitted_on": world, "chosen": {"floor": list(floor), "tail": list(tail)},
+                 "held_out": []}  # fmt: skip
     for fit_part, score_part in ((0, 1), (1, 0)):
-        f, t = fit_tail([r for i, (_, r) in enumerate(rows) if i % 2 == fit_part], default)
-        mine = [(k, r) for i, (k, r) in enumerate(rows) if i % 2 == score_part]
+        f, t = fit_tail([r for i, (_, r) in enumerate(mine) if i % 2 == fit_part], default)
+        held = [(k, r) for i, (k, r) in enumerate(mine) if i % 2 == score_part]
+        held += [(k, r) for k, r in rows if k[1] != world]
         check: dict = {"fitted": {"floor": list(f), "tail": list(t)}}
         for name, args in (("default", (default,)), ("tail", (f, t))):
-            groups = {f"{c}/{w}": [r for k, r in mine if k == (c, w)] for c, w in pairs}
-            check[name] = {"total": scores([r for _, r in mine], *args),
+            groups = {f"{c}/{w}": [r for k, r in held if k == (c, w)] for c, w in pairs}
+            check[name] = {f"total/{world}": scores([r for k, r in held if k[1] == world], *args),
                            **{g: scores(v, *args) for g, v in groups.items() if v}}  # fmt: skip
         out["held_out"].append(check)
     return out
@@ -222,7 +230,6 @@ def tail_check(pairs) -> dict:
 def main() -> int:
     from pioneer_push_predictor.experiments import RunOptions, run_jobs, shape_pushes
     from pioneer_push_predictor.learning import load_model
-    from pioneer_push_predictor.predictors.physics import PhysicsSettings
     from pioneer_push_predictor.training import default_model_path
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -254,7 +261,7 @@ def main() -> int:
     if args.cache is not None and not cached:
         with args.cache.open("wb") as f:
             pickle.dump(dict(groups), f)
-    default = PhysicsSettings().floor
+    default = START_FLOOR
     completions = sorted({c for c, _ in groups})
     floors, record = {}, {}
     pairs = {k: [(r["planar"], r["truth"]) for r in v] for k, v in groups.items()}
@@ -271,7 +278,9 @@ def main() -> int:
     tails = tail_check(pairs)
     summary = {
         "command": "PYTHONPATH=$PWD python scripts/physics_calibration.py "
-        f"--contacts {args.contacts} --seed {args.seed} --workers {args.workers}",
+        f"--contacts {args.contacts} --seed {args.seed} --workers {args.workers}"
+        + (f" --cache {args.cache}" if args.cache else ""),
+        "members_from_cache": cached,
         "shapes": [Path(s).stem for s in objects],
         "default_floor": list(default),
         "floors": {c: list(f) for c, f in floors.items()},
@@ -294,7 +303,7 @@ def main() -> int:
         print(key, json.dumps(v))
     print("floor + tail:", json.dumps(tails["chosen"]))
     for check in tails["held_out"]:
-        d, t = check["default"]["total"], check["tail"]["total"]
+        d, t = check["default"]["total/perturbed"], check["tail"]["total/perturbed"]
         print(
             f"held out: cover50 {d['cover50']:.2f}->{t['cover50']:.2f} cover90 "
             f"{d['cover90']:.2f}->{t['cover90']:.2f} nll {d['nll']:.2f}->{t['nll']:.2f}"
@@ -326,7 +335,7 @@ def hybrid_betas(groups, floors) -> dict:
         for beta in BETAS:
             best, cover90, nll = [], [], []
             for i, (c, r) in enumerate(rows):
-                floor = floors.get(c, PhysicsSettings().floor)
+                floor = floors.get(c, PhysicsSettings().floor)  # the shipped floor
                 prior = kernel_density(r["planar"], floor)
                 logw = beta * r["learned"]
                 w = np.exp(logw - logw.max())

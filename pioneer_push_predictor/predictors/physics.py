@@ -70,10 +70,14 @@ PHYSICS_PRIOR = PerturbationRanges()
 #: Kernel floors ``(σ_x, σ_y, σ_yaw)`` per completion, fitted on validation shapes in both
 #: worlds (``scripts/physics_calibration.py``, results/physics_calibration/summary.json).
 COMPLETION_FLOORS: dict[str, tuple[float, float, float]] = {}
-#: The density's heavy tail ``(weight, variance factor)``: a share of each kept
-#: prediction's mass is that much wider — what a reconstruction gone wrong does to a few
-#: pushes (``scripts/physics_calibration.py``; weight 0: no tail).
-PHYSICS_TAIL: tuple[float, float] = (0.0, 1.0)
+#: The kernel floor ``(σ_x, σ_y, σ_yaw)`` (m, m, rad) and the density's heavy tail
+#: ``(weight, variance factor)``: a share of each kept prediction's mass is that much
+#: wider — what a reconstruction gone wrong or an unlucky draw of the hidden physics does
+#: to a few pushes. Fitted together on the perturbed world's validation pushes
+#: (``scripts/physics_calibration.py``, results/physics_calibration/summary.json →
+#: ``tail_check``); before, the floor was a hand-set 11 mm / 3° without a tail.
+PHYSICS_FLOOR: tuple[float, float, float] = (0.0034, 0.0034, 0.0061)
+PHYSICS_TAIL: tuple[float, float] = (0.34, 14.0)
 
 
 @dataclass(frozen=True)
@@ -100,7 +104,7 @@ class PhysicsSettings:
     prior: PerturbationRanges = field(default_factory=PerturbationRanges)
     depth_scale: tuple[float, float] = (0.75, 1.33)
     depth_levels: int = 3
-    floor: tuple[float, float, float] = (0.011, 0.011, float(np.deg2rad(3.0)))
+    floor: tuple[float, float, float] = PHYSICS_FLOOR
     completion_floors: Mapping[str, tuple[float, float, float]] = field(
         default_factory=lambda: dict(COMPLETION_FLOORS)
     )
