@@ -166,9 +166,9 @@ def fit_floor(rows, start):
     return (sxy, sxy, syaw)
 
 
-def fit_tail(rows, start):
-    """One ``(σ_xy, σ_xy, σ_yaw)`` floor and a tail ``(weight, variance factor)``
-    minimising the mean NLL of ``rows``."""
+def fit_tail(rows, start, fit_floor: bool = True):
+    """A tail ``(weight, variance factor)`` and, with ``fit_floor``, one ``(σ_xy, σ_xy,
+    σ_yaw)`` floor (else ``start``'s) minimising the mean NLL of ``rows``."""
     from scipy.optimize import minimize
 
     from pioneer_push_predictor.metrics import PlanarMixture
@@ -181,10 +181,13 @@ def fit_tail(rows, start):
     keep = PhysicsSettings().keep
     lo = np.log([1e-3, np.deg2rad(0.2), 1e-3, 1.5])
     hi = np.log([0.1, np.deg2rad(30.0), 0.5, 1e3])
+    if not fit_floor:
+        lo, hi = lo[2:], hi[2:]
 
     def unpack(z):
-        sxy, syaw, w, tau = map(float, np.exp(np.clip(z, lo, hi)))
-        return (sxy, sxy, syaw), (w, tau)
+        v = list(map(float, np.exp(np.clip(z, lo, hi))))
+        floor = (v[0], v[0], v[1]) if fit_floor else tuple(start)
+        return floor, (v[-2], v[-1])
 
     def nll(z):
         floor, tail = unpack(z)
@@ -196,34 +199,42 @@ def fit_tail(rows, start):
             total -= float(mix.log_pdf(truth)[0])
         return total / len(rows)
 
-    z0 = np.log([0.5 * start[0], 0.5 * start[2], 0.2, 10.0])
+    z0 = np.log([0.5 * start[0], 0.5 * start[2], 0.2, 10.0] if fit_floor else [0.1, 10.0])
     res = minimize(nll, z0, method="Nelder-Mead",
                    options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 600})  # fmt: skip
     return unpack(res.x)
 
 
-def tail_check(pairs, world: str = "perturbed") -> dict:
-    """The floor + tail form fitted on every push of ``world`` (``chosen``), and held out:
-    fitted on its even pushes and scored on its odd ones (and the other way round) and on
-    every push of the other world, against the default floor without a tail, in total
-    and per completion and world."""
+#: The tail forms compared: the floor fitted with the tail, and the tail alone on the
+#: hand-set floor (the shipped form, ``PHYSICS_TAIL``).
+TAIL_FORMS = (("floor_and_tail", True), ("tail_only", False))
 
+
+def tail_check(pairs, world: str = "perturbed") -> dict:
+    """Each of :data:`TAIL_FORMS` fitted on every push of ``world`` (``chosen``), and held
+    out: fitted on its even pushes and scored on its odd ones (and the other way round) and
+    on every push of the other world, against the hand-set floor without a tail, in total
+    and per completion and world."""
     default = START_FLOOR
     rows = [(key, r) for key, v in sorted(pairs.items()) for r in v]
     mine = [(k, r) for k, r in rows if k[1] == world]
-    floor, tail = fit_tail([r for _, r in mine], default)
-    out: dict = {"fitted_on": world, "chosen": {"floor": list(floor), "tail": list(tail)},
-                 "held_out": []}  # fmt: skip
-    for fit_part, score_part in ((0, 1), (1, 0)):
-        f, t = fit_tail([r for i, (_, r) in enumerate(mine) if i % 2 == fit_part], default)
-        held = [(k, r) for i, (k, r) in enumerate(mine) if i % 2 == score_part]
-        held += [(k, r) for k, r in rows if k[1] != world]
-        check: dict = {"fitted": {"floor": list(f), "tail": list(t)}}
-        for name, args in (("default", (default,)), ("tail", (f, t))):
-            groups = {f"{c}/{w}": [r for k, r in held if k == (c, w)] for c, w in pairs}
-            check[name] = {f"total/{world}": scores([r for k, r in held if k[1] == world], *args),
-                           **{g: scores(v, *args) for g, v in groups.items() if v}}  # fmt: skip
-        out["held_out"].append(check)
+    out: dict = {"fitted_on": world}
+    for form, fit_floor in TAIL_FORMS:
+        floor, tail = fit_tail([r for _, r in mine], default, fit_floor)
+        record: dict = {"chosen": {"floor": list(floor), "tail": list(tail)}, "held_out": []}
+        for fit_part, score_part in ((0, 1), (1, 0)):
+            part = [r for i, (_, r) in enumerate(mine) if i % 2 == fit_part]
+            f, t = fit_tail(part, default, fit_floor)
+            held = [(k, r) for i, (k, r) in enumerate(mine) if i % 2 == score_part]
+            held += [(k, r) for k, r in rows if k[1] != world]
+            check: dict = {"fitted": {"floor": list(f), "tail": list(t)}}
+            for name, args in (("default", (default,)), ("tail", (f, t))):
+                groups = {f"{c}/{w}": [r for k, r in held if k == (c, w)] for c, w in pairs}
+                per = {g: scores(v, *args) for g, v in groups.items() if v}
+                total = scores([r for k, r in held if k[1] == world], *args)
+                check[name] = {f"total/{world}": total, **per}
+            record["held_out"].append(check)
+        out[form] = record
     return out
 
 
@@ -301,13 +312,14 @@ def main() -> int:
         )
     for key, v in betas.items():
         print(key, json.dumps(v))
-    print("floor + tail:", json.dumps(tails["chosen"]))
-    for check in tails["held_out"]:
-        d, t = check["default"]["total/perturbed"], check["tail"]["total/perturbed"]
-        print(
-            f"held out: cover50 {d['cover50']:.2f}->{t['cover50']:.2f} cover90 "
-            f"{d['cover90']:.2f}->{t['cover90']:.2f} nll {d['nll']:.2f}->{t['nll']:.2f}"
-        )
+    for form, _ in TAIL_FORMS:
+        print(f"{form}:", json.dumps(tails[form]["chosen"]))
+        for check in tails[form]["held_out"]:
+            d, t = check["default"]["total/perturbed"], check["tail"]["total/perturbed"]
+            print(
+                f"  held out: cover50 {d['cover50']:.2f}->{t['cover50']:.2f} cover90 "
+                f"{d['cover90']:.2f}->{t['cover90']:.2f} nll {d['nll']:.2f}->{t['nll']:.2f}"
+            )
     return 0
 
 

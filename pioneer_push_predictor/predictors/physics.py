@@ -70,14 +70,16 @@ PHYSICS_PRIOR = PerturbationRanges()
 #: Kernel floors ``(σ_x, σ_y, σ_yaw)`` per completion, fitted on validation shapes in both
 #: worlds (``scripts/physics_calibration.py``, results/physics_calibration/summary.json).
 COMPLETION_FLOORS: dict[str, tuple[float, float, float]] = {}
-#: The kernel floor ``(σ_x, σ_y, σ_yaw)`` (m, m, rad) and the density's heavy tail
-#: ``(weight, variance factor)``: a share of each kept prediction's mass is that much
-#: wider — what a reconstruction gone wrong or an unlucky draw of the hidden physics does
-#: to a few pushes. Fitted together on the perturbed world's validation pushes
-#: (``scripts/physics_calibration.py``, results/physics_calibration/summary.json →
-#: ``tail_check``); before, the floor was a hand-set 11 mm / 3° without a tail.
-PHYSICS_FLOOR: tuple[float, float, float] = (0.0034, 0.0034, 0.0061)
-PHYSICS_TAIL: tuple[float, float] = (0.34, 14.0)
+#: The kernel floor ``(σ_x, σ_y, σ_yaw)`` (m, m, rad): what the ensemble does not sample
+#: (the reconstruction's own error), set by hand (11 mm, 3°).
+PHYSICS_FLOOR: tuple[float, float, float] = (0.011, 0.011, float(np.deg2rad(3.0)))
+#: The density's heavy tail ``(weight, variance factor)``: a share of each kept
+#: prediction's mass is that much wider — what a reconstruction gone wrong or an unlucky
+#: draw of the hidden physics does to a few pushes. Fitted on the perturbed world's
+#: validation pushes with the floor above (``scripts/physics_calibration.py``,
+#: results/physics_calibration/summary.json → ``tail_check`` → ``tail_only``;
+#: docs/physics_predictor.md says why the floor is not fitted with it).
+PHYSICS_TAIL: tuple[float, float] = (0.053, 12.2)
 
 
 @dataclass(frozen=True)
