@@ -275,3 +275,19 @@ def test_any_action_inside_the_trained_range(predictor, features):
     with pytest.raises(PredictionError, match=r"outside the trained range \(vx 0.05") as info:
         s.predict(_request(duration=0.5, predictor="ro"), STAMP + 1.0)
     assert info.value.status is Status.UNKNOWN_ACTION
+
+
+def test_the_covariance_of_a_heavy_tailed_density_covers_core_and_tail(tiny_model, features):
+    from pioneer_push_predictor.learning import DensityCalibration
+
+    # The service's improved predictors take the density calibration from the model.
+    model = load_model(tiny_model)
+    density = DensityCalibration(1.0, 0.01, 0.02, tail_weight=0.2, tail_scale=25.0)
+    model = replace(model, settings=replace(model.settings, calibration=density))
+    s = PushService(PushPredictor(model, BUDGET), ServiceSettings(seed=4))
+    s.set_features(features, STAMP + 0.5)
+    answer = s.predict(_request(), STAMP + 1.0)
+    assert answer.prediction.density_tail == (0.2, 25.0)
+    planar = answer.covariances[:, [0, 1, 5]][:, :, [0, 1, 5]]
+    # The mixture (1 − w) N(μ, Σ) + w N(μ, τ Σ) has covariance (1 − w + w τ) Σ.
+    np.testing.assert_allclose(planar, (0.8 + 0.2 * 25.0) * answer.prediction.covariances)
