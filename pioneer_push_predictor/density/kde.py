@@ -68,7 +68,8 @@ class GaussianBlock:
         return int(self.centres.shape[1])
 
     def log_kernel_pairs(self, x: FloatArray, qi: np.ndarray, ki: np.ndarray) -> FloatArray:
-        z = (x[qi] - self.centres[ki]) / self.sigma
+        # np.take: the same rows as x[qi], gathered about twice as fast.
+        z = (np.take(x, qi, axis=0) - np.take(self.centres, ki, axis=0)) / self.sigma
         out: FloatArray = -0.5 * np.einsum("ij,ij->i", z, z) + gaussian_log_normalizer(
             self.sigma, self.dim
         )
@@ -117,7 +118,7 @@ class QuaternionBlock:
     dim = 4
 
     def log_kernel_pairs(self, x: FloatArray, qi: np.ndarray, ki: np.ndarray) -> FloatArray:
-        dot = np.einsum("ij,ij->i", x[qi], self.centres[ki])
+        dot = np.einsum("ij,ij->i", np.take(x, qi, axis=0), np.take(self.centres, ki, axis=0))
         return log_antipodal_vmf_from_dot(dot, self.kappa)
 
     def log_kernel_matrix(self, x: FloatArray) -> FloatArray:
@@ -266,9 +267,24 @@ class ProductKDE:
         first = self.blocks[0]
         assert isinstance(first, GaussianBlock)  # the tree is only used then
         scaled = xs[0] / first.sigma
-        pairs = cKDTree(scaled).sparse_distance_matrix(
-            self._tree, self.cutoff, output_type="ndarray"
-        )
+        return self._sum_pairs(xs, cKDTree(scaled), scaled)
+
+    def log_density_at_kernels(self) -> FloatArray:
+        """``(K,)`` log density at every kernel's own centre: :meth:`log_density` of the
+        centres (the same values), with the kernels' own tree as the query tree."""
+        first = self.blocks[0]
+        if len(self) <= DENSE_MAX_KERNELS or not isinstance(first, GaussianBlock):
+            return self.log_density(*(b.centres for b in self.blocks))
+        scaled = first.centres / first.sigma
+        return self._sum_pairs(tuple(b.centres for b in self.blocks), self._tree, scaled)
+
+    def _sum_pairs(
+        self, xs: tuple[FloatArray, ...], query_tree: cKDTree, scaled: FloatArray
+    ) -> FloatArray:
+        """Log-sum over the kernels within ``cutoff`` of each query (the nearest one for a
+        query with none)."""
+        n_q = len(xs[0])
+        pairs = query_tree.sparse_distance_matrix(self._tree, self.cutoff, output_type="ndarray")
         qi = pairs["i"].astype(np.int64)
         ki = pairs["j"].astype(np.int64)
         empty = np.flatnonzero(np.bincount(qi, minlength=n_q) == 0)
@@ -276,10 +292,13 @@ class ProductKDE:
             _, nearest = self._tree.query(scaled[empty], k=1)
             qi = np.concatenate([qi, empty])
             ki = np.concatenate([ki, np.atleast_1d(nearest).astype(np.int64)])
-        order = np.argsort(qi, kind="stable")
+        # A stable sort by query; on 16-bit keys numpy's stable sort is a radix sort (the
+        # same order, several times faster).
+        keys = qi.astype(np.int16) if n_q <= np.iinfo(np.int16).max else qi
+        order = np.argsort(keys, kind="stable")
         qi, ki = qi[order], ki[order]
         counts = np.bincount(qi, minlength=n_q)
-        values = self.log_weights[ki].copy()
+        values = self.log_weights[ki]
         for b, x in zip(self.blocks, xs, strict=True):
             values += b.log_kernel_pairs(x, qi, ki)
         starts = np.concatenate([[0], np.cumsum(counts)[:-1]])

@@ -174,21 +174,41 @@ def _collides(
     px = cb[:, None] * dx + sb[:, None] * dy
     py = -sb[:, None] * dx + cb[:, None] * dy
     out = np.zeros(len(bx), dtype=bool)
-    # Only poses with a point inside the footprint's bounding box can collide.
+    # Only poses with a point inside the footprint's bounding box can collide, and only
+    # through points near that box (every rectangle lies well inside the margin): the
+    # rectangles test those (pose, point) pairs alone, not every point per pose.
     lo, hi = _BOX[0] + tol, _BOX[1] - tol
-    rows = np.flatnonzero(((px > lo[0]) & (px < hi[0]) & (py > lo[1]) & (py < hi[1])).any(axis=1))
-    px, py = px[rows], py[rows]
+    # A rectangle grown by -tol > 0 reaches up to -tol·√2 beyond the box (a tilted one).
+    margin = BOX_MARGIN + 2.0 * max(0.0, -tol)
+    near = (px > lo[0] - margin) & (px < hi[0] + margin)
+    near &= py > lo[1] - margin
+    near &= py < hi[1] + margin
+    pose_i, point_i = np.nonzero(near)
+    if len(pose_i) == 0:
+        return out
+    qx, qy = px[pose_i, point_i], py[pose_i, point_i]
+    in_box = (qx > lo[0]) & (qx < hi[0]) & (qy > lo[1]) & (qy < hi[1])
+    candidate = np.zeros(len(bx), dtype=bool)
+    candidate[pose_i[in_box]] = True
+    keep = candidate[pose_i]
+    pose_i, qx, qy = pose_i[keep], qx[keep], qy[keep]
     for rx, ry, ryaw, hx, hy in _RECTS:
         c, s = np.cos(ryaw), np.sin(ryaw)
-        ex, ey = px - rx, py - ry
+        ex, ey = qx - rx, qy - ry
         lx = np.abs(c * ex + s * ey)
         ly = np.abs(-s * ex + c * ey)
-        hit = ((lx < hx - tol) & (ly < hy - tol)).any(axis=1)
-        out[rows[hit]] = True
-        rows, px, py = rows[~hit], px[~hit], py[~hit]
-        if len(rows) == 0:
+        hit = (lx < hx - tol) & (ly < hy - tol)
+        out[pose_i[hit]] = True
+        rest = ~out[pose_i]
+        pose_i, qx, qy = pose_i[rest], qx[rest], qy[rest]
+        if len(pose_i) == 0:
             break
     return out
+
+
+#: Margin (m) of the pair filter of :func:`_collides` around the footprint's bounding box:
+#: far above rounding, so no point of a rectangle falls outside it.
+BOX_MARGIN = 1e-6
 
 
 @dataclass(frozen=True)
@@ -234,8 +254,9 @@ class QueryDensity:
 
     @cached_property
     def kernel_log_q(self) -> FloatArray:
-        """``(K,)`` log ``Q^L`` at every kernel's own pose (computed once per density)."""
-        return self.log_q(self.link_poses)
+        """``(K,)`` log ``Q^L`` at every kernel's own pose (computed once per density; the
+        values of :meth:`log_q` on :attr:`link_poses`)."""
+        return self.density.log_density_at_kernels()
 
     @cached_property
     def _ranking(self) -> np.ndarray:
@@ -265,11 +286,21 @@ class QueryPoses:
 def _curvature_log_weights(
     r_query: FloatArray, model: ContactModel, sigma_r: FloatArray, cutoff: float
 ) -> FloatArray:
-    """``(B, K)`` log of ``w_k exp(−Σ_j (r_j − r_kj)²/σ_j²)``, ``−inf`` beyond the cut-off."""
-    z = (r_query[:, None, :] - model.r[None, :, :]) / sigma_r
+    """``(B, K)`` log of ``w_k exp(−Σ_j (r_j − r_kj)²/σ_j²)``, ``−inf`` beyond the cut-off.
+
+    Dimension by dimension (the same sums as over a ``(B, K, d)`` array, in order).
+    """
+    total = inside = None
+    for j in range(r_query.shape[1]):
+        z = (r_query[:, j, None] - model.r[None, :, j]) / sigma_r[j]
+        near = np.abs(z) <= cutoff
+        z *= z
+        total = z if total is None else np.add(total, z, out=total)
+        inside = near if inside is None else np.logical_and(inside, near, out=inside)
+    assert total is not None and inside is not None
     with np.errstate(divide="ignore"):
-        logw = np.log(model.weights)[None, :] - np.sum(z * z, axis=-1)
-    return np.where(np.all(np.abs(z) <= cutoff, axis=-1), logw, -np.inf)
+        logw = np.log(model.weights)[None, :] - total
+    return np.where(inside, logw, -np.inf)
 
 
 def _rotation_about_normal(r: FloatArray, gen: np.random.Generator) -> FloatArray:
@@ -318,7 +349,16 @@ def build_query_density(
             per_feature = _curvature_log_weights(features.curvatures, model, sigma_r,
                                                  settings.curvature_cutoff)  # fmt: skip
             feature_max = per_feature.max(axis=1)
-        logw, row_max = per_feature[pick], feature_max[pick]
+            # Each feature's kernel probabilities, their sum and cumulative distribution,
+            # row by row once per feature (not once per draw of it: the same values).
+            cdf = np.zeros_like(per_feature)
+            total_f = np.zeros(len(features))
+            ok_f = np.isfinite(feature_max)
+            if ok_f.any():
+                p = np.exp(per_feature[ok_f] - feature_max[ok_f, None])
+                total_f[ok_f] = p.sum(axis=1)
+                cdf[ok_f] = np.cumsum(p, axis=1) / total_f[ok_f, None]
+        row_max = feature_max[pick]
         matched = np.isfinite(row_max)
         if not matched.any():
             if widenings >= settings.max_widenings:
@@ -331,11 +371,11 @@ def build_query_density(
             widenings += 1
             per_feature = None
             continue
-        pick, logw, row_max = pick[matched], logw[matched], row_max[matched]
-        p = np.exp(logw - row_max[:, None])
-        total = p.sum(axis=1)
-        cdf = np.cumsum(p, axis=1) / total[:, None]
-        kernel = np.minimum((cdf < gen.uniform(size=(len(p), 1))).sum(axis=1), p.shape[1] - 1)
+        pick, row_max = pick[matched], row_max[matched]
+        total = total_f[pick]
+        kernel = np.minimum(
+            (cdf[pick] < gen.uniform(size=(len(pick), 1))).sum(axis=1), cdf.shape[1] - 1
+        )
         alpha = _rotation_about_normal(features.curvatures[pick], gen)
         spin = make_pose(np.zeros(3), quat_from_yaw(alpha))
         s = compose(compose(frames[pick], spin), model.u[kernel])
