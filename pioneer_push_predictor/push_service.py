@@ -85,6 +85,8 @@ PLANAR_Z_STD = 0.002
 PLANAR_TILT_STD = math.radians(0.5)
 #: Step (m) of the search for the start pose's back-off.
 BACKOFF_STEP = 0.0005
+#: Back-offs tested at a time by :func:`start_pose_with_standoff`.
+BACKOFF_BLOCK = 24
 #: Start poses kept per object (by link pose; the oldest dropped first).
 START_POSE_MEMO = 64
 
@@ -249,8 +251,15 @@ def start_pose_with_standoff(
     starts = compose(base[None], make_pose(np.stack([-backs, 0 * backs, 0 * backs], axis=1)))
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     grown = QuerySettings(collision_tolerance=-standoff, max_collision_points=max(len(pts), 1))
-    hit = collides_with_object(link_pose_from_base(starts, link), link, pts, grown)
-    free = np.flatnonzero(~hit)
+    links = link_pose_from_base(starts, link)
+    free = np.zeros(0, dtype=np.int64)
+    # The nearest free back-off wins: test the back-offs in blocks, nearest first, and stop
+    # at the first block that has one (each pose's test is independent of the others).
+    for lo in range(0, len(backs), BACKOFF_BLOCK):
+        hit = collides_with_object(links[lo : lo + BACKOFF_BLOCK], link, pts, grown)
+        free = lo + np.flatnonzero(~hit)
+        if len(free):
+            break
     if len(free) == 0:
         msg = (
             f"no start pose within {max_backoff:g} m behind the {link.value} link's contact "

@@ -31,6 +31,7 @@ It needs only ``/surface_features``: nothing that only the fake driver publishes
 
 from __future__ import annotations
 
+import gc
 import threading
 import traceback
 from dataclasses import dataclass
@@ -83,6 +84,8 @@ from pioneer_push_predictor.ros.spin import spin_node
 NO_MODEL_MESSAGE = "no model loaded"
 #: Fewer features than this are not an object.
 MIN_FEATURES = 3
+#: Longest wait (s) of a request for a features message being stored at the same moment.
+FEATURES_SETTLE_S = 0.2
 #: Seconds between two looks for new subscribers of ``query_poses``.
 QUERY_LISTENER_CHECK_S = 1.0
 LOG_THROTTLE_S = 2.0
@@ -225,6 +228,11 @@ class PredictorNode(Node):
         self.predictions = 0
         self._query_done = 0
 
+        # Features being stored right now: a request dispatched together with a new shot
+        # waits for it (else it was answered about the previous shot, and the caller who
+        # asked right after publishing the shot had to ask again).
+        self._features_busy = 0
+        self._features_done = threading.Condition()
         features_group = MutuallyExclusiveCallbackGroup()
         self._work_group = MutuallyExclusiveCallbackGroup()
         self._query_pub = self.create_publisher(PoseArray, "query_poses", LATCHED_QOS)
@@ -313,6 +321,16 @@ class PredictorNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_features(self, msg: PointCloud2) -> None:
+        with self._features_done:
+            self._features_busy += 1
+        try:
+            self._store_features(msg)
+        finally:
+            with self._features_done:
+                self._features_busy -= 1
+                self._features_done.notify_all()
+
+    def _store_features(self, msg: PointCloud2) -> None:
         try:
             frame = self._config.odom_frame
             if frame and msg.header.frame_id != frame:
@@ -433,6 +451,8 @@ class PredictorNode(Node):
             predictor=request.predictor,
             limits=self._config.limits,
         )
+        with self._features_done:  # a shot that arrived with the request comes first
+            self._features_done.wait_for(lambda: self._features_busy == 0, FEATURES_SETTLE_S)
         answer = self._core.predict(push, self._now())
         seen, prediction = answer.seen, answer.prediction
         header = self._answer_header(seen.tag)
@@ -477,6 +497,16 @@ class PredictorNode(Node):
             self.get_logger().warning(f"no markers for this prediction: {err}")
 
 
+def _frozen_node() -> PredictorNode:
+    """A :class:`PredictorNode` whose start-up objects (modules, the model) the cyclic
+    garbage collector no longer walks: a full collection over them took ≈ 50 ms in the
+    middle of a prediction (``gc.freeze``; bench/bench_service.py)."""
+    node = PredictorNode()
+    gc.collect()
+    gc.freeze()
+    return node
+
+
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run pioneer_push_predictor predictor_node``."""
-    spin_node(PredictorNode, args, threads=4)
+    spin_node(_frozen_node, args, threads=4)
