@@ -8,6 +8,10 @@ temporaries come from the heap and the heap stays as large as its busiest moment
 the threshold at :data:`MMAP_THRESHOLD` keeps the temporaries on ``mmap``
 (``bench/bench_driver_memory.py`` measures the fake driver's resident size over resets;
 docs/reliability.md has the numbers).
+
+The predictor is the exception (:func:`keep_temporaries_on_heap`): its temporaries are of
+the same few sizes on every shot, and unmapping them meant faulting their pages in again
+for every new shot (``bench/bench_first_request.py`` counts the faults and the time).
 """
 
 from __future__ import annotations
@@ -19,8 +23,11 @@ import functools
 #: Blocks at least this large are mapped and unmapped on their own (bytes).
 MMAP_THRESHOLD = 1 << 20
 #: mallopt parameters (glibc's malloc.h).
+#: The predictor's mmap threshold: glibc's largest (``HEAP_MAX_SIZE / 2`` on 64-bit).
+PREDICTOR_MMAP_THRESHOLD = 32 << 20
 _M_TRIM_THRESHOLD = -1
 _M_MMAP_THRESHOLD = -3
+_M_ARENA_MAX = -8
 
 
 @functools.cache
@@ -48,3 +55,18 @@ def release_freed_memory() -> None:
     libc = _libc()
     if libc is not None:
         libc.malloc_trim(0)
+
+
+def keep_temporaries_on_heap() -> bool:
+    """For a process whose large temporaries recur at the same sizes (the predictor): serve
+    blocks below :data:`PREDICTOR_MMAP_THRESHOLD` from the heap and keep it (trim above
+    2 × that), with one arena for every thread — worker threads' own arenas shrink and grow
+    their heaps around each large block. The resident size then stays at the busiest
+    moment's instead of following every temporary. Call it before starting threads; False
+    without glibc."""
+    libc = _libc()
+    if libc is None:
+        return False
+    ok = libc.mallopt(_M_ARENA_MAX, 1) == 1
+    ok = ok and libc.mallopt(_M_MMAP_THRESHOLD, PREDICTOR_MMAP_THRESHOLD) == 1
+    return bool(ok and libc.mallopt(_M_TRIM_THRESHOLD, 2 * PREDICTOR_MMAP_THRESHOLD) == 1)

@@ -77,6 +77,7 @@ from pioneer_push_predictor.push_service import (
 )
 from pioneer_push_predictor.ros import conversions as conv
 from pioneer_push_predictor.ros.markers import prediction_markers
+from pioneer_push_predictor.ros.memory import keep_temporaries_on_heap
 from pioneer_push_predictor.ros.pointcloud2 import CloudLayoutError, cloud_to_features
 from pioneer_push_predictor.ros.spin import spin_node
 
@@ -499,8 +500,11 @@ class PredictorNode(Node):
 
 def _frozen_node() -> PredictorNode:
     """A :class:`PredictorNode` whose start-up objects (modules, the model) the cyclic
-    garbage collector no longer walks: a full collection over them took ≈ 50 ms in the
-    middle of a prediction (``gc.freeze``; bench/bench_service.py)."""
+    garbage collector no longer walks (a full collection over them took ≈ 50 ms in the
+    middle of a prediction), and whose query densities' temporaries stay on the heap
+    (:func:`~pioneer_push_predictor.ros.memory.keep_temporaries_on_heap`: before the
+    executor's threads start)."""
+    keep_temporaries_on_heap()
     node = PredictorNode()
     gc.collect()
     gc.freeze()
