@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_service import DURATION_S, ENV_CONTACTS, REQUESTS, _cylinder_features  # noqa: E402
+from bench_service import DURATION_S, ENV_CONTACTS, REQUESTS, _cylinder_features
 
 
 def _ms(values: list[float]) -> dict:
@@ -157,8 +157,11 @@ def main() -> None:
         "requests in a worker thread",
         "command": command,
         "memory_settings": memory,
-        "machine": {"python": platform.python_version(), "cores_visible": os.cpu_count(),
-                    "load_average_1min": [load, os.getloadavg()[0]]},  # fmt: skip
+        "machine": {
+            "python": platform.python_version(),
+            "cores_visible": os.cpu_count(),
+            "load_average_1min": [load, os.getloadavg()[0]],
+        },
         "results": report,
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -270,8 +270,10 @@ class ProductKDE:
         return self._sum_pairs(xs, cKDTree(scaled), scaled)
 
     def log_density_at_kernels(self) -> FloatArray:
-        """``(K,)`` log density at every kernel's own centre: :meth:`log_density` of the
-        centres (the same values), with the kernels' own tree as the query tree."""
+        """``(K,)`` log density at every kernel's own centre, with the kernels' own tree as
+        the query tree. On the KD-tree path these are exactly :meth:`log_density`'s values
+        for the queries the centres were made of (a quaternion block's centres are the
+        normalised inputs, not normalised again); on the dense path equal to rounding."""
         first = self.blocks[0]
         if len(self) <= DENSE_MAX_KERNELS or not isinstance(first, GaussianBlock):
             return self.log_density(*(b.centres for b in self.blocks))

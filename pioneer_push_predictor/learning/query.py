@@ -174,24 +174,17 @@ def _collides(
     px = cb[:, None] * dx + sb[:, None] * dy
     py = -sb[:, None] * dx + cb[:, None] * dy
     out = np.zeros(len(bx), dtype=bool)
-    # Only poses with a point inside the footprint's bounding box can collide, and only
-    # through points near that box (every rectangle lies well inside the margin): the
-    # rectangles test those (pose, point) pairs alone, not every point per pose.
+    # Only points inside the footprint's bounding box (shrunk or grown with the
+    # rectangles, and a margin: a tilted rectangle grown by -tol > 0 reaches up to
+    # -tol·√2 beyond it) can lie in a rectangle: the rectangles test those (pose, point)
+    # pairs alone, not every point per pose.
     lo, hi = _BOX[0] + tol, _BOX[1] - tol
-    # A rectangle grown by -tol > 0 reaches up to -tol·√2 beyond the box (a tilted one).
-    margin = BOX_MARGIN + 2.0 * max(0.0, -tol)
+    margin = BOX_MARGIN + max(0.0, -tol)
     near = (px > lo[0] - margin) & (px < hi[0] + margin)
     near &= py > lo[1] - margin
     near &= py < hi[1] + margin
     pose_i, point_i = np.nonzero(near)
-    if len(pose_i) == 0:
-        return out
     qx, qy = px[pose_i, point_i], py[pose_i, point_i]
-    in_box = (qx > lo[0]) & (qx < hi[0]) & (qy > lo[1]) & (qy < hi[1])
-    candidate = np.zeros(len(bx), dtype=bool)
-    candidate[pose_i[in_box]] = True
-    keep = candidate[pose_i]
-    pose_i, qx, qy = pose_i[keep], qx[keep], qy[keep]
     for rx, ry, ryaw, hx, hy in _RECTS:
         c, s = np.cos(ryaw), np.sin(ryaw)
         ex, ey = qx - rx, qy - ry
