@@ -363,3 +363,21 @@ def test_four_concurrent_clients_get_the_same_answer(ros, small_model_file, cyli
     first = _poses(answers[0].predicted_object_poses)
     for a in answers[1:]:
         np.testing.assert_array_equal(_poses(a.predicted_object_poses), first)
+
+
+def test_a_request_sent_with_a_new_shot_is_answered_about_it(ros, small_model_file,
+                                                              cylinder_features):  # fmt: skip
+    """A caller who publishes a shot and asks at once gets an answer about that shot: a
+    request dispatched while the shot is being stored waits for it."""
+    node = _node(ros, small_model_file)
+    client = Client(ros)
+    client.publish(cylinder_features)
+    wait_for(lambda: node.features_received == 1, what="features at the node")
+    assert client.call().success
+    about_it = 0
+    for k in range(6):
+        msg = client.publish(cylinder_features)
+        answer = client.call(link="front" if k % 2 else "side")
+        assert answer.success, answer.message
+        about_it += answer.object_pose.header.stamp == msg.header.stamp
+    assert about_it >= 5, f"only {about_it} of 6 answers were about the shot just published"
