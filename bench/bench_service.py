@@ -219,9 +219,13 @@ def main() -> None:
                 sys.exit(f"bench_service: refused: {response and response.message}")
             repeated.append(seconds)
             repeated_compute.append(response.compute_time)
+        slowest = sorted(range(len(repeated)), key=lambda i: -repeated[i])[:5]
         results["repeated"] = {
             "round_trip_s": _stats(repeated), "compute_time_s": _stats(repeated_compute),
             "errors": 0, **phase_end(start, args.calls),
+            "slowest": [{"call": i, "request": list(REQUESTS[i % len(REQUESTS)]),
+                         "round_trip_s": repeated[i], "compute_time_s": repeated_compute[i]}
+                        for i in slowest],
         }  # fmt: skip
 
         # 4 clients at once.
