@@ -23,8 +23,10 @@ import functools
 #: Blocks at least this large are mapped and unmapped on their own (bytes).
 MMAP_THRESHOLD = 1 << 20
 #: mallopt parameters (glibc's malloc.h).
-#: The predictor's mmap threshold: glibc's largest (``HEAP_MAX_SIZE / 2`` on 64-bit).
-PREDICTOR_MMAP_THRESHOLD = 32 << 20
+#: The predictor's mmap threshold: above its query densities' temporaries (a few MB), below
+#: what let its resident size creep in the soak (32 MB: +56 MB after the warm-up, more than
+#: the soak allows; ``test/commands/test_soak.py``).
+PREDICTOR_MMAP_THRESHOLD = 8 << 20
 _M_TRIM_THRESHOLD = -1
 _M_MMAP_THRESHOLD = -3
 _M_ARENA_MAX = -8

@@ -20,7 +20,9 @@
 
 Threads: features arrive in their own callback group, predictions run in another and
 query poses in a third, on a :class:`~rclpy.executors.MultiThreadedExecutor`, so features
-keep flowing during a long prediction. Concurrent service calls are answered one after the
+keep flowing during a long prediction. A request dispatched while a shot is being stored
+waits for it (up to :data:`FEATURES_SETTLE_S`): a caller who publishes a shot and asks at
+once is answered about that shot. Concurrent service calls are answered one after the
 other; query poses give way to waiting predictions (published when none waits). Running
 predictions side by side would not make them faster — the node's process gets its share of
 a busy machine whatever its thread count, and the GIL — and the per-shot cache holds one
