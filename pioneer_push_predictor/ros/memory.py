@@ -29,7 +29,6 @@ MMAP_THRESHOLD = 1 << 20
 PREDICTOR_MMAP_THRESHOLD = 8 << 20
 _M_TRIM_THRESHOLD = -1
 _M_MMAP_THRESHOLD = -3
-_M_ARENA_MAX = -8
 
 
 @functools.cache
@@ -62,13 +61,11 @@ def release_freed_memory() -> None:
 def keep_temporaries_on_heap() -> bool:
     """For a process whose large temporaries recur at the same sizes (the predictor): serve
     blocks below :data:`PREDICTOR_MMAP_THRESHOLD` from the heap and keep it (trim above
-    2 × that), with one arena for every thread — worker threads' own arenas shrink and grow
-    their heaps around each large block. The resident size then stays at the busiest
-    moment's instead of following every temporary. Call it before starting threads; False
-    without glibc."""
+    2 × that) instead of mapping, unmapping and faulting in every block above 1 MB. The
+    resident size then stays near the busiest moment's instead of following every
+    temporary. False without glibc."""
     libc = _libc()
     if libc is None:
         return False
-    ok = libc.mallopt(_M_ARENA_MAX, 1) == 1
-    ok = ok and libc.mallopt(_M_MMAP_THRESHOLD, PREDICTOR_MMAP_THRESHOLD) == 1
+    ok = libc.mallopt(_M_MMAP_THRESHOLD, PREDICTOR_MMAP_THRESHOLD) == 1
     return bool(ok and libc.mallopt(_M_TRIM_THRESHOLD, 2 * PREDICTOR_MMAP_THRESHOLD) == 1)

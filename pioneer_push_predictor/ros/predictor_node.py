@@ -504,8 +504,7 @@ def _frozen_node() -> PredictorNode:
     """A :class:`PredictorNode` whose start-up objects (modules, the model) the cyclic
     garbage collector no longer walks (a full collection over them took ≈ 50 ms in the
     middle of a prediction), and whose query densities' temporaries stay on the heap
-    (:func:`~pioneer_push_predictor.ros.memory.keep_temporaries_on_heap`: before the
-    executor's threads start)."""
+    (:func:`~pioneer_push_predictor.ros.memory.keep_temporaries_on_heap`)."""
     keep_temporaries_on_heap()
     node = PredictorNode()
     gc.collect()
