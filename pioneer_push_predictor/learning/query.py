@@ -175,9 +175,9 @@ def _collides(
     py = -sb[:, None] * dx + cb[:, None] * dy
     out = np.zeros(len(bx), dtype=bool)
     # Only points inside the footprint's bounding box (shrunk or grown with the
-    # rectangles, and a margin: a tilted rectangle grown by -tol > 0 reaches up to
-    # -tol·√2 beyond it) can lie in a rectangle: the rectangles test those (pose, point)
-    # pairs alone, not every point per pose.
+    # rectangles, plus a margin: a tilted rectangle grown by g = -tol > 0 reaches g·√2
+    # beyond the box, the grown box only g) can lie in a rectangle: the rectangles test
+    # those (pose, point) pairs alone, not every point per pose.
     lo, hi = _BOX[0] + tol, _BOX[1] - tol
     margin = BOX_MARGIN + max(0.0, -tol)
     near = (px > lo[0] - margin) & (px < hi[0] + margin)
