@@ -8,6 +8,10 @@ temporaries come from the heap and the heap stays as large as its busiest moment
 the threshold at :data:`MMAP_THRESHOLD` keeps the temporaries on ``mmap``
 (``bench/bench_driver_memory.py`` measures the fake driver's resident size over resets;
 docs/reliability.md has the numbers).
+
+The predictor is the exception (:func:`keep_temporaries_on_heap`): its temporaries are of
+the same few sizes on every shot, and unmapping them meant faulting their pages in again
+for every new shot (``bench/bench_first_request.py`` counts the faults and the time).
 """
 
 from __future__ import annotations
@@ -19,6 +23,10 @@ import functools
 #: Blocks at least this large are mapped and unmapped on their own (bytes).
 MMAP_THRESHOLD = 1 << 20
 #: mallopt parameters (glibc's malloc.h).
+#: The predictor's mmap threshold: above its query densities' temporaries (a few MB), below
+#: what let its resident size creep in the soak (32 MB: +56 MB after the warm-up, more than
+#: the soak allows; ``test/commands/test_soak.py``).
+PREDICTOR_MMAP_THRESHOLD = 8 << 20
 _M_TRIM_THRESHOLD = -1
 _M_MMAP_THRESHOLD = -3
 
@@ -48,3 +56,16 @@ def release_freed_memory() -> None:
     libc = _libc()
     if libc is not None:
         libc.malloc_trim(0)
+
+
+def keep_temporaries_on_heap() -> bool:
+    """For a process whose large temporaries recur at the same sizes (the predictor): serve
+    blocks below :data:`PREDICTOR_MMAP_THRESHOLD` from the heap and keep it (trim above
+    2 × that) instead of mapping, unmapping and faulting in every block above 1 MB. The
+    resident size then stays near the busiest moment's instead of following every
+    temporary. False without glibc."""
+    libc = _libc()
+    if libc is None:
+        return False
+    ok = libc.mallopt(_M_MMAP_THRESHOLD, PREDICTOR_MMAP_THRESHOLD) == 1
+    return bool(ok and libc.mallopt(_M_TRIM_THRESHOLD, 2 * PREDICTOR_MMAP_THRESHOLD) == 1)
