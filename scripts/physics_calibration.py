@@ -59,12 +59,14 @@ SHAPES = (
 
 @dataclass(frozen=True)
 class Job:
-    """One validation push: its shape's name, the shot's features, the push, a seed."""
+    """One validation push: its shape's name, the shot's features, the push, a seed, and
+    the physics step of the ensemble's rollouts (None: the predictor's default)."""
 
     shape: str
     features: SurfaceFeatures
     push: PushRecord
     seed: int
+    timestep: float | None = None
 
 
 def member_poses(job: Job):
@@ -82,12 +84,15 @@ def member_poses(job: Job):
 
     def build():
         from pioneer_push_predictor.learning import context_model
+        from pioneer_push_predictor.predictors.physics import PhysicsSettings
 
         model = load_model(default_model_path())
+        physics = PhysicsSettings() if job.timestep is None else PhysicsSettings(
+            timestep=job.timestep)  # fmt: skip
         return HybridPredictor(context_model(model), PredictorResources(model=model),
-                               HybridSettings())  # fmt: skip
+                               HybridSettings(physics=physics))  # fmt: skip
 
-    hybrid = worker_cache(("hybrid", "default"), build)
+    hybrid = worker_cache(("hybrid", "default", job.timestep), build)
     p = job.push
     query = PushQuery(job.features, p.link, p.link_pose, p.action, robot_pose=p.robot_start)
     rng = np.random.default_rng(job.seed)
@@ -250,6 +255,9 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "physics_calibration")
     parser.add_argument("--cache", type=Path, help="file of simulated members (made if absent)")
+    parser.add_argument(
+        "--timestep", type=float, help="physics step of the rollouts (s; default: the predictor's)"
+    )
     args = parser.parse_args()
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
@@ -264,7 +272,7 @@ def main() -> int:
         if cached:
             break
         shapes = shape_pushes(model, objects, args.contacts, args.seed + w, options, world)
-        jobs = [Job(sp.name, sp.shot.features, p, 1000 * i + j)
+        jobs = [Job(sp.name, sp.shot.features, p, 1000 * i + j, args.timestep)
                 for i, sp in enumerate(shapes) for j, p in enumerate(sp.pushes)]  # fmt: skip
         for result in run_jobs(member_poses, jobs, options, f"physics {world}", "push"):
             if result is not None:
@@ -290,7 +298,8 @@ def main() -> int:
     summary = {
         "command": "PYTHONPATH=$PWD python scripts/physics_calibration.py "
         f"--contacts {args.contacts} --seed {args.seed} --workers {args.workers}"
-        + (f" --cache {args.cache}" if args.cache else ""),
+        + (f" --cache {args.cache}" if args.cache else "")
+        + (f" --timestep {args.timestep:g}" if args.timestep else ""),
         "members_from_cache": cached,
         "shapes": [Path(s).stem for s in objects],
         "default_floor": list(default),

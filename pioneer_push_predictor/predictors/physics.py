@@ -59,7 +59,7 @@ from pioneer_push_predictor.reconstruction import (
     ReconstructionSettings,
     reconstruct,
 )
-from pioneer_push_predictor.sim.ensemble import ENSEMBLE_TIMESTEP, PushEnsemble
+from pioneer_push_predictor.sim.ensemble import PushEnsemble
 from pioneer_push_predictor.sim.errors import SimError, SimulationError
 from pioneer_push_predictor.sim.hidden import HiddenParams, PerturbationRanges
 
@@ -70,6 +70,12 @@ PHYSICS_PRIOR = PerturbationRanges()
 #: Kernel floors ``(σ_x, σ_y, σ_yaw)`` per completion, fitted on validation shapes in both
 #: worlds (``scripts/physics_calibration.py``, results/physics_calibration/summary.json).
 COMPLETION_FLOORS: dict[str, tuple[float, float, float]] = {}
+#: Physics step of the predictor's rollouts (s): 10 ms, 5 × the world's. Against 5 ms it
+#: halves the cost, and on 210 validation pushes the best prediction was no worse (mean
+#: d_norm nominal 0.012 vs 0.014, perturbed 0.032 vs 0.031;
+#: ``scripts/physics_calibration.py --timestep``), though single pushes move by up to
+#: ≈ 1 cm (docs/physics_predictor.md).
+PHYSICS_TIMESTEP = 0.01
 #: The kernel floor ``(σ_x, σ_y, σ_yaw)`` (m, m, rad): what the ensemble does not sample
 #: (the reconstruction's own error), set by hand (11 mm, 3°).
 PHYSICS_FLOOR: tuple[float, float, float] = (0.011, 0.011, float(np.deg2rad(3.0)))
@@ -79,7 +85,7 @@ PHYSICS_FLOOR: tuple[float, float, float] = (0.011, 0.011, float(np.deg2rad(3.0)
 #: validation pushes with the floor above (``scripts/physics_calibration.py``,
 #: results/physics_calibration/summary.json → ``tail_check`` → ``tail_only``;
 #: docs/physics_predictor.md says why the floor is not fitted with it).
-PHYSICS_TAIL: tuple[float, float] = (0.053, 12.2)
+PHYSICS_TAIL: tuple[float, float] = (0.049, 20.8)
 
 
 @dataclass(frozen=True)
@@ -102,7 +108,7 @@ class PhysicsSettings:
 
     members: int = 12
     keep: int | None = 10
-    timestep: float = ENSEMBLE_TIMESTEP
+    timestep: float = PHYSICS_TIMESTEP
     prior: PerturbationRanges = field(default_factory=PerturbationRanges)
     depth_scale: tuple[float, float] = (0.75, 1.33)
     depth_levels: int = 3
