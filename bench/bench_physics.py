@@ -56,11 +56,29 @@ def _queries(world_kind: str, seed: int) -> list[PushQuery]:
     return out
 
 
+def _predictor(name: str, resources: PredictorResources, timestep: float | None):
+    """The registry's ``name`` predictor, or with rollouts of ``timestep`` s."""
+    if timestep is None:
+        return build_predictor(name, resources)
+    from pioneer_push_predictor.learning import context_model
+    from pioneer_push_predictor.predictors.hybrid import HybridPredictor, HybridSettings
+
+    physics = PhysicsSettings(timestep=timestep)
+    if name == "physics":
+        return PhysicsPredictor(physics)
+    assert resources.model is not None
+    return HybridPredictor(context_model(resources.model), resources,
+                           HybridSettings(physics=physics))  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", help="model file for the hybrid (default: shipped)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("bench/results/physics.json"))
+    parser.add_argument(
+        "--timestep", type=float, help="physics step of the rollouts (s; default: the predictor's)"
+    )
     args = parser.parse_args()
     from pioneer_push_predictor.training import default_model_path
 
@@ -72,7 +90,10 @@ def main() -> None:
             "python": platform.python_version(),
             "load_average": list(os.getloadavg()),
         },
-        "settings": {"members": PhysicsSettings().members, "timestep": PhysicsSettings().timestep},
+        "settings": {
+            "members": PhysicsSettings().members,
+            "timestep": args.timestep or PhysicsSettings().timestep,
+        },
         "rows": {},
     }
     # The machine's speed against a fixed yardstick: one 4 s push of the cube in the world
@@ -88,7 +109,7 @@ def main() -> None:
     for world_kind in ("nominal", "perturbed"):
         queries = _queries(world_kind, args.seed)
         for name in ("physics", "hybrid"):
-            predictor = build_predictor(name, resources)
+            predictor = _predictor(name, resources, args.timestep)
             cpu, wall, recon, sim = [], [], [], []
             for k, query in enumerate(queries):
                 rng = np.random.default_rng([args.seed, k])
