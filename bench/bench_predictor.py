@@ -33,6 +33,7 @@ from pioneer_push_predictor.learning import (  # noqa: E402
     DEFAULT_BUDGET,
     PAPER_BUDGET,
     TURN_LEFT,
+    Action,
     PushPredictor,
     load_model,
     object_displacement,
@@ -72,7 +73,18 @@ def main() -> None:
     parser.add_argument("--out", default="bench/results/predictor.json")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--budgets", default="default,paper", help="comma-separated")
+    parser.add_argument("--predictors", default=",".join(PREDICTORS), help="comma-separated")
+    parser.add_argument(
+        "--action",
+        default="",
+        help="V:W_DEG:T (m/s, deg/s, s) instead of the trained left turn, e.g. 0.15:-15:2 "
+        "(an untrained action needs a model with action-conditioned motion models)",
+    )
     args = parser.parse_args()
+    action = TURN_LEFT
+    if args.action:
+        v, w_deg, t = (float(x) for x in args.action.split(":"))
+        action = Action(v, float(np.deg2rad(w_deg)), t)
     command = "PYTHONPATH=$PWD python " + " ".join(sys.argv)
     load_start = os.getloadavg()[0]
 
@@ -90,19 +102,19 @@ def main() -> None:
     ):
         if budget_name not in args.budgets.split(","):
             continue
-        for name in PREDICTORS:
+        for name in args.predictors.split(","):
             cached, fresh, errors, cpu = [], [], [], []
             resources = PredictorResources(model=model, budget=budget)
             predictor = build_predictor(name, resources)
             link_pose = PushPredictor(model).query_poses(features, "front", 1).link_poses[0]
-            query = PushQuery(features, "front", link_pose, TURN_LEFT)
+            query = PushQuery(features, "front", link_pose, action)
             predictor.predict(query, np.random.default_rng(0))
             for i in range(repeats):
                 t0, c0 = time.perf_counter(), time.process_time()
                 p = predictor.predict(query, np.random.default_rng(i + 1))
                 cached.append(time.perf_counter() - t0)
                 cpu.append(time.process_time() - c0)
-                truth = carry_push(p.link_pose, "front", pose, *TURN_LEFT, friction=0.25)
+                truth = carry_push(p.link_pose, "front", pose, *action, friction=0.25)
                 errors.append(float(pose_distance(compose(object_displacement(p)[0], pose),
                                                   truth)[0]))  # fmt: skip
             for i in range(max(1, repeats // 3)):
@@ -129,7 +141,7 @@ def main() -> None:
     )
     out = {
         "what": "seconds per prediction (wall; cpu_*: process CPU time, which a loaded machine "
-        "inflates less), one core, synthetic cuboid shot, TURN_LEFT, front link",
+        f"inflates less), one core, synthetic cuboid shot, action {tuple(action)}, front link",
         "command": command,
         "model": args.model or str(default_model_path()),
         "machine": {
