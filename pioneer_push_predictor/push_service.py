@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
@@ -406,6 +407,22 @@ class PushService:
     def available_predictors(self) -> tuple[str, ...]:
         """Names a request may give in ``predictor`` (none without a model)."""
         return tuple(PREDICTORS) if self._predictor is not None else ()
+
+    def prepare(self) -> float:
+        """Do the loaded model's one-time work before the first request, so that it does
+        not land on a caller: the improved predictors' searches and every motion model's
+        familiarity reference (:meth:`PushModel.prepare`; ≈ 1.3 s for a model with
+        action-conditioned motion models, which the first request of an untrained action
+        paid before). Returns the seconds it took (0 without a model)."""
+        t0 = time.perf_counter()
+        with self._predict_lock:
+            predictor = self._predictor
+            if predictor is None:
+                return 0.0
+            predictor.model.prepare()
+            for search in self._improved(predictor):
+                search.model.prepare()
+        return time.perf_counter() - t0
 
     def set_predictor(self, predictor: PushPredictor | None, no_model_reason: str = "") -> None:
         """Swap the predictor (waits for a running prediction to finish)."""

@@ -291,3 +291,14 @@ def test_the_covariance_of_a_heavy_tailed_density_covers_core_and_tail(tiny_mode
     planar = answer.covariances[:, [0, 1, 5]][:, :, [0, 1, 5]]
     # The mixture (1 − w) N(μ, Σ) + w N(μ, τ Σ) has covariance (1 − w + w τ) Σ.
     np.testing.assert_allclose(planar, (0.8 + 0.2 * 25.0) * answer.prediction.covariances)
+
+
+def test_prepare_does_the_models_one_time_work_before_the_first_request(tiny_model, features):
+    s = PushService(PushPredictor(load_model(tiny_model), BUDGET), ServiceSettings(seed=4))
+    assert s.prepare() > 0.0
+    searches = s._improved(s._predictor)
+    for m in (*s._predictor.model.motion_models, *searches[0].model.motion_models):
+        assert "_familiar_support" in vars(m), "the familiarity reference is computed"
+    s.set_features(features, STAMP + 0.5)
+    assert s.predict(_request(), STAMP + 1.0).predictor == "ro"
+    assert PushService(None).prepare() == 0.0

@@ -55,6 +55,14 @@ class PushModel:
     info: dict[str, Any] = field(default_factory=dict)
     curved: PushModel | None = None
 
+    def prepare(self) -> None:
+        """Compute now, for every motion model (and the curved set's), what the first
+        prediction would otherwise compute (:meth:`MotionModel.prepare`)."""
+        for m in self.motion_models:
+            m.prepare()
+        if self.curved is not None:
+            self.curved.prepare()
+
 
 def train_model(
     cube_features: SurfaceFeatures,

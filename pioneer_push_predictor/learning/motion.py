@@ -307,6 +307,12 @@ class MotionModel:
         deficit = 0.0 if len(self.u) < 2 else max(0.0, self._familiar_support - float(support))
         return logk - support, deficit
 
+    def prepare(self) -> None:
+        """Compute now what the first prediction would otherwise compute: the familiarity
+        reference of :meth:`familiarity_deficit` (kept with the model; for a model over a
+        range of actions ≈ 0.6 s on one core)."""
+        _ = self._familiar_support
+
     @cached_property
     def _familiar_support(self) -> float:
         """The 10th percentile, over the training kernels, of the log contact density at

@@ -224,6 +224,7 @@ class PredictorNode(Node):
         else:
             reason = ""
         self._core = PushService(predictor, self._config.service, reason or NO_MODEL_MESSAGE)
+        self._prepare_model()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         #: Counters (diagnostics and tests).
         self.features_received = 0
@@ -295,6 +296,16 @@ class PredictorNode(Node):
         values.update(overrides or {})
         return values
 
+    def _prepare_model(self) -> None:
+        """The model's one-time work now, not in the first request (PushService.prepare)."""
+        try:
+            spent = self._core.prepare()
+        except Exception as err:  # a model that cannot prepare still answers (or refuses)
+            self.get_logger().warning(f"preparing the model failed: {type(err).__name__}: {err}")
+            return
+        if spent > 0.05:
+            self.get_logger().info(f"prepared the model in {spent:.2f} s")
+
     def _on_set_parameters(self, params: list) -> SetParametersResult:
         overrides = {p.name: p.value for p in params}
         try:
@@ -311,6 +322,7 @@ class PredictorNode(Node):
                 return SetParametersResult(successful=False, reason=reason)
             self._core.set_predictor(predictor)
             self.get_logger().info(f"loaded model {config.model_path} ({config.budget} budget)")
+            self._prepare_model()
         self._core.settings = config.service
         self._config = config
         if "query_pose_count" in overrides:
