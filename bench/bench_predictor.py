@@ -28,6 +28,7 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from pioneer_push_predictor.commands.evaluate import parse_actions  # noqa: E402
 from pioneer_push_predictor.geometry import compose, make_pose, pose_distance, quat_from_yaw  # noqa: E402
 from pioneer_push_predictor.learning import (  # noqa: E402
     DEFAULT_BUDGET,
@@ -81,10 +82,7 @@ def main() -> None:
         "(an untrained action needs a model with action-conditioned motion models)",
     )
     args = parser.parse_args()
-    action = TURN_LEFT
-    if args.action:
-        v, w_deg, t = (float(x) for x in args.action.split(":"))
-        action = Action(v, float(np.deg2rad(w_deg)), t)
+    action = Action(*parse_actions(args.action)[0]) if args.action else TURN_LEFT
     command = "PYTHONPATH=$PWD python " + " ".join(sys.argv)
     load_start = os.getloadavg()[0]
 

@@ -58,6 +58,7 @@ from pioneer_push_predictor.learning import (
     find_motion_model,
     object_displacement,
 )
+from pioneer_push_predictor.learning.calibration import tail_spread
 from pioneer_push_predictor.predictors import PushQuery
 from pioneer_push_predictor.predictors.learned import improved, improved_predictors
 from pioneer_push_predictor.push_request import PushRequest, RequestError, Status
@@ -584,10 +585,9 @@ class PushService:
         initial = estimate if own is None else own
         finals = compose(motions, initial[None]) if own is not None else prediction.object_poses
         planar = getattr(prediction, "covariances", None)
-        weight, scale = getattr(prediction, "density_tail", (0.0, 1.0))
-        if planar is not None and weight > 0.0:
+        if planar is not None:
             # One matrix per prediction: the covariance of its core and tail together.
-            planar = (1.0 - weight + weight * scale) * planar
+            planar = tail_spread(getattr(prediction, "density_tail", (0.0, 1.0))) * planar
         offset = None if own is None else compose(inverse(estimate), own)
         covariances = pose_covariances(planar, prediction.object_poses, offset)
         return ServiceAnswer(

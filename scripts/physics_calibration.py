@@ -42,11 +42,12 @@ import numpy as np
 
 from pioneer_push_predictor.experiments import PushRecord, validation_objects
 from pioneer_push_predictor.features import SurfaceFeatures
+from pioneer_push_predictor.predictors.physics import PHYSICS_FLOOR
 
 ROOT = Path(__file__).resolve().parent.parent
-#: The kernel floor every fit starts from and is compared with: the physics predictor's
-#: first, hand-set floor (11 mm, 3°), used before the floor + tail were fitted.
-START_FLOOR = (0.011, 0.011, float(np.deg2rad(3.0)))
+#: The kernel floor every fit starts from and is compared with, and the tail-only form
+#: keeps: the physics predictor's hand-set floor (11 mm, 3°).
+START_FLOOR = PHYSICS_FLOOR
 #: The validation shapes: the package's (``experiments.validation_objects``) and the
 #: examples' (none of them a test object).
 SHAPES = (
@@ -116,23 +117,33 @@ def member_poses(job: Job):
     }
 
 
-def scores(rows, floor, tail=(0.0, 1.0)):
-    """cover50, cover90, mean NLL of ``rows`` (members, truth) with kernel ``floor`` and
-    density ``tail``."""
-    from pioneer_push_predictor.metrics import PlanarMixture, score_density
+def push_mixture(planar, floor, tail=(0.0, 1.0)):
+    """The density of one push's members ``planar`` as the physics predictor returns it:
+    kernel ``floor``, its ``keep`` likeliest members, density ``tail``."""
+    from pioneer_push_predictor.metrics import PlanarMixture
     from pioneer_push_predictor.predictors.physics import (
         PhysicsSettings,
         kept_density,
         kernel_density,
     )
 
-    keep = PhysicsSettings().keep
-    out = []
-    for i, (planar, truth) in enumerate(rows):
-        density = kernel_density(planar, floor)
-        order, ll, covs = kept_density(density, keep)
-        mix = PlanarMixture.from_predictions(density.means[order], ll, covs, tail)
-        out.append(score_density(mix, truth, rng=i))
+    density = kernel_density(planar, floor)
+    order, ll, covs = kept_density(density, PhysicsSettings().keep)
+    return PlanarMixture.from_predictions(density.means[order], ll, covs, tail)
+
+
+def mean_nll(rows, floor, tail=(0.0, 1.0)) -> float:
+    """Mean negative log density of the truths of ``rows`` (members, truth)."""
+    return sum(-float(push_mixture(p, floor, tail).log_pdf(t)[0]) for p, t in rows) / len(rows)
+
+
+def scores(rows, floor, tail=(0.0, 1.0)):
+    """cover50, cover90, mean NLL of ``rows`` (members, truth) with kernel ``floor`` and
+    density ``tail``."""
+    from pioneer_push_predictor.metrics import score_density
+
+    out = [score_density(push_mixture(planar, floor, tail), truth, rng=i)
+           for i, (planar, truth) in enumerate(rows)]  # fmt: skip
     return {
         "pushes": len(rows),
         "cover50": float(np.mean([s.cover50 for s in out])),
@@ -145,25 +156,11 @@ def fit_floor(rows, start):
     """The ``(σ_xy, σ_xy, σ_yaw)`` floor minimising the mean NLL of ``rows``."""
     from scipy.optimize import minimize
 
-    from pioneer_push_predictor.metrics import PlanarMixture
-    from pioneer_push_predictor.predictors.physics import (
-        PhysicsSettings,
-        kept_density,
-        kernel_density,
-    )
-
-    keep = PhysicsSettings().keep
     lo, hi = np.log([1e-3, np.deg2rad(0.2)]), np.log([0.1, np.deg2rad(30.0)])
 
     def nll(z):
         sxy, syaw = np.exp(np.clip(z, lo, hi))
-        total = 0.0
-        for planar, truth in rows:
-            density = kernel_density(planar, (sxy, sxy, syaw))
-            order, ll, covs = kept_density(density, keep)
-            mix = PlanarMixture.from_predictions(density.means[order], ll, covs)
-            total -= float(mix.log_pdf(truth)[0])
-        return total / len(rows)
+        return mean_nll(rows, (sxy, sxy, syaw))
 
     z0 = np.log([start[0], start[2]])
     res = minimize(nll, z0, method="Nelder-Mead", options={"xatol": 1e-3, "fatol": 1e-4})
@@ -176,14 +173,6 @@ def fit_tail(rows, start, fit_floor: bool = True):
     σ_yaw)`` floor (else ``start``'s) minimising the mean NLL of ``rows``."""
     from scipy.optimize import minimize
 
-    from pioneer_push_predictor.metrics import PlanarMixture
-    from pioneer_push_predictor.predictors.physics import (
-        PhysicsSettings,
-        kept_density,
-        kernel_density,
-    )
-
-    keep = PhysicsSettings().keep
     lo = np.log([1e-3, np.deg2rad(0.2), 1e-3, 1.5])
     hi = np.log([0.1, np.deg2rad(30.0), 0.5, 1e3])
     if not fit_floor:
@@ -194,18 +183,8 @@ def fit_tail(rows, start, fit_floor: bool = True):
         floor = (v[0], v[0], v[1]) if fit_floor else tuple(start)
         return floor, (v[-2], v[-1])
 
-    def nll(z):
-        floor, tail = unpack(z)
-        total = 0.0
-        for planar, truth in rows:
-            density = kernel_density(planar, floor)
-            order, ll, covs = kept_density(density, keep)
-            mix = PlanarMixture.from_predictions(density.means[order], ll, covs, tail)
-            total -= float(mix.log_pdf(truth)[0])
-        return total / len(rows)
-
     z0 = np.log([0.5 * start[0], 0.5 * start[2], 0.2, 10.0] if fit_floor else [0.1, 10.0])
-    res = minimize(nll, z0, method="Nelder-Mead",
+    res = minimize(lambda z: mean_nll(rows, *unpack(z)), z0, method="Nelder-Mead",
                    options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 600})  # fmt: skip
     return unpack(res.x)
 

@@ -60,6 +60,13 @@ MIN_SIGMA = np.array([1e-4, 1e-4, 1e-4])
 MAX_SIGMA = np.array([0.3, 0.3, np.pi])
 
 
+def tail_spread(tail: tuple[float, float]) -> float:
+    """The factor from a prediction's core covariance to the covariance of core and tail
+    together, ``1 − weight + weight · scale`` for ``tail`` ``(weight, scale)``."""
+    weight, scale = float(tail[0]), float(tail[1])
+    return 1.0 - weight + weight * scale
+
+
 @dataclass(frozen=True)
 class DensityCalibration:
     """``Σ = (1 + familiarity_gain · log(1 + d)) · (scale · Σ_laplace + diag(sigma_xy²,
@@ -92,7 +99,7 @@ class DensityCalibration:
     def spread(self) -> float:
         """The factor from the core covariance to the covariance of core and tail
         together: ``1 − tail_weight + tail_weight · tail_scale``."""
-        return 1.0 - self.tail_weight + self.tail_weight * self.tail_scale
+        return tail_spread(self.tail)
 
     def inflation(self, deficit: float | None) -> float:
         """The factor ``1 + familiarity_gain · log(1 + d)`` of a contact's deficit ``d``."""

@@ -133,3 +133,26 @@ def test_on_heavy_tailed_errors_the_tail_makes_both_regions_right():
     c50, c90 = _coverage(cal, *test)
     assert 0.4 <= c50 <= 0.6 and 0.85 <= c90 <= 0.95
     assert _coverage(one, *test)[0] > 0.6
+
+
+def test_the_fits_batched_nll_is_the_mixtures_push_by_push():
+    from pioneer_push_predictor.training.calibrate import _TruthDensity
+
+    rng = np.random.default_rng(11)
+    truths, means, lls, laps, deficits = [], [], [], [], []
+    for k in (1, 3, 10):  # pushes with different numbers of kept predictions
+        means.append(rng.normal(0.0, [0.02, 0.02, 0.3], size=(k, 3)))
+        truths.append(rng.normal(0.0, [0.03, 0.03, 0.4]))
+        lls.append(rng.normal(0.0, 2.0, size=k))
+        laps.append(np.broadcast_to(np.diag([1e-4, 2e-4, 3e-3]), (k, 3, 3)).copy())
+        deficits.append(float(rng.exponential(3.0)))
+    batch = _TruthDensity(truths, means, lls, laps, deficits)
+    for cal in (
+        DensityCalibration(1.5, 0.01, 0.05, 2.0),
+        DensityCalibration(0.4, 0.002, 0.01, 3.0, tail_weight=0.2, tail_scale=30.0),
+    ):
+        one_by_one = np.mean([
+            -PlanarMixture.from_predictions(m, w, cal.apply(c, d), cal.tail).log_pdf(t)[0]
+            for t, m, w, c, d in zip(truths, means, lls, laps, deficits, strict=True)
+        ])  # fmt: skip
+        assert batch.nll(cal) == pytest.approx(one_by_one, rel=1e-9)
