@@ -60,15 +60,13 @@ def _predictor(name: str, resources: PredictorResources, timestep: float | None)
     """The registry's ``name`` predictor, or with rollouts of ``timestep`` s."""
     if timestep is None:
         return build_predictor(name, resources)
-    from pioneer_push_predictor.learning import context_model
     from pioneer_push_predictor.predictors.hybrid import HybridPredictor, HybridSettings
 
     physics = PhysicsSettings(timestep=timestep)
     if name == "physics":
         return PhysicsPredictor(physics)
     assert resources.model is not None
-    return HybridPredictor(context_model(resources.model), resources,
-                           HybridSettings(physics=physics))  # fmt: skip
+    return HybridPredictor(resources.model, resources, HybridSettings(physics=physics))
 
 
 def main() -> None:

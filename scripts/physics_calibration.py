@@ -77,20 +77,19 @@ def member_poses(job: Job):
     each clipped as the hybrid clips it); None when the physics predictor refuses."""
     from pioneer_push_predictor.experiments import worker_cache
     from pioneer_push_predictor.geometry import compose, inverse
-    from pioneer_push_predictor.learning import LearningError, load_model
+    from pioneer_push_predictor.learning import load_model
     from pioneer_push_predictor.metrics import planar_poses, pose_errors
     from pioneer_push_predictor.predictors import PredictorError, PredictorResources, PushQuery
     from pioneer_push_predictor.predictors.hybrid import HybridPredictor, HybridSettings
     from pioneer_push_predictor.training import default_model_path
 
     def build():
-        from pioneer_push_predictor.learning import context_model
         from pioneer_push_predictor.predictors.physics import PhysicsSettings
 
         model = load_model(default_model_path())
         physics = PhysicsSettings() if job.timestep is None else PhysicsSettings(
             timestep=job.timestep)  # fmt: skip
-        return HybridPredictor(context_model(model), PredictorResources(model=model),
+        return HybridPredictor(model, PredictorResources(model=model),
                                HybridSettings(physics=physics))  # fmt: skip
 
     hybrid = worker_cache(("hybrid", "default", job.timestep), build)
@@ -103,11 +102,9 @@ def member_poses(job: Job):
         return None
     # The members' world motions applied to the true start (as `evaluate` scores them).
     finals = compose(compose(ens.finals, inverse(ens.start)), p.object_start)
-    try:
-        experts, _, _ = hybrid.learned.experts(job.features, p.action, p.link, p.link_pose, 3, rng)
-        learned = hybrid._expert_log_density(experts, ens.start, ens.finals)
-    except LearningError:
-        learned = np.zeros(len(finals))
+    experts = hybrid.push_experts(query, rng)
+    learned = (hybrid.expert_log_density(experts, ens.start, ens.finals) if experts
+               else np.zeros(len(finals)))  # fmt: skip
     return {
         "planar": planar_poses(finals),
         "truth": planar_poses(p.object_end[None])[0],
@@ -229,6 +226,7 @@ def main() -> int:
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--contacts", type=int, default=2, help="contacts per link and shape")
+    parser.add_argument("--shots", type=int, default=1, help="shots per shape (turned)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--shapes", help="comma-separated objects (default: validation shapes)")
     parser.add_argument("--workers", type=int, default=1)
@@ -250,7 +248,9 @@ def main() -> int:
     for w, world in enumerate(("nominal", "perturbed")):
         if cached:
             break
-        shapes = shape_pushes(model, objects, args.contacts, args.seed + w, options, world)
+        shapes = shape_pushes(
+            model, objects, args.contacts, args.seed + w, options, world, args.shots
+        )
         jobs = [Job(sp.name, sp.shot.features, p, 1000 * i + j, args.timestep)
                 for i, sp in enumerate(shapes) for j, p in enumerate(sp.pushes)]  # fmt: skip
         for result in run_jobs(member_poses, jobs, options, f"physics {world}", "push"):
@@ -272,11 +272,12 @@ def main() -> int:
                 record[f"{c}/{world}"] = {"before": scores(mine, default),
                                           "after": scores(mine, floors[c])}  # fmt: skip
     every = [r for v in groups.values() for r in v]
-    betas = hybrid_betas(groups, floors)
+    betas = hybrid_betas(groups)
     tails = tail_check(pairs)
     summary = {
         "command": "PYTHONPATH=$PWD python scripts/physics_calibration.py "
-        f"--contacts {args.contacts} --seed {args.seed} --workers {args.workers}"
+        f"--contacts {args.contacts} --shots {args.shots} --seed {args.seed} "
+        f"--workers {args.workers}"
         + (f" --cache {args.cache}" if args.cache else "")
         + (f" --timestep {args.timestep:g}" if args.timestep else ""),
         "members_from_cache": cached,
@@ -312,13 +313,13 @@ def main() -> int:
 
 
 #: The hybrid's temper values compared (0: physics alone, the experts only break ties).
-BETAS = (0.0, 0.1, 0.3, 1.0, 3.0)
+BETAS = (0.0, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0)
 
 
-def hybrid_betas(groups, floors) -> dict:
-    """Per world: the hybrid's best-prediction d_norm, cover90 and NLL for each β of
-    :data:`BETAS` (the ``reweight`` variant as ``HybridPredictor`` runs it), with the
-    fitted floors."""
+def hybrid_betas(groups) -> dict:
+    """Per world, in total and split into seen-top and completed reconstructions: the
+    hybrid's best-prediction d_norm, cover90 and NLL for each β of :data:`BETAS` (the
+    ``reweight`` variant as ``HybridPredictor`` runs it: the shipped floor and tail)."""
     from pioneer_push_predictor.metrics import PlanarMixture, score_density
     from pioneer_push_predictor.predictors.hybrid import weighted_kernel_density
     from pioneer_push_predictor.predictors.physics import (
@@ -327,32 +328,42 @@ def hybrid_betas(groups, floors) -> dict:
         kernel_density,
     )
 
-    keep = PhysicsSettings().keep
+    settings = PhysicsSettings()
     out: dict = {}
     for world in ("nominal", "perturbed"):
-        rows = [(c, r) for (c, w), v in groups.items() if w == world for r in v]
-        per = {}
-        for beta in BETAS:
-            best, cover90, nll = [], [], []
-            for i, (c, r) in enumerate(rows):
-                floor = floors.get(c, PhysicsSettings().floor)  # the shipped floor
-                prior = kernel_density(r["planar"], floor)
-                logw = beta * r["learned"]
-                w = np.exp(logw - logw.max())
-                density = weighted_kernel_density(r["planar"], w, floor)
-                order, ll, covs = kept_density(density, keep, prior)
-                best.append(float(r["d_norm"][order[0]]))
-                mix = PlanarMixture.from_predictions(density.means[order], ll, covs)
-                sc = score_density(mix, r["truth"], rng=i)
-                cover90.append(sc.cover90)
-                nll.append(sc.nll)
-            per[str(beta)] = {
-                "pushes": len(rows),
-                "best_d_norm": float(np.mean(best)),
-                "cover90": float(np.mean(cover90)),
-                "nll": float(np.mean(nll)),
-            }
-        out[world] = per
+        rows = [(c, r) for (c, w), v in sorted(groups.items()) if w == world for r in v]
+        parts = {
+            "all": rows,
+            "top": [(c, r) for c, r in rows if c == "top"],
+            "completed": [(c, r) for c, r in rows if c != "top"],
+        }
+        for part, mine in parts.items():
+            if not mine:
+                continue
+            per = {}
+            for beta in BETAS:
+                best, cover90, nll = [], [], []
+                for i, (c, r) in enumerate(mine):
+                    floor = settings.floor_for(c)
+                    prior = kernel_density(r["planar"], floor)
+                    logw = beta * r["learned"]
+                    w = np.exp(logw - logw.max())
+                    density = weighted_kernel_density(r["planar"], w, floor)
+                    order, ll, covs = kept_density(density, settings.keep, prior)
+                    best.append(float(r["d_norm"][order[0]]))
+                    mix = PlanarMixture.from_predictions(
+                        density.means[order], ll, covs, settings.tail
+                    )
+                    sc = score_density(mix, r["truth"], rng=i)
+                    cover90.append(sc.cover90)
+                    nll.append(sc.nll)
+                per[str(beta)] = {
+                    "pushes": len(mine),
+                    "best_d_norm": float(np.mean(best)),
+                    "cover90": float(np.mean(cover90)),
+                    "nll": float(np.mean(nll)),
+                }
+            out[f"{world}/{part}"] = per
     return out
 
 

@@ -5,8 +5,9 @@ models interpolate, not how wrong they are on a new shape. The density calibrati
 improved predictors is therefore fitted on those pushes *and* on pushes of the validation
 shapes in ``pioneer_push_predictor/data/validation_objects/`` (a box, a pentagonal prism,
 a rounded square, a cylinder — none of them a test object or an example), made like the
-test protocol: one shot per shape at :data:`SHAPE_POSE`, contacts from the query density of
-the model's contact models, every action of the link's action set once.
+test protocol: one shot per shape at :data:`SHAPE_POSE` (or several, the object turned
+between them: more views, and in the perturbed world more camera mounts), contacts from the
+query density of the model's contact models, every action of the link's action set once.
 """
 
 from __future__ import annotations
@@ -58,27 +59,32 @@ def shape_pushes(
     seed: int = 0,
     options: RunOptions | None = None,
     world: str = "nominal",
+    shots: int = 1,
 ) -> list[ShapePushes]:
     """``contacts_per_link`` feasible contacts per link on each shape, every action once,
-    in the ``world`` (``nominal`` or ``perturbed``: its shots and hidden physics)."""
+    in the ``world`` (``nominal`` or ``perturbed``: its shots and hidden physics); with
+    ``shots`` > 1, that many shots per shape, the object turned by ``2π / shots`` between
+    them (one :class:`ShapePushes` per shot; the first is the single shot's)."""
     out = []
     for i, obj in enumerate(objects if objects is not None else validation_objects()):
         spec = load_object(str(obj))
         sim = World(spec, world=world)
         gen = np.random.default_rng([seed, 11, i])
         x, y, yaw = SHAPE_POSE
-        shot = take_shot(sim, object_pose_on_ground(sim, x, y, yaw), SHAPE_HEADING, gen)
-        contacts: dict[robot.Link, np.ndarray] = {}
-        for link, cm in model.contact_models.items():
-            if link not in (robot.Link.FRONT, robot.Link.SIDE):
-                continue
-            try:
-                contacts[link] = feasible_contacts(
-                    sim, shot, cm, contacts_per_link, model.settings.query, options, gen
-                )
-            except ExperimentError:
-                continue  # a link that cannot push this shape: its pushes are left out
-        if contacts:
-            pushes = simulate_pushes(sim, 0, shot, contacts, 1, options, gen)
-            out.append(ShapePushes(spec.name, shot, tuple(pushes)))
+        for k in range(shots):
+            turned = yaw + 2.0 * np.pi * k / shots
+            shot = take_shot(sim, object_pose_on_ground(sim, x, y, turned), SHAPE_HEADING, gen)
+            contacts: dict[robot.Link, np.ndarray] = {}
+            for link, cm in model.contact_models.items():
+                if link not in (robot.Link.FRONT, robot.Link.SIDE):
+                    continue
+                try:
+                    contacts[link] = feasible_contacts(
+                        sim, shot, cm, contacts_per_link, model.settings.query, options, gen
+                    )
+                except ExperimentError:
+                    continue  # a link that cannot push this shape: its pushes are left out
+            if contacts:
+                pushes = simulate_pushes(sim, 0, shot, contacts, 1, options, gen)
+                out.append(ShapePushes(spec.name, shot, tuple(pushes)))
     return out

@@ -9,9 +9,11 @@ the product where the physics ensemble put its members:
 
     log p(m) = log K_physics(m) + β Σ_e log M_e(m)
 
-with ``M_e`` the learned experts of the push (``PushPredictor.experts``: the robot–object
-expert and ``num_env_contacts`` object–environment experts, each raised to its familiarity
-weight as in the learned product), each clipped below at
+with ``M_e`` the learned experts of the push — those the improved RO+kOE (``ro3oe``)
+multiplies: on the model set it chooses for the push (the flat cube set, or the curved
+set where the touched surface looks curved, with that set's object–environment experts),
+the robot–object expert and ``num_env_contacts`` object–environment experts, each raised
+to its familiarity weight as in the learned product —, each clipped below at
 ``floor_log_density`` (an expert that has never seen a motion like a physics outcome
 lowers its weight but cannot veto it), tempered by ``β`` (:attr:`HybridSettings.beta`:
 the experts were trained in one world, the physics knows nothing of the training).
@@ -39,7 +41,7 @@ import numpy as np
 
 from pioneer_push_predictor.geometry import quat_from_yaw, quat_multiply, relative, yaw_from_quat
 from pioneer_push_predictor.geometry.se3 import FloatArray
-from pioneer_push_predictor.learning import PushModel, PushPrediction, PushPredictor, context_model
+from pioneer_push_predictor.learning import MotionExpert, PushModel, PushPrediction
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.metrics import PlanarMixture
 from pioneer_push_predictor.predictors.base import (
@@ -51,6 +53,7 @@ from pioneer_push_predictor.predictors.base import (
     PushQuery,
     register,
 )
+from pioneer_push_predictor.predictors.learned import improved, improved_predictors
 from pioneer_push_predictor.predictors.physics import (
     PhysicsPredictor,
     PhysicsSettings,
@@ -100,11 +103,27 @@ class HybridPredictor:
     """See the module docstring."""
 
     def __init__(self, model: PushModel, resources: PredictorResources, settings: HybridSettings):
+        """``model``: a trained model as loaded (the improved predictors' bandwidths and
+        model-set choice are applied here)."""
         self.settings = settings
-        self.learned = PushPredictor(model, resources.budget)
+        self.learned = improved(
+            improved_predictors(model, resources.budget), settings.num_env_contacts
+        )
         self.physics = PhysicsPredictor(settings.physics)
 
-    def _expert_log_density(self, experts, start: FloatArray, finals: FloatArray) -> FloatArray:
+    def push_experts(self, query: PushQuery, rng: np.random.Generator) -> list[MotionExpert]:
+        """The learned experts that judge ``query``'s members (none where the learned
+        model cannot place the contact)."""
+        try:
+            return self.learned.push_experts(query, rng)
+        except LearningError:
+            return []
+
+    def expert_log_density(
+        self, experts: list[MotionExpert], start: FloatArray, finals: FloatArray
+    ) -> FloatArray:
+        """``Σ_e w_e max(log M_e, floor)`` at world poses ``finals`` ``(N, 7)`` of the
+        tracked frame that started at ``start``."""
         s = self.settings
         m_b = relative(start, finals)
         total = np.zeros(len(finals))
@@ -121,17 +140,11 @@ class HybridPredictor:
         t0 = time.perf_counter()
         s = self.settings
         ens = self.physics.simulate(query, rng)
-        try:
-            experts, _, _ = self.learned.experts(
-                query.features, query.action, query.link, query.link_pose,
-                s.num_env_contacts, rng,
-            )  # fmt: skip
-        except LearningError:
-            experts = []
+        experts = self.push_experts(query, rng)
         floor = s.physics.floor_for(ens.reconstruction.completion)
         prior = kernel_density(ens.planar, floor)
         learned = (
-            self._expert_log_density(experts, ens.start, ens.finals)
+            self.expert_log_density(experts, ens.start, ens.finals)
             if experts
             else np.zeros(len(ens.finals))
         )
@@ -163,7 +176,7 @@ class HybridPredictor:
 
         def score(xy_yaw: FloatArray) -> FloatArray:
             poses = _lift(start, xy_yaw)
-            return prior.log_pdf(xy_yaw) + s.beta * self._expert_log_density(experts, start, poses)
+            return prior.log_pdf(xy_yaw) + s.beta * self.expert_log_density(experts, start, poses)
 
         state = planar.copy()
         value = score(state)
@@ -193,9 +206,7 @@ def _lift(start: FloatArray, planar: FloatArray) -> FloatArray:
 def _hybrid(**overrides):
     def factory(resources: PredictorResources) -> HybridPredictor:
         assert resources.model is not None
-        return HybridPredictor(
-            context_model(resources.model), resources, HybridSettings(**overrides)
-        )
+        return HybridPredictor(resources.model, resources, HybridSettings(**overrides))
 
     return factory
 

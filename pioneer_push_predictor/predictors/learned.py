@@ -20,6 +20,7 @@ import numpy as np
 
 from pioneer_push_predictor.learning import (
     LearningError,
+    MotionExpert,
     PredictorBudget,
     PushModel,
     PushPrediction,
@@ -64,6 +65,16 @@ class ProductOfExperts:
             return False
         return True
 
+    def push_experts(self, query: PushQuery, rng: np.random.Generator) -> list[MotionExpert]:
+        """The experts this product multiplies for ``query`` (robot–object first), each
+        scoring object motions relative to the features' object pose."""
+        experts, _, _ = self.predictor.experts(
+            query.features, query.action, query.link, query.link_pose,
+            self.num_env_contacts, rng, centre=query.object_centre,
+            contact_index=query.contact_index,
+        )  # fmt: skip
+        return experts
+
     def predict(
         self, query: PushQuery, rng: np.random.Generator, truth: GroundTruth | None = None
     ) -> PushPrediction:
@@ -102,15 +113,26 @@ class FlatCurved:
             ProductOfExperts(predictors[1], curved),
         ]
 
-    def predict(
-        self, query: PushQuery, rng: np.random.Generator, truth: GroundTruth | None = None
-    ) -> PushPrediction:
+    def choose(self, query: PushQuery, rng: np.random.Generator) -> tuple[int, str]:
+        """Index and name of the model set that predicts ``query``."""
         choice = self.selector.choose(query.features, query.link, query.link_pose, rng)
         index, name = choice.index, choice.name
         if not self.experts[index].answers(query) and self.experts[0].answers(query):
             # Only the flat set has the action-conditioned models: an action not trained
             # exactly is the flat set's to predict.
             index, name = 0, FLAT_CURVED_NAMES[0]
+        return index, name
+
+    def push_experts(self, query: PushQuery, rng: np.random.Generator) -> list[MotionExpert]:
+        """The experts of the model set chosen for ``query`` (as :meth:`predict` would
+        multiply them)."""
+        index, _ = self.choose(query, rng)
+        return self.experts[index].push_experts(query, rng)
+
+    def predict(
+        self, query: PushQuery, rng: np.random.Generator, truth: GroundTruth | None = None
+    ) -> PushPrediction:
+        index, name = self.choose(query, rng)
         pred = self.experts[index].predict(query, rng, truth)
         return dataclasses.replace(pred, notes={**pred.notes, "model_set": name})
 

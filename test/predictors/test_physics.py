@@ -101,6 +101,30 @@ def test_hybrid_runs_on_a_trained_model(push, tiny_model):
         score_density(density, np.zeros(3), rng=np.random.default_rng(0))
 
 
+def test_the_hybrids_judges_are_the_improved_ro3oe_experts_of_the_chosen_model_set(push):
+    """On a cube the flat set's robot–object and 3 object–environment experts judge; on a
+    cylinder the curved set's, which the improved RO+3OE uses without OE experts."""
+    from pioneer_push_predictor.predictors.hybrid import HybridPredictor, HybridSettings
+    from pioneer_push_predictor.predictors.learned import CURVED_ENV_CONTACTS
+    from pioneer_push_predictor.training import default_model_path
+
+    model = load_model(default_model_path())
+    assert model.curved is not None
+    hybrid = HybridPredictor(model, PredictorResources(model=model), HybridSettings())
+    _, _, cube_query, _ = push
+    cylinder = World(load_object("cylinder"))
+    shot = take_shot(cylinder, object_pose_on_ground(cylinder, 1.1, 0.2, 0.4), 0.15, 3)
+    link_pose = full_contact_link_pose(cylinder, shot, robot.Link.FRONT)
+    cyl_query = PushQuery(shot.features, robot.Link.FRONT, link_pose, TURN_LEFT)
+    rng = np.random.default_rng(0)
+    assert hybrid.learned.choose(cube_query, rng)[1] == "flat"
+    assert hybrid.learned.choose(cyl_query, rng)[1] == "curved"
+    assert len(hybrid.push_experts(cube_query, rng)) == 1 + 3
+    assert len(hybrid.push_experts(cyl_query, rng)) == 1 + CURVED_ENV_CONTACTS
+    pred = hybrid.predict(cyl_query, np.random.default_rng(0))
+    assert pred.notes["experts"] == str(1 + CURVED_ENV_CONTACTS)
+
+
 def test_a_straight_push_needs_nothing_but_the_features(push):
     query = push[2]
     q = PushQuery(query.features, query.link, query.link_pose, STRAIGHT)
