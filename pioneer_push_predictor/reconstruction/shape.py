@@ -113,6 +113,17 @@ class ReconstructionSettings:
     #: Outline simplification tolerance (m) of non-convex and of convex footprints.
     simplify: float = 0.006
     convex_simplify: float = 0.0015
+    #: A non-convex footprint is its hull minus its notches: the connected parts of the
+    #: hull's cells outside the footprint that an opening of radius ``notch_opening`` (m)
+    #: leaves and that hold at least ``notch_share`` of the hull, each cut out as its
+    #: convex hull. Depth noise frays faces into slivers and corners into small bites; a
+    #: real notch (an L's, a T's) is centimetres wide and a good part of the hull.
+    notch_opening: float = 0.01
+    notch_share: float = 0.05
+    #: Dents of a non-convex outline shallower than this (m) are filled before it is split
+    #: into convex pieces: depth noise roughens a straight face into a row of shallow
+    #: dents, each one more piece, while a real notch (an L's, a T's) is centimetres deep.
+    dent_depth: float = 0.02
     #: The footprint is grown by this (m): features sit on the surface, not beyond it.
     edge_margin: float = 0.0
 
@@ -309,6 +320,20 @@ def _outline(grid: _Grid, occ: np.ndarray, s: ReconstructionSettings) -> FloatAr
     )
     if hull_cells == 0 or occ.sum() / hull_cells >= s.convex_fill:
         return _convex_simplify(_grow(hull, s.edge_margin), s.convex_simplify)
+    inside = grid.inside(hull)
+    notches, count = ndimage.label(
+        ndimage.binary_opening(inside & ~occ, structure=_disk(round(s.notch_opening / grid.cell)))
+    )
+    occ = inside.copy()
+    for label in range(1, count + 1):
+        cells = notches == label
+        if cells.sum() >= s.notch_share * hull_cells:
+            try:
+                occ &= ~grid.inside(_hull_polygon(grid.centres[cells]))
+            except ReconstructionError:
+                continue  # a degenerate (flat) notch: nothing to cut
+    if occ.sum() / hull_cells >= s.convex_fill:
+        return _convex_simplify(_grow(hull, s.edge_margin), s.convex_simplify)
     import contourpy
 
     padded = np.pad(occ.astype(float), 1)
@@ -327,6 +352,7 @@ def _outline(grid: _Grid, occ: np.ndarray, s: ReconstructionSettings) -> FloatAr
     poly = _simplify(best[:-1] if np.allclose(best[0], best[-1]) else best, s.simplify)
     if signed_area(poly) < 0.0:
         poly = poly[::-1]
+    poly = _fill_dents(poly, s.dent_depth)
     try:
         check_polygon(poly)
         pieces = len(convex_pieces(poly))
@@ -335,6 +361,27 @@ def _outline(grid: _Grid, occ: np.ndarray, s: ReconstructionSettings) -> FloatAr
     if pieces > s.max_pieces:  # a ragged outline, not a clean notch: the hull is safer
         return _convex_simplify(_grow(hull, s.edge_margin), s.convex_simplify)
     return poly
+
+
+def _fill_dents(polygon: FloatArray, depth: float) -> FloatArray:
+    """A CCW polygon without its reflex vertices that lie less than ``depth`` inside the
+    line joining their neighbours (the shallowest first, until none is left)."""
+    poly = [p for p in polygon]
+    while len(poly) > 3:
+        best, best_d = -1, depth
+        for i in range(len(poly)):
+            a, b, c = poly[i - 1], poly[i], poly[(i + 1) % len(poly)]
+            ac = c - a
+            cross = ac[0] * (b[1] - a[1]) - ac[1] * (b[0] - a[0])
+            if cross <= 0.0:
+                continue  # b right of a→c (a convex vertex of a CCW polygon), or collinear
+            d = cross / max(float(np.hypot(*ac)), 1e-12)
+            if d < best_d:
+                best, best_d = i, d
+        if best < 0:
+            break
+        poly.pop(best)
+    return np.asarray(poly)
 
 
 def _convex_simplify(polygon: FloatArray, tol: float) -> FloatArray:

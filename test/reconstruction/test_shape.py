@@ -93,3 +93,27 @@ def test_a_depth_stretch_leaves_a_seen_top_alone():
     _, shot = _shot("training_cube")
     rec = reconstruct(shot.features.positions, _normals(shot.features))
     assert rec.with_depth_scale(1.3) is rec
+
+
+def test_l_prism_stays_non_convex_under_the_perturbed_worlds_depth_noise():
+    """Noise frays the traced outline into slivers, bites and shallow dents; the hull
+    minus the real notch survives them (before: 4 of 4 of these shots became the hull)."""
+    from pioneer_push_predictor.experiments import take_shot
+    from pioneer_push_predictor.experiments.shapes import SHAPE_HEADING, SHAPE_POSE
+
+    spec = load_object(f"{VALIDATION}/val_l_prism.yaml")
+    world = World(spec, world="perturbed")
+    gen = np.random.default_rng([1, 23, 7])
+    x, y, yaw = SHAPE_POSE
+    true_area = abs(signed_area(spec.outline()))
+    non_convex, ratios = 0, []
+    for k in range(4):
+        pose = object_pose_on_ground(world, x, y, yaw + 0.5 * np.pi * k)
+        shot = take_shot(world, pose, SHAPE_HEADING, gen)
+        rec = reconstruct(shot.features.positions, _normals(shot.features))
+        if rec.completion is Completion.TOP:
+            hull = abs(signed_area(rec.footprint[_hull(rec.footprint)]))
+            non_convex += rec.area < 0.9 * hull
+            ratios.append(rec.area / true_area)
+    assert non_convex >= 3
+    assert np.mean(ratios) < 1.3
