@@ -257,6 +257,7 @@ def main() -> int:
             if result is not None:
                 groups[(result["completion"], world)].append(result)
     if args.cache is not None and not cached:
+        args.cache.parent.mkdir(parents=True, exist_ok=True)
         with args.cache.open("wb") as f:
             pickle.dump(dict(groups), f)
     default = START_FLOOR

@@ -126,6 +126,13 @@ class ReconstructionSettings:
     dent_depth: float = 0.02
     #: The footprint is grown by this (m): features sit on the surface, not beyond it.
     edge_margin: float = 0.0
+    #: A footprint read from a seen top is shrunk by this × the top features' height
+    #: noise (their robust spread about the median, m) along its outline: depth noise
+    #: scatters the edge features outwards, and the closing over their spacing keeps the
+    #: outermost. Fitted on validation shots (``scripts/reconstruction_check.py``: the
+    #: per-side inflation is ≈ 5 × that spread, 1–2 mm nominal, up to 9 mm in the
+    #: perturbed world).
+    noise_shrink: float = 5.0
 
     def __post_init__(self) -> None:
         if not (self.cell > 0.0 and self.closing_factor >= 0.0 and self.simplify >= 0.0):
@@ -405,6 +412,23 @@ def _convex_simplify(polygon: FloatArray, tol: float) -> FloatArray:
     return np.asarray(poly)
 
 
+def _shrunk(polygon: FloatArray, inset: float) -> FloatArray:
+    """``polygon`` (CCW) scaled about its area centroid so that its area drops by about
+    its perimeter × ``inset`` (m): an inward offset by ``inset``, for a shape without
+    thin parts (scaled by at least 0.8)."""
+    if inset <= 0.0:
+        return polygon
+    area = signed_area(polygon)
+    perimeter = float(np.linalg.norm(np.roll(polygon, -1, axis=0) - polygon, axis=1).sum())
+    factor = float(np.sqrt(max(1.0 - perimeter * inset / max(area, 1e-12), 0.64)))
+    q = np.roll(polygon, -1, axis=0)
+    cross = polygon[:, 0] * q[:, 1] - q[:, 0] * polygon[:, 1]
+    centre = np.array(
+        [((polygon[:, 0] + q[:, 0]) * cross).sum(), ((polygon[:, 1] + q[:, 1]) * cross).sum()]
+    ) / (3.0 * cross.sum())
+    return centre + factor * (polygon - centre)
+
+
 def _grow(polygon: FloatArray, margin: float) -> FloatArray:
     """A convex CCW polygon moved outwards by ``margin`` along each vertex's bisector."""
     if margin <= 0.0:
@@ -516,10 +540,12 @@ def reconstruct(
         dense = top_gap <= s.top_sparse_ratio * side_gap
         if dense and top_occ.sum() >= s.top_coverage * seen.sum():
             occ = seen | top_occ
+            z = pos[top, 2]
+            noise = 1.4826 * float(np.median(np.abs(z - np.median(z))))
+            footprint = _shrunk(_outline(grid, occ, s), s.noise_shrink * noise)
             return Reconstruction(
-                _outline(grid, occ, s), height, Completion.TOP, view, seen_far, width, spacing,
-                n_top,
-            )  # fmt: skip
+                footprint, height, Completion.TOP, view, seen_far, width, spacing, n_top
+            )
     circle = _fit_circle(pos[side, :2], nrm[side, :2], s)
     if circle is not None:
         centre, radius = circle
