@@ -117,7 +117,8 @@ def main() -> int:
         groups[(r["world"], r["shape"])].append(r)
         groups[(r["world"], "total")].append(r)
     table = [
-        "| world | shape | completions | IoU | area ratio | centroid error (cm) | height error (cm) |",
+        "| world | shape | completions | IoU | area ratio | centroid error (cm) "
+        "| height error (cm) |",
         "|---|---|---|---|---|---|---|",
     ]
     summary = {}
