@@ -60,7 +60,12 @@ from pioneer_push_predictor.learning import (
 )
 from pioneer_push_predictor.learning.calibration import tail_spread
 from pioneer_push_predictor.predictors import PushQuery
-from pioneer_push_predictor.predictors.learned import improved, improved_predictors
+from pioneer_push_predictor.predictors.learned import (
+    FlatCurved,
+    ProductOfExperts,
+    improved,
+    improved_predictors,
+)
 from pioneer_push_predictor.push_request import PushRequest, RequestError, Status
 
 if TYPE_CHECKING:
@@ -385,6 +390,9 @@ class PushService:
         self._waiting_lock = threading.Lock()
         self._registry: dict[tuple[str, int], Predictor] = {}
         self._improved_searches: tuple[int, tuple[PushPredictor, ...]] | None = None
+        #: The improved RO+kOE by k, on the searches they were built on.
+        self._improved_products: tuple[object, dict[int, ProductOfExperts | FlatCurved]]
+        self._improved_products = (None, {})
         #: Start poses of the current object (its number, then by link pose).
         self._start_poses: tuple[int, dict[tuple, tuple[FloatArray, float]]] = (0, {})
 
@@ -559,7 +567,7 @@ class PushService:
                         features, link, link_pose, action, robot_pose=robot_pose,
                         num_predictions=request.num_predictions or None,
                     )  # fmt: skip
-                    prediction = improved(self._improved(predictor), choice.env_contacts).predict(
+                    prediction = self._improved_product(predictor, choice.env_contacts).predict(
                         query, np.random.default_rng(self.settings.seed)
                     )
                 elif choice.kind is PredictorKind.REGISTRY:
@@ -624,6 +632,19 @@ class PushService:
             searches = improved_predictors(predictor.model, predictor.budget, predictor)
             self._improved_searches = (key, searches)
         return self._improved_searches[1]
+
+    def _improved_product(
+        self, predictor: PushPredictor, env_contacts: int
+    ) -> ProductOfExperts | FlatCurved:
+        """The improved RO+kOE on ``predictor``'s model, built once per model and ``k`` (a
+        flat + curved pair keeps its model selector's per-set fits)."""
+        searches = self._improved(predictor)
+        kept = self._improved_products
+        if kept[0] is not searches:
+            kept = self._improved_products = (searches, {})
+        if env_contacts not in kept[1]:
+            kept[1][env_contacts] = improved(searches, env_contacts)
+        return kept[1][env_contacts]
 
     def _from_registry(
         self, name: str, predictor: PushPredictor, features: SurfaceFeatures, link: Link,

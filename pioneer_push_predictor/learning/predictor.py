@@ -75,6 +75,9 @@ SEARCH_SPACES = ("se2", "se3")
 #: Per shot and kind, results kept by :meth:`ShotCache.memo` (contact candidates per link
 #: pose, experts per contact): requests on one shot reuse them.
 SHOT_MEMO_LIMIT = 64
+#: Expert products kept by a predictor (by their experts; the oldest dropped first):
+#: repeated requests on one shot multiply the same (cached) experts.
+PRODUCT_MEMO_LIMIT = 16
 
 _T = TypeVar("_T")
 
@@ -168,6 +171,9 @@ POE_BLOCK = 64
 LOG1P_CUTOFF = 30.0
 #: Exponents below this are clipped before ``exp`` (numpy's underflow path is slow).
 MIN_EXPONENT = -700.0
+#: An expert's sum of shifted kernels below this is summed again below its true largest
+#: kernel (:class:`ExpertProduct`): far below the shift, clipped exponents would count.
+MIN_SHIFTED_SUM = 1e-250
 
 
 def _quat_products_to_matrix() -> FloatArray:
@@ -209,15 +215,18 @@ class ExpertProduct:
     ‖t_b + a − R_b a − R_hᵀ c_k‖`` and ``⟨q_v, μ_k⟩ = ⟨q_b, q_h* μ_k q_h⟩``. In units of
     each expert's σ, with ``x = (t_b + a − R_b a)/σ`` and ``c_k`` scaled alike,
 
-        log k = (log w_k − ½‖c_k‖²) + ⟨x, c_k⟩ − ½‖x‖² + s + log1p(e^{−2s}),
-        s = κ|⟨q_b, μ_k⟩|,
+        log k = log w_k − ½‖x − c_k‖² + s + log1p(e^{−2s}),   s = κ|⟨q_b, μ_k⟩|,
 
-    so a block of candidates costs two small matrix products (the first two terms from
-    ``[x, 1]`` per expert, the rotation term for all experts at once); ``−½‖x‖²`` is
-    added per candidate after the sum over kernels, and the ``log1p`` term (only for
-    kernels almost antipodal to the candidate) is a factor after ``exp``. The kernels of
-    all experts sit side by side, unpadded, in work arrays reused from block to block
-    (fresh arrays of this size cost page faults on every call).
+    and ``log w_k − ½‖x − c_k‖² = (log w_k − ½‖c_k‖²) + ⟨x, c_k⟩ − ½‖x‖²``, so a block of
+    candidates costs two small matrix products: the position terms from ``[x, 1, −½‖x‖²]``
+    per expert, the rotation term for all experts at once. Each expert's log-sum-exp is
+    taken below the bound ``M_e = max_k log w_k + κ_e`` that no kernel exceeds (its shift
+    sits in the position product: no pass for a maximum, none to subtract it); only a
+    candidate whose kernels all lie far below it (sum below :data:`MIN_SHIFTED_SUM`) is
+    summed again below its largest kernel. The ``log1p`` term (only for kernels almost
+    antipodal to the candidate) is a factor after ``exp``. The kernels of all experts sit
+    side by side, unpadded, in work arrays reused from block to block (fresh arrays of
+    this size cost page faults on every call).
     """
 
     def __init__(self, experts: list[MotionExpert]) -> None:
@@ -228,17 +237,19 @@ class ExpertProduct:
         sizes = np.array([len(x.log_w) for x in experts])
         self._starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
         self._ends = self._starts + sizes
-        self._sizes = sizes
         n = int(sizes.sum())
-        #: Per expert ``(4, K_e)``: ``[c_kᵀ; log w_k − ½‖c_k‖²]`` (position terms).
+        #: Per expert ``(5, K_e)``: ``[c_kᵀ; log w_k − ½‖c_k‖² − M_e; 1]`` (position terms).
         self._lin: list[FloatArray] = []
+        #: ``(E,)`` the experts' bounds ``M_e``.
+        self._shift = np.array([np.max(x.log_w) + x.kappa for x in experts])
         #: ``(4, ΣK)``: ``κ_e μ_kᵀ`` of every expert's kernels (rotation terms).
         self._kmu = np.empty((4, n))
         for i, x in enumerate(experts):
             c = quat_rotate(h_conj[i], x.m_pos) * self._inv_sigma[i]
-            lin = np.empty((4, len(c)))
+            lin = np.empty((5, len(c)))
             lin[:3] = c.T
-            lin[3] = x.log_w - 0.5 * np.sum(c * c, axis=-1)
+            lin[3] = x.log_w - 0.5 * np.sum(c * c, axis=-1) - self._shift[i]
+            lin[4] = 1.0
             self._lin.append(lin)
             mu = quat_multiply(quat_multiply(h_conj[i], x.m_quat), h[i, 3:])
             self._kmu[:, self._starts[i] : self._ends[i]] = (x.kappa * mu).T
@@ -248,7 +259,7 @@ class ExpertProduct:
             * (gaussian_log_normalizer(x.sigma_p, 3) + log_vmf_normalizer(x.kappa) - LOG_2)
             for x in experts
         )
-        self._work: dict[int, tuple[FloatArray, FloatArray, np.ndarray]] = {}
+        self._work: tuple[FloatArray, FloatArray] | None = None
 
     def __call__(self, m_b: ArrayLike) -> FloatArray:
         """``(C,)`` PoE log-likelihoods of object motions ``m_b`` ``(C, 7)``."""
@@ -256,52 +267,64 @@ class ExpertProduct:
         n_e = len(self._lin)
         rot = _rotation_matrices(m_b[:, 3:])  # (C, 3, 3)
         rotated_a = np.einsum("cij,ej->eci", rot, self._a)
-        # [x, 1] per expert and candidate, x = (t_b + a − R_b a)/σ.
-        x1 = np.empty((n_e, len(m_b), 4))
-        x1[..., :3] = m_b[None, :, :3] + self._a[:, None, :]
-        x1[..., :3] -= rotated_a
-        x1[..., :3] *= self._inv_sigma[:, None, None]
-        x1[..., 3] = 1.0
-        half_x2 = 0.5 * np.einsum("eci,eci->ce", x1[..., :3], x1[..., :3])
+        # [x, 1, −½‖x‖²] per expert and candidate, x = (t_b + a − R_b a)/σ.
+        x5 = np.empty((n_e, len(m_b), 5))
+        x = x5[..., :3]
+        np.add(m_b[None, :, :3], self._a[:, None, :], out=x)
+        x -= rotated_a
+        x *= self._inv_sigma[:, None, None]
+        x5[..., 3] = 1.0
+        np.einsum("eci,eci->ec", x, x, out=x5[..., 4])
+        x5[..., 4] *= -0.5
         rows = np.empty((len(m_b), n_e))
         for lo in range(0, len(m_b), POE_BLOCK):
             hi = lo + POE_BLOCK
-            rows[lo:hi] = self._block(x1[:, lo:hi], m_b[lo:hi, 3:])
-        rows -= half_x2
+            rows[lo:hi] = self._block(x5[:, lo:hi], m_b[lo:hi, 3:])
+        rows += self._shift
         out: FloatArray = rows @ self._weight + self._const
         return out
 
-    def _buffers(self, n_c: int) -> tuple[FloatArray, FloatArray, np.ndarray]:
-        work = self._work.get(n_c)
-        if work is None:
-            shape = (n_c, self._kmu.shape[1])
-            work = (np.empty(shape), np.empty(shape), np.empty(shape, bool))
-            self._work[n_c] = work
-        return work
+    def _buffers(self, n_c: int) -> tuple[FloatArray, FloatArray]:
+        if self._work is None:
+            shape = (POE_BLOCK, self._kmu.shape[1])
+            self._work = (np.empty(shape), np.empty(shape))
+        log_k, kd = self._work
+        return log_k[:n_c], kd[:n_c]
 
-    def _block(self, x1: FloatArray, q: FloatArray) -> FloatArray:
-        """``(C, E)`` log Σ_k of each expert's kernels but ``−½‖x‖²``, for ``[x, 1]``
-        ``(E, C, 4)`` and quaternions ``q`` ``(C, 4)``."""
-        log_k, kd, mask = self._buffers(len(q))
-        # log k of every candidate (rows) and kernel (columns, the experts side by side):
-        # the position terms, then κ|⟨q, μ⟩|.
+    def _block(self, x5: FloatArray, q: FloatArray) -> FloatArray:
+        """``(C, E)`` log Σ_k of each expert's kernels less ``M_e``, for ``[x, 1, −½‖x‖²]``
+        ``(E, C, 5)`` and quaternions ``q`` ``(C, 4)``."""
+        log_k, kd = self._buffers(len(q))
+        # log k − M_e of every candidate (rows) and kernel (columns, the experts side by
+        # side): the position terms, then κ|⟨q, μ⟩|; all ≤ 0 (to rounding).
         for i, lin in enumerate(self._lin):
-            np.matmul(x1[i], lin, out=log_k[:, self._starts[i] : self._ends[i]])
+            np.matmul(x5[i], lin, out=log_k[:, self._starts[i] : self._ends[i]])
         np.matmul(q, self._kmu, out=kd)
         np.abs(kd, out=kd)
         log_k += kd
-        top = np.maximum.reduceat(log_k, self._starts, axis=1)  # (C, E)
-        log_k -= np.repeat(top, self._sizes, axis=1)
-        # Exponents far below the maximum are clipped (numpy's underflow path is slow).
-        np.less(log_k, MIN_EXPONENT, out=mask)
-        np.copyto(log_k, MIN_EXPONENT, where=mask)
+        # Exponents far below the bound are clipped (numpy's underflow path is slow).
+        np.maximum(log_k, MIN_EXPONENT, out=log_k)
         np.exp(log_k, out=log_k)
-        np.less(kd, LOG1P_CUTOFF, out=mask)  # elsewhere log1p(e^{−2|t|}) < 1e-26
-        if mask.any():
-            log_k[mask] *= 1.0 + np.exp(-2.0 * kd[mask])
-        out: FloatArray = np.log(np.add.reduceat(log_k, self._starts, axis=1))
-        out += top
+        if kd.min() < LOG1P_CUTOFF:  # elsewhere log1p(e^{−2|t|}) < 1e-26
+            near = kd < LOG1P_CUTOFF
+            log_k[near] *= 1.0 + np.exp(-2.0 * kd[near])
+        sums = np.add.reduceat(log_k, self._starts, axis=1)  # (C, E)
+        low = sums < MIN_SHIFTED_SUM
+        out: FloatArray = np.log(sums)
+        if low.any():
+            for c, e in zip(*np.nonzero(low), strict=True):
+                out[c, e] = self._exact(x5[e, c], kd[c, self._starts[e] : self._ends[e]], e)
         return out
+
+    def _exact(self, x5: FloatArray, kd: FloatArray, e: int) -> float:
+        """log Σ_k of expert ``e``'s kernels less ``M_e`` for one candidate (``[x, 1,
+        −½‖x‖²]`` ``(5,)``, its ``κ|⟨q, μ⟩|`` ``(K_e,)``), summed below its largest kernel."""
+        log_k = x5 @ self._lin[e] + kd
+        top = float(log_k.max())
+        terms = np.exp(np.maximum(log_k - top, MIN_EXPONENT))
+        near = kd < LOG1P_CUTOFF
+        terms[near] *= 1.0 + np.exp(-2.0 * kd[near])
+        return top + float(np.log(terms.sum()))
 
 
 class ShotCache:
@@ -362,9 +385,10 @@ class PushPredictor:
         #: (built when first asked for) and the environment contacts' ``Q^E`` — shared
         #: with the variants of this predictor (:meth:`variant`).
         self._shot = shot_cache or ShotCache()
-        #: The last experts scored and their product (the search's, reused by the Laplace
-        #: covariances of the same prediction).
-        self._last_product: tuple[list[MotionExpert], ExpertProduct] | None = None
+        #: Products of the experts scored lately, by the experts' ids (each entry holds its
+        #: experts, so no other object can take those ids while it is kept).
+        self._products: dict[tuple[int, ...], tuple[tuple[MotionExpert, ...], ExpertProduct]]
+        self._products = {}
 
     def variant(self, model: PushModel, density: DensityCalibration | None) -> PushPredictor:
         """A predictor on ``model`` — the same contact models with other motion models or
@@ -639,13 +663,17 @@ class PushPredictor:
         return compose(b_inv, state), score
 
     def _product(self, experts: list[MotionExpert]) -> ExpertProduct:
-        """The :class:`ExpertProduct` of ``experts`` (built once per list of experts)."""
-        last = self._last_product
-        if last is not None and last[0] is experts:
-            return last[1]
-        poe = ExpertProduct(experts)
-        self._last_product = (experts, poe)
-        return poe
+        """The :class:`ExpertProduct` of ``experts`` (built once per sequence of experts:
+        the search's is reused by the Laplace covariances, and by later requests whose
+        experts come from the shot's cache)."""
+        key = tuple(map(id, experts))
+        kept = self._products.pop(key, None)
+        if kept is None:
+            kept = (tuple(experts), ExpertProduct(experts))
+            if len(self._products) >= PRODUCT_MEMO_LIMIT:
+                del self._products[next(iter(self._products))]
+        self._products[key] = kept  # the newest last
+        return kept[1]
 
     @staticmethod
     def _lift_planar(finals: FloatArray, b: FloatArray) -> FloatArray:

@@ -98,6 +98,15 @@ class ModelSelector:
             raise LearningError(msg)
         self.models = tuple(models)
         self.names = tuple(names)
+        #: :func:`robust_curvature_fit` of each set's contact model, by (set, link): a
+        #: function of the model alone (it sorts every kernel's descriptors).
+        self._fits: dict[tuple[int, Link], tuple[np.ndarray, np.ndarray]] = {}
+
+    def _fit(self, i: int, link: Link) -> tuple[np.ndarray, np.ndarray]:
+        fit = self._fits.get((i, link))
+        if fit is None:
+            fit = self._fits[(i, link)] = robust_curvature_fit(self.models[i].contact_models[link])
+        return fit
 
     def familiarity(
         self,
@@ -127,7 +136,7 @@ class ModelSelector:
                 continue
             omega = np.exp(-cs.distance_lambda * d[near] ** 2)
             patches[i] = patch_median(features.curvatures[near], omega)
-            fits[i] = robust_curvature_fit(model.contact_models[link])
+            fits[i] = self._fit(i, link)
         if not fits:
             return scores
         sigma = np.sqrt(np.mean([f[1] ** 2 for f in fits.values()], axis=0))

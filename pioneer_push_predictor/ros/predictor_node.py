@@ -16,7 +16,9 @@
   the same answer. The answer names the link and predictor used, gives the object's rigid
   motion per prediction (``predicted_motions``) and a 6×6 covariance per prediction, and a
   start pose ``start_standoff`` clear of the object seen.
-- Publishes the last prediction on ``predicted_poses`` (MarkerArray, :mod:`.markers`).
+- Publishes the last prediction on ``predicted_poses`` (MarkerArray, :mod:`.markers`)
+  while it has a subscriber (drawing the shot's points costs a loaded machine's node
+  several ms per answer); an answer nobody watched is drawn when a subscriber appears.
 
 Threads: features arrive in their own callback group, predictions run in another and
 query poses in a third, on a :class:`~rclpy.executors.MultiThreadedExecutor`, so features
@@ -261,7 +263,7 @@ class PredictorNode(Node):
             self._publish_query_poses, callback_group=query_group
         )
         self._query_timer = self.create_timer(
-            QUERY_LISTENER_CHECK_S, self._publish_query_poses, callback_group=query_group
+            QUERY_LISTENER_CHECK_S, self._check_listeners, callback_group=query_group
         )
         self._service = self.create_service(
             PredictPush, "predict_push", self._on_predict, callback_group=self._work_group
@@ -374,6 +376,13 @@ class PredictorNode(Node):
         """Subscriptions matched to ``query_poses`` and its per-link topics."""
         pubs = (self._query_pub, *self._query_link_pubs.values())
         return sum(p.get_subscription_count() for p in pubs)
+
+    def _check_listeners(self) -> None:
+        """Every :data:`QUERY_LISTENER_CHECK_S`: the current object's query poses and the
+        last answer's markers for subscribers that appeared since."""
+        if self._markers_job is not None and self._marker_pub.get_subscription_count():
+            self._markers_guard.trigger()
+        self._publish_query_poses()
 
     def _publish_query_poses(self) -> None:
         seen = self._core.latest
@@ -499,7 +508,10 @@ class PredictorNode(Node):
         return response
 
     def _publish_markers(self) -> None:
-        """The markers of the latest answer (older ones not drawn yet are skipped)."""
+        """The markers of the latest answer (older ones not drawn yet are skipped), if
+        anyone subscribes (else the answer waits for :meth:`_check_listeners`)."""
+        if not self._marker_pub.get_subscription_count():
+            return
         with self._markers_lock:
             job, self._markers_job = self._markers_job, None
         if job is None:

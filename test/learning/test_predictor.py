@@ -149,7 +149,6 @@ def test_best_link_skips_a_link_without_query_poses(synthetic, monkeypatch):
 
 def test_expert_product_equals_the_sum_of_expert_log_densities():
     from pioneer_push_predictor.geometry import random_poses
-    from pioneer_push_predictor.learning.motion import MotionExpert
     from pioneer_push_predictor.learning.predictor import (
         POE_BLOCK,
         ExpertProduct,
@@ -157,14 +156,64 @@ def test_expert_product_equals_the_sum_of_expert_log_densities():
     )
 
     rng = np.random.default_rng(7)
+    experts = _random_experts(rng, ((30, 0.01, 200.0), (7, 0.03, 50.0), (12, 0.005, 900.0)))
+    m_b = random_poses(rng, (3 * POE_BLOCK + 5,), 0.05)  # several blocks, one partial
+    want = poe_log_likelihood(experts, m_b)
+    got = ExpertProduct(experts)(m_b)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9)
+
+
+def _random_experts(rng, specs):
+    from pioneer_push_predictor.geometry import random_poses
+    from pioneer_push_predictor.learning.motion import MotionExpert
+
     experts = []
-    for k, sigma, kappa in ((30, 0.01, 200.0), (7, 0.03, 50.0), (12, 0.005, 900.0)):
+    for k, sigma, kappa in specs:
         m = random_poses(rng, (k,), 0.05)
         log_w = rng.normal(size=k)
         log_w -= np.logaddexp.reduce(log_w)
         experts.append(MotionExpert(random_poses(rng, (), 0.1), m[:, :3], m[:, 3:], log_w,
                                     sigma, kappa))  # fmt: skip
-    m_b = random_poses(rng, (3 * POE_BLOCK + 5,), 0.05)  # several blocks, one partial
+    return experts
+
+
+def test_expert_product_sums_far_candidates_below_their_own_largest_kernel():
+    """Candidates whose kernels all lie far below the product's shift (here metres away
+    with σ = 5 mm: every kernel below exp(-700)) still score as the plain sum does."""
+    from pioneer_push_predictor.geometry import random_poses
+    from pioneer_push_predictor.learning.predictor import ExpertProduct, poe_log_likelihood
+
+    rng = np.random.default_rng(11)
+    experts = _random_experts(rng, ((20, 0.005, 400.0), (9, 0.02, 100.0)))
+    m_b = random_poses(rng, (40,), 0.05)
+    m_b[::3, :3] += [1.5, -0.7, 0.2]  # far from every kernel of the σ = 5 mm expert
     want = poe_log_likelihood(experts, m_b)
+    assert want[::3].max() < -1000.0  # the far ones are far indeed
     got = ExpertProduct(experts)(m_b)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9)
+
+
+def test_predictor_keeps_expert_products_by_their_experts(monkeypatch):
+    import pioneer_push_predictor.learning.predictor as predictor_module
+    from pioneer_push_predictor.learning.predictor import PRODUCT_MEMO_LIMIT
+
+    rng = np.random.default_rng(3)
+    predictor = PushPredictor.__new__(PushPredictor)
+    predictor._products = {}
+    built = []
+
+    class Counting(predictor_module.ExpertProduct):
+        def __init__(self, experts):
+            built.append(experts)
+            super().__init__(experts)
+
+    monkeypatch.setattr(predictor_module, "ExpertProduct", Counting)
+    experts = _random_experts(rng, ((5, 0.01, 100.0), (4, 0.02, 50.0)))
+    first = predictor._product(experts)
+    assert predictor._product(list(experts)) is first  # the same experts, another list
+    assert predictor._product(experts[::-1]) is not first  # another product
+    for _ in range(PRODUCT_MEMO_LIMIT + 3):
+        predictor._product(_random_experts(rng, ((3, 0.01, 100.0),)))
+    assert len(predictor._products) == PRODUCT_MEMO_LIMIT
+    assert predictor._product(experts) is not first  # dropped, built again
+    assert len(built) == 2 + (PRODUCT_MEMO_LIMIT + 3) + 1
