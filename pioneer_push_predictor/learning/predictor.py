@@ -206,6 +206,32 @@ def _rotation_matrices(q: FloatArray) -> FloatArray:
     return rows.reshape(-1, 3, 3)
 
 
+def _compose_one(a: FloatArray, b: FloatArray) -> FloatArray:
+    """:func:`~pioneer_push_predictor.geometry.compose` of one pose ``a`` ``(7,)`` with
+    poses ``b`` ``(C, 7)``: the same operations in the same order (the same values, bit
+    for bit), without the general function's checks and broadcasting (the search composes
+    once per annealing step)."""
+    ax, ay, az, aw = a[3], a[4], a[5], a[6]
+    vx, vy, vz = b[:, 0], b[:, 1], b[:, 2]
+    out = np.empty(b.shape)
+    # a_t + quat_rotate(a_q, b_t): t = 2 (a_xyz × v), then v + w t + a_xyz × t.
+    tx = ay * vz - az * vy
+    ty = az * vx - ax * vz
+    tz = ax * vy - ay * vx
+    tx *= 2.0
+    ty *= 2.0
+    tz *= 2.0
+    out[:, 0] = a[0] + (vx + aw * tx + (ay * tz - az * ty))
+    out[:, 1] = a[1] + (vy + aw * ty + (az * tx - ax * tz))
+    out[:, 2] = a[2] + (vz + aw * tz + (ax * ty - ay * tx))
+    bx, by, bz, bw = b[:, 3], b[:, 4], b[:, 5], b[:, 6]
+    out[:, 3] = aw * bx + ax * bw + ay * bz - az * by
+    out[:, 4] = aw * by - ax * bz + ay * bw + az * bx
+    out[:, 5] = aw * bz + ax * by - ay * bx + az * bw
+    out[:, 6] = aw * bw - ax * bx - ay * by - az * bz
+    return out
+
+
 class ExpertProduct:
     """``Σ_e log M_e(m_b)`` of a list of experts, all at once: the same values as
     :func:`poe_log_likelihood` (to rounding), several times faster.
@@ -646,13 +672,13 @@ class PushPredictor:
             finals = self._lift_planar(finals, b)
         poe = self._product(experts)
         b_inv = inverse(b)  # relative(b, x) = compose(b_inv, x), b_inv once
-        loglik = poe(compose(b_inv, finals)).reshape(n_c, n_s)
+        loglik = poe(_compose_one(b_inv, finals)).reshape(n_c, n_s)
         pick = np.argmax(loglik, axis=1)
         state = finals.reshape(n_c, n_s, 7)[np.arange(n_c), pick]
         score = loglik[np.arange(n_c), pick]
         for t in np.linspace(bud.t_start, bud.t_end, bud.iterations):
             proposal = self._perturb(state, t, gen)
-            new = poe(compose(b_inv, proposal))
+            new = poe(_compose_one(b_inv, proposal))
             delta = new - score
             with np.errstate(over="ignore"):
                 accept = (delta >= 0.0) | (
@@ -660,7 +686,7 @@ class PushPredictor:
                 )
             state = np.where(accept[:, None], proposal, state)
             score = np.where(accept, new, score)
-        return compose(b_inv, state), score
+        return _compose_one(b_inv, state), score
 
     def _product(self, experts: list[MotionExpert]) -> ExpertProduct:
         """The :class:`ExpertProduct` of ``experts`` (built once per sequence of experts:

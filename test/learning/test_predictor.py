@@ -217,3 +217,13 @@ def test_predictor_keeps_expert_products_by_their_experts(monkeypatch):
     assert len(predictor._products) == PRODUCT_MEMO_LIMIT
     assert predictor._product(experts) is not first  # dropped, built again
     assert len(built) == 2 + (PRODUCT_MEMO_LIMIT + 3) + 1
+
+
+def test_compose_one_is_compose_bit_for_bit():
+    from pioneer_push_predictor.geometry import random_poses
+    from pioneer_push_predictor.learning.predictor import _compose_one
+
+    rng = np.random.default_rng(5)
+    for n in (1, 7, 300):
+        a, b = random_poses(rng, (), 2.0), random_poses(rng, (n,), 2.0)
+        np.testing.assert_array_equal(_compose_one(a, b), compose(a, b))
