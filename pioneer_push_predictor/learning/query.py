@@ -536,13 +536,19 @@ def _anneal_discrete(
         return 0
     state = int(gen.integers(n))
     best = state
-    for t in np.linspace(1.0, 0.1, max(iterations, 1)):
-        near = np.flatnonzero(distances[state] <= t * extent)
+    # The same steps as one t at a time: radii and temperatures by the same products,
+    # scores as Python floats (the same IEEE differences, without numpy's scalar calls).
+    temps = np.linspace(1.0, 0.1, max(iterations, 1))
+    radii = temps * extent
+    scales = 0.05 * temps
+    values = np.asarray(score, dtype=np.float64).tolist()
+    for i in range(len(temps)):
+        near = np.flatnonzero(distances[state] <= radii[i])
         proposal = int(near[gen.integers(len(near))])
-        delta = score[proposal] - score[state]
-        if delta >= 0.0 or gen.uniform() < np.exp(delta / (0.05 * t)):
+        delta = values[proposal] - values[state]
+        if delta >= 0.0 or gen.uniform() < np.exp(delta / scales[i]):
             state = proposal
-            if score[state] > score[best]:
+            if values[state] > values[best]:
                 best = state
     return best
 

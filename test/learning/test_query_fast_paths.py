@@ -101,3 +101,38 @@ def test_a_link_built_alone_predicts_as_after_both_links(synthetic, link):
     np.testing.assert_array_equal(got.log_likelihoods, want.log_likelihoods)
     other = Link.SIDE if link is Link.FRONT else Link.FRONT
     assert other in eager._shot.of(features) and other not in lazy._shot.of(features)
+
+
+def _plain_anneal(score, distances, extent, iterations, gen):
+    """The contact frame's annealing one temperature at a time, on numpy scalars."""
+    n = len(score)
+    if n == 1:
+        return 0
+    state = int(gen.integers(n))
+    best = state
+    for t in np.linspace(1.0, 0.1, max(iterations, 1)):
+        near = np.flatnonzero(distances[state] <= t * extent)
+        proposal = int(near[gen.integers(len(near))])
+        delta = score[proposal] - score[state]
+        if delta >= 0.0 or gen.uniform() < np.exp(delta / (0.05 * t)):
+            state = proposal
+            if score[state] > score[best]:
+                best = state
+    return best
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_contact_frame_annealing_takes_the_plain_steps(seed):
+    from pioneer_push_predictor.learning.query import _anneal_discrete
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 80))
+    positions = rng.normal(size=(n, 3)) * 0.05
+    distances = np.linalg.norm(positions[None] - positions[:, None], axis=-1)
+    score = rng.normal(size=n) * 0.3  # close scores: many uphill and downhill moves
+    extent = float(np.max(np.ptp(positions, axis=0)))
+    a, b = np.random.default_rng(seed + 100), np.random.default_rng(seed + 100)
+    assert _anneal_discrete(score, distances, extent, 60, a) == _plain_anneal(
+        score, distances, extent, 60, b
+    )
+    assert a.uniform() == b.uniform()  # the same draws were taken
