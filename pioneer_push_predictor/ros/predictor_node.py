@@ -35,6 +35,7 @@ It needs only ``/surface_features``: nothing that only the fake driver publishes
 
 from __future__ import annotations
 
+import array
 import gc
 import threading
 import traceback
@@ -42,6 +43,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from geometry_msgs.msg import PoseArray
 from pioneer_push_predictor_interfaces.srv import PredictPush
 from rcl_interfaces.msg import (
@@ -498,8 +500,9 @@ class PredictorNode(Node):
         response.predicted_motions = PoseArray(
             header=header, poses=[conv.pose_to_msg(p) for p in answer.motions]
         )
-        response.log_likelihoods = [float(v) for v in prediction.log_likelihoods]
-        response.covariances = answer.covariances.reshape(-1).tolist()
+        # float64[] fields as array('d'): the message takes them without checking each value.
+        response.log_likelihoods = _doubles(prediction.log_likelihoods)
+        response.covariances = _doubles(answer.covariances)
         response.compute_time = float(prediction.compute_time)
         self.predictions += 1
         with self._markers_lock:
@@ -522,6 +525,11 @@ class PredictorNode(Node):
             self._marker_pub.publish(markers)
         except Exception as err:  # drawing must not cost the node
             self.get_logger().warning(f"no markers for this prediction: {err}")
+
+
+def _doubles(values: Any) -> array.array:
+    """``values`` (any shape) as a flat ``array('d')``, the same doubles."""
+    return array.array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
 
 
 def _frozen_node() -> PredictorNode:
