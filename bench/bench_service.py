@@ -7,7 +7,11 @@ over both links and the trained twists (front straight/left/right, side straight
 best of both straight). Three measurements, each the wall-clock round trip (call →
 answer) and the predictor's own ``compute_time``:
 
-- ``repeated``: ``--calls`` requests on one shot (the shot's caches are warm);
+- ``repeated``: ``--calls`` requests on one shot, each one a request asked before on it:
+  first one untimed round of the cycled requests (``warm_up``, its round trips reported
+  apart — its second call is the first for the other link on the shot and builds that
+  link's query density, which the first request after the shot did not need), then the
+  timed ones (the shot's caches are warm);
 - ``first_after_new_shot``: for each of ``--shots`` new shots (MuJoCo depth shots of the
   cylinder, each from its own seed and pose), the time from publishing the shot's
   ``/surface_features`` to the answer about it (a request sent right after the shot; the
@@ -210,7 +214,15 @@ def main() -> None:
             "requests_per_shot": asks, **phase_end(start, len(first)),
         }  # fmt: skip
 
-        # Repeated requests on the last shot.
+        # Repeated requests on the last shot: one round of the cycled requests first (the
+        # other link's query density is built in it), reported apart.
+        warm_up = []
+        for i in range(len(REQUESTS)):
+            seconds, response = _call(clients[0], _request(i))
+            if response is None or response.status != PredictPush.Response.OK:
+                sys.exit(f"bench_service: refused: {response and response.message}")
+            warm_up.append({"call": i, "request": list(REQUESTS[i]), "round_trip_s": seconds,
+                            "compute_time_s": response.compute_time})  # fmt: skip
         repeated, repeated_compute = [], []
         start = phase_start()
         for i in range(args.calls):
@@ -222,7 +234,7 @@ def main() -> None:
         slowest = sorted(range(len(repeated)), key=lambda i: -repeated[i])[:5]
         results["repeated"] = {
             "round_trip_s": _stats(repeated), "compute_time_s": _stats(repeated_compute),
-            "errors": 0, **phase_end(start, args.calls),
+            "errors": 0, **phase_end(start, args.calls), "warm_up": warm_up,
             "slowest": [{"call": i, "request": list(REQUESTS[i % len(REQUESTS)]),
                          "round_trip_s": repeated[i], "compute_time_s": repeated_compute[i]}
                         for i in slowest],
@@ -264,6 +276,8 @@ def main() -> None:
                 f"{r['load_average_1min'][0]:.1f} -> {r['load_average_1min'][1]:.1f}",
                 flush=True,
             )
+        trips = ", ".join(f"{w['round_trip_s'] * 1000:.0f}" for w in warm_up)
+        print(f"{'repeated warm-up':>22}: round trips {trips} ms", flush=True)
     finally:
         spinner.stop()
         for node in nodes:

@@ -253,12 +253,24 @@ class ExpertProduct:
     antipodal to the candidate) is a factor after ``exp``. The kernels of all experts sit
     side by side, unpadded, in work arrays reused from block to block (fresh arrays of
     this size cost page faults on every call).
+
+    With a ``frame`` ``b`` ``(7,)`` it scores world poses ``f`` instead, as the motions
+    ``m_b = b⁻¹ ∘ f`` (the search's candidates are world poses: no composition per
+    step): the kernels and ``a`` turn with ``b`` once (``‖x‖`` and ``⟨x, c_k⟩`` do not
+    change), ``x = (t_f − t_b + R_b a − R_f a)/σ`` and ``⟨q_b* q_f, μ⟩ = ⟨q_f, q_b μ⟩``.
     """
 
-    def __init__(self, experts: list[MotionExpert]) -> None:
+    def __init__(self, experts: list[MotionExpert], frame: ArrayLike | None = None) -> None:
         h = np.stack([x.h for x in experts])
         h_conj = quat_conjugate(h[:, 3:])
         self._a = quat_rotate(h_conj, h[:, :3])  # (E, 3)
+        if frame is None:
+            turn = None
+            self._offset = self._a  # t + a − R a
+        else:
+            b = _as_float(frame, 7, "frame").reshape(7)
+            turn = b[3:]
+            self._offset = quat_rotate(turn, self._a) - b[:3]  # t_f − t_b + R_b a − R_f a
         self._inv_sigma = np.array([1.0 / x.sigma_p for x in experts])
         sizes = np.array([len(x.log_w) for x in experts])
         self._starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
@@ -273,11 +285,13 @@ class ExpertProduct:
         for i, x in enumerate(experts):
             c = quat_rotate(h_conj[i], x.m_pos) * self._inv_sigma[i]
             lin = np.empty((5, len(c)))
-            lin[:3] = c.T
+            lin[:3] = (c if turn is None else quat_rotate(turn, c)).T
             lin[3] = x.log_w - 0.5 * np.sum(c * c, axis=-1) - self._shift[i]
             lin[4] = 1.0
             self._lin.append(lin)
             mu = quat_multiply(quat_multiply(h_conj[i], x.m_quat), h[i, 3:])
+            if turn is not None:
+                mu = quat_multiply(turn, mu)
             self._kmu[:, self._starts[i] : self._ends[i]] = (x.kappa * mu).T
         self._weight = np.array([x.weight for x in experts])
         self._const = sum(
@@ -288,7 +302,8 @@ class ExpertProduct:
         self._work: tuple[FloatArray, FloatArray] | None = None
 
     def __call__(self, m_b: ArrayLike) -> FloatArray:
-        """``(C,)`` PoE log-likelihoods of object motions ``m_b`` ``(C, 7)``."""
+        """``(C,)`` PoE log-likelihoods of object motions ``m_b`` ``(C, 7)`` (with a
+        ``frame``: of world poses)."""
         m_b = _as_float(m_b, 7, "object motions").reshape(-1, 7)
         n_e = len(self._lin)
         rot = _rotation_matrices(m_b[:, 3:])  # (C, 3, 3)
@@ -296,7 +311,7 @@ class ExpertProduct:
         # [x, 1, −½‖x‖²] per expert and candidate, x = (t_b + a − R_b a)/σ.
         x5 = np.empty((n_e, len(m_b), 5))
         x = x5[..., :3]
-        np.add(m_b[None, :, :3], self._a[:, None, :], out=x)
+        np.add(m_b[None, :, :3], self._offset[:, None, :], out=x)
         x -= rotated_a
         x *= self._inv_sigma[:, None, None]
         x5[..., 3] = 1.0
@@ -413,7 +428,7 @@ class PushPredictor:
         self._shot = shot_cache or ShotCache()
         #: Products of the experts scored lately, by the experts' ids (each entry holds its
         #: experts, so no other object can take those ids while it is kept).
-        self._products: dict[tuple[int, ...], tuple[tuple[MotionExpert, ...], ExpertProduct]]
+        self._products: dict[tuple, tuple[tuple[MotionExpert, ...], ExpertProduct]]
         self._products = {}
 
     def variant(self, model: PushModel, density: DensityCalibration | None) -> PushPredictor:
@@ -555,14 +570,14 @@ class PushPredictor:
     ) -> FloatArray:
         """``(K, 3, 3)`` Laplace covariances of the PoE over final ``(x, y, yaw)``."""
         yaw_b = float(yaw_from_quat(b[3:]))
-        poe = self._product(experts)
+        poe = self._product(experts, b)
 
         def log_likelihood(xyyaw: FloatArray) -> FloatArray:
             poses = np.empty((len(xyyaw), 7))
             poses[:, :2] = xyyaw[:, :2]
             poses[:, 2] = b[2]
             poses[:, 3:] = quat_multiply(quat_from_yaw(xyyaw[:, 2] - yaw_b), b[3:])
-            return poe(relative(b, poses))
+            return poe(poses)
 
         modes = np.column_stack([finals[:, :2], yaw_from_quat(finals[:, 3:])])
         return laplace_covariances(log_likelihood, modes)
@@ -670,15 +685,14 @@ class PushPredictor:
         finals = compose(b, samples)  # object poses after the push (world)
         if self.search == "se2":
             finals = self._lift_planar(finals, b)
-        poe = self._product(experts)
-        b_inv = inverse(b)  # relative(b, x) = compose(b_inv, x), b_inv once
-        loglik = poe(_compose_one(b_inv, finals)).reshape(n_c, n_s)
+        poe = self._product(experts, b)  # scores world poses f as m_b = b⁻¹ ∘ f
+        loglik = poe(finals).reshape(n_c, n_s)
         pick = np.argmax(loglik, axis=1)
         state = finals.reshape(n_c, n_s, 7)[np.arange(n_c), pick]
         score = loglik[np.arange(n_c), pick]
         for t in np.linspace(bud.t_start, bud.t_end, bud.iterations):
             proposal = self._perturb(state, t, gen)
-            new = poe(_compose_one(b_inv, proposal))
+            new = poe(proposal)
             delta = new - score
             with np.errstate(over="ignore"):
                 accept = (delta >= 0.0) | (
@@ -686,16 +700,17 @@ class PushPredictor:
                 )
             state = np.where(accept[:, None], proposal, state)
             score = np.where(accept, new, score)
-        return _compose_one(b_inv, state), score
+        return _compose_one(inverse(b), state), score
 
-    def _product(self, experts: list[MotionExpert]) -> ExpertProduct:
-        """The :class:`ExpertProduct` of ``experts`` (built once per sequence of experts:
-        the search's is reused by the Laplace covariances, and by later requests whose
-        experts come from the shot's cache)."""
-        key = tuple(map(id, experts))
+    def _product(self, experts: list[MotionExpert], frame: FloatArray) -> ExpertProduct:
+        """The :class:`ExpertProduct` of ``experts`` on world poses about ``frame`` (the
+        object's pose; built once per sequence of experts and frame: the search's is reused
+        by the Laplace covariances, and by later requests whose experts come from the
+        shot's cache)."""
+        key = (*map(id, experts), np.asarray(frame, dtype=np.float64).tobytes())
         kept = self._products.pop(key, None)
         if kept is None:
-            kept = (tuple(experts), ExpertProduct(experts))
+            kept = (tuple(experts), ExpertProduct(experts, frame))
             if len(self._products) >= PRODUCT_MEMO_LIMIT:
                 del self._products[next(iter(self._products))]
         self._products[key] = kept  # the newest last

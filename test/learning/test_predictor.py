@@ -161,6 +161,10 @@ def test_expert_product_equals_the_sum_of_expert_log_densities():
     want = poe_log_likelihood(experts, m_b)
     got = ExpertProduct(experts)(m_b)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9)
+    # About a frame b, of the world poses b ∘ m_b.
+    b = random_poses(rng, (), 1.0)
+    got = ExpertProduct(experts, b)(compose(b, m_b))
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9)
 
 
 def _random_experts(rng, specs):
@@ -203,20 +207,22 @@ def test_predictor_keeps_expert_products_by_their_experts(monkeypatch):
     built = []
 
     class Counting(predictor_module.ExpertProduct):
-        def __init__(self, experts):
+        def __init__(self, experts, frame):
             built.append(experts)
-            super().__init__(experts)
+            super().__init__(experts, frame)
 
     monkeypatch.setattr(predictor_module, "ExpertProduct", Counting)
     experts = _random_experts(rng, ((5, 0.01, 100.0), (4, 0.02, 50.0)))
-    first = predictor._product(experts)
-    assert predictor._product(list(experts)) is first  # the same experts, another list
-    assert predictor._product(experts[::-1]) is not first  # another product
+    b = make_pose([1.0, 0.2, 0.1], quat_from_yaw(0.4))
+    first = predictor._product(experts, b)
+    assert predictor._product(list(experts), b.copy()) is first  # the same experts and frame
+    assert predictor._product(experts[::-1], b) is not first  # other experts
+    assert predictor._product(experts, b + [0.01, 0, 0, 0, 0, 0, 0]) is not first  # other frame
     for _ in range(PRODUCT_MEMO_LIMIT + 3):
-        predictor._product(_random_experts(rng, ((3, 0.01, 100.0),)))
+        predictor._product(_random_experts(rng, ((3, 0.01, 100.0),)), b)
     assert len(predictor._products) == PRODUCT_MEMO_LIMIT
-    assert predictor._product(experts) is not first  # dropped, built again
-    assert len(built) == 2 + (PRODUCT_MEMO_LIMIT + 3) + 1
+    assert predictor._product(experts, b) is not first  # dropped, built again
+    assert len(built) == 3 + (PRODUCT_MEMO_LIMIT + 3) + 1
 
 
 def test_compose_one_is_compose_bit_for_bit():

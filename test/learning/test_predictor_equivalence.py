@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import pioneer_push_predictor.learning.predictor as predictor_module
+from pioneer_push_predictor.geometry import relative
 from pioneer_push_predictor.learning import (
     STRAIGHT,
     TURN_LEFT,
@@ -27,13 +28,17 @@ DENSITY = DensityCalibration(scale=1.0, sigma_xy=0.01, sigma_yaw=0.05)
 
 
 class _PlainProduct:
-    """The reference: Σ_e w_e log M_e(m_b) by each expert's own log density."""
+    """The reference: Σ_e w_e log M_e(m_b) by each expert's own log density (of the world
+    poses' motions ``m_b = b⁻¹ ∘ f`` about a ``frame`` ``b``)."""
 
-    def __init__(self, experts):
+    def __init__(self, experts, frame=None):
         self.experts = experts
+        self.frame = frame
 
-    def __call__(self, m_b):
-        return poe_log_likelihood(self.experts, np.asarray(m_b, dtype=np.float64).reshape(-1, 7))
+    def __call__(self, poses):
+        poses = np.asarray(poses, dtype=np.float64).reshape(-1, 7)
+        m_b = poses if self.frame is None else relative(self.frame, poses)
+        return poe_log_likelihood(self.experts, m_b)
 
 
 def _assert_same(got, want):
