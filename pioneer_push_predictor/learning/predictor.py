@@ -232,6 +232,22 @@ def _compose_one(a: FloatArray, b: FloatArray) -> FloatArray:
     return out
 
 
+class WorkArrays:
+    """Two flat work arrays that :class:`ExpertProduct` s share (those of one predictor:
+    its products are kept per request, their work arrays need not be), grown as needed."""
+
+    def __init__(self) -> None:
+        self._arrays: tuple[FloatArray, FloatArray] = (np.empty(0), np.empty(0))
+
+    def get(self, rows: int, cols: int) -> tuple[FloatArray, FloatArray]:
+        """Two contiguous ``(rows, cols)`` views of the arrays (their values left over)."""
+        size = rows * cols
+        if len(self._arrays[0]) < size:
+            self._arrays = (np.empty(size), np.empty(size))
+        a, b = self._arrays
+        return a[:size].reshape(rows, cols), b[:size].reshape(rows, cols)
+
+
 class ExpertProduct:
     """``Σ_e log M_e(m_b)`` of a list of experts, all at once: the same values as
     :func:`poe_log_likelihood` (to rounding), several times faster.
@@ -251,8 +267,9 @@ class ExpertProduct:
     candidate whose kernels all lie far below it (sum below :data:`MIN_SHIFTED_SUM`) is
     summed again below its largest kernel. The ``log1p`` term (only for kernels almost
     antipodal to the candidate) is a factor after ``exp``. The kernels of all experts sit
-    side by side, unpadded, in work arrays reused from block to block (fresh arrays of
-    this size cost page faults on every call).
+    side by side, unpadded, in work arrays reused from block to block and shared by a
+    predictor's products (:class:`WorkArrays`; fresh arrays of this size cost page faults
+    on every call).
 
     With a ``frame`` ``b`` ``(7,)`` it scores world poses ``f`` instead, as the motions
     ``m_b = b⁻¹ ∘ f`` (the search's candidates are world poses: no composition per
@@ -260,7 +277,12 @@ class ExpertProduct:
     change), ``x = (t_f − t_b + R_b a − R_f a)/σ`` and ``⟨q_b* q_f, μ⟩ = ⟨q_f, q_b μ⟩``.
     """
 
-    def __init__(self, experts: list[MotionExpert], frame: ArrayLike | None = None) -> None:
+    def __init__(
+        self,
+        experts: list[MotionExpert],
+        frame: ArrayLike | None = None,
+        work: WorkArrays | None = None,
+    ) -> None:
         h = np.stack([x.h for x in experts])
         h_conj = quat_conjugate(h[:, 3:])
         self._a = quat_rotate(h_conj, h[:, :3])  # (E, 3)
@@ -299,7 +321,7 @@ class ExpertProduct:
             * (gaussian_log_normalizer(x.sigma_p, 3) + log_vmf_normalizer(x.kappa) - LOG_2)
             for x in experts
         )
-        self._work: tuple[FloatArray, FloatArray] | None = None
+        self._work = work or WorkArrays()
 
     def __call__(self, m_b: ArrayLike) -> FloatArray:
         """``(C,)`` PoE log-likelihoods of object motions ``m_b`` ``(C, 7)`` (with a
@@ -326,11 +348,7 @@ class ExpertProduct:
         return out
 
     def _buffers(self, n_c: int) -> tuple[FloatArray, FloatArray]:
-        if self._work is None:
-            shape = (POE_BLOCK, self._kmu.shape[1])
-            self._work = (np.empty(shape), np.empty(shape))
-        log_k, kd = self._work
-        return log_k[:n_c], kd[:n_c]
+        return self._work.get(n_c, self._kmu.shape[1])
 
     def _block(self, x5: FloatArray, q: FloatArray) -> FloatArray:
         """``(C, E)`` log Σ_k of each expert's kernels less ``M_e``, for ``[x, 1, −½‖x‖²]``
@@ -430,6 +448,8 @@ class PushPredictor:
         #: experts, so no other object can take those ids while it is kept).
         self._products: dict[tuple, tuple[tuple[MotionExpert, ...], ExpertProduct]]
         self._products = {}
+        #: The work arrays of its products (one pair: a predictor scores one block at a time).
+        self._work = WorkArrays()
 
     def variant(self, model: PushModel, density: DensityCalibration | None) -> PushPredictor:
         """A predictor on ``model`` — the same contact models with other motion models or
@@ -710,7 +730,7 @@ class PushPredictor:
         key = (*map(id, experts), np.asarray(frame, dtype=np.float64).tobytes())
         kept = self._products.pop(key, None)
         if kept is None:
-            kept = (tuple(experts), ExpertProduct(experts, frame))
+            kept = (tuple(experts), ExpertProduct(experts, frame, self._work))
             if len(self._products) >= PRODUCT_MEMO_LIMIT:
                 del self._products[next(iter(self._products))]
         self._products[key] = kept  # the newest last

@@ -204,12 +204,13 @@ def test_predictor_keeps_expert_products_by_their_experts(monkeypatch):
     rng = np.random.default_rng(3)
     predictor = PushPredictor.__new__(PushPredictor)
     predictor._products = {}
+    predictor._work = predictor_module.WorkArrays()
     built = []
 
     class Counting(predictor_module.ExpertProduct):
-        def __init__(self, experts, frame):
+        def __init__(self, experts, frame, work):
             built.append(experts)
-            super().__init__(experts, frame)
+            super().__init__(experts, frame, work)
 
     monkeypatch.setattr(predictor_module, "ExpertProduct", Counting)
     experts = _random_experts(rng, ((5, 0.01, 100.0), (4, 0.02, 50.0)))

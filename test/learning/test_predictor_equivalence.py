@@ -31,7 +31,7 @@ class _PlainProduct:
     """The reference: Σ_e w_e log M_e(m_b) by each expert's own log density (of the world
     poses' motions ``m_b = b⁻¹ ∘ f`` about a ``frame`` ``b``)."""
 
-    def __init__(self, experts, frame=None):
+    def __init__(self, experts, frame=None, work=None):
         self.experts = experts
         self.frame = frame
 
