@@ -444,9 +444,9 @@ class PushPredictor:
         #: (built when first asked for) and the environment contacts' ``Q^E`` — shared
         #: with the variants of this predictor (:meth:`variant`).
         self._shot = shot_cache or ShotCache()
-        #: Products of the experts scored lately, by the experts' ids (each entry holds its
-        #: experts, so no other object can take those ids while it is kept).
-        self._products: dict[tuple, tuple[tuple[MotionExpert, ...], ExpertProduct]]
+        #: Products of the experts scored lately, by the experts' ids and the frame (each
+        #: entry holds its experts, so no other object can take those ids while it is kept).
+        self._products: dict[tuple[object, ...], tuple[tuple[MotionExpert, ...], ExpertProduct]]
         self._products = {}
         #: The work arrays of its products (one pair: a predictor scores one block at a time).
         self._work = WorkArrays()
