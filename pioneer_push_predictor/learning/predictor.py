@@ -290,7 +290,7 @@ class ExpertProduct:
             turn = None
             self._offset = self._a  # t + a − R a
         else:
-            b = _as_float(frame, 7, "frame").reshape(7)
+            b = np.asarray(frame, dtype=np.float64).reshape(7)
             turn = b[3:]
             self._offset = quat_rotate(turn, self._a) - b[:3]  # t_f − t_b + R_b a − R_f a
         self._inv_sigma = np.array([1.0 / x.sigma_p for x in experts])
