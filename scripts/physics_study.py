@@ -144,7 +144,8 @@ def run_world(world: str, args, out: Path) -> tuple[dict, list[str]]:
         groups["tall"] = TALL
     objects = tuple(o for g in groups.values() for o in g)
     settings = EvaluationSettings(
-        objects=objects, predictors=PREDICTORS, query_poses=args.query_poses,
+        objects=objects, predictors=tuple(args.predictors.split(",")),
+        query_poses=args.query_poses,
         repeats=args.repeats, seed=args.seed, models=(str(default_model_path()),), world=world,
     )  # fmt: skip
     t0 = time.time()
@@ -205,6 +206,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--worlds", nargs="+", default=["nominal", "perturbed"])
     parser.add_argument("--no-pictures", dest="pictures", action="store_false")
+    parser.add_argument(
+        "--predictors", default=",".join(PREDICTORS), help="comma-separated predictor names"
+    )
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "physics")
     args = parser.parse_args(argv)
     for world in args.worlds:

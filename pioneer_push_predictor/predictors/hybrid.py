@@ -67,6 +67,13 @@ class HybridVariant(Enum):
     REFINE = "refine"
 
 
+#: The temper of the learned experts: the β with the lowest best-prediction d_norm over
+#: the validation pushes of both worlds (``scripts/physics_calibration.py --contacts 1
+#: --shots 2``, results/physics_calibration/shots2_hybrid: mean of the two worlds' means
+#: 0.0234 at β 0.01 against 0.0245 at β 0 and 0.0257 at the earlier 0.3).
+BETA = 0.01
+
+
 @dataclass(frozen=True)
 class HybridSettings:
     """``beta``: temper of the learned experts; ``num_env_contacts``: object–environment
@@ -75,7 +82,7 @@ class HybridSettings:
     ``refine`` (step sizes shrink linearly to a tenth); ``physics``: the proposals."""
 
     variant: HybridVariant = HybridVariant.REWEIGHT
-    beta: float = 0.3
+    beta: float = BETA
     num_env_contacts: int = 3
     floor_log_density: float = -30.0
     refine_steps: int = 20
