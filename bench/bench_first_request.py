@@ -50,13 +50,13 @@ def main() -> None:
     args = parser.parse_args()
     command = "PYTHONPATH=$PWD python " + " ".join(sys.argv)
 
+    from pioneer_push_predictor.config import shipped_model_path
     from pioneer_push_predictor.learning import query as query_module
     from pioneer_push_predictor.push_request import RequestLimits, validate_request
     from pioneer_push_predictor.push_service import (
         PushService,
         ServiceSettings,
         features_from_arrays,
-        shipped_model_path,
     )
     from pioneer_push_predictor.ros.memory import (
         keep_resident_size_flat,

@@ -80,9 +80,9 @@ def main() -> None:
         "--timestep", type=float, help="physics step of the rollouts (s; default: the predictor's)"
     )
     args = parser.parse_args()
-    from pioneer_push_predictor.training import default_model_path
+    from pioneer_push_predictor.config import shipped_model_path
 
-    model = load_model(args.model or default_model_path())
+    model = load_model(args.model or shipped_model_path())
     resources = PredictorResources(model=model)
     results: dict = {
         "machine": {

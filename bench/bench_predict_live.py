@@ -35,8 +35,7 @@ def main() -> None:
     from rclpy.executors import MultiThreadedExecutor
     from rclpy.parameter import Parameter
 
-    from pioneer_push_predictor.config import config_files
-    from pioneer_push_predictor.push_service import shipped_model_path
+    from pioneer_push_predictor.config import config_files, shipped_model_path
     from pioneer_push_predictor.ros.dds import use_large_message_profile
     from pioneer_push_predictor.ros.predictor_node import PredictorNode
     from pioneer_push_predictor.ros.processes import node_command

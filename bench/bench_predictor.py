@@ -29,6 +29,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from pioneer_push_predictor.commands.evaluate import parse_actions  # noqa: E402
+from pioneer_push_predictor.config import shipped_model_path  # noqa: E402
 from pioneer_push_predictor.geometry import compose, make_pose, pose_distance, quat_from_yaw  # noqa: E402
 from pioneer_push_predictor.learning import (  # noqa: E402
     DEFAULT_BUDGET,
@@ -50,7 +51,6 @@ from pioneer_push_predictor.predictors import (  # noqa: E402
     PushQuery,
     build_predictor,
 )
-from pioneer_push_predictor.training import default_model_path  # noqa: E402
 
 PREDICTORS = ("ro", "ro3oe", "ro5oe", "ro_paper", "ro3oe_paper", "ro5oe_paper")
 
@@ -89,7 +89,7 @@ def main() -> None:
     if args.model == "synthetic":
         model, _, _, _ = synthetic_training_set(contacts_per_link=30, repeats=3, seed=args.seed)
     else:
-        model = load_model(args.model or default_model_path())
+        model = load_model(args.model or shipped_model_path())
     size = np.array([0.2, 0.3, 0.3])
     pose = make_pose([1.1, 0.15, 0.15], quat_from_yaw(-0.3))
     features = box_shot(size, pose, SYNTHETIC_CAMERA, rng=args.seed)
@@ -141,7 +141,7 @@ def main() -> None:
         "what": "seconds per prediction (wall; cpu_*: process CPU time, which a loaded machine "
         f"inflates less), one core, synthetic cuboid shot, action {tuple(action)}, front link",
         "command": command,
-        "model": args.model or str(default_model_path()),
+        "model": args.model or str(shipped_model_path()),
         "machine": {
             "python": platform.python_version(),
             "cpu": platform.processor(),

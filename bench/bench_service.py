@@ -68,7 +68,7 @@ def _cpu_seconds(pid: int) -> float:
 
 
 def _model(path: Path | None, workdir: Path) -> tuple[Path, str]:
-    from pioneer_push_predictor.push_service import shipped_model_path
+    from pioneer_push_predictor.config import shipped_model_path
 
     if path is not None:
         return path, "given"

@@ -44,6 +44,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("bench/results/start_poses.json"))
     args = parser.parse_args()
 
+    from pioneer_push_predictor.config import shipped_model_path
     from pioneer_push_predictor.features import extract_features
     from pioneer_push_predictor.geometry import make_pose, quat_from_yaw
     from pioneer_push_predictor.learning import PushPredictor, load_model
@@ -53,7 +54,6 @@ def main() -> None:
         PushService,
         ServiceSettings,
         features_from_arrays,
-        shipped_model_path,
     )
     from pioneer_push_predictor.sim import World, library, load_object, viewing_pose
     from pioneer_push_predictor.sim.world import PENETRATION_TOL

@@ -1,4 +1,4 @@
-"""Where the shipped configuration lives (pure core).
+"""Where the shipped configuration and the shipped model live (pure core).
 
 From a source checkout (``make setup`` installs it editable) the repository's ``config/``
 folder is used, so edits take effect at once; from an installed package (colcon, pip),
@@ -11,6 +11,8 @@ import sys
 from pathlib import Path
 
 PACKAGE = "pioneer_push_predictor"
+#: The shipped model file, inside the package (next to its ``.json`` record).
+SHIPPED_MODEL = Path(__file__).resolve().parent / "data" / "models" / "default.npz"
 
 
 class ConfigError(FileNotFoundError):
@@ -37,3 +39,9 @@ def config_dir() -> Path:
 def config_files() -> list[Path]:
     """Every shipped parameter file, sorted; each node reads its own section of each."""
     return sorted(config_dir().glob("*.yaml"))
+
+
+def shipped_model_path() -> Path:
+    """The shipped model file (``pioneer_push_predictor/data/models/default.npz``): what
+    the predictor node, ``demo``, ``evaluate`` and ``train --default`` use by default."""
+    return SHIPPED_MODEL

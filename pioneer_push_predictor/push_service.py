@@ -32,7 +32,6 @@ import threading
 import time
 from dataclasses import dataclass
 from enum import Enum
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -42,13 +41,10 @@ from pioneer_push_predictor.features import FeaturesError, SurfaceFeatures, esti
 from pioneer_push_predictor.geometry import compose, inverse, make_pose, yaw_from_quat
 from pioneer_push_predictor.geometry.se3 import FloatArray
 from pioneer_push_predictor.learning import (
-    DEFAULT_BUDGET,
-    PAPER_BUDGET,
     Action,
     BaselinePredictor,
     LearningError,
     NoContactError,
-    PredictorBudget,
     PushPrediction,
     PushPredictor,
     QueryPoses,
@@ -72,8 +68,6 @@ from pioneer_push_predictor.robot import (
     link_pose_from_base,
 )
 
-#: Budget names accepted by the node's ``budget`` parameter.
-BUDGETS: dict[str, PredictorBudget] = {"default": DEFAULT_BUDGET, "paper": PAPER_BUDGET}
 #: Feature positions (m, odom) and curvature descriptors beyond these are refused: no
 #: object the robot can push is that far away or that sharp, and the densities' squared
 #: distances would overflow.
@@ -91,13 +85,6 @@ BACKOFF_STEP = 0.0005
 BACKOFF_BLOCK = 24
 #: Start poses kept per object (by link pose; the oldest dropped first).
 START_POSE_MEMO = 64
-
-
-def shipped_model_path() -> Path:
-    """Where the shipped model lives (``pioneer_push_predictor/data/models/default.npz``)."""
-    from pioneer_push_predictor.training.model import default_model_path
-
-    return default_model_path()
 
 
 class PredictionError(RuntimeError):

@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pioneer_push_predictor.geometry import compose, inverse, make_pose, quat_from_yaw
-from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float, transform_points
+from pioneer_push_predictor.geometry.se3 import FloatArray, as_float, transform_points
 
 # ------------------------------------------------------------------ the base (docs/method.md)
 
@@ -156,7 +156,7 @@ def distance_to_link_face(points: ArrayLike, link_pose: ArrayLike, link: Link | 
     frame posed at ``link_pose`` (world). Used to weight features in contact models.
     """
     geometry = LINKS[parse_link(link)]
-    local = transform_points(inverse(link_pose), _as_float(points, 3, "points"))
+    local = transform_points(inverse(link_pose), as_float(points, 3, "points"))
     half = 0.5 * geometry.size
     dy = np.maximum(np.abs(local[..., 1]) - half[1], 0.0)
     dz = np.maximum(np.abs(local[..., 2]) - half[2], 0.0)

@@ -73,9 +73,9 @@ def fit(rows: list[dict], familiarity: bool, tails: bool):
 
 
 def main() -> int:
+    from pioneer_push_predictor.config import shipped_model_path
     from pioneer_push_predictor.experiments import RunOptions, load_push_set
     from pioneer_push_predictor.learning import load_model
-    from pioneer_push_predictor.training import default_model_path
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs=2, default=(0, 1))
@@ -88,7 +88,7 @@ def main() -> int:
     args = parser.parse_args()
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
-    model = load_model(default_model_path())
+    model = load_model(shipped_model_path())
     validation = load_push_set(args.validation)
     draws = [draw(model, validation, s, args.shape_contacts, args.pushes, options)
              for s in args.seeds]  # fmt: skip

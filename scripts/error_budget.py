@@ -20,20 +20,20 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from pioneer_push_predictor.config import shipped_model_path  # noqa: E402
 from pioneer_push_predictor.evaluation.budget import (  # noqa: E402
     BudgetSettings,
     budget_markdown,
     error_budget,
 )
 from pioneer_push_predictor.experiments import RunOptions  # noqa: E402
-from pioneer_push_predictor.training import default_model_path  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument(
         "--model",
-        default=str(default_model_path()),
+        default=str(shipped_model_path()),
         help="the model file (default: the shipped model)",
     )
     parser.add_argument(

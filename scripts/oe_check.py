@@ -47,6 +47,7 @@ class Job:
 
 def predict(job: Job) -> list[tuple[str, str, float]]:
     """``(predictor, model set, best d_norm)`` of each predictor that answered."""
+    from pioneer_push_predictor.config import shipped_model_path
     from pioneer_push_predictor.experiments import worker_cache
     from pioneer_push_predictor.learning import LearningError, load_model
     from pioneer_push_predictor.metrics import pose_errors, predicted_true_poses
@@ -56,9 +57,8 @@ def predict(job: Job) -> list[tuple[str, str, float]]:
         PushQuery,
         build_predictor,
     )
-    from pioneer_push_predictor.training import default_model_path
 
-    model = worker_cache(("model", "default"), lambda: load_model(default_model_path()))
+    model = worker_cache(("model", "default"), lambda: load_model(shipped_model_path()))
     p = job.push
     query = PushQuery(job.features, p.link, p.link_pose, p.action, robot_pose=p.robot_start)
     out = []
@@ -76,9 +76,9 @@ def predict(job: Job) -> list[tuple[str, str, float]]:
 
 
 def main() -> int:
+    from pioneer_push_predictor.config import shipped_model_path
     from pioneer_push_predictor.experiments import RunOptions, run_jobs, shape_pushes
     from pioneer_push_predictor.learning import load_model
-    from pioneer_push_predictor.training import default_model_path
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--contacts", type=int, default=5, help="contacts per link and shape")
@@ -88,7 +88,7 @@ def main() -> int:
     args = parser.parse_args()
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
-    model = load_model(default_model_path())
+    model = load_model(shipped_model_path())
     shapes = shape_pushes(model, SHAPES, args.contacts, args.seed, options)
     jobs = [Job(sp.name, sp.shot.features, p, 1000 * i + j)
             for i, sp in enumerate(shapes) for j, p in enumerate(sp.pushes)]  # fmt: skip

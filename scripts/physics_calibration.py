@@ -75,19 +75,19 @@ def member_poses(job: Job):
     frame, the truth, the completion, each member's d_norm and the learned experts' log
     density at each member (the hybrid's judges: RO+3OE with their familiarity weights,
     each clipped as the hybrid clips it); None when the physics predictor refuses."""
+    from pioneer_push_predictor.config import shipped_model_path
     from pioneer_push_predictor.experiments import worker_cache
     from pioneer_push_predictor.geometry import compose, inverse
     from pioneer_push_predictor.learning import LearningError, load_model
     from pioneer_push_predictor.metrics import planar_poses, pose_errors
     from pioneer_push_predictor.predictors import PredictorError, PredictorResources, PushQuery
     from pioneer_push_predictor.predictors.hybrid import HybridPredictor, HybridSettings
-    from pioneer_push_predictor.training import default_model_path
 
     def build():
         from pioneer_push_predictor.learning import context_model
         from pioneer_push_predictor.predictors.physics import PhysicsSettings
 
-        model = load_model(default_model_path())
+        model = load_model(shipped_model_path())
         physics = PhysicsSettings() if job.timestep is None else PhysicsSettings(
             timestep=job.timestep)  # fmt: skip
         return HybridPredictor(context_model(model), PredictorResources(model=model),
@@ -223,9 +223,9 @@ def tail_check(pairs, world: str = "perturbed") -> dict:
 
 
 def main() -> int:
+    from pioneer_push_predictor.config import shipped_model_path
     from pioneer_push_predictor.experiments import RunOptions, run_jobs, shape_pushes
     from pioneer_push_predictor.learning import load_model
-    from pioneer_push_predictor.training import default_model_path
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--contacts", type=int, default=2, help="contacts per link and shape")
@@ -240,7 +240,7 @@ def main() -> int:
     args = parser.parse_args()
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
-    model = load_model(default_model_path())
+    model = load_model(shipped_model_path())
     objects = args.shapes.split(",") if args.shapes else list(SHAPES)
     groups: dict[tuple[str, str], list] = defaultdict(list)
     cached = args.cache is not None and args.cache.exists()

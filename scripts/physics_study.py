@@ -134,10 +134,10 @@ def pictures(objects, settings, out: Path, names=("physics", "hybrid")) -> list[
 
 
 def run_world(world: str, args, out: Path) -> tuple[dict, list[str]]:
+    from pioneer_push_predictor.config import shipped_model_path
     from pioneer_push_predictor.evaluation import EvaluationSettings, evaluate, write_summary
     from pioneer_push_predictor.evaluation.protocol import protocol_dict
     from pioneer_push_predictor.experiments import RunOptions
-    from pioneer_push_predictor.training import default_model_path
 
     groups = {"library": LIBRARY, "examples": EXAMPLES}
     if world == "perturbed":
@@ -145,7 +145,7 @@ def run_world(world: str, args, out: Path) -> tuple[dict, list[str]]:
     objects = tuple(o for g in groups.values() for o in g)
     settings = EvaluationSettings(
         objects=objects, predictors=PREDICTORS, query_poses=args.query_poses,
-        repeats=args.repeats, seed=args.seed, models=(str(default_model_path()),), world=world,
+        repeats=args.repeats, seed=args.seed, models=(str(shipped_model_path()),), world=world,
     )  # fmt: skip
     t0 = time.time()
     pushed, outcomes = evaluate(settings, RunOptions(workers=args.workers, progress=True))

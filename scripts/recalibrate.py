@@ -23,12 +23,13 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def main() -> int:
+    from pioneer_push_predictor.config import shipped_model_path
     from pioneer_push_predictor.experiments import RunOptions, load_push_set, shape_pushes
     from pioneer_push_predictor.learning import load_model, save_model
-    from pioneer_push_predictor.training import default_model_path, recalibrate_model
+    from pioneer_push_predictor.training import recalibrate_model
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", type=Path, default=default_model_path(), help="tuned model")
+    parser.add_argument("--model", type=Path, default=shipped_model_path(), help="tuned model")
     parser.add_argument("--out", type=Path, help="where to write it (default: --model)")
     parser.add_argument("--validation", type=Path,
                         default=ROOT / "build/datasets/validation_set.npz")  # fmt: skip

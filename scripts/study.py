@@ -113,9 +113,9 @@ def make_datasets(data_dir: Path, options: RunOptions) -> dict[str, Path]:
 def make_models(datasets: dict[str, Path], model_dir: Path) -> dict[str, Path]:
     """The cube's 100- and 200-push models with the shipped model's tuning, the shipped
     model itself as the 500-push one, and the cylinder's 500-push model (flat + curved)."""
-    from pioneer_push_predictor.training import default_model_path
+    from pioneer_push_predictor.config import shipped_model_path
 
-    shipped = default_model_path()
+    shipped = shipped_model_path()
     runs = {f"cube_{n}": (datasets["cube"], n) for n in SIZES if n != 500}
     runs["cylinder_500"] = (datasets["cylinder"], 500)
     out = {"cube_500": shipped}

@@ -55,8 +55,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from pioneer_push_predictor.config import shipped_model_path
     from pioneer_push_predictor.evaluation.push_outcome import outcome_table
-    from pioneer_push_predictor.push_service import shipped_model_path
     from pioneer_push_predictor.sim import load_object
     from pioneer_push_predictor.sim.errors import SimError
 

@@ -112,6 +112,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from pioneer_push_predictor.config import shipped_model_path
     from pioneer_push_predictor.evaluation import (
         EvaluationError,
         EvaluationSettings,
@@ -122,9 +123,8 @@ def run(args: argparse.Namespace) -> int:
         write_table,
     )
     from pioneer_push_predictor.learning import ModelFileError, load_model
-    from pioneer_push_predictor.training import default_model_path
 
-    models = args.model or (str(default_model_path()),)
+    models = args.model or (str(shipped_model_path()),)
     try:
         for path in models:
             load_model(path)  # refuse missing, damaged or other-version files up front

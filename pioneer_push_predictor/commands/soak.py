@@ -47,7 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pioneer_push_predictor.push_service import shipped_model_path
+    from pioneer_push_predictor.config import shipped_model_path
     from pioneer_push_predictor.soak import SoakError
     from pioneer_push_predictor.soak.settings import SoakSettings
 

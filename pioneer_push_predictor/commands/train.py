@@ -100,8 +100,9 @@ def _say(line: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from pioneer_push_predictor.config import shipped_model_path
     from pioneer_push_predictor.learning import ModelFileError
-    from pioneer_push_predictor.training import TrainingError, default_model_path
+    from pioneer_push_predictor.training import TrainingError
     from pioneer_push_predictor.training.pipeline import make_default_sets, train_model_file
 
     command = "pioneer-push train " + shlex.join(sys.argv[2:] if len(sys.argv) > 2 else [])
@@ -113,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         if args.default:
             sets = make_default_sets(args.data_dir, args.action_range, run_options(args), _say)
-            inputs, out = sets.training_inputs(inputs), out or default_model_path()
+            inputs, out = sets.training_inputs(inputs), out or shipped_model_path()
             command = "pioneer-push train --default" + (
                 " --action-range" if args.action_range else ""
             )

@@ -504,9 +504,9 @@ def all_test_pushes(
     # set share them: they are learned from the same shot).
     reference = _model(settings.models[0]) if settings.models else None
     if reference is None:
-        from pioneer_push_predictor.training.model import default_model_path
+        from pioneer_push_predictor.config import shipped_model_path
 
-        reference = _model(str(default_model_path()))
+        reference = _model(str(shipped_model_path()))
     objects = []
     for i, obj in enumerate(settings.objects):
         try:

@@ -5,6 +5,8 @@ from pioneer_push_predictor.geometry.screw import pose_exp, pose_log, pose_power
 from pioneer_push_predictor.geometry.se3 import (
     IDENTITY_POSE,
     IDENTITY_QUAT,
+    FloatArray,
+    as_float,
     compose,
     inverse,
     make_pose,
@@ -41,7 +43,9 @@ from pioneer_push_predictor.geometry.se3 import (
 __all__ = [
     "IDENTITY_POSE",
     "IDENTITY_QUAT",
+    "FloatArray",
     "GeometryError",
+    "as_float",
     "compose",
     "inverse",
     "make_pose",

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 
 from pioneer_push_predictor.geometry.se3 import (
     FloatArray,
-    _as_float,
+    as_float,
     quat_from_rotvec,
     quat_to_rotvec,
 )
@@ -56,7 +56,7 @@ def _apply(omega: FloatArray, first: FloatArray, second: FloatArray, x: FloatArr
 
 def pose_log(pose: ArrayLike) -> FloatArray:
     """``(..., 6)`` twists ``[ρ, ω]`` with ``exp([ρ, ω]) = pose`` (rotation angle in [0, π])."""
-    pose = _as_float(pose, 7, "pose")
+    pose = as_float(pose, 7, "pose")
     omega = quat_to_rotvec(pose[..., 3:])
     theta = np.linalg.norm(omega, axis=-1)
     rho = _apply(omega, np.full(theta.shape, -0.5), _inverse_coefficient(theta), pose[..., :3])
@@ -65,7 +65,7 @@ def pose_log(pose: ArrayLike) -> FloatArray:
 
 def pose_exp(twist: ArrayLike) -> FloatArray:
     """``(..., 7)`` poses of twists ``[ρ, ω]`` ``(..., 6)`` (the inverse of :func:`pose_log`)."""
-    twist = _as_float(twist, 6, "twist")
+    twist = as_float(twist, 6, "twist")
     rho, omega = twist[..., :3], twist[..., 3:]
     a, b = _coefficients(np.linalg.norm(omega, axis=-1))
     return np.concatenate([_apply(omega, a, b, rho), quat_from_rotvec(omega)], axis=-1)

@@ -30,7 +30,10 @@ IDENTITY_QUAT: FloatArray = np.array([0.0, 0.0, 0.0, 1.0])
 IDENTITY_POSE: FloatArray = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
 
 
-def _as_float(x: ArrayLike, last: int, what: str) -> FloatArray:
+def as_float(x: ArrayLike, last: int, what: str) -> FloatArray:
+    """``x`` as a float64 array whose last axis has length ``last``; raises
+    :class:`GeometryError` (naming ``what``) otherwise. Every function taking poses or
+    quaternions checks its input with it."""
     arr = np.asarray(x, dtype=np.float64)
     if arr.ndim == 0 or arr.shape[-1] != last:
         msg = f"{what} must have shape (..., {last}), got {arr.shape}"
@@ -43,7 +46,7 @@ def _as_float(x: ArrayLike, last: int, what: str) -> FloatArray:
 
 def quat_normalize(q: ArrayLike) -> FloatArray:
     """Unit quaternions ``(..., 4)``; raises :class:`GeometryError` on (near-)zero norm."""
-    q = _as_float(q, 4, "quaternion")
+    q = as_float(q, 4, "quaternion")
     norm = np.linalg.norm(q, axis=-1, keepdims=True)
     if np.any(~np.isfinite(norm)) or np.any(norm < MIN_QUAT_NORM):
         msg = "quaternion with zero or non-finite norm cannot be normalised"
@@ -54,13 +57,13 @@ def quat_normalize(q: ArrayLike) -> FloatArray:
 
 def quat_canonical(q: ArrayLike) -> FloatArray:
     """The representative of ``±q`` with ``qw >= 0`` (same rotation)."""
-    q = _as_float(q, 4, "quaternion")
+    q = as_float(q, 4, "quaternion")
     return np.where(q[..., 3:4] < 0.0, -q, q)
 
 
 def quat_conjugate(q: ArrayLike) -> FloatArray:
     """Inverse rotation of unit quaternions: ``[-x, -y, -z, w]``."""
-    q = _as_float(q, 4, "quaternion")
+    q = as_float(q, 4, "quaternion")
     out: FloatArray = q * np.array([-1.0, -1.0, -1.0, 1.0])
     return out
 
@@ -74,8 +77,8 @@ def _batch(a: FloatArray, b: FloatArray) -> tuple[int, ...]:
 
 def quat_multiply(a: ArrayLike, b: ArrayLike) -> FloatArray:
     """Hamilton product ``a ⊗ b`` (rotate by ``b`` first, then ``a``)."""
-    a = _as_float(a, 4, "quaternion")
-    b = _as_float(b, 4, "quaternion")
+    a = as_float(a, 4, "quaternion")
+    b = as_float(b, 4, "quaternion")
     ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
     out: FloatArray = np.empty((*_batch(a, b), 4))
@@ -88,8 +91,8 @@ def quat_multiply(a: ArrayLike, b: ArrayLike) -> FloatArray:
 
 def quat_rotate(q: ArrayLike, v: ArrayLike) -> FloatArray:
     """Rotate vectors ``(..., 3)`` by unit quaternions ``(..., 4)``."""
-    q = _as_float(q, 4, "quaternion")
-    v = _as_float(v, 3, "vector")
+    q = as_float(q, 4, "quaternion")
+    v = as_float(v, 3, "vector")
     xyz = q[..., :3]
     w = q[..., 3:4]
     t = _cross(xyz, v)
@@ -111,7 +114,7 @@ def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
 
 def quat_to_matrix(q: ArrayLike) -> FloatArray:
     """Rotation matrices ``(..., 3, 3)`` of unit quaternions ``(..., 4)``."""
-    q = _as_float(q, 4, "quaternion")
+    q = as_float(q, 4, "quaternion")
     x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     xx, yy, zz = x * x, y * y, z * z
     xy, xz, yz = x * y, x * z, y * z
@@ -173,14 +176,14 @@ def matrix_to_quat(m: ArrayLike) -> FloatArray:
 
 def quat_from_axis_angle(axis: ArrayLike, angle: ArrayLike) -> FloatArray:
     """Quaternions for rotations by ``angle`` (rad) about unit ``axis`` ``(..., 3)``."""
-    axis = _as_float(axis, 3, "axis")
+    axis = as_float(axis, 3, "axis")
     half = 0.5 * np.asarray(angle, dtype=np.float64)[..., None]
     return np.concatenate([axis * np.sin(half), np.cos(half)], axis=-1)
 
 
 def quat_from_rotvec(rotvec: ArrayLike) -> FloatArray:
     """Exponential map: rotation vectors ``(..., 3)`` (axis × angle, rad) → quaternions."""
-    rotvec = _as_float(rotvec, 3, "rotation vector")
+    rotvec = as_float(rotvec, 3, "rotation vector")
     angle = np.linalg.norm(rotvec, axis=-1, keepdims=True)
     half = 0.5 * angle
     # sin(half)/angle, with its limit 1/2 at zero.
@@ -191,7 +194,7 @@ def quat_from_rotvec(rotvec: ArrayLike) -> FloatArray:
 
 def quat_to_rotvec(q: ArrayLike) -> FloatArray:
     """Logarithm map: unit quaternions → rotation vectors ``(..., 3)``, angle in [0, π]."""
-    q = quat_canonical(_as_float(q, 4, "quaternion"))
+    q = quat_canonical(as_float(q, 4, "quaternion"))
     xyz = q[..., :3]
     sin_half = np.linalg.norm(xyz, axis=-1, keepdims=True)
     angle = 2.0 * np.arctan2(sin_half, q[..., 3:4])
@@ -208,7 +211,7 @@ def quat_from_yaw(yaw: ArrayLike) -> FloatArray:
 
 def yaw_from_quat(q: ArrayLike) -> FloatArray:
     """Heading (rad, in (-π, π]) of the rotated x axis projected on the ground plane."""
-    q = _as_float(q, 4, "quaternion")
+    q = as_float(q, 4, "quaternion")
     x, y, z, w = np.moveaxis(q, -1, 0)
     yaw: FloatArray = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
     return yaw
@@ -216,8 +219,8 @@ def yaw_from_quat(q: ArrayLike) -> FloatArray:
 
 def quat_distance(q1: ArrayLike, q2: ArrayLike) -> FloatArray:
     """The paper's angular distance ``1 − (q1·q2)²`` in [0, 1]; 0 for the same rotation."""
-    q1 = _as_float(q1, 4, "quaternion")
-    q2 = _as_float(q2, 4, "quaternion")
+    q1 = as_float(q1, 4, "quaternion")
+    q2 = as_float(q2, 4, "quaternion")
     dot = np.sum(q1 * q2, axis=-1)
     out: FloatArray = np.clip(1.0 - dot * dot, 0.0, 1.0)
     return out
@@ -225,8 +228,8 @@ def quat_distance(q1: ArrayLike, q2: ArrayLike) -> FloatArray:
 
 def quat_angle(q1: ArrayLike, q2: ArrayLike) -> FloatArray:
     """Geodesic angle (rad, in [0, π]) between the rotations of unit quaternions."""
-    q1 = _as_float(q1, 4, "quaternion")
-    q2 = _as_float(q2, 4, "quaternion")
+    q1 = as_float(q1, 4, "quaternion")
+    q2 = as_float(q2, 4, "quaternion")
     dot = np.abs(np.sum(q1 * q2, axis=-1))
     angle: FloatArray = 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))
     return angle
@@ -234,13 +237,13 @@ def quat_angle(q1: ArrayLike, q2: ArrayLike) -> FloatArray:
 
 def quat_from_wxyz(q_wxyz: ArrayLike) -> FloatArray:
     """MuJoCo ``[w, x, y, z]`` → project ``[x, y, z, w]``."""
-    q = _as_float(q_wxyz, 4, "quaternion")
+    q = as_float(q_wxyz, 4, "quaternion")
     return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
 
 
 def quat_to_wxyz(q: ArrayLike) -> FloatArray:
     """Project ``[x, y, z, w]`` → MuJoCo ``[w, x, y, z]``."""
-    q = _as_float(q, 4, "quaternion")
+    q = as_float(q, 4, "quaternion")
     return np.concatenate([q[..., 3:], q[..., :3]], axis=-1)
 
 
@@ -249,8 +252,8 @@ def quat_to_wxyz(q: ArrayLike) -> FloatArray:
 
 def make_pose(position: ArrayLike, quat: ArrayLike | None = None) -> FloatArray:
     """Poses ``(..., 7)`` from positions ``(..., 3)`` and quaternions (identity if None)."""
-    position = _as_float(position, 3, "position")
-    quat = IDENTITY_QUAT if quat is None else _as_float(quat, 4, "quaternion")
+    position = as_float(position, 3, "position")
+    quat = IDENTITY_QUAT if quat is None else as_float(quat, 4, "quaternion")
     batch = np.broadcast_shapes(position.shape[:-1], quat.shape[:-1])
     return np.concatenate(
         [np.broadcast_to(position, batch + (3,)), np.broadcast_to(quat, batch + (4,))], axis=-1
@@ -259,18 +262,18 @@ def make_pose(position: ArrayLike, quat: ArrayLike | None = None) -> FloatArray:
 
 def pose_position(pose: ArrayLike) -> FloatArray:
     """Translations ``(..., 3)`` of poses ``(..., 7)``."""
-    return _as_float(pose, 7, "pose")[..., :3]
+    return as_float(pose, 7, "pose")[..., :3]
 
 
 def pose_quat(pose: ArrayLike) -> FloatArray:
     """Rotations ``(..., 4)`` of poses ``(..., 7)``."""
-    return _as_float(pose, 7, "pose")[..., 3:]
+    return as_float(pose, 7, "pose")[..., 3:]
 
 
 def compose(a: ArrayLike, b: ArrayLike) -> FloatArray:
     """``a ∘ b``: the pose ``b`` expressed in ``a``'s parent frame."""
-    a = _as_float(a, 7, "pose")
-    b = _as_float(b, 7, "pose")
+    a = as_float(a, 7, "pose")
+    b = as_float(b, 7, "pose")
     out: FloatArray = np.empty((*_batch(a, b), 7))
     out[..., :3] = a[..., :3] + quat_rotate(a[..., 3:], b[..., :3])
     out[..., 3:] = quat_multiply(a[..., 3:], b[..., 3:])
@@ -279,7 +282,7 @@ def compose(a: ArrayLike, b: ArrayLike) -> FloatArray:
 
 def inverse(pose: ArrayLike) -> FloatArray:
     """``p⁻¹ = (−q⁻¹ t, q⁻¹)``."""
-    pose = _as_float(pose, 7, "pose")
+    pose = as_float(pose, 7, "pose")
     q_inv = quat_conjugate(pose[..., 3:])
     return np.concatenate([-quat_rotate(q_inv, pose[..., :3]), q_inv], axis=-1)
 
@@ -291,14 +294,14 @@ def relative(a: ArrayLike, b: ArrayLike) -> FloatArray:
 
 def transform_points(pose: ArrayLike, points: ArrayLike) -> FloatArray:
     """Apply poses ``(..., 7)`` to points ``(..., 3)`` (frame → parent)."""
-    pose = _as_float(pose, 7, "pose")
-    points = _as_float(points, 3, "points")
+    pose = as_float(pose, 7, "pose")
+    points = as_float(points, 3, "points")
     return pose[..., :3] + quat_rotate(pose[..., 3:], points)
 
 
 def pose_to_matrix(pose: ArrayLike) -> FloatArray:
     """Homogeneous matrices ``(..., 4, 4)`` of poses ``(..., 7)``."""
-    pose = _as_float(pose, 7, "pose")
+    pose = as_float(pose, 7, "pose")
     m = np.zeros(pose.shape[:-1] + (4, 4))
     m[..., :3, :3] = quat_to_matrix(pose[..., 3:])
     m[..., :3, 3] = pose[..., :3]
@@ -317,8 +320,8 @@ def matrix_to_pose(m: ArrayLike) -> FloatArray:
 
 def pose_distance(a: ArrayLike, b: ArrayLike) -> tuple[FloatArray, FloatArray]:
     """``(d_lin, d_ang)``: Euclidean distance of positions (m) and :func:`quat_distance`."""
-    a = _as_float(a, 7, "pose")
-    b = _as_float(b, 7, "pose")
+    a = as_float(a, 7, "pose")
+    b = as_float(b, 7, "pose")
     d_lin = np.linalg.norm(a[..., :3] - b[..., :3], axis=-1)
     return d_lin, quat_distance(a[..., 3:], b[..., 3:])
 
@@ -328,7 +331,7 @@ def pose_distance(a: ArrayLike, b: ArrayLike) -> tuple[FloatArray, FloatArray]:
 
 def pose_from_se2(se2: ArrayLike, z: ArrayLike = 0.0) -> FloatArray:
     """Lift planar poses ``(..., 3)`` ``[x, y, yaw]`` to poses ``(..., 7)`` at height ``z``."""
-    se2 = _as_float(se2, 3, "SE(2) pose")
+    se2 = as_float(se2, 3, "SE(2) pose")
     z = np.broadcast_to(np.asarray(z, dtype=np.float64), se2.shape[:-1])
     position = np.stack([se2[..., 0], se2[..., 1], z], axis=-1)
     return np.concatenate([position, quat_from_yaw(se2[..., 2])], axis=-1)
@@ -336,7 +339,7 @@ def pose_from_se2(se2: ArrayLike, z: ArrayLike = 0.0) -> FloatArray:
 
 def pose_to_se2(pose: ArrayLike) -> FloatArray:
     """Project poses ``(..., 7)`` on the ground plane: ``[x, y, yaw]``."""
-    pose = _as_float(pose, 7, "pose")
+    pose = as_float(pose, 7, "pose")
     return np.stack([pose[..., 0], pose[..., 1], yaw_from_quat(pose[..., 3:])], axis=-1)
 
 

@@ -44,7 +44,7 @@ from numpy.typing import ArrayLike
 
 from pioneer_push_predictor.density import logsumexp_rows
 from pioneer_push_predictor.geometry import pose_power
-from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
 from pioneer_push_predictor.learning.contact import ContactModel, ContactSettings
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.model import PushModel
@@ -326,7 +326,7 @@ class MotionModelAt:
         b = self.model.bandwidths
         weight = 1.0 if self.kind == "robot" else self.model.weight_of_deficit(deficit)
         return MotionExpert(
-            _as_float(h, 7, "h").reshape(7),
+            as_float(h, 7, "h").reshape(7),
             np.ascontiguousarray(m[:, :3]),
             np.ascontiguousarray(m[:, 3:]),
             logw[order] - logsumexp_rows(logw[order]),

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pioneer_push_predictor.geometry import make_pose, pose_to_se2, quat_conjugate, quat_rotate
-from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
 from pioneer_push_predictor.learning.motion import Action, ActionLike
 from pioneer_push_predictor.learning.predictor import PushPrediction
 from pioneer_push_predictor.robot import Link, base_pose_from_link, parse_link
@@ -26,7 +26,7 @@ from pioneer_push_predictor.robot import Link, base_pose_from_link, parse_link
 def baseline_translation(action: Action, base_pose: ArrayLike) -> FloatArray:
     """``(3,)`` world translation ``b`` of the baseline for ``action`` from ``base_pose``."""
     action = Action(*map(float, action))
-    yaw = pose_to_se2(_as_float(base_pose, 7, "base pose"))[2]
+    yaw = pose_to_se2(as_float(base_pose, 7, "base pose"))[2]
     alpha = action.angular_z  # the paper's α: the angular velocity's value, as an angle
     length = action.linear_x * action.duration
     heading = yaw + alpha
@@ -47,8 +47,8 @@ class BaselinePredictor:
         t0 = time.perf_counter()
         action = Action(*map(float, action))
         link = parse_link(link)
-        link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
-        start = _as_float(true_object_pose, 7, "object pose").reshape(7).copy()
+        link_pose = as_float(link_pose, 7, "link pose").reshape(7)
+        start = as_float(true_object_pose, 7, "object pose").reshape(7).copy()
         base = base_pose_from_link(link_pose, link)
         final = start.copy()
         final[:3] += baseline_translation(action, base)

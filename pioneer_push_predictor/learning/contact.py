@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 from pioneer_push_predictor.density import GaussianBlock, ProductKDE, QuaternionBlock
 from pioneer_push_predictor.features import SurfaceFeatures
 from pioneer_push_predictor.geometry import relative
-from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.frames import contact_frames, ground_frames
 from pioneer_push_predictor.rng import RngLike, as_generator
@@ -103,7 +103,7 @@ class ContactModel:
 
     def log_density(self, u: ArrayLike, r: ArrayLike) -> FloatArray:
         """``(Q,)`` log ``C(u, r)`` for contact poses ``(Q, 7)`` and descriptors ``(Q, 2)``."""
-        u = _as_float(u, 7, "contact poses").reshape(-1, 7)
+        u = as_float(u, 7, "contact poses").reshape(-1, 7)
         return self.density.log_density(u[:, :3], u[:, 3:], np.asarray(r).reshape(-1, 2))
 
 
@@ -132,7 +132,7 @@ def learn_robot_contact_model(
     """
     settings = settings or ContactSettings()
     link = parse_link(link)
-    link_pose = _as_float(link_pose, 7, "link pose")
+    link_pose = as_float(link_pose, 7, "link pose")
     d = distance_to_link_face(features.positions, link_pose, link)
     keep = np.flatnonzero(d <= settings.receptive_field)
     if len(keep) < settings.min_contacts:

@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike
 from pioneer_push_predictor.features import SurfaceFeatures
 from pioneer_push_predictor.features.centre import estimate_object_centre
 from pioneer_push_predictor.geometry import inverse, transform_points
-from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
 
 #: Contact-frame axes kept in a context (y along the surface, z the normal).
 KEPT_AXES = (1, 2)
@@ -50,7 +50,7 @@ def _in_frames(frames: FloatArray, point: FloatArray) -> FloatArray:
 
 def robot_context(frame: ArrayLike, centre: ArrayLike) -> FloatArray:
     """``(2,)`` the object's centre in the robot–object contact frame ``(7,)``."""
-    f = _as_float(frame, 7, "contact frame").reshape(1, 7)
+    f = as_float(frame, 7, "contact frame").reshape(1, 7)
     out: FloatArray = _in_frames(f, np.asarray(centre, dtype=np.float64).reshape(3))[0]
     return out
 
@@ -58,9 +58,9 @@ def robot_context(frame: ArrayLike, centre: ArrayLike) -> FloatArray:
 def environment_context(frames: ArrayLike, centre: ArrayLike, link_pose: ArrayLike) -> FloatArray:
     """``(k, 4)`` per object–environment frame ``(k, 7)``: the centre's and the link's
     positions in it."""
-    f = _as_float(frames, 7, "environment frames").reshape(-1, 7)
+    f = as_float(frames, 7, "environment frames").reshape(-1, 7)
     c = np.asarray(centre, dtype=np.float64).reshape(3)
-    s = _as_float(link_pose, 7, "link pose").reshape(7)[:3]
+    s = as_float(link_pose, 7, "link pose").reshape(7)[:3]
     if len(f) == 0:
         return np.zeros((0, ENVIRONMENT_CONTEXT))
     return np.concatenate([_in_frames(f, c), _in_frames(f, s)], axis=1)

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pioneer_push_predictor.geometry import matrix_to_quat, quat_to_matrix
-from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
 
 #: Below this ``|n × up|`` a normal counts as vertical (≈ 8°) and x falls back to the feature's.
 VERTICAL_NORMAL_SIN = 0.15
@@ -33,7 +33,7 @@ def _frame_from_z_and_hint(z: FloatArray, hint: FloatArray) -> FloatArray:
 
 def contact_frames(feature_poses: ArrayLike) -> FloatArray:
     """Contact frames ``(N, 7)`` (module docstring) of feature poses ``(N, 7)`` (world)."""
-    poses = _as_float(feature_poses, 7, "feature poses").reshape(-1, 7)
+    poses = as_float(feature_poses, 7, "feature poses").reshape(-1, 7)
     rot = quat_to_matrix(poses[:, 3:])
     z = rot[:, :, 2]
     vertical = np.linalg.norm(np.cross(z, UP), axis=-1) < VERTICAL_NORMAL_SIN
@@ -49,7 +49,7 @@ def ground_frames(feature_poses: ArrayLike, ground_z: float = 0.0) -> FloatArray
     projection of the feature's outward normal (or of its contact-frame x when the normal
     is vertical).
     """
-    poses = _as_float(feature_poses, 7, "feature poses").reshape(-1, 7)
+    poses = as_float(feature_poses, 7, "feature poses").reshape(-1, 7)
     rot = quat_to_matrix(contact_frames(poses)[:, 3:])
     normal = rot[:, :, 2]
     vertical = np.linalg.norm(np.cross(normal, UP), axis=-1) < VERTICAL_NORMAL_SIN

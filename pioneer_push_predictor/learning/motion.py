@@ -40,7 +40,7 @@ from pioneer_push_predictor.density.kernels import (
 )
 from pioneer_push_predictor.features import SurfaceFeatures
 from pioneer_push_predictor.geometry import compose, inverse, relative, transform_points
-from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
 from pioneer_push_predictor.learning.contact import (
     MIN_CURVATURE_SIGMA,
     ContactModel,
@@ -119,7 +119,7 @@ class TrainingPush:
         object.__setattr__(self, "link", parse_link(self.link))
         object.__setattr__(self, "action", Action(*map(float, self.action)))
         for name in ("link_pose", "object_start", "object_end"):
-            object.__setattr__(self, name, _as_float(getattr(self, name), 7, name).reshape(7))
+            object.__setattr__(self, name, as_float(getattr(self, name), 7, name).reshape(7))
         if self.features is None and self.contact_frame is None:
             msg = "a training push needs the object's features or a contact frame"
             raise LearningError(msg)
@@ -159,7 +159,7 @@ class TrainingPush:
 
 def features_to_world(features: SurfaceFeatures, object_pose: ArrayLike) -> SurfaceFeatures:
     """Features given in an object frame, moved to ``object_pose`` (world)."""
-    object_pose = _as_float(object_pose, 7, "object pose")
+    object_pose = as_float(object_pose, 7, "object pose")
     return SurfaceFeatures(
         compose(object_pose, features.poses),
         features.curvatures,
@@ -277,7 +277,7 @@ class MotionModel:
         self, u: ArrayLike, r: ArrayLike, context: ArrayLike | None = None
     ) -> FloatArray:
         """``(K,)`` unnormalised log ``w_j 𝒦(c | c_j)``."""
-        u = _as_float(u, 7, "contact pose").reshape(1, 7)
+        u = as_float(u, 7, "contact pose").reshape(1, 7)
         r = np.asarray(r, dtype=np.float64).reshape(1, 2)
         queries = [u[:, :3], u[:, 3:], r]
         sigma = self.context_sigma
@@ -368,7 +368,7 @@ class MotionModel:
         b = self.bandwidths
         weight = 1.0 if self.kind == "robot" else self.weight_of_deficit(deficit)
         return MotionExpert(
-            _as_float(h, 7, "h").reshape(7),
+            as_float(h, 7, "h").reshape(7),
             self.m[order, :3],
             self.m[order, 3:],
             logw[order] - logsumexp_rows(logw[order]),
@@ -409,7 +409,7 @@ class MotionExpert:
 
     def log_density(self, m_b: ArrayLike) -> FloatArray:
         """``(C,)`` log ``M(m_b | c, a)`` of object motions ``(C, 7)``; always finite."""
-        m_v = self.frame_motion(_as_float(m_b, 7, "object motions").reshape(-1, 7))
+        m_v = self.frame_motion(as_float(m_b, 7, "object motions").reshape(-1, 7))
         p = m_v[:, :3] / self.sigma_p
         c = self.m_pos / self.sigma_p
         d2 = np.maximum((p * p).sum(1)[:, None] + (c * c).sum(1)[None] - 2.0 * p @ c.T, 0.0)
@@ -493,7 +493,7 @@ def train_motion_models(
         g = groups.setdefault(key, {k: [] for k in ("u", "r", "m", "c", "ue", "re", "me", "ce")})
         centre = None if push.features is None else object_centre(push.features)
         if push.contact_frame is not None:
-            v = _as_float(push.contact_frame, 7, "contact frame").reshape(7)
+            v = as_float(push.contact_frame, 7, "contact frame").reshape(7)
             r: FloatArray = np.asarray(push.curvature, dtype=np.float64).reshape(2)
         else:
             if push.link not in contact_models:

@@ -41,7 +41,7 @@ from pioneer_push_predictor.geometry import (
     relative,
     yaw_from_quat,
 )
-from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
 from pioneer_push_predictor.learning.actions import MotionModelAt, find_motion_model
 from pioneer_push_predictor.learning.calibration import DensityCalibration, laplace_covariances
 from pioneer_push_predictor.learning.context import (
@@ -252,7 +252,7 @@ class ExpertProduct:
 
     def __call__(self, m_b: ArrayLike) -> FloatArray:
         """``(C,)`` PoE log-likelihoods of object motions ``m_b`` ``(C, 7)``."""
-        m_b = _as_float(m_b, 7, "object motions").reshape(-1, 7)
+        m_b = as_float(m_b, 7, "object motions").reshape(-1, 7)
         n_e = len(self._lin)
         rot = _rotation_matrices(m_b[:, 3:])  # (C, 3, 3)
         rotated_a = np.einsum("cij,ej->eci", rot, self._a)
@@ -468,7 +468,7 @@ class PushPredictor:
                 msg = "a given link pose needs its link (front or side)"
                 raise LearningError(msg)
             link = parse_link(link)
-            pose = _as_float(link_pose, 7, "link pose").reshape(7)
+            pose = as_float(link_pose, 7, "link pose").reshape(7)
         experts, env_frames, cf = self.experts(
             features, action, link, pose, num_env_contacts, gen, centre, contact_index
         )
@@ -535,7 +535,7 @@ class PushPredictor:
         relative to ``features.object_pose``."""
         settings = self.model.settings
         b = features.object_pose
-        link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
+        link_pose = as_float(link_pose, 7, "link pose").reshape(7)
         contact_model = self.model.contact_models[link]
         if contact_index is None:
             candidates = self._shot.memo(

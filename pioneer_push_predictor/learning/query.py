@@ -26,7 +26,7 @@ from pioneer_push_predictor.geometry import (
     quat_to_matrix,
     relative,
 )
-from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
 from pioneer_push_predictor.learning.contact import ContactModel, ContactSettings
 from pioneer_push_predictor.learning.errors import LearningError, NoContactError
 from pioneer_push_predictor.learning.frames import contact_frames, ground_frames
@@ -85,7 +85,7 @@ def project_to_reachable(
     ``max_tilt`` from the ground plane.
     """
     settings = settings or QuerySettings()
-    poses = _as_float(link_poses, 7, "link poses").reshape(-1, 7)
+    poses = as_float(link_poses, 7, "link poses").reshape(-1, 7)
     x_axis = quat_to_matrix(poses[:, 3:])[:, :, 0]
     tilt = np.arcsin(np.clip(np.abs(x_axis[:, 2]), 0.0, 1.0))
     yaw = np.arctan2(x_axis[:, 1], x_axis[:, 0])
@@ -140,8 +140,8 @@ def collides_with_object(
     ``collision_tolerance`` so that touching is not colliding.
     """
     settings = settings or QuerySettings()
-    poses = _as_float(link_poses, 7, "link poses").reshape(-1, 7)
-    pts = _as_float(points, 3, "object points").reshape(-1, 3)
+    poses = as_float(link_poses, 7, "link poses").reshape(-1, 7)
+    pts = as_float(points, 3, "object points").reshape(-1, 3)
     if len(pts) == 0 or len(poses) == 0:
         return np.zeros(len(poses), dtype=bool)
     stride = max(1, int(np.ceil(len(pts) / settings.max_collision_points)))
@@ -230,7 +230,7 @@ class QueryDensity:
 
     def log_q(self, link_poses: ArrayLike) -> FloatArray:
         """``(N,)`` log ``Q^L(s)`` of link poses ``(N, 7)``."""
-        s = _as_float(link_poses, 7, "link poses").reshape(-1, 7)
+        s = as_float(link_poses, 7, "link poses").reshape(-1, 7)
         return self.density.log_density(s[:, :3], s[:, 3:])
 
     def sample(self, n: int, rng: RngLike = None) -> QueryPoses:
@@ -443,7 +443,7 @@ def contact_candidates(
     if model.link is None:
         msg = "choosing a link contact frame needs a robot–object contact model"
         raise LearningError(msg)
-    link_pose = _as_float(link_pose, 7, "link pose")
+    link_pose = as_float(link_pose, 7, "link pose")
     d = distance_to_link_face(features.positions, link_pose, model.link)
     radius = contact_settings.receptive_field
     for _ in range(settings.frame_search_widenings + 1):
@@ -503,7 +503,7 @@ def contact_frame_at(
     if not 0 <= index < len(features):
         msg = f"feature index {index} is not one of the {len(features)} features"
         raise LearningError(msg)
-    link_pose = _as_float(link_pose, 7, "link pose")
+    link_pose = as_float(link_pose, 7, "link pose")
     frame = contact_frames(features.poses[index : index + 1])
     u = relative(frame, link_pose)
     score = model.log_density(u, features.curvatures[index : index + 1])
@@ -514,7 +514,7 @@ def nearest_contact_index(features: SurfaceFeatures, link_pose: ArrayLike, link:
     """The feature nearest to the centre of ``link``'s face at ``link_pose`` among those on
     the face (within twice the nearest distance to the face plane): where the link
     really touches."""
-    link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
+    link_pose = as_float(link_pose, 7, "link pose").reshape(7)
     d = distance_to_link_face(features.positions, link_pose, link)
     near = np.flatnonzero(d <= max(2.0 * float(d.min()), 0.01))
     centre = link_pose[:3]

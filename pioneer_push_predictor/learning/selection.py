@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pioneer_push_predictor.features import SurfaceFeatures
-from pioneer_push_predictor.geometry.se3 import _as_float
+from pioneer_push_predictor.geometry.se3 import as_float
 from pioneer_push_predictor.learning.contact import MIN_CURVATURE_SIGMA, ContactModel
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.model import PushModel
@@ -109,7 +109,7 @@ class ModelSelector:
         """``(M,)`` familiarity of the touched patch under each set (module docstring)."""
         del rng  # deterministic; the same call shape as contact_familiarity
         link = parse_link(link)
-        link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
+        link_pose = as_float(link_pose, 7, "link pose").reshape(7)
         scores = np.full(len(self.models), -np.inf)
         d = distance_to_link_face(features.positions, link_pose, link)
         fits, patches = {}, {}
@@ -146,7 +146,7 @@ class ModelSelector:
     ) -> np.ndarray:
         """``(M,)`` log ``C^L(u, r)`` at the contact frame each set chooses (first version)."""
         link = parse_link(link)
-        link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
+        link_pose = as_float(link_pose, 7, "link pose").reshape(7)
         gen = as_generator(rng)
         scores = np.full(len(self.models), -np.inf)
         for i, model in enumerate(self.models):

@@ -28,7 +28,7 @@ from pioneer_push_predictor.geometry import (
     quat_rotate,
     transform_points,
 )
-from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
 from pioneer_push_predictor.rng import RngLike, as_generator
 from pioneer_push_predictor.robot import (
     LINK_Z_CENTRE,
@@ -72,7 +72,7 @@ def box_shot(
     """
     gen = as_generator(rng)
     size = np.asarray(size, dtype=np.float64)
-    object_pose = _as_float(object_pose, 7, "object pose")
+    object_pose = as_float(object_pose, 7, "object pose")
     half = 0.5 * size
     cam_local = transform_points(inverse(object_pose), np.asarray(camera_position, float))
     poses, curv = [], []
@@ -133,7 +133,7 @@ def face_contact_link_pose(
     the face. The link stands at ``LINK_Z_CENTRE``, its x axis into the face.
     """
     size = np.asarray(size, dtype=np.float64)
-    object_pose = _as_float(object_pose, 7, "object pose")
+    object_pose = as_float(object_pose, 7, "object pose")
     normal, a, _ = _FACES[face]
     yaw_normal = np.arctan2(normal[1], normal[0])
     half = 0.5 * size
@@ -154,7 +154,7 @@ class SyntheticRule(NamedTuple):
 
 def robot_motion(base_pose: ArrayLike, vx: float, wz: float, duration: float) -> FloatArray:
     """Final base pose (world) after holding ``(vx, wz)`` for ``duration`` s (unicycle)."""
-    x, y, yaw = pose_to_se2(_as_float(base_pose, 7, "base pose"))
+    x, y, yaw = pose_to_se2(as_float(base_pose, 7, "base pose"))
     if abs(wz) < 1e-9:
         dx, dy, dth = vx * duration, 0.0, 0.0
     else:
@@ -182,7 +182,7 @@ def carry_push(
     ``turn_per_offset · offset · (friction − 0.25)`` where ``offset`` is the lateral offset
     (m) of the link centre from the object centre, in the link frame.
     """
-    object_pose = _as_float(object_pose, 7, "object pose")
+    object_pose = as_float(object_pose, 7, "object pose")
     base = base_pose_from_link(link_pose, link)
     closing = rule.gap / max(abs(vx), 1e-9)
     t_push = max(duration - closing, 0.0)

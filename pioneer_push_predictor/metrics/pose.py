@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pioneer_push_predictor.geometry import compose
-from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
 from pioneer_push_predictor.learning import PushPrediction, object_displacement
 
 #: ``L`` of ``d_norm`` (m): 0.1 m/s × 4 s (paper §V-E).
@@ -39,8 +39,8 @@ def pose_errors(
     true_pose: ArrayLike, predicted: ArrayLike, length: float = NORMALISATION_LENGTH
 ) -> PoseErrors:
     """Errors of predicted poses ``(N, 7)`` (or ``(7,)``) against ``true_pose`` ``(7,)``."""
-    t = _as_float(true_pose, 7, "true pose").reshape(7)
-    p = _as_float(predicted, 7, "predicted poses").reshape(-1, 7)
+    t = as_float(true_pose, 7, "true pose").reshape(7)
+    p = as_float(predicted, 7, "predicted poses").reshape(-1, 7)
     d_lin = np.linalg.norm(p[:, :3] - t[:3], axis=1)
     qt = t[3:] / np.linalg.norm(t[3:])
     qp = p[:, 3:] / np.linalg.norm(p[:, 3:], axis=1, keepdims=True)
@@ -52,13 +52,13 @@ def planar_poses(poses: ArrayLike) -> FloatArray:
     """``(N, 3)`` ``(x, y, yaw)`` of poses ``(N, 7)`` (or ``(7,)``)."""
     from pioneer_push_predictor.geometry import yaw_from_quat
 
-    p = _as_float(poses, 7, "poses").reshape(-1, 7)
+    p = as_float(poses, 7, "poses").reshape(-1, 7)
     return np.column_stack([p[:, :2], yaw_from_quat(p[:, 3:])])
 
 
 def predicted_true_poses(prediction: PushPrediction, true_start: ArrayLike) -> FloatArray:
     """``(N, 7)`` the prediction's world motions applied to the true start pose."""
-    start = _as_float(true_start, 7, "true start pose").reshape(7)
+    start = as_float(true_start, 7, "true start pose").reshape(7)
     return compose(object_displacement(prediction), start)
 
 
@@ -145,9 +145,9 @@ def coverage(
     """
     from pioneer_push_predictor.geometry import yaw_from_quat
 
-    t = _as_float(true_pose, 7, "true pose").reshape(7)
-    p = _as_float(predicted, 7, "predicted poses").reshape(-1, 7)
-    s = _as_float(start_pose, 7, "start pose").reshape(7)
+    t = as_float(true_pose, 7, "true pose").reshape(7)
+    p = as_float(predicted, 7, "predicted poses").reshape(-1, 7)
+    s = as_float(start_pose, 7, "start pose").reshape(7)
     d = hull_distance(t[:2], p[:, :2])
     start_yaw = float(yaw_from_quat(s[3:]))
 

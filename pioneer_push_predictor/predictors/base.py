@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pioneer_push_predictor.features import SurfaceFeatures
-from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
 from pioneer_push_predictor.learning import (
     DEFAULT_BUDGET,
     Action,
@@ -69,7 +69,7 @@ class PushQuery:
     def __post_init__(self) -> None:
         object.__setattr__(self, "link", parse_link(self.link))
         object.__setattr__(self, "action", Action(*map(float, self.action)))
-        pose = _as_float(self.link_pose, 7, "link pose").reshape(7)
+        pose = as_float(self.link_pose, 7, "link pose").reshape(7)
         object.__setattr__(self, "link_pose", pose)
         if self.robot_pose is None:
             base = base_pose_from_link(pose, self.link)
@@ -77,7 +77,7 @@ class PushQuery:
             object.__setattr__(self, "robot_pose", base)
         else:
             object.__setattr__(
-                self, "robot_pose", _as_float(self.robot_pose, 7, "robot pose").reshape(7)
+                self, "robot_pose", as_float(self.robot_pose, 7, "robot pose").reshape(7)
             )
 
     @classmethod

@@ -55,8 +55,10 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
+from pioneer_push_predictor.config import shipped_model_path
 from pioneer_push_predictor.features import FeaturesError, SurfaceFeatures
 from pioneer_push_predictor.learning import (
+    BUDGETS,
     ModelFileError,
     PushPrediction,
     PushPredictor,
@@ -69,13 +71,11 @@ from pioneer_push_predictor.push_request import (
     validate_request,
 )
 from pioneer_push_predictor.push_service import (
-    BUDGETS,
     PREDICTORS,
     PredictionError,
     PushService,
     ServiceSettings,
     features_from_arrays,
-    shipped_model_path,
 )
 from pioneer_push_predictor.ros import conversions as conv
 from pioneer_push_predictor.ros.markers import prediction_markers

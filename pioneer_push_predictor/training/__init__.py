@@ -19,7 +19,6 @@ from pioneer_push_predictor.training.errors import TrainingError
 from pioneer_push_predictor.training.model import (
     DEFAULT_MAX_PUSHES,
     DEFAULT_SEED,
-    default_model_path,
     train_from_push_set,
 )
 from pioneer_push_predictor.training.tune import (
@@ -48,7 +47,6 @@ __all__ = [
     "TrainingError",
     "TuningResult",
     "adopt_tuning",
-    "default_model_path",
     "find_bags",
     "fit_calibration",
     "recalibrate_model",

@@ -8,24 +8,14 @@ all of them, or ``max_pushes`` spread evenly over links and contacts
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from pioneer_push_predictor.experiments.trainset import PushSet, select_pushes
 from pioneer_push_predictor.learning import ModelSettings, PushModel, train_model
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.training.errors import TrainingError
 
-#: Where the shipped default model lives (inside the package, next to its ``.json``).
-DEFAULT_MODEL_DIR = Path(__file__).resolve().parent.parent / "data" / "models"
-DEFAULT_MODEL_NAME = "default.npz"
 #: Training pushes of the shipped model (the paper's best set-up: 500).
 DEFAULT_MAX_PUSHES = 500
 DEFAULT_SEED = 0
-
-
-def default_model_path() -> Path:
-    """The shipped model file (``pioneer_push_predictor/data/models/default.npz``)."""
-    return DEFAULT_MODEL_DIR / DEFAULT_MODEL_NAME
 
 
 def train_from_push_set(

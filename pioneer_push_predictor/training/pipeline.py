@@ -44,6 +44,7 @@ from pathlib import Path
 from typing import Any
 
 from pioneer_push_predictor.bags.pushes import DEFAULT_TOPICS, PushTopics
+from pioneer_push_predictor.config import shipped_model_path
 from pioneer_push_predictor.experiments import (
     ACTION_TRAINING_PLAN,
     ACTION_VALIDATION_PLAN,
@@ -75,7 +76,6 @@ from pioneer_push_predictor.training.bags import (
 from pioneer_push_predictor.training.errors import TrainingError
 from pioneer_push_predictor.training.model import (
     DEFAULT_MAX_PUSHES,
-    default_model_path,
     train_from_push_set,
 )
 from pioneer_push_predictor.training.tune import adopt_tuning, tune_model
@@ -251,7 +251,7 @@ def add_actions_file(
         TrainingError, ModelFileError, ValueError: an input cannot be read or trained on.
     """
     options = options or RunOptions()
-    base_path = base_model or default_model_path()
+    base_path = base_model or shipped_model_path()
     if inputs.action_data is None:
         raise TrainingError("no action-range training set to add action-conditioned models from")
     base = load_model(base_path)
@@ -340,7 +340,7 @@ class BagTrainingInputs:
     @property
     def base_path(self) -> Path:
         """The base model's file."""
-        return self.base_model or default_model_path()
+        return self.base_model or shipped_model_path()
 
 
 def find_bag_pushes(

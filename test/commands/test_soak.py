@@ -10,7 +10,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from pioneer_push_predictor.push_service import shipped_model_path
+from pioneer_push_predictor.config import shipped_model_path
 
 
 @pytest.mark.slow

@@ -30,8 +30,7 @@ from pioneer_push_predictor_interfaces.srv import PredictPush  # noqa: E402
 from rclpy.action import ActionClient  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
-from pioneer_push_predictor.config import config_files  # noqa: E402
-from pioneer_push_predictor.push_service import shipped_model_path  # noqa: E402
+from pioneer_push_predictor.config import config_files, shipped_model_path  # noqa: E402
 from pioneer_push_predictor.ros import conversions as conv  # noqa: E402
 from pioneer_push_predictor.ros.predictor_node import PredictorNode  # noqa: E402
 from pioneer_push_predictor.ros.processes import node_command  # noqa: E402

@@ -7,9 +7,9 @@ import json
 import numpy as np
 
 from pioneer_push_predictor.cli import main
+from pioneer_push_predictor.config import shipped_model_path
 from pioneer_push_predictor.experiments import load_push_set
 from pioneer_push_predictor.learning import load_model
-from pioneer_push_predictor.training import default_model_path
 from pioneer_push_predictor.training import tune as tune_module
 
 
@@ -92,10 +92,10 @@ def test_train_refuses_bad_inputs(tmp_path, capsys):
 
 
 def test_the_shipped_model_loads():
-    model = load_model(default_model_path())
+    model = load_model(shipped_model_path())
     assert model.info["train_pushes"] == 500
     assert "tuning" in model.info
-    assert default_model_path().stat().st_size < 5_000_000
+    assert shipped_model_path().stat().st_size < 5_000_000
     assert load_push_set  # the datasets it came from are made by `train --default`
 
 
