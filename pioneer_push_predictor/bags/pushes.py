@@ -75,7 +75,7 @@ class PushTopics:
 DEFAULT_TOPICS = PushTopics()
 
 
-class Shot(NamedTuple):
+class RecordedShot(NamedTuple):
     """One camera shot: receive time (ns), header stamp (s), frame, ``(H, W, 3)`` points, and
     ``robot_pose`` ``(7,)`` (the ``/odom`` pose nearest in stamp; None without odometry)."""
 
@@ -99,8 +99,8 @@ class RecordedPush:
     robot_end: FloatArray | None
     object_before: FloatArray | None
     object_after: FloatArray | None
-    shot_before: Shot | None
-    shot_after: Shot | None
+    shot_before: RecordedShot | None
+    shot_after: RecordedShot | None
 
     @property
     def duration(self) -> float:
@@ -327,7 +327,7 @@ def extract_pushes(
 
 def _pick_shots(
     reader: BagReader, topic: str, segments: list[Segment], odom: _Track
-) -> tuple[list[Shot | None], list[Shot | None]]:
+) -> tuple[list[RecordedShot | None], list[RecordedShot | None]]:
     """For each segment the last shot before its start and the first after its end
     (before the next segment's start); only those clouds are decoded."""
     n = len(segments)
@@ -344,7 +344,7 @@ def _pick_shots(
             if j >= 0 and t >= segments[j].end_ns and chosen_after[j] is None:
                 chosen_after[j] = message
 
-    def shot(message: BagMessage | None) -> Shot | None:
+    def shot(message: BagMessage | None) -> RecordedShot | None:
         if message is None:
             return None
         msg = reader.decode(message)
@@ -353,12 +353,14 @@ def _pick_shots(
         if robot_pose is None:
             robot_pose = odom.last_at_or_before(message.timestamp_ns)
         points = xyz_points(msg)
-        return Shot(message.timestamp_ns, stamp, str(msg.header.frame_id), points, robot_pose)
+        return RecordedShot(
+            message.timestamp_ns, stamp, str(msg.header.frame_id), points, robot_pose
+        )
 
     return [shot(m) for m in chosen_before], [shot(m) for m in chosen_after]
 
 
-def _object_points(shot: Shot, mount: CameraMount | None, rng: RngLike) -> FloatArray:
+def _object_points(shot: RecordedShot, mount: CameraMount | None, rng: RngLike) -> FloatArray:
     """``(M, 3)`` the object's points (odom) segmented from ``shot``."""
     from pioneer_push_predictor.features import FeatureParams, FeaturesError, segment_object
 
@@ -375,7 +377,7 @@ def _object_points(shot: Shot, mount: CameraMount | None, rng: RngLike) -> Float
 
 
 def object_pose_from_shot(
-    shot: Shot, mount: CameraMount | None = None, rng: RngLike = 0
+    shot: RecordedShot, mount: CameraMount | None = None, rng: RngLike = 0
 ) -> FloatArray:
     """``(7,)`` the object's pose estimated from one shot (paper §V-B: centroid of the
     visible points, axes of their covariance) — for bags without ground truth.
@@ -389,7 +391,7 @@ def object_pose_from_shot(
 
 
 def nearest_link(
-    shot: Shot, robot_pose: FloatArray, mount: CameraMount | None = None, rng: RngLike = 0
+    shot: RecordedShot, robot_pose: FloatArray, mount: CameraMount | None = None, rng: RngLike = 0
 ) -> tuple[Link, float]:
     """The bumper link nearest the object seen in ``shot``, and its distance (m), with the
     robot at ``robot_pose``: the link a push from there starts with. Distances are taken

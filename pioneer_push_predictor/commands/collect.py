@@ -59,7 +59,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="yaw rates of the actions (deg/s); the paper: 0 10 -10",
     )
     parser.add_argument("--duration", type=float, default=4.0, help="seconds per push")
-    parser.add_argument("--friction", type=float, nargs=2, default=[0.15, 0.35])
+    from pioneer_push_predictor.sim import DEFAULT_FRICTION_RANGE
+
+    parser.add_argument(
+        "--friction", type=float, nargs=2, default=list(DEFAULT_FRICTION_RANGE),
+        metavar=("LO", "HI"), help="contact friction range, sampled per push",
+    )  # fmt: skip
     parser.add_argument("--sample-dt", type=float, default=0.1, help="trajectory sampling (s)")
     add_run_arguments(parser)
     parser.add_argument("--out", type=Path, required=True, help="dataset file (.npz)")

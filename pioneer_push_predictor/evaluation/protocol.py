@@ -93,7 +93,13 @@ from pioneer_push_predictor.predictors import (
 )
 from pioneer_push_predictor.sim import World, load_object
 from pioneer_push_predictor.sim.errors import SimError
-from pioneer_push_predictor.sim.hidden import WorldKind, WorldPhysics, parse_world, ranges_dict
+from pioneer_push_predictor.sim.hidden import (
+    DEFAULT_FRICTION_RANGE,
+    WorldKind,
+    WorldPhysics,
+    parse_world,
+    ranges_dict,
+)
 
 #: The default of ``--predictors``: the baseline, the learned predictors (0, 3, 5 environment
 #: experts) and the oracle; the paper's own experts are ``ro_paper``, ``ro3oe_paper``,
@@ -118,7 +124,7 @@ class EvaluationSettings:
     repeats: int = 4
     seed: int = 0
     budget: str = "default"
-    friction_range: tuple[float, float] = (0.15, 0.35)
+    friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE
     test_pose: tuple[float, float, float] = TEST_POSE
     test_heading: float = TEST_HEADING
     models: tuple[str, ...] = field(default_factory=tuple)

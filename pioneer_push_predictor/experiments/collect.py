@@ -22,7 +22,7 @@ from pioneer_push_predictor.sim import (
     robot_pose_for_contact,
 )
 from pioneer_push_predictor.sim.errors import SimError
-from pioneer_push_predictor.sim.hidden import WorldKind, WorldPhysics
+from pioneer_push_predictor.sim.hidden import DEFAULT_FRICTION_RANGE, WorldKind, WorldPhysics
 from pioneer_push_predictor.sim.world import CONTROL_DT, PENETRATION_TOL
 
 #: Placements that fail (robot in collision) are redrawn at most this many times each.
@@ -37,7 +37,7 @@ def collect(
     speed: float = 0.1,
     yaw_rates_deg: Sequence[float] = (0.0,),
     duration: float = 4.0,
-    friction_range: tuple[float, float] = (0.15, 0.35),
+    friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE,
     sample_dt: float = 0.1,
     seed: int = 0,
     options: RunOptions | None = None,

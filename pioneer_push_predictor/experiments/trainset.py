@@ -63,7 +63,7 @@ from pioneer_push_predictor.learning import (
 )
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.rng import as_generator
-from pioneer_push_predictor.sim import ObjectSpec, World, load_object
+from pioneer_push_predictor.sim import DEFAULT_FRICTION_RANGE, ObjectSpec, World, load_object
 from pioneer_push_predictor.sim.world import CONTROL_DT
 
 
@@ -86,7 +86,7 @@ class PushSetPlan:
     contacts_per_link: int = 100
     repeats: int = 5
     links: tuple[str, ...] = ("front", "side")
-    friction_range: tuple[float, float] = (0.15, 0.35)
+    friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE
     contact: ContactSettings = field(default_factory=ContactSettings)
     query: QuerySettings = field(default_factory=QuerySettings)
     #: Hidden physics of the pushes and shots: ``nominal`` or ``perturbed``.

@@ -35,9 +35,7 @@ from pioneer_push_predictor.learning import (
 from pioneer_push_predictor.learning.motion import ActionLike
 from pioneer_push_predictor.predictors.errors import PredictorError
 from pioneer_push_predictor.robot import Link, base_pose_from_link, parse_link
-
-#: Friction range of the simulated world (and of the oracle's mean friction).
-DEFAULT_FRICTION_RANGE = (0.15, 0.35)
+from pioneer_push_predictor.sim.hidden import DEFAULT_FRICTION_RANGE
 
 
 @dataclass(frozen=True)

@@ -45,7 +45,7 @@ from pioneer_push_predictor.geometry import make_pose, quat_from_yaw
 from pioneer_push_predictor.ros import conversions as conv
 from pioneer_push_predictor.ros.predictor_node import LATCHED_QOS
 from pioneer_push_predictor.ros.processes import Child, start_chain, stop_chain
-from pioneer_push_predictor.sim import viewing_pose
+from pioneer_push_predictor.sim import DEFAULT_FRICTION_RANGE, viewing_pose
 from pioneer_push_predictor.soak import CpuHog, SoakError, cpu_seconds, rss_bytes
 from pioneer_push_predictor.soak.report import ClockSample, Counter, SoakReport
 from pioneer_push_predictor.soak.settings import (
@@ -351,7 +351,8 @@ class SoakClients:
         name = str(rng.choice(SCENARIO_OBJECTS))
         object_pose = make_pose([OBJECT_DISTANCE, 0.0, 0.0],
                                 quat_from_yaw(float(rng.uniform(-math.pi, math.pi))))  # fmt: skip
-        request = ResetWorld.Request(object=name, friction=float(rng.uniform(0.15, 0.35)),
+        friction = float(rng.uniform(*DEFAULT_FRICTION_RANGE))
+        request = ResetWorld.Request(object=name, friction=friction,
                                      seed=int(rng.integers(2**31 - 1)))  # fmt: skip
         request.object_pose = conv.pose_to_msg(object_pose)
         request.robot_pose = conv.pose_to_msg(viewing_pose(object_pose, heading=0.0))

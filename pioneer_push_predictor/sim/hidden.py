@@ -32,6 +32,9 @@ from pioneer_push_predictor.sim.errors import SimError
 #: ``solimp`` (dmin, dmax, width m, midpoint, power).
 DEFAULT_SOLREF = (0.02, 1.0)
 DEFAULT_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
+#: The range of the contact friction sampled per push (robot–object and object–ground; the
+#: paper's), and of the perturbed world's ground friction.
+DEFAULT_FRICTION_RANGE = (0.15, 0.35)
 #: Torsional friction written into the pairs of the nominal world (inactive: condim 3).
 NOMINAL_TORSION = 0.005
 #: Contact dimensions: 3 = sliding friction only, 4 = sliding + torsional.
@@ -120,7 +123,7 @@ class PerturbationRanges:
     com_horizontal: float = 0.02
     com_vertical: float = 0.03
     com_margin: float = 0.02
-    ground_friction: tuple[float, float] = (0.15, 0.35)
+    ground_friction: tuple[float, float] = DEFAULT_FRICTION_RANGE
     bumper_friction: tuple[float, float] = (0.2, 0.6)
     torsion: tuple[float, float] = (0.0, 0.005)
     time_constant: tuple[float, float] = (0.01, 0.04)

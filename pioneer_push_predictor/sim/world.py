@@ -42,6 +42,7 @@ from pioneer_push_predictor.sim.errors import SimError, SimulationError
 from pioneer_push_predictor.sim.hidden import (
     CONDIM_SLIDING,
     CONDIM_TORSIONAL,
+    DEFAULT_FRICTION_RANGE,
     HiddenParams,
     WorldKind,
     WorldPhysics,
@@ -60,8 +61,6 @@ from pioneer_push_predictor.sim.objects import ObjectSpec, load_object
 
 #: Period of the base controller and of trajectory samples (s).
 CONTROL_DT = 0.01
-#: Default range of the contact friction sampled per rollout (as the paper).
-DEFAULT_FRICTION_RANGE = (0.15, 0.35)
 #: An object pose with |z| below this is "on the ground": its z is set to the rest height.
 GROUND_Z_TOL = 1e-9
 #: Contacts deeper than this (m) at placement count as a collision.

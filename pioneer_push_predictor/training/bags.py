@@ -51,7 +51,7 @@ from pioneer_push_predictor.bags.pushes import (
     NS_PER_S,
     PushTopics,
     RecordedPush,
-    Shot,
+    RecordedShot,
     extract_pushes,
     link_distances,
     odometry_hint,
@@ -146,7 +146,7 @@ class BagPushes:
         }
 
 
-def camera_pose_of(shot: Shot, mount: CameraMount | None = None) -> FloatArray:
+def camera_pose_of(shot: RecordedShot, mount: CameraMount | None = None) -> FloatArray:
     """``(7,)`` ``odom_T_optical`` of a shot: the robot's pose at its stamp ∘ the mount."""
     if shot.robot_pose is None:
         raise PushSkippedError(SkipReason.NO_ODOMETRY, f"shot at {shot.stamp:.3f} s")
@@ -155,7 +155,7 @@ def camera_pose_of(shot: Shot, mount: CameraMount | None = None) -> FloatArray:
 
 
 def shot_features(
-    shot: Shot, mount: CameraMount | None = None, rng: RngLike = 0
+    shot: RecordedShot, mount: CameraMount | None = None, rng: RngLike = 0
 ) -> SurfaceFeatures:
     """The object's :class:`~pioneer_push_predictor.features.SurfaceFeatures` in one shot
     (odom); :class:`PushSkippedError` (``OBJECT_NOT_FOUND``) when there is no object in it."""

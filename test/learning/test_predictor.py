@@ -22,9 +22,8 @@ from pioneer_push_predictor.learning import (
     object_displacement,
 )
 from pioneer_push_predictor.learning.synthetic import SYNTHETIC_CAMERA, box_shot, carry_push
+from pioneer_push_predictor.metrics.pose import NORMALISATION_LENGTH as L_NORM
 from pioneer_push_predictor.robot import Link
-
-L_NORM = 0.4
 
 
 def _scene(size, seed):
