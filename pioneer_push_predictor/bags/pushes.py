@@ -238,18 +238,18 @@ def topics_of_type(reader: BagReader, msgtypes: Sequence[str]) -> list[str]:
     return [t.name for t in reader.info.topics if t.msgtype in msgtypes]
 
 
-def _hint(reader: BagReader, msgtypes: Sequence[str], option: str) -> str:
+def _hint(reader: BagReader, msgtypes: Sequence[str], role: str) -> str:
     found = topics_of_type(reader, msgtypes)
     if not found:
         return ""
-    return f"; it has {', '.join(found)}: choose with {option}"
+    return f"; it has {', '.join(found)}: choose that as the {role} topic"
 
 
 def odometry_hint(reader: BagReader, topics: PushTopics = PushTopics()) -> str:
     """Why a bag gives no robot poses, when its odometry topic is missing ("" otherwise)."""
     if topics.odom in reader.info.topic_names:
         return ""
-    return f"the bag has no {topics.odom}{_hint(reader, (ODOMETRY,), '--odom-topic')}"
+    return f"the bag has no {topics.odom}{_hint(reader, (ODOMETRY,), 'odometry')}"
 
 
 def twist_of(msg: Any, msgtype: str) -> tuple[float, float]:
@@ -279,7 +279,7 @@ def extract_pushes(
     """
     names = reader.info.topic_names
     if topics.cmd_vel not in names:
-        hint = _hint(reader, COMMAND_TYPES, "--cmd-vel-topic")
+        hint = _hint(reader, COMMAND_TYPES, "command")
         msg = f"bag {reader.path} has no {topics.cmd_vel}: no pushes to find{hint}"
         raise BagError(msg)
     cmd_type = reader.info.topic(topics.cmd_vel).msgtype
@@ -292,7 +292,7 @@ def extract_pushes(
     if topics.odom in names and reader.info.topic(topics.odom).msgtype != ODOMETRY:
         msg = (
             f"bag {reader.path}: {topics.odom} is {reader.info.topic(topics.odom).msgtype}, "
-            f"not {ODOMETRY}{_hint(reader, (ODOMETRY,), '--odom-topic')}"
+            f"not {ODOMETRY}{_hint(reader, (ODOMETRY,), 'odometry')}"
         )
         raise BagError(msg)
     times, twists = [], []

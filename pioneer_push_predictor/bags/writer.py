@@ -67,7 +67,7 @@ class BagWriter:
     ) -> None:
         self.path = Path(path)
         if self.path.exists():
-            msg = f"{self.path} already exists; not overwriting it (choose another --out)"
+            msg = f"{self.path} already exists; not overwriting it (choose another path)"
             raise BagError(msg)
         self.storage = storage
         self.compression = compression

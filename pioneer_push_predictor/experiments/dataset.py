@@ -80,9 +80,8 @@ SHOT_KEYS: dict[str, tuple[tuple[str | int, ...], str]] = {
 
 #: What to run to make a dataset again (in messages about unreadable files).
 REMAKE_HINT = (
-    "make it again with `pioneer-push collect` (`--training-set`, `--validation-set` or "
-    "`--query-density` for a training set; `pioneer-push train --default` remakes the "
-    "default ones)"
+    "make it again with `pioneer-push collect` (a training, validation or query-density "
+    "set for training; `pioneer-push train` remakes the shipped model's sets)"
 )
 
 

@@ -275,9 +275,8 @@ class PushSet:
     def __post_init__(self) -> None:
         if self.dataset.shots is None:
             msg = (
-                f"dataset {self.path} has no camera shot (made by `collect` without "
-                "--query-density?); training needs one made with `pioneer-push collect "
-                "--training-set` or `--validation-set`"
+                f"dataset {self.path} has no camera shot (a plain `collect` set?); training "
+                "needs a query-density set (the training or the validation set)"
             )
             raise ExperimentError(msg)
 
@@ -353,7 +352,7 @@ def select_pushes(push_set: PushSet, max_pushes: int | None, seed: int = 0) -> n
     if max_pushes is None or max_pushes >= n:
         return np.arange(n)
     if max_pushes < 1:
-        msg = f"--max-pushes must be at least 1, got {max_pushes}"
+        msg = f"max_pushes must be at least 1, got {max_pushes}"
         raise ExperimentError(msg)
     gen = np.random.default_rng(seed)
     d, s = push_set.dataset, push_set.shots

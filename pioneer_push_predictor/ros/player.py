@@ -60,16 +60,16 @@ class PlayOptions:
 
     def __post_init__(self) -> None:
         if not self.rate > 0:
-            msg = f"--rate must be > 0, got {self.rate}"
+            msg = f"the replay rate must be > 0, got {self.rate}"
             raise BagError(msg)
         if self.start_offset_s < 0:
-            msg = f"--start-offset must be >= 0 s, got {self.start_offset_s}"
+            msg = f"the start offset must be >= 0 s, got {self.start_offset_s}"
             raise BagError(msg)
         if self.discovery_wait_s < 0:
-            msg = f"--wait must be >= 0 s, got {self.discovery_wait_s}"
+            msg = f"the discovery wait must be >= 0 s, got {self.discovery_wait_s}"
             raise BagError(msg)
         if self.clock_hz < 0:
-            msg = f"--clock must be >= 0 Hz, got {self.clock_hz}"
+            msg = f"the clock rate must be >= 0 Hz, got {self.clock_hz}"
             raise BagError(msg)
 
 

@@ -196,7 +196,7 @@ def load_predictor(path: Path, budget: str) -> PushPredictor:
     if not path.is_file():
         msg = (
             f"no model at {path}; train one with `pioneer-push collect` and `pioneer-push "
-            "train`, or set the predictor's model_path parameter (bringup: --model FILE)"
+            "train`, or set the predictor's model_path parameter (bringup takes a model file)"
         )
         raise ModelFileError(msg)
     return PushPredictor(load_model(path), BUDGETS[budget])

@@ -109,13 +109,13 @@ class DriverReplayOptions:
 
     def __post_init__(self) -> None:
         if not self.rate > 0:
-            msg = f"--rate must be > 0, got {self.rate}"
+            msg = f"the replay rate must be > 0, got {self.rate}"
             raise BagError(msg)
         if self.friction is not None and not self.friction > 0:
-            msg = f"--friction must be > 0, got {self.friction}"
+            msg = f"the friction must be > 0, got {self.friction}"
             raise BagError(msg)
         if self.settle_s < 0 or self.predictor_timeout_s < 0:
-            msg = "--settle and --predictor-timeout must be >= 0 s"
+            msg = "the settle time and the predictor timeout must be >= 0 s"
             raise BagError(msg)
 
 
@@ -250,7 +250,7 @@ def replay_with_driver(
     topics = options.topics
     pushes = extract_pushes(reader, topics)
     if not 0 <= options.push < len(pushes):
-        msg = f"bag {reader.path} has {len(pushes)} push(es); --push {options.push} is not one"
+        msg = f"bag {reader.path} has {len(pushes)} push(es); push {options.push} is not one"
         raise BagError(msg)
     push = pushes[options.push]
     if push.robot_start is None:
@@ -306,7 +306,7 @@ def _object_file(reader: BagReader, options: DriverReplayOptions, tmp: Path) -> 
     if text is None:
         msg = (
             f"bag {reader.path} has no {options.topics.description}: name the object with "
-            "--object NAME|FILE (see pioneer-push objects)"
+            "its library name or file (see pioneer-push objects)"
         )
         raise BagError(msg)
     path = tmp / "recorded_object.yaml"
@@ -471,11 +471,11 @@ def _predict(
 ) -> tuple[np.ndarray | None, str]:
     """``(best predicted final pose or None, status text)``."""
     if options.predictor_timeout_s <= 0:
-        return None, "not asked (--predictor-timeout 0)"
+        return None, "not asked (predictor timeout 0)"
     if not client.wait_for_server(Service.PREDICT, options.predictor_timeout_s):
         return None, (
             f"no /predict_push service within {options.predictor_timeout_s:g} s "
-            "(start one with `pioneer-push bringup --no-driver`)"
+            "(start one with `pioneer-push bringup` without its driver)"
         )
     assert push.robot_start is not None  # replay_with_driver checked it
     request = predict_request(

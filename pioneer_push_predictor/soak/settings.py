@@ -77,8 +77,8 @@ class SoakSettings:
                 and self.hog_workers >= 0 and self.warm_up >= 0
                 and all(n is None or n >= 0 for n in least)):  # fmt: skip
             msg = (
-                "--duration, --clients, --push-duration, --client-period must be > 0; "
-                "--hog-workers, --warm-up, --min-calls, --min-resets, --min-pushes >= 0"
+                "duration, clients, push duration, client period must be > 0; "
+                "hog workers, warm-up, min calls, min resets, min pushes >= 0"
             )
             raise SoakError(msg)
 

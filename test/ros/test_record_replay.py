@@ -278,7 +278,11 @@ def _unknown_type(tmp_path: Path) -> Path:
         (_unknown_type, (), "demo_msgs/msg/Reading is not installed here"),
         (lambda p: p / "missing", (), "no bag at"),
         (lambda p: _write_numbers_bag(p / "ok", 2, 0.1), ("--topics", "/nope"), "no topic /nope"),
-        (lambda p: _write_numbers_bag(p / "ok", 2, 0.1), ("--rate", "0"), "--rate must be > 0"),
+        (
+            lambda p: _write_numbers_bag(p / "ok", 2, 0.1),
+            ("--rate", "0"),
+            "replay rate must be > 0",
+        ),
     ],
     ids=["truncated", "unknown-type", "missing", "unknown-topic", "bad-rate"],
 )

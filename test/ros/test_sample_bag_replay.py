@@ -90,7 +90,7 @@ def test_replay_with_driver_errors_are_one_clear_line(tmp_path):
     result = _cli("replay", str(BAGS / "cuboid_front_push"), "--with-driver", "--push", "3")
     assert result.returncode == 1
     assert "Traceback" not in result.stderr
-    assert "has 1 push(es); --push 3 is not one" in result.stderr
+    assert "has 1 push(es); push 3 is not one" in result.stderr
     result = _cli("replay", str(BAGS / "cuboid_front_push"), "--with-driver", "--loop")
     assert result.returncode == 2 and "does not take --loop" in result.stderr
     result = _cli(
@@ -151,5 +151,5 @@ def test_replay_with_driver_of_stamped_commands_and_odometry_on_pose(tmp_path):
     # Without --odom-topic: one line naming the odometry topic the bag has.
     result = _cli("replay", str(bag), "--with-driver", "--predictor-timeout", "0")
     assert result.returncode == 1
-    assert "the bag has no /odom; it has /pose: choose with --odom-topic" in result.stderr
+    assert "the bag has no /odom; it has /pose: choose that as the odometry topic" in result.stderr
     assert "Traceback" not in result.stderr

@@ -238,7 +238,7 @@ def test_a_missing_odometry_topic_names_the_one_the_bag_has(stamped_root):
     found = training_pushes_from_bags([stamped_root / "push_000"], links=LINKS)
     (skip,) = found.skipped
     assert skip.reason is SkipReason.NO_ODOMETRY
-    assert skip.detail == "the bag has no /odom; it has /pose: choose with --odom-topic"
+    assert skip.detail == "the bag has no /odom; it has /pose: choose that as the odometry topic"
 
 
 def test_train_bags_command_with_a_single_file_and_topic_options(stamped_root, tmp_path, capsys):
@@ -256,7 +256,7 @@ def test_train_bags_command_with_a_single_file_and_topic_options(stamped_root, t
     lines = [line for line in err if line.startswith(("skipped", "error", "warning"))]
     assert lines == [
         f"skipped {single} push 0: no odometry pose at the start or at the shot: the bag has "
-        "no /odom; it has /pose: choose with --odom-topic",
+        "no /odom; it has /pose: choose that as the odometry topic",
         "error: none of the 1 pushes found in 1 bag(s) is usable (reasons above)",
     ]
 
