@@ -44,6 +44,7 @@ from pioneer_push_predictor.learning import (
     Action,
     BaselinePredictor,
     LearningError,
+    MotionKind,
     NoContactError,
     PushPrediction,
     PushPredictor,
@@ -671,7 +672,7 @@ class PushService:
         motion_models = model.motion_models
         if choice.kind is PredictorKind.PRODUCT_OF_EXPERTS:
             motion_models = discrete_models(motion_models)
-        kinds = ("robot", "environment") if choice.env_contacts else ("robot",)
+        kinds = tuple(MotionKind) if choice.env_contacts else (MotionKind.ROBOT,)
         known, reasons = [], []
         for link in links:
             try:

@@ -29,6 +29,7 @@ from pioneer_push_predictor.learning import (
     TURN_RIGHT,
     Action,
     ContactModel,
+    LinkContactModel,
     QuerySettings,
     build_query_density,
 )
@@ -110,10 +111,10 @@ def feasible_contacts(
     """
     options = options or RunOptions()
     gen = as_generator(rng)
-    link = contact_model.link
-    if link is None:
+    if not isinstance(contact_model, LinkContactModel):
         msg = "feasible contacts need a robot–object contact model, not the environment's"
         raise ExperimentError(msg)
+    link = contact_model.link
     try:
         density = build_query_density(contact_model, shot.features, query_settings, gen)
     except LearningError as err:

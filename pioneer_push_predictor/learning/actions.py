@@ -45,7 +45,11 @@ from numpy.typing import ArrayLike
 from pioneer_push_predictor.density import logsumexp_rows
 from pioneer_push_predictor.geometry import pose_power
 from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
-from pioneer_push_predictor.learning.contact import ContactModel, ContactSettings
+from pioneer_push_predictor.learning.contact import (
+    ContactSettings,
+    EnvironmentContactModel,
+    LinkContactModel,
+)
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.model import PushModel
 from pioneer_push_predictor.learning.motion import (
@@ -55,6 +59,7 @@ from pioneer_push_predictor.learning.motion import (
     ActionLike,
     MotionBandwidths,
     MotionExpert,
+    MotionKind,
     MotionModel,
     MotionSettings,
     TrainingPush,
@@ -272,7 +277,7 @@ class MotionModelAt:
         return self.model.link
 
     @property
-    def kind(self) -> str:
+    def kind(self) -> MotionKind:
         return self.model.kind
 
     @property
@@ -324,7 +329,7 @@ class MotionModelAt:
         if self.model.action_bandwidths.scaling != 0.0:
             m = pose_power(m, self._terms[1][order])
         b = self.model.bandwidths
-        weight = 1.0 if self.kind == "robot" else self.model.weight_of_deficit(deficit)
+        weight = 1.0 if self.kind is MotionKind.ROBOT else self.model.weight_of_deficit(deficit)
         return MotionExpert(
             as_float(h, 7, "h").reshape(7),
             np.ascontiguousarray(m[:, :3]),
@@ -338,7 +343,7 @@ class MotionModelAt:
 
 
 def conditioned_motion_model(
-    models: Sequence[MotionModel], link: Link, action: Action, kind: str
+    models: Sequence[MotionModel], link: Link, action: Action, kind: MotionKind | str
 ) -> MotionModelAt:
     """The action-conditioned model of (link, kind) at ``action``; :class:`LearningError`
     naming the trained actions and ranges when none answers it."""
@@ -382,15 +387,15 @@ def merge_action_models(
     models: Sequence[MotionModel],
     ranges: dict[Link, ActionRange],
     bandwidths: ActionBandwidths | None = None,
-    contact_models: dict[Link, ContactModel] | None = None,
-    environment_model: ContactModel | None = None,
+    contact_models: dict[Link, LinkContactModel] | None = None,
+    environment_model: EnvironmentContactModel | None = None,
 ) -> list[ActionMotionModel]:
     """One :class:`ActionMotionModel` per (link, kind) from discrete models of many
     actions: their kernels together, each with its model's action; ``ranges[link]`` the
     range it answers. ``σ_r`` as the discrete models' (that of the contact model the
     contacts come from; Scott's rule over the merged kernels without one)."""
     bandwidths = bandwidths or ActionBandwidths()
-    groups: dict[tuple[Link, str], list[MotionModel]] = {}
+    groups: dict[tuple[Link, MotionKind], list[MotionModel]] = {}
     for m in models:
         if isinstance(m, ActionMotionModel):
             msg = "merge_action_models takes discrete models"
@@ -409,7 +414,9 @@ def merge_action_models(
         if all(m.context is not None for m in group):
             context = np.concatenate([m.context for m in group])
         b = group[0].bandwidths
-        source = (contact_models or {}).get(link) if kind == "robot" else environment_model
+        source = (
+            (contact_models or {}).get(link) if kind is MotionKind.ROBOT else environment_model
+        )
         sigma_r = _curvature_sigma(r, b.curvature_factor, source)
         w = np.full(len(u), 1.0 / len(u))
         model = ActionMotionModel(
@@ -422,8 +429,8 @@ def merge_action_models(
 
 def train_action_motion_models(
     pushes: Sequence[TrainingPush],
-    contact_models: dict[Link, ContactModel],
-    environment_model: ContactModel | None = None,
+    contact_models: dict[Link, LinkContactModel],
+    environment_model: EnvironmentContactModel | None = None,
     settings: MotionSettings | None = None,
     contact_settings: ContactSettings | None = None,
     query_settings: QuerySettings | None = None,
@@ -483,7 +490,7 @@ def action_models(models: Iterable[MotionModel]) -> tuple[ActionMotionModel, ...
 
 
 def find_motion_model(
-    models: Sequence[MotionModel], link: Link, action: Action, kind: str
+    models: Sequence[MotionModel], link: Link, action: Action, kind: MotionKind | str
 ) -> MotionModel | MotionModelAt:
     """The model of (link, action, kind): the discrete model trained on ``action`` exactly,
     else an action-conditioned model whose range holds it, at that action

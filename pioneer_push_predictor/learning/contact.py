@@ -65,13 +65,14 @@ class ContactSettings:
 
 @dataclass(frozen=True)
 class ContactModel:
-    """Weighted contact kernels; ``link`` is ``None`` for the object–environment model.
+    """Weighted contact kernels, the part both kinds of contact model share: a model is a
+    :class:`LinkContactModel` (robot–object, one link) or an
+    :class:`EnvironmentContactModel` (object–environment).
 
     ``u``: ``(K, 7)`` body poses relative to the features' contact frames; ``r``: ``(K, 2)``;
     ``weights``: ``(K,)`` summing to 1; ``sigma_r``: ``(2,)`` curvature bandwidths.
     """
 
-    link: Link | None
     u: FloatArray
     r: FloatArray
     weights: FloatArray
@@ -107,6 +108,20 @@ class ContactModel:
         return self.density.log_density(u[:, :3], u[:, 3:], np.asarray(r).reshape(-1, 2))
 
 
+@dataclass(frozen=True)
+class LinkContactModel(ContactModel):
+    """The robot–object contact model ``C^L`` of one link: ``u`` are the link's poses
+    relative to the features' contact frames."""
+
+    link: Link
+
+
+@dataclass(frozen=True)
+class EnvironmentContactModel(ContactModel):
+    """The object–environment contact model ``C^E``: ``u`` are ground frames relative to
+    the contact frames of features near the ground."""
+
+
 def _curvature_sigma(r: FloatArray, weights: FloatArray, factor: float) -> FloatArray:
     if len(r) < 2:
         return np.full(2, MIN_CURVATURE_SIGMA)
@@ -123,7 +138,7 @@ def learn_robot_contact_model(
     link_pose: ArrayLike,
     link: Link | str,
     settings: ContactSettings | None = None,
-) -> ContactModel:
+) -> LinkContactModel:
     """Robot–object contact model of ``link`` posed at ``link_pose`` (world, in full contact).
 
     Features farther than the receptive field from the link's face are dropped, the rest
@@ -148,8 +163,8 @@ def learn_robot_contact_model(
     u = relative(frames, link_pose)
     r = features.curvatures[keep]
     b = settings.bandwidths
-    return ContactModel(
-        link, u, r, w, b.sigma_p, b.kappa, _curvature_sigma(r, w, b.curvature_factor)
+    return LinkContactModel(
+        u, r, w, b.sigma_p, b.kappa, _curvature_sigma(r, w, b.curvature_factor), link=link
     )
 
 
@@ -165,7 +180,7 @@ def environment_candidates(
 
 def learn_environment_contact_model(
     features: SurfaceFeatures, settings: ContactSettings | None = None, rng: RngLike = None
-) -> ContactModel:
+) -> EnvironmentContactModel:
     """Object–environment contact model from ``env_samples`` features of one shot.
 
     Binary weights: 1 within ``env_cutoff`` of the ground, else 0 (those are dropped).
@@ -187,6 +202,6 @@ def learn_environment_contact_model(
     r = features.curvatures[near]
     w = np.full(len(near), 1.0 / len(near))
     b = settings.bandwidths
-    return ContactModel(
-        None, u, r, w, b.sigma_p, b.kappa, _curvature_sigma(r, w, b.curvature_factor)
+    return EnvironmentContactModel(
+        u, r, w, b.sigma_p, b.kappa, _curvature_sigma(r, w, b.curvature_factor)
     )

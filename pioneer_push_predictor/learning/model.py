@@ -12,8 +12,9 @@ from pioneer_push_predictor.features import SurfaceFeatures
 from pioneer_push_predictor.geometry.se3 import FloatArray
 from pioneer_push_predictor.learning.calibration import DensityCalibration
 from pioneer_push_predictor.learning.contact import (
-    ContactModel,
     ContactSettings,
+    EnvironmentContactModel,
+    LinkContactModel,
     learn_environment_contact_model,
     learn_robot_contact_model,
 )
@@ -47,8 +48,8 @@ class PushModel:
     improved predictors choose per push where the touched surface looks curved
     (:mod:`~pioneer_push_predictor.learning.selection`); None for one training object."""
 
-    contact_models: dict[Link, ContactModel]
-    environment_model: ContactModel
+    contact_models: dict[Link, LinkContactModel]
+    environment_model: EnvironmentContactModel
     motion_models: tuple[MotionModel, ...]
     settings: ModelSettings
     seed: int

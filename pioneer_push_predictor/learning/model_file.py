@@ -36,8 +36,9 @@ from pioneer_push_predictor.learning.actions import (
 from pioneer_push_predictor.learning.calibration import DensityCalibration
 from pioneer_push_predictor.learning.contact import (
     ContactBandwidths,
-    ContactModel,
     ContactSettings,
+    EnvironmentContactModel,
+    LinkContactModel,
 )
 from pioneer_push_predictor.learning.errors import ModelFileError
 from pioneer_push_predictor.learning.model import ModelSettings, PushModel
@@ -171,19 +172,19 @@ def _motion_model(m: dict[str, Any], arrays: dict[str, np.ndarray]) -> MotionMod
 def _unpack(meta: dict[str, Any], arrays: dict[str, np.ndarray], path: Path) -> PushModel:
     try:
         settings = _settings_from_dict(meta["settings"])
-        contact_models: dict[Link, ContactModel] = {}
+        contact_models: dict[Link, LinkContactModel] = {}
         env = None
         for c in meta["contact_models"]:
             p = c["prefix"]
-            link = None if c["name"] == "environment" else Link(c["name"])
-            cm = ContactModel(
-                link, arrays[f"{p}/u"], arrays[f"{p}/r"], arrays[f"{p}/weights"],
+            kernels = (
+                arrays[f"{p}/u"], arrays[f"{p}/r"], arrays[f"{p}/weights"],
                 float(c["sigma_p"]), float(c["kappa"]), arrays[f"{p}/sigma_r"],
             )  # fmt: skip
-            if link is None:
-                env = cm
+            if c["name"] == "environment":
+                env = EnvironmentContactModel(*kernels)
             else:
-                contact_models[link] = cm
+                link = Link(c["name"])
+                contact_models[link] = LinkContactModel(*kernels, link=link)
         motions = tuple(_motion_model(m, arrays) for m in meta["motion_models"])
     except (KeyError, TypeError, ValueError) as err:
         msg = f"model file {path} is damaged: {err}"

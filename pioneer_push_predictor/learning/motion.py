@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from enum import StrEnum
 from functools import cached_property
 from typing import Any, NamedTuple, TypeAlias
 
@@ -45,6 +46,8 @@ from pioneer_push_predictor.learning.contact import (
     MIN_CURVATURE_SIGMA,
     ContactModel,
     ContactSettings,
+    EnvironmentContactModel,
+    LinkContactModel,
 )
 from pioneer_push_predictor.learning.context import (
     environment_context,
@@ -216,16 +219,24 @@ class MotionSettings:
     context_bandwidths: MotionBandwidths = CONTEXT_BANDWIDTHS
 
 
+class MotionKind(StrEnum):
+    """Which contact a motion model's kernels are about (a ``str``: equal to its value,
+    which model files store)."""
+
+    ROBOT = "robot"  # robot–object: the link's contact frame
+    ENVIRONMENT = "environment"  # object–environment: frames sampled on the object
+
+
 @dataclass(frozen=True)
 class MotionModel:
-    """Kernels of one (link, action, kind) motion model; ``kind`` ``"robot"`` or
-    ``"environment"``. ``u``/``m`` ``(K, 7)``, ``r`` ``(K, 2)``, ``weights`` ``(K,)``,
-    ``sigma_r`` ``(2,)``; ``context`` ``(K, C)`` each kernel's context
+    """Kernels of one (link, action, kind) motion model (:class:`MotionKind`; a plain
+    ``"robot"``/``"environment"`` is converted). ``u``/``m`` ``(K, 7)``, ``r`` ``(K, 2)``,
+    ``weights`` ``(K,)``, ``sigma_r`` ``(2,)``; ``context`` ``(K, C)`` each kernel's context
     (:mod:`~pioneer_push_predictor.learning.context`; None for models trained without)."""
 
     link: Link
     action: Action
-    kind: str
+    kind: MotionKind
     u: FloatArray
     r: FloatArray
     m: FloatArray
@@ -235,6 +246,11 @@ class MotionModel:
     context: FloatArray | None = None
 
     def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "kind", MotionKind(self.kind))
+        except ValueError:
+            msg = f"motion model kind must be one of {', '.join(MotionKind)}, got {self.kind!r}"
+            raise LearningError(msg) from None
         k = len(self.u)
         if k == 0 or self.u.shape != (k, 7) or self.m.shape != (k, 7) or self.r.shape != (k, 2):
             msg = f"motion model needs K > 0 kernels with u, m (K, 7), r (K, 2); got {k}"
@@ -366,7 +382,7 @@ class MotionModel:
         order = np.argsort(-logw, kind="stable")[:max_kernels]
         order = order[logw[order] >= logw[order[0]] - EXPERT_LOG_WEIGHT_RANGE]
         b = self.bandwidths
-        weight = 1.0 if self.kind == "robot" else self.weight_of_deficit(deficit)
+        weight = 1.0 if self.kind is MotionKind.ROBOT else self.weight_of_deficit(deficit)
         return MotionExpert(
             as_float(h, 7, "h").reshape(7),
             self.m[order, :3],
@@ -463,8 +479,8 @@ def _curvature_sigma(
 
 def train_motion_models(
     pushes: Iterable[TrainingPush],
-    contact_models: dict[Link, ContactModel],
-    environment_model: ContactModel | None = None,
+    contact_models: dict[Link, LinkContactModel],
+    environment_model: EnvironmentContactModel | None = None,
     settings: MotionSettings | None = None,
     contact_settings: ContactSettings | None = None,
     query_settings: QuerySettings | None = None,
@@ -528,8 +544,8 @@ def train_motion_models(
     models = []
     for (link, action), g in groups.items():
         for kind, (ku, kr, km, kc) in (
-            ("robot", ("u", "r", "m", "c")),
-            ("environment", ("ue", "re", "me", "ce")),
+            (MotionKind.ROBOT, ("u", "r", "m", "c")),
+            (MotionKind.ENVIRONMENT, ("ue", "re", "me", "ce")),
         ):
             if not g[ku]:
                 continue
@@ -540,7 +556,7 @@ def train_motion_models(
             if all(c is not None for c in g[kc]):
                 context = np.vstack(g[kc]).reshape(len(u), -1)
             w = np.full(len(u), 1.0 / len(u))
-            source = contact_models.get(link) if kind == "robot" else environment_model
+            source = contact_models.get(link) if kind is MotionKind.ROBOT else environment_model
             sigma_r = _curvature_sigma(r, b.curvature_factor, source)
             models.append(MotionModel(link, action, kind, u, r, m, w, sigma_r, b, context))
     return models

@@ -55,6 +55,7 @@ from pioneer_push_predictor.learning.motion import (
     Action,
     ActionLike,
     MotionExpert,
+    MotionKind,
     MotionModel,
 )
 from pioneer_push_predictor.learning.query import (
@@ -550,7 +551,7 @@ class PushPredictor:
             )  # fmt: skip
         else:
             cf = contact_frame_at(contact_model, features, link_pose, contact_index)
-        ro = find_motion_model(self.model.motion_models, link, action, "robot")
+        ro = find_motion_model(self.model.motion_models, link, action, MotionKind.ROBOT)
         if centre is not None:
             centre = np.asarray(centre, dtype=np.float64).reshape(3)
         elif ro.context_sigma is not None:
@@ -559,7 +560,7 @@ class PushPredictor:
         experts = [self._expert(features, ro, cf.u, cf.r, relative(cf.frame, b), context)]
         env_frames = np.zeros((0, 7))
         if num_env_contacts:
-            oe = find_motion_model(self.model.motion_models, link, action, "environment")
+            oe = find_motion_model(self.model.motion_models, link, action, MotionKind.ENVIRONMENT)
             ef = sample_environment_frames(
                 self.model.environment_model, features, num_env_contacts, settings.contact, rng,
                 log_q=self._environment_log_q(features),

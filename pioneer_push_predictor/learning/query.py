@@ -27,7 +27,12 @@ from pioneer_push_predictor.geometry import (
     relative,
 )
 from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
-from pioneer_push_predictor.learning.contact import ContactModel, ContactSettings
+from pioneer_push_predictor.learning.contact import (
+    ContactModel,
+    ContactSettings,
+    EnvironmentContactModel,
+    LinkContactModel,
+)
 from pioneer_push_predictor.learning.errors import LearningError, NoContactError
 from pioneer_push_predictor.learning.frames import contact_frames, ground_frames
 from pioneer_push_predictor.rng import RngLike, as_generator
@@ -307,7 +312,7 @@ def _rotation_about_normal(r: FloatArray, gen: np.random.Generator) -> FloatArra
 
 
 def build_query_density(
-    model: ContactModel,
+    model: LinkContactModel,
     features: SurfaceFeatures,
     settings: QuerySettings | None = None,
     rng: RngLike = None,
@@ -319,7 +324,7 @@ def build_query_density(
     reachable and collision-free.
     """
     settings = settings or QuerySettings()
-    if model.link is None:
+    if not isinstance(model, LinkContactModel):
         msg = "a link query density needs a robot–object contact model"
         raise LearningError(msg)
     if len(features) == 0:
@@ -429,7 +434,7 @@ class ContactCandidates:
 
 
 def contact_candidates(
-    model: ContactModel,
+    model: LinkContactModel,
     features: SurfaceFeatures,
     link_pose: ArrayLike,
     settings: QuerySettings | None = None,
@@ -440,7 +445,7 @@ def contact_candidates(
     none is), scored by ``C^L(v⁻¹ ∘ s, r_v)``."""
     settings = settings or QuerySettings()
     contact_settings = contact_settings or ContactSettings()
-    if model.link is None:
+    if not isinstance(model, LinkContactModel):
         msg = "choosing a link contact frame needs a robot–object contact model"
         raise LearningError(msg)
     link_pose = as_float(link_pose, 7, "link pose")
@@ -467,7 +472,7 @@ def contact_candidates(
 
 
 def choose_contact_frame(
-    model: ContactModel,
+    model: LinkContactModel,
     features: SurfaceFeatures,
     link_pose: ArrayLike,
     settings: QuerySettings | None = None,
@@ -494,10 +499,10 @@ def choose_contact_frame(
 
 
 def contact_frame_at(
-    model: ContactModel, features: SurfaceFeatures, link_pose: ArrayLike, index: int
+    model: LinkContactModel, features: SurfaceFeatures, link_pose: ArrayLike, index: int
 ) -> ContactFrame:
     """The contact frame at feature ``index`` for link pose ``s`` (no search)."""
-    if model.link is None:
+    if not isinstance(model, LinkContactModel):
         msg = "a link contact frame needs a robot–object contact model"
         raise LearningError(msg)
     if not 0 <= index < len(features):
@@ -563,7 +568,9 @@ class EnvironmentFrames:
 
 
 def environment_log_q(
-    model: ContactModel, features: SurfaceFeatures, contact_settings: ContactSettings | None = None
+    model: EnvironmentContactModel,
+    features: SurfaceFeatures,
+    contact_settings: ContactSettings | None = None,
 ) -> tuple[np.ndarray, FloatArray]:
     """Candidate feature indices and their log ``Q^E(v)`` (unnormalised).
 
@@ -586,7 +593,7 @@ def environment_log_q(
 
 
 def sample_environment_frames(
-    model: ContactModel,
+    model: EnvironmentContactModel,
     features: SurfaceFeatures,
     n: int,
     contact_settings: ContactSettings | None = None,
@@ -596,7 +603,7 @@ def sample_environment_frames(
     """Draw ``n`` distinct frames from ``Q^E(v)`` (:func:`environment_log_q`; pass its
     result as ``log_q`` to reuse it for the same model, features and settings)."""
     cs = contact_settings or ContactSettings()
-    if model.link is not None:
+    if not isinstance(model, EnvironmentContactModel):
         msg = "environment frames need the object–environment contact model"
         raise LearningError(msg)
     if n == 0:

@@ -20,6 +20,7 @@ import numpy as np
 
 from pioneer_push_predictor.learning import (
     LearningError,
+    MotionKind,
     PredictorBudget,
     PushModel,
     PushPrediction,
@@ -56,7 +57,7 @@ class ProductOfExperts:
 
     def answers(self, query: PushQuery) -> bool:
         """Does the model have the motion models this push needs (its link and action)?"""
-        kinds = ("robot", "environment") if self.num_env_contacts else ("robot",)
+        kinds = tuple(MotionKind) if self.num_env_contacts else (MotionKind.ROBOT,)
         try:
             for kind in kinds:
                 find_motion_model(self.model.motion_models, query.link, query.action, kind)

@@ -31,6 +31,7 @@ from pioneer_push_predictor.experiments.trainset import PushSet, select_pushes
 from pioneer_push_predictor.learning import (
     ActionBandwidths,
     ActionRange,
+    MotionKind,
     PushModel,
     action_models,
     discrete_models,
@@ -115,7 +116,9 @@ def add_action_models(
             "dataset": str(push_set.path),
             "train_pushes": len(rows),
             "pushes_available": len(push_set),
-            "ranges": {m.link.value: asdict(m.action_range) for m in trained if m.kind == "robot"},
+            "ranges": {
+                m.link.value: asdict(m.action_range) for m in trained if m.kind is MotionKind.ROBOT
+            },
         },
     }
     return replace(model, motion_models=kept + tuple(trained), info=info)

@@ -65,6 +65,7 @@ from pioneer_push_predictor.geometry.se3 import FloatArray
 from pioneer_push_predictor.learning import (
     Action,
     ActionBandwidths,
+    MotionKind,
     PushModel,
     TrainingPush,
     train_action_motion_models,
@@ -413,7 +414,7 @@ def train_from_bags(
         provenance["action_models"] = {
             "train_pushes": len(varied),
             "ranges": {m.link.value: m.action_range.describe() for m in conditioned
-                       if m.kind == "robot"},
+                       if m.kind is MotionKind.ROBOT},
         }  # fmt: skip
     motion = list(motion) + list(conditioned)
     return PushModel(

@@ -12,7 +12,9 @@ from pioneer_push_predictor.geometry import (
 )
 from pioneer_push_predictor.learning import (
     ContactSettings,
+    EnvironmentContactModel,
     LearningError,
+    LinkContactModel,
     contact_frames,
     ground_frames,
     learn_environment_contact_model,
@@ -56,7 +58,7 @@ def test_robot_contact_model_from_full_contact(link):
     features, pose = synthetic_cube_shot(0)
     lp = face_contact_link_pose(CUBE_SIZE, pose, 1, link)
     model = learn_robot_contact_model(features, lp, link)
-    assert model.link is link and len(model) >= 50
+    assert isinstance(model, LinkContactModel) and model.link is link and len(model) >= 50
     assert model.weights.sum() == pytest.approx(1.0)
     # Kernels of the touched face (most of them; the rest are top-edge features within the
     # receptive field): link origin on the face plane, link x into the face (−normal).
@@ -81,7 +83,7 @@ def test_robot_contact_model_refuses_a_link_that_does_not_touch():
 def test_environment_contact_model_binary_weights_near_the_ground():
     features, _ = synthetic_cube_shot(0)
     model = learn_environment_contact_model(features, rng=0)
-    assert model.link is None
+    assert isinstance(model, EnvironmentContactModel) and not hasattr(model, "link")
     np.testing.assert_allclose(model.weights, 1.0 / len(model))
     # u: the ground frame is straight below the feature (contact-frame x = up): (−height, 0, 0).
     assert np.all((model.u[:, 0] < 0.0) & (model.u[:, 0] > -0.05))

@@ -9,22 +9,22 @@ import numpy as np
 from pioneer_push_predictor.features import SurfaceFeatures
 from pioneer_push_predictor.geometry import make_pose, quat_from_yaw
 from pioneer_push_predictor.learning import ContactSettings
-from pioneer_push_predictor.learning.contact import ContactModel
+from pioneer_push_predictor.learning.contact import LinkContactModel
 from pioneer_push_predictor.learning.selection import ModelSelector, robust_curvature_fit
 from pioneer_push_predictor.robot import LINK_Z_CENTRE, Link
 
 
-def _contact_model(r1: float, spread: float, edges: float, rng) -> ContactModel:
+def _contact_model(r1: float, spread: float, edges: float, rng) -> LinkContactModel:
     """Kernels around ``r1`` with a fraction ``edges`` of large (edge) descriptors."""
     n = 200
     r = np.column_stack([r1 + spread * rng.standard_normal(n), np.full(n, 5e-4)])
     r[: int(edges * n), 0] = 0.08
     u = np.tile(make_pose([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]), (n, 1))
-    return ContactModel(Link.FRONT, u, np.abs(r), np.full(n, 1.0 / n), 0.005, 200.0,
-                        np.array([0.03, 0.001]))  # fmt: skip
+    return LinkContactModel(u, np.abs(r), np.full(n, 1.0 / n), 0.005, 200.0,
+                            np.array([0.03, 0.001]), link=Link.FRONT)  # fmt: skip
 
 
-def _model_set(cm: ContactModel):
+def _model_set(cm: LinkContactModel):
     return SimpleNamespace(contact_models={Link.FRONT: cm},
                            settings=SimpleNamespace(contact=ContactSettings()))  # fmt: skip
 
