@@ -117,10 +117,7 @@ def run(args: argparse.Namespace) -> int:
         EvaluationError,
         EvaluationSettings,
         evaluate,
-        summary_rows,
-        write_plots,
-        write_summary,
-        write_table,
+        write_report,
     )
     from pioneer_push_predictor.learning import ModelFileError, load_model
 
@@ -148,26 +145,8 @@ def run(args: argparse.Namespace) -> int:
     except (EvaluationError, ModelFileError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
-    from pioneer_push_predictor.evaluation.protocol import protocol_dict
-
-    names = [o.name for o in objects]
-    protocol = protocol_dict(settings) | {
-        "pushes_per_object": {o.name: len(o.pushes) for o in objects},
-        "command": "pioneer-push evaluate " + " ".join(sys.argv[2:]),
-    }
-    rows = summary_rows(outcomes, names)
-    args.out.mkdir(parents=True, exist_ok=True)
-    extra = {}
-    if settings.actions:
-        from pioneer_push_predictor.evaluation.report import action_rows, action_table_markdown
-
-        extra["action_rows"] = action_rows(outcomes)
-    write_summary(args.out / "summary.json", rows, protocol, **extra)
-    write_table(args.out / "table.md", rows, names, protocol)
-    if settings.actions:
-        with open(args.out / "table.md", "a", encoding="utf-8") as fh:
-            fh.write("\n" + action_table_markdown(extra["action_rows"]))
-    write_plots(args.out, rows, names)
-    print((args.out / "table.md").read_text(encoding="utf-8"))
+    command = "pioneer-push evaluate " + " ".join(sys.argv[2:])
+    table = write_report(args.out, settings, objects, outcomes, command)
+    print(table.read_text(encoding="utf-8"))
     print(f"wrote {args.out / 'summary.json'}, table.md and plots")
     return 0

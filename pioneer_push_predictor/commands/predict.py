@@ -55,7 +55,12 @@ def run(args: argparse.Namespace) -> int:
     import rclpy
     from pioneer_push_predictor_interfaces.srv import PredictPush
 
-    from pioneer_push_predictor.ros.client import call_once, predict_request
+    from pioneer_push_predictor.ros.client import (
+        call_once,
+        format_answer,
+        predict_request,
+        response_to_dict,
+    )
     from pioneer_push_predictor.ros.errors import NoAnswerError
 
     request = predict_request(
@@ -82,51 +87,3 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(format_answer(answer))
     return 0 if response.success else 1
-
-
-def _pose(p) -> list[float]:
-    return [p.position.x, p.position.y, p.position.z,
-            p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w]  # fmt: skip
-
-
-def response_to_dict(response) -> dict:
-    """The answer as plain data: poses as ``[x, y, z, qx, qy, qz, qw]`` in odom."""
-    return {
-        "success": bool(response.success),
-        "message": response.message,
-        "object_pose": _pose(response.object_pose.pose),
-        "link_pose": _pose(response.link_pose.pose),
-        "robot_pose": _pose(response.robot_pose.pose),
-        "predicted_object_poses": [_pose(p) for p in response.predicted_object_poses.poses],
-        "log_likelihoods": list(response.log_likelihoods),
-        "compute_time": response.compute_time,
-    }
-
-
-def _fmt(pose: list[float]) -> str:
-    yaw = math.degrees(
-        math.atan2(
-            2.0 * (pose[6] * pose[5] + pose[3] * pose[4]),
-            1.0 - 2.0 * (pose[4] ** 2 + pose[5] ** 2),
-        )
-    )
-    return f"x {pose[0]:+.3f}  y {pose[1]:+.3f}  z {pose[2]:+.3f}  yaw {yaw:+7.2f}°"
-
-
-def format_answer(answer: dict) -> str:
-    if not answer["success"]:
-        return f"refused: {answer['message']}"
-    lines = [
-        f"object now   {_fmt(answer['object_pose'])}",
-        f"link pose    {_fmt(answer['link_pose'])}",
-        f"robot start  {_fmt(answer['robot_pose'])}",
-        f"{len(answer['predicted_object_poses'])} predictions, best first "
-        f"({answer['compute_time'] * 1000:.0f} ms):",
-    ]
-    for i, (pose, ll) in enumerate(
-        zip(answer["predicted_object_poses"], answer["log_likelihoods"], strict=True)
-    ):
-        lines.append(f"  {i + 1:2d}. {_fmt(pose)}  log-lik {ll:9.2f}")
-    if answer["message"]:
-        lines.append(answer["message"])
-    return "\n".join(lines)

@@ -16,8 +16,6 @@ from pioneer_push_predictor.commands.push_topics import add_topic_arguments, pus
 
 STORAGES = ("mcap", "sqlite3")
 COMPRESSIONS = ("none", "zstd")
-#: Seconds per spin step: how quickly a stop signal is noticed.
-SPIN_STEP_S = 0.05
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -62,14 +60,9 @@ def run(args: argparse.Namespace) -> int:
     import signal
     import threading
 
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
-
     from pioneer_push_predictor.bags import BagError, BagWriter, Compression, Storage
     from pioneer_push_predictor.ros.bag_bridge import find_msg_definition
-    from pioneer_push_predictor.ros.dds import use_large_message_profile
-    from pioneer_push_predictor.ros.recorder import BagRecorder
+    from pioneer_push_predictor.ros.recorder import record_until
 
     out = args.out or time.strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
     topics = list(args.topics or [])
@@ -77,7 +70,6 @@ def run(args: argparse.Namespace) -> int:
         t = push_topics(args)
         topics = list(dict.fromkeys([t.cmd_vel, t.odom, t.cloud, t.ground_truth, t.description,
                                      *topics]))  # fmt: skip
-    args.topics = topics or None
     if not args.discovery_period > 0:
         print(
             f"record: --discovery-period must be > 0, got {args.discovery_period}", file=sys.stderr
@@ -85,38 +77,20 @@ def run(args: argparse.Namespace) -> int:
         return 2
     try:
         writer = BagWriter(
-            out,
-            Storage(args.storage),
-            Compression(args.compression),
-            lookup=find_msg_definition,
+            out, Storage(args.storage), Compression(args.compression), lookup=find_msg_definition
         )
     except BagError as err:
         print(f"record: {err}", file=sys.stderr)
         return 1
-
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
-    context = rclpy.Context()
-    try:
-        use_large_message_profile()
-        rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-        node = BagRecorder(
-            writer, args.topics, discovery_period_s=args.discovery_period, context=context
-        )
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
-        what = ", ".join(args.topics) if args.topics else "all topics"
-        print(f"record: recording {what} into {out} ({args.storage}); Ctrl-C to stop", flush=True)
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=SPIN_STEP_S)
-        node.drain(executor, SPIN_STEP_S)
-        executor.remove_node(node)
-        node.destroy_node()
-    finally:
-        writer.close()
-        rclpy.try_shutdown(context=context)
-    counts = writer.counts
+    what = ", ".join(topics) if topics else "all topics"
+    counts = record_until(
+        writer, topics or None, stop, args.discovery_period,
+        started=lambda: print(f"record: recording {what} into {out} ({args.storage}); "
+                              "Ctrl-C to stop", flush=True),
+    )  # fmt: skip
     print(f"record: wrote {sum(counts.values())} messages on {len(counts)} topics to {out}")
     for topic, count in sorted(counts.items()):
         print(f"  {topic}: {count}")

@@ -88,19 +88,13 @@ def run(args: argparse.Namespace) -> int:
         return _run_with_driver(args)
     import signal
     import threading
-    from dataclasses import replace
 
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
-    from pioneer_push_predictor.bags import BagError, BagReader
-    from pioneer_push_predictor.ros.dds import use_large_message_profile
-    from pioneer_push_predictor.ros.player import PlayOptions, play, playable_topics, skipped_line
+    from pioneer_push_predictor.bags import BagError
+    from pioneer_push_predictor.ros.player import PlayOptions, replay_bag
 
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
-    context = rclpy.Context()
     try:
         options = PlayOptions(
             rate=args.rate,
@@ -110,35 +104,13 @@ def run(args: argparse.Namespace) -> int:
             discovery_wait_s=args.wait,
             clock_hz=args.clock,
         )
-        with BagReader(args.bag, warn=_warn) as reader:
-            info = reader.info
-            selected, skipped = playable_topics(reader, options.topics)  # before any DDS
-            if skipped and not selected:
-                why = "; ".join(f"{t} ({info.topic(t).msgtype}): {r}" for t, r in skipped.items())
-                text = f"replay: no topic of {args.bag} can be replayed here: {why}"
-                print(text, file=sys.stderr)
-                return 1
-            for topic, reason in skipped.items():
-                _warn(skipped_line(reader, topic, reason))
-            count = sum(t.count for t in selected)
-            print(
-                f"replay: {args.bag}: {count} messages on {len(selected)} topics, "
-                f"{info.duration_ns / 1e9:.2f} s, at rate {options.rate:g}",
-                flush=True,
-            )
-            options = replace(options, topics=tuple(t.name for t in selected))
-            use_large_message_profile()
-            rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-            node = rclpy.create_node("bag_player", context=context)
-            try:
-                stats = play(node, reader, options, stop)
-            finally:
-                node.destroy_node()
+        result = replay_bag(
+            args.bag, options, stop, _warn, lambda line: print(f"replay: {line}", flush=True)
+        )
     except BagError as err:
         print(f"replay: {err}", file=sys.stderr)
         return 1
-    finally:
-        rclpy.try_shutdown(context=context)
+    stats = result.stats
     print(
         f"replay: published {stats.total} messages in {stats.wall_time_s:.2f} s "
         f"({stats.loops} pass{'es' if stats.loops != 1 else ''})"
@@ -148,11 +120,11 @@ def run(args: argparse.Namespace) -> int:
             "published": stats.published,
             "loops": stats.loops,
             "wall_time_s": stats.wall_time_s,
-            "skipped": skipped,
+            "skipped": result.skipped,
         }
         print(json.dumps(summary))
     # A bag missing messages its metadata.yaml declares (warned above) is not a clean replay.
-    return 1 if info.missing_messages else 0
+    return 1 if result.missing_messages else 0
 
 
 def _run_with_driver(args: argparse.Namespace) -> int:

@@ -17,6 +17,7 @@ from pioneer_push_predictor.evaluation.report import (
     summary_rows,
     table_markdown,
     write_plots,
+    write_report,
     write_summary,
     write_table,
 )
@@ -45,6 +46,7 @@ __all__ = [
     "table_markdown",
     "test_pushes",
     "write_plots",
+    "write_report",
     "write_summary",
     "write_table",
 ]

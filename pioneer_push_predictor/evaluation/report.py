@@ -31,7 +31,12 @@ from typing import Any
 
 import numpy as np
 
-from pioneer_push_predictor.evaluation.protocol import Outcome
+from pioneer_push_predictor.evaluation.protocol import (
+    EvaluationSettings,
+    ObjectPushes,
+    Outcome,
+    protocol_dict,
+)
 from pioneer_push_predictor.predictors import Needs, predictor_names, predictor_spec
 
 TOTAL = "total"
@@ -295,3 +300,32 @@ def write_plots(out: Path, rows: list[dict], objects: Sequence[str]) -> list[Pat
         plt.close(fig)
         written.append(path)
     return written
+
+
+def write_report(
+    out: Path,
+    settings: EvaluationSettings,
+    objects: Sequence[ObjectPushes],
+    outcomes: Sequence[Outcome],
+    command: str,
+) -> Path:
+    """What ``pioneer-push evaluate`` writes into ``out``: ``summary.json`` (rows, the
+    protocol with the pushes per object and ``command``; with ``settings.actions`` also
+    ``action_rows``), ``table.md`` (with a table per action) and the plots. Returns the
+    path of ``table.md``."""
+    names = [o.name for o in objects]
+    protocol = protocol_dict(settings) | {
+        "pushes_per_object": {o.name: len(o.pushes) for o in objects},
+        "command": command,
+    }
+    rows = summary_rows(outcomes, names)
+    out.mkdir(parents=True, exist_ok=True)
+    extra = {"action_rows": action_rows(outcomes)} if settings.actions else {}
+    write_summary(out / "summary.json", rows, protocol, **extra)
+    table = out / "table.md"
+    write_table(table, rows, names, protocol)
+    if settings.actions:
+        with open(table, "a", encoding="utf-8") as fh:
+            fh.write("\n" + action_table_markdown(extra["action_rows"]))
+    write_plots(out, rows, names)
+    return table

@@ -12,7 +12,8 @@ does not read it should not receive it.
 
 For a node spinning elsewhere: :func:`wait_future`, :func:`call` (a service with a timeout)
 and :func:`wait_until`; for one call from a node that is not spinning (a command line):
-:func:`call_once`. :func:`predict_request` builds a ``PredictPush`` request.
+:func:`call_once`. :func:`predict_request` builds a ``PredictPush`` request;
+:func:`response_to_dict` and :func:`format_answer` give its answer as data and as text.
 
 Poses are ``(7,)`` arrays ``[x, y, z, qx, qy, qz, qw]`` in odom; times are seconds of the
 node's clock; twists are ``(vx m/s, wz rad/s)`` in base_link.
@@ -20,6 +21,7 @@ node's clock; twists are ``(vx m/s, wz rad/s)`` in base_link.
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -639,3 +641,57 @@ class ChainClient:
             self._cmd.publish(msg)
         time.sleep(max(0.0, start + duration - time.monotonic()))
         self._cmd.publish(Twist())
+
+
+# ------------------------------------------------------------------ answers as text
+
+
+def _pose_list(p: Any) -> list[float]:
+    return [p.position.x, p.position.y, p.position.z,
+            p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w]  # fmt: skip
+
+
+def response_to_dict(response: PredictPush.Response) -> dict[str, Any]:
+    """A ``PredictPush`` answer as plain data (``pioneer-push predict --json``): poses as
+    ``[x, y, z, qx, qy, qz, qw]`` in odom."""
+    return {
+        "success": bool(response.success),
+        "message": response.message,
+        "object_pose": _pose_list(response.object_pose.pose),
+        "link_pose": _pose_list(response.link_pose.pose),
+        "robot_pose": _pose_list(response.robot_pose.pose),
+        "predicted_object_poses": [_pose_list(p) for p in response.predicted_object_poses.poses],
+        "log_likelihoods": list(response.log_likelihoods),
+        "compute_time": response.compute_time,
+    }
+
+
+def _fmt(pose: list[float]) -> str:
+    yaw = math.degrees(
+        math.atan2(
+            2.0 * (pose[6] * pose[5] + pose[3] * pose[4]),
+            1.0 - 2.0 * (pose[4] ** 2 + pose[5] ** 2),
+        )
+    )
+    return f"x {pose[0]:+.3f}  y {pose[1]:+.3f}  z {pose[2]:+.3f}  yaw {yaw:+7.2f}°"
+
+
+def format_answer(answer: dict[str, Any]) -> str:
+    """The readable form of :func:`response_to_dict`'s answer: the poses with their yaw,
+    the predictions best first with their log-likelihoods, or the refusal."""
+    if not answer["success"]:
+        return f"refused: {answer['message']}"
+    lines = [
+        f"object now   {_fmt(answer['object_pose'])}",
+        f"link pose    {_fmt(answer['link_pose'])}",
+        f"robot start  {_fmt(answer['robot_pose'])}",
+        f"{len(answer['predicted_object_poses'])} predictions, best first "
+        f"({answer['compute_time'] * 1000:.0f} ms):",
+    ]
+    for i, (pose, ll) in enumerate(
+        zip(answer["predicted_object_poses"], answer["log_likelihoods"], strict=True)
+    ):
+        lines.append(f"  {i + 1:2d}. {_fmt(pose)}  log-lik {ll:9.2f}")
+    if answer["message"]:
+        lines.append(answer["message"])
+    return "\n".join(lines)

@@ -17,7 +17,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable, Collection, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -265,3 +265,63 @@ def play(
         return PlayStats(dict(publisher.published), loops, time.monotonic() - start, skipped)
     finally:
         publisher.destroy()
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    """What :func:`replay_bag` did: the playback's :class:`PlayStats`, the topics not
+    replayed (``{topic: why}``), and whether the bag holds fewer messages than its
+    ``metadata.yaml`` declares (then the replay is not a clean one)."""
+
+    stats: PlayStats
+    skipped: dict[str, str]
+    missing_messages: bool
+
+
+def replay_bag(
+    path: str,
+    options: PlayOptions,
+    stop: threading.Event,
+    warn: Callable[[str], None],
+    say: Callable[[str], None],
+) -> ReplayResult:
+    """``pioneer-push replay BAG``: open the bag, check which topics can be published here
+    (each one that cannot is reported through ``warn``), ``say`` what will play, then
+    :func:`play` it from a node of its own rclpy context (signal handlers are the
+    caller's: set ``stop`` to end a loop).
+
+    Raises:
+        BagError: the bag cannot be read, or none of its topics can be replayed here.
+    """
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from pioneer_push_predictor.ros.dds import use_large_message_profile
+
+    context = rclpy.Context()
+    try:
+        with BagReader(path, warn=warn) as reader:
+            info = reader.info
+            selected, skipped = playable_topics(reader, options.topics)  # before any DDS
+            if skipped and not selected:
+                why = "; ".join(f"{t} ({info.topic(t).msgtype}): {r}" for t, r in skipped.items())
+                msg = f"no topic of {path} can be replayed here: {why}"
+                raise BagError(msg)
+            for topic, reason in skipped.items():
+                warn(skipped_line(reader, topic, reason))
+            count = sum(t.count for t in selected)
+            say(
+                f"{path}: {count} messages on {len(selected)} topics, "
+                f"{info.duration_ns / 1e9:.2f} s, at rate {options.rate:g}"
+            )
+            options = replace(options, topics=tuple(t.name for t in selected))
+            use_large_message_profile()
+            rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+            node = rclpy.create_node("bag_player", context=context)
+            try:
+                stats = play(node, reader, options, stop)
+            finally:
+                node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+    return ReplayResult(stats, skipped, bool(info.missing_messages))

@@ -11,7 +11,8 @@ gets back.
 
 from __future__ import annotations
 
-from collections.abc import Collection
+import threading
+from collections.abc import Callable, Collection
 
 from rclpy.node import Node
 
@@ -125,3 +126,46 @@ class BagRecorder(Node):
                 self.get_logger().warning(f"dropped a message on {topic}: {err}")
 
         return write
+
+
+#: Seconds per spin step of :func:`record_until`: how quickly a stop is noticed.
+SPIN_STEP_S = 0.05
+
+
+def record_until(
+    writer: BagWriter,
+    topics: Collection[str] | None,
+    stop: threading.Event,
+    discovery_period_s: float = DISCOVERY_PERIOD_S,
+    started: Callable[[], None] | None = None,
+) -> dict[str, int]:
+    """Record ``topics`` (None: every topic) into ``writer`` until ``stop`` is set, then
+    take what is still queued and close the writer; returns the messages written per topic.
+
+    rclpy runs in its own context (signal handlers left to the caller); ``started()`` is
+    called once the recorder node exists.
+    """
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    from pioneer_push_predictor.ros.dds import use_large_message_profile
+
+    context = rclpy.Context()
+    try:
+        use_large_message_profile()
+        rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+        node = BagRecorder(writer, topics, discovery_period_s=discovery_period_s, context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        if started is not None:
+            started()
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=SPIN_STEP_S)
+        node.drain(executor, SPIN_STEP_S)
+        executor.remove_node(node)
+        node.destroy_node()
+    finally:
+        writer.close()
+        rclpy.try_shutdown(context=context)
+    return dict(writer.counts)
