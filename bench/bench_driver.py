@@ -46,12 +46,12 @@ def main() -> None:
     args = parser.parse_args()
 
     from pioneer_push_predictor.ros.drive_probe import DriveProbe
-    from pioneer_push_predictor.ros.processes import driver_with_node
+    from pioneer_push_predictor.ros.processes import driver_with_client
     from pioneer_push_predictor.soak import CpuHog, cpu_seconds
 
     results: dict = {}
-    with driver_with_node("bench_driver") as (driver, node):
-        probe = DriveProbe(node)
+    with driver_with_client("bench_driver") as (driver, client):
+        probe = DriveProbe(client)
         probe.wait_ready(TIMEOUT_S)
         for condition in args.conditions:
             workers = args.hog_workers if condition == "busy" else 0

@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -30,27 +29,24 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("bench/results/driver_memory.json"))
     args = parser.parse_args()
 
-    from pioneer_push_predictor_interfaces.srv import ResetWorld
-
     from pioneer_push_predictor.geometry import make_pose, quat_from_yaw
-    from pioneer_push_predictor.ros import conversions as conv
-    from pioneer_push_predictor.ros.processes import driver_with_node
+    from pioneer_push_predictor.ros.client import Service
+    from pioneer_push_predictor.ros.errors import RosError
+    from pioneer_push_predictor.ros.processes import driver_with_client
     from pioneer_push_predictor.sim import viewing_pose
     from pioneer_push_predictor.soak import rss_bytes
 
     samples = []
-    with driver_with_node("bench_driver_memory") as (driver, node):
-        client = node.create_client(ResetWorld, "fake_pioneer/reset")
-        if not client.wait_for_service(timeout_sec=TIMEOUT_S):
+    with driver_with_client("bench_driver_memory") as (driver, client):
+        if not client.wait_for_server(Service.RESET, TIMEOUT_S):
             sys.exit("bench_driver_memory: the driver did not come up")
         for k in range(args.resets + 1):
             pose = make_pose([1.2, 0.0, 0.0], quat_from_yaw(0.3 * k))
-            request = ResetWorld.Request(object=OBJECTS[k % len(OBJECTS)], friction=0.25, seed=k)
-            request.object_pose = conv.pose_to_msg(pose)
-            request.robot_pose = conv.pose_to_msg(viewing_pose(pose, heading=0.0))
-            done = threading.Event()
-            client.call_async(request).add_done_callback(lambda _f, ev=done: ev.set())
-            done.wait(TIMEOUT_S)
+            try:
+                client.reset(OBJECTS[k % len(OBJECTS)], pose, viewing_pose(pose, heading=0.0),
+                             friction=0.25, seed=k, timeout=TIMEOUT_S)  # fmt: skip
+            except RosError as err:
+                print(f"reset {k:4d}: {err}", flush=True)
             time.sleep(0.6)  # the shot renders
             if k % args.every == 0:
                 samples.append((k, rss_bytes(driver.pid) / 2**20))

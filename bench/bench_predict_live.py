@@ -16,7 +16,6 @@ import json
 import os
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -32,13 +31,15 @@ def main() -> None:
 
     import rclpy
     from pioneer_push_predictor_interfaces.srv import PredictPush
-    from rclpy.executors import MultiThreadedExecutor
     from rclpy.parameter import Parameter
 
     from pioneer_push_predictor.config import config_files, shipped_model_path
+    from pioneer_push_predictor.ros.client import call
     from pioneer_push_predictor.ros.dds import use_large_message_profile
+    from pioneer_push_predictor.ros.errors import NoAnswerError
     from pioneer_push_predictor.ros.predictor_node import PredictorNode
     from pioneer_push_predictor.ros.processes import node_command
+    from pioneer_push_predictor.ros.spin import Spinner
 
     use_large_message_profile()
     processes = [
@@ -53,10 +54,7 @@ def main() -> None:
         parameter_overrides=[Parameter("model_path", value=str(shipped_model_path()))]
     )
     node = rclpy.create_node("bench_predict_live")
-    executor = MultiThreadedExecutor(num_threads=5)
-    executor.add_node(predictor)
-    executor.add_node(node)
-    threading.Thread(target=executor.spin, daemon=True).start()
+    spinner = Spinner(nodes=[predictor, node], threads=5)
     statuses: dict[str, int] = {}
     latencies: list[float] = []
     lost = 0
@@ -69,23 +67,21 @@ def main() -> None:
         while predictor.features_received == 0 and time.monotonic() < deadline:
             time.sleep(0.2)  # the first object
         for k in range(args.calls):
-            done = threading.Event()
             t0 = time.perf_counter()
-            future = client.call_async(request)
-            future.add_done_callback(lambda _f, ev=done: ev.set())
-            if not done.wait(args.timeout):
-                client.remove_pending_request(future)
+            try:
+                response = call(client, request, args.timeout)
+            except NoAnswerError:
                 lost += 1
                 print(f"call {k}: no answer within {args.timeout:g} s", flush=True)
                 continue
             latencies.append(time.perf_counter() - t0)
             name = {0: "OK", 1: "NO_OBJECT", 2: "STALE_OBJECT"}.get(
-                future.result().status, str(future.result().status)
+                response.status, str(response.status)
             )
             statuses[name] = statuses.get(name, 0) + 1
             time.sleep(0.5)
     finally:
-        executor.shutdown(timeout_sec=5.0)
+        spinner.stop()
         predictor.destroy_node()
         node.destroy_node()
         rclpy.utilities.try_shutdown()

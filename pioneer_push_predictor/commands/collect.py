@@ -177,10 +177,10 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
-    from pioneer_push_predictor.experiments import CollectError, collect
+    from pioneer_push_predictor.experiments import CollectError, CollectPlan, collect
 
     try:
-        dataset = collect(
+        plan = CollectPlan(
             obj=args.object,
             link=args.link,
             contacts=args.contacts,
@@ -190,10 +190,9 @@ def run(args: argparse.Namespace) -> int:
             duration=args.duration,
             friction_range=tuple(args.friction),
             sample_dt=args.sample_dt,
-            seed=args.seed,
-            options=run_options(args),
             world=args.world,
         )
+        dataset = collect(plan, args.seed, run_options(args))
         summary = dataset.save(args.out)
     except (CollectError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)

@@ -3,7 +3,7 @@ typed jobs, query-density contacts, the paper's training and validation sets, da
 (:class:`PushDataset`, a versioned file format), and :func:`run_jobs` that runs any batch
 of jobs on a backend (this machine's processes or a Ray cluster) with a progress bar."""
 
-from pioneer_push_predictor.experiments.collect import collect
+from pioneer_push_predictor.experiments.collect import CollectPlan, collect
 from pioneer_push_predictor.experiments.dataset import (
     DATASET_FORMAT_VERSION,
     PUSH_KEYS,
@@ -68,6 +68,7 @@ __all__ = [
     "VALIDATION_PLAN",
     "Backend",
     "CollectError",
+    "CollectPlan",
     "ContactSource",
     "DatasetError",
     "ExperimentError",

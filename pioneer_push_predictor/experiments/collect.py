@@ -6,6 +6,7 @@ shots (its contacts are face middles, not drawn from a query density)."""
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -29,24 +30,35 @@ from pioneer_push_predictor.sim.world import CONTROL_DT, PENETRATION_TOL
 MAX_PLACEMENT_TRIES = 20
 
 
-def collect(
-    obj: ObjectSpec | str,
-    link: str = "front",
-    contacts: int = 10,
-    rollouts: int = 4,
-    speed: float = 0.1,
-    yaw_rates_deg: Sequence[float] = (0.0,),
-    duration: float = 4.0,
-    friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE,
-    sample_dt: float = 0.1,
-    seed: int = 0,
-    options: RunOptions | None = None,
-    world: str = "nominal",
-) -> PushDataset:
-    """Run the pushes and return them as a dataset (no shots).
+@dataclass(frozen=True)
+class CollectPlan:
+    """What :func:`collect` simulates: ``contacts`` placements of ``link`` flat against a
+    face middle of ``obj`` (a library name, a file or a spec), each pushed ``rollouts``
+    times per action: ``speed`` (m/s) with each of ``yaw_rates_deg`` (deg/s) for
+    ``duration`` s, friction uniform in ``friction_range``, trajectories sampled every
+    ``sample_dt`` s, in the ``world`` (``nominal`` or ``perturbed``: each push's hidden
+    physics — mass, centre of mass, ground and bumper friction, torsion, softness — drawn
+    from the perturbed world's ranges)."""
 
-    ``world="perturbed"`` draws each push's hidden physics (mass, centre of mass, ground
-    and bumper friction, torsion, softness) from the perturbed world's ranges."""
+    obj: ObjectSpec | str
+    link: str = "front"
+    contacts: int = 10
+    rollouts: int = 4
+    speed: float = 0.1
+    yaw_rates_deg: Sequence[float] = (0.0,)
+    duration: float = 4.0
+    friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE
+    sample_dt: float = 0.1
+    world: str = "nominal"
+
+
+def collect(plan: CollectPlan, seed: int = 0, options: RunOptions | None = None) -> PushDataset:
+    """Run the pushes of ``plan`` (every rollout with its own seed drawn from ``seed``, so
+    the result does not depend on ``options.workers`` or the backend) and return them as
+    a dataset (no shots)."""
+    obj, link, contacts, rollouts = plan.obj, plan.link, plan.contacts, plan.rollouts
+    speed, yaw_rates_deg, duration = plan.speed, plan.yaw_rates_deg, plan.duration
+    friction_range, sample_dt, world = plan.friction_range, plan.sample_dt, plan.world
     spec = obj if isinstance(obj, ObjectSpec) else load_object(obj)
     physics = WorldPhysics.of(world)
     link_enum = robot.parse_link(link)

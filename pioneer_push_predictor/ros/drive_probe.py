@@ -1,8 +1,10 @@
 """How well a driver keeps real time: a free-space push timed by the wall clock, over DDS.
 
-:class:`DriveProbe` is a plain client written from the driver's public interface only
-(``cmd_vel``, ``odom``, ``fake_pioneer/reset``, and the fake driver's ``diagnostics`` if
-present). :meth:`DriveProbe.push` places the robot at the origin with an object far enough
+:class:`DriveProbe` talks to the driver through its public interface only (``cmd_vel``,
+``odom``, ``fake_pioneer/reset``, and the fake driver's ``diagnostics`` if present): it
+resets and holds the twist with a :class:`~pioneer_push_predictor.ros.client.ChainClient`
+and records every odometry message (with its receive time) on that client's node.
+:meth:`DriveProbe.push` places the robot at the origin with an object far enough
 ahead to stay clear, holds a forward twist at ``rate_hz`` for ``duration`` wall seconds,
 sends a zero twist and waits until the robot rests. It compares the distance driven with
 the acceleration-limited ramp of the Pioneer (:func:`ramp_distance`): at the instant the
@@ -22,15 +24,14 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
-from pioneer_push_predictor_interfaces.srv import ResetWorld
-from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from pioneer_push_predictor import robot
 from pioneer_push_predictor.geometry import make_pose
 from pioneer_push_predictor.ros import conversions as conv
+from pioneer_push_predictor.ros.client import ChainClient, Service
+from pioneer_push_predictor.ros.errors import RosError
 
 #: Longest wait for a service, an answer or the robot coming to rest (s).
 TIMEOUT_S = 30.0
@@ -86,23 +87,22 @@ class DriveMeasurement:
                 "error_at_rest": self.error_at_rest}  # fmt: skip
 
 
-class ProbeError(RuntimeError):
+class ProbeError(RosError):
     """The driver did not answer or did not move as it should; the message says why."""
 
 
 class DriveProbe:
-    """The client; ``node`` must be spinning (in another thread) while it is used."""
+    """The probe on ``client`` (made with ``cmd_vel=True``; it spins its own node)."""
 
-    def __init__(self, node: Node) -> None:
-        self.node = node
+    def __init__(self, client: ChainClient) -> None:
+        self.client = client
+        node = client.node
         self._lock = threading.Condition()
         self._odom: list[tuple[float, float, float, float, float]] = []
         self._diagnostics: dict = {}
         reliable = QoSProfile(depth=50)
         node.create_subscription(Odometry, "odom", self._on_odom, reliable)
         node.create_subscription(DiagnosticArray, "diagnostics", self._on_diagnostics, reliable)
-        self._cmd = node.create_publisher(Twist, "cmd_vel", QoSProfile(depth=10))
-        self._reset = node.create_client(ResetWorld, "fake_pioneer/reset")
 
     def _on_odom(self, msg: Odometry) -> None:
         p = msg.pose.pose.position
@@ -124,12 +124,12 @@ class DriveProbe:
             return dict(self._diagnostics)
 
     def wait_ready(self, timeout: float = TIMEOUT_S) -> None:
-        if not self._reset.wait_for_service(timeout_sec=timeout):
+        if not self.client.wait_for_server(Service.RESET, timeout):
             msg = f"no fake_pioneer/reset service within {timeout:g} s"
             raise ProbeError(msg)
         self._wait(lambda: len(self._odom) > 0, timeout, "odometry")
         deadline = time.monotonic() + timeout
-        while self._cmd.get_subscription_count() == 0:
+        while self.client.node.count_subscribers(self.client.names.cmd_vel) == 0:
             if time.monotonic() > deadline:
                 raise ProbeError("nobody subscribes to cmd_vel")
             time.sleep(0.05)
@@ -141,20 +141,13 @@ class DriveProbe:
                 raise ProbeError(msg)
 
     def reset(self, obj: str = "cylinder", object_x: float = 1.0) -> None:
-        """Robot at the origin facing +x, ``obj`` at ``object_x`` m ahead."""
-        request = ResetWorld.Request(object=obj, friction=0.25, seed=0)
-        request.robot_pose = conv.pose_to_msg(make_pose([0.0, 0.0, 0.0]))
-        request.object_pose = conv.pose_to_msg(make_pose([object_x, 0.0, 0.0]))
-        done = threading.Event()
-        future = self._reset.call_async(request)
-        future.add_done_callback(lambda _f: done.set())
-        if not done.wait(TIMEOUT_S):
-            self._reset.remove_pending_request(future)
-            raise ProbeError("fake_pioneer/reset did not answer")
-        reply = future.result()
-        if not reply.success:
-            msg = f"fake_pioneer/reset refused: {reply.message}"
-            raise ProbeError(msg)
+        """Robot at the origin facing +x, ``obj`` at ``object_x`` m ahead (raises the
+        client's :class:`~pioneer_push_predictor.ros.errors.NoAnswerError` or
+        :class:`~pioneer_push_predictor.ros.errors.RefusedError`)."""
+        self.client.reset(
+            obj, make_pose([object_x, 0.0, 0.0]), make_pose([0.0, 0.0, 0.0]),
+            friction=0.25, seed=0, timeout=TIMEOUT_S,
+        )  # fmt: skip
 
     def push(self, speed: float = 0.1, duration: float = 4.0, rate_hz: float = 20.0,
              obj: str = "cylinder", object_x: float = 1.0) -> DriveMeasurement:  # fmt: skip
@@ -164,24 +157,11 @@ class DriveProbe:
         with self._lock:
             del self._odom[:]
         self._wait(lambda: len(self._odom) > 0, TIMEOUT_S, "odometry after the reset")
-        command = Twist()
-        command.linear.x = float(speed)
-        period = 1.0 / rate_hz
-        clock = self.node.get_clock()
         start_wall = time.monotonic()
-        start_stamp = clock.now().nanoseconds * 1e-9
-        tick = 0
-        while True:
-            self._cmd.publish(command)
-            tick += 1
-            due = start_wall + tick * period
-            if due - start_wall >= duration - 1e-9:
-                time.sleep(max(0.0, start_wall + duration - time.monotonic()))
-                break
-            time.sleep(max(0.0, due - time.monotonic()))
-        self._cmd.publish(Twist())
+        start_stamp = self.client.now()
+        self.client.hold((float(speed), 0.0), duration, rate_hz)
         stop_wall = time.monotonic()
-        stop_stamp = clock.now().nanoseconds * 1e-9
+        stop_stamp = self.client.now()
         commanded = stop_stamp - start_stamp
         self._wait_rest(stop_wall)
         with self._lock:

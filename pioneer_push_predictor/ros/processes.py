@@ -14,13 +14,15 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from pioneer_push_predictor.ros.client import ChainClient
 
 #: (node name, module with main()) in start order.
 NODES = (
@@ -172,16 +174,18 @@ def run_chain(
 
 
 @contextmanager
-def driver_with_node(node_name: str) -> Iterator[tuple[subprocess.Popen[bytes], Any]]:
-    """For benchmarks that talk to the driver alone: ``(driver, node)``, the
+def driver_with_client(
+    client_name: str, threads: int = 2
+) -> Iterator[tuple[subprocess.Popen[bytes], ChainClient]]:
+    """For benchmarks and tests that talk to the driver alone: ``(driver, client)``, the
     ``fake_pioneer_driver`` as a child process (own session, the shipped configuration) and
-    a node ``node_name`` of this process spinning on a two-thread executor in a background
-    thread. On the way out the executor is shut down, the node destroyed and rclpy shut
-    down, then the driver gets SIGINT (SIGKILL after 10 s)."""
+    a :class:`~pioneer_push_predictor.ros.client.ChainClient` ``client_name`` of this
+    process (publishing ``cmd_vel``, spun by ``threads`` threads). On the way out the
+    client is closed and rclpy shut down, then the driver gets SIGINT (SIGKILL after 10 s)."""
     import rclpy
-    from rclpy.executors import MultiThreadedExecutor
 
     from pioneer_push_predictor.config import config_files
+    from pioneer_push_predictor.ros.client import ChainClient
     from pioneer_push_predictor.ros.dds import use_large_message_profile
 
     use_large_message_profile()
@@ -189,16 +193,14 @@ def driver_with_node(node_name: str) -> Iterator[tuple[subprocess.Popen[bytes], 
         node_command("pioneer_push_predictor.ros.fake_pioneer_driver", config_files(), []),
         start_new_session=True,
     )
-    rclpy.init(args=["--ros-args"])
-    node = rclpy.create_node(node_name)
-    executor = MultiThreadedExecutor(num_threads=2)
-    executor.add_node(node)
-    threading.Thread(target=executor.spin, daemon=True).start()
     try:
-        yield driver, node
+        rclpy.init(args=["--ros-args"])
+        client = ChainClient(name=client_name, cmd_vel=True, threads=threads)
+        try:
+            yield driver, client
+        finally:
+            client.close()
     finally:
-        executor.shutdown(timeout_sec=5.0)
-        node.destroy_node()
         rclpy.utilities.try_shutdown()
         driver.send_signal(signal.SIGINT)
         try:

@@ -43,6 +43,8 @@ from sensor_msgs.msg import PointCloud2
 from pioneer_push_predictor.config import config_files
 from pioneer_push_predictor.geometry import make_pose, quat_from_yaw
 from pioneer_push_predictor.ros import conversions as conv
+from pioneer_push_predictor.ros.client import call
+from pioneer_push_predictor.ros.errors import NoAnswerError
 from pioneer_push_predictor.ros.predictor_node import LATCHED_QOS
 from pioneer_push_predictor.ros.processes import Child, start_chain, stop_chain
 from pioneer_push_predictor.sim import DEFAULT_FRICTION_RANGE, viewing_pose
@@ -234,14 +236,12 @@ class SoakClients:
     @staticmethod
     def _call(client: Any, request: Any, timeout: float = CALL_TIMEOUT_S) -> tuple[Any, float]:
         """``(answer or None, seconds)``."""
-        done = threading.Event()
         t0 = time.perf_counter()
-        future = client.call_async(request)
-        future.add_done_callback(lambda _f: done.set())
-        if not done.wait(timeout):
-            client.remove_pending_request(future)
-            return None, time.perf_counter() - t0
-        return future.result(), time.perf_counter() - t0
+        try:
+            answer = call(client, request, timeout)
+        except NoAnswerError:
+            answer = None
+        return answer, time.perf_counter() - t0
 
     def _now(self) -> float:
         return float(self.node.get_clock().now().nanoseconds * 1e-9)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pioneer_push_predictor.cli import main
-from pioneer_push_predictor.experiments import RunOptions, collect
+from pioneer_push_predictor.experiments import CollectPlan, RunOptions, collect
 from pioneer_push_predictor.sim.objects import LIBRARY_DIR, parse_object
 
 
@@ -39,13 +39,10 @@ def test_collect_command_writes_a_documented_dataset(tmp_path):
 
 
 def test_collect_is_deterministic_across_workers():
-    a = collect("training_cube", link="side", contacts=2, rollouts=2, duration=1.0, seed=3)
+    plan = CollectPlan("training_cube", link="side", contacts=2, rollouts=2, duration=1.0)
+    a = collect(plan, seed=3)
     b = collect(
-        "training_cube",
-        link="side",
-        contacts=2,
-        rollouts=2,
-        duration=1.0,
+        plan,
         seed=3,
         options=RunOptions(workers=2),
     )

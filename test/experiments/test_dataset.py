@@ -12,6 +12,7 @@ from pioneer_push_predictor.experiments import (
     DATASET_FORMAT_VERSION,
     PUSH_KEYS,
     SHOT_KEYS,
+    CollectPlan,
     ContactSource,
     DatasetError,
     ExperimentError,
@@ -22,14 +23,15 @@ from pioneer_push_predictor.experiments import (
     load_push_set,
 )
 
+FACES = CollectPlan(
+    "training_cube", link="side", contacts=2, rollouts=1, duration=1.0, yaw_rates_deg=(0.0, 10.0)
+)
+
 
 @pytest.fixture(scope="module")
 def faces():
     """A small face-middle dataset: 2 placements × 2 actions × 1 rollout, 1 s pushes."""
-    return collect(
-        "training_cube", link="side", contacts=2, rollouts=1, duration=1.0, seed=3,
-        yaw_rates_deg=(0.0, 10.0),
-    )  # fmt: skip
+    return collect(FACES, seed=3)
 
 
 def _file_arrays(path) -> dict[str, np.ndarray]:
@@ -66,12 +68,9 @@ def test_face_middle_dataset_round_trip(faces, tmp_path):
 
 
 def test_same_seed_same_arrays(faces):
-    again = collect(
-        "training_cube", link="side", contacts=2, rollouts=1, duration=1.0, seed=3,
-        yaw_rates_deg=(0.0, 10.0),
-    )  # fmt: skip
+    again = collect(FACES, seed=3)
     _assert_same(again.to_arrays(), faces.to_arrays())
-    other = collect("training_cube", link="side", contacts=2, rollouts=1, duration=1.0, seed=4)
+    other = collect(replace(FACES, yaw_rates_deg=(0.0,)), seed=4)
     assert not np.array_equal(other.seed, faces.seed[: len(other)])
 
 

@@ -17,7 +17,7 @@ from pioneer_push_predictor.experiments import (
     make_push_set,
     select_pushes,
 )
-from pioneer_push_predictor.experiments.collect import collect
+from pioneer_push_predictor.experiments.collect import CollectPlan, collect
 from pioneer_push_predictor.learning import TURN_LEFT, TURN_RIGHT
 from pioneer_push_predictor.robot import Link
 
@@ -74,7 +74,7 @@ def test_select_pushes_spreads_over_links_and_contacts(tiny_set):
 
 def test_face_middle_dataset_is_refused_for_training(tmp_path):
     path = tmp_path / "faces.npz"
-    collect("training_cube", contacts=1, rollouts=1, seed=0).save(path)
+    collect(CollectPlan("training_cube", contacts=1, rollouts=1), seed=0).save(path)
     with pytest.raises(ExperimentError, match="no camera shot"):
         load_push_set(path)
     with pytest.raises(ExperimentError, match="does not exist"):

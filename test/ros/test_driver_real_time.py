@@ -13,14 +13,12 @@ from __future__ import annotations
 
 import os
 import subprocess
-import threading
 
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
-from rclpy.executors import MultiThreadedExecutor  # noqa: E402
-
 from pioneer_push_predictor.config import config_files  # noqa: E402
+from pioneer_push_predictor.ros.client import ChainClient  # noqa: E402
 from pioneer_push_predictor.ros.drive_probe import DriveProbe, ramp_distance  # noqa: E402
 from pioneer_push_predictor.ros.processes import node_command  # noqa: E402
 from pioneer_push_predictor.soak import CpuHog  # noqa: E402
@@ -60,22 +58,16 @@ def driver_process():
 def test_free_space_push_follows_the_wall_clock(driver_process):
     context = rclpy.context.Context()
     rclpy.init(context=context)
-    node = rclpy.create_node("real_time_probe", context=context)
-    executor = MultiThreadedExecutor(num_threads=2, context=context)
-    executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
+    client = ChainClient(context, name="real_time_probe", cmd_vel=True, threads=2)
     try:
-        probe = DriveProbe(node)
+        probe = DriveProbe(client)
         probe.wait_ready(STARTUP_S)
         idle = probe.push()
         with CpuHog(os.cpu_count() or 2, seconds=40.0) as hog:
             busy = probe.push()
             assert hog.running() == hog.workers, "the CPU hog ended before the push did"
     finally:
-        executor.shutdown(timeout_sec=5.0)
-        spinner.join(timeout=5.0)
-        node.destroy_node()
+        client.close()
         rclpy.shutdown(context=context)
     for name, m in (("idle", idle), ("busy", busy)):
         report = f"{name}: {m.to_dict()}"
