@@ -284,7 +284,7 @@ class PredictorNode(Node):
             value = getattr(defaults, name)
             if isinstance(value, int):
                 desc = ParameterDescriptor(description=f"RequestLimits.{name}",
-                                           integer_range=_irange(lo, hi))  # fmt: skip
+                                           integer_range=_irange(int(lo), int(hi)))  # fmt: skip
             else:
                 desc = ParameterDescriptor(description=f"RequestLimits.{name}",
                                            floating_point_range=_range(lo, hi))  # fmt: skip
@@ -401,7 +401,7 @@ class PredictorNode(Node):
             return
         self._query_done = seen.number
         header = self._answer_header(seen.tag)
-        merged = []
+        merged: list[tuple[float, Any]] = []
         for link, query in by_link.items():
             poses = [conv.pose_to_msg(p) for p in query.link_poses]
             self._query_link_pubs[link.value].publish(PoseArray(header=header, poses=poses))
