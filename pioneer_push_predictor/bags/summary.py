@@ -63,9 +63,7 @@ class BagSummary:
         declared = sum(t["declared"] for t in off)
         got = sum(t["read"] for t in off)
         names = ", ".join(t["name"] for t in off[:3]) + (", ..." if len(off) > 3 else "")
-        return (
-            f"read {got} messages where metadata.yaml declares {declared} ({names})"
-        )
+        return f"read {got} messages where metadata.yaml declares {declared} ({names})"
 
     def table(self) -> str:
         """The readable form: storage, files, duration, counts, and a row per topic."""

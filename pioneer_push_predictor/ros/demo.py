@@ -196,8 +196,8 @@ def _pushes(
             outcome = None
             for attempt in range(1, PUSH_ATTEMPTS + 1):
                 try:
-                    outcome = _one_push(settings, client, spec, action, object_pose, view,
-                                        friction, seed + attempt - 1, say)  # fmt: skip
+                    scene = _Scene(spec, action, object_pose, view, friction, seed + attempt - 1)
+                    outcome = _one_push(settings, client, scene, say)
                     break
                 except RefusedError as err:  # this push, from this shot: try another shot
                     again = "; a new camera shot" if attempt < PUSH_ATTEMPTS else ""
@@ -214,18 +214,25 @@ def _pushes(
     return outcomes
 
 
+@dataclass(frozen=True)
+class _Scene:
+    """One push's world: the object, the push's name, the object's and the robot's start
+    poses (odom), the contact friction and the reset's seed."""
+
+    spec: ObjectSpec
+    action_name: str
+    object_pose: np.ndarray
+    view: np.ndarray
+    friction: float
+    seed: int
+
+
 def _one_push(
-    settings: DemoSettings,
-    client: ChainClient,
-    spec: ObjectSpec,
-    action_name: str,
-    object_pose: np.ndarray,
-    view: np.ndarray,
-    friction: float,
-    seed: int,
-    say: Callable[[str], None],
+    settings: DemoSettings, client: ChainClient, scene: _Scene, say: Callable[[str], None]
 ) -> PushOutcome:
     """One push; raises RefusedError for a refusal worth another camera shot."""
+    spec, action_name, object_pose = scene.spec, scene.action_name, scene.object_pose
+    view, friction, seed = scene.view, scene.friction, scene.seed
     action: Action = NAMED_ACTIONS[action_name]
     twist = (action.linear_x, action.angular_z)
     features = None
