@@ -33,8 +33,8 @@ from pioneer_push_predictor.evaluation.protocol import (
     ObjectPushes,
     Outcome,
     PredictionJob,
-    _groups,
     all_test_pushes,
+    prediction_groups,
     prediction_jobs,
     score_job,
 )
@@ -99,7 +99,7 @@ def _noise_floor(objects: Sequence[ObjectPushes]) -> list[dict]:
     out, total = [], []
     for op in objects:
         errs = []
-        for members in _groups(op.pushes, True):
+        for members in prediction_groups(op.pushes, True):
             ends = [p.object_end for _, p in members]
             for e in ends[1:]:
                 errs.append(pose_errors(ends[0], e[None]))

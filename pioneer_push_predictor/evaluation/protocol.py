@@ -434,7 +434,9 @@ def score_job(job: PredictionJob) -> list[Outcome]:
     return out
 
 
-def _groups(pushes: Sequence[PushRecord], share: bool) -> list[list[tuple[int, PushRecord]]]:
+def prediction_groups(
+    pushes: Sequence[PushRecord], share: bool
+) -> list[list[tuple[int, PushRecord]]]:
     """Pushes with the same predictor input (link, link pose, action), first index first."""
     if not share:
         return [[(i, p)] for i, p in enumerate(pushes)]
@@ -453,7 +455,7 @@ def prediction_jobs(
     curved ones with the last, the others without a model."""
     jobs = []
     for oi, op in enumerate(objects):
-        for members in _groups(op.pushes, settings.share_repeats):
+        for members in prediction_groups(op.pushes, settings.share_repeats):
             pi = members[0][0]
             for ki, predictor in enumerate(settings.predictors):
                 needs = predictor_spec(predictor).needs

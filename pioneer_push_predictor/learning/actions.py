@@ -63,7 +63,7 @@ from pioneer_push_predictor.learning.motion import (
     MotionModel,
     MotionSettings,
     TrainingPush,
-    _curvature_sigma,
+    motion_curvature_sigma,
     train_motion_models,
 )
 from pioneer_push_predictor.learning.query import QuerySettings
@@ -417,7 +417,7 @@ def merge_action_models(
         source = (
             (contact_models or {}).get(link) if kind is MotionKind.ROBOT else environment_model
         )
-        sigma_r = _curvature_sigma(r, b.curvature_factor, source)
+        sigma_r = motion_curvature_sigma(r, b.curvature_factor, source)
         w = np.full(len(u), 1.0 / len(u))
         model = ActionMotionModel(
             link, ANY_ACTION, kind, u, r, mm, w, sigma_r, b, context,

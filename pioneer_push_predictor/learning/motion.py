@@ -451,7 +451,7 @@ def frame_motion_from_object_poses(
     return relative(frames, compose(world_motion, frames))
 
 
-def _curvature_sigma(
+def motion_curvature_sigma(
     r: ArrayLike, factor: float, contact_model: ContactModel | None = None
 ) -> FloatArray:
     """``(2,)`` curvature bandwidths ``σ_r`` of a motion model's contact kernel ``𝒦(c | c_j)``.
@@ -557,6 +557,6 @@ def train_motion_models(
                 context = np.vstack(g[kc]).reshape(len(u), -1)
             w = np.full(len(u), 1.0 / len(u))
             source = contact_models.get(link) if kind is MotionKind.ROBOT else environment_model
-            sigma_r = _curvature_sigma(r, b.curvature_factor, source)
+            sigma_r = motion_curvature_sigma(r, b.curvature_factor, source)
             models.append(MotionModel(link, action, kind, u, r, m, w, sigma_r, b, context))
     return models
