@@ -90,7 +90,11 @@ def _per_object(rows, objects) -> list[str]:
 def pictures(objects, settings, out: Path, names=("physics", "hybrid")) -> list[str]:
     """The first front and side push of every object, for each of ``names``."""
     from pioneer_push_predictor.evaluation.plots import draw_push
-    from pioneer_push_predictor.evaluation.protocol import _groups, predict_job, prediction_jobs
+    from pioneer_push_predictor.evaluation.protocol import (
+        predict_job,
+        prediction_groups,
+        prediction_jobs,
+    )
     from pioneer_push_predictor.evaluation.push_outcome import PushOutcome
     from pioneer_push_predictor.learning import BaselinePredictor
     from pioneer_push_predictor.metrics import predicted_true_poses
@@ -105,7 +109,7 @@ def pictures(objects, settings, out: Path, names=("physics", "hybrid")) -> list[
     written = []
     for op, src in zip(objects, settings.objects, strict=True):
         outline = load_object(src).outline()
-        groups = _groups(op.pushes, settings.share_repeats)
+        groups = prediction_groups(op.pushes, settings.share_repeats)
         picked = [next(g for g in groups if g[0][1].link.value == lk) for lk in ("front", "side")]
         for members in picked:
             pi, push = members[0]

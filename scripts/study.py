@@ -170,8 +170,8 @@ def draw_pictures(objects, settings, out: Path, count: int = 1) -> list[str]:
     cylinder also the flat + curved RO+3OE."""
     from pioneer_push_predictor.evaluation.plots import draw_push
     from pioneer_push_predictor.evaluation.protocol import (
-        _groups,
         predict_job,
+        prediction_groups,
         prediction_jobs,
     )
     from pioneer_push_predictor.evaluation.push_outcome import PushOutcome
@@ -190,7 +190,7 @@ def draw_pictures(objects, settings, out: Path, count: int = 1) -> list[str]:
     }
     for op in objects:
         outline = load_object(op.name).outline()
-        groups = _groups(op.pushes, settings.share_repeats)
+        groups = prediction_groups(op.pushes, settings.share_repeats)
         picked = []
         for link in ("front", "side"):
             picked += [g for g in groups if g[0][1].link.value == link][:count]

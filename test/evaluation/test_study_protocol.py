@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pioneer_push_predictor.evaluation import EvaluationError, EvaluationSettings, evaluate
-from pioneer_push_predictor.evaluation.protocol import _groups
+from pioneer_push_predictor.evaluation.protocol import prediction_groups
 
 
 def test_repeats_share_one_prediction_and_score_every_repeat(tiny_model):
@@ -23,8 +23,8 @@ def test_repeats_share_one_prediction_and_score_every_repeat(tiny_model):
     pushes = objects[0].pushes
     assert len(pushes) == 2  # one query pose x straight only x 2 repeats
     assert all(abs(p.action.angular_z) < 1e-12 for p in pushes)
-    assert [len(g) for g in _groups(pushes, True)] == [2]
-    assert [len(g) for g in _groups(pushes, False)] == [1, 1]
+    assert [len(g) for g in prediction_groups(pushes, True)] == [2]
+    assert [len(g) for g in prediction_groups(pushes, False)] == [1, 1]
     ro = [o for o in outcomes if o.predictor == "ro"]
     assert [o.push for o in ro] == [0, 1]
     assert ro[0].time == ro[1].time  # one prediction ...

@@ -104,11 +104,11 @@ def test_hybrid_runs_on_a_trained_model(push, tiny_model):
 def test_the_hybrids_judges_are_the_improved_ro3oe_experts_of_the_chosen_model_set(push):
     """On a cube the flat set's robot–object and 3 object–environment experts judge; on a
     cylinder the curved set's, which the improved RO+3OE uses without OE experts."""
+    from pioneer_push_predictor.config import shipped_model_path
     from pioneer_push_predictor.predictors.hybrid import HybridPredictor, HybridSettings
     from pioneer_push_predictor.predictors.learned import CURVED_ENV_CONTACTS
-    from pioneer_push_predictor.training import default_model_path
 
-    model = load_model(default_model_path())
+    model = load_model(shipped_model_path())
     assert model.curved is not None
     hybrid = HybridPredictor(model, PredictorResources(model=model), HybridSettings())
     _, _, cube_query, _ = push
