@@ -124,3 +124,12 @@ def test_no_module_imports_from_a_layer_above_its_own():
             if theirs is not None and theirs > mine:
                 upward.append(f"{path.relative_to(PACKAGE_DIR)}:{line} imports {module}")
     assert not upward, "imports from a higher layer:\n" + "\n".join(upward)
+
+
+def test_commands_are_thin():
+    # A command parses its arguments and calls the library: a long module holds logic.
+    lengths = {p.name: len(p.read_text(encoding="utf-8").splitlines())
+               for p in (PACKAGE_DIR / "commands").glob("*.py")}  # fmt: skip
+    assert lengths["collect.py"] > 50  # the glob finds the commands
+    long = {name: n for name, n in lengths.items() if n > 200}
+    assert not long, f"command modules over 200 lines: {long}"

@@ -61,10 +61,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=4.0, help="seconds per push")
     from pioneer_push_predictor.sim import DEFAULT_FRICTION_RANGE
 
-    parser.add_argument(
-        "--friction", type=float, nargs=2, default=list(DEFAULT_FRICTION_RANGE),
-        metavar=("LO", "HI"), help="contact friction range, sampled per push",
-    )  # fmt: skip
+    parser.add_argument("--friction", type=float, nargs=2, metavar=("LO", "HI"),
+                        default=list(DEFAULT_FRICTION_RANGE), help="friction range")  # fmt: skip
     parser.add_argument("--sample-dt", type=float, default=0.1, help="trajectory sampling (s)")
     add_run_arguments(parser)
     parser.add_argument("--out", type=Path, required=True, help="dataset file (.npz)")
