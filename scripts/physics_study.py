@@ -90,7 +90,11 @@ def _per_object(rows, objects) -> list[str]:
 def pictures(objects, settings, out: Path, names=("physics", "hybrid")) -> list[str]:
     """The first front and side push of every object, for each of ``names``."""
     from pioneer_push_predictor.evaluation.plots import draw_push
-    from pioneer_push_predictor.evaluation.protocol import _groups, predict_job, prediction_jobs
+    from pioneer_push_predictor.evaluation.protocol import (
+        predict_job,
+        prediction_groups,
+        prediction_jobs,
+    )
     from pioneer_push_predictor.evaluation.push_outcome import PushOutcome
     from pioneer_push_predictor.learning import BaselinePredictor
     from pioneer_push_predictor.metrics import predicted_true_poses
@@ -105,7 +109,7 @@ def pictures(objects, settings, out: Path, names=("physics", "hybrid")) -> list[
     written = []
     for op, src in zip(objects, settings.objects, strict=True):
         outline = load_object(src).outline()
-        groups = _groups(op.pushes, settings.share_repeats)
+        groups = prediction_groups(op.pushes, settings.share_repeats)
         picked = [next(g for g in groups if g[0][1].link.value == lk) for lk in ("front", "side")]
         for members in picked:
             pi, push = members[0]
@@ -134,10 +138,10 @@ def pictures(objects, settings, out: Path, names=("physics", "hybrid")) -> list[
 
 
 def run_world(world: str, args, out: Path) -> tuple[dict, list[str]]:
+    from pioneer_push_predictor.config import shipped_model_path
     from pioneer_push_predictor.evaluation import EvaluationSettings, evaluate, write_summary
     from pioneer_push_predictor.evaluation.protocol import protocol_dict
     from pioneer_push_predictor.experiments import RunOptions
-    from pioneer_push_predictor.training import default_model_path
 
     groups = {"library": LIBRARY, "examples": EXAMPLES}
     if world == "perturbed":
@@ -146,7 +150,7 @@ def run_world(world: str, args, out: Path) -> tuple[dict, list[str]]:
     settings = EvaluationSettings(
         objects=objects, predictors=tuple(args.predictors.split(",")),
         query_poses=args.query_poses,
-        repeats=args.repeats, seed=args.seed, models=(str(default_model_path()),), world=world,
+        repeats=args.repeats, seed=args.seed, models=(str(shipped_model_path()),), world=world,
     )  # fmt: skip
     t0 = time.time()
     pushed, outcomes = evaluate(settings, RunOptions(workers=args.workers, progress=True))

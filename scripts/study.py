@@ -113,9 +113,9 @@ def make_datasets(data_dir: Path, options: RunOptions) -> dict[str, Path]:
 def make_models(datasets: dict[str, Path], model_dir: Path) -> dict[str, Path]:
     """The cube's 100- and 200-push models with the shipped model's tuning, the shipped
     model itself as the 500-push one, and the cylinder's 500-push model (flat + curved)."""
-    from pioneer_push_predictor.training import default_model_path
+    from pioneer_push_predictor.config import shipped_model_path
 
-    shipped = default_model_path()
+    shipped = shipped_model_path()
     runs = {f"cube_{n}": (datasets["cube"], n) for n in SIZES if n != 500}
     runs["cylinder_500"] = (datasets["cylinder"], 500)
     out = {"cube_500": shipped}
@@ -170,8 +170,8 @@ def draw_pictures(objects, settings, out: Path, count: int = 1) -> list[str]:
     cylinder also the flat + curved RO+3OE."""
     from pioneer_push_predictor.evaluation.plots import draw_push
     from pioneer_push_predictor.evaluation.protocol import (
-        _groups,
         predict_job,
+        prediction_groups,
         prediction_jobs,
     )
     from pioneer_push_predictor.evaluation.push_outcome import PushOutcome
@@ -190,7 +190,7 @@ def draw_pictures(objects, settings, out: Path, count: int = 1) -> list[str]:
     }
     for op in objects:
         outline = load_object(op.name).outline()
-        groups = _groups(op.pushes, settings.share_repeats)
+        groups = prediction_groups(op.pushes, settings.share_repeats)
         picked = []
         for link in ("front", "side"):
             picked += [g for g in groups if g[0][1].link.value == link][:count]

@@ -75,7 +75,7 @@ class PushTopics:
 DEFAULT_TOPICS = PushTopics()
 
 
-class Shot(NamedTuple):
+class RecordedShot(NamedTuple):
     """One camera shot: receive time (ns), header stamp (s), frame, ``(H, W, 3)`` points, and
     ``robot_pose`` ``(7,)`` (the ``/odom`` pose nearest in stamp; None without odometry)."""
 
@@ -99,8 +99,8 @@ class RecordedPush:
     robot_end: FloatArray | None
     object_before: FloatArray | None
     object_after: FloatArray | None
-    shot_before: Shot | None
-    shot_after: Shot | None
+    shot_before: RecordedShot | None
+    shot_after: RecordedShot | None
 
     @property
     def duration(self) -> float:
@@ -238,18 +238,18 @@ def topics_of_type(reader: BagReader, msgtypes: Sequence[str]) -> list[str]:
     return [t.name for t in reader.info.topics if t.msgtype in msgtypes]
 
 
-def _hint(reader: BagReader, msgtypes: Sequence[str], option: str) -> str:
+def _hint(reader: BagReader, msgtypes: Sequence[str], role: str) -> str:
     found = topics_of_type(reader, msgtypes)
     if not found:
         return ""
-    return f"; it has {', '.join(found)}: choose with {option}"
+    return f"; it has {', '.join(found)}: choose that as the {role} topic"
 
 
 def odometry_hint(reader: BagReader, topics: PushTopics = PushTopics()) -> str:
     """Why a bag gives no robot poses, when its odometry topic is missing ("" otherwise)."""
     if topics.odom in reader.info.topic_names:
         return ""
-    return f"the bag has no {topics.odom}{_hint(reader, (ODOMETRY,), '--odom-topic')}"
+    return f"the bag has no {topics.odom}{_hint(reader, (ODOMETRY,), 'odometry')}"
 
 
 def twist_of(msg: Any, msgtype: str) -> tuple[float, float]:
@@ -279,7 +279,7 @@ def extract_pushes(
     """
     names = reader.info.topic_names
     if topics.cmd_vel not in names:
-        hint = _hint(reader, COMMAND_TYPES, "--cmd-vel-topic")
+        hint = _hint(reader, COMMAND_TYPES, "command")
         msg = f"bag {reader.path} has no {topics.cmd_vel}: no pushes to find{hint}"
         raise BagError(msg)
     cmd_type = reader.info.topic(topics.cmd_vel).msgtype
@@ -292,7 +292,7 @@ def extract_pushes(
     if topics.odom in names and reader.info.topic(topics.odom).msgtype != ODOMETRY:
         msg = (
             f"bag {reader.path}: {topics.odom} is {reader.info.topic(topics.odom).msgtype}, "
-            f"not {ODOMETRY}{_hint(reader, (ODOMETRY,), '--odom-topic')}"
+            f"not {ODOMETRY}{_hint(reader, (ODOMETRY,), 'odometry')}"
         )
         raise BagError(msg)
     times, twists = [], []
@@ -327,7 +327,7 @@ def extract_pushes(
 
 def _pick_shots(
     reader: BagReader, topic: str, segments: list[Segment], odom: _Track
-) -> tuple[list[Shot | None], list[Shot | None]]:
+) -> tuple[list[RecordedShot | None], list[RecordedShot | None]]:
     """For each segment the last shot before its start and the first after its end
     (before the next segment's start); only those clouds are decoded."""
     n = len(segments)
@@ -344,7 +344,7 @@ def _pick_shots(
             if j >= 0 and t >= segments[j].end_ns and chosen_after[j] is None:
                 chosen_after[j] = message
 
-    def shot(message: BagMessage | None) -> Shot | None:
+    def shot(message: BagMessage | None) -> RecordedShot | None:
         if message is None:
             return None
         msg = reader.decode(message)
@@ -353,12 +353,14 @@ def _pick_shots(
         if robot_pose is None:
             robot_pose = odom.last_at_or_before(message.timestamp_ns)
         points = xyz_points(msg)
-        return Shot(message.timestamp_ns, stamp, str(msg.header.frame_id), points, robot_pose)
+        return RecordedShot(
+            message.timestamp_ns, stamp, str(msg.header.frame_id), points, robot_pose
+        )
 
     return [shot(m) for m in chosen_before], [shot(m) for m in chosen_after]
 
 
-def _object_points(shot: Shot, mount: CameraMount | None, rng: RngLike) -> FloatArray:
+def _object_points(shot: RecordedShot, mount: CameraMount | None, rng: RngLike) -> FloatArray:
     """``(M, 3)`` the object's points (odom) segmented from ``shot``."""
     from pioneer_push_predictor.features import FeatureParams, FeaturesError, segment_object
 
@@ -375,7 +377,7 @@ def _object_points(shot: Shot, mount: CameraMount | None, rng: RngLike) -> Float
 
 
 def object_pose_from_shot(
-    shot: Shot, mount: CameraMount | None = None, rng: RngLike = 0
+    shot: RecordedShot, mount: CameraMount | None = None, rng: RngLike = 0
 ) -> FloatArray:
     """``(7,)`` the object's pose estimated from one shot (paper §V-B: centroid of the
     visible points, axes of their covariance) — for bags without ground truth.
@@ -389,7 +391,7 @@ def object_pose_from_shot(
 
 
 def nearest_link(
-    shot: Shot, robot_pose: FloatArray, mount: CameraMount | None = None, rng: RngLike = 0
+    shot: RecordedShot, robot_pose: FloatArray, mount: CameraMount | None = None, rng: RngLike = 0
 ) -> tuple[Link, float]:
     """The bumper link nearest the object seen in ``shot``, and its distance (m), with the
     robot at ``robot_pose``: the link a push from there starts with. Distances are taken

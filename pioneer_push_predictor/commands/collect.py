@@ -59,7 +59,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="yaw rates of the actions (deg/s); the paper: 0 10 -10",
     )
     parser.add_argument("--duration", type=float, default=4.0, help="seconds per push")
-    parser.add_argument("--friction", type=float, nargs=2, default=[0.15, 0.35])
+    from pioneer_push_predictor.sim import DEFAULT_FRICTION_RANGE
+
+    parser.add_argument("--friction", type=float, nargs=2, metavar=("LO", "HI"),
+                        default=list(DEFAULT_FRICTION_RANGE), help="friction range")  # fmt: skip
     parser.add_argument("--sample-dt", type=float, default=0.1, help="trajectory sampling (s)")
     add_run_arguments(parser)
     parser.add_argument("--out", type=Path, required=True, help="dataset file (.npz)")
@@ -172,10 +175,10 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
-    from pioneer_push_predictor.experiments import CollectError, collect
+    from pioneer_push_predictor.experiments import CollectError, CollectPlan, collect
 
     try:
-        dataset = collect(
+        plan = CollectPlan(
             obj=args.object,
             link=args.link,
             contacts=args.contacts,
@@ -185,10 +188,9 @@ def run(args: argparse.Namespace) -> int:
             duration=args.duration,
             friction_range=tuple(args.friction),
             sample_dt=args.sample_dt,
-            seed=args.seed,
-            options=run_options(args),
             world=args.world,
         )
+        dataset = collect(plan, args.seed, run_options(args))
         summary = dataset.save(args.out)
     except (CollectError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)

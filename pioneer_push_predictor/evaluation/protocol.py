@@ -93,7 +93,13 @@ from pioneer_push_predictor.predictors import (
 )
 from pioneer_push_predictor.sim import World, load_object
 from pioneer_push_predictor.sim.errors import SimError
-from pioneer_push_predictor.sim.hidden import WorldKind, WorldPhysics, parse_world, ranges_dict
+from pioneer_push_predictor.sim.hidden import (
+    DEFAULT_FRICTION_RANGE,
+    WorldKind,
+    WorldPhysics,
+    parse_world,
+    ranges_dict,
+)
 
 #: The default of ``--predictors``: the baseline, the learned predictors (0, 3, 5 environment
 #: experts) and the oracle; the paper's own experts are ``ro_paper``, ``ro3oe_paper``,
@@ -118,7 +124,7 @@ class EvaluationSettings:
     repeats: int = 4
     seed: int = 0
     budget: str = "default"
-    friction_range: tuple[float, float] = (0.15, 0.35)
+    friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE
     test_pose: tuple[float, float, float] = TEST_POSE
     test_heading: float = TEST_HEADING
     models: tuple[str, ...] = field(default_factory=tuple)
@@ -428,7 +434,9 @@ def score_job(job: PredictionJob) -> list[Outcome]:
     return out
 
 
-def _groups(pushes: Sequence[PushRecord], share: bool) -> list[list[tuple[int, PushRecord]]]:
+def prediction_groups(
+    pushes: Sequence[PushRecord], share: bool
+) -> list[list[tuple[int, PushRecord]]]:
     """Pushes with the same predictor input (link, link pose, action), first index first."""
     if not share:
         return [[(i, p)] for i, p in enumerate(pushes)]
@@ -447,7 +455,7 @@ def prediction_jobs(
     curved ones with the last, the others without a model."""
     jobs = []
     for oi, op in enumerate(objects):
-        for members in _groups(op.pushes, settings.share_repeats):
+        for members in prediction_groups(op.pushes, settings.share_repeats):
             pi = members[0][0]
             for ki, predictor in enumerate(settings.predictors):
                 needs = predictor_spec(predictor).needs
@@ -504,9 +512,9 @@ def all_test_pushes(
     # set share them: they are learned from the same shot).
     reference = _model(settings.models[0]) if settings.models else None
     if reference is None:
-        from pioneer_push_predictor.training.model import default_model_path
+        from pioneer_push_predictor.config import shipped_model_path
 
-        reference = _model(str(default_model_path()))
+        reference = _model(str(shipped_model_path()))
     objects = []
     for i, obj in enumerate(settings.objects):
         try:

@@ -63,7 +63,7 @@ from pioneer_push_predictor.learning import (
 )
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.rng import as_generator
-from pioneer_push_predictor.sim import ObjectSpec, World, load_object
+from pioneer_push_predictor.sim import DEFAULT_FRICTION_RANGE, ObjectSpec, World, load_object
 from pioneer_push_predictor.sim.world import CONTROL_DT
 
 
@@ -86,7 +86,7 @@ class PushSetPlan:
     contacts_per_link: int = 100
     repeats: int = 5
     links: tuple[str, ...] = ("front", "side")
-    friction_range: tuple[float, float] = (0.15, 0.35)
+    friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE
     contact: ContactSettings = field(default_factory=ContactSettings)
     query: QuerySettings = field(default_factory=QuerySettings)
     #: Hidden physics of the pushes and shots: ``nominal`` or ``perturbed``.
@@ -275,9 +275,8 @@ class PushSet:
     def __post_init__(self) -> None:
         if self.dataset.shots is None:
             msg = (
-                f"dataset {self.path} has no camera shot (made by `collect` without "
-                "--query-density?); training needs one made with `pioneer-push collect "
-                "--training-set` or `--validation-set`"
+                f"dataset {self.path} has no camera shot (a plain `collect` set?); training "
+                "needs a query-density set (the training or the validation set)"
             )
             raise ExperimentError(msg)
 
@@ -353,7 +352,7 @@ def select_pushes(push_set: PushSet, max_pushes: int | None, seed: int = 0) -> n
     if max_pushes is None or max_pushes >= n:
         return np.arange(n)
     if max_pushes < 1:
-        msg = f"--max-pushes must be at least 1, got {max_pushes}"
+        msg = f"max_pushes must be at least 1, got {max_pushes}"
         raise ExperimentError(msg)
     gen = np.random.default_rng(seed)
     d, s = push_set.dataset, push_set.shots

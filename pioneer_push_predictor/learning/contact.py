@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 from pioneer_push_predictor.density import GaussianBlock, ProductKDE, QuaternionBlock
 from pioneer_push_predictor.features import SurfaceFeatures
 from pioneer_push_predictor.geometry import relative
-from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.frames import contact_frames, ground_frames
 from pioneer_push_predictor.rng import RngLike, as_generator
@@ -65,13 +65,14 @@ class ContactSettings:
 
 @dataclass(frozen=True)
 class ContactModel:
-    """Weighted contact kernels; ``link`` is ``None`` for the object–environment model.
+    """Weighted contact kernels, the part both kinds of contact model share: a model is a
+    :class:`LinkContactModel` (robot–object, one link) or an
+    :class:`EnvironmentContactModel` (object–environment).
 
     ``u``: ``(K, 7)`` body poses relative to the features' contact frames; ``r``: ``(K, 2)``;
     ``weights``: ``(K,)`` summing to 1; ``sigma_r``: ``(2,)`` curvature bandwidths.
     """
 
-    link: Link | None
     u: FloatArray
     r: FloatArray
     weights: FloatArray
@@ -103,8 +104,22 @@ class ContactModel:
 
     def log_density(self, u: ArrayLike, r: ArrayLike) -> FloatArray:
         """``(Q,)`` log ``C(u, r)`` for contact poses ``(Q, 7)`` and descriptors ``(Q, 2)``."""
-        u = _as_float(u, 7, "contact poses").reshape(-1, 7)
+        u = as_float(u, 7, "contact poses").reshape(-1, 7)
         return self.density.log_density(u[:, :3], u[:, 3:], np.asarray(r).reshape(-1, 2))
+
+
+@dataclass(frozen=True)
+class LinkContactModel(ContactModel):
+    """The robot–object contact model ``C^L`` of one link: ``u`` are the link's poses
+    relative to the features' contact frames."""
+
+    link: Link
+
+
+@dataclass(frozen=True)
+class EnvironmentContactModel(ContactModel):
+    """The object–environment contact model ``C^E``: ``u`` are ground frames relative to
+    the contact frames of features near the ground."""
 
 
 def _curvature_sigma(r: FloatArray, weights: FloatArray, factor: float) -> FloatArray:
@@ -123,7 +138,7 @@ def learn_robot_contact_model(
     link_pose: ArrayLike,
     link: Link | str,
     settings: ContactSettings | None = None,
-) -> ContactModel:
+) -> LinkContactModel:
     """Robot–object contact model of ``link`` posed at ``link_pose`` (world, in full contact).
 
     Features farther than the receptive field from the link's face are dropped, the rest
@@ -132,7 +147,7 @@ def learn_robot_contact_model(
     """
     settings = settings or ContactSettings()
     link = parse_link(link)
-    link_pose = _as_float(link_pose, 7, "link pose")
+    link_pose = as_float(link_pose, 7, "link pose")
     d = distance_to_link_face(features.positions, link_pose, link)
     keep = np.flatnonzero(d <= settings.receptive_field)
     if len(keep) < settings.min_contacts:
@@ -148,8 +163,8 @@ def learn_robot_contact_model(
     u = relative(frames, link_pose)
     r = features.curvatures[keep]
     b = settings.bandwidths
-    return ContactModel(
-        link, u, r, w, b.sigma_p, b.kappa, _curvature_sigma(r, w, b.curvature_factor)
+    return LinkContactModel(
+        u, r, w, b.sigma_p, b.kappa, _curvature_sigma(r, w, b.curvature_factor), link=link
     )
 
 
@@ -165,7 +180,7 @@ def environment_candidates(
 
 def learn_environment_contact_model(
     features: SurfaceFeatures, settings: ContactSettings | None = None, rng: RngLike = None
-) -> ContactModel:
+) -> EnvironmentContactModel:
     """Object–environment contact model from ``env_samples`` features of one shot.
 
     Binary weights: 1 within ``env_cutoff`` of the ground, else 0 (those are dropped).
@@ -187,6 +202,6 @@ def learn_environment_contact_model(
     r = features.curvatures[near]
     w = np.full(len(near), 1.0 / len(near))
     b = settings.bandwidths
-    return ContactModel(
-        None, u, r, w, b.sigma_p, b.kappa, _curvature_sigma(r, w, b.curvature_factor)
+    return EnvironmentContactModel(
+        u, r, w, b.sigma_p, b.kappa, _curvature_sigma(r, w, b.curvature_factor)
     )

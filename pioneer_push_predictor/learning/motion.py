@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from enum import StrEnum
 from functools import cached_property
 from typing import Any, NamedTuple, TypeAlias
 
@@ -40,11 +41,13 @@ from pioneer_push_predictor.density.kernels import (
 )
 from pioneer_push_predictor.features import SurfaceFeatures
 from pioneer_push_predictor.geometry import compose, inverse, relative, transform_points
-from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
 from pioneer_push_predictor.learning.contact import (
     MIN_CURVATURE_SIGMA,
     ContactModel,
     ContactSettings,
+    EnvironmentContactModel,
+    LinkContactModel,
 )
 from pioneer_push_predictor.learning.context import (
     environment_context,
@@ -119,7 +122,7 @@ class TrainingPush:
         object.__setattr__(self, "link", parse_link(self.link))
         object.__setattr__(self, "action", Action(*map(float, self.action)))
         for name in ("link_pose", "object_start", "object_end"):
-            object.__setattr__(self, name, _as_float(getattr(self, name), 7, name).reshape(7))
+            object.__setattr__(self, name, as_float(getattr(self, name), 7, name).reshape(7))
         if self.features is None and self.contact_frame is None:
             msg = "a training push needs the object's features or a contact frame"
             raise LearningError(msg)
@@ -159,7 +162,7 @@ class TrainingPush:
 
 def features_to_world(features: SurfaceFeatures, object_pose: ArrayLike) -> SurfaceFeatures:
     """Features given in an object frame, moved to ``object_pose`` (world)."""
-    object_pose = _as_float(object_pose, 7, "object pose")
+    object_pose = as_float(object_pose, 7, "object pose")
     return SurfaceFeatures(
         compose(object_pose, features.poses),
         features.curvatures,
@@ -216,16 +219,24 @@ class MotionSettings:
     context_bandwidths: MotionBandwidths = CONTEXT_BANDWIDTHS
 
 
+class MotionKind(StrEnum):
+    """Which contact a motion model's kernels are about (a ``str``: equal to its value,
+    which model files store)."""
+
+    ROBOT = "robot"  # robot–object: the link's contact frame
+    ENVIRONMENT = "environment"  # object–environment: frames sampled on the object
+
+
 @dataclass(frozen=True)
 class MotionModel:
-    """Kernels of one (link, action, kind) motion model; ``kind`` ``"robot"`` or
-    ``"environment"``. ``u``/``m`` ``(K, 7)``, ``r`` ``(K, 2)``, ``weights`` ``(K,)``,
-    ``sigma_r`` ``(2,)``; ``context`` ``(K, C)`` each kernel's context
+    """Kernels of one (link, action, kind) motion model (:class:`MotionKind`; a plain
+    ``"robot"``/``"environment"`` is converted). ``u``/``m`` ``(K, 7)``, ``r`` ``(K, 2)``,
+    ``weights`` ``(K,)``, ``sigma_r`` ``(2,)``; ``context`` ``(K, C)`` each kernel's context
     (:mod:`~pioneer_push_predictor.learning.context`; None for models trained without)."""
 
     link: Link
     action: Action
-    kind: str
+    kind: MotionKind
     u: FloatArray
     r: FloatArray
     m: FloatArray
@@ -235,6 +246,11 @@ class MotionModel:
     context: FloatArray | None = None
 
     def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "kind", MotionKind(self.kind))
+        except ValueError:
+            msg = f"motion model kind must be one of {', '.join(MotionKind)}, got {self.kind!r}"
+            raise LearningError(msg) from None
         k = len(self.u)
         if k == 0 or self.u.shape != (k, 7) or self.m.shape != (k, 7) or self.r.shape != (k, 2):
             msg = f"motion model needs K > 0 kernels with u, m (K, 7), r (K, 2); got {k}"
@@ -277,7 +293,7 @@ class MotionModel:
         self, u: ArrayLike, r: ArrayLike, context: ArrayLike | None = None
     ) -> FloatArray:
         """``(K,)`` unnormalised log ``w_j 𝒦(c | c_j)``."""
-        u = _as_float(u, 7, "contact pose").reshape(1, 7)
+        u = as_float(u, 7, "contact pose").reshape(1, 7)
         r = np.asarray(r, dtype=np.float64).reshape(1, 2)
         queries = [u[:, :3], u[:, 3:], r]
         sigma = self.context_sigma
@@ -366,9 +382,9 @@ class MotionModel:
         order = np.argsort(-logw, kind="stable")[:max_kernels]
         order = order[logw[order] >= logw[order[0]] - EXPERT_LOG_WEIGHT_RANGE]
         b = self.bandwidths
-        weight = 1.0 if self.kind == "robot" else self.weight_of_deficit(deficit)
+        weight = 1.0 if self.kind is MotionKind.ROBOT else self.weight_of_deficit(deficit)
         return MotionExpert(
-            _as_float(h, 7, "h").reshape(7),
+            as_float(h, 7, "h").reshape(7),
             self.m[order, :3],
             self.m[order, 3:],
             logw[order] - logsumexp_rows(logw[order]),
@@ -409,7 +425,7 @@ class MotionExpert:
 
     def log_density(self, m_b: ArrayLike) -> FloatArray:
         """``(C,)`` log ``M(m_b | c, a)`` of object motions ``(C, 7)``; always finite."""
-        m_v = self.frame_motion(_as_float(m_b, 7, "object motions").reshape(-1, 7))
+        m_v = self.frame_motion(as_float(m_b, 7, "object motions").reshape(-1, 7))
         p = m_v[:, :3] / self.sigma_p
         c = self.m_pos / self.sigma_p
         d2 = np.maximum((p * p).sum(1)[:, None] + (c * c).sum(1)[None] - 2.0 * p @ c.T, 0.0)
@@ -435,7 +451,7 @@ def frame_motion_from_object_poses(
     return relative(frames, compose(world_motion, frames))
 
 
-def _curvature_sigma(
+def motion_curvature_sigma(
     r: ArrayLike, factor: float, contact_model: ContactModel | None = None
 ) -> FloatArray:
     """``(2,)`` curvature bandwidths ``σ_r`` of a motion model's contact kernel ``𝒦(c | c_j)``.
@@ -463,8 +479,8 @@ def _curvature_sigma(
 
 def train_motion_models(
     pushes: Iterable[TrainingPush],
-    contact_models: dict[Link, ContactModel],
-    environment_model: ContactModel | None = None,
+    contact_models: dict[Link, LinkContactModel],
+    environment_model: EnvironmentContactModel | None = None,
     settings: MotionSettings | None = None,
     contact_settings: ContactSettings | None = None,
     query_settings: QuerySettings | None = None,
@@ -493,7 +509,7 @@ def train_motion_models(
         g = groups.setdefault(key, {k: [] for k in ("u", "r", "m", "c", "ue", "re", "me", "ce")})
         centre = None if push.features is None else object_centre(push.features)
         if push.contact_frame is not None:
-            v = _as_float(push.contact_frame, 7, "contact frame").reshape(7)
+            v = as_float(push.contact_frame, 7, "contact frame").reshape(7)
             r: FloatArray = np.asarray(push.curvature, dtype=np.float64).reshape(2)
         else:
             if push.link not in contact_models:
@@ -528,8 +544,8 @@ def train_motion_models(
     models = []
     for (link, action), g in groups.items():
         for kind, (ku, kr, km, kc) in (
-            ("robot", ("u", "r", "m", "c")),
-            ("environment", ("ue", "re", "me", "ce")),
+            (MotionKind.ROBOT, ("u", "r", "m", "c")),
+            (MotionKind.ENVIRONMENT, ("ue", "re", "me", "ce")),
         ):
             if not g[ku]:
                 continue
@@ -540,7 +556,7 @@ def train_motion_models(
             if all(c is not None for c in g[kc]):
                 context = np.vstack(g[kc]).reshape(len(u), -1)
             w = np.full(len(u), 1.0 / len(u))
-            source = contact_models.get(link) if kind == "robot" else environment_model
-            sigma_r = _curvature_sigma(r, b.curvature_factor, source)
+            source = contact_models.get(link) if kind is MotionKind.ROBOT else environment_model
+            sigma_r = motion_curvature_sigma(r, b.curvature_factor, source)
             models.append(MotionModel(link, action, kind, u, r, m, w, sigma_r, b, context))
     return models

@@ -41,7 +41,7 @@ from pioneer_push_predictor.geometry import (
     relative,
     yaw_from_quat,
 )
-from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
+from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
 from pioneer_push_predictor.learning.actions import MotionModelAt, find_motion_model
 from pioneer_push_predictor.learning.calibration import DensityCalibration, laplace_covariances
 from pioneer_push_predictor.learning.context import (
@@ -55,6 +55,7 @@ from pioneer_push_predictor.learning.motion import (
     Action,
     ActionLike,
     MotionExpert,
+    MotionKind,
     MotionModel,
 )
 from pioneer_push_predictor.learning.query import (
@@ -326,7 +327,7 @@ class ExpertProduct:
     def __call__(self, m_b: ArrayLike) -> FloatArray:
         """``(C,)`` PoE log-likelihoods of object motions ``m_b`` ``(C, 7)`` (with a
         ``frame``: of world poses)."""
-        m_b = _as_float(m_b, 7, "object motions").reshape(-1, 7)
+        m_b = as_float(m_b, 7, "object motions").reshape(-1, 7)
         n_e = len(self._lin)
         rot = _rotation_matrices(m_b[:, 3:])  # (C, 3, 3)
         rotated_a = np.einsum("cij,ej->eci", rot, self._a)
@@ -553,7 +554,7 @@ class PushPredictor:
                 msg = "a given link pose needs its link (front or side)"
                 raise LearningError(msg)
             link = parse_link(link)
-            pose = _as_float(link_pose, 7, "link pose").reshape(7)
+            pose = as_float(link_pose, 7, "link pose").reshape(7)
         experts, env_frames, cf = self.experts(
             features, action, link, pose, num_env_contacts, gen, centre, contact_index
         )
@@ -620,7 +621,7 @@ class PushPredictor:
         relative to ``features.object_pose``."""
         settings = self.model.settings
         b = features.object_pose
-        link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
+        link_pose = as_float(link_pose, 7, "link pose").reshape(7)
         contact_model = self.model.contact_models[link]
         if contact_index is None:
             candidates = self._shot.memo(
@@ -635,7 +636,7 @@ class PushPredictor:
             )  # fmt: skip
         else:
             cf = contact_frame_at(contact_model, features, link_pose, contact_index)
-        ro = find_motion_model(self.model.motion_models, link, action, "robot")
+        ro = find_motion_model(self.model.motion_models, link, action, MotionKind.ROBOT)
         if centre is not None:
             centre = np.asarray(centre, dtype=np.float64).reshape(3)
         elif ro.context_sigma is not None:
@@ -644,7 +645,7 @@ class PushPredictor:
         experts = [self._expert(features, ro, cf.u, cf.r, relative(cf.frame, b), context)]
         env_frames = np.zeros((0, 7))
         if num_env_contacts:
-            oe = find_motion_model(self.model.motion_models, link, action, "environment")
+            oe = find_motion_model(self.model.motion_models, link, action, MotionKind.ENVIRONMENT)
             ef = sample_environment_frames(
                 self.model.environment_model, features, num_env_contacts, settings.contact, rng,
                 log_q=self._environment_log_q(features),

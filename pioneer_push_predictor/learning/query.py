@@ -26,8 +26,13 @@ from pioneer_push_predictor.geometry import (
     quat_to_matrix,
     relative,
 )
-from pioneer_push_predictor.geometry.se3 import FloatArray, _as_float
-from pioneer_push_predictor.learning.contact import ContactModel, ContactSettings
+from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
+from pioneer_push_predictor.learning.contact import (
+    ContactModel,
+    ContactSettings,
+    EnvironmentContactModel,
+    LinkContactModel,
+)
 from pioneer_push_predictor.learning.errors import LearningError, NoContactError
 from pioneer_push_predictor.learning.frames import contact_frames, ground_frames
 from pioneer_push_predictor.rng import RngLike, as_generator
@@ -85,7 +90,7 @@ def project_to_reachable(
     ``max_tilt`` from the ground plane.
     """
     settings = settings or QuerySettings()
-    poses = _as_float(link_poses, 7, "link poses").reshape(-1, 7)
+    poses = as_float(link_poses, 7, "link poses").reshape(-1, 7)
     x_axis = quat_to_matrix(poses[:, 3:])[:, :, 0]
     tilt = np.arcsin(np.clip(np.abs(x_axis[:, 2]), 0.0, 1.0))
     yaw = np.arctan2(x_axis[:, 1], x_axis[:, 0])
@@ -140,8 +145,8 @@ def collides_with_object(
     ``collision_tolerance`` so that touching is not colliding.
     """
     settings = settings or QuerySettings()
-    poses = _as_float(link_poses, 7, "link poses").reshape(-1, 7)
-    pts = _as_float(points, 3, "object points").reshape(-1, 3)
+    poses = as_float(link_poses, 7, "link poses").reshape(-1, 7)
+    pts = as_float(points, 3, "object points").reshape(-1, 3)
     if len(pts) == 0 or len(poses) == 0:
         return np.zeros(len(poses), dtype=bool)
     stride = max(1, int(np.ceil(len(pts) / settings.max_collision_points)))
@@ -230,7 +235,7 @@ class QueryDensity:
 
     def log_q(self, link_poses: ArrayLike) -> FloatArray:
         """``(N,)`` log ``Q^L(s)`` of link poses ``(N, 7)``."""
-        s = _as_float(link_poses, 7, "link poses").reshape(-1, 7)
+        s = as_float(link_poses, 7, "link poses").reshape(-1, 7)
         return self.density.log_density(s[:, :3], s[:, 3:])
 
     def sample(self, n: int, rng: RngLike = None) -> QueryPoses:
@@ -307,7 +312,7 @@ def _rotation_about_normal(r: FloatArray, gen: np.random.Generator) -> FloatArra
 
 
 def build_query_density(
-    model: ContactModel,
+    model: LinkContactModel,
     features: SurfaceFeatures,
     settings: QuerySettings | None = None,
     rng: RngLike = None,
@@ -319,7 +324,7 @@ def build_query_density(
     reachable and collision-free.
     """
     settings = settings or QuerySettings()
-    if model.link is None:
+    if not isinstance(model, LinkContactModel):
         msg = "a link query density needs a robot–object contact model"
         raise LearningError(msg)
     if len(features) == 0:
@@ -429,7 +434,7 @@ class ContactCandidates:
 
 
 def contact_candidates(
-    model: ContactModel,
+    model: LinkContactModel,
     features: SurfaceFeatures,
     link_pose: ArrayLike,
     settings: QuerySettings | None = None,
@@ -440,10 +445,10 @@ def contact_candidates(
     none is), scored by ``C^L(v⁻¹ ∘ s, r_v)``."""
     settings = settings or QuerySettings()
     contact_settings = contact_settings or ContactSettings()
-    if model.link is None:
+    if not isinstance(model, LinkContactModel):
         msg = "choosing a link contact frame needs a robot–object contact model"
         raise LearningError(msg)
-    link_pose = _as_float(link_pose, 7, "link pose")
+    link_pose = as_float(link_pose, 7, "link pose")
     d = distance_to_link_face(features.positions, link_pose, model.link)
     radius = contact_settings.receptive_field
     for _ in range(settings.frame_search_widenings + 1):
@@ -467,7 +472,7 @@ def contact_candidates(
 
 
 def choose_contact_frame(
-    model: ContactModel,
+    model: LinkContactModel,
     features: SurfaceFeatures,
     link_pose: ArrayLike,
     settings: QuerySettings | None = None,
@@ -494,16 +499,16 @@ def choose_contact_frame(
 
 
 def contact_frame_at(
-    model: ContactModel, features: SurfaceFeatures, link_pose: ArrayLike, index: int
+    model: LinkContactModel, features: SurfaceFeatures, link_pose: ArrayLike, index: int
 ) -> ContactFrame:
     """The contact frame at feature ``index`` for link pose ``s`` (no search)."""
-    if model.link is None:
+    if not isinstance(model, LinkContactModel):
         msg = "a link contact frame needs a robot–object contact model"
         raise LearningError(msg)
     if not 0 <= index < len(features):
         msg = f"feature index {index} is not one of the {len(features)} features"
         raise LearningError(msg)
-    link_pose = _as_float(link_pose, 7, "link pose")
+    link_pose = as_float(link_pose, 7, "link pose")
     frame = contact_frames(features.poses[index : index + 1])
     u = relative(frame, link_pose)
     score = model.log_density(u, features.curvatures[index : index + 1])
@@ -514,7 +519,7 @@ def nearest_contact_index(features: SurfaceFeatures, link_pose: ArrayLike, link:
     """The feature nearest to the centre of ``link``'s face at ``link_pose`` among those on
     the face (within twice the nearest distance to the face plane): where the link
     really touches."""
-    link_pose = _as_float(link_pose, 7, "link pose").reshape(7)
+    link_pose = as_float(link_pose, 7, "link pose").reshape(7)
     d = distance_to_link_face(features.positions, link_pose, link)
     near = np.flatnonzero(d <= max(2.0 * float(d.min()), 0.01))
     centre = link_pose[:3]
@@ -569,7 +574,9 @@ class EnvironmentFrames:
 
 
 def environment_log_q(
-    model: ContactModel, features: SurfaceFeatures, contact_settings: ContactSettings | None = None
+    model: EnvironmentContactModel,
+    features: SurfaceFeatures,
+    contact_settings: ContactSettings | None = None,
 ) -> tuple[np.ndarray, FloatArray]:
     """Candidate feature indices and their log ``Q^E(v)`` (unnormalised).
 
@@ -592,7 +599,7 @@ def environment_log_q(
 
 
 def sample_environment_frames(
-    model: ContactModel,
+    model: EnvironmentContactModel,
     features: SurfaceFeatures,
     n: int,
     contact_settings: ContactSettings | None = None,
@@ -602,7 +609,7 @@ def sample_environment_frames(
     """Draw ``n`` distinct frames from ``Q^E(v)`` (:func:`environment_log_q`; pass its
     result as ``log_q`` to reuse it for the same model, features and settings)."""
     cs = contact_settings or ContactSettings()
-    if model.link is not None:
+    if not isinstance(model, EnvironmentContactModel):
         msg = "environment frames need the object–environment contact model"
         raise LearningError(msg)
     if n == 0:

@@ -59,8 +59,10 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
+from pioneer_push_predictor.config import shipped_model_path
 from pioneer_push_predictor.features import FeaturesError, SurfaceFeatures
 from pioneer_push_predictor.learning import (
+    BUDGETS,
     ModelFileError,
     PushPrediction,
     PushPredictor,
@@ -73,13 +75,11 @@ from pioneer_push_predictor.push_request import (
     validate_request,
 )
 from pioneer_push_predictor.push_service import (
-    BUDGETS,
     PREDICTORS,
     PredictionError,
     PushService,
     ServiceSettings,
     features_from_arrays,
-    shipped_model_path,
 )
 from pioneer_push_predictor.ros import conversions as conv
 from pioneer_push_predictor.ros.markers import prediction_markers
@@ -200,7 +200,7 @@ def load_predictor(path: Path, budget: str) -> PushPredictor:
     if not path.is_file():
         msg = (
             f"no model at {path}; train one with `pioneer-push collect` and `pioneer-push "
-            "train`, or set the predictor's model_path parameter (bringup: --model FILE)"
+            "train`, or set the predictor's model_path parameter (bringup takes a model file)"
         )
         raise ModelFileError(msg)
     return PushPredictor(load_model(path), BUDGETS[budget])
@@ -288,7 +288,7 @@ class PredictorNode(Node):
             value = getattr(defaults, name)
             if isinstance(value, int):
                 desc = ParameterDescriptor(description=f"RequestLimits.{name}",
-                                           integer_range=_irange(lo, hi))  # fmt: skip
+                                           integer_range=_irange(int(lo), int(hi)))  # fmt: skip
             else:
                 desc = ParameterDescriptor(description=f"RequestLimits.{name}",
                                            floating_point_range=_range(lo, hi))  # fmt: skip
@@ -412,7 +412,7 @@ class PredictorNode(Node):
             return
         self._query_done = seen.number
         header = self._answer_header(seen.tag)
-        merged = []
+        merged: list[tuple[float, Any]] = []
         for link, query in by_link.items():
             poses = [conv.pose_to_msg(p) for p in query.link_poses]
             self._query_link_pubs[link.value].publish(PoseArray(header=header, poses=poses))

@@ -51,7 +51,7 @@ from pioneer_push_predictor.bags.pushes import (
     NS_PER_S,
     PushTopics,
     RecordedPush,
-    Shot,
+    RecordedShot,
     extract_pushes,
     link_distances,
     odometry_hint,
@@ -65,6 +65,7 @@ from pioneer_push_predictor.geometry.se3 import FloatArray
 from pioneer_push_predictor.learning import (
     Action,
     ActionBandwidths,
+    MotionKind,
     PushModel,
     TrainingPush,
     train_action_motion_models,
@@ -146,7 +147,7 @@ class BagPushes:
         }
 
 
-def camera_pose_of(shot: Shot, mount: CameraMount | None = None) -> FloatArray:
+def camera_pose_of(shot: RecordedShot, mount: CameraMount | None = None) -> FloatArray:
     """``(7,)`` ``odom_T_optical`` of a shot: the robot's pose at its stamp ∘ the mount."""
     if shot.robot_pose is None:
         raise PushSkippedError(SkipReason.NO_ODOMETRY, f"shot at {shot.stamp:.3f} s")
@@ -155,7 +156,7 @@ def camera_pose_of(shot: Shot, mount: CameraMount | None = None) -> FloatArray:
 
 
 def shot_features(
-    shot: Shot, mount: CameraMount | None = None, rng: RngLike = 0
+    shot: RecordedShot, mount: CameraMount | None = None, rng: RngLike = 0
 ) -> SurfaceFeatures:
     """The object's :class:`~pioneer_push_predictor.features.SurfaceFeatures` in one shot
     (odom); :class:`PushSkippedError` (``OBJECT_NOT_FOUND``) when there is no object in it."""
@@ -413,7 +414,7 @@ def train_from_bags(
         provenance["action_models"] = {
             "train_pushes": len(varied),
             "ranges": {m.link.value: m.action_range.describe() for m in conditioned
-                       if m.kind == "robot"},
+                       if m.kind is MotionKind.ROBOT},
         }  # fmt: skip
     motion = list(motion) + list(conditioned)
     return PushModel(
