@@ -17,9 +17,10 @@ simulation still falls behind it says so (a throttled warning with the lag); a l
 1 s × the factor is given up and reported as an error. Stamps are the wall time at which
 each simulated instant was due, so odometry and clouds of the same instant agree. A
 command takes effect at the simulated instant the middleware received it. The camera
-renders (tens of ms of ray casting per 640×480 shot) in their own callback group on a
-snapshot of the state, so they never hold up the physics; a shot that falls due while the
-previous one still waits replaces it (counted as skipped).
+renders (tens of ms of ray casting per 640×480 shot) in a thread of its own, at a lower
+priority than the physics (``CAMERA_NICE``), on a snapshot of the state, so a render never
+holds up the physics and odometry; a shot that falls due while the previous one still waits
+replaces it (counted as skipped).
 
 ``real_time_factor`` 0 runs as fast as possible. With ``publish_clock`` the node publishes
 ``/clock`` and stamps everything with simulated time (run the other nodes with
@@ -60,7 +61,7 @@ from std_msgs.msg import Header
 from pioneer_push_predictor.camera import CameraMount
 from pioneer_push_predictor.geometry import make_pose
 from pioneer_push_predictor.ros import conversions as conv
-from pioneer_push_predictor.ros.pacing import RealTimePacer
+from pioneer_push_predictor.ros.pacing import RealTimePacer, lower_thread_priority
 from pioneer_push_predictor.ros.pointcloud2 import xyz_to_cloud
 from pioneer_push_predictor.ros.spin import spin_node
 from pioneer_push_predictor.sim import World, load_object
@@ -87,6 +88,10 @@ MAX_CALLBACK_DELAY_S = 0.5
 STOP_TIMEOUT_S = 5.0
 #: Wall period of the diagnostics message (s).
 DIAGNOSTICS_PERIOD = 1.0
+#: Nice increment of the camera thread: within the driver's process the physics thread (and
+#: so odometry) goes first when the machine is too busy for both (a shot may come late, the
+#: robot's clock may not).
+CAMERA_NICE = 10
 
 
 def _d(text: str, lo: float | None = None, hi: float | None = None) -> ParameterDescriptor:
@@ -203,7 +208,7 @@ class FakePioneerDriver(Node):
         #: Held by a physics tick and while a reset swaps the world.
         self._physics_lock = threading.Lock()
         self._shot: _Shot | None = None
-        self._shot_lock = threading.Lock()
+        self._shot_lock = threading.Condition()
         #: Held while a shot renders or diagnostics publish (so destroy_node can wait).
         self._render_busy = threading.Lock()
         self._steady_start = time.monotonic()
@@ -217,7 +222,7 @@ class FakePioneerDriver(Node):
 
         reset = MutuallyExclusiveCallbackGroup()
         commands = MutuallyExclusiveCallbackGroup()
-        render = MutuallyExclusiveCallbackGroup()
+        diagnostics = MutuallyExclusiveCallbackGroup()
         reliable = QoSProfile(depth=10)
         self._odom_pub = self.create_publisher(Odometry, g("odom_topic").value, reliable)
         self._cloud_pub = self.create_publisher(
@@ -244,14 +249,20 @@ class FakePioneerDriver(Node):
         self.create_service(
             ResetWorld, g("reset_service").value, self._on_reset, callback_group=reset
         )
-        self._render_guard = self.create_guard_condition(self._on_render, callback_group=render)
-        self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics, callback_group=render,
+        self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics,
+                          callback_group=diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))  # fmt: skip
         self.add_on_set_parameters_callback(self._on_set)
+        self._stop = threading.Event()
+        # Shots render in a thread of their own at a lower priority (CAMERA_NICE), on a
+        # snapshot of the state: on a machine too busy for both, a render must not hold up
+        # the physics thread (odometry silent for half a second stops push_executor).
+        self._camera = threading.Thread(target=self._run_camera, name="camera", daemon=True)
+        if self._paced:
+            self._camera.start()
         self._publish_state(camera=True)
         # The physics runs in its own thread, not in an executor timer: a 100 Hz rclpy timer
         # costs ~4 ms of executor work per tick and comes late whenever the executor is busy.
-        self._stop = threading.Event()
         self._physics = threading.Thread(target=self._run_physics, name="physics", daemon=True)
         self._physics.start()
 
@@ -259,8 +270,11 @@ class FakePioneerDriver(Node):
         """Stop the physics thread and wait for a shot being rendered, then destroy the node
         (an executor's shutdown does not wait for running callbacks)."""
         self._stop.set()
-        if self._physics.is_alive() and self._physics is not threading.current_thread():
-            self._physics.join(timeout=STOP_TIMEOUT_S)
+        with self._shot_lock:
+            self._shot_lock.notify_all()
+        for thread in (self._physics, self._camera):
+            if thread.is_alive() and thread is not threading.current_thread():
+                thread.join(timeout=STOP_TIMEOUT_S)
         with self._physics_lock:  # a reset in progress has published
             pass
         got = self._render_busy.acquire(timeout=STOP_TIMEOUT_S)
@@ -473,14 +487,29 @@ class FakePioneerDriver(Node):
             if self._shot is not None:
                 self.stats.shots_skipped += 1
             self._shot = shot
-        self._render_guard.trigger()
+            self._shot_lock.notify_all()
 
-    def _on_render(self) -> None:
-        with self._render_busy:
+    def _run_camera(self) -> None:
+        """The camera thread: renders the latest shot due, at :data:`CAMERA_NICE`."""
+        lower_thread_priority(CAMERA_NICE)
+        while True:
             with self._shot_lock:
+                self._shot_lock.wait_for(lambda: self._shot is not None or self._stop.is_set())
+                if self._stop.is_set():
+                    return
                 shot, self._shot = self._shot, None
-            if shot is not None and not self._stop.is_set():
-                self._render(shot)
+            with self._render_busy:
+                if self._stop.is_set() or not self.context.ok():
+                    return
+                try:
+                    self._render(shot)
+                except Exception as err:  # the thread must not die silently
+                    if self._stop.is_set() or not self.context.ok():
+                        return  # shutting down: the publisher may be gone
+                    self.get_logger().error(
+                        f"camera shot failed: {type(err).__name__}: {err}",
+                        throttle_duration_sec=LOG_THROTTLE_S,
+                    )
 
     def _render(self, shot: _Shot) -> None:
         try:

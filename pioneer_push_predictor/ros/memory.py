@@ -29,6 +29,7 @@ MMAP_THRESHOLD = 1 << 20
 PREDICTOR_MMAP_THRESHOLD = 8 << 20
 _M_TRIM_THRESHOLD = -1
 _M_MMAP_THRESHOLD = -3
+_M_ARENA_MAX = -8
 
 
 @functools.cache
@@ -63,9 +64,13 @@ def keep_temporaries_on_heap() -> bool:
     blocks below :data:`PREDICTOR_MMAP_THRESHOLD` from the heap and keep it (trim above
     2 × that) instead of mapping, unmapping and faulting in every block above 1 MB. The
     resident size then stays near the busiest moment's instead of following every
-    temporary. False without glibc."""
+    temporary. All threads share one heap (one malloc arena): a prediction runs on whichever
+    executor thread is free, and with an arena per thread each one grew to the busiest
+    shot's size (the predictor's resident size crept up over a soak as more threads had
+    run a prediction). False without glibc."""
     libc = _libc()
     if libc is None:
         return False
-    ok = libc.mallopt(_M_MMAP_THRESHOLD, PREDICTOR_MMAP_THRESHOLD) == 1
+    ok = libc.mallopt(_M_ARENA_MAX, 1) == 1
+    ok = ok and libc.mallopt(_M_MMAP_THRESHOLD, PREDICTOR_MMAP_THRESHOLD) == 1
     return bool(ok and libc.mallopt(_M_TRIM_THRESHOLD, 2 * PREDICTOR_MMAP_THRESHOLD) == 1)

@@ -17,6 +17,8 @@ simulation's own time.
 from __future__ import annotations
 
 import math
+import os
+import threading
 from dataclasses import dataclass
 
 #: Rounding slack (s) when counting whole steps in an interval.
@@ -115,3 +117,19 @@ class RealTimePacer:
             self.anchor(steady, sim + steps * self.step)
             lag = 0.0
         return PaceDecision(steps=steps, lag=lag, dropped=dropped)
+
+
+def lower_thread_priority(increment: int) -> bool:
+    """Raise the calling thread's nice value by ``increment`` (Linux: a thread's own
+    priority; other threads of the process keep theirs). A thread that can wait (the fake
+    driver's camera) then gives way to one that must keep time (its physics) when the
+    process gets less CPU than both want. Lowering needs no privilege; False where the
+    system has no per-thread priorities or refuses."""
+    if not hasattr(os, "setpriority") or increment <= 0:
+        return False
+    tid = threading.get_native_id()
+    try:
+        os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + increment)
+    except OSError:
+        return False
+    return True

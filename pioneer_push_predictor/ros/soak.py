@@ -46,7 +46,13 @@ from pioneer_push_predictor.ros import conversions as conv
 from pioneer_push_predictor.ros.predictor_node import LATCHED_QOS
 from pioneer_push_predictor.ros.processes import Child, start_chain, stop_chain
 from pioneer_push_predictor.sim import viewing_pose
-from pioneer_push_predictor.soak import CpuHog, SoakError, cpu_seconds, rss_bytes
+from pioneer_push_predictor.soak import (
+    CpuHog,
+    SoakError,
+    cpu_seconds,
+    machine_cpu_ticks,
+    rss_bytes,
+)
 from pioneer_push_predictor.soak.report import ClockSample, Counter, SoakReport
 from pioneer_push_predictor.soak.settings import (
     ACTIONS,
@@ -124,11 +130,18 @@ def _measure(
     soak.children = children
     say(f"load for {settings.duration:g} s: {settings.clients} clients, scenario loop, "
         f"CPU hog of {settings.hog_workers}")  # fmt: skip
-    with CpuHog(settings.hog_workers, settings.duration + HOG_MARGIN_S) as hog:
+    # Each busy loop in a session of its own, as another program's would be: in the soak's
+    # own session the kernel's autogroup gave the whole hog one session's share (0.36 of
+    # 2 cores in a 120-s run), not a core per loop.
+    hog = CpuHog(settings.hog_workers, settings.duration + HOG_MARGIN_S, own_sessions=True)
+    with hog:
         cpu_before = _cpu_seconds(children)
+        machine_before = machine_cpu_ticks()
         wall_before = time.monotonic()
         soak.run(settings, rng, report, say)
         report.load_wall_s = time.monotonic() - wall_before
+        busy, total = (b - a for a, b in zip(machine_before, machine_cpu_ticks(), strict=True))
+        report.machine_busy = busy / total if total > 0 else math.nan
         for name, seconds in _cpu_seconds(children).items():
             report.cpu_s[name] = seconds - cpu_before.get(name, 0.0)
         report.cpu_s["cpu_hog"] = hog.cpu_seconds()

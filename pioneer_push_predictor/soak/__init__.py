@@ -2,6 +2,20 @@
 
 from pioneer_push_predictor.soak.errors import SoakError
 from pioneer_push_predictor.soak.load import CpuHog
-from pioneer_push_predictor.soak.procstat import children_of, command_line, cpu_seconds, rss_bytes
+from pioneer_push_predictor.soak.procstat import (
+    children_of,
+    command_line,
+    cpu_seconds,
+    machine_cpu_ticks,
+    rss_bytes,
+)
 
-__all__ = ["CpuHog", "SoakError", "children_of", "command_line", "cpu_seconds", "rss_bytes"]
+__all__ = [
+    "CpuHog",
+    "SoakError",
+    "children_of",
+    "command_line",
+    "cpu_seconds",
+    "machine_cpu_ticks",
+    "rss_bytes",
+]

@@ -43,6 +43,20 @@ def cpu_seconds(pid: int) -> float:
     return ticks / os.sysconf("SC_CLK_TCK")
 
 
+def machine_cpu_ticks() -> tuple[int, int]:
+    """``(busy, total)`` clock ticks of all cores together since boot (``/proc/stat``; busy
+    is everything but idle and I/O wait). Two readings give how busy the machine was."""
+    path = PROC / "stat"
+    try:
+        first = path.read_text().splitlines()[0].split()
+    except (OSError, IndexError) as err:
+        msg = f"cannot read {path}: {err}"
+        raise SoakError(msg) from err
+    ticks = [int(v) for v in first[1:9]]  # user nice system idle iowait irq softirq steal
+    idle = ticks[3] + ticks[4]
+    return sum(ticks) - idle, sum(ticks)
+
+
 def children_of(pid: int) -> list[int]:
     """Direct children of ``pid`` (from ``/proc/*/stat``)."""
     out = []

@@ -109,6 +109,9 @@ class SoakReport:
     #: (``reset``, ``features``, ``predict``, ``push``).
     cpu_s: dict[str, float] = field(default_factory=dict)
     load_wall_s: float = 0.0
+    #: Fraction of all cores' time that was busy during the load (``/proc/stat``; NaN when
+    #: not measured): how loaded the machine was, the hog, the chain and other jobs together.
+    machine_busy: float = math.nan
     compute_times: list[float] = field(default_factory=list)
     phases: dict[str, list[float]] = field(default_factory=dict)
 
@@ -185,6 +188,7 @@ class SoakReport:
             "load_average": self.load_average,
             "cpu_s": self.cpu_s,
             "load_wall_s": self.load_wall_s,
+            "machine_busy": self.machine_busy,
             "cpu_cores": self.cpu_cores(),
             "compute_time_s": percentiles(self.compute_times),
             "scenario_phases_s": {n: percentiles(v) for n, v in self.phases.items()},
@@ -198,7 +202,11 @@ class SoakReport:
         lines: list[str] = []
         cores = self.cpu_cores()
         if cores:
-            lines += ["", f"CPU during the {self.load_wall_s:.0f} s of load (mean cores):",
+            busy = ("" if math.isnan(self.machine_busy)
+                    else f"; the machine's cores were busy {100 * self.machine_busy:.1f} % "
+                         "of the time")  # fmt: skip
+            lines += ["", f"CPU during the {self.load_wall_s:.0f} s of load (mean cores"
+                      f"{busy}):",
                       "", "| process | CPU s | cores |", "|---|---|---|"]  # fmt: skip
             for n, v in sorted(cores.items(), key=lambda kv: -kv[1]):
                 lines.append(f"| {n} | {self.cpu_s[n]:.1f} | {v:.2f} |")
@@ -222,7 +230,8 @@ class SoakReport:
             f"Command: `{self.command}`",
             "",
             f"{self.duration_s:.0f} s, {self.clients} predict_push clients, a CPU hog of "
-            f"{self.hog_workers} busy loop(s); load average (1/5/15 min) at the end "
+            f"{self.hog_workers} busy loop(s), each in a session of its own; load average "
+            f"(1/5/15 min) at the end "
             f"{', '.join(f'{v:.2f}' for v in self.load_average)}.",
             "",
             "| calls | total | ok | refused | failed |",

@@ -80,3 +80,17 @@ def test_rss_of_this_process_and_of_none():
     assert rss_bytes(os.getpid()) > 10 * MB
     with pytest.raises(SoakError, match="cannot read"):
         rss_bytes(2**22 + 12345)
+
+
+def test_machine_ticks_see_a_busy_loop():
+    from pioneer_push_predictor.soak import machine_cpu_ticks
+
+    before = machine_cpu_ticks()
+    with CpuHog(1, seconds=1.5, own_sessions=True):
+        time.sleep(1.2)
+    busy, total = (b - a for a, b in zip(before, machine_cpu_ticks(), strict=True))
+    cores = os.cpu_count() or 1
+    assert total > 0 and busy / total > 0.9 / cores  # at least the loop's core
+    r = SoakReport("c", 1.0, 1, 1, load_wall_s=1.0, cpu_s={"cpu_hog": 1.0}, machine_busy=0.975)
+    assert "the machine's cores were busy 97.5 % of the time" in r.markdown()
+    assert r.to_dict()["machine_busy"] == 0.975
