@@ -6,7 +6,9 @@ Starts ``fake_pioneer_driver`` as its own process with the shipped configuration
 robot at the origin, a cylinder 1 m ahead (never touched), ``cmd_vel`` 0.1 m/s at 20 Hz
 for 4 s by the wall clock, then a zero twist. Each push is compared with the 0.3 m/s²
 ramp (0.383 m at the stop instant, 0.400 m at rest). Then the same with every core busy
-(a bounded busy loop per core, ``--hog-workers``). Writes JSON.
+(a bounded busy loop per core, ``--hog-workers``, each in a session of its own as another
+program's would be: the kernel's autogroup shares a busy machine between sessions). Writes
+JSON, with how busy the machine's cores were during each condition.
 
     PYTHONPATH=$PWD python bench/bench_driver.py --out bench/results/driver.json
 """
@@ -47,7 +49,7 @@ def main() -> None:
 
     from pioneer_push_predictor.ros.drive_probe import DriveProbe
     from pioneer_push_predictor.ros.processes import driver_with_node
-    from pioneer_push_predictor.soak import CpuHog, cpu_seconds
+    from pioneer_push_predictor.soak import CpuHog, cpu_seconds, machine_cpu_ticks
 
     results: dict = {}
     with driver_with_node("bench_driver") as (driver, node):
@@ -57,8 +59,9 @@ def main() -> None:
             workers = args.hog_workers if condition == "busy" else 0
             bound = args.pushes * 20.0 + 30.0
             rows = []
-            with CpuHog(workers, bound) as hog:
+            with CpuHog(workers, bound, own_sessions=True) as hog:
                 cpu0, t0 = cpu_seconds(driver.pid), time.monotonic()
+                machine0 = machine_cpu_ticks()
                 for k in range(args.pushes):
                     m = probe.push()
                     rows.append(m.to_dict())
@@ -74,9 +77,11 @@ def main() -> None:
                         flush=True,
                     )
                 driver_cpu = (cpu_seconds(driver.pid) - cpu0) / (time.monotonic() - t0)
+                busy, total = (b - a for a, b in zip(machine0, machine_cpu_ticks(), strict=True))
             results[condition] = {
                 "hog_workers": workers,
                 "driver_cpu_fraction": driver_cpu,
+                "machine_busy": busy / total if total > 0 else None,
                 "summary": _summary(rows),
                 "pushes": rows,
             }

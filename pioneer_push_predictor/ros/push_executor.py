@@ -11,7 +11,9 @@ A goal gives the twist, the duration and optionally the start pose. The node
    feedback (elapsed seconds and the latest odometry) at every command;
 4. stops the robot (zero twist) at the end, on cancel, and when ``odom`` is silent for more
    than ``odom_timeout`` s (the watchdog: a robot whose odometry stopped is not driven
-   blind), waits ``settle_time`` s, and answers the robot's start and final poses and,
+   blind; when this node's own loop was held up for half that or more — a busy machine —
+   it first gives odometry :data:`LATE_LOOP_GRACE_S` to arrive, since it was not looking),
+   waits ``settle_time`` s, and answers the robot's start and final poses and,
    where ``object_pose_topic`` carries poses (``/object/ground_truth`` of the fake driver,
    or a tracker's PoseStamped), the object's.
 
@@ -47,6 +49,12 @@ R = ExecutePush.Result
 STOP_REPEATS = 3
 #: Longest wait for the reset service's answer and for fresh messages after it (s).
 RESET_TIMEOUT_S = 10.0
+#: When the command loop finds odometry silent after it was itself held up (by half the
+#: odom_timeout or more), it waits this long (s) for an odometry message before it stops
+#: the robot: the messages of that time may still be queued in the middleware. A soak at
+#: load average 16 stopped a push after "0.52 s" of silence in the same millisecond as the
+#: driver, held up too, caught up.
+LATE_LOOP_GRACE_S = 0.2
 
 
 def _d(text: str, lo: float | None = None, hi: float | None = None) -> ParameterDescriptor:
@@ -230,13 +238,22 @@ class PushExecutor(Node):
         start = time.monotonic()
         tick = 0
         feedback = ExecutePush.Feedback()
+        looked = start
         while (elapsed := time.monotonic() - start) < goal.duration:
             result.elapsed = elapsed
             if handle.is_cancel_requested:
                 raise GoalFailedError(R.CANCELED, f"canceled after {elapsed:.2f} s; robot stopped")
+            now = time.monotonic()
             with self._lock:
-                silent = time.monotonic() - self._odom.received
+                silent = now - self._odom.received
                 latest = self._odom.msg
+            if silent > self._odom_timeout and now - looked >= 0.5 * self._odom_timeout:
+                # This loop itself was held up: odometry may be waiting in the middleware.
+                if self._wait_fresh(self._odom, self._odom.received, LATE_LOOP_GRACE_S):
+                    with self._lock:
+                        silent = time.monotonic() - self._odom.received
+                        latest = self._odom.msg
+            looked = time.monotonic()
             if silent > self._odom_timeout:
                 msg = f"odom silent for {silent:.2f} s after {elapsed:.2f} s: robot stopped"
                 raise GoalFailedError(R.ODOM_SILENT, msg)

@@ -26,8 +26,9 @@ and the robot's recorded vs. re-simulated final pose; :func:`format_comparison` 
 
 A driver that dies on the way (killed, crashed) ends the replay within a quarter second
 (:data:`~pioneer_push_predictor.ros.client.CHECK_S`):
-no further command is sent and the :class:`BagError` names it ("fake_pioneer_driver exited
-(signal 9)") and how far the push had come.
+one zero twist is sent on ``cmd_vel`` (the robot stops, should anything still drive it),
+no further command, and the :class:`BagError` names the dead node ("fake_pioneer_driver
+exited (signal 9)") and how far the push had come.
 """
 
 from __future__ import annotations
@@ -41,8 +42,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.context import Context
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
 
 from pioneer_push_predictor import robot
@@ -517,12 +519,29 @@ def _replay_commands(client: ChainClient, reader, push, options) -> float:
                 publisher.publish_recorded(message)
         except RosError as err:
             done = max(client.sim_time() - t0, 0.0)
+            _send_stop(client, topic, info.msgtype == TWIST_STAMPED)
             msg = (
-                f"push {push.index} stopped after {done:.2f} of {push.duration:.2f} s, no "
-                f"further {topic} sent: {err}"
+                f"push {push.index} stopped after {done:.2f} of {push.duration:.2f} s: a zero "
+                f"twist sent on {topic}, no further command: {err}"
             )
             raise RosError(msg) from err
         publisher.flush()
         return t0 + push.duration
     finally:
         publisher.destroy()
+
+
+def _send_stop(client: ChainClient, topic: str, stamped: bool) -> None:
+    """One zero twist on ``topic`` (Twist, or TwistStamped as the bag's): a replay that
+    stops mid-push stops the robot rather than leave its last command to the driver's
+    timeout."""
+    kind = TwistStamped if stamped else Twist
+    publisher = client.node.create_publisher(kind, topic, QoSProfile(depth=10))
+    try:
+        msg = kind()
+        if stamped:
+            msg.header.stamp = client.node.get_clock().now().to_msg()
+            msg.header.frame_id = "base_link"
+        publisher.publish(msg)
+    finally:
+        client.node.destroy_publisher(publisher)

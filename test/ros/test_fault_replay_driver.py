@@ -2,8 +2,9 @@
 
 The replay starts ``fake_pioneer_driver`` as a process of its own (as ``pioneer-push
 bringup`` does); killed (SIGKILL) while the push's ``cmd_vel`` is being replayed, the replay
-stops sending commands at once, says which node died and how far the push had come, and
-exits 1 — no traceback, no wait for a timeout.
+stops the robot (one zero twist on ``/cmd_vel``, then no further command, as a listener in
+this process sees), says which node died and how far the push had come, and exits 1 — no
+traceback, no wait for a timeout.
 """
 
 from __future__ import annotations
@@ -40,7 +41,18 @@ def _driver_of(parent: int) -> int | None:
 
 
 @pytest.mark.slow
-def test_replay_whose_driver_is_killed_mid_push_stops_says_so_and_fails():
+def test_replay_whose_driver_is_killed_mid_push_stops_says_so_and_fails(ros):
+    import rclpy
+    from geometry_msgs.msg import Twist
+    from rclpy.qos import QoSProfile
+
+    twists: list[tuple[float, float, float]] = []  # (receive time, vx, wz)
+    listener = ros.add(rclpy.create_node("cmd_vel_listener", context=ros.context))
+    listener.create_subscription(
+        Twist, "/cmd_vel",
+        lambda m: twists.append((time.monotonic(), m.linear.x, m.angular.z)),
+        QoSProfile(depth=100),
+    )  # fmt: skip
     env = dict(os.environ, PYTHONPATH=str(REPO), PYTHONUNBUFFERED="1")
     # Rate 0.5: the 4 s push takes 8 s of wall time, so the kill lands in its middle.
     replay = subprocess.Popen(
@@ -80,8 +92,16 @@ def test_replay_whose_driver_is_killed_mid_push_stops_says_so_and_fails():
     assert replay.returncode == 1, text
     assert took < NOTICE_S, f"the replay took {took:.1f} s to notice:\n{text}"
     assert "fake_pioneer_driver exited (signal 9)" in text, text
-    assert "push 0 stopped after" in text and "no further /cmd_vel sent" in text, text
+    assert "push 0 stopped after" in text, text
+    assert "a zero twist sent on /cmd_vel, no further command" in text, text
     assert "Traceback" not in text and "object final recorded" not in text, text
+    # The robot was driven before the kill and stopped after it: one zero twist, the last
+    # command (a command in flight at the kill may be taken in after it by a busy process).
+    time.sleep(0.5)  # the last message's delivery
+    zeros = [t for t in twists if t[1] == 0.0 and t[2] == 0.0]
+    assert any(t[0] < killed_at and t[1] > 0.0 for t in twists), twists
+    assert len(zeros) == 1 and twists[-1] == zeros[0], (killed_at, twists[-5:])
+    assert zeros[0][0] > killed_at, (killed_at, zeros)
 
 
 def test_exit_descriptions_and_parameter_values():
