@@ -249,10 +249,15 @@ class PushExecutor(Node):
                 latest = self._odom.msg
             if silent > self._odom_timeout and now - looked >= 0.5 * self._odom_timeout:
                 # This loop itself was held up: odometry may be waiting in the middleware.
-                if self._wait_fresh(self._odom, self._odom.received, LATE_LOOP_GRACE_S):
+                if self._wait_fresh(self._odom, now - silent, LATE_LOOP_GRACE_S):
                     with self._lock:
                         silent = time.monotonic() - self._odom.received
                         latest = self._odom.msg
+                    self.get_logger().warning(
+                        f"execute_push: the command loop was held up {now - looked:.2f} s "
+                        "(a busy machine); odometry was still coming: driving on",
+                        throttle_duration_sec=5.0,
+                    )
             looked = time.monotonic()
             if silent > self._odom_timeout:
                 msg = f"odom silent for {silent:.2f} s after {elapsed:.2f} s: robot stopped"

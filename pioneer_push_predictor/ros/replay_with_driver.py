@@ -44,6 +44,7 @@ from pathlib import Path
 import numpy as np
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.context import Context
+from rclpy.duration import Duration
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
 
@@ -505,6 +506,8 @@ def _replay_commands(client: ChainClient, reader, push, options) -> float:
     topic = options.topics.cmd_vel
     info = reader.info.topic(topic)
     publisher = BagPublisher(client.node, [info])
+    # Made now, so that it is matched with the driver's subscription when a stop is needed.
+    stop = _StopPublisher(client, topic, info.msgtype == TWIST_STAMPED)
     try:
         if not publisher.wait_for_subscribers(TIMEOUT_S):
             raise BagError(f"the fake driver did not subscribe to {topic}")
@@ -519,7 +522,7 @@ def _replay_commands(client: ChainClient, reader, push, options) -> float:
                 publisher.publish_recorded(message)
         except RosError as err:
             done = max(client.sim_time() - t0, 0.0)
-            _send_stop(client, topic, info.msgtype == TWIST_STAMPED)
+            stop.send()
             msg = (
                 f"push {push.index} stopped after {done:.2f} of {push.duration:.2f} s: a zero "
                 f"twist sent on {topic}, no further command: {err}"
@@ -528,20 +531,30 @@ def _replay_commands(client: ChainClient, reader, push, options) -> float:
         publisher.flush()
         return t0 + push.duration
     finally:
+        stop.destroy()
         publisher.destroy()
 
 
-def _send_stop(client: ChainClient, topic: str, stamped: bool) -> None:
-    """One zero twist on ``topic`` (Twist, or TwistStamped as the bag's): a replay that
-    stops mid-push stops the robot rather than leave its last command to the driver's
+class _StopPublisher:
+    """One zero twist on ``topic`` on demand (Twist, or TwistStamped as the bag's): a replay
+    that stops mid-push stops the robot rather than leave its last command to the driver's
     timeout."""
-    kind = TwistStamped if stamped else Twist
-    publisher = client.node.create_publisher(kind, topic, QoSProfile(depth=10))
-    try:
-        msg = kind()
-        if stamped:
-            msg.header.stamp = client.node.get_clock().now().to_msg()
+
+    #: Longest wait (s) for the zero twist to be acknowledged by its subscribers.
+    ACK_TIMEOUT_S = 1.0
+
+    def __init__(self, client: ChainClient, topic: str, stamped: bool) -> None:
+        self._node = client.node
+        self._kind = TwistStamped if stamped else Twist
+        self._publisher = self._node.create_publisher(self._kind, topic, QoSProfile(depth=10))
+
+    def send(self) -> None:
+        msg = self._kind()
+        if isinstance(msg, TwistStamped):
+            msg.header.stamp = self._node.get_clock().now().to_msg()
             msg.header.frame_id = "base_link"
-        publisher.publish(msg)
-    finally:
-        client.node.destroy_publisher(publisher)
+        self._publisher.publish(msg)
+        self._publisher.wait_for_all_acked(Duration(seconds=self.ACK_TIMEOUT_S))
+
+    def destroy(self) -> None:
+        self._node.destroy_publisher(self._publisher)
