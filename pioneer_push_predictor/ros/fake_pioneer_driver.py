@@ -495,9 +495,9 @@ class FakePioneerDriver(Node):
         while True:
             with self._shot_lock:
                 self._shot_lock.wait_for(lambda: self._shot is not None or self._stop.is_set())
-                if self._stop.is_set():
-                    return
                 shot, self._shot = self._shot, None
+            if shot is None:  # stopping
+                return
             with self._render_busy:
                 if self._stop.is_set() or not self.context.ok():
                     return
