@@ -11,6 +11,7 @@ gets back.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Collection
 
 from rclpy.node import Node
@@ -99,11 +100,17 @@ class BagRecorder(Node):
         taking a spin would look like an idle middleware and end the drain early."""
         self._timer.cancel()
         self._flush_timer.cancel()
-        while True:
-            before = sum(self.writer.counts.values())
+        # Idle means idle_s of time without a message, not one spin without one: a spin may
+        # wake for something else (the executor's own guard condition after the cancels)
+        # and run no callback, and a drain that ended there kept 0 of 500 queued messages
+        # (a full test run beside another one, load average > 10).
+        written = sum(self.writer.counts.values())
+        last = time.monotonic()
+        while time.monotonic() - last < idle_s:
             executor.spin_once(timeout_sec=idle_s)
-            if sum(self.writer.counts.values()) == before:
-                return
+            now = sum(self.writer.counts.values())
+            if now != written:
+                written, last = now, time.monotonic()
 
     def _flush(self) -> None:
         try:
