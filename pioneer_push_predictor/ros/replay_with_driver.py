@@ -26,8 +26,9 @@ and the robot's recorded vs. re-simulated final pose; :func:`format_comparison` 
 
 A driver that dies on the way (killed, crashed) ends the replay within a quarter second
 (:data:`~pioneer_push_predictor.ros.client.CHECK_S`):
-no further command is sent and the :class:`BagError` names it ("fake_pioneer_driver exited
-(signal 9)") and how far the push had come.
+one zero twist is sent on ``cmd_vel`` (the robot stops, should anything still drive it),
+no further command, and the :class:`BagError` names the dead node ("fake_pioneer_driver
+exited (signal 9)") and how far the push had come.
 """
 
 from __future__ import annotations
@@ -41,8 +42,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.context import Context
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.duration import Duration
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
 
 from pioneer_push_predictor import robot
@@ -503,6 +506,8 @@ def _replay_commands(client: ChainClient, reader, push, options) -> float:
     topic = options.topics.cmd_vel
     info = reader.info.topic(topic)
     publisher = BagPublisher(client.node, [info])
+    # Made now, so that it is matched with the driver's subscription when a stop is needed.
+    stop = _StopPublisher(client, topic, info.msgtype == TWIST_STAMPED)
     try:
         if not publisher.wait_for_subscribers(TIMEOUT_S):
             raise BagError(f"the fake driver did not subscribe to {topic}")
@@ -517,12 +522,39 @@ def _replay_commands(client: ChainClient, reader, push, options) -> float:
                 publisher.publish_recorded(message)
         except RosError as err:
             done = max(client.sim_time() - t0, 0.0)
+            stop.send()
             msg = (
-                f"push {push.index} stopped after {done:.2f} of {push.duration:.2f} s, no "
-                f"further {topic} sent: {err}"
+                f"push {push.index} stopped after {done:.2f} of {push.duration:.2f} s: a zero "
+                f"twist sent on {topic}, no further command: {err}"
             )
             raise RosError(msg) from err
         publisher.flush()
         return t0 + push.duration
     finally:
+        stop.destroy()
         publisher.destroy()
+
+
+class _StopPublisher:
+    """One zero twist on ``topic`` on demand (Twist, or TwistStamped as the bag's): a replay
+    that stops mid-push stops the robot rather than leave its last command to the driver's
+    timeout."""
+
+    #: Longest wait (s) for the zero twist to be acknowledged by its subscribers.
+    ACK_TIMEOUT_S = 1.0
+
+    def __init__(self, client: ChainClient, topic: str, stamped: bool) -> None:
+        self._node = client.node
+        self._kind = TwistStamped if stamped else Twist
+        self._publisher = self._node.create_publisher(self._kind, topic, QoSProfile(depth=10))
+
+    def send(self) -> None:
+        msg = self._kind()
+        if isinstance(msg, TwistStamped):
+            msg.header.stamp = self._node.get_clock().now().to_msg()
+            msg.header.frame_id = "base_link"
+        self._publisher.publish(msg)
+        self._publisher.wait_for_all_acked(Duration(seconds=self.ACK_TIMEOUT_S))
+
+    def destroy(self) -> None:
+        self._node.destroy_publisher(self._publisher)
