@@ -14,7 +14,8 @@ Method (details and failure cases: ``docs/physics_predictor.md``):
    the ground-plane projection of all features, rasterised and closed over the feature
    spacing, is a part of the footprint. When the top face is seen over most of that
    region (:attr:`ReconstructionSettings.top_coverage`), it *is* the footprint
-   (:attr:`Completion.TOP`).
+   (:attr:`Completion.TOP`), shrunk by the inflation its depth noise causes
+   (:attr:`ReconstructionSettings.noise_shrink`).
 3. **Completion of the unseen side** otherwise, along the viewing direction (from the
    camera position, or the mean horizontal normal of the side features: they face the
    camera): a circle when the side features fit one (:attr:`Completion.CIRCLE`); else
@@ -29,8 +30,9 @@ Method (details and failure cases: ``docs/physics_predictor.md``):
    object's height are removed (with the camera position, exactly; without it, rays
    descend at :attr:`ReconstructionSettings.assumed_elevation`).
 5. The occupied cells' outline becomes the polygon: the convex hull when that hull is
-   filled to :attr:`ReconstructionSettings.convex_fill` (a convex object), else the
-   traced, simplified outline (a non-convex footprint such as a T or an L).
+   filled to :attr:`ReconstructionSettings.convex_fill` (a convex object), else the hull
+   minus its real notches, traced and simplified (a non-convex footprint such as a T or
+   an L; notches too thin or too small to be more than noise are ignored).
 
 :meth:`Reconstruction.with_depth_scale` stretches the completed (unseen) part along the
 view, for ensembles that sample what the shot cannot tell.
