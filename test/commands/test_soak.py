@@ -33,6 +33,10 @@ def test_a_short_soak_reports_every_measure(tmp_path):
          "--min-calls", "3", "--min-resets", "1", "--min-pushes", "1", "--out", str(out)],
         capture_output=True, text=True, timeout=400,
     )  # fmt: skip
+    assert (out / "soak.json").is_file(), (
+        f"soak exited {done.returncode} without a report:\n{done.stdout[-3000:]}\n"
+        f"{done.stderr[-3000:]}"
+    )
     report = json.loads((out / "soak.json").read_text())
     assert done.returncode == (0 if not report["misses"] else 1), done.stdout + done.stderr
     assert report["misses"] == [], report["misses"]
