@@ -34,15 +34,6 @@ def _world_outline(spec, pose) -> np.ndarray:
     return spec.outline() @ np.array([[c, s], [-s, c]]) + pose[:2]
 
 
-def area_centroid(polygon: np.ndarray) -> np.ndarray:
-    """The centroid of the area of a simple polygon ``(M, 2)``."""
-    x, y = polygon[:, 0], polygon[:, 1]
-    xn, yn = np.roll(x, -1), np.roll(y, -1)
-    cross = x * yn - xn * y
-    a = cross.sum() / 2.0
-    return np.array([((x + xn) * cross).sum(), ((y + yn) * cross).sum()]) / (6.0 * a)
-
-
 def iou(a: np.ndarray, b: np.ndarray) -> float:
     """Intersection over union of two polygons ``(M, 2)``, rasterised on :data:`CELL`."""
     lo = np.minimum(a.min(axis=0), b.min(axis=0)) - CELL
@@ -65,6 +56,7 @@ def main() -> int:
     from pioneer_push_predictor.experiments.shapes import SHAPE_HEADING, SHAPE_POSE
     from pioneer_push_predictor.geometry import quat_to_matrix
     from pioneer_push_predictor.reconstruction import ReconstructionError, reconstruct
+    from pioneer_push_predictor.reconstruction.shape import area_centroid
     from pioneer_push_predictor.sim import World, load_object
     from pioneer_push_predictor.sim.objects import signed_area
 

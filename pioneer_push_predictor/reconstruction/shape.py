@@ -175,13 +175,7 @@ class Reconstruction:
     @property
     def centroid(self) -> FloatArray:
         """``(2,)`` area centroid of the footprint."""
-        p = self.footprint
-        q = np.roll(p, -1, axis=0)
-        cross = p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]
-        a = 0.5 * cross.sum()
-        return np.array(
-            [((p[:, 0] + q[:, 0]) * cross).sum(), ((p[:, 1] + q[:, 1]) * cross).sum()]
-        ) / (6.0 * a)
+        return area_centroid(self.footprint)
 
     def with_depth_scale(self, scale: float) -> Reconstruction:
         """The same shape with its unseen part (beyond :attr:`seen_far` along the view)
@@ -218,6 +212,16 @@ class Reconstruction:
 
 
 # ------------------------------------------------------------------------------ helpers
+
+
+def area_centroid(polygon: FloatArray) -> FloatArray:
+    """``(2,)`` area centroid of a simple polygon ``(M, 2)``."""
+    q = np.roll(polygon, -1, axis=0)
+    cross = polygon[:, 0] * q[:, 1] - q[:, 0] * polygon[:, 1]
+    a = 0.5 * cross.sum()
+    return np.array(
+        [((polygon[:, 0] + q[:, 0]) * cross).sum(), ((polygon[:, 1] + q[:, 1]) * cross).sum()]
+    ) / (6.0 * a)
 
 
 def _unit(v: FloatArray) -> FloatArray:
@@ -423,11 +427,7 @@ def _shrunk(polygon: FloatArray, inset: float) -> FloatArray:
     area = signed_area(polygon)
     perimeter = float(np.linalg.norm(np.roll(polygon, -1, axis=0) - polygon, axis=1).sum())
     factor = float(np.sqrt(max(1.0 - perimeter * inset / max(area, 1e-12), 0.64)))
-    q = np.roll(polygon, -1, axis=0)
-    cross = polygon[:, 0] * q[:, 1] - q[:, 0] * polygon[:, 1]
-    centre = np.array(
-        [((polygon[:, 0] + q[:, 0]) * cross).sum(), ((polygon[:, 1] + q[:, 1]) * cross).sum()]
-    ) / (3.0 * cross.sum())
+    centre = area_centroid(polygon)
     return centre + factor * (polygon - centre)
 
 
