@@ -177,6 +177,33 @@ class _ActionValidation:
         return _summary(self.results(bandwidths))
 
 
+def score_action_models(
+    model_paths: Sequence[str | Path],
+    validation: PushSet,
+    max_pushes: int = 120,
+    seed: int = 0,
+    options: RunOptions | None = None,
+) -> list[dict]:
+    """Each model's action-conditioned models, at their own action bandwidths, scored as
+    :func:`tune_action_bandwidths` scores a trial (improved RO+3OE, tuning budget, mean
+    ``d_norm``) on (at most ``max_pushes``) pushes of ``validation``: e.g. the default and
+    the tuned bandwidths on a validation set the tuning did not see."""
+    options = options or RunOptions()
+    rows = select_pushes(validation, max_pushes, seed)
+    out = []
+    for path in model_paths:
+        present = action_models(load_model(path).motion_models)
+        if not present:
+            msg = f"{path} has no action-conditioned motion models to score"
+            raise TrainingError(msg)
+        bandwidths = present[0].action_bandwidths
+        val = _ActionValidation(str(path), validation, rows, seed, options)
+        score = val.score(bandwidths)
+        out.append({"model": str(path), "bandwidths": asdict(bandwidths),
+                    "validation": str(validation.path), "pushes": len(rows), **score})  # fmt: skip
+    return out
+
+
 def tune_action_bandwidths(
     model: PushModel,
     validation: PushSet,
