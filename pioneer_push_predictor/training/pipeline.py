@@ -247,6 +247,11 @@ def add_actions_file(
     ``inputs.action_data`` (tuned on ``inputs.action_validation`` when given), written to
     ``out`` with its report (returned) and tuning record.
 
+    The base model's report and tuning record (beside it, when there) are carried over, with
+    the action models' entries added: ``out`` may be the base model itself (the shipped model
+    gets its action models this way, its own provenance kept). The command that added them is
+    ``action_models.command``.
+
     Raises:
         TrainingError, ModelFileError, ValueError: an input cannot be read or trained on.
     """
@@ -255,27 +260,43 @@ def add_actions_file(
     if inputs.action_data is None:
         raise TrainingError("no action-range training set to add action-conditioned models from")
     base = load_model(base_path)
+    base_report = _read_json(base_path.with_suffix(".json"))
+    base_tuning = _read_json(base_path.with_name(base_path.stem + ".tuning.json"))
     model = _add_actions(base, inputs.action_data, inputs)
-    model = replace(model, info={**model.info, "command": command,
-                                 "base_model": str(base_path)})  # fmt: skip
+    info = {**model.info, "command": base.info.get("command", command),
+            "base_model": str(base_path)}  # fmt: skip
+    info["action_models"] = {**info["action_models"], "command": command}
+    model = replace(model, info=info)
     tuning = None
     if inputs.action_validation is not None:
         model, tuning = _tune_actions(model, inputs.action_validation, inputs, out, options)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_model(model, out)
     report: dict[str, Any] = {
+        **base_report,
         "model": str(out),
         "base_model": str(base_path),
         "seed": model.seed,
-        "command": command,
+        "command": base_report.get("command", command),
         "action_models": model.info["action_models"],
     }
+    tuning_path = out.with_name(out.stem + ".tuning.json")
     if tuning is not None:
-        tuning_path = out.with_name(out.stem + ".tuning.json")
-        _write_json(tuning_path, {"actions": tuning})
-        report["tuning"] = {"record": str(tuning_path), "actions": tuning["chosen"]}
+        _write_json(tuning_path, {**base_tuning, "actions": tuning})
+        report["tuning"] = {**base_report.get("tuning", {}), "record": str(tuning_path),
+                            "actions": tuning["chosen"]}  # fmt: skip
+    elif base_tuning and tuning_path != base_path.with_name(base_path.stem + ".tuning.json"):
+        _write_json(tuning_path, base_tuning)
     _write_json(out.with_suffix(".json"), report)
     return report
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    """The JSON object at ``path``; an empty dict when there is none."""
+    if not path.exists():
+        return {}
+    data = json.loads(path.read_text(encoding="utf-8"))
+    return data if isinstance(data, dict) else {}
 
 
 def _tune(

@@ -133,6 +133,33 @@ def test_train_adds_action_models_to_a_base_model(tiny_model, tiny_action_set, t
     assert report["action_models"]["train_pushes"] == 18
 
 
+def test_adding_action_models_in_place_keeps_the_base_report(
+    tiny_model, tiny_action_set, tmp_path
+):
+    """The shipped model gets its action models in place: its own report and tuning record
+    stay, the action models' entries (and the command that added them) are added."""
+    import shutil
+
+    base = tmp_path / "shipped.npz"
+    shutil.copy(tiny_model, base)
+    base_report = {"model": str(base), "train_pushes": 7, "command": "pioneer-push train --x",
+                   "tuning": {"paper": {"motion_kappa": 1.0}}}  # fmt: skip
+    base.with_suffix(".json").write_text(json.dumps(base_report))
+    (tmp_path / "shipped.tuning.json").write_text(json.dumps({"paper": {"trials": [1, 2]}}))
+    code = main(["train", "--base-model", str(base), "--action-data", str(tiny_action_set),
+                 "--out", str(base)])  # fmt: skip
+    assert code == 0
+    report = json.loads(base.with_suffix(".json").read_text())
+    assert report["train_pushes"] == 7 and report["command"] == "pioneer-push train --x"
+    assert report["tuning"] == base_report["tuning"]
+    assert report["action_models"]["train_pushes"] == 18
+    assert report["action_models"]["command"].startswith("pioneer-push train")
+    record = json.loads((tmp_path / "shipped.tuning.json").read_text())
+    assert record == {"paper": {"trials": [1, 2]}}  # no action tuning: the record as it was
+    info = load_model(base).info
+    assert info["action_models"]["command"] == report["action_models"]["command"]
+
+
 def test_action_bandwidths_are_tuned_on_the_validation_set(
     tiny_model, tiny_action_set, tmp_path, monkeypatch
 ):
