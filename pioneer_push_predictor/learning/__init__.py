@@ -13,6 +13,7 @@ from pioneer_push_predictor.learning.actions import (
     find_motion_model,
     train_action_motion_models,
     with_action_bandwidths,
+    with_known_supports,
 )
 from pioneer_push_predictor.learning.baseline import BaselinePredictor, baseline_translation
 from pioneer_push_predictor.learning.calibration import DensityCalibration, laplace_covariances
@@ -150,4 +151,5 @@ __all__ = [
     "train_motion_models",
     "with_action_bandwidths",
     "with_bandwidths",
+    "with_known_supports",
 ]

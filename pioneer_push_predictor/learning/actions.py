@@ -35,6 +35,7 @@ discrete model was trained on the action exactly.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
@@ -51,7 +52,7 @@ from pioneer_push_predictor.learning.contact import (
     LinkContactModel,
 )
 from pioneer_push_predictor.learning.errors import LearningError
-from pioneer_push_predictor.learning.model import PushModel
+from pioneer_push_predictor.learning.model import PushModel, context_model
 from pioneer_push_predictor.learning.motion import (
     EXPERT_LOG_WEIGHT_RANGE,
     FAMILIAR_QUANTILE,
@@ -194,6 +195,11 @@ class ActionMotionModel(MotionModel):
     actions: FloatArray | None = None
     action_range: ActionRange = field(default_factory=ActionRange)
     action_bandwidths: ActionBandwidths = field(default_factory=ActionBandwidths)
+    #: Familiarity references computed at training time, as ``(contact kernel key, value)``
+    #: pairs (:meth:`support_key`): a model over a range holds tens of thousands of
+    #: kernels, and the reference costs seconds; a pair whose key does not match the kernel
+    #: in force (other bandwidths) is not used.
+    known_support: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -209,12 +215,39 @@ class ActionMotionModel(MotionModel):
     def covers(self, action: ActionLike) -> bool:
         return self.action_range.contains(action)
 
+    def support_key(self) -> str:
+        """What the familiarity reference depends on besides the kernels: the contact
+        kernel's bandwidths, ``σ_r`` and the context bandwidths."""
+        b = self.bandwidths
+        sigma = self.context_sigma
+        return json.dumps(
+            {
+                "contact_sigma_p": b.contact_sigma_p,
+                "contact_kappa": b.contact_kappa,
+                "sigma_r": [float(x) for x in np.ravel(self.sigma_r)],
+                "context_sigma": None if sigma is None else [float(x) for x in sigma],
+            },
+            sort_keys=True,
+        )
+
+    def with_known_support(self) -> ActionMotionModel:
+        """This model with its familiarity reference under the kernel in force stored in
+        :attr:`known_support` (computed now unless it is there already)."""
+        key = self.support_key()
+        if key in dict(self.known_support):
+            return self
+        return replace(self, known_support=(*self.known_support, (key, self._familiar_support)))
+
     @cached_property
     def _familiar_support(self) -> float:
         """As the discrete models' (leave-one-out support, 10th percentile), over at most
         :data:`FAMILIARITY_QUERIES` evenly spaced kernels and in blocks: a model over a range
         holds tens of thousands of object–environment kernels, too many for the full
-        ``K × K`` matrix."""
+        ``K × K`` matrix. Taken from :attr:`known_support` when it holds the kernel in
+        force."""
+        known = dict(self.known_support).get(self.support_key())
+        if known is not None:
+            return float(known)
         k = len(self.u)
         idx = np.unique(np.linspace(0, k - 1, min(k, FAMILIARITY_QUERIES)).round().astype(int))
         sigma = self.context_sigma
@@ -482,6 +515,23 @@ def with_action_bandwidths(
         replace(m, action_bandwidths=bandwidths) if isinstance(m, ActionMotionModel) else m
         for m in models
     )
+
+
+def with_known_supports(model: PushModel) -> PushModel:
+    """``model`` with every action-conditioned motion model's familiarity reference stored
+    (:attr:`ActionMotionModel.known_support`) for its own bandwidths and for the model's
+    context bandwidths (what the improved predictors search with): a model loaded from its
+    file then predicts its first untrained action without computing them (seconds for
+    tens of thousands of kernels), with the same values."""
+    ctx = context_model(model)
+    out = []
+    for m, mc in zip(model.motion_models, ctx.motion_models, strict=True):
+        if isinstance(m, ActionMotionModel) and isinstance(mc, ActionMotionModel):
+            pairs = dict(m.with_known_support().known_support)
+            pairs.update(mc.with_known_support().known_support)
+            m = replace(m, known_support=tuple(pairs.items()))
+        out.append(m)
+    return replace(model, motion_models=tuple(out))
 
 
 def action_models(models: Iterable[MotionModel]) -> tuple[ActionMotionModel, ...]:

@@ -6,7 +6,8 @@ Layout (format version :data:`MODEL_FORMAT_VERSION`): a JSON string ``meta`` wit
 scalars and the array-name prefix); and float64 arrays ``<prefix>/u``, ``/r``, ``/m``,
 ``/weights``, ``/sigma_r`` and, for models with contexts, ``/context``; an
 action-conditioned motion model (:mod:`~pioneer_push_predictor.learning.actions`) has
-``"action": null``, a ``conditioned`` entry (``action_range``, ``action_bandwidths``) and
+``"action": null``, a ``conditioned`` entry (``action_range``, ``action_bandwidths`` and,
+optional, ``known_support``: its familiarity references as ``[key, value]`` pairs) and
 the array ``/actions`` (each kernel's ``(v, ω, T)``); a model with a curved model set
 (:attr:`~pioneer_push_predictor.learning.PushModel.curved`) nests that set's meta under
 ``curved`` and its arrays under the prefix ``curved/``. A model without action-conditioned
@@ -101,6 +102,8 @@ def _pack(model: PushModel, root: str, arrays: dict[str, np.ndarray]) -> dict[st
                 "action_range": asdict(mm.action_range),
                 "action_bandwidths": asdict(mm.action_bandwidths),
             }
+            if mm.known_support:
+                entry["conditioned"]["known_support"] = [[k, v] for k, v in mm.known_support]
             arrays[f"{prefix}/actions"] = np.asarray(mm.actions, dtype=np.float64)
         motions.append(entry)
         for key in ("u", "r", "m", "weights", "sigma_r"):
@@ -166,6 +169,7 @@ def _motion_model(m: dict[str, Any], arrays: dict[str, np.ndarray]) -> MotionMod
         actions=arrays[f"{p}/actions"],
         action_range=ActionRange(**ranges),
         action_bandwidths=ActionBandwidths(**conditioned["action_bandwidths"]),
+        known_support=tuple((str(k), float(v)) for k, v in conditioned.get("known_support", ())),
     )
 
 

@@ -39,6 +39,7 @@ from pioneer_push_predictor.learning import (
     save_model,
     train_action_motion_models,
     with_action_bandwidths,
+    with_known_supports,
 )
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.predictors import PredictorResources, build_predictor
@@ -121,7 +122,7 @@ def add_action_models(
             },
         },
     }
-    return replace(model, motion_models=kept + tuple(trained), info=info)
+    return with_known_supports(replace(model, motion_models=kept + tuple(trained), info=info))
 
 
 def _candidate(model_path: str, bandwidths: ActionBandwidths):

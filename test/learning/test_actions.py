@@ -239,3 +239,35 @@ def test_familiarity_threshold_in_blocks_equals_the_full_one(conditioned):
     near = scaled.familiarity_weight(oe.u[i], oe.r[i], c)
     far = scaled.familiarity_weight(oe.u[i], oe.r[i] + 0.05, c)
     assert far < near  # an unfamiliar curvature speaks with less weight
+
+
+def test_stored_familiarity_references_predict_the_same(conditioned, tmp_path):
+    """The familiarity references stored at training time come back from the file and give
+    the same predictions of an untrained action as computing them; a reference stored for
+    other bandwidths is not used."""
+    from pioneer_push_predictor.learning import context_model, with_known_supports
+
+    stored = load_model(save_model(with_known_supports(conditioned), tmp_path / "k.npz"))
+    for m in action_models(stored.motion_models):
+        assert len(m.known_support) == 2  # own and context bandwidths
+    for model in (stored, context_model(stored)):
+        for m in action_models(model.motion_models):
+            fresh = replace(m, known_support=())
+            assert m._familiar_support == fresh._familiar_support
+    other = replace(
+        action_models(stored.motion_models)[0],
+        bandwidths=replace(conditioned.settings.motion.bandwidths, contact_sigma_p=0.05),
+    )
+    assert other._familiar_support == replace(other, known_support=())._familiar_support
+    assert other._familiar_support != action_models(stored.motion_models)[0]._familiar_support
+    features, _ = synthetic_cube_shot(6)
+    link_pose = PushPredictor(conditioned).query_poses(features, "front", 1).link_poses[0]
+    query = PushQuery.make(features, "front", link_pose, Action(0.15, 7 * DEG, 3.0))
+    p = [
+        build_predictor("ro3oe", PredictorResources(model=m)).predict(
+            query, np.random.default_rng(4)
+        )
+        for m in (conditioned, stored)
+    ]
+    np.testing.assert_array_equal(p[0].object_poses, p[1].object_poses)
+    np.testing.assert_array_equal(p[0].log_likelihoods, p[1].log_likelihoods)
