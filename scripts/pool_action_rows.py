@@ -1,6 +1,7 @@
 """Pool the per-action rows of ``evaluate --actions`` runs: mean ``d_norm`` (L = 0.4 m and
 L = v·T), ``d_lin`` and ``d_lin / v·T`` per predictor over the paper's actions and over the
-others, weighted by pushes, and each predictor over the baseline.
+others (also by commanded length v·T), weighted by pushes, and each predictor over the
+baseline.
 
     python scripts/pool_action_rows.py OUT/summary.json [OUT2/summary.json ...] [--json F]
 
@@ -20,6 +21,8 @@ from pathlib import Path
 #: The paper's twists (m/s, deg/s) at 4 s (front: 0, ±10; side: 0, +10).
 PAPER = {(0.1, 0), (0.1, 10), (0.1, -10)}
 KEYS = ("d_norm_mean", "d_norm_own_mean", "d_lin_mean", "d_lin_per_length")
+#: Commanded push lengths v·T (m) the untrained actions are also pooled by: (low, high].
+LENGTH_BINS = ((0.0, 0.3), (0.3, 0.6), (0.6, 2.0))
 
 
 def _is_paper(row: dict) -> bool:
@@ -68,6 +71,9 @@ def main() -> None:
         for r in summary["action_rows"]:
             rows.append({**r, "link": f"{i}:{','.join(links)}"})
     pooled = pool(rows)
+    for lo, hi in LENGTH_BINS:
+        binned = [r for r in rows if _is_paper(r) or lo < r["length"] <= hi]
+        pooled[f"untrained, v·T {lo:g}-{hi:g} m"] = pool(binned)["untrained"]
     for group, by_pred in pooled.items():
         base = by_pred.get("baseline", {})
         for pred, e in by_pred.items():
