@@ -5,7 +5,9 @@ perturbed worlds; pushes from full-contact link poses on the face the camera see
 prediction timed in CPU seconds (``time.process_time``: this process only, so other jobs on
 a shared machine inflate it less than wall time) and in wall seconds, with the stages of
 the physics predictor (reconstruction, ensemble rollouts) and the ensemble size and time
-step it ran with. Writes JSON.
+step it ran with. ``--threads N`` runs each prediction's rollouts on N threads (the same
+predictions; CPU seconds then add up the threads, wall seconds show what a free core
+buys). Writes JSON.
 
     PYTHONPATH=$PWD python bench/bench_physics.py --out bench/results/physics.json
 """
@@ -62,7 +64,7 @@ def _predictor(name: str, resources: PredictorResources, timestep: float | None)
         return build_predictor(name, resources)
     from pioneer_push_predictor.predictors.hybrid import HybridPredictor, HybridSettings
 
-    physics = PhysicsSettings(timestep=timestep)
+    physics = PhysicsSettings(timestep=timestep, threads=resources.sim_threads)
     if name == "physics":
         return PhysicsPredictor(physics)
     assert resources.model is not None
@@ -77,11 +79,14 @@ def main() -> None:
     parser.add_argument(
         "--timestep", type=float, help="physics step of the rollouts (s; default: the predictor's)"
     )
+    parser.add_argument(
+        "--threads", type=int, default=1, help="threads of the rollouts (default 1: one core)"
+    )
     args = parser.parse_args()
     from pioneer_push_predictor.config import shipped_model_path
 
     model = load_model(args.model or shipped_model_path())
-    resources = PredictorResources(model=model)
+    resources = PredictorResources(model=model, sim_threads=args.threads)
     results: dict = {
         "machine": {
             "processor": platform.processor() or platform.machine(),
@@ -91,6 +96,7 @@ def main() -> None:
         "settings": {
             "members": PhysicsSettings().members,
             "timestep": args.timestep or PhysicsSettings().timestep,
+            "threads": args.threads,
         },
         "rows": {},
     }

@@ -153,7 +153,9 @@ class ServiceSettings:
     ``start_standoff`` (m): the returned start pose keeps the robot's footprint this far
     from every seen point of the object; ``max_start_backoff`` (m): how far behind the
     contact the start pose may be; ``max_object_pose_distance`` (m): a caller's own
-    object pose must lie this close to the centre of the object seen.
+    object pose must lie this close to the centre of the object seen; ``physics_threads``:
+    threads of the physics and hybrid predictors' rollouts (1 = one core; more cut their
+    wall time where cores are free, predictions unchanged).
     """
 
     stale_after: float = 10.0
@@ -163,6 +165,7 @@ class ServiceSettings:
     start_standoff: float = 0.01
     max_start_backoff: float = 0.05
     max_object_pose_distance: float = 0.3
+    physics_threads: int = 1
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.stale_after) and self.stale_after >= 0.0):
@@ -184,6 +187,9 @@ class ServiceSettings:
             raise ValueError(msg)
         if self.seed < 0:
             msg = f"seed must be >= 0, got {self.seed}"
+            raise ValueError(msg)
+        if self.physics_threads < 1:
+            msg = f"physics_threads must be >= 1, got {self.physics_threads}"
             raise ValueError(msg)
         if self.default_predictor and self.default_predictor not in PREDICTORS:
             msg = (
@@ -649,7 +655,11 @@ class PushService:
 
         key = (name, id(predictor.model))
         if key not in self._registry:
-            resources = PredictorResources(model=predictor.model, budget=predictor.budget)
+            resources = PredictorResources(
+                model=predictor.model,
+                budget=predictor.budget,
+                sim_threads=self.settings.physics_threads,
+            )
             self._registry[key] = build_predictor(name, resources)
         query = PushQuery(
             features, link, link_pose, action, robot_pose=robot_pose, num_predictions=keep

@@ -130,12 +130,14 @@ class Family(Enum):
 
 @dataclass(frozen=True)
 class PredictorResources:
-    """What factories may use: trained models, the search budget, the world's friction."""
+    """What factories may use: trained models, the search budget, the world's friction,
+    and ``sim_threads``: the threads a physics-based predictor's rollouts may run on."""
 
     model: PushModel | None = None
     curved_model: PushModel | None = None
     budget: PredictorBudget = DEFAULT_BUDGET
     friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE
+    sim_threads: int = 1
 
 
 @dataclass(frozen=True)

@@ -213,7 +213,10 @@ def _lift(start: FloatArray, planar: FloatArray) -> FloatArray:
 def _hybrid(**overrides):
     def factory(resources: PredictorResources) -> HybridPredictor:
         assert resources.model is not None
-        return HybridPredictor(resources.model, resources, HybridSettings(**overrides))
+        physics = PhysicsSettings(threads=resources.sim_threads)
+        return HybridPredictor(
+            resources.model, resources, HybridSettings(physics=physics, **overrides)
+        )
 
     return factory
 

@@ -103,7 +103,9 @@ class PhysicsSettings:
     footprint read from a seen top is nearly exact, a completed one is not;
     ``tail``: the density's heavy tail ``(weight, variance factor)``
     (:data:`PHYSICS_TAIL`); ``use_points`` / ``use_camera``: use the shot's raw points /
-    the camera position when the query has them (the predictor node has neither).
+    the camera position when the query has them (the predictor node has neither);
+    ``threads``: the rollouts of one prediction run on this many threads (the same
+    predictions; less wall time where cores are free, the same CPU time).
     """
 
     members: int = 12
@@ -120,10 +122,11 @@ class PhysicsSettings:
     use_points: bool = False
     use_camera: bool = False
     reconstruction: ReconstructionSettings = field(default_factory=ReconstructionSettings)
+    threads: int = 1
 
     def __post_init__(self) -> None:
-        if self.members < 1 or (self.keep is not None and self.keep < 1):
-            msg = f"physics settings need members >= 1 and keep >= 1: {self}"
+        if self.members < 1 or (self.keep is not None and self.keep < 1) or self.threads < 1:
+            msg = f"physics settings need members >= 1, keep >= 1 and threads >= 1: {self}"
             raise PredictorError(msg)
 
     def floor_for(self, completion: Completion | str) -> tuple[float, float, float]:
@@ -292,7 +295,7 @@ class PhysicsPredictor:
             try:
                 result = ensemble.run(
                     query.robot_pose, frame, (a.linear_x, a.angular_z), a.duration,
-                    [hidden[i] for i in idx], push_dir,
+                    [hidden[i] for i in idx], push_dir, s.threads,
                 )  # fmt: skip
             except (SimError, SimulationError):
                 continue
@@ -363,8 +366,7 @@ def prediction_from_planar(
 
 def _physics(**overrides):
     def factory(resources: PredictorResources) -> PhysicsPredictor:
-        del resources
-        return PhysicsPredictor(PhysicsSettings(**overrides))
+        return PhysicsPredictor(PhysicsSettings(threads=resources.sim_threads, **overrides))
 
     return factory
 

@@ -138,6 +138,9 @@ _PARAMETERS: tuple[tuple[str, Any, str, dict], ...] = (
      "a request's own object_pose must lie this close to the object seen (m)",
      {"floating_point_range": _range(0.001, 5.0)}),
     ("odom_frame", "odom", "frame of /surface_features and of the answers; '' accepts any", {}),
+    ("physics_threads", 1,
+     "threads of the physics and hybrid predictors' rollouts (same answers, less wall time)",
+     {"integer_range": _irange(1, 16)}),
 )  # fmt: skip
 #: Ranges of the RequestLimits fields (floats; ints for the counts).
 _LIMIT_RANGES = {
@@ -189,6 +192,7 @@ def config_from_parameters(values: dict[str, Any]) -> NodeConfig:
             start_standoff=float(values["start_standoff"]),
             max_start_backoff=float(values["max_start_backoff"]),
             max_object_pose_distance=float(values["max_object_pose_distance"]),
+            physics_threads=int(values["physics_threads"]),
         ),
         query_pose_count=int(values["query_pose_count"]),
         odom_frame=str(values["odom_frame"]),

@@ -62,21 +62,31 @@ class EnsembleResult:
 def base_controls(twist: ArrayLike, duration: float, yaw0: float, timestep: float) -> FloatArray:
     """``(S, 3)`` world-frame base velocity commands per physics step: the world's ramp
     (:data:`~pioneer_push_predictor.robot.MAX_LINEAR_ACCEL` and angular) towards ``twist``
-    ``(vx, wz)`` every :data:`CONTROL_DT`, along the yaw it integrates from ``yaw0``."""
+    ``(vx, wz)`` every :data:`CONTROL_DT`, along the yaw it integrates from ``yaw0``.
+
+    The ramp is a scalar recurrence, so it runs on Python floats (the same IEEE doubles as
+    NumPy's, a tenth of the time of per-step array calls); the headings' sines and cosines
+    are taken in one vectorised call."""
     cmd = np.clip(
         np.asarray(twist, dtype=np.float64), -robot.MAX_LINEAR_SPEED, robot.MAX_LINEAR_SPEED
     )
     n_ctrl = max(1, round(duration / CONTROL_DT))
     n_sub = round(CONTROL_DT / timestep)
-    dv = np.array([robot.MAX_LINEAR_ACCEL, robot.MAX_ANGULAR_ACCEL]) * CONTROL_DT
-    setpoint = np.zeros(2)
-    yaw = yaw0
-    out = np.empty((n_ctrl, 3))
-    for k in range(n_ctrl):
-        setpoint += np.clip(cmd - setpoint, -dv, dv)
-        v, w = setpoint
-        out[k] = (v * np.cos(yaw), v * np.sin(yaw), w)
+    dv, dw = robot.MAX_LINEAR_ACCEL * CONTROL_DT, robot.MAX_ANGULAR_ACCEL * CONTROL_DT
+    cmd_v, cmd_w = float(cmd[0]), float(cmd[1])
+    v = w = 0.0
+    yaw = float(yaw0)
+    speeds, turns, yaws = [], [], []
+    for _ in range(n_ctrl):
+        v += min(max(cmd_v - v, -dv), dv)
+        w += min(max(cmd_w - w, -dw), dw)
+        speeds.append(v)
+        turns.append(w)
+        yaws.append(yaw)
         yaw += w * CONTROL_DT
+    heading = np.asarray(yaws)
+    speed = np.asarray(speeds)
+    out = np.column_stack([speed * np.cos(heading), speed * np.sin(heading), turns])
     return np.repeat(out, n_sub, axis=0)
 
 
@@ -113,10 +123,16 @@ class PushEnsemble:
         self._object_geoms = set(range(first, first + m.body("object").geomnum[0]))
         self._ground = ground
         self._spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        self._members: list[mujoco.MjModel] = []
+        self._datas: list[mujoco.MjData] = []
 
-    def member_model(self, hidden: HiddenParams) -> mujoco.MjModel:
-        """A copy of the model with ``hidden``'s physics (as the world applies it)."""
-        m = copy.copy(self.model)
+    def member_model(
+        self, hidden: HiddenParams, into: mujoco.MjModel | None = None
+    ) -> mujoco.MjModel:
+        """A copy of the model with ``hidden``'s physics (as the world applies it);
+        ``into``: a copy made before, overwritten instead (every field a member changes is
+        set each time)."""
+        m = copy.copy(self.model) if into is None else into
         g, r = self._ground_pairs, self._robot_pairs
         m.pair_friction[g, 0:2] = hidden.ground_friction
         m.pair_friction[r, 0:2] = hidden.bumper_friction
@@ -179,13 +195,19 @@ class PushEnsemble:
         duration: float,
         hidden: Sequence[HiddenParams],
         push_dir: ArrayLike | None = None,
+        threads: int = 1,
     ) -> EnsembleResult:
         """Roll out the push ``twist`` ``(vx, wz)`` for ``duration`` s once per element of
         ``hidden`` from the base at ``robot_pose`` and the object at ``object_pose``
         (world ``(7,)``); ``push_dir``: the pushing link's outward normal (world, default
-        the base's heading), along which an overlapping object is moved first."""
+        the base's heading), along which an overlapping object is moved first;
+        ``threads``: rollouts run on this many threads at once (the same results: each
+        rollout is deterministic and independent of the others)."""
         if not (np.isfinite(duration) and duration > 0.0) or not hidden:
             msg = f"an ensemble needs a positive duration and members, got {duration}"
+            raise SimError(msg)
+        if threads < 1:
+            msg = f"an ensemble needs threads >= 1, got {threads}"
             raise SimError(msg)
         rpose = np.asarray(robot_pose, dtype=np.float64).reshape(7)
         if push_dir is None:
@@ -196,10 +218,18 @@ class PushEnsemble:
         state = np.empty(mujoco.mj_stateSize(m, self._spec_state))
         mujoco.mj_getState(m, d, state, self._spec_state)
         control = base_controls(twist, duration, float(yaw_from_quat(rpose[3:])), self.timestep)
-        models = [self.member_model(h) for h in hidden]
+        # Member models are copies kept between runs (a copy costs about as much as 20
+        # steps), overwritten with each run's hidden physics.
+        while len(self._members) < len(hidden):
+            self._members.append(copy.copy(self.model))
+        pool = self._members[: len(hidden)]
+        models = [self.member_model(h, into) for h, into in zip(hidden, pool, strict=True)]
+        threads = min(threads, len(models))
+        while len(self._datas) < threads:
+            self._datas.append(mujoco.MjData(m))
         states, _ = rollout.rollout(
-            models, [mujoco.MjData(m)], state[None, :], control[None, :, :],
-            control_spec=mujoco.mjtState.mjSTATE_CTRL,
+            models, self._datas[:threads], state[None, :], control[None, :, :],
+            control_spec=mujoco.mjtState.mjSTATE_CTRL, persistent_pool=threads > 1,
         )  # fmt: skip
         final = states[:, -1, :]
         q0 = 1 + self._obj_qpos  # state = [time, qpos, ...]

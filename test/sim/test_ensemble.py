@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from pioneer_push_predictor.geometry import make_pose, quat_from_yaw, yaw_from_quat
 from pioneer_push_predictor.sim import World, contact_faces, load_object, robot_pose_for_contact
 from pioneer_push_predictor.sim.ensemble import PushEnsemble
+from pioneer_push_predictor.sim.errors import SimError
 from pioneer_push_predictor.sim.hidden import PERTURBED_RANGES, HiddenParams
 
 
@@ -24,3 +26,17 @@ def test_ensemble_matches_the_world_and_batches_match_singles():
     assert abs(yaw_from_quat(batch.final_poses[0, 3:]) - yaw_from_quat(truth[3:])) < 0.01
     single = ensemble.run(start, obj, (0.1, 0.17), 4.0, hidden[2:3])
     np.testing.assert_allclose(single.final_poses[0], batch.final_poses[2], atol=1e-9)
+    # Reused member models and more threads change nothing: the same rollouts again, and
+    # on two threads, in another order of members.
+    again = ensemble.run(start, obj, (0.1, 0.17), 4.0, hidden[::-1], threads=2)
+    np.testing.assert_array_equal(again.final_poses[::-1], batch.final_poses)
+
+
+def test_ensemble_refuses_zero_threads():
+    spec = load_object("training_cube")
+    obj = make_pose([1.0, 0.0, spec.rest_height], quat_from_yaw(0.0))
+    start = robot_pose_for_contact(obj, contact_faces(spec)[2], "front", offset=-0.03)
+    with pytest.raises(SimError, match="threads >= 1"):
+        PushEnsemble(spec).run(
+            start, obj, (0.1, 0.0), 1.0, [HiddenParams.nominal(0.25)], threads=0
+        )
