@@ -16,14 +16,15 @@ JSON, with how busy the machine's cores were during each condition.
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import platform
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_report import machine, write_report
 
 TIMEOUT_S = 60.0
 
@@ -89,16 +90,10 @@ def main() -> None:
         "what": "free-space pushes (0.1 m/s, 20 Hz, 4 s by the wall clock) through a "
         "fake_pioneer_driver process over DDS vs the 0.3 m/s^2 ramp",
         "command": "PYTHONPATH=$PWD python bench/bench_driver.py " + " ".join(sys.argv[1:]),
-        "machine": {
-            "python": platform.python_version(),
-            "cores_visible": os.cpu_count(),
-            "load_average_at_end": [round(v, 2) for v in os.getloadavg()],
-        },
+        "machine": machine(load_average_at_end=[round(v, 2) for v in os.getloadavg()]),
         "results": results,
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(report, indent=2) + "\n")
-    print(f"bench_driver: wrote {args.out}")
+    write_report(args.out, report, "bench_driver")
 
 
 if __name__ == "__main__":

@@ -17,26 +17,17 @@ from __future__ import annotations
 
 import argparse
 import functools
-import json
 import math
 import os
-import platform
 import resource
 import sys
 import threading
 import time
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_report import machine, ms_stats, write_report
 from bench_service import DURATION_S, ENV_CONTACTS, REQUESTS, _cylinder_features
-
-
-def _ms(values: list[float]) -> dict:
-    a = np.asarray(values) * 1000.0
-    return {"p50": float(np.percentile(a, 50)), "p90": float(np.percentile(a, 90)),
-            "max": float(a.max()), "n": len(a)}  # fmt: skip
 
 
 def main() -> None:
@@ -133,9 +124,9 @@ def main() -> None:
             t0 = time.perf_counter()
             service.predict(request(i), 0.0)
             repeated.append(time.perf_counter() - t0)
-        report["first_after_new_shot_ms"] = {name: _ms(v) for name, v in rows.items()}
+        report["first_after_new_shot_ms"] = {name: ms_stats(v) for name, v in rows.items()}
         report["minor_page_faults_per_new_shot"] = (faults1 - faults0) / (len(shots) - 1)
-        report["repeated_ms"] = _ms(repeated)
+        report["repeated_ms"] = ms_stats(repeated)
         report["resident_mb"] = rss_bytes(os.getpid()) / 2**20
 
     load = os.getloadavg()[0]
@@ -157,16 +148,10 @@ def main() -> None:
         "requests in a worker thread",
         "command": command,
         "memory_settings": memory,
-        "machine": {
-            "python": platform.python_version(),
-            "cores_visible": os.cpu_count(),
-            "load_average_1min": [load, os.getloadavg()[0]],
-        },
+        "machine": machine(load_average_1min=[load, os.getloadavg()[0]]),
         "results": report,
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(out, indent=2) + "\n")
-    print(f"bench_first_request: wrote {args.out}")
+    write_report(args.out, out, "bench_first_request")
 
 
 if __name__ == "__main__":

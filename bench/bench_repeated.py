@@ -24,27 +24,18 @@ from __future__ import annotations
 
 import argparse
 import cProfile
-import json
 import os
-import platform
 import pstats
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_report import machine, ms_stats, write_report
 from bench_service import _cylinder_features, _request
 
 SHOT_SEED = 13
 WARM_UP = 6
-
-
-def _ms(values: list[float]) -> dict:
-    a = np.asarray(values) * 1000.0
-    return {"p50": float(np.percentile(a, 50)), "p90": float(np.percentile(a, 90)),
-            "min": float(a.min()), "n": len(a)}  # fmt: skip
 
 
 def main() -> None:
@@ -110,12 +101,12 @@ def main() -> None:
             prediction.append(response.compute_time)
         keep = slice(WARM_UP, None)
         results = {
-            "wall_ms": {k: _ms(v[keep]) for k, v in wall.items()},
-            "cpu_ms": {k: _ms(v[keep]) for k, v in cpu.items()},
+            "wall_ms": {k: ms_stats(v[keep]) for k, v in wall.items()},
+            "cpu_ms": {k: ms_stats(v[keep]) for k, v in cpu.items()},
         }
-        results["wall_ms"]["service"] = _ms(service_wall[keep])
-        results["cpu_ms"]["service"] = _ms(service_cpu[keep])
-        results["wall_ms"]["prediction"] = _ms(prediction[keep])
+        results["wall_ms"]["service"] = ms_stats(service_wall[keep])
+        results["cpu_ms"]["service"] = ms_stats(service_cpu[keep])
+        results["wall_ms"]["prediction"] = ms_stats(prediction[keep])
         results["response_bytes"] = len(data)
         if args.profile:
             profiler = cProfile.Profile()
@@ -141,16 +132,10 @@ def main() -> None:
             " and its markers; RO+3OE, 4 s pushes, both links, one cylinder shot"
         ),
         "command": command,
-        "machine": {
-            "python": platform.python_version(),
-            "cores_visible": os.cpu_count(),
-            "load_average_1min": load,
-        },
+        "machine": machine(load_average_1min=load),
         "results": results,
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(report, indent=2) + "\n")
-    print(f"bench_repeated: wrote {args.out}")
+    write_report(args.out, report, "bench_repeated")
 
 
 if __name__ == "__main__":

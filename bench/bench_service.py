@@ -31,10 +31,8 @@ and after it.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -43,6 +41,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_report import machine, write_report
 
 TIMEOUT_S = 60.0
 ENV_CONTACTS = 3
@@ -298,16 +299,10 @@ def main() -> None:
         "model_kind": kind,
         "budget": args.budget,
         "features": len(shots[0]),
-        "machine": {
-            "python": platform.python_version(),
-            "cores_visible": os.cpu_count(),
-            "load_average_1min": os.getloadavg()[0],
-        },
+        "machine": machine(load_average_1min=os.getloadavg()[0]),
         "results": results,
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(report, indent=2) + "\n")
-    print(f"bench_service: wrote {args.out}")
+    write_report(args.out, report, "bench_service")
 
 
 if __name__ == "__main__":
