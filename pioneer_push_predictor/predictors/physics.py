@@ -86,6 +86,8 @@ PHYSICS_FLOOR: tuple[float, float, float] = (0.011, 0.011, float(np.deg2rad(3.0)
 #: results/physics_calibration/summary.json → ``tail_check`` → ``tail_only``;
 #: docs/physics_predictor.md says why the floor is not fitted with it).
 PHYSICS_TAIL: tuple[float, float] = (0.049, 20.8)
+#: Reconstructions kept for the shots seen last (each keeps its shot's features alive).
+RECONSTRUCTIONS_KEPT = 8
 
 
 @dataclass(frozen=True)
@@ -222,7 +224,7 @@ class PhysicsPredictor:
     def __init__(self, settings: PhysicsSettings | None = None) -> None:
         self.settings = settings or PhysicsSettings()
         self._ensembles: dict[tuple, PushEnsemble] = {}
-        self._reconstructions: dict[tuple, Reconstruction] = {}
+        self._reconstructions: dict[tuple, tuple[SurfaceFeatures, Reconstruction]] = {}
 
     # ------------------------------------------------------------------ shape
 
@@ -233,19 +235,23 @@ class PhysicsPredictor:
         camera = None
         if s.use_camera and query.camera_pose is not None:
             camera = np.asarray(query.camera_pose, dtype=np.float64)[:3]
+        # Keyed by the features object, which the entry keeps alive: a freed object's
+        # address (its id) is soon another shot's, whose shape must not be this one.
         key = (id(features), camera is not None, s.use_points)
-        if key not in self._reconstructions:
-            normals = quat_to_matrix(features.poses[:, 3:])[:, :, 2]
-            points = features.points if s.use_points else None
-            try:
-                rec = reconstruct(features.positions, normals, camera, points, s.reconstruction)
-            except ReconstructionError as err:
-                msg = f"no collision shape from this shot: {err}"
-                raise PredictorError(msg) from err
-            if len(self._reconstructions) > 16:
-                self._reconstructions.clear()
-            self._reconstructions[key] = rec
-        return self._reconstructions[key]
+        entry = self._reconstructions.get(key)
+        if entry is not None and entry[0] is features:
+            return entry[1]
+        normals = quat_to_matrix(features.poses[:, 3:])[:, :, 2]
+        points = features.points if s.use_points else None
+        try:
+            rec = reconstruct(features.positions, normals, camera, points, s.reconstruction)
+        except ReconstructionError as err:
+            msg = f"no collision shape from this shot: {err}"
+            raise PredictorError(msg) from err
+        if len(self._reconstructions) >= RECONSTRUCTIONS_KEPT:
+            self._reconstructions.pop(next(iter(self._reconstructions)))
+        self._reconstructions[key] = (features, rec)
+        return rec
 
     def _ensemble(self, rec: Reconstruction, scale: float, yaw: float) -> PushEnsemble:
         shape = rec.with_depth_scale(scale)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -65,6 +67,30 @@ def test_physics_works_on_what_the_wire_carries(push):
     q = PushQuery(wire, query.link, query.link_pose, query.action)
     pred = build_predictor("physics", PredictorResources()).predict(q, np.random.default_rng(0))
     assert _error(pred, shot, truth) < 0.025
+
+
+def test_a_new_shot_at_a_freed_shots_address_gets_its_own_shape(push):
+    # A new object's features often reuse the memory (and so the id) of the shot before;
+    # a cache keyed by id alone then handed the new object the old object's shape.
+    from dataclasses import replace
+
+    from pioneer_push_predictor.predictors.physics import PhysicsPredictor
+
+    _, shot, query, _ = push
+    examples = Path(__file__).resolve().parents[2] / "examples"
+    tall_box = examples / "validation_objects/val_tall_box.yaml"
+    world = World(load_object(str(tall_box)))
+    other = take_shot(world, object_pose_on_ground(world, 1.1, -0.1, 0.9), 0.15, 4)
+    predictor = PhysicsPredictor()
+    for _ in range(5):
+        first = replace(shot.features)
+        cube = predictor.reconstruct(replace(query, features=first))
+        del first
+        second = replace(other.features)
+        tall = predictor.reconstruct(replace(query, features=second))
+        assert tall is not cube
+        assert tall.height > 1.5 * cube.height  # the tall box's, not the cube's
+        del second
 
 
 def test_physics_serves_other_twists_and_durations(push):
