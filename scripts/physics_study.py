@@ -45,7 +45,7 @@ COLUMNS = (
     ("cover90", "cover90", 2),
     ("nll", "nll", 1),
     ("energy", "energy (m)", 3),
-    ("seconds_mean", "s / prediction", 2),
+    ("cpu_seconds_mean", "CPU s / prediction", 2),
 )
 
 

@@ -206,7 +206,8 @@ class EvaluationSettings:
 @dataclass(frozen=True)
 class Outcome:
     """One (push, predictor, model) result: errors ``(k,)`` of the kept predictions, best
-    first; ``time`` s of the prediction."""
+    first; ``time`` wall seconds of the prediction (with the worker's share of a loaded
+    machine), ``cpu_time`` its CPU seconds in the worker."""
 
     obj: str
     push: int
@@ -219,6 +220,7 @@ class Outcome:
     d_norm: np.ndarray
     time: float
     error: str = ""
+    cpu_time: float = float("nan")
     #: Calibration: true pose inside the predicted spread (position, yaw, both) and the
     #: spread's size (m); see :func:`~pioneer_push_predictor.metrics.coverage`.
     covered_position: bool = False
@@ -377,7 +379,7 @@ def score_job(job: PredictionJob) -> list[Outcome]:
     """Run one :class:`PredictionJob` and score it on each of its pushes."""
     push = job.members[0][1]
     a = push.action
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     train_pushes = _train_pushes(job.model_path)
     common: dict[str, Any] = {"obj": job.obj, "action": tuple(a), "predictor": job.predictor,
                               "train_pushes": train_pushes}  # fmt: skip
@@ -400,7 +402,7 @@ def score_job(job: PredictionJob) -> list[Outcome]:
             for i, p in job.members
         ]
     finals = predicted_true_poses(pred, push.object_start)
-    dt = time.perf_counter() - t0
+    dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     density = PlanarMixture.from_predictions(
         planar_poses(finals), pred.log_likelihoods, pred.covariances, pred.density_tail
     )
@@ -420,6 +422,7 @@ def score_job(job: PredictionJob) -> list[Outcome]:
                 d_ang=errors.d_ang,
                 d_norm=errors.d_norm,
                 time=dt,
+                cpu_time=cpu,
                 covered_position=cov.position,
                 covered_yaw=cov.yaw,
                 covered=cov.both,

@@ -7,7 +7,8 @@ train_pushes), object ``total`` over all objects; ``train_pushes`` is 0 for the 
 statistics for all predictions"); the ``best_*`` keys are over the single likeliest
 prediction per push. ``n`` counts pushes, ``predictions`` the kept predictions, ``failed``
 pushes the predictor refused (with a reason in ``errors``), ``seconds_mean`` the mean
-prediction time.
+prediction time (wall seconds in the worker: a loaded machine inflates it) and
+``cpu_seconds_mean`` the mean CPU seconds of a prediction.
 
 Calibration (beside those keys): ``cover_position``, ``cover_yaw``, ``cover`` the fraction
 of pushes whose true final pose lies inside the kept predictions' spread (position within
@@ -74,6 +75,7 @@ def _stats(group: Sequence[Outcome]) -> dict:
         "best_d_lin_mean": float(np.mean([o.d_lin[0] for o in ok])),
         "best_d_ang_mean": float(np.mean([o.d_ang[0] for o in ok])),
         "seconds_mean": float(np.mean([o.time for o in ok])),
+        "cpu_seconds_mean": float(np.mean([o.cpu_time for o in ok])),
         "cover_position": float(np.mean([o.covered_position for o in ok])),
         "cover_yaw": float(np.mean([o.covered_yaw for o in ok])),
         "cover": float(np.mean([o.covered for o in ok])),
