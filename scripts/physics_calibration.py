@@ -330,39 +330,39 @@ def hybrid_betas(groups) -> dict:
     )
 
     settings = PhysicsSettings()
+
+    def score(i: int, c: str, r: dict, beta: float) -> tuple[float, float, float]:
+        floor = settings.floor_for(c)
+        prior = kernel_density(r["planar"], floor)
+        logw = beta * r["learned"]
+        w = np.exp(logw - logw.max())
+        density = weighted_kernel_density(r["planar"], w, floor)
+        order, ll, covs = kept_density(density, settings.keep, prior)
+        mix = PlanarMixture.from_predictions(density.means[order], ll, covs, settings.tail)
+        sc = score_density(mix, r["truth"], rng=i)
+        return float(r["d_norm"][order[0]]), sc.cover90, sc.nll
+
     out: dict = {}
     for world in ("nominal", "perturbed"):
         rows = [(c, r) for (c, w), v in sorted(groups.items()) if w == world for r in v]
+        # Each push scored once per β; the splits average the same scores.
+        scored = {beta: [score(i, c, r, beta) for i, (c, r) in enumerate(rows)] for beta in BETAS}
         parts = {
-            "all": rows,
-            "top": [(c, r) for c, r in rows if c == "top"],
-            "completed": [(c, r) for c, r in rows if c != "top"],
+            "all": [True] * len(rows),
+            "top": [c == "top" for c, _ in rows],
+            "completed": [c != "top" for c, _ in rows],
         }
-        for part, mine in parts.items():
-            if not mine:
+        for part, mask in parts.items():
+            if not any(mask):
                 continue
             per = {}
             for beta in BETAS:
-                best, cover90, nll = [], [], []
-                for i, (c, r) in enumerate(mine):
-                    floor = settings.floor_for(c)
-                    prior = kernel_density(r["planar"], floor)
-                    logw = beta * r["learned"]
-                    w = np.exp(logw - logw.max())
-                    density = weighted_kernel_density(r["planar"], w, floor)
-                    order, ll, covs = kept_density(density, settings.keep, prior)
-                    best.append(float(r["d_norm"][order[0]]))
-                    mix = PlanarMixture.from_predictions(
-                        density.means[order], ll, covs, settings.tail
-                    )
-                    sc = score_density(mix, r["truth"], rng=i)
-                    cover90.append(sc.cover90)
-                    nll.append(sc.nll)
+                mine = np.array([s for s, m in zip(scored[beta], mask, strict=True) if m])
                 per[str(beta)] = {
                     "pushes": len(mine),
-                    "best_d_norm": float(np.mean(best)),
-                    "cover90": float(np.mean(cover90)),
-                    "nll": float(np.mean(nll)),
+                    "best_d_norm": float(mine[:, 0].mean()),
+                    "cover90": float(mine[:, 1].mean()),
+                    "nll": float(mine[:, 2].mean()),
                 }
             out[f"{world}/{part}"] = per
     return out

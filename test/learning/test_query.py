@@ -4,6 +4,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from synthetic_shots import cuboid_shot
 
 from pioneer_push_predictor.geometry import make_pose, quat_from_yaw, quat_to_matrix, relative
 from pioneer_push_predictor.learning import (
@@ -16,21 +17,13 @@ from pioneer_push_predictor.learning import (
     project_to_reachable,
     sample_environment_frames,
 )
-from pioneer_push_predictor.learning.synthetic import SYNTHETIC_CAMERA, box_shot
 from pioneer_push_predictor.robot import LINK_Z_CENTRE, Link, distance_to_link_face
-
-CUBOID = np.array([0.2, 0.3, 0.3])
-
-
-def _cuboid(seed=3):
-    pose = make_pose([1.1, 0.2, 0.15], quat_from_yaw(-0.3))
-    return box_shot(CUBOID, pose, SYNTHETIC_CAMERA, rng=seed), pose
 
 
 @pytest.mark.parametrize("link", [Link.FRONT, Link.SIDE])
 def test_query_poses_are_reachable_touching_and_collision_free(synthetic, link):
     model = synthetic[0]
-    features, _ = _cuboid()
+    features, _ = cuboid_shot()
     qd = build_query_density(model.contact_models[link], features, rng=0)
     qp = qd.best(20)
     assert len(qp) == 20 and np.all(np.diff(qp.log_q) <= 0)  # best first
@@ -66,7 +59,7 @@ def test_collision_with_points_in_the_body():
 
 def test_curvature_widening_and_failure(synthetic):
     model = synthetic[0].contact_models[Link.FRONT]
-    features, _ = _cuboid()
+    features, _ = cuboid_shot()
     odd = dataclasses.replace(features, curvatures=features.curvatures + 0.02)  # unlike the cube
     qd = build_query_density(model, odd, rng=0)
     assert len(qd.link_poses) > 0
@@ -77,7 +70,7 @@ def test_curvature_widening_and_failure(synthetic):
 
 def test_seeded_and_deterministic(synthetic):
     model = synthetic[0].contact_models[Link.FRONT]
-    features, _ = _cuboid()
+    features, _ = cuboid_shot()
     a = build_query_density(model, features, rng=5).best(10)
     b = build_query_density(model, features, rng=5).best(10)
     np.testing.assert_array_equal(a.link_poses, b.link_poses)
@@ -85,7 +78,7 @@ def test_seeded_and_deterministic(synthetic):
 
 def test_contact_frame_annealing_finds_the_best_feature(synthetic):
     model = synthetic[0].contact_models[Link.FRONT]
-    features, _ = _cuboid()
+    features, _ = cuboid_shot()
     lp = build_query_density(model, features, rng=0).best(1).link_poses[0]
     cf = choose_contact_frame(model, features, lp, rng=1)
     d = distance_to_link_face(features.positions, lp, Link.FRONT)
@@ -106,7 +99,7 @@ def test_contact_frame_annealing_finds_the_best_feature(synthetic):
 
 def test_environment_frames_near_the_ground(synthetic):
     env = synthetic[0].environment_model
-    features, _ = _cuboid()
+    features, _ = cuboid_shot()
     ef = sample_environment_frames(env, features, 5, rng=0)
     assert len(ef) == 5 and len(set(ef.index.tolist())) == 5
     assert np.all(features.positions[ef.index, 2] < 0.1)

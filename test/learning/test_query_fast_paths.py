@@ -10,9 +10,10 @@
 
 import numpy as np
 import pytest
+from synthetic_shots import cuboid_shot
 
 from pioneer_push_predictor.density import GaussianBlock, ProductKDE, QuaternionBlock
-from pioneer_push_predictor.geometry import make_pose, pose_to_se2, quat_from_yaw
+from pioneer_push_predictor.geometry import pose_to_se2
 from pioneer_push_predictor.learning import (
     STRAIGHT,
     PushPredictor,
@@ -21,15 +22,11 @@ from pioneer_push_predictor.learning import (
     collides_with_object,
 )
 from pioneer_push_predictor.learning.query import _RECTS
-from pioneer_push_predictor.learning.synthetic import SYNTHETIC_CAMERA, box_shot
 from pioneer_push_predictor.robot import Link, base_pose_from_link
-
-CUBOID = np.array([0.2, 0.3, 0.3])
 
 
 def _cuboid(seed=3):
-    pose = make_pose([1.1, 0.2, 0.15], quat_from_yaw(-0.3))
-    return box_shot(CUBOID, pose, SYNTHETIC_CAMERA, rng=seed)
+    return cuboid_shot(seed)[0]
 
 
 def _plain_collides(link_poses, link, points, tol):
