@@ -86,6 +86,8 @@ PHYSICS_FLOOR: tuple[float, float, float] = (0.011, 0.011, float(np.deg2rad(3.0)
 #: results/physics_calibration/summary.json → ``tail_check`` → ``tail_only``;
 #: docs/physics_predictor.md says why the floor is not fitted with it).
 PHYSICS_TAIL: tuple[float, float] = (0.049, 20.8)
+#: Reconstructions kept for the shots seen last (each keeps its shot's features alive).
+RECONSTRUCTIONS_KEPT = 8
 
 
 @dataclass(frozen=True)
@@ -103,7 +105,9 @@ class PhysicsSettings:
     footprint read from a seen top is nearly exact, a completed one is not;
     ``tail``: the density's heavy tail ``(weight, variance factor)``
     (:data:`PHYSICS_TAIL`); ``use_points`` / ``use_camera``: use the shot's raw points /
-    the camera position when the query has them (the predictor node has neither).
+    the camera position when the query has them (the predictor node has neither);
+    ``threads``: the rollouts of one prediction run on this many threads (the same
+    predictions; less wall time where cores are free, the same CPU time).
     """
 
     members: int = 12
@@ -120,10 +124,11 @@ class PhysicsSettings:
     use_points: bool = False
     use_camera: bool = False
     reconstruction: ReconstructionSettings = field(default_factory=ReconstructionSettings)
+    threads: int = 1
 
     def __post_init__(self) -> None:
-        if self.members < 1 or (self.keep is not None and self.keep < 1):
-            msg = f"physics settings need members >= 1 and keep >= 1: {self}"
+        if self.members < 1 or (self.keep is not None and self.keep < 1) or self.threads < 1:
+            msg = f"physics settings need members >= 1, keep >= 1 and threads >= 1: {self}"
             raise PredictorError(msg)
 
     def floor_for(self, completion: Completion | str) -> tuple[float, float, float]:
@@ -219,7 +224,7 @@ class PhysicsPredictor:
     def __init__(self, settings: PhysicsSettings | None = None) -> None:
         self.settings = settings or PhysicsSettings()
         self._ensembles: dict[tuple, PushEnsemble] = {}
-        self._reconstructions: dict[tuple, Reconstruction] = {}
+        self._reconstructions: dict[tuple, tuple[SurfaceFeatures, Reconstruction]] = {}
 
     # ------------------------------------------------------------------ shape
 
@@ -230,19 +235,23 @@ class PhysicsPredictor:
         camera = None
         if s.use_camera and query.camera_pose is not None:
             camera = np.asarray(query.camera_pose, dtype=np.float64)[:3]
+        # Keyed by the features object, which the entry keeps alive: a freed object's
+        # address (its id) is soon another shot's, whose shape must not be this one.
         key = (id(features), camera is not None, s.use_points)
-        if key not in self._reconstructions:
-            normals = quat_to_matrix(features.poses[:, 3:])[:, :, 2]
-            points = features.points if s.use_points else None
-            try:
-                rec = reconstruct(features.positions, normals, camera, points, s.reconstruction)
-            except ReconstructionError as err:
-                msg = f"no collision shape from this shot: {err}"
-                raise PredictorError(msg) from err
-            if len(self._reconstructions) > 16:
-                self._reconstructions.clear()
-            self._reconstructions[key] = rec
-        return self._reconstructions[key]
+        entry = self._reconstructions.get(key)
+        if entry is not None and entry[0] is features:
+            return entry[1]
+        normals = quat_to_matrix(features.poses[:, 3:])[:, :, 2]
+        points = features.points if s.use_points else None
+        try:
+            rec = reconstruct(features.positions, normals, camera, points, s.reconstruction)
+        except ReconstructionError as err:
+            msg = f"no collision shape from this shot: {err}"
+            raise PredictorError(msg) from err
+        if len(self._reconstructions) >= RECONSTRUCTIONS_KEPT:
+            self._reconstructions.pop(next(iter(self._reconstructions)))
+        self._reconstructions[key] = (features, rec)
+        return rec
 
     def _ensemble(self, rec: Reconstruction, scale: float, yaw: float) -> PushEnsemble:
         shape = rec.with_depth_scale(scale)
@@ -292,7 +301,7 @@ class PhysicsPredictor:
             try:
                 result = ensemble.run(
                     query.robot_pose, frame, (a.linear_x, a.angular_z), a.duration,
-                    [hidden[i] for i in idx], push_dir,
+                    [hidden[i] for i in idx], push_dir, s.threads,
                 )  # fmt: skip
             except (SimError, SimulationError):
                 continue
@@ -363,8 +372,7 @@ def prediction_from_planar(
 
 def _physics(**overrides):
     def factory(resources: PredictorResources) -> PhysicsPredictor:
-        del resources
-        return PhysicsPredictor(PhysicsSettings(**overrides))
+        return PhysicsPredictor(PhysicsSettings(threads=resources.sim_threads, **overrides))
 
     return factory
 
