@@ -19,10 +19,22 @@ import json
 import sys
 from pathlib import Path
 
-#: The push names (``pioneer_push_predictor.evaluation.push_outcome.NAMED_ACTIONS``).
+#: The push names (``pioneer_push_predictor.evaluation.push_outcome.NAMED_ACTIONS``); any
+#: ``V:W_DEG:T`` is a push too.
 ACTION_CHOICES = ("straight", "left", "right")
 DEFAULT_OBJECTS = ("rounded_triangular_prism", "cylinder")
 DEFAULT_ACTIONS = ("straight", "left")
+
+
+def _push_name(text: str) -> str:
+    """``--actions`` item: a push name or ``V:W_DEG:T``, checked."""
+    from pioneer_push_predictor.evaluation.push_outcome import parse_action_name
+
+    try:
+        parse_action_name(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+    return text
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -34,8 +46,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "cylinder, neither seen in training)",
     )  # fmt: skip
     parser.add_argument(
-        "--actions", nargs="+", default=list(DEFAULT_ACTIONS), choices=list(ACTION_CHOICES),
-        help="pushes per object: straight (0.1 m/s, 4 s), left/right (±10°/s)",
+        "--actions", nargs="+", default=list(DEFAULT_ACTIONS), type=_push_name,
+        metavar="PUSH",
+        help="pushes per object: straight (0.1 m/s, 4 s), left/right (±10°/s) or any "
+        "V:W_DEG:T (m/s, deg/s, s) inside the model's trained range, e.g. 0.15:7:3",
     )  # fmt: skip
     parser.add_argument(
         "--env-contacts", type=int, default=3, help="environment experts (0 = RO, 3 = RO+3OE)"

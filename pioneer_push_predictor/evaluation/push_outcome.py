@@ -16,9 +16,32 @@ from pioneer_push_predictor.metrics import pose_errors
 NAMED_ACTIONS: dict[str, Action] = {"straight": STRAIGHT, "left": TURN_LEFT, "right": TURN_RIGHT}
 
 
+def parse_action_name(name: str) -> Action:
+    """The action of a push named ``name``: one of :data:`NAMED_ACTIONS` or ``V:W_DEG:T``
+    (m/s, deg/s, s; e.g. ``0.15:7:3``); :class:`ValueError` for anything else."""
+    if name in NAMED_ACTIONS:
+        return NAMED_ACTIONS[name]
+    parts = name.split(":")
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        v, w, t = (float(x) for x in parts)
+    except ValueError:
+        msg = f"a push is straight, left, right or V:W_DEG:T (e.g. 0.15:7:3), got {name!r}"
+        raise ValueError(msg) from None
+    if not (np.isfinite([v, w, t]).all() and v > 0.0 and t > 0.0):
+        msg = f"a push V:W_DEG:T needs finite values, V > 0 and T > 0, got {name!r}"
+        raise ValueError(msg)
+    return Action(v, float(np.deg2rad(w)), t)
+
+
 def action_named(name: str) -> Action:
-    """The action of a push named ``name``; any other name is drawn as a straight push."""
-    return NAMED_ACTIONS.get(name, STRAIGHT)
+    """The action of a push named ``name`` (:func:`parse_action_name`); a name that is
+    neither is drawn as a straight push."""
+    try:
+        return parse_action_name(name)
+    except ValueError:
+        return STRAIGHT
 
 
 def errors_of(predicted: list[float], truth: list[float]) -> dict[str, float]:

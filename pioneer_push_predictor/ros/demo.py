@@ -37,7 +37,7 @@ import rclpy
 from pioneer_push_predictor_interfaces.action import ExecutePush
 
 from pioneer_push_predictor.evaluation.plots import draw_push
-from pioneer_push_predictor.evaluation.push_outcome import NAMED_ACTIONS, PushOutcome
+from pioneer_push_predictor.evaluation.push_outcome import PushOutcome, parse_action_name
 from pioneer_push_predictor.geometry import compose, make_pose, quat_from_yaw
 from pioneer_push_predictor.learning import Action, BaselinePredictor
 from pioneer_push_predictor.robot import Link
@@ -63,10 +63,10 @@ STOP_GRACE_S = 5.0
 
 @dataclass(frozen=True)
 class DemoSettings:
-    """What to run: model file, objects (loaded), push names (``NAMED_ACTIONS``), seed of
-    poses, friction and noise, environment experts (0 = RO, 3 = RO+3OE), the predictor
-    node's predictor ("" = RO+kOE), the driver's world (nominal | perturbed), the folder
-    for pictures, ``summary.json`` and ``nodes.log``."""
+    """What to run: model file, objects (loaded), push names (``NAMED_ACTIONS`` or
+    ``V:W_DEG:T``), seed of poses, friction and noise, environment experts (0 = RO,
+    3 = RO+3OE), the predictor node's predictor ("" = RO+kOE), the driver's world
+    (nominal | perturbed), the folder for pictures, ``summary.json`` and ``nodes.log``."""
 
     model: Path
     objects: tuple[ObjectSpec, ...]
@@ -205,7 +205,8 @@ def _pushes(
             if outcome is None:
                 say(f"[{k}/{total}] skipped")
                 continue
-            picture = settings.out / f"push_{k:02d}_{spec.name}_{action}.png"
+            tag = action.replace(":", "_")
+            picture = settings.out / f"push_{k:02d}_{spec.name}_{tag}.png"
             outcome = replace(outcome.scored(), picture=str(picture))
             draw_push(outcome, spec.outline(), picture)
             say(f"[{k}/{total}] d_norm ours {outcome.ours['d_norm']:.3f}, baseline "
@@ -233,7 +234,7 @@ def _one_push(
     """One push; raises RefusedError for a refusal worth another camera shot."""
     spec, action_name, object_pose = scene.spec, scene.action_name, scene.object_pose
     view, friction, seed = scene.view, scene.friction, scene.seed
-    action: Action = NAMED_ACTIONS[action_name]
+    action: Action = parse_action_name(action_name)
     twist = (action.linear_x, action.angular_z)
     features = None
     for attempt in range(SHOT_ATTEMPTS):

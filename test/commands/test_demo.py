@@ -69,3 +69,22 @@ def test_demo_without_a_model_says_what_to_do(tmp_path, capsys):
     code = main(["demo", "--model", str(tmp_path / "none.npz"), "--out", str(tmp_path)])
     assert code == 2
     assert "no model at" in capsys.readouterr().err
+
+
+def test_demo_pushes_an_untrained_action_with_the_shipped_model(tmp_path, capsys):
+    """The shipped model's action-conditioned models answer a push of no trained action."""
+    out = tmp_path / "demo"
+    code = main(["demo", "--objects", "cuboid", "--actions", "0.15:7:3", "--out", str(out),
+                 "--json"])  # fmt: skip
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    (push,) = json.loads(captured.out)["pushes"]
+    assert push["action"] == "0.15:7:3" and len(push["predictions"]) == 10
+    assert push["ours"]["d_lin"] < 0.3
+    assert (out / "push_01_cuboid_0.15_7_3.png").read_bytes()[:8] == PNG_MAGIC
+
+
+def test_demo_refuses_a_push_it_cannot_read(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(["demo", "--actions", "0.15:7", "--out", str(tmp_path)])
+    assert "a push is straight, left, right or V:W_DEG:T" in capsys.readouterr().err
