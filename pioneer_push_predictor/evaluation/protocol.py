@@ -511,6 +511,18 @@ def all_test_pushes(
         if not Path(path).exists():
             msg = f"model file {path} does not exist"
             raise EvaluationError(msg)
+    # Rows are per (object, predictor, training pushes): two models of one size would be
+    # averaged into one row without a word.
+    sizes: dict[int, str] = {}
+    for path in settings.models:
+        n = _train_pushes(path)
+        if n in sizes and Path(sizes[n]).resolve() != Path(path).resolve():
+            msg = (
+                f"models {sizes[n]} and {path} both have {n} training pushes: evaluate keeps "
+                "one row per training-set size, so compare them in separate runs"
+            )
+            raise EvaluationError(msg)
+        sizes[n] = path
     # Query poses come from the first model's contact models (all models of one training
     # set share them: they are learned from the same shot).
     reference = _model(settings.models[0]) if settings.models else None

@@ -92,6 +92,19 @@ def test_evaluate_refuses_a_model_of_another_version(tiny_model, tmp_path, capsy
     assert "format version 99" in err and "retrain" in err
 
 
+def test_evaluate_refuses_two_models_of_one_size(tiny_model, tmp_path, capsys):
+    # Rows are per training-set size: the two would have been averaged into one row.
+    import shutil
+
+    copy = tmp_path / "copy.npz"
+    shutil.copy(tiny_model, copy)
+    models = f"{tiny_model},{copy}"
+    code = main(["evaluate", "--model", models, "--objects", "cuboid", "--out", str(tmp_path)])
+    assert code == 1
+    err = capsys.readouterr().err
+    assert "both have" in err and "separate runs" in err
+
+
 def test_evaluate_refuses_unknown_predictors(tiny_model, tmp_path, capsys):
     code = main(
         [
