@@ -2,7 +2,8 @@
 
 Runs last in ``make bench`` (``bench/*.py`` in name order: ``bench_*`` first). Collects
 what the other scripts wrote under ``bench/results/`` — prediction latency (default vs the
-paper's budget), features per second, rollouts per second, the service round trip — each
+paper's budget; at a trained and an untrained action), the physics and hybrid predictors,
+features per second, rollouts per second, the service round trip — each
 as a median and a spread over repeated runs, and describes the machine.
 
     PYTHONPATH=$PWD python bench/summary.py
@@ -54,6 +55,21 @@ def _load(name: str) -> dict | None:
     return json.loads(path.read_text(encoding="utf-8")) if path.exists() else None
 
 
+def _latency(report: dict) -> dict:
+    """Per (budget / predictor) of a ``bench_predictor.py`` report: seconds per prediction
+    with the shot's query density cached (median, p10, p90, n) and with a fresh one."""
+    return {
+        key: {
+            "median": r["seconds_cached_query_density"]["median"],
+            "p10": r["seconds_cached_query_density"]["p10"],
+            "p90": r["seconds_cached_query_density"]["p90"],
+            "n": r["seconds_cached_query_density"]["n"],
+            "with_query_density_median": r["seconds_with_query_density"]["median"],
+        }
+        for key, r in report["results"].items()
+    }
+
+
 def collect() -> dict:
     out: dict = {
         "machine": machine(),
@@ -61,17 +77,24 @@ def collect() -> dict:
     }
     pred = _load("predictor.json")
     if pred:
-        out["prediction_latency_s"] = {
-            key: {
-                "median": r["seconds_cached_query_density"]["median"],
-                "p10": r["seconds_cached_query_density"]["p10"],
-                "p90": r["seconds_cached_query_density"]["p90"],
-                "n": r["seconds_cached_query_density"]["n"],
-                "with_query_density_median": r["seconds_with_query_density"]["median"],
-            }
-            for key, r in pred["results"].items()
-        }
+        out["prediction_latency_s"] = _latency(pred)
         out["prediction_latency_what"] = pred.get("what", "")
+    for name, key in (("unseen_0.15_-15_2", "untrained"), ("trained_turn_left", "trained")):
+        act = _load(f"actions/{name}.json")
+        if act:
+            out.setdefault("action_latency_s", {})[key] = _latency(act)
+    physics = {}
+    for name in ("physics.json", "physics_2_threads.json"):
+        ph = _load(name)
+        if ph:
+            physics[str(ph["settings"].get("threads", 1))] = {
+                "yardstick_push_cpu_s": ph["reference_world_push_cpu_s"]["median"],
+                **{k: {"cpu_median": r["cpu_s"]["median"], "cpu_p90": r["cpu_s"]["p90"],
+                       "wall_median": r["wall_s"]["median"], "n": r["cpu_s"]["n"]}
+                   for k, r in ph["rows"].items()},
+            }  # fmt: skip
+    if physics:
+        out["physics_latency_s"] = physics
     feats = _load("features.json")
     if feats:
         out["features"] = {
@@ -146,6 +169,39 @@ def markdown(s: dict) -> str:
                 f"| {k} | {r['median']:.3f} | {r['p10']:.3f} | {r['p90']:.3f} | {r['n']} "
                 f"| {r['with_query_density_median']:.3f} |"
             )
+        lines.append("")
+    for kind, rows in s.get("action_latency_s", {}).items():
+        action = "0.15 m/s, −15°/s, 2 s" if kind == "untrained" else "0.1 m/s, +10°/s, 4 s"
+        lines += [
+            f"## Prediction latency at {'an' if kind[0] in 'aeiou' else 'a'} {kind} action "
+            f"({action}; s, one core)",
+            "",
+            "| budget / predictor | median | p10 | p90 | n | with a fresh query density |",
+            "|---|---|---|---|---|---|",
+        ]
+        for k, r in rows.items():
+            lines.append(
+                f"| {k} | {r['median']:.3f} | {r['p10']:.3f} | {r['p90']:.3f} | {r['n']} "
+                f"| {r['with_query_density_median']:.3f} |"
+            )
+        lines.append("")
+    if "physics_latency_s" in s:
+        lines += [
+            "## Physics and hybrid predictors (s per prediction, `bench_physics.py`)",
+            "",
+            "| rollout threads | world / predictor | CPU median | CPU p90 | wall median | n "
+            "| yardstick push CPU s |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for threads, rows in s["physics_latency_s"].items():
+            stick = rows["yardstick_push_cpu_s"]
+            for k, r in rows.items():
+                if k == "yardstick_push_cpu_s":
+                    continue
+                lines.append(
+                    f"| {threads} | {k} | {r['cpu_median']:.3f} | {r['cpu_p90']:.3f} "
+                    f"| {r['wall_median']:.3f} | {r['n']} | {stick:.3f} |"
+                )
         lines.append("")
     if "features" in s:
         lines += [
