@@ -124,7 +124,8 @@ def action_rows(outcomes: Sequence[Outcome]) -> list[dict]:
     ``L = v·T`` (m); ``d_norm_mean`` (``L`` = 0.4 m, as everywhere), ``d_norm_own_mean``
     (``d_ang/2 + d_lin/(2 v T)``: normalised by the action's own length), ``d_lin_mean``,
     ``d_lin_per_length`` (mean of ``d_lin / (v T)``), ``d_ang_mean``, ``best_d_norm_mean``;
-    over every kept prediction, ``n`` pushes, ``failed`` refusals."""
+    over every kept prediction, ``n`` pushes, ``failed`` refusals; ``cover50``, ``cover90``
+    the share of pushes whose true final pose lies in the density's 50 % / 90 % region."""
     groups: dict[tuple, list[Outcome]] = defaultdict(list)
     for o in outcomes:
         groups[(tuple(o.action), o.predictor, o.train_pushes)].append(o)
@@ -151,6 +152,8 @@ def action_rows(outcomes: Sequence[Outcome]) -> list[dict]:
                 "d_lin_per_length": float(d_lin.mean() / length),
                 "d_ang_mean": float(d_ang.mean()),
                 "best_d_norm_mean": float(np.mean([o.d_norm[0] for o in ok])),
+                "cover50": float(np.mean([o.cover50 for o in ok])),
+                "cover90": float(np.mean([o.cover90 for o in ok])),
             }
         errors = sorted({o.error for o in groups[key] if o.error})
         if errors:
