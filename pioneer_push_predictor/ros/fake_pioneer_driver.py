@@ -552,13 +552,17 @@ class FakePioneerDriver(Node):
                 self._diag_pub.publish(DiagnosticArray(header=header, status=[status]))
 
     def _on_reset(self, request: ResetWorld.Request, response: ResetWorld.Response):
-        try:
-            world, rng = self._reset_world(request)
-        except (SimError, ValueError) as err:
-            response.success = False
-            response.message = str(err)
-            return response
+        # The new world is built under the physics lock: while it compiles (tens of ms) the
+        # old world must not publish, else odometry and ground truth stamped after the
+        # caller's request still showed the old world (a caller reading the first state
+        # stamped after its request got the pre-reset poses).
         with self._physics_lock:
+            try:
+                world, rng = self._reset_world(request)
+            except (SimError, ValueError) as err:
+                response.success = False
+                response.message = str(err)
+                return response
             if self._stop.is_set():
                 response.success = False
                 response.message = "the driver is shutting down"
