@@ -31,21 +31,19 @@ def parse_actions(text: str) -> tuple[tuple[float, float, float], ...]:
     the paper's five actions' three twists (0.1 m/s, 0 and ±10°/s, 4 s)."""
     import math
 
+    from pioneer_push_predictor.evaluation.push_outcome import parse_twist
+
     out = []
     for item in _csv(text):
         if item == "paper":
             out += [(0.1, 0.0, 4.0), (0.1, math.radians(10.0), 4.0),
                     (0.1, math.radians(-10.0), 4.0)]  # fmt: skip
             continue
-        parts = item.split(":")
         try:
-            if len(parts) != 3:
-                raise ValueError
-            v, w, t = (float(p) for p in parts)
+            out.append(parse_twist(item))
         except ValueError:
             msg = f"an action is V:W_DEG:T (m/s, deg/s, s), e.g. 0.15:-10:3; got {item!r}"
             raise argparse.ArgumentTypeError(msg) from None
-        out.append((v, math.radians(w), t))
     if not out:
         raise argparse.ArgumentTypeError("--actions needs at least one V:W_DEG:T")
     return tuple(out)

@@ -16,23 +16,30 @@ from pioneer_push_predictor.metrics import pose_errors
 NAMED_ACTIONS: dict[str, Action] = {"straight": STRAIGHT, "left": TURN_LEFT, "right": TURN_RIGHT}
 
 
+def parse_twist(text: str) -> tuple[float, float, float]:
+    """``V:W_DEG:T`` (m/s, deg/s, s) → ``(v, ω rad/s, T)``; :class:`ValueError` unless it is
+    three numbers separated by colons (their ranges are the caller's to check)."""
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise ValueError(text)
+    v, w, t = (float(x) for x in parts)
+    return v, float(np.deg2rad(w)), t
+
+
 def parse_action_name(name: str) -> Action:
     """The action of a push named ``name``: one of :data:`NAMED_ACTIONS` or ``V:W_DEG:T``
     (m/s, deg/s, s; e.g. ``0.15:7:3``); :class:`ValueError` for anything else."""
     if name in NAMED_ACTIONS:
         return NAMED_ACTIONS[name]
-    parts = name.split(":")
     try:
-        if len(parts) != 3:
-            raise ValueError
-        v, w, t = (float(x) for x in parts)
+        v, w, t = parse_twist(name)
     except ValueError:
         msg = f"a push is straight, left, right or V:W_DEG:T (e.g. 0.15:7:3), got {name!r}"
         raise ValueError(msg) from None
     if not (np.isfinite([v, w, t]).all() and v > 0.0 and t > 0.0):
         msg = f"a push V:W_DEG:T needs finite values, V > 0 and T > 0, got {name!r}"
         raise ValueError(msg)
-    return Action(v, float(np.deg2rad(w)), t)
+    return Action(v, w, t)
 
 
 def action_named(name: str) -> Action:
