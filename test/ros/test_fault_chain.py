@@ -226,7 +226,12 @@ def test_helpers_find_children():
     child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
     try:
         assert child.pid in children_of(os.getpid())
-        assert "time.sleep(30)" in command_line(child.pid)
+        # Right after the fork the command line is the parent's, and while the venv's
+        # Python re-executes itself it reads empty: wait for the child's own.
+        deadline = time.monotonic() + 20.0
+        while "time.sleep(30)" not in command_line(child.pid):
+            assert time.monotonic() < deadline, repr(command_line(child.pid))
+            time.sleep(0.05)
     finally:
         child.kill()
         child.wait()
