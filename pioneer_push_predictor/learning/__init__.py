@@ -12,6 +12,7 @@ from pioneer_push_predictor.learning.actions import (
     discrete_models,
     find_motion_model,
     train_action_motion_models,
+    trained_exactly,
     with_action_bandwidths,
     with_known_supports,
 )
@@ -149,6 +150,7 @@ __all__ = [
     "train_action_motion_models",
     "train_model",
     "train_motion_models",
+    "trained_exactly",
     "with_action_bandwidths",
     "with_bandwidths",
     "with_known_supports",

@@ -539,6 +539,19 @@ def action_models(models: Iterable[MotionModel]) -> tuple[ActionMotionModel, ...
     return tuple(m for m in models if isinstance(m, ActionMotionModel))
 
 
+def trained_exactly(
+    models: Sequence[MotionModel], link: Link, action: Action, kind: MotionKind | str
+) -> bool:
+    """Whether a discrete model of (link, kind) was trained on ``action`` exactly (what
+    :func:`find_motion_model` answers with before it falls back to an action-conditioned
+    model)."""
+    return any(
+        m.link == link and m.kind == kind and m.action.matches(action)
+        for m in models
+        if not isinstance(m, ActionMotionModel)
+    )
+
+
 def find_motion_model(
     models: Sequence[MotionModel], link: Link, action: Action, kind: MotionKind | str
 ) -> MotionModel | MotionModelAt:

@@ -41,16 +41,35 @@ core and a tail with the same shape,
 Gaussian, the behaviour of models calibrated before). Its covariance, for consumers that
 want one matrix (the ``predict_push`` service), is
 ``(1 − tail_weight + tail_weight · tail_scale) · Σ(d)`` (:meth:`DensityCalibration.spread`).
+
+All of that is fitted on pushes of the trained actions. At an action no discrete model was
+trained on, an action-conditioned model answers (:mod:`~pioneer_push_predictor.learning.actions`),
+and its errors grow with the commanded travel ``v · T`` faster than its Laplace covariance
+does (the kernels' widths do not grow with the push): with the calibration above, the truth
+lay inside the 90 % region of 93–96 % of the short validation pushes (under 0.2 m) but of
+22–26 % of those over 0.8 m. So there the whole density (core and tail) is widened by
+
+    k(a) = untrained_action_factor · (v T / REFERENCE_TRAVEL) ^ untrained_travel_exponent,
+
+both fitted on validation pushes over the action range, with the rest of the calibration
+held fixed (:func:`pioneer_push_predictor.training.calibrate.fit_action_scaling`; factor 1
+and exponent 0: no widening, the behaviour of models calibrated before).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from pioneer_push_predictor.geometry.se3 import FloatArray
+
+#: The travel (m) at which the untrained-action widening is ``untrained_action_factor``:
+#: the paper's pushes, 0.1 m/s for 4 s.
+REFERENCE_TRAVEL = 0.4
+#: Shortest travel (m) the widening is computed for (a shorter push is widened as this).
+MIN_TRAVEL = 0.01
 
 #: Finite-difference steps of the Hessian: 2 mm and 0.01 rad.
 STEP_XY = 0.002
@@ -72,7 +91,8 @@ class DensityCalibration:
     """``Σ = (1 + familiarity_gain · log(1 + d)) · (scale · Σ_laplace + diag(sigma_xy²,
     sigma_xy², sigma_yaw²))`` (m, rad; ``d`` the contact's familiarity deficit, nats), the
     core of a prediction's density; a share ``tail_weight`` of it has ``tail_scale`` × that
-    covariance (module docstring)."""
+    covariance; at an untrained action all of it is ``k(a)`` times wider (module
+    docstring)."""
 
     scale: float = 1.0
     sigma_xy: float = 0.0
@@ -80,11 +100,17 @@ class DensityCalibration:
     familiarity_gain: float = 0.0
     tail_weight: float = 0.0
     tail_scale: float = 1.0
+    untrained_action_factor: float = 1.0
+    untrained_travel_exponent: float = 0.0
 
     def __post_init__(self) -> None:
         values = (self.scale, self.sigma_xy, self.sigma_yaw, self.familiarity_gain)
         if not all(v >= 0.0 for v in values):
             msg = f"density calibration needs non-negative values, got {self}"
+            raise ValueError(msg)
+        factor, exponent = self.untrained_action_factor, self.untrained_travel_exponent
+        if not (factor > 0.0 and np.isfinite(factor) and np.isfinite(exponent)):
+            msg = f"density calibration needs a finite untrained-action factor > 0, got {self}"
             raise ValueError(msg)
         if not (0.0 <= self.tail_weight < 1.0 and self.tail_scale >= 1.0):
             msg = f"density calibration needs 0 <= tail_weight < 1 and tail_scale >= 1, got {self}"
@@ -106,11 +132,29 @@ class DensityCalibration:
         d = 0.0 if deficit is None or not np.isfinite(deficit) else max(float(deficit), 0.0)
         return 1.0 + self.familiarity_gain * float(np.log1p(d))
 
-    def apply(self, laplace: FloatArray, deficit: float | None = None) -> FloatArray:
+    def action_inflation(self, untrained_action: Sequence[float] | None) -> float:
+        """The widening ``k(a)`` of a push with an action ``(v, ω, T)`` that no discrete
+        model was trained on; 1 for None (a trained action)."""
+        if untrained_action is None:
+            return 1.0
+        v, _, duration = (float(x) for x in untrained_action)
+        travel = max(abs(v) * duration, MIN_TRAVEL)
+        ratio = travel / REFERENCE_TRAVEL
+        return float(self.untrained_action_factor * ratio**self.untrained_travel_exponent)
+
+    def apply(
+        self,
+        laplace: FloatArray,
+        deficit: float | None = None,
+        untrained_action: Sequence[float] | None = None,
+    ) -> FloatArray:
         """``(K, 3, 3)`` calibrated covariances of Laplace covariances ``(K, 3, 3)`` of a
-        push whose robot–object contact has familiarity ``deficit`` (nats; None: 0)."""
+        push whose robot–object contact has familiarity ``deficit`` (nats; None: 0);
+        ``untrained_action``: the push's action when no discrete model was trained on it
+        (:meth:`action_inflation`)."""
         floor = np.diag([self.sigma_xy**2, self.sigma_xy**2, self.sigma_yaw**2])
-        out: FloatArray = self.inflation(deficit) * (self.scale * laplace + floor)
+        factor = self.inflation(deficit) * self.action_inflation(untrained_action)
+        out: FloatArray = factor * (self.scale * laplace + floor)
         return out
 
 

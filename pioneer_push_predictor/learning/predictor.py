@@ -42,7 +42,11 @@ from pioneer_push_predictor.geometry import (
     yaw_from_quat,
 )
 from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
-from pioneer_push_predictor.learning.actions import MotionModelAt, find_motion_model
+from pioneer_push_predictor.learning.actions import (
+    MotionModelAt,
+    find_motion_model,
+    trained_exactly,
+)
 from pioneer_push_predictor.learning.calibration import DensityCalibration, laplace_covariances
 from pioneer_push_predictor.learning.context import (
     environment_context,
@@ -567,7 +571,10 @@ class PushPredictor:
         tail = (0.0, 1.0)
         deficit = experts[0].deficit
         if self.density is not None:
-            covariances = self.density.apply(self._laplace(experts, b, finals), deficit)
+            trained = trained_exactly(self.model.motion_models, link, action, MotionKind.ROBOT)
+            covariances = self.density.apply(
+                self._laplace(experts, b, finals), deficit, None if trained else action
+            )
             tail = self.density.tail
         return PushPrediction(
             finals,

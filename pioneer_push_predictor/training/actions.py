@@ -14,6 +14,10 @@ by the action-conditioned one (:func:`~pioneer_push_predictor.learning.find_moti
 bandwidths (:mod:`~pioneer_push_predictor.training.tune`) — by the improved RO+3OE's mean
 ``d_norm`` over the kept predictions of validation pushes, with the tuning budget. The
 contact and motion bandwidths stay those of the model's profiles.
+
+:func:`calibrate_untrained_actions` then fits how much wider the density is at untrained
+actions, on the same kind of validation pushes
+(:func:`~pioneer_push_predictor.training.calibrate.fit_action_scaling`).
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from pioneer_push_predictor.experiments.trainset import PushSet, select_pushes
 from pioneer_push_predictor.learning import (
     ActionBandwidths,
     ActionRange,
+    DensityCalibration,
     MotionKind,
     PushModel,
     action_models,
@@ -38,6 +43,7 @@ from pioneer_push_predictor.learning import (
     load_model,
     save_model,
     train_action_motion_models,
+    trained_exactly,
     with_action_bandwidths,
     with_known_supports,
 )
@@ -60,6 +66,8 @@ ACTION_GRID: dict[str, tuple[float, ...]] = {
     "turn_sigma": (0.05, 0.1, 0.2, 0.4),
     "speed_sigma": (0.25, 0.5, 1.0, 0.0),
 }
+#: Validation pushes the density's widening at untrained actions is fitted on.
+ACTION_DENSITY_PUSHES = 400
 
 
 def plan_ranges(push_set: PushSet) -> dict[robot.Link, ActionRange] | None:
@@ -203,6 +211,103 @@ def score_action_models(
         out.append({"model": str(path), "bandwidths": asdict(bandwidths),
                     "validation": str(validation.path), "pushes": len(rows), **score})  # fmt: skip
     return out
+
+
+def _density_candidate(model_path: str):
+    """The improved RO+3OE on the model as it is, with an uncalibrated density (Laplace
+    covariances as they come)."""
+
+    def build():
+        model = worker_cache(("model", model_path), lambda: load_model(model_path))
+        raw = replace(model, settings=replace(model.settings, calibration=DensityCalibration()))
+        return build_predictor("ro3oe", PredictorResources(model=raw, budget=TUNING_BUDGET))
+
+    return worker_cache(("action density candidate", model_path), build)
+
+
+@dataclass(frozen=True)
+class ActionDensityJob:
+    """Predict validation push ``row`` with an uncalibrated density."""
+
+    model_path: str
+    validation_path: str
+    row: int
+    seed: int
+
+
+def predict_action_density(job: ActionDensityJob) -> ValidationResult:
+    """Run one :class:`ActionDensityJob` (module-level, for worker processes)."""
+    return score_validation_push(
+        lambda: _density_candidate(job.model_path), job.validation_path, job.row, job.seed
+    )
+
+
+def action_density_pushes(
+    model: PushModel,
+    validation: PushSet,
+    max_pushes: int = ACTION_DENSITY_PUSHES,
+    seed: int = 0,
+    options: RunOptions | None = None,
+) -> tuple[list[ValidationResult], list[tuple[float, float, float]]]:
+    """The improved RO+3OE's predictions, with an uncalibrated density and the tuning budget
+    (as when the calibration itself is fitted), of (at most ``max_pushes``) pushes of
+    ``validation`` at actions no discrete model of ``model`` was trained on, and those
+    actions."""
+    options = options or RunOptions()
+    if not action_models(model.motion_models):
+        msg = "the model has no action-conditioned motion models to calibrate"
+        raise TrainingError(msg)
+    rows = select_pushes(validation, max_pushes, seed)
+    pushes = validation.training_pushes(rows)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = str(save_model(model, Path(tmp) / "model.npz"))
+        jobs = [ActionDensityJob(path, str(validation.path), int(i), seed) for i in rows]
+        results = run_jobs(predict_action_density, jobs, options, "action density", "push")
+    kept = [
+        (r, p) for r, p in zip(results, pushes, strict=True)
+        if r.d_norm is not None and r.laplace is not None
+        and not trained_exactly(model.motion_models, p.link, p.action, MotionKind.ROBOT)
+    ]  # fmt: skip
+    if not kept:
+        msg = f"no validation push of {validation.path} was predicted at an untrained action"
+        raise TrainingError(msg)
+    actions = [(float(p.action[0]), float(p.action[1]), float(p.action[2])) for _, p in kept]
+    return [r for r, _ in kept], actions
+
+
+def density_inputs(results: Sequence[ValidationResult], actions) -> tuple:
+    """The arguments after the calibration of
+    :func:`~pioneer_push_predictor.training.calibrate.fit_action_scaling` and
+    :func:`~pioneer_push_predictor.training.calibrate.score_action_density`."""
+    return (
+        [r.truth for r in results], [r.means for r in results],
+        [r.log_likelihoods for r in results], [r.laplace for r in results],
+        [r.deficit for r in results], list(actions),
+    )  # fmt: skip
+
+
+def calibrate_untrained_actions(
+    model: PushModel,
+    validation: PushSet,
+    max_pushes: int = ACTION_DENSITY_PUSHES,
+    seed: int = 0,
+    options: RunOptions | None = None,
+) -> tuple[PushModel, dict]:
+    """``model`` with the widening of its density at untrained actions
+    (:class:`~pioneer_push_predictor.learning.DensityCalibration`'s
+    ``untrained_action_factor`` and ``untrained_travel_exponent``) fitted on the
+    :func:`action_density_pushes` of ``validation`` (a validation set over the action
+    range), the rest of its calibration kept; and the fit's record."""
+    from pioneer_push_predictor.training.calibrate import fit_action_scaling
+
+    results, actions = action_density_pushes(model, validation, max_pushes, seed, options)
+    chosen, record = fit_action_scaling(
+        model.settings.calibration, *density_inputs(results, actions)
+    )
+    record = {"validation": str(validation.path), "validation_pushes": max_pushes,
+              "predictor": "ro3oe", "budget": asdict(TUNING_BUDGET), **record}  # fmt: skip
+    tuned = replace(model, settings=replace(model.settings, calibration=chosen))
+    return tuned, record
 
 
 def tune_action_bandwidths(

@@ -12,11 +12,16 @@ prediction) from a start where the floors match the errors' spread, then, from t
 narrowed by half, core and tail together (without deficits, or with
 ``familiarity=False``, the gain stays 0; with ``tails=False`` the second stage is
 skipped and the density has no tail).
+
+:func:`fit_action_scaling` fits the two numbers of the widening at untrained actions,
+``untrained_action_factor`` and ``untrained_travel_exponent``, on validation pushes over the
+action range with the rest of a calibration held fixed.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 from scipy.optimize import minimize
@@ -54,8 +59,13 @@ class _TruthDensity:
         self.log_w = np.log(np.maximum(np.concatenate([x.weights for x in mixes]), 1e-300))
         self.deficits = np.asarray(deficits, dtype=np.float64)
 
-    def nll(self, cal: DensityCalibration) -> float:
-        inflation = np.array([cal.inflation(d) for d in self.deficits])[self.push]
+    def nll(self, cal: DensityCalibration, factors: np.ndarray | None = None) -> float:
+        """The mean NLL under ``cal``; ``factors``: a further widening of each push's
+        density (its covariances × factor)."""
+        per_push = np.array([cal.inflation(d) for d in self.deficits])
+        if factors is not None:
+            per_push = per_push * np.asarray(factors, dtype=np.float64)
+        inflation = per_push[self.push]
         floor = np.diag([cal.sigma_xy**2, cal.sigma_xy**2, cal.sigma_yaw**2])
         cov = inflation[:, None, None] * (cal.scale * self.laplace + floor)
         cov = 0.5 * (cov + np.swapaxes(cov, -1, -2)) + 1e-12 * np.eye(3)
@@ -155,4 +165,110 @@ def fit_calibration(
         "calibrated": coverage(chosen),
         "iterations": iterations,
     }
+    return chosen, record
+
+
+#: Bounds of the untrained-action widening: its factor and its travel exponent.
+ACTION_BOUNDS = ((1e-2, 1e3), (-1.0, 4.0))
+#: Travel bands (m) of the untrained-action fit's record (the action range's longest push
+#: is 0.3 m/s for 6 s, 1.8 m).
+TRAVEL_BANDS = ((0.0, 0.2), (0.2, 0.4), (0.4, 0.8), (0.8, 2.0))
+
+
+def _action_inputs(truths, means, log_likelihoods, laplace, deficits, actions):
+    sizes = {len(truths), len(means), len(log_likelihoods), len(laplace), len(deficits),
+             len(actions)}  # fmt: skip
+    if len(sizes) != 1:
+        msg = f"the untrained-action density needs one of each per push, got sizes {sizes}"
+        raise TrainingError(msg)
+    return (
+        [np.asarray(x, dtype=np.float64) for x in truths],
+        [np.asarray(x, dtype=np.float64) for x in means],
+        [np.asarray(x, dtype=np.float64) for x in log_likelihoods],
+        [np.asarray(x, dtype=np.float64) for x in laplace],
+        [float(x) for x in deficits],
+        [tuple(float(v) for v in a) for a in actions],
+    )
+
+
+def score_action_density(
+    cal: DensityCalibration,
+    truths: Sequence[np.ndarray],
+    means: Sequence[np.ndarray],
+    log_likelihoods: Sequence[np.ndarray],
+    laplace: Sequence[np.ndarray],
+    deficits: Sequence[float],
+    actions: Sequence[Sequence[float]],
+) -> dict:
+    """cover50, cover90 and mean NLL of the truths of pushes at untrained actions under
+    ``cal`` (Laplace covariances uncalibrated), in total and per :data:`TRAVEL_BANDS`."""
+    t, mu, ll, lap, dfs, acts = _action_inputs(
+        truths, means, log_likelihoods, laplace, deficits, actions
+    )
+    scores = [
+        score_density(
+            PlanarMixture.from_predictions(m, w, cal.apply(c, df, a), cal.tail), x, rng=i
+        )
+        for i, (m, w, c, df, a, x) in enumerate(zip(mu, ll, lap, dfs, acts, t, strict=True))
+    ]
+    travel = np.array([abs(a[0]) * a[2] for a in acts])
+    bands: list[dict] = []
+    for lo, hi in TRAVEL_BANDS:
+        idx = np.flatnonzero((travel >= lo) & (travel < hi))
+        if len(idx):
+            bands.append({
+                "travel_m": [lo, hi], "pushes": len(idx),
+                "cover50": float(np.mean([scores[i].cover50 for i in idx])),
+                "cover90": float(np.mean([scores[i].cover90 for i in idx])),
+            })  # fmt: skip
+    return {
+        "pushes": len(scores),
+        "cover50": float(np.mean([x.cover50 for x in scores])),
+        "cover90": float(np.mean([x.cover90 for x in scores])),
+        "nll": float(np.mean([x.nll for x in scores])),
+        "by_travel": bands,
+    }
+
+
+def fit_action_scaling(
+    base: DensityCalibration,
+    truths: Sequence[np.ndarray],
+    means: Sequence[np.ndarray],
+    log_likelihoods: Sequence[np.ndarray],
+    laplace: Sequence[np.ndarray],
+    deficits: Sequence[float],
+    actions: Sequence[Sequence[float]],
+) -> tuple[DensityCalibration, dict]:
+    """``base`` with the untrained-action widening ``(untrained_action_factor,
+    untrained_travel_exponent)`` that gives the lowest mean NLL of the truths of these
+    pushes (each at an untrained action ``(v, ω, T)``; Laplace covariances uncalibrated),
+    and a record (:func:`score_action_density` before and after)."""
+    if len(truths) < 5:
+        msg = f"the untrained-action density needs >= 5 validation pushes, got {len(truths)}"
+        raise TrainingError(msg)
+    inputs = _action_inputs(truths, means, log_likelihoods, laplace, deficits, actions)
+    t, mu, ll, lap, dfs, acts = inputs
+    data = _TruthDensity(t, mu, ll, lap, dfs)
+    unit = replace(base, untrained_action_factor=1.0, untrained_travel_exponent=0.0)
+
+    def with_scaling(z: np.ndarray) -> DensityCalibration:
+        factor = float(np.exp(np.clip(z[0], *np.log(ACTION_BOUNDS[0]))))
+        exponent = float(np.clip(z[1], *ACTION_BOUNDS[1]))
+        return replace(base, untrained_action_factor=factor, untrained_travel_exponent=exponent)
+
+    def nll(z: np.ndarray) -> float:
+        cal = with_scaling(z)
+        return data.nll(unit, np.array([cal.action_inflation(a) for a in acts]))
+
+    res = minimize(nll, np.array([0.0, 1.0]), method="Nelder-Mead",
+                   options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 400})  # fmt: skip
+    chosen = with_scaling(res.x)
+    record = {
+        "pushes": len(t),
+        "chosen": {"untrained_action_factor": chosen.untrained_action_factor,
+                   "untrained_travel_exponent": chosen.untrained_travel_exponent},
+        "before": score_action_density(unit, *inputs),
+        "after": score_action_density(chosen, *inputs),
+        "iterations": int(res.nit),
+    }  # fmt: skip
     return chosen, record

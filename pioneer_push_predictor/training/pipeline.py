@@ -17,8 +17,9 @@ the record of every trial (``<stem>.tuning.json``).
   discrete ones (at most ``action_pushes``, default :data:`DEFAULT_ACTION_PUSHES`);
   ``action_validation`` (a validation set over the range) then tunes their action
   bandwidths (``action_tune_pushes`` pushes, the record under ``actions`` in the tuning
-  record). :func:`add_actions_file` adds them to an existing model as it is (its contact
-  models, settings and discrete models kept). ``tuning_from`` a model with
+  record) and fits how much wider the density is at untrained actions (its record under
+  ``actions.density``). :func:`add_actions_file` adds them to an existing model as it is
+  (its contact models, settings and discrete models kept). ``tuning_from`` a model with
   action-conditioned models takes their action bandwidths too, unless
   ``action_validation`` tunes them.
 - :func:`make_default_sets`: the datasets of the shipped model
@@ -66,7 +67,11 @@ from pioneer_push_predictor.learning import (
     save_model,
     with_action_bandwidths,
 )
-from pioneer_push_predictor.training.actions import add_action_models, tune_action_bandwidths
+from pioneer_push_predictor.training.actions import (
+    add_action_models,
+    calibrate_untrained_actions,
+    tune_action_bandwidths,
+)
 from pioneer_push_predictor.training.bags import (
     MAX_LINK_GAP,
     BagPushes,
@@ -334,12 +339,18 @@ def _add_actions(model: PushModel, action_data: Path, inputs: TrainingInputs) ->
 def _tune_actions(
     model: PushModel, validation: Path, inputs: TrainingInputs, out: Path, options: RunOptions
 ) -> tuple[PushModel, dict[str, Any]]:
+    """Tune the action bandwidths on ``validation``, then fit the density's widening at
+    untrained actions on it; the record of both (the widening's under ``density``)."""
+    push_set = load_push_set(validation)
     tuned, record = tune_action_bandwidths(
-        model, load_push_set(validation), inputs.action_tune_pushes,
-        seed=inputs.seed, options=options,
-    )  # fmt: skip
+        model, push_set, inputs.action_tune_pushes, seed=inputs.seed, options=options
+    )
+    tuned, density = calibrate_untrained_actions(tuned, push_set, seed=inputs.seed,
+                                                 options=options)  # fmt: skip
+    record = {**record, "density": density}
     info = {**tuned.info}
     info["action_models"] = {**info.get("action_models", {}), "tuning": record["chosen"],
+                             "density": density["chosen"],
                              "record": out.name.replace(".npz", ".tuning.json")}  # fmt: skip
     return replace(tuned, info=info), record
 

@@ -374,12 +374,21 @@ def recalibrate_model(
     """``model`` (already tuned) with its density calibration fitted again, on the same
     pushes as :func:`tune_model` fits it (same ``max_pushes``, ``seed`` and ``shapes``),
     and the calibration's record: what :func:`tune_model` would give when only the
-    calibration changed (the bandwidths do not depend on it)."""
+    calibration changed (the bandwidths do not depend on it). The widening at untrained
+    actions is kept as it was; it is relative to the rest of the calibration, so fit it
+    again afterwards (:func:`~pioneer_push_predictor.training.actions.calibrate_untrained_actions`,
+    ``scripts/recalibrate.py --actions``)."""
     options = options or RunOptions()
     if shapes is None:
         shapes = shape_pushes(model, seed=seed, options=options)
     with _validation_run(model, validation, max_pushes, seed, options, shapes) as val:
         calibration, fit = _calibrate(val, model.settings.motion.context_bandwidths)
+    old = model.settings.calibration
+    calibration = replace(
+        calibration,
+        untrained_action_factor=old.untrained_action_factor,
+        untrained_travel_exponent=old.untrained_travel_exponent,
+    )
     tuned = replace(model, settings=replace(model.settings, calibration=calibration))
     return tuned, {"chosen": asdict(calibration), **fit}
 

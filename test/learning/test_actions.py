@@ -271,3 +271,28 @@ def test_stored_familiarity_references_predict_the_same(conditioned, tmp_path):
     ]
     np.testing.assert_array_equal(p[0].object_poses, p[1].object_poses)
     np.testing.assert_array_equal(p[0].log_likelihoods, p[1].log_likelihoods)
+
+
+def test_the_density_widens_at_untrained_actions_only(conditioned, tmp_path):
+    """The calibrated covariances of an untrained action are ``k(a)`` times those of the
+    same model without the widening; at a trained action they are the same; the
+    predictions themselves do not change; the widening survives the model file."""
+    from pioneer_push_predictor.learning import DensityCalibration, trained_exactly
+
+    plain = DensityCalibration(1.0, 0.002, 0.02)
+    wide = replace(plain, untrained_action_factor=4.0, untrained_travel_exponent=1.5)
+    models = [replace(conditioned, settings=replace(conditioned.settings, calibration=c))
+              for c in (plain, wide)]  # fmt: skip
+    models[1] = load_model(save_model(models[1], tmp_path / "wide.npz"))
+    assert models[1].settings.calibration == wide
+    features, _ = synthetic_cube_shot(6)
+    link_pose = PushPredictor(conditioned).query_poses(features, "front", 1).link_poses[0]
+    untrained = Action(0.2, 0.0, 4.0)  # 0.8 m: k = 4 · 2^1.5
+    assert trained_exactly(conditioned.motion_models, Link.FRONT, STRAIGHT, "robot")
+    assert not trained_exactly(conditioned.motion_models, Link.FRONT, untrained, "robot")
+    for action, k in ((STRAIGHT, 1.0), (untrained, 4.0 * 2.0**1.5)):
+        query = PushQuery.make(features, "front", link_pose, action)
+        p = [build_predictor("ro", PredictorResources(model=m)).predict(
+                 query, np.random.default_rng(2)) for m in models]  # fmt: skip
+        np.testing.assert_array_equal(p[0].object_poses, p[1].object_poses)
+        np.testing.assert_allclose(p[1].covariances, k * p[0].covariances, rtol=1e-9)

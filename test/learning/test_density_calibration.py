@@ -156,3 +156,63 @@ def test_the_fits_batched_nll_is_the_mixtures_push_by_push():
             for t, m, w, c, d in zip(truths, means, lls, laps, deficits, strict=True)
         ])  # fmt: skip
         assert batch.nll(cal) == pytest.approx(one_by_one, rel=1e-9)
+
+
+def test_untrained_actions_widen_with_the_travel():
+    cal = DensityCalibration(untrained_action_factor=4.0, untrained_travel_exponent=1.5)
+    lap = np.eye(3)[None] * 1e-4
+    assert cal.action_inflation(None) == 1.0
+    assert cal.action_inflation((0.1, 0.2, 4.0)) == pytest.approx(4.0)  # 0.4 m
+    assert cal.action_inflation((0.2, 0.0, 4.0)) == pytest.approx(4.0 * 2.0**1.5)  # 0.8 m
+    assert cal.action_inflation((0.0, 0.3, 2.0)) == cal.action_inflation((0.001, 0.0, 1.0))
+    assert np.allclose(cal.apply(lap, None, (0.2, 0.0, 4.0)), 4.0 * 2.0**1.5 * lap)
+    assert np.allclose(cal.apply(lap), lap)
+    # A calibration without the widening (every model calibrated before) widens nothing.
+    assert DensityCalibration().action_inflation((0.3, 0.0, 6.0)) == 1.0
+    with pytest.raises(ValueError, match="untrained-action factor"):
+        DensityCalibration(untrained_action_factor=0.0)
+    with pytest.raises(ValueError, match="untrained-action factor"):
+        DensityCalibration(untrained_travel_exponent=float("nan"))
+
+
+def _action_pushes(factor: float, exponent: float, n: int, rng: np.random.Generator):
+    """Synthetic pushes at untrained actions: one prediction at the origin with a Laplace σ
+    of 1 cm / 0.05 rad, the truth scattered with that covariance × factor · (vT/0.4)^exp."""
+    lap = np.diag([1e-4, 1e-4, 2.5e-3])
+    actions = [(float(v), 0.0, float(t)) for v, t in
+               zip(rng.uniform(0.05, 0.3, n), rng.uniform(1.0, 6.0, n), strict=True)]  # fmt: skip
+    truths = [rng.multivariate_normal(np.zeros(3), factor * (v * t / 0.4) ** exponent * lap)
+              for v, _, t in actions]  # fmt: skip
+    return truths, [np.zeros((1, 3))] * n, [np.zeros(1)] * n, [lap[None]] * n, [0.0] * n, actions
+
+
+def test_the_action_fit_finds_the_widening_and_covers_short_and_long_pushes():
+    from pioneer_push_predictor.training.calibrate import fit_action_scaling
+
+    base = DensityCalibration(1.0, 0.0, 0.0, familiarity_gain=2.0)
+    pushes = _action_pushes(4.0, 1.5, 600, np.random.default_rng(5))
+    chosen, record = fit_action_scaling(base, *pushes)
+    assert chosen.untrained_action_factor == pytest.approx(4.0, rel=0.2)
+    assert chosen.untrained_travel_exponent == pytest.approx(1.5, abs=0.2)
+    # The rest of the calibration is kept as it was.
+    assert (chosen.scale, chosen.familiarity_gain) == (base.scale, base.familiarity_gain)
+    assert record["before"]["cover90"] < 0.7
+    assert 0.85 <= record["after"]["cover90"] <= 0.95
+    assert record["after"]["nll"] < record["before"]["nll"]
+    bands = record["after"]["by_travel"]
+    assert len(bands) == 4 and sum(b["pushes"] for b in bands) == 600
+    assert all(b["cover90"] >= 0.8 for b in bands)
+
+
+def test_the_action_fit_refuses_too_few_or_mismatched_pushes():
+    from pioneer_push_predictor.training import TrainingError
+    from pioneer_push_predictor.training.calibrate import fit_action_scaling
+
+    pushes = _action_pushes(2.0, 1.0, 3, np.random.default_rng(0))
+    with pytest.raises(TrainingError, match=">= 5 validation pushes"):
+        fit_action_scaling(DensityCalibration(), *pushes)
+    truths, means, lls, laps, deficits, actions = _action_pushes(
+        2.0, 1.0, 8, np.random.default_rng(0)
+    )
+    with pytest.raises(TrainingError, match="one of each per push"):
+        fit_action_scaling(DensityCalibration(), truths, means, lls, laps, deficits, actions[:5])

@@ -183,3 +183,9 @@ def test_action_bandwidths_are_tuned_on_the_validation_set(
                for m in action_models(load_model(out).motion_models))  # fmt: skip
     report = json.loads(out.with_suffix(".json").read_text())
     assert report["tuning"]["actions"] == chosen
+    # Then the density's widening at untrained actions is fitted on the same set.
+    density = record["density"]
+    cal = load_model(out).settings.calibration
+    widening = (cal.untrained_action_factor, cal.untrained_travel_exponent)
+    assert tuple(density["chosen"].values()) == widening
+    assert density["pushes"] >= 5 and density["after"]["nll"] <= density["before"]["nll"]
