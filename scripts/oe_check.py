@@ -9,6 +9,13 @@ that set should predict with fewer of them. Only validation data is used. Writes
 ``summary.json`` under ``--out``.
 
     PYTHONPATH=$PWD python scripts/oe_check.py --workers 2
+
+With ``--untrained-actions K`` each contact is pushed instead with ``K`` actions drawn from
+its link's action range (none of them a trained action: the action-conditioned models
+answer), and the rows are the same per model set and shape, plus per push length:
+
+    PYTHONPATH=$PWD python scripts/oe_check.py --untrained-actions 3 --workers 2 \
+        --out results/oe_check/untrained_actions
 """
 
 from __future__ import annotations
@@ -84,12 +91,15 @@ def main() -> int:
     parser.add_argument("--contacts", type=int, default=5, help="contacts per link and shape")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--untrained-actions", type=int, default=0, metavar="K",
+                        help="push each contact with K actions drawn from its range")  # fmt: skip
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "oe_check")
     args = parser.parse_args()
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
     model = load_model(shipped_model_path())
-    shapes = shape_pushes(model, SHAPES, args.contacts, args.seed, options)
+    shapes = shape_pushes(model, SHAPES, args.contacts, args.seed, options,
+                          actions_per_contact=args.untrained_actions)  # fmt: skip
     jobs = [Job(sp.name, sp.shot.features, p, 1000 * i + j)
             for i, sp in enumerate(shapes) for j, p in enumerate(sp.pushes)]  # fmt: skip
     table: dict = defaultdict(lambda: defaultdict(list))
@@ -99,14 +109,21 @@ def main() -> int:
         if len(answered) < len(PREDICTORS):
             continue  # compare on the pushes both answered
         model_set = answered["ro3oe"][0]
+        travel = job.push.action[0] * job.push.action[2]
+        band = (
+            "v·T < 0.3 m" if travel < 0.3 else "v·T 0.3–0.6 m" if travel < 0.6 else "v·T ≥ 0.6 m"
+        )
         for name, (_, d) in answered.items():
             table[model_set][name].append(d)
             table[f"{model_set}/{job.shape}"][name].append(d)
+            if args.untrained_actions:
+                table[f"{model_set}/{band}"][name].append(d)
     rows = {key: {name: {"pushes": len(v), "best_d_norm": float(np.mean(v))}
                   for name, v in per.items()} for key, per in sorted(table.items())}  # fmt: skip
     summary = {
         "command": f"PYTHONPATH=$PWD python scripts/oe_check.py --contacts {args.contacts} "
-        f"--seed {args.seed} --workers {args.workers}",
+        f"--seed {args.seed} --workers {args.workers}"
+        + (f" --untrained-actions {args.untrained_actions}" if args.untrained_actions else ""),
         "rows": rows,
         "minutes": round((time.perf_counter() - t0) / 60.0, 1),
     }

@@ -60,11 +60,16 @@ def shape_pushes(
     options: RunOptions | None = None,
     world: str = "nominal",
     shots: int = 1,
+    actions_per_contact: int = 0,
 ) -> list[ShapePushes]:
     """``contacts_per_link`` feasible contacts per link on each shape, every action once,
     in the ``world`` (``nominal`` or ``perturbed``: its shots and hidden physics); with
     ``shots`` > 1, that many shots per shape, the object turned by ``2π / shots`` between
-    them (one :class:`ShapePushes` per shot; the first is the single shot's)."""
+    them (one :class:`ShapePushes` per shot; the first is the single shot's); with
+    ``actions_per_contact`` > 0, each contact is pushed with that many actions drawn from
+    its link's range (:data:`~pioneer_push_predictor.learning.ACTION_RANGES`) instead."""
+    from pioneer_push_predictor.learning import ACTION_RANGES, Action
+
     out = []
     for i, obj in enumerate(objects if objects is not None else validation_objects()):
         spec = load_object(str(obj))
@@ -85,6 +90,11 @@ def shape_pushes(
                 except ExperimentError:
                     continue  # a link that cannot push this shape: its pushes are left out
             if contacts:
-                pushes = simulate_pushes(sim, 0, shot, contacts, 1, options, gen)
+                drawn: dict[robot.Link, Sequence[Sequence[Action]]] | None = None
+                if actions_per_contact > 0:
+                    drawn = {link: [ACTION_RANGES[link].sample(actions_per_contact, gen)
+                                    for _ in c] for link, c in contacts.items()}  # fmt: skip
+                pushes = simulate_pushes(sim, 0, shot, contacts, 1, options, gen,
+                                         contact_actions=drawn)  # fmt: skip
                 out.append(ShapePushes(spec.name, shot, tuple(pushes)))
     return out
