@@ -304,7 +304,8 @@ def calibrate_untrained_actions(
     chosen, record = fit_action_scaling(
         model.settings.calibration, *density_inputs(results, actions)
     )
-    record = {"validation": str(validation.path), "validation_pushes": max_pushes,
+    record = {"validation": str(validation.path),
+              "validation_pushes": min(max_pushes, len(validation)),
               "predictor": "ro3oe", "budget": asdict(TUNING_BUDGET), **record}  # fmt: skip
     tuned = replace(model, settings=replace(model.settings, calibration=chosen))
     return tuned, record
