@@ -2,11 +2,11 @@
 
 Two independent draws of the calibration's pushes (the validation set's pushes and the
 validation shapes' pushes, seeds ``--seeds``), each predicted by the shipped model's
-improved RO+3OE with the raw Laplace covariances. On each draw the calibration is fitted
-three times — one scale for all (``familiarity=False``), with the familiarity gain, and
-with the gain and a heavy tail (the shipped form) — and scored on the *other* draw: mean
-NLL, cover50 and cover90 in total and per shape. Only validation data is used. Writes
-``check.json`` under ``--out``.
+improved RO+3OE (``--predictor ro``: RO) with the raw Laplace covariances. On each draw
+the calibration is fitted three times — one scale for all (``familiarity=False``), with
+the familiarity gain, and with the gain and a heavy tail (the shipped form) — and scored
+on the *other* draw: mean NLL, cover50 and cover90 in total and per shape. Only
+validation data is used. Writes ``check.json`` (RO: ``check_ro.json``) under ``--out``.
 
     PYTHONPATH=$PWD python scripts/calibration_check.py --workers 2
 """
@@ -27,7 +27,9 @@ VARIANTS = (("one_scale", False, False), ("familiarity", True, False),
             ("familiarity_tails", True, True))  # fmt: skip
 
 
-def draw(model, validation, seed: int, contacts: int, pushes: int, options) -> list[dict]:
+def draw(
+    model, validation, seed: int, contacts: int, pushes: int, options, predictor: str = "ro3oe"
+) -> list[dict]:
     """One draw of validation predictions: group, truth, means, log-likelihoods, Laplace
     covariances and deficit of every push the predictor answered."""
     from pioneer_push_predictor.experiments import shape_pushes
@@ -36,9 +38,9 @@ def draw(model, validation, seed: int, contacts: int, pushes: int, options) -> l
     shapes = shape_pushes(model, contacts_per_link=contacts, seed=seed, options=options)
     ctx = model.settings.motion.context_bandwidths
     with _validation_run(model, validation, pushes, seed, options, shapes) as val:
-        results = [("validation_cube", r) for r in val.results(ctx)]
+        results = [("validation_cube", r) for r in val.results(ctx, predictor)]
         names = [sp.name for sp in shapes for _ in sp.pushes]
-        results += list(zip(names, val.shape_results(ctx), strict=True))
+        results += list(zip(names, val.shape_results(ctx, predictor), strict=True))
     return [{"group": g, "truth": r.truth, "means": r.means, "ll": r.log_likelihoods,
              "laplace": r.laplace, "deficit": r.deficit, "model_set": r.model_set,
              "d_norm": float(r.d_norm[0])}
@@ -84,17 +86,20 @@ def main() -> int:
     parser.add_argument("--validation", type=Path,
                         default=ROOT / "build/datasets/validation_set.npz")  # fmt: skip
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--predictor", choices=("ro3oe", "ro"), default="ro3oe",
+                        help="whose predictions (ro: written to check_ro.json)")  # fmt: skip
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "calibration")
     args = parser.parse_args()
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
     model = load_model(shipped_model_path())
     validation = load_push_set(args.validation)
-    draws = [draw(model, validation, s, args.shape_contacts, args.pushes, options)
-             for s in args.seeds]  # fmt: skip
+    draws = [draw(model, validation, s, args.shape_contacts, args.pushes, options,
+                  args.predictor) for s in args.seeds]  # fmt: skip
     out: dict = {"command": "PYTHONPATH=$PWD python scripts/calibration_check.py "
                  f"--seeds {args.seeds[0]} {args.seeds[1]} --shape-contacts "
-                 f"{args.shape_contacts} --pushes {args.pushes} --workers {args.workers}",
+                 f"{args.shape_contacts} --pushes {args.pushes} --workers {args.workers}"
+                 f" --predictor {args.predictor}",
                  "checks": []}  # fmt: skip
     for a, b in ((0, 1), (1, 0)):
         check: dict = {"fitted_on_seed": args.seeds[a], "scored_on_seed": args.seeds[b]}
@@ -125,7 +130,8 @@ def main() -> int:
     ]  # fmt: skip
     out["minutes"] = round((time.perf_counter() - t0) / 60.0, 1)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "check.json").write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
+    name = "check.json" if args.predictor == "ro3oe" else f"check_{args.predictor}.json"
+    (args.out / name).write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
     for check in out["checks"]:
         print(f"fitted on seed {check['fitted_on_seed']}, scored on {check['scored_on_seed']}:")
         for name, _, _ in VARIANTS:

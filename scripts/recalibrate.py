@@ -17,6 +17,12 @@ action range, ``pioneer-push collect --validation-set --action-range --seed 1``)
 after a recalibration, which keeps the old widening.
 
     PYTHONPATH=$PWD python scripts/recalibrate.py --actions --workers 2
+
+``--predictor ro`` fits the improved RO's own calibration (``ModelSettings.ro_calibration``,
+with ``--actions`` its widening) on RO's predictions instead of RO+3OE's.
+
+    PYTHONPATH=$PWD python scripts/recalibrate.py --predictor ro --workers 2
+    PYTHONPATH=$PWD python scripts/recalibrate.py --predictor ro --actions --workers 2
 """
 
 from __future__ import annotations
@@ -39,6 +45,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", type=Path, default=shipped_model_path(), help="tuned model")
     parser.add_argument("--out", type=Path, help="where to write it (default: --model)")
+    parser.add_argument("--predictor", choices=("ro3oe", "ro"), default="ro3oe",
+                        help="whose calibration: RO+3OE's (shared by RO+5OE) or RO's")  # fmt: skip
     parser.add_argument("--validation", type=Path,
                         default=ROOT / "build/datasets/validation_set.npz")  # fmt: skip
     parser.add_argument("--tune-pushes", type=int, default=120, help="as `train`'s flag")
@@ -56,68 +64,63 @@ def main() -> int:
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
     model = load_model(args.model)
+    key = "calibration" if args.predictor == "ro3oe" else "ro_calibration"
     if args.actions:
-        return _actions(args, model, out, options, t0)
-    if not args.validation.exists():
-        parser.error(f"no validation set at {args.validation} (make it with `make model`)")
-    shapes = shape_pushes(
-        model, contacts_per_link=args.shape_contacts, seed=args.seed, options=options
-    )
-    validation = load_push_set(args.validation)
-    tuned, record = recalibrate_model(
-        model, validation, args.tune_pushes, args.seed, options, shapes
-    )
-    tuning = {**tuned.info.get("tuning", {}), "calibration": record["chosen"]}
-    tuned = replace(tuned, info={**tuned.info, "tuning": tuning})
+        if not args.action_validation.exists():
+            parser.error(
+                f"no action validation set at {args.action_validation} (make it "
+                "with `pioneer-push collect --validation-set --action-range --seed 1`)"
+            )
+        from pioneer_push_predictor.training.actions import calibrate_untrained_actions
+
+        tuned, record = calibrate_untrained_actions(
+            model, load_push_set(args.action_validation), args.action_pushes, args.seed,
+            options, args.predictor,
+        )  # fmt: skip
+        density = "density" if args.predictor == "ro3oe" else "ro_density"
+        info = {**tuned.info}
+        info["action_models"] = {**info.get("action_models", {}), density: record["chosen"]}
+        tuned = replace(tuned, info=info)
+        summary = {"model": str(out), **record}
+        report_update = {"action_models": {density: record["chosen"]}}
+        tuning_update = {"actions": {density: record}}
+    else:
+        if not args.validation.exists():
+            parser.error(f"no validation set at {args.validation} (make it with `make model`)")
+        shapes = shape_pushes(
+            model, contacts_per_link=args.shape_contacts, seed=args.seed, options=options
+        )
+        tuned, record = recalibrate_model(
+            model, load_push_set(args.validation), args.tune_pushes, args.seed, options, shapes,
+            args.predictor,
+        )  # fmt: skip
+        tuning = {**tuned.info.get("tuning", {}), key: record["chosen"]}
+        tuned = replace(tuned, info={**tuned.info, "tuning": tuning})
+        summary = {"model": str(out), key: record["chosen"], "calibrated": record["calibrated"],
+                   "uncalibrated": record["uncalibrated"]}  # fmt: skip
+        report_update = {"tuning": {key: record}}
+        tuning_update = {key: record}
     save_model(tuned, out)
-    for path, update in (
-        (out.with_suffix(".json"), lambda d: (d.setdefault("tuning", {}).update(
-            calibration=record), d.setdefault("settings", {}).update(
-            calibration=asdict(tuned.settings.calibration)))),
-        (out.with_name(out.stem + ".tuning.json"), lambda d: d.update(calibration=record)),
-    ):  # fmt: skip
-        if path.exists():
-            data = json.loads(path.read_text(encoding="utf-8"))
-            update(data)
-            path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
-    print(json.dumps({"model": str(out), "calibration": asdict(tuned.settings.calibration),
-                      "calibrated": record["calibrated"], "uncalibrated": record["uncalibrated"],
-                      "seconds": round(time.perf_counter() - t0, 1)}, indent=2))  # fmt: skip
+    calibration = getattr(tuned.settings, key)
+    report_update["settings"] = {key: asdict(calibration)}
+    _update_json(out.with_suffix(".json"), report_update)
+    _update_json(out.with_name(out.stem + ".tuning.json"), tuning_update)
+    print(json.dumps({**summary, "seconds": round(time.perf_counter() - t0, 1)}, indent=2))
     return 0
 
 
-def _actions(args, model, out: Path, options, t0: float) -> int:
-    """``--actions``: fit the widening at untrained actions, write the model and records."""
-    from pioneer_push_predictor.experiments import load_push_set
-    from pioneer_push_predictor.learning import save_model
-    from pioneer_push_predictor.training.actions import calibrate_untrained_actions
-
-    if not args.action_validation.exists():
-        print(f"error: no action validation set at {args.action_validation} (make it with "
-              "`pioneer-push collect --validation-set --action-range --seed 1`)")  # fmt: skip
-        return 2
-    validation = load_push_set(args.action_validation)
-    tuned, record = calibrate_untrained_actions(
-        model, validation, args.action_pushes, args.seed, options
-    )
-    info = {**tuned.info}
-    info["action_models"] = {**info.get("action_models", {}), "density": record["chosen"]}
-    tuned = replace(tuned, info=info)
-    save_model(tuned, out)
-    for path, update in (
-        (out.with_suffix(".json"), lambda d: (d.setdefault("action_models", {}).update(
-            density=record["chosen"]), d.setdefault("settings", {}).update(
-            calibration=asdict(tuned.settings.calibration)))),
-        (out.with_name(out.stem + ".tuning.json"), lambda d: d.setdefault("actions", {}).update(
-            density=record)),
-    ):  # fmt: skip
-        if path.exists():
-            data = json.loads(path.read_text(encoding="utf-8"))
-            update(data)
-            path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
-    print(json.dumps({"model": str(out), **record, "seconds": round(time.perf_counter() - t0, 1)},
-                     indent=2))  # fmt: skip
-    return 0
+def _update_json(path: Path, update: dict) -> None:
+    """Merge ``update`` into the JSON object at ``path`` one level deep (nothing when
+    there is no such file)."""
+    if not path.exists():
+        return
+    data = json.loads(path.read_text(encoding="utf-8"))
+    for k, v in update.items():
+        if isinstance(v, dict) and isinstance(data.get(k), dict):
+            data[k].update(v)
+        else:
+            data[k] = v
+    path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
 
 
 if __name__ == "__main__":

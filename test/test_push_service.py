@@ -302,3 +302,20 @@ def test_prepare_does_the_models_one_time_work_before_the_first_request(tiny_mod
     s.set_features(features, STAMP + 0.5)
     assert s.predict(_request(), STAMP + 1.0).predictor == "ro"
     assert PushService(None).prepare() == 0.0
+
+
+def test_ro_takes_its_own_calibration_and_ro3oe_the_shared_one(tiny_model, features):
+    from pioneer_push_predictor.learning import DensityCalibration
+
+    shared = DensityCalibration(1.0, 0.01, 0.02, tail_weight=0.2, tail_scale=25.0)
+    own = DensityCalibration(0.5, 0.005, 0.01, tail_weight=0.1, tail_scale=4.0)
+    base = load_model(tiny_model)
+    for ro_calibration, ro_tail in ((own, (0.1, 4.0)), (None, (0.2, 25.0))):
+        settings = replace(base.settings, calibration=shared, ro_calibration=ro_calibration)
+        s = PushService(PushPredictor(replace(base, settings=settings), BUDGET),
+                        ServiceSettings(seed=4))  # fmt: skip
+        s.set_features(features, STAMP + 0.5)
+        ro = s.predict(_request(predictor="ro"), STAMP + 1.0)
+        ro3oe = s.predict(_request(predictor="ro3oe"), STAMP + 1.0)
+        assert ro.prediction.density_tail == ro_tail  # without its own: the shared one
+        assert ro3oe.prediction.density_tail == (0.2, 25.0)

@@ -33,12 +33,22 @@ from pioneer_push_predictor.robot import Link
 @dataclass(frozen=True)
 class ModelSettings:
     """Every setting that shapes a model, stored inside the model file; ``calibration``:
-    how the improved predictors' covariances are scaled (fitted on the validation set)."""
+    how the improved predictors' covariances are scaled (fitted on the validation set, with
+    RO+3OE's predictions); ``ro_calibration``: the improved RO's own, fitted the same way
+    on its predictions (None: RO uses ``calibration``, as models calibrated before)."""
 
     contact: ContactSettings = field(default_factory=ContactSettings)
     query: QuerySettings = field(default_factory=QuerySettings)
     motion: MotionSettings = field(default_factory=MotionSettings)
     calibration: DensityCalibration = field(default_factory=DensityCalibration)
+    ro_calibration: DensityCalibration | None = None
+
+    def calibration_for(self, num_env_contacts: int) -> DensityCalibration:
+        """The density calibration of the improved RO+kOE with ``k = num_env_contacts``:
+        ``ro_calibration`` for RO alone when the model has one, else ``calibration``."""
+        if num_env_contacts == 0 and self.ro_calibration is not None:
+            return self.ro_calibration
+        return self.calibration
 
 
 @dataclass(frozen=True)

@@ -67,11 +67,13 @@ def _settings_from_dict(d: dict[str, Any]) -> ModelSettings:
     if motion.get("context_bandwidths") is not None:
         motion["context_bandwidths"] = MotionBandwidths(**motion["context_bandwidths"])
     calibration = DensityCalibration(**d.get("calibration", {}))
+    ro = d.get("ro_calibration")
     return ModelSettings(
         ContactSettings(**contact),
         QuerySettings(**d["query"]),
         MotionSettings(**motion),
         calibration,
+        None if ro is None else DensityCalibration(**ro),
     )
 
 

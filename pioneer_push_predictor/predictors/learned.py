@@ -173,7 +173,11 @@ CURVED_ENV_CONTACTS = 0
 
 def improved(searches: tuple[PushPredictor, ...], k: int) -> ProductOfExperts | FlatCurved:
     """The improved RO+kOE over :func:`improved_predictors`' searches (the curved set with
-    :data:`CURVED_ENV_CONTACTS` OE experts)."""
+    :data:`CURVED_ENV_CONTACTS` OE experts), with the density calibration of RO+kOE
+    (``ModelSettings.calibration_for``; a search with another one is replaced by a variant
+    that shares its per-shot cache)."""
+    density = searches[0].model.settings.calibration_for(k)
+    searches = tuple(s if s.density is density else s.variant(s.model, density) for s in searches)
     if len(searches) == 1:
         return ProductOfExperts(searches[0], k)
     return FlatCurved((searches[0], searches[1]), k, min(k, CURVED_ENV_CONTACTS))

@@ -55,7 +55,9 @@ from pioneer_push_predictor.training.tune import (
     ValidationResult,
     _descend,
     _summary,
+    env_contacts,
     score_validation_push,
+    with_calibration,
 )
 
 #: Candidate values of the action bandwidths (α dimensionless, σ_d and σ_v of log ratios,
@@ -213,16 +215,17 @@ def score_action_models(
     return out
 
 
-def _density_candidate(model_path: str):
-    """The improved RO+3OE on the model as it is, with an uncalibrated density (Laplace
-    covariances as they come)."""
+def _density_candidate(model_path: str, predictor: str):
+    """The improved ``predictor`` on the model as it is, with an uncalibrated density
+    (Laplace covariances as they come)."""
 
     def build():
         model = worker_cache(("model", model_path), lambda: load_model(model_path))
-        raw = replace(model, settings=replace(model.settings, calibration=DensityCalibration()))
-        return build_predictor("ro3oe", PredictorResources(model=raw, budget=TUNING_BUDGET))
+        settings = replace(model.settings, calibration=DensityCalibration(), ro_calibration=None)
+        raw = replace(model, settings=settings)
+        return build_predictor(predictor, PredictorResources(model=raw, budget=TUNING_BUDGET))
 
-    return worker_cache(("action density candidate", model_path), build)
+    return worker_cache(("action density candidate", model_path, predictor), build)
 
 
 @dataclass(frozen=True)
@@ -233,13 +236,15 @@ class ActionDensityJob:
     validation_path: str
     row: int
     seed: int
+    predictor: str = "ro3oe"
 
 
 def predict_action_density(job: ActionDensityJob) -> ValidationResult:
     """Run one :class:`ActionDensityJob` (module-level, for worker processes)."""
     return score_validation_push(
-        lambda: _density_candidate(job.model_path), job.validation_path, job.row, job.seed
-    )
+        lambda: _density_candidate(job.model_path, job.predictor),
+        job.validation_path, job.row, job.seed,
+    )  # fmt: skip
 
 
 def action_density_pushes(
@@ -248,12 +253,14 @@ def action_density_pushes(
     max_pushes: int = ACTION_DENSITY_PUSHES,
     seed: int = 0,
     options: RunOptions | None = None,
+    predictor: str = "ro3oe",
 ) -> tuple[list[ValidationResult], list[tuple[float, float, float]]]:
-    """The improved RO+3OE's predictions, with an uncalibrated density and the tuning budget
-    (as when the calibration itself is fitted), of (at most ``max_pushes``) pushes of
-    ``validation`` at actions no discrete model of ``model`` was trained on, and those
-    actions."""
+    """The improved ``predictor``'s predictions, with an uncalibrated density and the
+    tuning budget (as when the calibration itself is fitted), of (at most ``max_pushes``)
+    pushes of ``validation`` at actions no discrete model of ``model`` was trained on, and
+    those actions."""
     options = options or RunOptions()
+    env_contacts(predictor)  # a predictor with a calibration of its own
     if not action_models(model.motion_models):
         msg = "the model has no action-conditioned motion models to calibrate"
         raise TrainingError(msg)
@@ -261,7 +268,8 @@ def action_density_pushes(
     pushes = validation.training_pushes(rows)
     with tempfile.TemporaryDirectory() as tmp:
         path = str(save_model(model, Path(tmp) / "model.npz"))
-        jobs = [ActionDensityJob(path, str(validation.path), int(i), seed) for i in rows]
+        jobs = [ActionDensityJob(path, str(validation.path), int(i), seed, predictor)
+                for i in rows]  # fmt: skip
         results = run_jobs(predict_action_density, jobs, options, "action density", "push")
     kept = [
         (r, p) for r, p in zip(results, pushes, strict=True)
@@ -292,22 +300,26 @@ def calibrate_untrained_actions(
     max_pushes: int = ACTION_DENSITY_PUSHES,
     seed: int = 0,
     options: RunOptions | None = None,
+    predictor: str = "ro3oe",
 ) -> tuple[PushModel, dict]:
-    """``model`` with the widening of its density at untrained actions
-    (:class:`~pioneer_push_predictor.learning.DensityCalibration`'s
-    ``untrained_action_factor`` and ``untrained_travel_exponent``) fitted on the
-    :func:`action_density_pushes` of ``validation`` (a validation set over the action
-    range), the rest of its calibration kept; and the fit's record."""
+    """``model`` with the widening of the improved ``predictor``'s density at untrained
+    actions (:class:`~pioneer_push_predictor.learning.DensityCalibration`'s
+    ``untrained_action_factor`` and ``untrained_travel_exponent``; ``ro3oe``: of the
+    model's ``calibration``, ``ro``: of its ``ro_calibration``, made from ``calibration``
+    when it has none) fitted on the :func:`action_density_pushes` of ``validation`` (a
+    validation set over the action range), the rest of that calibration kept; and the
+    fit's record."""
     from pioneer_push_predictor.training.calibrate import fit_action_scaling
 
-    results, actions = action_density_pushes(model, validation, max_pushes, seed, options)
-    chosen, record = fit_action_scaling(
-        model.settings.calibration, *density_inputs(results, actions)
+    results, actions = action_density_pushes(
+        model, validation, max_pushes, seed, options, predictor
     )
+    base = model.settings.calibration_for(env_contacts(predictor))
+    chosen, record = fit_action_scaling(base, *density_inputs(results, actions))
     record = {"validation": str(validation.path),
               "validation_pushes": min(max_pushes, len(validation)),
-              "predictor": "ro3oe", "budget": asdict(TUNING_BUDGET), **record}  # fmt: skip
-    tuned = replace(model, settings=replace(model.settings, calibration=chosen))
+              "predictor": predictor, "budget": asdict(TUNING_BUDGET), **record}  # fmt: skip
+    tuned = replace(model, settings=with_calibration(model.settings, predictor, chosen))
     return tuned, record
 
 

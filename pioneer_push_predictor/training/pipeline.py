@@ -233,8 +233,9 @@ def train_model_file(
         for key in ("paper", "context", "actions"):
             if key in tuning:
                 report["tuning"][key] = tuning[key]["chosen"]
-        if "calibration" in tuning:
-            report["tuning"]["calibration"] = tuning["calibration"]
+        for key in ("calibration", "ro_calibration"):
+            if key in tuning:
+                report["tuning"][key] = tuning[key]
     if "action_models" in model.info:
         report["action_models"] = model.info["action_models"]
     _write_json(out.with_suffix(".json"), report)
@@ -322,6 +323,7 @@ def _tune(
             "paper": record["paper"]["chosen"],
             "context": record["context"]["chosen"],
             "calibration": record["calibration"]["chosen"],
+            "ro_calibration": record["ro_calibration"]["chosen"],
             "validation": record["validation"],
             "record": out.name.replace(".npz", ".tuning.json"),
         },
@@ -340,17 +342,20 @@ def _tune_actions(
     model: PushModel, validation: Path, inputs: TrainingInputs, out: Path, options: RunOptions
 ) -> tuple[PushModel, dict[str, Any]]:
     """Tune the action bandwidths on ``validation``, then fit the density's widening at
-    untrained actions on it; the record of both (the widening's under ``density``)."""
+    untrained actions on it, RO+3OE's and RO's; the record of all three (the widenings'
+    under ``density`` and ``ro_density``)."""
     push_set = load_push_set(validation)
     tuned, record = tune_action_bandwidths(
         model, push_set, inputs.action_tune_pushes, seed=inputs.seed, options=options
     )
     tuned, density = calibrate_untrained_actions(tuned, push_set, seed=inputs.seed,
                                                  options=options)  # fmt: skip
-    record = {**record, "density": density}
+    tuned, ro_density = calibrate_untrained_actions(tuned, push_set, seed=inputs.seed,
+                                                    options=options, predictor="ro")  # fmt: skip
+    record = {**record, "density": density, "ro_density": ro_density}
     info = {**tuned.info}
     info["action_models"] = {**info.get("action_models", {}), "tuning": record["chosen"],
-                             "density": density["chosen"],
+                             "density": density["chosen"], "ro_density": ro_density["chosen"],
                              "record": out.name.replace(".npz", ".tuning.json")}  # fmt: skip
     return replace(tuned, info=info), record
 

@@ -14,7 +14,8 @@ bandwidths (:func:`~pioneer_push_predictor.learning.with_bandwidths`), no retrai
    profile's result with the default context bandwidths, scored by the improved RO+3OE on
    the validation pushes *and* the validation shapes' pushes (so that the improved
    experts are chosen for new shapes, not only for the cube).
-3. **Density calibration**: with the chosen context profile, the improved RO+3OE predicts
+3. **Density calibration**: with the chosen context profile, the improved RO+3OE (and then
+   the improved RO, for a calibration of its own: ``ModelSettings.ro_calibration``) predicts
    the validation pushes once more and the pushes of the validation shapes
    (:mod:`~pioneer_push_predictor.experiments.shapes`: how wrong the models are on a new
    shape), and the calibration ``(scale, σ_xy, σ_yaw)`` of
@@ -50,6 +51,7 @@ from pioneer_push_predictor.experiments.trainset import PushSet, load_push_set, 
 from pioneer_push_predictor.learning import (
     CONTEXT_BANDWIDTHS,
     DensityCalibration,
+    ModelSettings,
     MotionBandwidths,
     PredictorBudget,
     PushModel,
@@ -65,6 +67,7 @@ from pioneer_push_predictor.predictors import (
     PushQuery,
     build_predictor,
 )
+from pioneer_push_predictor.training.errors import TrainingError
 
 #: Candidate values per bandwidth of the paper profile (SI units; κ dimensionless).
 GRID: dict[str, tuple[float, ...]] = {
@@ -85,9 +88,10 @@ CONTEXT_GRID: dict[str, tuple[float, ...]] = {
 TUNING_BUDGET = PredictorBudget(candidates=30, samples_per_candidate=20, iterations=20)
 
 
-def _candidate(model_path: str, bandwidths: MotionBandwidths):
-    """The predictor that scores ``bandwidths``: the improved RO+3OE when they use a context
-    (with an uncalibrated density), else the paper's RO+3OE; built once per worker."""
+def _candidate(model_path: str, bandwidths: MotionBandwidths, predictor: str = "ro3oe"):
+    """The predictor that scores ``bandwidths``: the improved ``predictor`` (RO+3OE or RO)
+    when they use a context (with an uncalibrated density), else the paper's RO+3OE; built
+    once per worker."""
 
     def build():
         model = worker_cache(("model", model_path), lambda: load_model(model_path))
@@ -97,15 +101,16 @@ def _candidate(model_path: str, bandwidths: MotionBandwidths):
                 model.settings,
                 motion=replace(model.settings.motion, context_bandwidths=bandwidths),
                 calibration=DensityCalibration(),
+                ro_calibration=None,
             )
             return build_predictor(
-                "ro3oe", replace(resources, model=replace(model, settings=settings))
+                predictor, replace(resources, model=replace(model, settings=settings))
             )
         return build_predictor(
             "ro3oe_paper", replace(resources, model=with_bandwidths(model, bandwidths))
         )
 
-    return worker_cache(("candidate", model_path, bandwidths), build)
+    return worker_cache(("candidate", model_path, bandwidths, predictor), build)
 
 
 @dataclass(frozen=True)
@@ -148,13 +153,15 @@ class ValidationJob:
     bandwidths: MotionBandwidths
     row: int
     seed: int
+    predictor: str = "ro3oe"
 
 
 def predict_validation(job: ValidationJob) -> ValidationResult:
     """Run one :class:`ValidationJob` (module-level, for worker processes)."""
     return score_validation_push(
-        lambda: _candidate(job.model_path, job.bandwidths), job.validation_path, job.row, job.seed
-    )
+        lambda: _candidate(job.model_path, job.bandwidths, job.predictor),
+        job.validation_path, job.row, job.seed,
+    )  # fmt: skip
 
 
 def score_validation_push(
@@ -182,13 +189,15 @@ class ShapeJob:
     push: PushRecord
     row: int
     seed: int
+    predictor: str = "ro3oe"
 
 
 def predict_shape(job: ShapeJob) -> ValidationResult:
     """Run one :class:`ShapeJob` (module-level, for worker processes)."""
     p = job.push
     query = PushQuery(job.shot.features, p.link, p.link_pose, p.action, robot_pose=p.robot_start)
-    return _score(_candidate(job.model_path, job.bandwidths), query, p.object_start,
+    candidate = _candidate(job.model_path, job.bandwidths, job.predictor)
+    return _score(candidate, query, p.object_start,
                   p.object_end, job.row,
                   np.random.default_rng([job.seed, 13, job.row]))  # fmt: skip
 
@@ -240,16 +249,19 @@ class _Validation:
         self.options = options
         self.shapes = tuple(shapes)
 
-    def results(self, bandwidths: MotionBandwidths):
+    def results(self, bandwidths: MotionBandwidths, predictor: str = "ro3oe"):
         jobs = [
-            ValidationJob(self.model_path, self.validation_path, bandwidths, i, self.seed)
+            ValidationJob(
+                self.model_path, self.validation_path, bandwidths, i, self.seed, predictor
+            )
             for i in self.rows
         ]
         return run_jobs(predict_validation, jobs, self.options, "validation", "push")
 
-    def shape_results(self, bandwidths: MotionBandwidths):
+    def shape_results(self, bandwidths: MotionBandwidths, predictor: str = "ro3oe"):
         jobs = [
-            ShapeJob(self.model_path, bandwidths, sp.shot, push, 1000 * i + j, self.seed)
+            ShapeJob(self.model_path, bandwidths, sp.shot, push, 1000 * i + j, self.seed,
+                     predictor)
             for i, sp in enumerate(self.shapes) for j, push in enumerate(sp.pushes)
         ]  # fmt: skip
         return run_jobs(predict_shape, jobs, self.options, "validation shapes", "push")
@@ -340,23 +352,28 @@ def adopt_tuning(model: PushModel, tuned: PushModel) -> PushModel:
         motion=replace(out.settings.motion,
                        context_bandwidths=tuned.settings.motion.context_bandwidths),
         calibration=tuned.settings.calibration,
+        ro_calibration=tuned.settings.ro_calibration,
     )  # fmt: skip
     return replace(out, settings=settings)
 
 
-def _calibrate(val: _Validation, context: MotionBandwidths) -> tuple[DensityCalibration, dict]:
-    """The density calibration of the improved predictors with bandwidths ``context``,
-    fitted on ``val``'s validation pushes and shape pushes, and its record."""
+def _calibrate(
+    val: _Validation, context: MotionBandwidths, predictor: str = "ro3oe"
+) -> tuple[DensityCalibration, dict]:
+    """The density calibration of the improved ``predictor`` (``ro3oe``: the model's
+    ``calibration``; ``ro``: its ``ro_calibration``) with bandwidths ``context``, fitted on
+    ``val``'s validation pushes and shape pushes, and its record."""
     from pioneer_push_predictor.training.calibrate import fit_calibration
 
-    results = [r for r in val.results(context) if r.d_norm is not None]
-    shape_results = [r for r in val.shape_results(context) if r.d_norm is not None]
+    results = [r for r in val.results(context, predictor) if r.d_norm is not None]
+    shape_results = [r for r in val.shape_results(context, predictor) if r.d_norm is not None]
     both = results + shape_results
     calibration, fit = fit_calibration(
         [r.truth for r in both], [r.means for r in both],
         [r.log_likelihoods for r in both], [r.laplace for r in both],
         [r.deficit for r in both],
     )  # fmt: skip
+    fit["predictor"] = predictor
     fit["validation_pushes"] = len(results)
     fit["shape_pushes"] = {sp.name: len(sp.pushes) for sp in val.shapes}
     fit["shape_d_norm_mean"] = _summary(shape_results)["d_norm_mean"]
@@ -370,8 +387,10 @@ def recalibrate_model(
     seed: int = 0,
     options: RunOptions | None = None,
     shapes: Sequence[ShapePushes] | None = None,
+    predictor: str = "ro3oe",
 ) -> tuple[PushModel, dict]:
-    """``model`` (already tuned) with its density calibration fitted again, on the same
+    """``model`` (already tuned) with the density calibration of the improved ``predictor``
+    (``ro3oe``: ``calibration``, ``ro``: ``ro_calibration``) fitted again, on the same
     pushes as :func:`tune_model` fits it (same ``max_pushes``, ``seed`` and ``shapes``),
     and the calibration's record: what :func:`tune_model` would give when only the
     calibration changed (the bandwidths do not depend on it). The widening at untrained
@@ -382,15 +401,39 @@ def recalibrate_model(
     if shapes is None:
         shapes = shape_pushes(model, seed=seed, options=options)
     with _validation_run(model, validation, max_pushes, seed, options, shapes) as val:
-        calibration, fit = _calibrate(val, model.settings.motion.context_bandwidths)
-    old = model.settings.calibration
+        calibration, fit = _calibrate(val, model.settings.motion.context_bandwidths, predictor)
+    old = model.settings.calibration_for(env_contacts(predictor))
     calibration = replace(
         calibration,
         untrained_action_factor=old.untrained_action_factor,
         untrained_travel_exponent=old.untrained_travel_exponent,
     )
-    tuned = replace(model, settings=replace(model.settings, calibration=calibration))
+    tuned = replace(model, settings=with_calibration(model.settings, predictor, calibration))
     return tuned, {"chosen": asdict(calibration), **fit}
+
+
+#: The improved predictors that have a density calibration of their own, by OE experts.
+CALIBRATED = {"ro3oe": 3, "ro": 0}
+
+
+def env_contacts(predictor: str) -> int:
+    """The OE experts of an improved predictor with a calibration of its own
+    (:data:`CALIBRATED`); :class:`TrainingError` for any other name."""
+    if predictor not in CALIBRATED:
+        msg = f"no density calibration of its own for {predictor!r}; one of {sorted(CALIBRATED)}"
+        raise TrainingError(msg)
+    return CALIBRATED[predictor]
+
+
+def with_calibration(
+    settings: ModelSettings, predictor: str, calibration: DensityCalibration
+) -> ModelSettings:
+    """``settings`` with ``calibration`` as the improved ``predictor``'s (``ro3oe``:
+    ``calibration``, shared by RO+5OE and by RO without its own; ``ro``:
+    ``ro_calibration``)."""
+    if env_contacts(predictor) == 0:
+        return replace(settings, ro_calibration=calibration)
+    return replace(settings, calibration=calibration)
 
 
 def tune_model(
@@ -420,11 +463,13 @@ def tune_model(
             val, ctx_start, {**CONTEXT_GRID, **GRID}, options.progress, with_shapes=True
         )
         calibration, fit = _calibrate(val, context)
+        ro_calibration, ro_fit = _calibrate(val, context, "ro")
     tuned = with_bandwidths(model, paper)
     settings = replace(
         tuned.settings,
         motion=replace(tuned.settings.motion, context_bandwidths=context),
         calibration=calibration,
+        ro_calibration=ro_calibration,
     )
     tuned = replace(tuned, settings=settings)
     record = {
@@ -436,5 +481,6 @@ def tune_model(
         "context": {"predictor": "ro3oe", "start": asdict(ctx_start), "chosen": asdict(context),
                     "trials": context_trials},
         "calibration": {"chosen": asdict(calibration), **fit},
+        "ro_calibration": {"chosen": asdict(ro_calibration), **ro_fit},
     }  # fmt: skip
     return tuned, record

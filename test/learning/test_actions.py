@@ -284,7 +284,7 @@ def test_the_density_widens_at_untrained_actions_only(conditioned, tmp_path):
     models = [replace(conditioned, settings=replace(conditioned.settings, calibration=c))
               for c in (plain, wide)]  # fmt: skip
     models[1] = load_model(save_model(models[1], tmp_path / "wide.npz"))
-    assert models[1].settings.calibration == wide
+    assert models[1].settings.calibration == wide and models[1].settings.ro_calibration is None
     features, _ = synthetic_cube_shot(6)
     link_pose = PushPredictor(conditioned).query_poses(features, "front", 1).link_poses[0]
     untrained = Action(0.2, 0.0, 4.0)  # 0.8 m: k = 4 · 2^1.5
@@ -296,3 +296,14 @@ def test_the_density_widens_at_untrained_actions_only(conditioned, tmp_path):
                  query, np.random.default_rng(2)) for m in models]  # fmt: skip
         np.testing.assert_array_equal(p[0].object_poses, p[1].object_poses)
         np.testing.assert_allclose(p[1].covariances, k * p[0].covariances, rtol=1e-9)
+
+
+def test_an_ro_calibration_survives_the_model_file_and_is_ros_alone(conditioned, tmp_path):
+    from pioneer_push_predictor.learning import DensityCalibration
+
+    shared, own = DensityCalibration(2.0, 0.01, 0.02), DensityCalibration(0.5, 0.001, 0.005)
+    settings = replace(conditioned.settings, calibration=shared, ro_calibration=own)
+    model = load_model(save_model(replace(conditioned, settings=settings), tmp_path / "m.npz"))
+    assert model.settings.ro_calibration == own and model.settings.calibration == shared
+    assert model.settings.calibration_for(0) == own
+    assert model.settings.calibration_for(3) == model.settings.calibration_for(5) == shared
