@@ -2,11 +2,13 @@
 
 Two validation sets over the action range (``pioneer-push collect --validation-set
 --action-range``, seeds 1 and 2: the same training-cube shots, other contacts and
-actions), each predicted by the shipped model's improved RO+3OE with the raw Laplace
-covariances (:func:`~pioneer_push_predictor.training.actions.action_density_pushes`). The
-widening is fitted on each and scored on the *other*: cover50, cover90 and mean NLL in
-total and per travel band, beside the model's calibration without the widening. Only
-validation data is used. Writes ``calibration_check.json`` under ``--out``.
+actions), each predicted by the shipped model's improved RO+3OE (``--predictor ro``: RO)
+with the raw Laplace covariances
+(:func:`~pioneer_push_predictor.training.actions.action_density_pushes`). The widening is
+fitted on each and scored on the *other*: cover50, cover90 and mean NLL in total and per
+travel band, beside the model's calibration without the widening. Only validation data
+is used. Writes ``calibration_check.json`` (RO: ``calibration_check_ro.json``) under
+``--out``.
 
     PYTHONPATH=$PWD python scripts/action_calibration_check.py --workers 2
 """
@@ -43,6 +45,7 @@ def main() -> int:
     parser.add_argument("--pushes", type=int, default=ACTION_DENSITY_PUSHES)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--predictor", choices=("ro3oe", "ro"), default="ro3oe")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "actions")
     args = parser.parse_args()
     for path in args.validation:
@@ -52,17 +55,17 @@ def main() -> int:
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
     model = load_model(args.model)
-    unit = replace(model.settings.calibration, untrained_action_factor=1.0,
-                   untrained_travel_exponent=0.0)  # fmt: skip
+    base = model.settings.calibration_for(0 if args.predictor == "ro" else 3)
+    unit = replace(base, untrained_action_factor=1.0, untrained_travel_exponent=0.0)
     draws = []
     for path in args.validation:
         results, actions = action_density_pushes(
-            model, load_push_set(path), args.pushes, args.seed, options
+            model, load_push_set(path), args.pushes, args.seed, options, args.predictor
         )
         draws.append(density_inputs(results, actions))
     checks = []
     for fit_on, score_on in ((0, 1), (1, 0)):
-        chosen, _ = fit_action_scaling(model.settings.calibration, *draws[fit_on])
+        chosen, _ = fit_action_scaling(base, *draws[fit_on])
         checks.append({
             "fitted_on": str(args.validation[fit_on]),
             "scored_on": str(args.validation[score_on]),
@@ -71,10 +74,12 @@ def main() -> int:
             "without_widening": score_action_density(unit, *draws[score_on]),
             "with_widening": score_action_density(chosen, *draws[score_on]),
         })  # fmt: skip
-    record = {"model": str(args.model), "pushes": args.pushes, "seed": args.seed,
+    record = {"model": str(args.model), "predictor": args.predictor, "pushes": args.pushes,
+              "seed": args.seed,
               "checks": checks, "seconds": round(time.perf_counter() - t0, 1)}  # fmt: skip
     args.out.mkdir(parents=True, exist_ok=True)
-    path = args.out / "calibration_check.json"
+    suffix = "" if args.predictor == "ro3oe" else f"_{args.predictor}"
+    path = args.out / f"calibration_check{suffix}.json"
     path.write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
     for c in checks:
         a, b = c["without_widening"], c["with_widening"]
