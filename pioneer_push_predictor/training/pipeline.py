@@ -323,7 +323,6 @@ def _tune(
             "paper": record["paper"]["chosen"],
             "context": record["context"]["chosen"],
             "calibration": record["calibration"]["chosen"],
-            "ro_calibration": record["ro_calibration"]["chosen"],
             "validation": record["validation"],
             "record": out.name.replace(".npz", ".tuning.json"),
         },
@@ -342,20 +341,17 @@ def _tune_actions(
     model: PushModel, validation: Path, inputs: TrainingInputs, out: Path, options: RunOptions
 ) -> tuple[PushModel, dict[str, Any]]:
     """Tune the action bandwidths on ``validation``, then fit the density's widening at
-    untrained actions on it, RO+3OE's and RO's; the record of all three (the widenings'
-    under ``density`` and ``ro_density``)."""
+    untrained actions on it; the record of both (the widening's under ``density``)."""
     push_set = load_push_set(validation)
     tuned, record = tune_action_bandwidths(
         model, push_set, inputs.action_tune_pushes, seed=inputs.seed, options=options
     )
     tuned, density = calibrate_untrained_actions(tuned, push_set, seed=inputs.seed,
                                                  options=options)  # fmt: skip
-    tuned, ro_density = calibrate_untrained_actions(tuned, push_set, seed=inputs.seed,
-                                                    options=options, predictor="ro")  # fmt: skip
-    record = {**record, "density": density, "ro_density": ro_density}
+    record = {**record, "density": density}
     info = {**tuned.info}
     info["action_models"] = {**info.get("action_models", {}), "tuning": record["chosen"],
-                             "density": density["chosen"], "ro_density": ro_density["chosen"],
+                             "density": density["chosen"],
                              "record": out.name.replace(".npz", ".tuning.json")}  # fmt: skip
     return replace(tuned, info=info), record
 

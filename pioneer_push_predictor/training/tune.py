@@ -14,8 +14,7 @@ bandwidths (:func:`~pioneer_push_predictor.learning.with_bandwidths`), no retrai
    profile's result with the default context bandwidths, scored by the improved RO+3OE on
    the validation pushes *and* the validation shapes' pushes (so that the improved
    experts are chosen for new shapes, not only for the cube).
-3. **Density calibration**: with the chosen context profile, the improved RO+3OE (and then
-   the improved RO, for a calibration of its own: ``ModelSettings.ro_calibration``) predicts
+3. **Density calibration**: with the chosen context profile, the improved RO+3OE predicts
    the validation pushes once more and the pushes of the validation shapes
    (:mod:`~pioneer_push_predictor.experiments.shapes`: how wrong the models are on a new
    shape), and the calibration ``(scale, σ_xy, σ_yaw)`` of
@@ -463,13 +462,11 @@ def tune_model(
             val, ctx_start, {**CONTEXT_GRID, **GRID}, options.progress, with_shapes=True
         )
         calibration, fit = _calibrate(val, context)
-        ro_calibration, ro_fit = _calibrate(val, context, "ro")
     tuned = with_bandwidths(model, paper)
     settings = replace(
         tuned.settings,
         motion=replace(tuned.settings.motion, context_bandwidths=context),
         calibration=calibration,
-        ro_calibration=ro_calibration,
     )
     tuned = replace(tuned, settings=settings)
     record = {
@@ -481,6 +478,5 @@ def tune_model(
         "context": {"predictor": "ro3oe", "start": asdict(ctx_start), "chosen": asdict(context),
                     "trials": context_trials},
         "calibration": {"chosen": asdict(calibration), **fit},
-        "ro_calibration": {"chosen": asdict(ro_calibration), **ro_fit},
     }  # fmt: skip
     return tuned, record

@@ -78,10 +78,9 @@ def test_tuning_picks_from_the_grid_and_records_it(tiny_set, tmp_path, monkeypat
     assert model.settings.motion.bandwidths.object_sigma == 0.0
     assert model.settings.motion.context_bandwidths.object_sigma == context["object_sigma"]
     assert model.settings.calibration.sigma_xy == calibration["sigma_xy"]
-    # RO's own calibration, fitted on RO's predictions of the same pushes.
-    ro = record["ro_calibration"]
-    assert ro["predictor"] == "ro" and record["calibration"]["predictor"] == "ro3oe"
-    assert model.settings.ro_calibration.sigma_xy == ro["chosen"]["sigma_xy"]
+    # One calibration, RO+3OE's, shared by RO (RO's own is fitted only on request).
+    assert record["calibration"]["predictor"] == "ro3oe"
+    assert "ro_calibration" not in record and model.settings.ro_calibration is None
     assert all(m.bandwidths.motion_kappa == 300.0 for m in model.motion_models)
     assert model.info["tuning"]["paper"] == paper
 
@@ -193,10 +192,4 @@ def test_action_bandwidths_are_tuned_on_the_validation_set(
     widening = (cal.untrained_action_factor, cal.untrained_travel_exponent)
     assert tuple(density["chosen"].values()) == widening
     assert density["pushes"] >= 5 and density["after"]["nll"] <= density["before"]["nll"]
-    # And RO's own, on RO's predictions, into its own calibration.
-    ro = load_model(out).settings.ro_calibration
-    assert record["ro_density"]["predictor"] == "ro" and ro is not None
-    assert tuple(record["ro_density"]["chosen"].values()) == (
-        ro.untrained_action_factor,
-        ro.untrained_travel_exponent,
-    )
+    assert "ro_density" not in record and load_model(out).settings.ro_calibration is None
