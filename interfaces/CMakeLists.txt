@@ -3,6 +3,7 @@ project(pioneer_push_predictor_interfaces C CXX)
 
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(nav_msgs REQUIRED)
 find_package(action_msgs REQUIRED)
@@ -11,7 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/PredictPush.srv"
   "srv/ResetWorld.srv"
   "action/ExecutePush.action"
-  DEPENDENCIES geometry_msgs nav_msgs action_msgs
+  DEPENDENCIES builtin_interfaces geometry_msgs nav_msgs action_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -242,8 +242,10 @@ class PredictAnswer:
 
 @dataclass(frozen=True)
 class ResetResult:
-    """A done reset: the client's clock just before the request (``stamp``) and the
-    driver's message (what it placed, with which friction)."""
+    """A done reset: the stamp of the new world's first messages (``stamp``: every message
+    stamped at or after it is of the new world; from a driver that does not say, the
+    client's clock just before the request) and the driver's message (what it placed,
+    with which friction)."""
 
     stamp: float
     message: str
@@ -534,10 +536,10 @@ class ChainClient:
         timeout: float | None = None,
     ) -> ResetResult:
         """Reset the fake driver's world (``object_name``: library name or file; friction
-        ≤ 0 samples one). The result's ``stamp`` is the clock just before the request:
-        messages stamped later are of the new world when the driver's camera shoots only
-        on resets (with periodic shots, one may be taken before the reset is done). Raises
-        :class:`NoAnswerError`, or :class:`RefusedError` with the driver's reason."""
+        ≤ 0 samples one). The result's ``stamp`` is the driver's stamp of the new world's
+        first messages: odometry, ground truth, camera shots and features stamped at or
+        after it are of the new world. Raises :class:`NoAnswerError`, or
+        :class:`RefusedError` with the driver's reason."""
         timeout = self._wait(timeout)
         name = self.names.reset
         request = ResetWorld.Request(
@@ -554,7 +556,8 @@ class ChainClient:
         if not response.success:
             msg = f"{name} refused: {response.message}"
             raise RefusedError(msg, message=response.message)
-        return ResetResult(before, response.message)
+        stamp = conv.time_from_msg(response.stamp)
+        return ResetResult(stamp if stamp > 0.0 else before, response.message)
 
     def predict(
         self, request: PredictPush.Request, *, after: float | None = None,

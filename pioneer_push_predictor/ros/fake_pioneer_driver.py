@@ -573,11 +573,18 @@ class FakePioneerDriver(Node):
             self._world = world
             self._rng = rng
             self._last_cmd_time = -np.inf
+            # The reset takes one control step of the driver's clock, so that the new
+            # world's first stamp is later than every stamp of the old world (the
+            # response's stamp: what a caller waits for).
+            self._sim_time += CONTROL_DT
             if self._pacer is not None:
                 # The new world starts at rest now: skip the lag instead of simulating it.
                 self._sim_time = max(self._sim_time, self._pacer.target(steady))
                 self._pacer.anchor(steady, self._sim_time)
+            if self._clock_pub is not None:
+                self._clock_pub.publish(ClockMsg(clock=conv.time_to_msg(self._sim_time)))
             self._next_odom = self._sim_time
+            response.stamp = self._stamp()
             self._publish_state(camera=True)
         response.success = True
         response.message = f"placed {world.spec.name!r} with friction {world.friction:.3f}"

@@ -151,11 +151,18 @@ class PushExecutor(Node):
 
         return callback
 
-    def _wait_fresh(self, store: _Latest, after: float, timeout: float) -> Any:
-        """The first message of ``store`` received after ``after`` (steady s), or None."""
+    def _wait_fresh(self, store: _Latest, after: float, timeout: float, stamp: float = 0.0) -> Any:
+        """The first message of ``store`` received after ``after`` (steady s) and stamped
+        at or after ``stamp`` (s; 0: any stamp), or None."""
+
+        def fresh() -> bool:
+            if store.received <= after:
+                return False
+            return stamp <= 0.0 or conv.time_from_msg(store.msg.header.stamp) >= stamp
+
         with self._lock:
-            self._lock.wait_for(lambda: store.received > after, timeout)
-            return store.msg if store.received > after else None
+            self._lock.wait_for(fresh, timeout)
+            return store.msg if fresh() else None
 
     # ------------------------------------------------------------------ goals
 
@@ -317,10 +324,13 @@ class PushExecutor(Node):
             reply = future.result()
             if not reply.success:
                 raise GoalFailedError(R.START_FAILED, f"cannot start there: {reply.message}")
-            # The push starts from the new world: wait for its odometry and object pose.
-            self._wait_fresh(self._odom, before, RESET_TIMEOUT_S)
+            # The push starts from the new world: wait for its odometry and object pose
+            # (stamped at or after the reset's stamp: an old-world message may still arrive
+            # after the request went out).
+            stamp = conv.time_from_msg(reply.stamp)
+            self._wait_fresh(self._odom, before, RESET_TIMEOUT_S, stamp)
             if self._object.count:
-                self._wait_fresh(self._object, before, RESET_TIMEOUT_S)
+                self._wait_fresh(self._object, before, RESET_TIMEOUT_S, stamp)
             return
         with self._lock:
             odom = self._odom.msg

@@ -178,3 +178,39 @@ def test_client_resets_the_driver_and_executes_a_push(ros):
         # The client's own streams saw the same world.
         odom = client.wait_stamped(Stream.ODOM, reset.stamp)
         assert conv.pose_from_msg(odom.pose.pose)[0] > 0.66
+
+
+def test_the_reset_stamp_divides_the_old_world_from_the_new(ros):
+    """Every ground-truth message stamped at or after a reset's stamp shows the new world,
+    every one stamped before it the old: a caller that waits for the stamp never gets an
+    old-world pose, however late that message arrives."""
+    from geometry_msgs.msg import PoseStamped
+
+    overrides = [Parameter("odom_rate", value=50.0), Parameter("camera_rate", value=0.0)]
+    ros.add(FakePioneerDriver(context=ros.context, parameter_overrides=overrides))
+    seen: list[tuple[float, float]] = []  # (stamp, object x)
+    lock = threading.Lock()
+
+    def keep(msg: PoseStamped) -> None:
+        with lock:
+            seen.append((conv.time_from_msg(msg.header.stamp), msg.pose.position.x))
+
+    listener = ros.add(rclpy.create_node("truth_listener", context=ros.context))
+    with ChainClient(ros.context, name="client_stamp_test", streams=(Stream.GROUND_TRUTH,),
+                     timeout=TIMEOUT_S) as client:  # fmt: skip
+        listener.create_subscription(PoseStamped, client.names.of(Stream.GROUND_TRUTH), keep, 50)
+        client.wait_for_servers((Service.RESET,))
+        robot = make_pose([0.0, 0.0, 0.0])
+        resets = []
+        for x in (1.0, 1.3, 1.1):
+            resets.append((client.reset("", make_pose([x, 0.0, 0.0]), robot, seed=1), x))
+            assert client.truth_after(resets[-1][0].stamp)[0] == pytest.approx(x, abs=1e-3)
+        time.sleep(0.3)  # late messages of the last world
+    stamps = [r.stamp for r, _ in resets]
+    assert stamps == sorted(stamps) and len(set(stamps)) == len(stamps), stamps
+    with lock:
+        got = list(seen)
+    for (reset, x), end in zip(resets, [*stamps[1:], math.inf], strict=True):
+        mine = [gx for stamp, gx in got if reset.stamp <= stamp < end]
+        assert mine, f"no ground truth stamped in [{reset.stamp}, {end})"
+        np.testing.assert_allclose(mine, x, atol=1e-3)
