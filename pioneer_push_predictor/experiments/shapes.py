@@ -27,7 +27,7 @@ from pioneer_push_predictor.experiments.pushes import (
 )
 from pioneer_push_predictor.experiments.runner import RunOptions
 from pioneer_push_predictor.experiments.shot import Shot, object_pose_on_ground, take_shot
-from pioneer_push_predictor.learning import PushModel
+from pioneer_push_predictor.learning import ACTION_RANGES, Action, PushModel
 from pioneer_push_predictor.sim import World, load_object
 
 #: Where the validation shapes' files are.
@@ -68,8 +68,6 @@ def shape_pushes(
     them (one :class:`ShapePushes` per shot; the first is the single shot's); with
     ``actions_per_contact`` > 0, each contact is pushed with that many actions drawn from
     its link's range (:data:`~pioneer_push_predictor.learning.ACTION_RANGES`) instead."""
-    from pioneer_push_predictor.learning import ACTION_RANGES, Action
-
     out = []
     for i, obj in enumerate(objects if objects is not None else validation_objects()):
         spec = load_object(str(obj))

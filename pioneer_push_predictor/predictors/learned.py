@@ -177,7 +177,7 @@ def improved(searches: tuple[PushPredictor, ...], k: int) -> ProductOfExperts | 
     (``ModelSettings.calibration_for``; a search with another one is replaced by a variant
     that shares its per-shot cache)."""
     density = searches[0].model.settings.calibration_for(k)
-    searches = tuple(s if s.density is density else s.variant(s.model, density) for s in searches)
+    searches = tuple(s if s.density == density else s.variant(s.model, density) for s in searches)
     if len(searches) == 1:
         return ProductOfExperts(searches[0], k)
     return FlatCurved((searches[0], searches[1]), k, min(k, CURVED_ENV_CONTACTS))

@@ -24,7 +24,8 @@ from __future__ import annotations
 
 import tempfile
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -52,11 +53,12 @@ from pioneer_push_predictor.predictors import PredictorResources, build_predicto
 from pioneer_push_predictor.training.errors import TrainingError
 from pioneer_push_predictor.training.tune import (
     TUNING_BUDGET,
+    ValidationJob,
     ValidationResult,
     _descend,
     _summary,
     env_contacts,
-    score_validation_push,
+    predict_validation,
     with_calibration,
 )
 
@@ -148,24 +150,6 @@ def _candidate(model_path: str, bandwidths: ActionBandwidths):
     return worker_cache(("action candidate", model_path, bandwidths), build)
 
 
-@dataclass(frozen=True)
-class ActionValidationJob:
-    """Predict validation push ``row`` under action ``bandwidths``."""
-
-    model_path: str
-    validation_path: str
-    bandwidths: ActionBandwidths
-    row: int
-    seed: int
-
-
-def predict_action_validation(job: ActionValidationJob) -> ValidationResult:
-    """Run one :class:`ActionValidationJob` (module-level, for worker processes)."""
-    return score_validation_push(
-        lambda: _candidate(job.model_path, job.bandwidths), job.validation_path, job.row, job.seed
-    )
-
-
 class _ActionValidation:
     """Scores action bandwidths on fixed validation rows."""
 
@@ -177,11 +161,9 @@ class _ActionValidation:
         self.options = options
 
     def results(self, bandwidths: ActionBandwidths) -> list[ValidationResult]:
-        jobs = [
-            ActionValidationJob(self.model_path, self.validation_path, bandwidths, i, self.seed)
-            for i in self.rows
-        ]
-        return run_jobs(predict_action_validation, jobs, self.options, "validation", "push")
+        candidate = partial(_candidate, self.model_path, bandwidths)
+        jobs = [ValidationJob(candidate, self.validation_path, i, self.seed) for i in self.rows]
+        return run_jobs(predict_validation, jobs, self.options, "validation", "push")
 
     def score(self, bandwidths: ActionBandwidths, with_shapes: bool = False) -> dict:
         del with_shapes  # the validation shapes score the motion profiles, not these
@@ -228,25 +210,6 @@ def _density_candidate(model_path: str, predictor: str):
     return worker_cache(("action density candidate", model_path, predictor), build)
 
 
-@dataclass(frozen=True)
-class ActionDensityJob:
-    """Predict validation push ``row`` with an uncalibrated density."""
-
-    model_path: str
-    validation_path: str
-    row: int
-    seed: int
-    predictor: str = "ro3oe"
-
-
-def predict_action_density(job: ActionDensityJob) -> ValidationResult:
-    """Run one :class:`ActionDensityJob` (module-level, for worker processes)."""
-    return score_validation_push(
-        lambda: _density_candidate(job.model_path, job.predictor),
-        job.validation_path, job.row, job.seed,
-    )  # fmt: skip
-
-
 def action_density_pushes(
     model: PushModel,
     validation: PushSet,
@@ -268,9 +231,9 @@ def action_density_pushes(
     pushes = validation.training_pushes(rows)
     with tempfile.TemporaryDirectory() as tmp:
         path = str(save_model(model, Path(tmp) / "model.npz"))
-        jobs = [ActionDensityJob(path, str(validation.path), int(i), seed, predictor)
-                for i in rows]  # fmt: skip
-        results = run_jobs(predict_action_density, jobs, options, "action density", "push")
+        candidate = partial(_density_candidate, path, predictor)
+        jobs = [ValidationJob(candidate, str(validation.path), int(i), seed) for i in rows]
+        results = run_jobs(predict_validation, jobs, options, "action density", "push")
     kept = [
         (r, p) for r, p in zip(results, pushes, strict=True)
         if r.d_norm is not None and r.laplace is not None

@@ -30,10 +30,12 @@ Contact-model bandwidths (which shape the query density) are not tuned.
 from __future__ import annotations
 
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, replace
+from functools import partial
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -144,23 +146,19 @@ def _score(predictor, query: PushQuery, start, end, row: int, rng) -> Validation
 
 @dataclass(frozen=True)
 class ValidationJob:
-    """Predict validation push ``row`` with the model file at ``model_path`` under
-    ``bandwidths`` (:func:`_candidate`)."""
+    """Predict validation push ``row`` with the predictor ``candidate()`` returns: a
+    module-level function with its arguments bound (``functools.partial``, so the job
+    pickles for worker processes), e.g. :func:`_candidate`, that builds it once per worker."""
 
-    model_path: str
+    candidate: Callable[[], Any]
     validation_path: str
-    bandwidths: MotionBandwidths
     row: int
     seed: int
-    predictor: str = "ro3oe"
 
 
 def predict_validation(job: ValidationJob) -> ValidationResult:
     """Run one :class:`ValidationJob` (module-level, for worker processes)."""
-    return score_validation_push(
-        lambda: _candidate(job.model_path, job.bandwidths, job.predictor),
-        job.validation_path, job.row, job.seed,
-    )  # fmt: skip
+    return score_validation_push(job.candidate, job.validation_path, job.row, job.seed)
 
 
 def score_validation_push(
@@ -249,12 +247,8 @@ class _Validation:
         self.shapes = tuple(shapes)
 
     def results(self, bandwidths: MotionBandwidths, predictor: str = "ro3oe"):
-        jobs = [
-            ValidationJob(
-                self.model_path, self.validation_path, bandwidths, i, self.seed, predictor
-            )
-            for i in self.rows
-        ]
+        candidate = partial(_candidate, self.model_path, bandwidths, predictor)
+        jobs = [ValidationJob(candidate, self.validation_path, i, self.seed) for i in self.rows]
         return run_jobs(predict_validation, jobs, self.options, "validation", "push")
 
     def shape_results(self, bandwidths: MotionBandwidths, predictor: str = "ro3oe"):
