@@ -58,13 +58,19 @@ def _queries(world_kind: str, seed: int) -> list[PushQuery]:
     return out
 
 
-def _predictor(name: str, resources: PredictorResources, timestep: float | None):
-    """The registry's ``name`` predictor, or with rollouts of ``timestep`` s."""
-    if timestep is None:
+def _predictor(
+    name: str, resources: PredictorResources, timestep: float | None, members: int | None
+):
+    """The registry's ``name`` predictor, or with rollouts of ``timestep`` s and an ensemble
+    of ``members``."""
+    if timestep is None and members is None:
         return build_predictor(name, resources)
     from pioneer_push_predictor.predictors.hybrid import HybridPredictor, HybridSettings
 
-    physics = PhysicsSettings(timestep=timestep, threads=resources.sim_threads)
+    given = {"timestep": timestep, "members": members}
+    physics = PhysicsSettings(
+        threads=resources.sim_threads, **{k: v for k, v in given.items() if v is not None}
+    )
     if name == "physics":
         return PhysicsPredictor(physics)
     assert resources.model is not None
@@ -79,6 +85,7 @@ def main() -> None:
     parser.add_argument(
         "--timestep", type=float, help="physics step of the rollouts (s; default: the predictor's)"
     )
+    parser.add_argument("--members", type=int, help="ensemble size (default: the predictor's)")
     parser.add_argument(
         "--threads", type=int, default=1, help="threads of the rollouts (default 1: one core)"
     )
@@ -94,7 +101,7 @@ def main() -> None:
             "load_average": list(os.getloadavg()),
         },
         "settings": {
-            "members": PhysicsSettings().members,
+            "members": args.members or PhysicsSettings().members,
             "timestep": args.timestep or PhysicsSettings().timestep,
             "threads": args.threads,
         },
@@ -113,7 +120,7 @@ def main() -> None:
     for world_kind in ("nominal", "perturbed"):
         queries = _queries(world_kind, args.seed)
         for name in ("physics", "hybrid"):
-            predictor = _predictor(name, resources, args.timestep)
+            predictor = _predictor(name, resources, args.timestep, args.members)
             cpu, wall, recon, sim = [], [], [], []
             for k, query in enumerate(queries):
                 rng = np.random.default_rng([args.seed, k])

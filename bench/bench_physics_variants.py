@@ -1,10 +1,11 @@
 """What the physics predictor's cost is made of, and what cheaper settings would cost in outcome.
 
 On ``bench_physics.py``'s nominal-world queries: CPU seconds per ensemble (``simulate``)
-with the shipped settings and with variants — solver tolerance 1e-6, at most 10 solver
-iterations, a 10 ms step, 8 members, a 10 ms step with 8 members — and how far each
-variant's mean ensemble outcome moves from the shipped settings' (same hidden-physics draws
-per query), plus MuJoCo's own timers of one member's push (µs per step, by stage).
+with the shipped settings and with variants — other physics steps and ensemble sizes, a
+tighter solver tolerance, fewer solver iterations — taking turns on each query, their
+cost relative to the shipped settings', and how far each variant's mean ensemble outcome
+moves from the shipped settings' (same hidden-physics draws per query), plus MuJoCo's own
+timers of one member's push (µs per step, by stage).
 
     PYTHONPATH=$PWD python bench/bench_physics_variants.py
 """
@@ -32,7 +33,7 @@ from bench_physics import _queries  # noqa: E402
 from pioneer_push_predictor.predictors.physics import PhysicsPredictor, PhysicsSettings  # noqa: E402
 
 
-def _run(settings: PhysicsSettings, queries, solver: dict | None = None):
+def _predictor(settings: PhysicsSettings, solver: dict | None = None) -> PhysicsPredictor:
     predictor = PhysicsPredictor(settings)
     if solver:
         original = predictor._ensemble
@@ -44,14 +45,24 @@ def _run(settings: PhysicsSettings, queries, solver: dict | None = None):
             return ensemble
 
         predictor._ensemble = patched  # type: ignore[method-assign]
-    means, cpu = [], []
+    return predictor
+
+
+def _run_all(variants: dict, queries) -> dict:
+    """Per variant: ``(mean outcome per query (Q, 3), CPU seconds per query)``. The
+    variants take turns on each query, so the machine's drifting speed (this virtual
+    machine's varies by up to 2 × within minutes) hits them alike."""
+    predictors = {name: _predictor(*v) for name, v in variants.items()}
+    means: dict = {name: [] for name in variants}
+    cpu: dict = {name: [] for name in variants}
     for k, query in enumerate(queries):
-        predictor.reconstruct(query)
-        c0 = time.process_time()
-        ens = predictor.simulate(query, np.random.default_rng(k))
-        cpu.append(time.process_time() - c0)
-        means.append(ens.planar.mean(axis=0))
-    return np.array(means), cpu
+        for name, predictor in predictors.items():
+            predictor.reconstruct(query)
+            c0 = time.process_time()
+            ens = predictor.simulate(query, np.random.default_rng(k))
+            cpu[name].append(time.process_time() - c0)
+            means[name].append(ens.planar.mean(axis=0))
+    return {name: (np.array(means[name]), cpu[name]) for name in variants}
 
 
 def _timers(query) -> dict:
@@ -80,24 +91,25 @@ def main() -> None:
     queries = _queries("nominal", args.seed)
     base = PhysicsSettings()
     variants = {
-        "shipped": (base, None),
-        "tolerance 1e-6": (base, {"tolerance": 1e-6}),
-        "10 iterations": (base, {"iterations": 10, "ls_iterations": 10}),
-        "10 ms step": (replace(base, timestep=0.01), None),
-        "8 members": (replace(base, members=8, keep=8), None),
-        "10 ms step, 8 members": (replace(base, timestep=0.01, members=8, keep=8), None),
+        "shipped (20 ms, 16 members)": (base, None),
+        "20 ms, 12 members": (replace(base, members=12), None),
+        "10 ms, 12 members (shipped before)": (replace(base, timestep=0.01, members=12), None),
+        "10 ms, 16 members": (replace(base, timestep=0.01), None),
+        "5 ms, 12 members": (replace(base, timestep=0.005, members=12), None),
+        "solver tolerance 1e-6": (base, {"tolerance": 1e-6}),
+        "at most 4 solver iterations": (base, {"iterations": 4}),
     }
     results: dict = {"load_average": list(os.getloadavg()), "queries": len(queries), "rows": {}}
-    ref = None
-    for name, (settings, solver) in variants.items():
-        means, cpu = _run(settings, queries, solver)
-        if ref is None:
-            ref = means
+    runs = _run_all(variants, queries)
+    ref = runs["shipped (20 ms, 16 members)"][0]
+    ref_cpu = np.asarray(runs["shipped (20 ms, 16 members)"][1])
+    for name, (means, cpu) in runs.items():
         d = means - ref
         move = np.linalg.norm(d[:, :2], axis=1)
         results["rows"][name] = {
             "cpu_s_mean": float(np.mean(cpu)),
             "cpu_s_median": float(np.median(cpu)),
+            "cpu_vs_shipped_median": float(np.median(np.asarray(cpu) / ref_cpu)),
             "moved_cm_mean": float(100 * move.mean()),
             "moved_cm_max": float(100 * move.max()),
             "moved_deg_mean": float(np.degrees(np.abs(d[:, 2])).mean()),

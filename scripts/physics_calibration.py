@@ -61,13 +61,15 @@ SHAPES = (
 @dataclass(frozen=True)
 class Job:
     """One validation push: its shape's name, the shot's features, the push, a seed, and
-    the physics step of the ensemble's rollouts (None: the predictor's default)."""
+    the physics step of the ensemble's rollouts and its size (None: the predictor's
+    defaults)."""
 
     shape: str
     features: SurfaceFeatures
     push: PushRecord
     seed: int
     timestep: float | None = None
+    members: int | None = None
 
 
 def member_poses(job: Job):
@@ -87,12 +89,12 @@ def member_poses(job: Job):
         from pioneer_push_predictor.predictors.physics import PhysicsSettings
 
         model = load_model(shipped_model_path())
-        physics = PhysicsSettings() if job.timestep is None else PhysicsSettings(
-            timestep=job.timestep)  # fmt: skip
+        given = {"timestep": job.timestep, "members": job.members}
+        physics = PhysicsSettings(**{k: v for k, v in given.items() if v is not None})
         return HybridPredictor(model, PredictorResources(model=model),
                                HybridSettings(physics=physics))  # fmt: skip
 
-    hybrid = worker_cache(("hybrid", "default", job.timestep), build)
+    hybrid = worker_cache(("hybrid", "default", job.timestep, job.members), build)
     p = job.push
     query = PushQuery(job.features, p.link, p.link_pose, p.action, robot_pose=p.robot_start)
     rng = np.random.default_rng(job.seed)
@@ -235,6 +237,7 @@ def main() -> int:
     parser.add_argument(
         "--timestep", type=float, help="physics step of the rollouts (s; default: the predictor's)"
     )
+    parser.add_argument("--members", type=int, help="ensemble size (default: the predictor's)")
     args = parser.parse_args()
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
@@ -251,7 +254,7 @@ def main() -> int:
         shapes = shape_pushes(
             model, objects, args.contacts, args.seed + w, options, world, args.shots
         )
-        jobs = [Job(sp.name, sp.shot.features, p, 1000 * i + j, args.timestep)
+        jobs = [Job(sp.name, sp.shot.features, p, 1000 * i + j, args.timestep, args.members)
                 for i, sp in enumerate(shapes) for j, p in enumerate(sp.pushes)]  # fmt: skip
         for result in run_jobs(member_poses, jobs, options, f"physics {world}", "push"):
             if result is not None:
@@ -280,7 +283,8 @@ def main() -> int:
         f"--contacts {args.contacts} --shots {args.shots} --seed {args.seed} "
         f"--workers {args.workers}"
         + (f" --cache {args.cache}" if args.cache else "")
-        + (f" --timestep {args.timestep:g}" if args.timestep else ""),
+        + (f" --timestep {args.timestep:g}" if args.timestep else "")
+        + (f" --members {args.members}" if args.members else ""),
         "members_from_cache": cached,
         "shapes": [Path(s).stem for s in objects],
         "default_floor": list(default),

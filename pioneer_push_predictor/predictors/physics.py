@@ -70,12 +70,15 @@ PHYSICS_PRIOR = PerturbationRanges()
 #: Kernel floors ``(σ_x, σ_y, σ_yaw)`` per completion, fitted on validation shapes in both
 #: worlds (``scripts/physics_calibration.py``, results/physics_calibration/summary.json).
 COMPLETION_FLOORS: dict[str, tuple[float, float, float]] = {}
-#: Physics step of the predictor's rollouts (s): 10 ms, 5 × the world's. Against 5 ms it
-#: halves the cost, and on 210 validation pushes the best prediction was no worse (mean
-#: d_norm nominal 0.012 vs 0.014, perturbed 0.032 vs 0.031;
-#: ``scripts/physics_calibration.py --timestep``), though single pushes move by up to
-#: ≈ 1 cm (docs/physics_predictor.md).
-PHYSICS_TIMESTEP = 0.01
+#: Physics step of the predictor's rollouts (s): 20 ms, 10 × the world's (each step carries
+#: the mean of the base's two 10 ms commands). With :data:`PHYSICS_MEMBERS` it costs 0.72 ×
+#: the 10 ms step with 12 members, and on 210 validation pushes it was no less accurate
+#: (best prediction's mean d_norm nominal 0.0123 vs 0.0121, perturbed 0.0314 vs 0.0315;
+#: mean over the kept ones 0.0144 vs 0.0162 and 0.0332 vs 0.0340;
+#: ``scripts/physics_calibration.py --timestep --members``, docs/physics_predictor.md).
+PHYSICS_TIMESTEP = 0.02
+#: Ensemble size: the ten kept predictions are the likeliest of sixteen.
+PHYSICS_MEMBERS = 16
 #: The kernel floor ``(σ_x, σ_y, σ_yaw)`` (m, m, rad): what the ensemble does not sample
 #: (the reconstruction's own error), set by hand (11 mm, 3°).
 PHYSICS_FLOOR: tuple[float, float, float] = (0.011, 0.011, float(np.deg2rad(3.0)))
@@ -85,7 +88,7 @@ PHYSICS_FLOOR: tuple[float, float, float] = (0.011, 0.011, float(np.deg2rad(3.0)
 #: validation pushes with the floor above (``scripts/physics_calibration.py``,
 #: results/physics_calibration/summary.json → ``tail_check`` → ``tail_only``;
 #: docs/physics_predictor.md says why the floor is not fitted with it).
-PHYSICS_TAIL: tuple[float, float] = (0.049, 20.8)
+PHYSICS_TAIL: tuple[float, float] = (0.051, 9.14)
 #: Reconstructions kept for the shots seen last (each keeps its shot's features alive).
 RECONSTRUCTIONS_KEPT = 8
 
@@ -110,7 +113,7 @@ class PhysicsSettings:
     predictions; less wall time where cores are free, the same CPU time).
     """
 
-    members: int = 12
+    members: int = PHYSICS_MEMBERS
     keep: int | None = 10
     timestep: float = PHYSICS_TIMESTEP
     prior: PerturbationRanges = field(default_factory=PerturbationRanges)
@@ -403,6 +406,7 @@ PHYSICS_SHOT = register(
 
 __all__ = [
     "PHYSICS",
+    "PHYSICS_MEMBERS",
     "PHYSICS_PRIOR",
     "PHYSICS_SHOT",
     "PhysicsEnsemble",

@@ -64,6 +64,12 @@ def base_controls(twist: ArrayLike, duration: float, yaw0: float, timestep: floa
     (:data:`~pioneer_push_predictor.robot.MAX_LINEAR_ACCEL` and angular) towards ``twist``
     ``(vx, wz)`` every :data:`CONTROL_DT`, along the yaw it integrates from ``yaw0``.
 
+    A ``timestep`` that divides :data:`CONTROL_DT` repeats each control step's command; one
+    that is a multiple of it (:func:`steps_per_control`) gets the mean of the commands it
+    spans, the last step's padded with zero commands after the push's end, so the base
+    travels the commanded distance (the mean of world-frame velocities is the mean
+    displacement rate).
+
     The ramp is a scalar recurrence, so it runs on Python floats (the same IEEE doubles as
     NumPy's; 0.8 ms for a 4 s push against 4.5 ms with per-step array calls); the
     headings' sines and cosines are taken in one vectorised call."""
@@ -71,7 +77,7 @@ def base_controls(twist: ArrayLike, duration: float, yaw0: float, timestep: floa
         np.asarray(twist, dtype=np.float64), -robot.MAX_LINEAR_SPEED, robot.MAX_LINEAR_SPEED
     )
     n_ctrl = max(1, round(duration / CONTROL_DT))
-    n_sub = round(CONTROL_DT / timestep)
+    n_sub, n_span = steps_per_control(timestep)
     dv, dw = robot.MAX_LINEAR_ACCEL * CONTROL_DT, robot.MAX_ANGULAR_ACCEL * CONTROL_DT
     cmd_v, cmd_w = float(cmd[0]), float(cmd[1])
     v = w = 0.0
@@ -87,17 +93,37 @@ def base_controls(twist: ArrayLike, duration: float, yaw0: float, timestep: floa
     heading = np.asarray(yaws)
     speed = np.asarray(speeds)
     out = np.column_stack([speed * np.cos(heading), speed * np.sin(heading), turns])
+    if n_span > 1:
+        padded = np.zeros((-(-n_ctrl // n_span) * n_span, 3))
+        padded[:n_ctrl] = out
+        return padded.reshape(-1, n_span, 3).mean(axis=1)
     return np.repeat(out, n_sub, axis=0)
+
+
+def steps_per_control(timestep: float) -> tuple[int, int]:
+    """``(physics steps per control step, control steps per physics step)`` of an ensemble
+    ``timestep`` (s): one of the two is 1. Raises :class:`SimError` unless ``timestep``
+    divides :data:`CONTROL_DT` or is a whole multiple of it."""
+    if not (np.isfinite(timestep) and timestep > 0.0):
+        msg = f"ensemble time step must be positive, got {timestep}"
+        raise SimError(msg)
+    n_sub, n_span = round(CONTROL_DT / timestep), round(timestep / CONTROL_DT)
+    if n_sub >= 1 and abs(n_sub * timestep - CONTROL_DT) <= 1e-12:
+        return n_sub, 1
+    if n_span >= 1 and abs(n_span * CONTROL_DT - timestep) <= 1e-12:
+        return 1, n_span
+    msg = (
+        f"ensemble time step {timestep} s must divide the control step {CONTROL_DT} s "
+        "or be a whole multiple of it"
+    )
+    raise SimError(msg)
 
 
 class PushEnsemble:
     """Rollouts of pushes of one object shape (see the module docstring)."""
 
     def __init__(self, spec: ObjectSpec, timestep: float = ENSEMBLE_TIMESTEP) -> None:
-        n_sub = round(CONTROL_DT / timestep)
-        if n_sub < 1 or abs(n_sub * timestep - CONTROL_DT) > 1e-12:
-            msg = f"ensemble time step {timestep} s must divide the control step {CONTROL_DT} s"
-            raise SimError(msg)
+        steps_per_control(timestep)  # refuses a step the base's commands cannot follow
         try:
             model = mujoco.MjModel.from_xml_string(world_xml(spec))
         except ValueError as err:

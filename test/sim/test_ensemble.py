@@ -7,7 +7,7 @@ import pytest
 
 from pioneer_push_predictor.geometry import make_pose, quat_from_yaw, yaw_from_quat
 from pioneer_push_predictor.sim import World, contact_faces, load_object, robot_pose_for_contact
-from pioneer_push_predictor.sim.ensemble import PushEnsemble
+from pioneer_push_predictor.sim.ensemble import PushEnsemble, base_controls, steps_per_control
 from pioneer_push_predictor.sim.errors import SimError
 from pioneer_push_predictor.sim.hidden import PERTURBED_RANGES, HiddenParams
 
@@ -40,3 +40,35 @@ def test_ensemble_refuses_zero_threads():
         PushEnsemble(spec).run(
             start, obj, (0.1, 0.0), 1.0, [HiddenParams.nominal(0.25)], threads=0
         )
+
+
+def test_a_step_longer_than_the_control_step_keeps_the_bases_travel():
+    # 2.37 s is an odd number of 10 ms control steps: the last 20 ms physics step is half
+    # past the push's end and carries half the command, so the distance stays the same.
+    fine = base_controls((0.2, 0.3), 2.37, 0.4, 0.01)
+    coarse = base_controls((0.2, 0.3), 2.37, 0.4, 0.02)
+    assert (len(fine), len(coarse)) == (237, 119)
+    np.testing.assert_allclose(coarse[:, :2].sum(axis=0) * 0.02, fine[:, :2].sum(axis=0) * 0.01)
+    np.testing.assert_allclose(coarse[-1], 0.5 * fine[-1])
+    assert len(base_controls((0.2, 0.3), 2.37, 0.4, 0.005)) == 474
+
+
+@pytest.mark.parametrize("step", [0.003, 0.015, 0.0, -0.01, float("nan")])
+def test_ensemble_refuses_a_step_the_base_commands_cannot_follow(step):
+    with pytest.raises(SimError, match="time step"):
+        steps_per_control(step)
+
+
+def test_a_20_ms_step_follows_the_world():
+    spec = load_object("training_cube")
+    world = World(spec)
+    obj = make_pose([1.0, 0.0, spec.rest_height], quat_from_yaw(0.3))
+    start = robot_pose_for_contact(obj, contact_faces(spec)[2], "front", offset=-0.03)
+    truth = world.push(start, obj, (0.1, 0.17), 4.0, friction=0.25).object_poses[-1]
+    final = (
+        PushEnsemble(spec, 0.02)
+        .run(start, obj, (0.1, 0.17), 4.0, [HiddenParams.nominal(0.25)])
+        .final_poses[0]
+    )
+    assert np.linalg.norm(final[:2] - truth[:2]) < 0.005
+    assert abs(yaw_from_quat(final[3:]) - yaw_from_quat(truth[3:])) < np.deg2rad(2.0)
