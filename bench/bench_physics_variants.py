@@ -98,6 +98,9 @@ def main() -> None:
         "5 ms, 12 members": (replace(base, timestep=0.005, members=12), None),
         "solver tolerance 1e-6": (base, {"tolerance": 1e-6}),
         "at most 4 solver iterations": (base, {"iterations": 4}),
+        "PGS solver": (base, {"solver": mujoco.mjtSolver.mjSOL_PGS}),
+        "CG solver": (base, {"solver": mujoco.mjtSolver.mjSOL_CG}),
+        "pyramidal friction cones": (base, {"cone": mujoco.mjtCone.mjCONE_PYRAMIDAL}),
     }
     results: dict = {"load_average": list(os.getloadavg()), "queries": len(queries), "rows": {}}
     runs = _run_all(variants, queries)
