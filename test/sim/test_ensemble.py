@@ -12,12 +12,18 @@ from pioneer_push_predictor.sim.errors import SimError
 from pioneer_push_predictor.sim.hidden import PERTURBED_RANGES, HiddenParams
 
 
-def test_ensemble_matches_the_world_and_batches_match_singles():
+def _turning_push_of_the_cube():
+    """The cube, the base's start against it, and the world's own outcome of a turning push
+    (0.1 m/s, 0.17 rad/s, 4 s) at friction 0.25."""
     spec = load_object("training_cube")
-    world = World(spec)
     obj = make_pose([1.0, 0.0, spec.rest_height], quat_from_yaw(0.3))
     start = robot_pose_for_contact(obj, contact_faces(spec)[2], "front", offset=-0.03)
-    truth = world.push(start, obj, (0.1, 0.17), 4.0, friction=0.25).object_poses[-1]
+    truth = World(spec).push(start, obj, (0.1, 0.17), 4.0, friction=0.25).object_poses[-1]
+    return spec, obj, start, truth
+
+
+def test_ensemble_matches_the_world_and_batches_match_singles():
+    spec, obj, start, truth = _turning_push_of_the_cube()
     ensemble = PushEnsemble(spec, 0.005)
     hidden = [HiddenParams.nominal(0.25)] + [PERTURBED_RANGES.sample(0.2, s) for s in range(3)]
     batch = ensemble.run(start, obj, (0.1, 0.17), 4.0, hidden)
@@ -59,16 +65,14 @@ def test_ensemble_refuses_a_step_the_base_commands_cannot_follow(step):
         steps_per_control(step)
 
 
-def test_a_20_ms_step_follows_the_world():
-    spec = load_object("training_cube")
-    world = World(spec)
-    obj = make_pose([1.0, 0.0, spec.rest_height], quat_from_yaw(0.3))
-    start = robot_pose_for_contact(obj, contact_faces(spec)[2], "front", offset=-0.03)
-    truth = world.push(start, obj, (0.1, 0.17), 4.0, friction=0.25).object_poses[-1]
+@pytest.mark.parametrize(("step", "tol_m", "tol_deg"), [(0.01, 0.01, 4.0), (0.02, 0.005, 2.0)])
+def test_coarser_steps_follow_the_world(step, tol_m, tol_deg):
+    # Measured: the 10 ms step 7.8 mm / 3.5°, the 20 ms step 0.5 mm / 0.5° off this push.
+    spec, obj, start, truth = _turning_push_of_the_cube()
     final = (
-        PushEnsemble(spec, 0.02)
+        PushEnsemble(spec, step)
         .run(start, obj, (0.1, 0.17), 4.0, [HiddenParams.nominal(0.25)])
         .final_poses[0]
     )
-    assert np.linalg.norm(final[:2] - truth[:2]) < 0.005
-    assert abs(yaw_from_quat(final[3:]) - yaw_from_quat(truth[3:])) < np.deg2rad(2.0)
+    assert np.linalg.norm(final[:2] - truth[:2]) < tol_m
+    assert abs(yaw_from_quat(final[3:]) - yaw_from_quat(truth[3:])) < np.deg2rad(tol_deg)
