@@ -74,7 +74,8 @@ COMPLETION_FLOORS: dict[str, tuple[float, float, float]] = {}
 #: the mean of the base's two 10 ms commands). With :data:`PHYSICS_MEMBERS` it costs 0.72 ×
 #: the 10 ms step with 12 members, and on 210 validation pushes it was no less accurate
 #: (best prediction's mean d_norm nominal 0.0123 vs 0.0121, perturbed 0.0314 vs 0.0315;
-#: mean over the kept ones 0.0144 vs 0.0162 and 0.0332 vs 0.0340;
+#: mean over the kept ones 0.0144 vs 0.0162 and 0.0332 vs 0.0340), its density a little
+#: less sharp (perturbed cover90 0.90 vs 0.92, NLL −6.76 vs −6.94;
 #: ``scripts/physics_calibration.py --timestep --members``, docs/physics_predictor.md).
 PHYSICS_TIMESTEP = 0.02
 #: Ensemble size: the ten kept predictions are the likeliest of sixteen.
