@@ -91,6 +91,9 @@ BACKOFF_STEP = 0.0005
 BACKOFF_BLOCK = 24
 #: Start poses kept per object (by link pose; the oldest dropped first).
 START_POSE_MEMO = 64
+#: Largest ensemble of the physics and hybrid predictors a service may be configured with
+#: (each member costs one rollout per request).
+MAX_PHYSICS_MEMBERS = 128
 
 
 class PredictionError(RuntimeError):
@@ -155,7 +158,9 @@ class ServiceSettings:
     contact the start pose may be; ``max_object_pose_distance`` (m): a caller's own
     object pose must lie this close to the centre of the object seen; ``physics_threads``:
     threads of the physics and hybrid predictors' rollouts (1 = one core; more cut their
-    wall time where cores are free, predictions unchanged).
+    wall time where cores are free, predictions unchanged); ``physics_members``: their
+    ensemble size (0 = the predictor's default; fewer answer sooner with a less sharp
+    density, docs/physics_predictor.md).
     """
 
     stale_after: float = 10.0
@@ -166,6 +171,7 @@ class ServiceSettings:
     max_start_backoff: float = 0.05
     max_object_pose_distance: float = 0.3
     physics_threads: int = 1
+    physics_members: int = 0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.stale_after) and self.stale_after >= 0.0):
@@ -190,6 +196,12 @@ class ServiceSettings:
             raise ValueError(msg)
         if self.physics_threads < 1:
             msg = f"physics_threads must be >= 1, got {self.physics_threads}"
+            raise ValueError(msg)
+        if not 0 <= self.physics_members <= MAX_PHYSICS_MEMBERS:
+            msg = (
+                f"physics_members must be 0 (the default) to {MAX_PHYSICS_MEMBERS}, got "
+                f"{self.physics_members}"
+            )
             raise ValueError(msg)
         if self.default_predictor and self.default_predictor not in PREDICTORS:
             msg = (
@@ -382,7 +394,7 @@ class PushService:
         #: Predictions waiting for ``_predict_lock`` (query poses give way to them).
         self._waiting = 0
         self._waiting_lock = threading.Lock()
-        self._registry: dict[tuple[str, int], Predictor] = {}
+        self._registry: dict[tuple[str, int, int, int], Predictor] = {}
         self._improved_searches: tuple[int, tuple[PushPredictor, ...]] | None = None
         #: The improved RO+kOE by k, on the searches they were built on.
         self._improved_products: tuple[object, dict[int, ProductOfExperts | FlatCurved]]
@@ -653,12 +665,16 @@ class PushService:
             build_predictor,
         )
 
-        key = (name, id(predictor.model))
+        # Keyed by the settings they are built with, too: a node's parameter change of the
+        # physics threads or ensemble size takes effect on the next request.
+        key = (name, id(predictor.model), self.settings.physics_threads,
+               self.settings.physics_members)  # fmt: skip
         if key not in self._registry:
             resources = PredictorResources(
                 model=predictor.model,
                 budget=predictor.budget,
                 sim_threads=self.settings.physics_threads,
+                sim_members=self.settings.physics_members or None,
             )
             self._registry[key] = build_predictor(name, resources)
         query = PushQuery(

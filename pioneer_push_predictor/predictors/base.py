@@ -131,13 +131,15 @@ class Family(Enum):
 @dataclass(frozen=True)
 class PredictorResources:
     """What factories may use: trained models, the search budget, the world's friction,
-    and ``sim_threads``: the threads a physics-based predictor's rollouts may run on."""
+    ``sim_threads``: the threads a physics-based predictor's rollouts may run on, and
+    ``sim_members``: its ensemble size (None: the predictor's own default)."""
 
     model: PushModel | None = None
     curved_model: PushModel | None = None
     budget: PredictorBudget = DEFAULT_BUDGET
     friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE
     sim_threads: int = 1
+    sim_members: int | None = None
 
 
 @dataclass(frozen=True)

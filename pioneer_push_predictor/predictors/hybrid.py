@@ -58,6 +58,7 @@ from pioneer_push_predictor.predictors.physics import (
     PhysicsPredictor,
     PhysicsSettings,
     kernel_density,
+    physics_settings,
     prediction_from_planar,
 )
 
@@ -213,7 +214,7 @@ def _lift(start: FloatArray, planar: FloatArray) -> FloatArray:
 def _hybrid(**overrides):
     def factory(resources: PredictorResources) -> HybridPredictor:
         assert resources.model is not None
-        physics = PhysicsSettings(threads=resources.sim_threads)
+        physics = physics_settings(resources)
         return HybridPredictor(
             resources.model, resources, HybridSettings(physics=physics, **overrides)
         )

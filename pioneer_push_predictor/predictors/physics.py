@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -374,9 +374,18 @@ def prediction_from_planar(
     )
 
 
+def physics_settings(resources: PredictorResources, **overrides) -> PhysicsSettings:
+    """The settings a registry factory gives a physics ensemble: ``overrides`` on the
+    defaults, with the threads and (if set) the ensemble size of ``resources``."""
+    settings = PhysicsSettings(threads=resources.sim_threads, **overrides)
+    if resources.sim_members is not None:
+        settings = replace(settings, members=resources.sim_members)
+    return settings
+
+
 def _physics(**overrides):
     def factory(resources: PredictorResources) -> PhysicsPredictor:
-        return PhysicsPredictor(PhysicsSettings(threads=resources.sim_threads, **overrides))
+        return PhysicsPredictor(physics_settings(resources, **overrides))
 
     return factory
 
@@ -416,6 +425,7 @@ __all__ = [
     "kept_density",
     "kernel_density",
     "lift_planar",
+    "physics_settings",
     "planar_poses",
     "prediction_from_planar",
 ]

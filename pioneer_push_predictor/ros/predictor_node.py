@@ -75,6 +75,7 @@ from pioneer_push_predictor.push_request import (
     validate_request,
 )
 from pioneer_push_predictor.push_service import (
+    MAX_PHYSICS_MEMBERS,
     PREDICTORS,
     PredictionError,
     PushService,
@@ -141,6 +142,10 @@ _PARAMETERS: tuple[tuple[str, Any, str, dict], ...] = (
     ("physics_threads", 1,
      "threads of the physics and hybrid predictors' rollouts (same answers, less wall time)",
      {"integer_range": _irange(1, 16)}),
+    ("physics_members", 0,
+     "ensemble size of the physics and hybrid predictors (0: their default, 16; fewer answer "
+     "sooner, with a less sharp density)",
+     {"integer_range": _irange(0, MAX_PHYSICS_MEMBERS)}),
 )  # fmt: skip
 #: Ranges of the RequestLimits fields (floats; ints for the counts).
 _LIMIT_RANGES = {
@@ -193,6 +198,7 @@ def config_from_parameters(values: dict[str, Any]) -> NodeConfig:
             max_start_backoff=float(values["max_start_backoff"]),
             max_object_pose_distance=float(values["max_object_pose_distance"]),
             physics_threads=int(values["physics_threads"]),
+            physics_members=int(values["physics_members"]),
         ),
         query_pose_count=int(values["query_pose_count"]),
         odom_frame=str(values["odom_frame"]),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -176,6 +177,11 @@ def test_the_service_serves_physics_and_hybrid_by_name(push, tiny_model):
         assert answer.predictor == name
         assert len(answer.prediction) == 5
         assert answer.prediction.covariances.shape == (5, 3, 3)
+    # A node's parameter change of the ensemble size reaches the next request.
+    physics = replace(request, predictor="physics")
+    assert service.predict(physics, 0.0).prediction.notes["members"] == "16"
+    service.settings = replace(service.settings, physics_members=6)
+    assert service.predict(physics, 0.0).prediction.notes["members"] == "6"
 
 
 def test_the_kernel_floor_follows_the_completion():

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 import yaml
 
 from pioneer_push_predictor.ros import predictor_node
@@ -21,11 +22,37 @@ def test_parameter_file_and_readme_name_every_parameter():
     assert not missing, f"missing in the README's predictor_node table: {missing}"
 
 
-def test_physics_threads_reach_the_service_settings():
+def _default_values() -> dict:
+    """The node's parameter defaults, with the request caps of the shipped file."""
     values = {p[0]: p[1] for p in predictor_node._PARAMETERS}
     limits = yaml.safe_load((ROOT / "config/predictor_node.yaml").read_text("utf-8"))
     for key, value in limits["predictor_node"]["ros__parameters"].items():
         if key.startswith("limits."):
             values[key] = value
+    return values
+
+
+def test_physics_threads_reach_the_service_settings():
+    values = _default_values()
     values["physics_threads"] = 2
     assert predictor_node.config_from_parameters(values).service.physics_threads == 2
+
+
+def test_physics_members_reach_the_predictors(tiny_model):
+    # 0 keeps the predictors' own ensemble; another size reaches physics and hybrid alike.
+    from pioneer_push_predictor.learning import load_model
+    from pioneer_push_predictor.predictors import PredictorResources, build_predictor
+    from pioneer_push_predictor.predictors.physics import PHYSICS_MEMBERS
+
+    values = _default_values()
+    assert predictor_node.config_from_parameters(values).service.physics_members == 0
+    values["physics_members"] = 6
+    assert predictor_node.config_from_parameters(values).service.physics_members == 6
+    values["physics_members"] = 10_000
+    with pytest.raises(ValueError, match="physics_members"):
+        predictor_node.config_from_parameters(values)
+    default = build_predictor("physics", PredictorResources())
+    assert default.settings.members == PHYSICS_MEMBERS
+    six = PredictorResources(model=load_model(tiny_model), sim_members=6)
+    assert build_predictor("physics", six).settings.members == 6
+    assert build_predictor("hybrid", six).physics.settings.members == 6
