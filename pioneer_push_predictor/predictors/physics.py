@@ -71,8 +71,9 @@ PHYSICS_PRIOR = PerturbationRanges()
 #: worlds (``scripts/physics_calibration.py``, results/physics_calibration/summary.json).
 COMPLETION_FLOORS: dict[str, tuple[float, float, float]] = {}
 #: Physics step of the predictor's rollouts (s): 20 ms, 10 × the world's (each step carries
-#: the mean of the base's two 10 ms commands). With :data:`PHYSICS_MEMBERS` it costs 0.72 ×
-#: the 10 ms step with 12 members, and on 210 validation pushes it was no less accurate
+#: the mean of the base's two 10 ms commands). With :data:`PHYSICS_MEMBERS` it costs
+#: 0.68–0.69 × the 10 ms step with 12 members (``bench/bench_physics_variants.py``,
+#: interleaved), and on 210 validation pushes it was no less accurate
 #: (best prediction's mean d_norm nominal 0.0123 vs 0.0121, perturbed 0.0314 vs 0.0315;
 #: mean over the kept ones 0.0144 vs 0.0162 and 0.0332 vs 0.0340), its density a little
 #: less sharp (perturbed cover90 0.90 vs 0.92, NLL −6.76 vs −6.94;
