@@ -19,7 +19,10 @@ Each push is scored (:class:`~pioneer_push_predictor.evaluation.push_outcome.Pus
 (:func:`~pioneer_push_predictor.evaluation.plots.draw_push`). The answer's
 ``predicted_motions`` (the object's rigid motion) are applied to the object's true initial
 pose. Refusals are told apart by the answer's ``status``, never by its text. A refused push
-is tried once more with a new camera shot, then skipped.
+is tried once more with a new camera shot, then skipped. A push that ``push_executor``
+stopped because odometry fell silent (its watchdog; on a busy machine the simulated
+driver can stall for half a second) is run once more from a fresh reset, then the demo
+fails with the executor's message.
 """
 
 from __future__ import annotations
@@ -57,6 +60,10 @@ SHOT_WAIT_S = 5.0
 STEP_TIMEOUT_S = 30.0
 #: Camera shots (each with its own noise) tried per push before a refusal skips it.
 PUSH_ATTEMPTS = 2
+#: Pushes stopped by ``push_executor``'s odometry watchdog that are run again (each from a
+#: fresh reset) before the demo gives up.
+STALL_RETRIES = 1
+BUSY_HINT = "the machine was too busy for the simulated driver to keep publishing odometry"
 #: Seconds each stop signal may take when the chain is stopped.
 STOP_GRACE_S = 5.0
 
@@ -122,7 +129,7 @@ def run_demo(settings: DemoSettings, say: Callable[[str], None]) -> list[PushOut
                         check=lambda: _check_alive(children),
                     )
                     try:
-                        outcomes = _pushes(settings, client, say)
+                        outcomes = _pushes(settings, client, say, lambda: _dead_children(children))
                     except DemoError as err:
                         raise DemoError(f"{err}{_dead_children(children)}") from err
                     if not outcomes:
@@ -176,8 +183,12 @@ def _check_alive(children: list[Child]) -> None:
 
 
 def _pushes(
-    settings: DemoSettings, client: ChainClient, say: Callable[[str], None]
+    settings: DemoSettings,
+    client: ChainClient,
+    say: Callable[[str], None],
+    dead: Callable[[], str],
 ) -> list[PushOutcome]:
+    """Every push of ``settings``; ``dead()`` names the chain's nodes that exited (or '')."""
     rng = np.random.default_rng(settings.seed)
     outcomes = []
     total = len(settings.objects) * len(settings.actions)
@@ -194,11 +205,23 @@ def _pushes(
                 f"{OBJECT_DISTANCE:.2f} m, yaw {math.degrees(yaw):+.0f}°, friction "
                 f"{friction:.2f}; taking a camera shot")  # fmt: skip
             outcome = None
-            for attempt in range(1, PUSH_ATTEMPTS + 1):
+            stalls = 0
+            attempt = 0
+            while attempt < PUSH_ATTEMPTS:
+                attempt += 1
+                scene = _Scene(spec, action, object_pose, view, friction, seed + attempt - 1)
                 try:
-                    scene = _Scene(spec, action, object_pose, view, friction, seed + attempt - 1)
                     outcome = _one_push(settings, client, scene, say)
                     break
+                except _StalledError as err:  # the robot was stopped mid-push: once more
+                    stalls += 1
+                    if dead():  # not a stall: a node died (run_demo says which)
+                        raise DemoError(str(err)) from err
+                    if stalls > STALL_RETRIES:
+                        msg = f"{err} (again, after {STALL_RETRIES} retry): {BUSY_HINT}"
+                        raise DemoError(msg) from err
+                    say(f"[{k}/{total}] {err}; {BUSY_HINT}: running this push again")
+                    attempt -= 1
                 except RefusedError as err:  # this push, from this shot: try another shot
                     again = "; a new camera shot" if attempt < PUSH_ATTEMPTS else ""
                     say(f"[{k}/{total}] {err}{again}")
@@ -213,6 +236,10 @@ def _pushes(
                 f"{outcome.base['d_norm']:.3f}; picture {picture}")  # fmt: skip
             outcomes.append(outcome)
     return outcomes
+
+
+class _StalledError(DemoError):
+    """``push_executor`` stopped the robot mid-push: odometry fell silent."""
 
 
 @dataclass(frozen=True)
@@ -269,6 +296,8 @@ def _one_push(
     except RefusedError as err:
         if err.status == ExecutePush.Result.START_FAILED:
             raise
+        if err.status == ExecutePush.Result.ODOM_SILENT:
+            raise _StalledError(str(err)) from err
         raise DemoError(str(err)) from err
     if result.object_start is None or result.object_end is None:
         raise DemoError("execute_push saw no /object/ground_truth")

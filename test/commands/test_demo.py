@@ -88,3 +88,82 @@ def test_demo_refuses_a_push_it_cannot_read(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["demo", "--actions", "0.15:7", "--out", str(tmp_path)])
     assert "a push is straight, left, right or V:W_DEG:T" in capsys.readouterr().err
+
+
+def _children_running(text: str) -> list[int]:
+    """Pids of this process's children whose command line holds ``text``."""
+    import os
+    from pathlib import Path
+
+    pids = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            stat = (proc / "stat").read_text()
+            cmdline = (proc / "cmdline").read_bytes()
+        except OSError:
+            continue
+        ppid = int(stat.rsplit(")", 1)[1].split()[1])
+        if ppid == os.getpid() and text.encode() in cmdline:
+            pids.append(int(proc.name))
+    return pids
+
+
+def test_demo_runs_a_push_again_when_the_driver_stalls(tmp_path, capsys, small_model_file):
+    """A real stall: the driver process is stopped (SIGSTOP) for 1 s as soon as the robot
+    is commanded to move, so push_executor's watchdog stops the push; the demo runs it
+    again from a fresh reset and scores it."""
+    import os
+    import signal
+    import threading
+    import time
+
+    import rclpy
+    from geometry_msgs.msg import Twist
+
+    stalled = threading.Event()
+    done = threading.Event()
+
+    def stall_once() -> None:
+        context = rclpy.Context()
+        context.init(args=["--ros-args"])
+        node = rclpy.create_node("stall_the_driver", context=context)
+        moving = threading.Event()
+        node.create_subscription(
+            Twist, "cmd_vel", lambda m: moving.set() if m.linear.x != 0.0 else None, 10
+        )
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        try:
+            while not done.is_set() and not moving.is_set():
+                executor.spin_once(timeout_sec=0.05)
+            drivers = _children_running("ros.fake_pioneer_driver import main")
+            if moving.is_set() and drivers:
+                for pid in drivers:
+                    os.kill(pid, signal.SIGSTOP)
+                time.sleep(1.0)
+                for pid in drivers:
+                    os.kill(pid, signal.SIGCONT)
+                stalled.set()
+        finally:
+            executor.shutdown()
+            node.destroy_node()
+            context.try_shutdown()
+
+    staller = threading.Thread(target=stall_once)
+    staller.start()
+    try:
+        code = main([
+            "demo", "--model", str(small_model_file), "--objects", "cuboid",
+            "--actions", "straight", "--out", str(tmp_path / "demo"), "--json",
+        ])  # fmt: skip
+    finally:
+        done.set()
+        staller.join()
+    captured = capsys.readouterr()
+    assert stalled.is_set()
+    assert code == 0, captured.err
+    assert "odom silent" in captured.err and "running this push again" in captured.err
+    (push,) = json.loads(captured.out)["pushes"]
+    assert push["ours"]["d_lin"] < 0.3
