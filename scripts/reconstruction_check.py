@@ -6,8 +6,9 @@ nominal and the perturbed world, ``--shots`` shots with the object turned betwee
 ``experiments.shape_pushes`` takes them): the reconstruction from the features alone (what
 the predictor node has, as the ``physics`` predictor runs it) against the true footprint
 and height. Per shape and world: the completion kinds, the footprint's intersection over
-union with the truth, its area and centroid errors, and the height error. Writes
-``summary.json`` and ``table.md`` under ``--out``.
+union with the truth, its area and centroid errors, and the height error (a completion
+marked "round" is simulated as a cylinder). Writes ``summary.json`` and ``table.md`` under
+``--out``.
 
     PYTHONPATH=$PWD python scripts/reconstruction_check.py --shots 4
 """
@@ -98,7 +99,7 @@ def main() -> int:
                 true_area = abs(signed_area(truth))
                 rows.append({
                     **row,
-                    "completion": rec.completion.value,
+                    "completion": rec.completion.value + (" round" if rec.radius else ""),
                     "iou": iou(rec.footprint, truth),
                     "area_ratio": rec.area / true_area,
                     "centroid_error": float(np.linalg.norm(rec.centroid - area_centroid(truth))),

@@ -33,6 +33,10 @@ Method (details and failure cases: ``docs/physics_predictor.md``):
    filled to :attr:`ReconstructionSettings.convex_fill` (a convex object), else the hull
    minus its real notches, traced and simplified (a non-convex footprint such as a T or
    an L; notches too thin or too small to be more than noise are ignored).
+6. A round footprint — a circle completion, or a seen top whose outline lies on a circle
+   (:attr:`ReconstructionSettings.round_residual`) — has a :attr:`Reconstruction.radius`
+   and becomes a cylinder (:meth:`Reconstruction.spec`): a polygon's facets would catch
+   on the bumper.
 
 :meth:`Reconstruction.with_depth_scale` stretches the completed (unseen) part along the
 view, for ensembles that sample what the shot cannot tell.
@@ -96,6 +100,17 @@ class ReconstructionSettings:
     circle_normal_angle: float = float(np.deg2rad(20.0))
     circle_min_arc: float = float(np.deg2rad(50.0))
     circle_radius: tuple[float, float] = (0.02, 0.4)
+    #: A footprint read from a seen top is round — simulated as a cylinder — when its
+    #: outline, sampled every ``round_sample`` m, lies on a circle within an RMS radial
+    #: residual of ``round_residual`` × the radius and nowhere farther from it than
+    #: ``round_max_residual`` (m). Chosen on validation shots (``scripts/round_check.py``):
+    #: cylinders' outlines 0.010–0.020 × r in the nominal world; a 5 cm hexagon
+    #: 0.033–0.044, the pentagonal prisms 0.057–0.063, the rounded square 0.066–0.071, the
+    #: cube 0.10; a 10 cm octagon (0.018–0.022) passes for round. Of the perturbed world's
+    #: noisier outlines 3 of 8 cylinder tops pass, 1 of 4 octagon tops, no other polygon.
+    round_residual: float = 0.025
+    round_max_residual: float = 0.010
+    round_sample: float = 0.002
     #: A completion thinner along the view than this × its width falls back to the prior.
     min_depth_ratio: float = 0.5
     #: Prior depth along the view (× the visible width) for what the shot cannot show.
@@ -150,7 +165,9 @@ class Reconstruction:
     ``completion``; ``view``: ``(2,)`` unit horizontal direction from the camera towards
     the object; ``seen_far``: the largest coordinate along ``view`` of anything seen (m,
     world); ``width``: extent across the view (m); ``spacing``: median feature spacing (m);
-    ``top_features``: how many upward-facing features there were.
+    ``top_features``: how many upward-facing features there were; ``radius`` (m): set
+    when the footprint is a circle (then a 32-gon about its centre), which
+    :meth:`spec` makes a cylinder.
     """
 
     footprint: FloatArray
@@ -161,6 +178,7 @@ class Reconstruction:
     width: float
     spacing: float
     top_features: int
+    radius: float | None = None
 
     @property
     def depth(self) -> float:
@@ -198,7 +216,18 @@ class Reconstruction:
         return make_pose([c[0], c[1], 0.5 * self.height], quat_from_yaw(yaw))
 
     def spec(self, mass: float, yaw: float = 0.0, name: str = "reconstruction") -> ObjectSpec:
-        """The prism as an :class:`ObjectSpec` in :meth:`frame` coordinates."""
+        """The prism as an :class:`ObjectSpec` in :meth:`frame` coordinates: a cylinder
+        (MuJoCo's smooth primitive) when the footprint is a circle (:attr:`radius`), else
+        a prism of the footprint."""
+        if self.radius is not None:
+            return ObjectSpec(
+                name=name,
+                type=ObjectType.CYLINDER,
+                mass=float(mass),
+                height=float(self.height),
+                radius=float(self.radius),
+                source="<reconstruction>",
+            )
         c, s = np.cos(yaw), np.sin(yaw)
         local = (self.footprint - self.centroid) @ np.array([[c, -s], [s, c]])
         return ObjectSpec(
@@ -267,6 +296,42 @@ def _fit_circle(xy: FloatArray, normals: FloatArray, s: ReconstructionSettings):
     angles = np.sort(np.arctan2(rel[:, 1], rel[:, 0]))
     gaps = np.diff(np.r_[angles, angles[0] + 2.0 * np.pi])
     if 2.0 * np.pi - gaps.max() < s.circle_min_arc:
+        return None
+    return centre, radius
+
+
+def _ring(centre: FloatArray, radius: float) -> FloatArray:
+    """The 32-gon of a circle (the footprint polygon of a round reconstruction)."""
+    angles = np.linspace(0.0, 2.0 * np.pi, 32, endpoint=False)
+    return centre + radius * np.stack([np.cos(angles), np.sin(angles)], -1)
+
+
+def _round_footprint(footprint: FloatArray, s: ReconstructionSettings):
+    """``(centre (2,), radius)`` when the closed polygon ``footprint`` is a circle (its
+    outline sampled every :attr:`~ReconstructionSettings.round_sample` m lies on one
+    within the round residuals; an algebraic least-squares fit), else None."""
+    q = np.roll(footprint, -1, axis=0)
+    pts = []
+    for a, b in zip(footprint, q, strict=True):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / s.round_sample)))
+        t = np.arange(n)[:, None] / n
+        pts.append(a + t * (b - a))
+    xy = np.concatenate(pts)
+    if len(xy) < 10:
+        return None
+    a_mat = np.c_[2.0 * xy, np.ones(len(xy))]
+    sol, *_ = np.linalg.lstsq(a_mat, np.sum(xy * xy, axis=1), rcond=None)
+    centre = sol[:2]
+    radius2 = sol[2] + centre @ centre
+    if radius2 <= 0.0:
+        return None
+    radius = float(np.sqrt(radius2))
+    if not s.circle_radius[0] <= radius <= s.circle_radius[1]:
+        return None
+    residual = np.linalg.norm(xy - centre, axis=1) - radius
+    if np.sqrt(np.mean(residual**2)) > s.round_residual * radius:
+        return None
+    if np.abs(residual).max() > s.round_max_residual:
         return None
     return centre, radius
 
@@ -545,17 +610,21 @@ def reconstruct(
             z = pos[top, 2]
             noise = 1.4826 * float(np.median(np.abs(z - np.median(z))))
             footprint = _shrunk(_outline(grid, occ, s), s.noise_shrink * noise)
+            round_ = _round_footprint(footprint, s)
+            if round_ is not None:
+                footprint = _ring(*round_)
             return Reconstruction(
-                footprint, height, Completion.TOP, view, seen_far, width, spacing, n_top
-            )
+                footprint, height, Completion.TOP, view, seen_far, width, spacing, n_top,
+                None if round_ is None else round_[1],
+            )  # fmt: skip
     circle = _fit_circle(pos[side, :2], nrm[side, :2], s)
     if circle is not None:
         centre, radius = circle
-        angles = np.linspace(0.0, 2.0 * np.pi, 32, endpoint=False)
-        ring = centre + (radius + s.edge_margin) * np.stack([np.cos(angles), np.sin(angles)], -1)
+        radius += s.edge_margin
         return Reconstruction(
-            ring, height, Completion.CIRCLE, view, seen_far, width, spacing, n_top
-        )
+            _ring(centre, radius), height, Completion.CIRCLE, view, seen_far, width, spacing,
+            n_top, radius,
+        )  # fmt: skip
     lo_i, hi_i = int(np.argmin(u)), int(np.argmax(u))
     centre = 0.5 * (xy[lo_i] + xy[hi_i])
     mirrored = 2.0 * centre - xy

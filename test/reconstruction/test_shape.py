@@ -57,6 +57,29 @@ def test_tall_cylinder_seen_from_below_its_top_is_a_circle():
     assert np.linalg.norm(rec.centroid - shot.object_pose[:2]) < 0.01
 
 
+def test_round_footprints_become_cylinders_and_others_stay_prisms():
+    """A circle (fitted to the side features, or a seen top's outline) is simulated as a
+    smooth cylinder: a polygon's facets would catch on the bumper."""
+    from pioneer_push_predictor.camera import CameraMount
+    from pioneer_push_predictor.sim.objects import ObjectType
+
+    low = CameraMount(xyz_rpy=(-0.1, 0.0, 0.35, 0.0, np.deg2rad(8.0), 0.0))
+    _, side_seen = _shot(f"{VALIDATION}/val_tall_cylinder.yaml", low, 1.3)
+    _, top_seen = _shot("training_cylinder")
+    for shot in (side_seen, top_seen):
+        rec = reconstruct(shot.features.positions, _normals(shot.features))
+        spec = rec.spec(mass=0.5)
+        assert spec.type is ObjectType.CYLINDER, rec.completion
+        true_radius = 0.09 if shot is side_seen else load_object("training_cylinder").radius
+        assert spec.radius == pytest.approx(true_radius, abs=0.006)
+        assert np.linalg.norm(rec.centroid - shot.object_pose[:2]) < 0.01
+    for name in ("training_cube", "pioneer_push_predictor/data/validation_objects/"
+                 "val_rounded_square.yaml", f"{VALIDATION}/val_l_prism.yaml"):  # fmt: skip
+        _, shot = _shot(name)
+        rec = reconstruct(shot.features.positions, _normals(shot.features))
+        assert rec.radius is None and rec.spec(mass=0.5).type is ObjectType.PRISM, name
+
+
 @pytest.mark.parametrize("use_camera", [False, True])
 def test_a_hidden_top_is_completed_not_a_slab(use_camera):
     _, shot = _shot("training_cube", yaw=0.6)

@@ -1,0 +1,117 @@
+"""How round each validation shape's reconstructed footprint is: the test that makes a
+reconstruction a cylinder.
+
+For every validation shape (the training cube and cylinder, the package's validation
+shapes, ``examples/validation_objects``; ``--shapes`` names others), in the nominal and the
+perturbed world, ``--shots`` shots with the object turned between them (as
+``experiments.shape_pushes`` takes them): the completion, and for a footprint read from a
+seen top the circle fitted to its outline — radius, RMS and largest radial residual, and
+the RMS relative to the radius, which
+:attr:`~pioneer_push_predictor.reconstruction.ReconstructionSettings.round_residual`
+bounds. Prints one line per shot and writes ``table.md`` under ``--out``.
+
+    PYTHONPATH=$PWD python scripts/round_check.py --shots 4
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def circle_residuals(footprint: np.ndarray, sample: float) -> tuple[float, float, float]:
+    """``(radius, rms, max)`` (m) of the circle fitted to the outline of ``footprint``
+    sampled every ``sample`` m (the reconstruction's own fit)."""
+    q = np.roll(footprint, -1, axis=0)
+    pts = []
+    for a, b in zip(footprint, q, strict=True):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / sample)))
+        pts.append(a + (np.arange(n)[:, None] / n) * (b - a))
+    xy = np.concatenate(pts)
+    sol, *_ = np.linalg.lstsq(np.c_[2.0 * xy, np.ones(len(xy))], (xy * xy).sum(1), rcond=None)
+    centre = sol[:2]
+    radius = float(np.sqrt(max(sol[2] + centre @ centre, 0.0)))
+    res = np.linalg.norm(xy - centre, axis=1) - radius
+    return radius, float(np.sqrt(np.mean(res**2))), float(np.abs(res).max())
+
+
+def main() -> int:
+    from pioneer_push_predictor.experiments import (
+        object_pose_on_ground,
+        take_shot,
+        validation_objects,
+    )
+    from pioneer_push_predictor.experiments.shapes import SHAPE_HEADING, SHAPE_POSE
+    from pioneer_push_predictor.geometry import quat_to_matrix
+    from pioneer_push_predictor.reconstruction import (
+        Completion,
+        ReconstructionError,
+        ReconstructionSettings,
+        reconstruct,
+    )
+    from pioneer_push_predictor.sim import World, load_object
+
+    default_shapes = (
+        "training_cube",
+        "training_cylinder",
+        *(str(p) for p in validation_objects()),
+        *sorted(str(p) for p in (ROOT / "examples/validation_objects").glob("*.yaml")),
+    )
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--shots", type=int, default=4, help="shots per shape and world")
+    parser.add_argument("--shapes", help="comma-separated objects (default: validation shapes)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "round_check")
+    args = parser.parse_args()
+    shapes = args.shapes.split(",") if args.shapes else list(default_shapes)
+    s = ReconstructionSettings()
+    never_round = replace(s, round_residual=0.0)
+    lines = [
+        "| world | shape | shot | completion | round | radius (cm) | RMS (mm) | max (mm) "
+        "| RMS / radius |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for w, world_name in enumerate(("nominal", "perturbed")):
+        for i, name in enumerate(shapes):
+            spec = load_object(name)
+            world = World(spec, world=world_name)
+            gen = np.random.default_rng([args.seed + w, 23, i])
+            x, y, yaw = SHAPE_POSE
+            for k in range(args.shots):
+                turned = yaw + 2.0 * np.pi * k / args.shots
+                pose = object_pose_on_ground(world, x, y, turned)
+                f = take_shot(world, pose, SHAPE_HEADING, gen).features
+                try:
+                    rec = reconstruct(f.positions, quat_to_matrix(f.poses[:, 3:])[:, :, 2])
+                except ReconstructionError as err:
+                    lines.append(f"| {world_name} | {spec.name} | {k} | refused: {err} |")
+                    continue
+                cells = f"| {world_name} | {spec.name} | {k} | {rec.completion.value} | "
+                cells += "yes" if rec.radius is not None else "no"
+                if rec.completion is Completion.TOP:
+                    # The fit on the footprint as traced (a round one becomes a ring).
+                    normals = quat_to_matrix(f.poses[:, 3:])[:, :, 2]
+                    traced = reconstruct(f.positions, normals, settings=never_round)
+                    r, rms, mx = circle_residuals(traced.footprint, s.round_sample)
+                    cells += f" | {100 * r:.1f} | {1000 * rms:.1f} | {1000 * mx:.1f} | "
+                    cells += f"{rms / r:.3f} |"
+                else:
+                    cells += " | | | | |"
+                lines.append(cells)
+                print(cells, flush=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    command = "PYTHONPATH=$PWD python scripts/round_check.py " + (
+        f"--shots {args.shots} --seed {args.seed}"
+        + (f" --shapes {args.shapes}" if args.shapes else "")
+    )
+    (args.out / "table.md").write_text(f"`{command}`\n\n" + "\n".join(lines) + "\n", "utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
