@@ -108,6 +108,7 @@ def member_poses(job: Job):
     learned = (hybrid.expert_log_density(experts, ens.start, ens.finals) if experts
                else np.zeros(len(finals)))  # fmt: skip
     return {
+        "shape": job.shape,
         "planar": planar_poses(finals),
         "truth": planar_poses(p.object_end[None])[0],
         "completion": ens.reconstruction.completion.value,

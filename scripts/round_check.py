@@ -24,22 +24,6 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def circle_residuals(footprint: np.ndarray, sample: float) -> tuple[float, float, float]:
-    """``(radius, rms, max)`` (m) of the circle fitted to the outline of ``footprint``
-    sampled every ``sample`` m (the reconstruction's own fit)."""
-    q = np.roll(footprint, -1, axis=0)
-    pts = []
-    for a, b in zip(footprint, q, strict=True):
-        n = max(1, int(np.ceil(np.linalg.norm(b - a) / sample)))
-        pts.append(a + (np.arange(n)[:, None] / n) * (b - a))
-    xy = np.concatenate(pts)
-    sol, *_ = np.linalg.lstsq(np.c_[2.0 * xy, np.ones(len(xy))], (xy * xy).sum(1), rcond=None)
-    centre = sol[:2]
-    radius = float(np.sqrt(max(sol[2] + centre @ centre, 0.0)))
-    res = np.linalg.norm(xy - centre, axis=1) - radius
-    return radius, float(np.sqrt(np.mean(res**2))), float(np.abs(res).max())
-
-
 def main() -> int:
     from pioneer_push_predictor.experiments import (
         object_pose_on_ground,
@@ -54,6 +38,7 @@ def main() -> int:
         ReconstructionSettings,
         reconstruct,
     )
+    from pioneer_push_predictor.reconstruction.shape import outline_circle
     from pioneer_push_predictor.sim import World, load_object
 
     default_shapes = (
@@ -97,7 +82,12 @@ def main() -> int:
                     # The fit on the footprint as traced (a round one becomes a ring).
                     normals = quat_to_matrix(f.poses[:, 3:])[:, :, 2]
                     traced = reconstruct(f.positions, normals, settings=never_round)
-                    r, rms, mx = circle_residuals(traced.footprint, s.round_sample)
+                    fit = outline_circle(traced.footprint, s.round_sample)
+                    if fit is None:
+                        lines.append(cells + " | degenerate | | | |")
+                        continue
+                    _, r, res = fit
+                    rms, mx = float(np.sqrt(np.mean(res**2))), float(np.abs(res).max())
                     cells += f" | {100 * r:.1f} | {1000 * rms:.1f} | {1000 * mx:.1f} | "
                     cells += f"{rms / r:.3f} |"
                 else:

@@ -270,16 +270,10 @@ def _hull_polygon(xy: FloatArray) -> FloatArray:
 
 def _fit_circle(xy: FloatArray, normals: FloatArray, s: ReconstructionSettings):
     """``(centre (2,), radius)`` if the side points ``xy`` with normals lie on a circle."""
-    if len(xy) < 10:
+    fit = _least_squares_circle(xy)
+    if fit is None:
         return None
-    a = np.c_[2.0 * xy, np.ones(len(xy))]
-    b = np.sum(xy * xy, axis=1)
-    sol, *_ = np.linalg.lstsq(a, b, rcond=None)
-    centre = sol[:2]
-    radius2 = sol[2] + centre @ centre
-    if radius2 <= 0.0:
-        return None
-    radius = float(np.sqrt(radius2))
+    centre, radius = fit
     if not s.circle_radius[0] <= radius <= s.circle_radius[1]:
         return None
     rel = xy - centre
@@ -306,29 +300,48 @@ def _ring(centre: FloatArray, radius: float) -> FloatArray:
     return centre + radius * np.stack([np.cos(angles), np.sin(angles)], -1)
 
 
-def _round_footprint(footprint: FloatArray, s: ReconstructionSettings):
-    """``(centre (2,), radius)`` when the closed polygon ``footprint`` is a circle (its
-    outline sampled every :attr:`~ReconstructionSettings.round_sample` m lies on one
-    within the round residuals; an algebraic least-squares fit), else None."""
-    q = np.roll(footprint, -1, axis=0)
-    pts = []
-    for a, b in zip(footprint, q, strict=True):
-        n = max(1, int(np.ceil(np.linalg.norm(b - a) / s.round_sample)))
-        t = np.arange(n)[:, None] / n
-        pts.append(a + t * (b - a))
-    xy = np.concatenate(pts)
+def _least_squares_circle(xy: FloatArray) -> tuple[FloatArray, float] | None:
+    """``(centre (2,), radius)`` of the algebraic least-squares circle through ``xy``
+    ``(N, 2)``; None for fewer than 10 points or a degenerate fit."""
     if len(xy) < 10:
         return None
-    a_mat = np.c_[2.0 * xy, np.ones(len(xy))]
-    sol, *_ = np.linalg.lstsq(a_mat, np.sum(xy * xy, axis=1), rcond=None)
+    sol, *_ = np.linalg.lstsq(np.c_[2.0 * xy, np.ones(len(xy))], np.sum(xy * xy, axis=1),
+                              rcond=None)  # fmt: skip
     centre = sol[:2]
     radius2 = sol[2] + centre @ centre
     if radius2 <= 0.0:
         return None
-    radius = float(np.sqrt(radius2))
+    return centre, float(np.sqrt(radius2))
+
+
+def outline_circle(
+    polygon: FloatArray, sample: float
+) -> tuple[FloatArray, float, FloatArray] | None:
+    """The circle fitted to the outline of the closed ``polygon`` ``(M, 2)`` sampled every
+    ``sample`` m: ``(centre (2,), radius, radial residuals (K,))``, or None (degenerate)."""
+    q = np.roll(polygon, -1, axis=0)
+    pts = []
+    for a, b in zip(polygon, q, strict=True):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / sample)))
+        pts.append(a + (np.arange(n)[:, None] / n) * (b - a))
+    xy = np.concatenate(pts)
+    fit = _least_squares_circle(xy)
+    if fit is None:
+        return None
+    centre, radius = fit
+    return centre, radius, np.linalg.norm(xy - centre, axis=1) - radius
+
+
+def _round_footprint(footprint: FloatArray, s: ReconstructionSettings):
+    """``(centre (2,), radius)`` when the closed polygon ``footprint`` is a circle (its
+    outline sampled every :attr:`~ReconstructionSettings.round_sample` m lies on one
+    within the round residuals), else None."""
+    fit = outline_circle(footprint, s.round_sample)
+    if fit is None:
+        return None
+    centre, radius, residual = fit
     if not s.circle_radius[0] <= radius <= s.circle_radius[1]:
         return None
-    residual = np.linalg.norm(xy - centre, axis=1) - radius
     if np.sqrt(np.mean(residual**2)) > s.round_residual * radius:
         return None
     if np.abs(residual).max() > s.round_max_residual:
