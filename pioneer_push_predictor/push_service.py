@@ -533,10 +533,11 @@ class PushService:
             )
             raise RequestError(msg)
         if k not in (0, choice.env_contacts):
+            allowed = "0" if choice.env_contacts == 0 else f"0 or {choice.env_contacts}"
             msg = (
                 f"num_env_contacts {k} contradicts predictor {name!r} "
-                f"({choice.env_contacts} environment contacts): send 0 or "
-                f"{choice.env_contacts}, or name another predictor"
+                f"({choice.env_contacts} environment contacts): send {allowed}, "
+                "or name another predictor"
             )
             raise RequestError(msg)
         return choice

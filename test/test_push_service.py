@@ -154,6 +154,8 @@ def test_predictor_choice(service, predictor, features):
     assert service.choose_predictor(named).name == "ro3oe"
     with pytest.raises(RequestError, match="contradicts predictor 'ro3oe'"):
         service.choose_predictor(_request(predictor="ro3oe", num_env_contacts=5))
+    with pytest.raises(RequestError, match=r"\(0 environment contacts\): send 0, or name"):
+        service.choose_predictor(_request(predictor="baseline", num_env_contacts=3))
     with pytest.raises(RequestError, match="unknown predictor 'telepathy'"):
         service.choose_predictor(_request(predictor="telepathy"))
     defaulted = PushService(predictor, ServiceSettings(default_predictor="baseline"))

@@ -26,8 +26,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--env-contacts",
         type=int,
-        default=3,
-        help="object-environment experts: 0 = RO, 3 = RO+3OE (default), 5 = RO+5OE",
+        default=None,
+        help="object-environment experts: 0 = RO, 3 = RO+3OE, 5 = RO+5OE (default 3; with "
+        "--predictor, that predictor's own)",
     )
     parser.add_argument(
         "--predictions", type=int, default=0, help="predictions to return (0 = 10)"
@@ -50,6 +51,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the answer as JSON")
 
 
+def env_contacts(args: argparse.Namespace) -> int:
+    """The request's ``num_env_contacts``: ``--env-contacts`` when given; else 0 with a
+    named ``--predictor`` (the node reads 0 as "the predictor's own": a named ``baseline``,
+    ``ro`` or ``physics`` refuses 3) and 3 (RO+3OE) without."""
+    if args.env_contacts is not None:
+        return max(args.env_contacts, 0)
+    return 0 if args.predictor else 3
+
+
 def run(args: argparse.Namespace) -> int:
     import numpy as np
     import rclpy
@@ -67,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
         (args.vx, math.radians(args.wz_deg)),
         args.duration,
         link=args.link,
-        num_env_contacts=max(args.env_contacts, 0),
+        num_env_contacts=env_contacts(args),
         num_predictions=max(args.predictions, 0),
         predictor=args.predictor,
         link_pose=None if args.link_pose is None else np.asarray(args.link_pose),
