@@ -70,6 +70,7 @@ if TYPE_CHECKING:
 from pioneer_push_predictor.robot import (
     Link,
     base_pose_from_link,
+    bumper_reach_note,
     distance_to_link_face,
     link_pose_from_base,
 )
@@ -756,7 +757,8 @@ class PushService:
                 reasons.append(f"{link.value}: {err}")
         if not found:
             msg = "no link has a query pose on this object (" + "; ".join(reasons) + ")"
-            raise PredictionError(msg, Status.NO_FEASIBLE_CONTACT)
+            note = bumper_reach_note(float(features.positions[:, 2].max(initial=0.0)))
+            raise PredictionError(f"{msg}: {note}" if note else msg, Status.NO_FEASIBLE_CONTACT)
         best = max(found, key=lambda q: q.log_q[0])
         return best.link, best.link_poses[0]
 

@@ -139,6 +139,18 @@ def parse_link(name: str | Link) -> Link:
         raise ValueError(msg) from None
 
 
+def bumper_reach_note(top: float) -> str:
+    """Why no link can push an object whose top is ``top`` m above the ground: a sentence
+    to end a refusal with when the top is below the bumper's lower edge
+    (:data:`LINK_Z_RANGE`), else ``""``."""
+    if top >= LINK_Z_RANGE[0]:
+        return ""
+    return (
+        f"the object's top ({top:.3f} m) is below the bumper's lower edge "
+        f"({LINK_Z_RANGE[0]:.2f} m): no bumper link can touch it"
+    )
+
+
 def link_pose_from_base(base_pose: ArrayLike, link: Link | str) -> FloatArray:
     """World poses of a link ``(..., 7)`` given world poses of ``base_link``."""
     return compose(base_pose, LINKS[parse_link(link)].base_T_link)

@@ -321,3 +321,21 @@ def test_ro_takes_its_own_calibration_and_ro3oe_the_shared_one(tiny_model, featu
         ro3oe = s.predict(_request(predictor="ro3oe"), STAMP + 1.0)
         assert ro.prediction.density_tail == ro_tail  # without its own: the shared one
         assert ro3oe.prediction.density_tail == (0.2, 25.0)
+
+
+def test_an_object_below_the_bumper_is_refused_with_the_reason(predictor):
+    # A 3 cm slab: below the bumper's 4 cm lower edge, so no query pose exists; the
+    # refusal says why instead of only "no reachable, collision-free ... pose".
+    from pioneer_push_predictor.sim.objects import parse_object
+
+    spec = parse_object("type: box\nsize: [0.2, 0.2, 0.03]\nmass: 0.5\n", name="low_slab")
+    world = World(spec, (0.15, 0.35))
+    pose = make_pose([1.2, 0.0, spec.rest_height], quat_from_yaw(0.2))
+    world.place(viewing_pose(pose, heading=0.0), pose, 0.25)
+    shot = extract_features(world.depth_cloud(2), world.camera_pose(), rng=2)
+    s = PushService(predictor, ServiceSettings(seed=4))
+    s.set_features(features_from_arrays(shot.poses, shot.curvatures, STAMP), STAMP, tag="h")
+    below = r"below the bumper's lower edge \(0\.04 m\)"
+    with pytest.raises(PredictionError, match=below) as info:
+        s.predict(_request(), STAMP + 0.5)
+    assert info.value.status is Status.NO_FEASIBLE_CONTACT

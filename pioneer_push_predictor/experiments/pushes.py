@@ -119,7 +119,7 @@ def feasible_contacts(
         density = build_query_density(contact_model, shot.features, query_settings, gen)
     except LearningError as err:
         msg = f"no query density for the {link.value} link on {world.spec.name!r}: {err}"
-        raise ExperimentError(msg) from err
+        raise ExperimentError(_with_reach_note(msg, world)) from err
     candidates = density.sample(CANDIDATE_FACTOR * n, gen)
     # sample() orders by Q^L; restore a random order so the kept ones are a fair draw.
     order = gen.permutation(len(candidates))
@@ -156,8 +156,14 @@ def feasible_contacts(
             f"only {len(keep)} of {len(link_poses)} {link.value}-link contacts drawn from the "
             f"query density on {world.spec.name!r} are feasible (need {n})"
         )
-        raise ExperimentError(msg)
+        raise ExperimentError(_with_reach_note(msg, world))
     return link_poses[keep]
+
+
+def _with_reach_note(msg: str, world: World) -> str:
+    """``msg``, followed by why no link reaches the object when it is below the bumper."""
+    note = robot.bumper_reach_note(world.spec.height)
+    return f"{msg}; {note}" if note else msg
 
 
 def simulate_pushes(
