@@ -39,6 +39,7 @@ from pioneer_push_predictor.evaluation.protocol import (
     protocol_dict,
 )
 from pioneer_push_predictor.predictors import Needs, predictor_names, predictor_spec
+from pioneer_push_predictor.sim.ensemble import TOPPLE_TILT, toppled
 
 TOTAL = "total"
 
@@ -229,6 +230,13 @@ def table_markdown(rows: list[dict], objects: Sequence[str], best: bool = False)
     return "\n".join(lines) + "\n"
 
 
+def toppled_pushes(objects: Sequence[ObjectPushes]) -> dict[str, int]:
+    """Per object, how many of its test pushes left it toppled
+    (:func:`~pioneer_push_predictor.sim.ensemble.toppled`: every predictor scores an
+    upright prediction against a fallen object there)."""
+    return {o.name: int(sum(bool(toppled(p.object_end[3:])) for p in o.pushes)) for o in objects}
+
+
 def write_table(path: Path, rows: list[dict], objects: Sequence[str], protocol: dict) -> None:
     text = [
         "# Average normalised error d_norm (mean ± std)",
@@ -244,6 +252,17 @@ def write_table(path: Path, rows: list[dict], objects: Sequence[str], protocol: 
         f"`{protocol['budget']}`.",
         "",
     ]
+    toppled = {k: v for k, v in protocol.get("toppled_per_object", {}).items() if v}
+    if toppled:
+        counts = ", ".join(
+            f"{name} {n} of {protocol['pushes_per_object'][name]}" for name, n in toppled.items()
+        )
+        text += [
+            f"Test pushes that toppled the object (tilted more than "
+            f"{np.rad2deg(TOPPLE_TILT):.0f}° at the end; an upright prediction cannot match "
+            f"them): {counts}.",
+            "",
+        ]
     path.write_text("\n".join(text), encoding="utf-8")
 
 
@@ -321,6 +340,7 @@ def write_report(
     names = [o.name for o in objects]
     protocol = protocol_dict(settings) | {
         "pushes_per_object": {o.name: len(o.pushes) for o in objects},
+        "toppled_per_object": toppled_pushes(objects),
         "command": command,
     }
     rows = summary_rows(outcomes, names)

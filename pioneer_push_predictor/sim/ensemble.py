@@ -42,6 +42,8 @@ from pioneer_push_predictor.sim.world import CONTROL_DT
 
 #: Default physics step of ensembles (s): 2.5 × the world's; see docs/physics_predictor.md.
 ENSEMBLE_TIMESTEP = 0.005
+#: An object whose z axis is tilted more than this (rad) from upright has toppled.
+TOPPLE_TILT = float(np.deg2rad(30.0))
 #: Robot–object overlaps deeper than this (m) at the start are resolved by moving the object.
 OVERLAP_TOL = 5e-4
 #: Rounds of overlap resolution.
@@ -263,13 +265,20 @@ class PushEnsemble:
         quat = quat_from_wxyz(final[:, q0 + 3 : q0 + 7])
         finite = np.isfinite(final).all(axis=1)
         up = np.where(finite[:, None], quat, np.array([0.0, 0.0, 0.0, 1.0]))
-        z_axis = quat_rotate(up / np.linalg.norm(up, axis=1, keepdims=True), np.array([0, 0, 1.0]))
-        stable = finite & (z_axis[:, 2] > np.cos(np.deg2rad(30.0)))
+        stable = finite & ~toppled(up)
         poses = np.concatenate([pos, quat], axis=1)
         if not finite.any():
             msg = "every rollout of the ensemble became unstable"
             raise SimulationError(msg)
         return EnsembleResult(poses, start, stable)
+
+
+def toppled(quats: ArrayLike) -> np.ndarray:
+    """``(N,)`` (or a scalar for ``(4,)``): is each orientation ``[qx, qy, qz, qw]`` tilted
+    more than :data:`TOPPLE_TILT` from upright?"""
+    q = np.asarray(quats, dtype=np.float64)
+    unit = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return quat_rotate(unit, np.array([0.0, 0.0, 1.0]))[..., 2] <= np.cos(TOPPLE_TILT)
 
 
 def upright(pose: FloatArray) -> FloatArray:
