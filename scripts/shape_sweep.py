@@ -130,7 +130,8 @@ def run_one(obj: Path, world: str, out: Path) -> dict:
 
 
 def table(entries: list[dict]) -> tuple[list[str], dict]:
-    lines, totals = [], {}
+    lines: list[str] = []
+    totals: dict[str, dict] = {}
     for world in ("nominal", "perturbed"):
         mine = [e for e in entries if e["world"] == world]
         lines += [f"\n### {world} world\n", "best prediction's mean d_norm (mean over the kept "
