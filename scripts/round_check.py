@@ -1,5 +1,5 @@
-"""How round each validation shape's reconstructed footprint is: the test that makes a
-reconstruction a cylinder.
+"""How round, and how rectangular, each validation shape's reconstructed footprint is: the
+tests that make a reconstruction a cylinder or a box.
 
 For every validation shape (the training cube and cylinder, the package's validation
 shapes, ``examples/validation_objects``; ``--shapes`` names others), in the nominal and the
@@ -8,7 +8,8 @@ perturbed world, ``--shots`` shots with the object turned between them (as
 seen top the circle fitted to its outline — radius, RMS and largest radial residual, and
 the RMS relative to the radius, which
 :attr:`~pioneer_push_predictor.reconstruction.ReconstructionSettings.round_residual`
-bounds. Prints one line per shot and writes ``table.md`` under ``--out``.
+bounds, and the share of its smallest bounding rectangle it fills (``box_fill``). Prints
+one line per shot and writes ``table.md`` under ``--out``.
 
     PYTHONPATH=$PWD python scripts/round_check.py --shots 4
 """
@@ -38,7 +39,7 @@ def main() -> int:
         ReconstructionSettings,
         reconstruct,
     )
-    from pioneer_push_predictor.reconstruction.shape import outline_circle
+    from pioneer_push_predictor.reconstruction.shape import min_area_rectangle, outline_circle
     from pioneer_push_predictor.sim import World, load_object
 
     default_shapes = (
@@ -55,11 +56,11 @@ def main() -> int:
     args = parser.parse_args()
     shapes = args.shapes.split(",") if args.shapes else list(default_shapes)
     s = ReconstructionSettings()
-    never_round = replace(s, round_residual=0.0)
+    never_round = replace(s, round_residual=0.0, box_fill=2.0)
     lines = [
         "| world | shape | shot | completion | round | radius (cm) | RMS (mm) | max (mm) "
-        "| RMS / radius |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| RMS / radius | rectangle fill |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for w, world_name in enumerate(("nominal", "perturbed")):
         for i, name in enumerate(shapes):
@@ -88,10 +89,12 @@ def main() -> int:
                         continue
                     _, r, res = fit
                     rms, mx = float(np.sqrt(np.mean(res**2))), float(np.abs(res).max())
+                    _, size, _ = min_area_rectangle(traced.footprint)
+                    fill = traced.area / float(np.prod(size))
                     cells += f" | {100 * r:.1f} | {1000 * rms:.1f} | {1000 * mx:.1f} | "
-                    cells += f"{rms / r:.3f} |"
+                    cells += f"{rms / r:.3f} | {fill:.3f} |"
                 else:
-                    cells += " | | | | |"
+                    cells += " | | | | | |"
                 lines.append(cells)
                 print(cells, flush=True)
     args.out.mkdir(parents=True, exist_ok=True)

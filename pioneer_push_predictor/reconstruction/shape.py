@@ -37,6 +37,8 @@ Method (details and failure cases: ``docs/physics_predictor.md``):
    (:attr:`ReconstructionSettings.round_residual`) — has a :attr:`Reconstruction.radius`
    and becomes a cylinder (:meth:`Reconstruction.spec`): a polygon's facets would catch
    on the bumper.
+7. A seen top that fills its smallest bounding rectangle
+   (:attr:`ReconstructionSettings.box_fill`) becomes that rectangle: straight faces.
 
 :meth:`Reconstruction.with_depth_scale` stretches the completed (unseen) part along the
 view, for ensembles that sample what the shot cannot tell.
@@ -108,6 +110,13 @@ class ReconstructionSettings:
     #: 0.033–0.044, the pentagonal prisms 0.057–0.063, the rounded square 0.066–0.071, the
     #: cube 0.10; a 10 cm octagon (0.018–0.022) passes for round. Of the perturbed world's
     #: noisier outlines 3 of 8 cylinder tops pass, 1 of 4 octagon tops, no other polygon.
+    #: A footprint read from a seen top (and not round) that fills at least this share of
+    #: its smallest bounding rectangle is that rectangle, shrunk to the footprint's area:
+    #: four straight faces, where a noisy outline's bowed faces would roll on the bumper.
+    #: Chosen on validation shots (``scripts/round_check.py``): boxes fill 0.969–0.988 in
+    #: the nominal world and 0.950–0.975 in the perturbed one (a tall box seen at a grazing
+    #: angle 0.88); the rounded square 0.920–0.934 and 0.895–0.913, other shapes ≤ 0.82.
+    box_fill: float = 0.945
     round_residual: float = 0.025
     round_max_residual: float = 0.010
     round_sample: float = 0.002
@@ -330,6 +339,48 @@ def outline_circle(
         return None
     centre, radius = fit
     return centre, radius, np.linalg.norm(xy - centre, axis=1) - radius
+
+
+def min_area_rectangle(polygon: FloatArray) -> tuple[FloatArray, FloatArray, float]:
+    """``(centre (2,), size (2,), angle)`` of the smallest rectangle holding ``polygon``
+    ``(M, 2)`` (one of its sides lies on an edge of the convex hull)."""
+    hull = _hull_polygon(polygon)
+    best = None
+    for a, b in zip(hull, np.roll(hull, -1, axis=0), strict=True):
+        edge = b - a
+        if not np.any(edge):
+            continue
+        angle = float(np.arctan2(edge[1], edge[0]))
+        c, sn = np.cos(angle), np.sin(angle)
+        local = hull @ np.array([[c, -sn], [sn, c]])
+        lo, hi = local.min(axis=0), local.max(axis=0)
+        area = float(np.prod(hi - lo))
+        if best is None or area < best[0]:
+            mid = 0.5 * (lo + hi)
+            centre = np.array([[c, sn], [-sn, c]]).T @ mid
+            best = (area, centre, hi - lo, angle)
+    assert best is not None  # a hull has edges
+    return best[1], best[2], best[3]
+
+
+def _rectangle(centre: FloatArray, size: FloatArray, angle: float) -> FloatArray:
+    """The counter-clockwise corners of a rectangle."""
+    c, sn = np.cos(angle), np.sin(angle)
+    half = 0.5 * size
+    local = np.array([[half[0], -half[1]], [half[0], half[1]], [-half[0], half[1]],
+                      [-half[0], -half[1]]])  # fmt: skip
+    return centre + local @ np.array([[c, sn], [-sn, c]])
+
+
+def _rectangular_footprint(footprint: FloatArray, s: ReconstructionSettings):
+    """The rectangle of ``footprint``'s area on its smallest bounding rectangle, when the
+    footprint fills at least :attr:`~ReconstructionSettings.box_fill` of that; else None."""
+    centre, size, angle = min_area_rectangle(footprint)
+    box_area = float(np.prod(size))
+    if box_area <= 0.0 or abs(signed_area(footprint)) < s.box_fill * box_area:
+        return None
+    scale = np.sqrt(abs(signed_area(footprint)) / box_area)
+    return _rectangle(centre, scale * size, angle)
 
 
 def _round_footprint(footprint: FloatArray, s: ReconstructionSettings):
@@ -626,6 +677,8 @@ def reconstruct(
             round_ = _round_footprint(footprint, s)
             if round_ is not None:
                 footprint = _ring(*round_)
+            elif (box := _rectangular_footprint(footprint, s)) is not None:
+                footprint = box
             return Reconstruction(
                 footprint, height, Completion.TOP, view, seen_far, width, spacing, n_top,
                 None if round_ is None else round_[1],

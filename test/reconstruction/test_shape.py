@@ -80,6 +80,21 @@ def test_round_footprints_become_cylinders_and_others_stay_prisms():
         assert rec.radius is None and rec.spec(mass=0.5).type is ObjectType.PRISM, name
 
 
+def test_a_box_seen_from_above_is_a_rectangle_and_a_rounded_square_is_not():
+    """A seen top that fills its smallest bounding rectangle is that rectangle (four
+    straight faces: a noisy outline's bowed faces would roll on the bumper)."""
+    _, shot = _shot("training_cube")
+    rec = reconstruct(shot.features.positions, _normals(shot.features))
+    assert len(rec.footprint) == 4
+    assert rec.area == pytest.approx(0.04, rel=0.05)
+    edges = np.linalg.norm(np.roll(rec.footprint, -1, axis=0) - rec.footprint, axis=1)
+    assert edges == pytest.approx(0.2, abs=0.006)
+    rounded = "pioneer_push_predictor/data/validation_objects/val_rounded_square.yaml"
+    _, shot = _shot(rounded)
+    rec = reconstruct(shot.features.positions, _normals(shot.features))
+    assert len(rec.footprint) > 4 and rec.radius is None
+
+
 @pytest.mark.parametrize("use_camera", [False, True])
 def test_a_hidden_top_is_completed_not_a_slab(use_camera):
     _, shot = _shot("training_cube", yaw=0.6)
