@@ -1,11 +1,12 @@
-"""The cost of a round reconstruction: one physics prediction on a cylinder shot with the
-footprint simulated as MuJoCo's cylinder primitive (shipped) and as the 32-gon prism it
-was before, taking turns on the same queries (the machine's speed drifts).
+"""The cost of the round and rectangular reconstructions: one physics prediction with the
+shipped reconstruction (round footprints as cylinders, rectangular tops as rectangles)
+and with neither (the traced polygon, a 32-gon for a circle), taking turns on the same
+queries (this machine's speed drifts).
 
-A shot of the training cylinder in the nominal world, the front link in full contact with
-the face the camera sees, the straight and the turning push, ``--repeats`` rounds; CPU
-seconds (``time.process_time``) per prediction, the first round dropped (compilation).
-Writes JSON.
+``bench_physics.py``'s nominal-world queries (the training cube and cylinder and a tall
+box; both links; the straight and the turning push), ``--repeats`` rounds, the first
+dropped (compilation); CPU seconds (``time.process_time``) per prediction, and the median
+of the per-query ratio. Writes JSON.
 
     PYTHONPATH=$PWD python bench/bench_physics_round.py
 """
@@ -19,43 +20,38 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import json  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
 from dataclasses import replace  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from pioneer_push_predictor import robot  # noqa: E402
-from pioneer_push_predictor.experiments import full_contact_link_pose, object_pose_on_ground  # noqa: E402
-from pioneer_push_predictor.experiments.shot import take_shot  # noqa: E402
-from pioneer_push_predictor.learning import STRAIGHT, TURN_LEFT  # noqa: E402
-from pioneer_push_predictor.predictors import PushQuery  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_physics import _queries  # noqa: E402
+
 from pioneer_push_predictor.predictors.physics import PhysicsPredictor, PhysicsSettings  # noqa: E402
 from pioneer_push_predictor.reconstruction import ReconstructionSettings  # noqa: E402
-from pioneer_push_predictor.sim import World, load_object  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "results" / "physics_round.json"
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=8)
+    parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--out", type=Path, default=OUT)
     args = parser.parse_args()
-    world = World(load_object("training_cylinder"))
-    pose = object_pose_on_ground(world, 1.0, 0.0, 0.3)
-    shot = take_shot(world, pose, 0.0, np.random.default_rng(0))
-    never_round = replace(ReconstructionSettings(), round_residual=0.0)
+    plain = replace(ReconstructionSettings(), round_residual=0.0, box_fill=2.0)
     variants = {
-        "cylinder": PhysicsPredictor(PhysicsSettings()),
-        "32-gon": PhysicsPredictor(PhysicsSettings(reconstruction=never_round)),
+        "shipped": PhysicsPredictor(PhysicsSettings()),
+        "polygons only": PhysicsPredictor(PhysicsSettings(reconstruction=plain)),
     }
-    link_pose = full_contact_link_pose(world, shot, robot.Link.FRONT)
+    queries = _queries("nominal", 0)
     times: dict[str, list[float]] = {k: [] for k in variants}
     for rep in range(args.repeats):
-        for action in (STRAIGHT, TURN_LEFT):
+        for query in queries:
             for name, predictor in variants.items():
-                query = PushQuery(shot.features, robot.Link.FRONT, link_pose, action)
                 t0 = time.process_time()
                 predictor.predict(query, np.random.default_rng(rep))
                 if rep > 0:
@@ -65,7 +61,12 @@ def main() -> int:
             "n": len(v)}
         for k, v in times.items()
     }  # fmt: skip
-    result = {"load_average": list(os.getloadavg()), "rows": rows}
+    ratio = np.asarray(times["shipped"]) / np.asarray(times["polygons only"])
+    result = {
+        "load_average": list(os.getloadavg()),
+        "rows": rows,
+        "ratio_median": float(np.median(ratio)),
+    }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
     print(json.dumps(result, indent=2))
