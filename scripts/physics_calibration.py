@@ -285,7 +285,8 @@ def main() -> int:
         f"--workers {args.workers}"
         + (f" --cache {args.cache}" if args.cache else "")
         + (f" --timestep {args.timestep:g}" if args.timestep else "")
-        + (f" --members {args.members}" if args.members else ""),
+        + (f" --members {args.members}" if args.members else "")
+        + (f" --shapes {args.shapes}" if args.shapes else ""),
         "members_from_cache": cached,
         "shapes": [Path(s).stem for s in objects],
         "default_floor": list(default),
