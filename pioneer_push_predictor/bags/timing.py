@@ -26,9 +26,13 @@ def pace(
 ) -> Iterator[BagMessage]:
     """Yield each message when it is due: bag-time gaps divided by ``rate``.
 
-    The first message is due at once. While waiting, ``tick(bag_time_ns)`` is called at
-    least every ``tick_period_s`` with the bag time corresponding to the wall clock (a
-    ``/clock`` publisher), and once before each message with its own time. When
+    The first message is due at once, and the schedule of the rest starts when the
+    consumer has handled it (asks for the next): the first publish of a topic can take a
+    while (type support, a first match), and a clock started before it would make the
+    next messages overdue and send them in a burst. While waiting, ``tick(bag_time_ns)``
+    is called at least every ``tick_period_s`` with the bag time corresponding to the
+    wall clock (a ``/clock`` publisher), and once before each message with its own time.
+    When
     ``should_stop()`` turns true the generator ends, even in the middle of a wait.
 
     Raises:
@@ -44,7 +48,14 @@ def pace(
     wall0 = 0.0
     for message in messages:
         if t0_ns is None:
-            t0_ns, wall0 = message.timestamp_ns, now()
+            if should_stop is not None and should_stop():
+                return
+            t0_ns = message.timestamp_ns
+            if tick is not None:
+                tick(t0_ns)
+            yield message
+            wall0 = now()
+            continue
         due = wall0 + (message.timestamp_ns - t0_ns) / NS_PER_S / rate
         while (left := due - now()) > 0:
             if should_stop is not None and should_stop():

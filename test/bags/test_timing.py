@@ -74,3 +74,15 @@ def test_should_stop_ends_in_the_middle_of_a_wait():
 def test_bad_rate_is_refused(rate):
     with pytest.raises(BagError, match="rate must be > 0"):
         list(pace(_messages([0.0]), rate))
+
+
+def test_the_schedule_starts_when_the_first_message_has_gone_out():
+    # A slow first publish (0.3 s) must not make the next messages overdue: they keep
+    # their gaps from the moment the first one was handled.
+    clock = FakeClock()
+    seen = []
+    for _m in pace(_messages([0.0, 0.1, 0.2]), 1.0, now=clock.now, sleep=clock.sleep):
+        seen.append(clock.now())
+        if len(seen) == 1:
+            clock.t += 0.3
+    assert [s - 100.0 for s in seen] == pytest.approx([0.0, 0.4, 0.5], abs=1e-9)

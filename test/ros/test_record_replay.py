@@ -84,11 +84,16 @@ def _write_numbers_bag(path: Path, n: int, step_s: float, storage=Storage.MCAP) 
 
 
 class Collector:
-    """A subscriber node that keeps (monotonic receive time, message) per topic."""
+    """A subscriber node that keeps (monotonic receive time, message) per topic.
+
+    ``sent`` keeps each message's source timestamp (s, the publisher's write time): the
+    player's schedule without this process's delays in taking the messages.
+    """
 
     def __init__(self, ros, topics: dict[str, type], qos=None) -> None:
         self.node = ros.add(rclpy.create_node("collector", context=ros.context))
         self.got: dict[str, list] = {t: [] for t in topics}
+        self.sent: dict[str, list[float]] = {t: [] for t in topics}
         self._lock = threading.Lock()
         for topic, cls in topics.items():
             self.node.create_subscription(
@@ -96,9 +101,10 @@ class Collector:
             )
 
     def _callback(self, topic):
-        def store(msg):
+        def store(msg, info):
             with self._lock:
                 self.got[topic].append((time.monotonic(), msg))
+                self.sent[topic].append(info["source_timestamp"] / 1e9)
 
         return store
 
@@ -194,10 +200,11 @@ def test_replay_timing_follows_the_rate(ros, tmp_path, rate):
         stats = play(player, reader, PlayOptions(rate=rate, discovery_wait_s=5.0))
     assert stats.published == {"/numbers": n}
     _wait_until(lambda: len(collector.got["/numbers"]) == n, 5.0, "every message")
-    times = [t for t, _m in collector.got["/numbers"]]
+    times = collector.sent["/numbers"]
     assert [m.data for _t, m in collector.got["/numbers"]] == list(range(n))
-    # The schedule, from receive times: the median span of half the bag, so that one
-    # message delivered late (a loaded machine) does not decide; and never faster overall.
+    # The schedule, from the publisher's write times (not when this process got round to
+    # taking them): the median span of half the bag, so that one message sent late (a
+    # loaded machine) does not decide; and never faster overall.
     k = (n - 1) // 2
     spans = sorted(times[i + k] - times[i] for i in range(n - k))
     assert spans[len(spans) // 2] == pytest.approx(k * step_s / rate, rel=RATE_TOLERANCE)
