@@ -32,8 +32,7 @@ def pace(
     next messages overdue and send them in a burst. While waiting, ``tick(bag_time_ns)``
     is called at least every ``tick_period_s`` with the bag time corresponding to the
     wall clock (a ``/clock`` publisher), and once before each message with its own time.
-    When
-    ``should_stop()`` turns true the generator ends, even in the middle of a wait.
+    When ``should_stop()`` turns true the generator ends, even in the middle of a wait.
 
     Raises:
         BagError: ``rate`` or ``tick_period_s`` is not positive.
