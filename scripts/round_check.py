@@ -5,11 +5,13 @@ For every validation shape (the training cube and cylinder, the package's valida
 shapes, ``examples/validation_objects``; ``--shapes`` names others), in the nominal and the
 perturbed world, ``--shots`` shots with the object turned between them (as
 ``experiments.shape_pushes`` takes them): the completion, and for a footprint read from a
-seen top the circle fitted to its outline — radius, RMS and largest radial residual, and
-the RMS relative to the radius, which
-:attr:`~pioneer_push_predictor.reconstruction.ReconstructionSettings.round_residual`
-bounds, and the share of its smallest bounding rectangle it fills (``box_fill``). Prints
-one line per shot and writes ``table.md`` under ``--out``.
+seen top the circle fitted to its outline — its radius, the RMS radial residual relative
+to it, and the residual's parts the round test bounds
+(``reconstruction.shape.roundness``; ``ReconstructionSettings.round_ellipse``,
+``round_residual``, ``round_max_residual``): harmonic 2 (an elongation), harmonics 3–12
+(corners), the largest residual left without harmonics 0–2 — and the share of its
+smallest bounding rectangle it fills (``box_fill``). Prints one line per shot and writes
+``table.md`` under ``--out``.
 
     PYTHONPATH=$PWD python scripts/round_check.py --shots 4
 """
@@ -39,7 +41,11 @@ def main() -> int:
         ReconstructionSettings,
         reconstruct,
     )
-    from pioneer_push_predictor.reconstruction.shape import min_area_rectangle, outline_circle
+    from pioneer_push_predictor.reconstruction.shape import (
+        min_area_rectangle,
+        outline_circle,
+        roundness,
+    )
     from pioneer_push_predictor.sim import World, load_object
 
     default_shapes = (
@@ -58,9 +64,9 @@ def main() -> int:
     s = ReconstructionSettings()
     never_round = replace(s, round_residual=0.0, box_fill=2.0)
     lines = [
-        "| world | shape | shot | completion | round | radius (cm) | RMS (mm) | max (mm) "
-        "| RMS / radius | rectangle fill |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| world | shape | shot | completion | round | radius (cm) | RMS / radius "
+        "| harmonic 2 / radius | harmonics 3-12 / radius | max left (mm) | rectangle fill |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for w, world_name in enumerate(("nominal", "perturbed")):
         for i, name in enumerate(shapes):
@@ -84,17 +90,18 @@ def main() -> int:
                     normals = quat_to_matrix(f.poses[:, 3:])[:, :, 2]
                     traced = reconstruct(f.positions, normals, settings=never_round)
                     fit = outline_circle(traced.footprint, s.round_sample)
-                    if fit is None:
-                        lines.append(cells + " | degenerate | | | |")
+                    m = roundness(traced.footprint, s.round_sample, s.round_harmonics)
+                    if fit is None or m is None:
+                        lines.append(cells + " | degenerate | | | | |")
                         continue
                     _, r, res = fit
-                    rms, mx = float(np.sqrt(np.mean(res**2))), float(np.abs(res).max())
+                    rms = float(np.sqrt(np.mean(res**2)))
                     _, size, _ = min_area_rectangle(traced.footprint)
                     fill = traced.area / float(np.prod(size))
-                    cells += f" | {100 * r:.1f} | {1000 * rms:.1f} | {1000 * mx:.1f} | "
-                    cells += f"{rms / r:.3f} | {fill:.3f} |"
+                    cells += f" | {100 * r:.1f} | {rms / r:.3f} | {m.ellipse:.3f} | "
+                    cells += f"{m.polygon:.3f} | {1000 * m.max_residual:.1f} | {fill:.3f} |"
                 else:
-                    cells += " | | | | | |"
+                    cells += " | | | | | | |"
                 lines.append(cells)
                 print(cells, flush=True)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -88,8 +88,10 @@ PHYSICS_FLOOR: tuple[float, float, float] = (0.011, 0.011, float(np.deg2rad(3.0)
 #: prediction's mass is that much wider — what a reconstruction gone wrong or an unlucky
 #: draw of the hidden physics does to a few pushes. Fitted on the perturbed world's
 #: validation pushes with the floor above (``scripts/physics_calibration.py``,
-#: results/physics_calibration/summary.json → ``tail_check`` → ``tail_only``;
-#: docs/physics_predictor.md says why the floor is not fitted with it).
+#: ``tail_check`` → ``tail_only``; docs/physics_predictor.md says why the floor is not
+#: fitted with it). Refitted after the harmonic round test (3.2 % × 5.56,
+#: results/physics_calibration/summary.json) it scored the same on those pushes (mean
+#: NLL −7.003 vs −6.994, cover90 0.92 vs 0.93), so it stays.
 PHYSICS_TAIL: tuple[float, float] = (0.051, 9.14)
 #: Reconstructions kept for the shots seen last (each keeps its shot's features alive).
 RECONSTRUCTIONS_KEPT = 8

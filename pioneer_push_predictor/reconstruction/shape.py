@@ -48,6 +48,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from enum import Enum
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -103,13 +104,19 @@ class ReconstructionSettings:
     circle_min_arc: float = float(np.deg2rad(50.0))
     circle_radius: tuple[float, float] = (0.02, 0.4)
     #: A footprint read from a seen top is round — simulated as a cylinder — when its
-    #: outline, sampled every ``round_sample`` m, lies on a circle within an RMS radial
-    #: residual of ``round_residual`` × the radius and nowhere farther from it than
-    #: ``round_max_residual`` (m). Chosen on validation shots (``scripts/round_check.py``):
-    #: cylinders' outlines 0.010–0.020 × r in the nominal world; a 5 cm hexagon
-    #: 0.033–0.044, the pentagonal prisms 0.057–0.063, the rounded square 0.066–0.071, the
-    #: cube 0.10; a 10 cm octagon (0.018–0.022) passes for round. Of the perturbed world's
-    #: noisier outlines 3 of 8 cylinder tops pass, 1 of 4 octagon tops, no other polygon.
+    #: outline, sampled every ``round_sample`` m, has the shape of a circle: its radial
+    #: residual about the fitted circle, as a Fourier series in the angle, holds at most
+    #: ``round_residual`` × the radius (RMS) in harmonics 3 to ``round_harmonics`` — where
+    #: a polygon's corners are (an n-gon's at n) — at most ``round_ellipse`` × the radius
+    #: in harmonic 2 (an elongation: the perturbed camera's depth noise and quantisation
+    #: stretch a round top's outline by up to 7 % of its radius along the view), and
+    #: nowhere more than ``round_max_residual`` (m) once harmonics 0–2 are removed (no
+    #: flat or bite out of the circle). Chosen on validation shots
+    #: (``scripts/round_check.py``): cylinders' outlines 0.009–0.020 × r in harmonics 3+
+    #: in both worlds (harmonic 2: ≤ 0.016 nominal, ≤ 0.068 perturbed); a 5 cm hexagon
+    #: 0.027–0.039 nominal and 0.046–0.073 perturbed, pentagonal prisms 0.050–0.071,
+    #: the rounded square 0.052–0.069, the cube 0.09–0.10; a 10 cm octagon (0.016–0.032)
+    #: passes for round in most shots.
     #: A footprint read from a seen top (and not round) that fills at least this share of
     #: its smallest bounding rectangle is that rectangle, shrunk to the footprint's area:
     #: four straight faces, where a noisy outline's bowed faces would roll on the bumper.
@@ -117,7 +124,9 @@ class ReconstructionSettings:
     #: the nominal world and 0.950–0.975 in the perturbed one (a tall box seen at a grazing
     #: angle 0.88); the rounded square 0.920–0.934 and 0.895–0.913, other shapes ≤ 0.82.
     box_fill: float = 0.945
-    round_residual: float = 0.025
+    round_residual: float = 0.0235
+    round_harmonics: int = 12
+    round_ellipse: float = 0.08
     round_max_residual: float = 0.010
     round_sample: float = 0.002
     #: A completion thinner along the view than this × its width falls back to the prior.
@@ -328,6 +337,12 @@ def outline_circle(
 ) -> tuple[FloatArray, float, FloatArray] | None:
     """The circle fitted to the outline of the closed ``polygon`` ``(M, 2)`` sampled every
     ``sample`` m: ``(centre (2,), radius, radial residuals (K,))``, or None (degenerate)."""
+    fit = _outline_fit(polygon, sample)
+    return None if fit is None else fit[:3]
+
+
+def _outline_fit(polygon: FloatArray, sample: float):
+    """:func:`outline_circle` plus the samples' angles about the centre ``(K,)``."""
     q = np.roll(polygon, -1, axis=0)
     pts = []
     for a, b in zip(polygon, q, strict=True):
@@ -338,7 +353,48 @@ def outline_circle(
     if fit is None:
         return None
     centre, radius = fit
-    return centre, radius, np.linalg.norm(xy - centre, axis=1) - radius
+    d = xy - centre
+    return centre, radius, np.linalg.norm(d, axis=1) - radius, np.arctan2(d[:, 1], d[:, 0])
+
+
+class RoundnessMeasures(NamedTuple):
+    """How far a closed outline is from a circle, as shares of the fitted ``radius`` (m):
+    ``ellipse`` the amplitude of the radial residual's harmonic 2 (an elongation),
+    ``polygon`` the RMS of harmonics 3 to ``harmonics`` (corners), ``max_residual`` (m)
+    the largest residual left once harmonics 0–2 are removed (a flat or a bite)."""
+
+    centre: FloatArray
+    radius: float
+    ellipse: float
+    polygon: float
+    max_residual: float
+
+
+def roundness(polygon: FloatArray, sample: float, harmonics: int) -> RoundnessMeasures | None:
+    """The :class:`RoundnessMeasures` of the closed ``polygon`` ``(M, 2)``, its outline
+    sampled every ``sample`` m (about uniform in the angle for a near-circle: the Fourier
+    coefficients are a least-squares fit over the samples); None when degenerate."""
+    fit = _outline_fit(polygon, sample)
+    if fit is None:
+        return None
+    centre, radius, residual, angle = fit
+    k = np.arange(1, harmonics + 1)
+    basis = np.column_stack([np.ones_like(angle), np.cos(np.outer(angle, k)),
+                             np.sin(np.outer(angle, k))])  # fmt: skip
+    if len(angle) <= basis.shape[1]:
+        return None
+    coef, *_ = np.linalg.lstsq(basis, residual, rcond=None)
+    cos_c, sin_c = coef[1 : harmonics + 1], coef[harmonics + 1 :]
+    amplitude = np.hypot(cos_c, sin_c)
+    low_order = [0, 1, 2, harmonics + 1, harmonics + 2]  # harmonics 0, 1 and 2
+    low = basis[:, low_order] @ coef[low_order]
+    return RoundnessMeasures(
+        centre,
+        radius,
+        float(amplitude[1] / radius),
+        float(np.sqrt(0.5 * np.sum(amplitude[2:] ** 2)) / radius),
+        float(np.abs(residual - low).max()),
+    )
 
 
 def min_area_rectangle(polygon: FloatArray) -> tuple[FloatArray, FloatArray, float]:
@@ -385,19 +441,16 @@ def _rectangular_footprint(footprint: FloatArray, s: ReconstructionSettings):
 
 def _round_footprint(footprint: FloatArray, s: ReconstructionSettings):
     """``(centre (2,), radius)`` when the closed polygon ``footprint`` is a circle (its
-    outline sampled every :attr:`~ReconstructionSettings.round_sample` m lies on one
-    within the round residuals), else None."""
-    fit = outline_circle(footprint, s.round_sample)
-    if fit is None:
+    outline sampled every :attr:`~ReconstructionSettings.round_sample` m has a circle's
+    :func:`roundness` within the round limits), else None."""
+    m = roundness(footprint, s.round_sample, s.round_harmonics)
+    if m is None or not s.circle_radius[0] <= m.radius <= s.circle_radius[1]:
         return None
-    centre, radius, residual = fit
-    if not s.circle_radius[0] <= radius <= s.circle_radius[1]:
+    if m.polygon > s.round_residual or m.ellipse > s.round_ellipse:
         return None
-    if np.sqrt(np.mean(residual**2)) > s.round_residual * radius:
+    if m.max_residual > s.round_max_residual:
         return None
-    if np.abs(residual).max() > s.round_max_residual:
-        return None
-    return centre, radius
+    return m.centre, m.radius
 
 
 class _Grid:

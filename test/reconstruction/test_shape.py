@@ -10,6 +10,7 @@ from pioneer_push_predictor.geometry import quat_to_matrix
 from pioneer_push_predictor.reconstruction import (
     Completion,
     ReconstructionError,
+    ReconstructionSettings,
     reconstruct,
 )
 from pioneer_push_predictor.sim import World, load_object, viewing_pose
@@ -155,3 +156,47 @@ def test_l_prism_stays_non_convex_under_the_perturbed_worlds_depth_noise():
             ratios.append(rec.area / true_area)
     assert non_convex >= 3
     assert np.mean(ratios) < 1.3
+
+
+def _polygon(n, radius=0.1, stretch=0.0, turn=0.3):
+    """A regular ``n``-gon (an ``n`` of 200: a circle) stretched by ``1 ± stretch``."""
+    a = turn + np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    return radius * np.stack([(1.0 + stretch) * np.cos(a), (1.0 - stretch) * np.sin(a)], -1)
+
+
+def test_roundness_tells_corners_from_an_elongation():
+    from pioneer_push_predictor.reconstruction.shape import roundness
+
+    circle = roundness(_polygon(200), 0.002, 12)
+    assert circle.radius == pytest.approx(0.1, rel=1e-3)
+    assert circle.polygon < 0.002 and circle.ellipse < 0.002 and circle.max_residual < 1e-3
+    oval = roundness(_polygon(200, stretch=0.05), 0.002, 12)
+    assert oval.ellipse == pytest.approx(0.05, abs=0.005) and oval.polygon < 0.005
+    assert oval.max_residual < 0.002
+    for n, lo in ((5, 0.05), (6, 0.03)):
+        corners = roundness(_polygon(n), 0.002, 12)
+        assert corners.polygon > lo and corners.ellipse < 0.005, n
+    bitten = _polygon(200)
+    bitten = bitten[bitten[:, 0] < 0.08]  # a flat cut 2 cm into the circle: not round
+    m, s = roundness(bitten, 0.002, 12), ReconstructionSettings()
+    assert m.polygon > s.round_residual or m.max_residual > s.round_max_residual
+
+
+def test_a_noisy_cylinder_top_is_round_and_a_noisy_polygon_is_not():
+    """The perturbed world's camera (depth noise × 2, quantised) stretches a round top's
+    outline along the view; it stays a cylinder, and polygons stay prisms."""
+    from pioneer_push_predictor.experiments import take_shot
+    from pioneer_push_predictor.experiments.shapes import SHAPE_HEADING, SHAPE_POSE
+
+    x, y, yaw = SHAPE_POSE
+    pentagon = "pioneer_push_predictor/data/validation_objects/val_pentagonal_prism.yaml"
+    names = ("training_cylinder", pentagon, f"{VALIDATION}/val_small_hexagonal_prism.yaml")
+    for name, round_ in zip(names, (True, False, False), strict=True):
+        world = World(load_object(name), world="perturbed")
+        gen = np.random.default_rng([1, 23, 1])
+        for k in range(3):
+            pose = object_pose_on_ground(world, x, y, yaw + 2.0 * np.pi * k / 4)
+            f = take_shot(world, pose, SHAPE_HEADING, gen).features
+            rec = reconstruct(f.positions, _normals(f))
+            assert rec.completion is Completion.TOP, name
+            assert (rec.radius is not None) is round_, (name, k)
