@@ -34,11 +34,13 @@ class Job:
     features: object
     push: object
     seed: int
+    overrides: tuple[tuple[str, float], ...] = ()
 
 
-def _physics(true_shape: bool):
+def _physics(true_shape: bool, overrides: tuple[tuple[str, float], ...] = ()):
     from pioneer_push_predictor.geometry import yaw_from_quat
-    from pioneer_push_predictor.predictors.physics import PhysicsPredictor
+    from pioneer_push_predictor.predictors.physics import PhysicsPredictor, PhysicsSettings
+    from pioneer_push_predictor.reconstruction import ReconstructionSettings
     from pioneer_push_predictor.sim import load_object
     from pioneer_push_predictor.sim.objects import ObjectType
 
@@ -59,7 +61,8 @@ def _physics(true_shape: bool):
             return dataclasses.replace(rec, footprint=footprint, height=spec.height,
                                        radius=radius)  # fmt: skip
 
-    return TrueShape() if true_shape else PhysicsPredictor()
+    settings = PhysicsSettings(reconstruction=ReconstructionSettings(**dict(overrides)))
+    return TrueShape(settings) if true_shape else PhysicsPredictor(settings)
 
 
 def kept_errors(job: Job) -> dict | None:
@@ -76,7 +79,8 @@ def kept_errors(job: Job) -> dict | None:
     out: dict = {"path": job.path}
     for name, true_shape in (("reconstruction", False), ("true shape", True)):
         physics = worker_cache(
-            ("reconstruction_cost", true_shape), lambda t=true_shape: _physics(t)
+            ("reconstruction_cost", true_shape, job.overrides),
+            lambda t=true_shape: _physics(t, job.overrides),
         )
         physics.truth = (job.path, np.asarray(p.object_start))
         try:
@@ -118,6 +122,13 @@ def main() -> int:
     parser.add_argument("--shapes", help="comma-separated objects (default: validation shapes)")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument(
+        "--reconstruction",
+        nargs="*",
+        default=[],
+        metavar="NAME=VALUE",
+        help="ReconstructionSettings fields to override (e.g. regular_residual=0)",
+    )
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "reconstruction_cost")
     args = parser.parse_args()
     paths = args.shapes.split(",") if args.shapes else list(default_shapes)
@@ -125,7 +136,8 @@ def main() -> int:
     shapes = shape_pushes(model, paths, args.contacts, args.seed, RunOptions(workers=1),
                           args.world, 1)  # fmt: skip
     by_name = {load_object(p).name: p for p in paths}
-    jobs = [Job(by_name[sp.name], sp.shot.features, push, 1000 * i + j)
+    overrides = tuple((k, float(v)) for k, v in (o.split("=", 1) for o in args.reconstruction))
+    jobs = [Job(by_name[sp.name], sp.shot.features, push, 1000 * i + j, overrides)
             for i, sp in enumerate(shapes) for j, push in enumerate(sp.pushes)]  # fmt: skip
     results = [r for r in run_jobs(kept_errors, jobs, RunOptions(workers=args.workers),
                                    "pushes", "push") if r is not None]  # fmt: skip
@@ -155,6 +167,7 @@ def main() -> int:
     command = "PYTHONPATH=$PWD python scripts/reconstruction_cost.py " + (
         f"--world {args.world} --contacts {args.contacts} --seed {args.seed}"
         + (f" --shapes {args.shapes}" if args.shapes else "")
+        + (f" --reconstruction {' '.join(args.reconstruction)}" if args.reconstruction else "")
     )
     (args.out / f"{args.world}.md").write_text(
         f"`{command}`\n\n" + "\n".join(lines) + "\n", "utf-8"

@@ -44,6 +44,7 @@ def main() -> int:
     from pioneer_push_predictor.reconstruction.shape import (
         min_area_rectangle,
         outline_circle,
+        regular_fit,
         roundness,
     )
     from pioneer_push_predictor.sim import World, load_object
@@ -62,11 +63,12 @@ def main() -> int:
     args = parser.parse_args()
     shapes = args.shapes.split(",") if args.shapes else list(default_shapes)
     s = ReconstructionSettings()
-    never_round = replace(s, round_residual=0.0, box_fill=2.0)
+    never_round = replace(s, round_residual=0.0, box_fill=2.0, regular_residual=0.0)
     lines = [
         "| world | shape | shot | completion | round | radius (cm) | RMS / radius "
-        "| harmonic 2 / radius | harmonics 3-12 / radius | max left (mm) | rectangle fill |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| harmonic 2 / radius | harmonics 3-12 / radius | max left (mm) | rectangle fill "
+        "| regular n-gon: n, RMS / radius, RMS / circle's | footprint |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for w, world_name in enumerate(("nominal", "perturbed")):
         for i, name in enumerate(shapes):
@@ -92,16 +94,22 @@ def main() -> int:
                     fit = outline_circle(traced.footprint, s.round_sample)
                     m = roundness(traced.footprint, s.round_sample, s.round_harmonics)
                     if fit is None or m is None:
-                        lines.append(cells + " | degenerate | | | | |")
+                        lines.append(cells + " | degenerate | | | | | | |")
                         continue
                     _, r, res = fit
                     rms = float(np.sqrt(np.mean(res**2)))
                     _, size, _ = min_area_rectangle(traced.footprint)
                     fill = traced.area / float(np.prod(size))
                     cells += f" | {100 * r:.1f} | {rms / r:.3f} | {m.ellipse:.3f} | "
-                    cells += f"{m.polygon:.3f} | {1000 * m.max_residual:.1f} | {fill:.3f} |"
+                    cells += f"{m.polygon:.3f} | {1000 * m.max_residual:.1f} | {fill:.3f} | "
+                    reg = regular_fit(traced.footprint, s.round_sample, s.regular_sides)
+                    if reg is not None:
+                        cells += f"{reg.sides}, {reg.rms / reg.radius:.3f}, "
+                        cells += f"{reg.rms / max(reg.circle_rms, 1e-12):.2f}"
+                    kind = "circle" if rec.radius is not None else f"{len(rec.footprint)}-gon"
+                    cells += f" | {kind} |"
                 else:
-                    cells += " | | | | | | |"
+                    cells += " | | | | | | | | |"
                 lines.append(cells)
                 print(cells, flush=True)
     args.out.mkdir(parents=True, exist_ok=True)

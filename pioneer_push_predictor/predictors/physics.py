@@ -89,9 +89,9 @@ PHYSICS_FLOOR: tuple[float, float, float] = (0.011, 0.011, float(np.deg2rad(3.0)
 #: draw of the hidden physics does to a few pushes. Fitted on the perturbed world's
 #: validation pushes with the floor above (``scripts/physics_calibration.py``,
 #: ``tail_check`` → ``tail_only``; docs/physics_predictor.md says why the floor is not
-#: fitted with it). Refitted after the harmonic round test (3.2 % × 5.56,
-#: results/physics_calibration/summary.json) it scored the same on those pushes (mean
-#: NLL −7.003 vs −6.994, cover90 0.92 vs 0.93), so it stays.
+#: fitted with it). Refitted after the harmonic round test and the regular polygons
+#: (2.9 % × 5.79, results/physics_calibration/summary.json) it scored the same on those
+#: pushes (mean NLL −7.122 vs −7.113, cover90 0.93 vs 0.94), so it stays.
 PHYSICS_TAIL: tuple[float, float] = (0.051, 9.14)
 #: Reconstructions kept for the shots seen last (each keeps its shot's features alive).
 RECONSTRUCTIONS_KEPT = 8

@@ -33,12 +33,15 @@ Method (details and failure cases: ``docs/physics_predictor.md``):
    filled to :attr:`ReconstructionSettings.convex_fill` (a convex object), else the hull
    minus its real notches, traced and simplified (a non-convex footprint such as a T or
    an L; notches too thin or too small to be more than noise are ignored).
-6. A round footprint — a circle completion, or a seen top whose outline lies on a circle
-   (:attr:`ReconstructionSettings.round_residual`) — has a :attr:`Reconstruction.radius`
-   and becomes a cylinder (:meth:`Reconstruction.spec`): a polygon's facets would catch
-   on the bumper.
-7. A seen top that fills its smallest bounding rectangle
+6. A seen top that fills its smallest bounding rectangle
    (:attr:`ReconstructionSettings.box_fill`) becomes that rectangle: straight faces.
+7. Else a seen top whose outline a regular polygon fits
+   (:attr:`ReconstructionSettings.regular_residual`) becomes that polygon: the traced
+   outline rounds corners off, and an octagon would pass for a circle.
+8. A round footprint — a circle completion, or a seen top whose outline has a circle's
+   shape (:attr:`ReconstructionSettings.round_residual`) — has a
+   :attr:`Reconstruction.radius` and becomes a cylinder (:meth:`Reconstruction.spec`): a
+   polygon's facets would catch on the bumper.
 
 :meth:`Reconstruction.with_depth_scale` stretches the completed (unseen) part along the
 view, for ensembles that sample what the shot cannot tell.
@@ -117,13 +120,29 @@ class ReconstructionSettings:
     #: 0.027–0.039 nominal and 0.046–0.073 perturbed, pentagonal prisms 0.050–0.071,
     #: the rounded square 0.052–0.069, the cube 0.09–0.10; a 10 cm octagon (0.016–0.032)
     #: passes for round in most shots.
-    #: A footprint read from a seen top (and not round) that fills at least this share of
+    #: A footprint read from a seen top that fills at least this share of
     #: its smallest bounding rectangle is that rectangle, shrunk to the footprint's area:
     #: four straight faces, where a noisy outline's bowed faces would roll on the bumper.
     #: Chosen on validation shots (``scripts/round_check.py``): boxes fill 0.969–0.988 in
     #: the nominal world and 0.950–0.975 in the perturbed one (a tall box seen at a grazing
     #: angle 0.88); the rounded square 0.920–0.934 and 0.895–0.913, other shapes ≤ 0.82.
     box_fill: float = 0.945
+    #: A seen top (not a rectangle) is a regular polygon of ``n`` sides (``n`` in
+    #: ``regular_sides``) — corners and straight faces, where the traced outline rounds
+    #: the corners off and a round test would take an octagon for a circle — when a
+    #: regular n-gon fits its outline (RMS radial residual, sampled every
+    #: ``round_sample`` m) within ``regular_residual`` × its circumradius and at most
+    #: ``regular_gain`` × the circle's residual. Chosen on validation shots
+    #: (``scripts/round_check.py``): in the nominal world pentagonal prisms fit a pentagon
+    #: within 0.9–2.0 % (0.16–0.36 × the circle's residual), the tall triangular prism a
+    #: triangle within 0.6–1.2 %, the octagon an octagon within 1.0–1.6 % (0.56–0.97 ×);
+    #: cylinders' best n-gon is 1.5–2.3 × worse than their circle (1.02–1.50 × in the
+    #: perturbed world), the rounded square's square 3.5–3.8 %, the 5 cm hexagon's hexagon
+    #: 2.7–3.0 %. The perturbed world's stretched outlines fit few (a pentagon in 2 of 8
+    #: shots, a triangle in 1 of 4).
+    regular_sides: tuple[int, int] = (3, 8)
+    regular_residual: float = 0.025
+    regular_gain: float = 0.8
     round_residual: float = 0.0235
     round_harmonics: int = 12
     round_ellipse: float = 0.08
@@ -439,6 +458,87 @@ def _rectangular_footprint(footprint: FloatArray, s: ReconstructionSettings):
     return _rectangle(centre, scale * size, angle)
 
 
+def _regular_radius(theta: FloatArray, radius: float, phase: float, n: int) -> FloatArray:
+    """The distance from its centre to the outline of a regular ``n``-gon of circumradius
+    ``radius`` with a corner at angle ``phase``, along the angles ``theta``."""
+    half = np.pi / n
+    u = np.mod(theta - phase, 2.0 * half) - half
+    return radius * np.cos(half) / np.cos(u)
+
+
+class RegularFit(NamedTuple):
+    """A regular polygon fitted to an outline: ``sides``, ``centre`` (2,), circumradius
+    ``radius`` (m), ``phase`` (rad, the angle of a corner), ``rms`` (m, radial residual)
+    and ``circle_rms`` (m, the fitted circle's)."""
+
+    sides: int
+    centre: FloatArray
+    radius: float
+    phase: float
+    rms: float
+    circle_rms: float
+
+    def corners(self) -> FloatArray:
+        """``(sides, 2)`` counter-clockwise corners."""
+        a = self.phase + 2.0 * np.pi * np.arange(self.sides) / self.sides
+        return self.centre + self.radius * np.stack([np.cos(a), np.sin(a)], -1)
+
+
+def regular_fit(
+    polygon: FloatArray, sample: float, sides: tuple[int, int], candidates: int = 2
+) -> RegularFit | None:
+    """The regular polygon with ``sides[0]``–``sides[1]`` sides that best fits the outline
+    of the closed ``polygon`` ``(M, 2)`` sampled every ``sample`` m: least squares on the
+    radial residual, from the circle fit and the phase of the residual's harmonic n, for
+    the ``candidates`` side counts whose harmonics are strongest (an n-gon's corners put
+    its residual's power at n); None when degenerate."""
+    from scipy.optimize import least_squares
+
+    fit = _outline_fit(polygon, sample)
+    if fit is None:
+        return None
+    centre, radius, residual, angle = fit
+    xy = centre + (radius + residual)[:, None] * np.stack([np.cos(angle), np.sin(angle)], -1)
+    circle_rms = float(np.sqrt(np.mean(residual**2)))
+
+    def radial(p: FloatArray, n: int) -> FloatArray:
+        d = xy - p[:2]
+        return np.hypot(d[:, 0], d[:, 1]) - _regular_radius(
+            np.arctan2(d[:, 1], d[:, 0]), p[2], p[3], n
+        )
+
+    ns = np.arange(sides[0], sides[1] + 1)
+    cos_n = (residual[:, None] * np.cos(np.outer(angle, ns))).mean(axis=0)
+    sin_n = (residual[:, None] * np.sin(np.outer(angle, ns))).mean(axis=0)
+    strongest = ns[np.argsort(-np.hypot(cos_n, sin_n), kind="stable")[:candidates]]
+    best: RegularFit | None = None
+    for n in (int(k) for k in strongest):
+        i = n - sides[0]
+        phase0 = float(np.arctan2(sin_n[i], cos_n[i])) / n
+        for phase in (phase0, phase0 + np.pi / n):  # corners at the peaks, or between
+            start = np.array([centre[0], centre[1], radius, phase])
+            sol = least_squares(
+                radial, start, args=(n,), method="lm", x_scale=[0.01, 0.01, 0.01, 0.1]
+            )
+            rms = float(np.sqrt(np.mean(sol.fun**2)))
+            if sol.x[2] > 0.0 and (best is None or rms < best.rms):
+                best = RegularFit(n, sol.x[:2].copy(), float(sol.x[2]), float(sol.x[3]), rms,
+                                  circle_rms)  # fmt: skip
+    return best
+
+
+def _regular_footprint(footprint: FloatArray, s: ReconstructionSettings):
+    """The corners of the regular polygon that fits ``footprint``'s outline within the
+    regular limits (:attr:`~ReconstructionSettings.regular_residual`, ``regular_gain``),
+    else None."""
+    fit = regular_fit(footprint, s.round_sample, s.regular_sides)
+    if fit is None or fit.rms > s.regular_residual * fit.radius:
+        return None
+    if fit.rms > s.regular_gain * fit.circle_rms:
+        return None
+    return fit.corners()
+
+
 def _round_footprint(footprint: FloatArray, s: ReconstructionSettings):
     """``(centre (2,), radius)`` when the closed polygon ``footprint`` is a circle (its
     outline sampled every :attr:`~ReconstructionSettings.round_sample` m has a circle's
@@ -727,11 +827,13 @@ def reconstruct(
             z = pos[top, 2]
             noise = 1.4826 * float(np.median(np.abs(z - np.median(z))))
             footprint = _shrunk(_outline(grid, occ, s), s.noise_shrink * noise)
-            round_ = _round_footprint(footprint, s)
-            if round_ is not None:
-                footprint = _ring(*round_)
-            elif (box := _rectangular_footprint(footprint, s)) is not None:
+            round_ = None
+            if (box := _rectangular_footprint(footprint, s)) is not None:
                 footprint = box
+            elif (regular := _regular_footprint(footprint, s)) is not None:
+                footprint = regular
+            elif (round_ := _round_footprint(footprint, s)) is not None:
+                footprint = _ring(*round_)
             return Reconstruction(
                 footprint, height, Completion.TOP, view, seen_far, width, spacing, n_top,
                 None if round_ is None else round_[1],

@@ -200,3 +200,36 @@ def test_a_noisy_cylinder_top_is_round_and_a_noisy_polygon_is_not():
             rec = reconstruct(f.positions, _normals(f))
             assert rec.completion is Completion.TOP, name
             assert (rec.radius is not None) is round_, (name, k)
+
+
+def test_a_regular_polygon_is_told_from_a_circle_and_a_rounded_square():
+    from pioneer_push_predictor.reconstruction.shape import regular_fit
+    from pioneer_push_predictor.sim.objects import rounded_polygon
+
+    s = ReconstructionSettings()
+    noise = np.random.default_rng(3).normal(0.0, 0.0008, (5, 2))
+    pentagon = regular_fit(_polygon(5) + noise, s.round_sample, s.regular_sides)
+    assert pentagon.sides == 5 and pentagon.radius == pytest.approx(0.1, abs=0.003)
+    assert pentagon.rms < s.regular_residual * pentagon.radius
+    assert pentagon.rms < s.regular_gain * pentagon.circle_rms
+    corners = pentagon.corners()
+    assert (
+        np.min(np.linalg.norm(corners[:, None] - _polygon(5)[None], axis=-1), axis=1).max() < 0.005
+    )
+    circle = regular_fit(_polygon(200), s.round_sample, s.regular_sides)
+    assert circle.rms > s.regular_gain * circle.circle_rms  # a circle stays a circle
+    square = np.array([[0.11, 0.11], [-0.11, 0.11], [-0.11, -0.11], [0.11, -0.11]])
+    rounded = regular_fit(rounded_polygon(square, 0.05), s.round_sample, s.regular_sides)
+    assert rounded.rms > s.regular_residual * rounded.radius  # its corners are round
+
+
+def test_an_octagon_seen_from_above_keeps_its_faces():
+    """A regular polygon's outline is snapped to it: an octagon is not taken for a circle
+    (its faces are line contacts on the bumper), a pentagon gets its corners back."""
+    pentagon = "pioneer_push_predictor/data/validation_objects/val_pentagonal_prism.yaml"
+    for name, sides in ((f"{VALIDATION}/val_octagonal_prism.yaml", 8), (pentagon, 5)):
+        _, shot = _shot(name)
+        rec = reconstruct(shot.features.positions, _normals(shot.features))
+        assert rec.radius is None and len(rec.footprint) == sides, name
+        true_area = abs(signed_area(load_object(name).outline()))
+        assert rec.area == pytest.approx(true_area, rel=0.08), name
