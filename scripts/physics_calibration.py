@@ -39,8 +39,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from validation_shapes import validation_shapes
 
-from pioneer_push_predictor.experiments import PushRecord, validation_objects
+from pioneer_push_predictor.experiments import PushRecord
 from pioneer_push_predictor.features import SurfaceFeatures
 from pioneer_push_predictor.predictors.physics import PHYSICS_FLOOR
 
@@ -50,12 +51,7 @@ ROOT = Path(__file__).resolve().parent.parent
 START_FLOOR = PHYSICS_FLOOR
 #: The validation shapes: the package's (``experiments.validation_objects``) and the
 #: examples' (none of them a test object).
-SHAPES = (
-    "training_cube",
-    "training_cylinder",
-    *(str(p) for p in validation_objects()),
-    *sorted(str(p) for p in (ROOT / "examples/validation_objects").glob("*.yaml")),
-)
+SHAPES = validation_shapes()
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.path import Path as PolygonPath
+from validation_shapes import validation_shapes
 
 ROOT = Path(__file__).resolve().parent.parent
 CELL = 0.002  # raster cell of the IoU (m)
@@ -52,7 +53,6 @@ def main() -> int:
     from pioneer_push_predictor.experiments import (
         object_pose_on_ground,
         take_shot,
-        validation_objects,
     )
     from pioneer_push_predictor.experiments.shapes import SHAPE_HEADING, SHAPE_POSE
     from pioneer_push_predictor.geometry import quat_to_matrix
@@ -61,12 +61,7 @@ def main() -> int:
     from pioneer_push_predictor.sim import World, load_object
     from pioneer_push_predictor.sim.objects import signed_area
 
-    default_shapes = (
-        "training_cube",
-        "training_cylinder",
-        *(str(p) for p in validation_objects()),
-        *sorted(str(p) for p in (ROOT / "examples/validation_objects").glob("*.yaml")),
-    )
+    default_shapes = validation_shapes()
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--shots", type=int, default=4, help="shots per shape and world")
     parser.add_argument("--shapes", help="comma-separated objects (default: validation shapes)")

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from validation_shapes import validation_shapes
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -105,17 +106,11 @@ def main() -> int:
         RunOptions,
         run_jobs,
         shape_pushes,
-        validation_objects,
     )
     from pioneer_push_predictor.learning import load_model
     from pioneer_push_predictor.sim import load_object
 
-    default_shapes = (
-        "training_cube",
-        "training_cylinder",
-        *(str(p) for p in validation_objects()),
-        *sorted(str(p) for p in (ROOT / "examples/validation_objects").glob("*.yaml")),
-    )
+    default_shapes = validation_shapes()
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--world", choices=("nominal", "perturbed"), default="perturbed")
     parser.add_argument("--contacts", type=int, default=2, help="contacts per link and shape")

@@ -23,6 +23,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from validation_shapes import validation_shapes
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -31,7 +32,6 @@ def main() -> int:
     from pioneer_push_predictor.experiments import (
         object_pose_on_ground,
         take_shot,
-        validation_objects,
     )
     from pioneer_push_predictor.experiments.shapes import SHAPE_HEADING, SHAPE_POSE
     from pioneer_push_predictor.geometry import quat_to_matrix
@@ -49,12 +49,7 @@ def main() -> int:
     )
     from pioneer_push_predictor.sim import World, load_object
 
-    default_shapes = (
-        "training_cube",
-        "training_cylinder",
-        *(str(p) for p in validation_objects()),
-        *sorted(str(p) for p in (ROOT / "examples/validation_objects").glob("*.yaml")),
-    )
+    default_shapes = validation_shapes()
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--shots", type=int, default=4, help="shots per shape and world")
     parser.add_argument("--shapes", help="comma-separated objects (default: validation shapes)")
