@@ -590,10 +590,38 @@ def _gap(xy: FloatArray) -> float:
     return float(np.percentile(dist[:, 1], 75.0))
 
 
+def _on_box(mask: np.ndarray, reach: int, op) -> np.ndarray:
+    """``op(mask)`` for a morphological ``op`` that moves nothing farther than ``reach``
+    cells, computed on the set cells' bounding box with a frame of ``reach + 2`` empty
+    cells (clipped at the grid's edge): the same cells as on the whole grid, which is
+    sized for completions several times larger than the object (the morphology was most
+    of the reconstruction's time)."""
+    out = np.zeros_like(mask)
+    rows, cols = np.nonzero(mask)
+    if len(rows) == 0:
+        return out
+    pad = reach + 2
+    box = (
+        slice(max(rows.min() - pad, 0), min(rows.max() + pad + 1, mask.shape[0])),
+        slice(max(cols.min() - pad, 0), min(cols.max() + pad + 1, mask.shape[1])),
+    )
+    out[box] = op(mask[box])
+    return out
+
+
+def _close_and_fill(mask: np.ndarray, radius_cells: int) -> np.ndarray:
+    """``mask`` closed with a disk of ``radius_cells``, holes filled."""
+    disk = _disk(radius_cells)
+    return _on_box(
+        mask,
+        radius_cells,
+        lambda m: ndimage.binary_fill_holes(ndimage.binary_closing(m, structure=disk)),
+    )
+
+
 def _closed(grid: _Grid, xy: FloatArray, gap: float, s: ReconstructionSettings) -> np.ndarray:
     """Cells of ``xy`` closed over ``gap`` (m), holes filled."""
-    disk = _disk(round(s.closing_factor * max(gap, s.cell) / s.cell))
-    return ndimage.binary_fill_holes(ndimage.binary_closing(grid.mark(xy), structure=disk))
+    return _close_and_fill(grid.mark(xy), round(s.closing_factor * max(gap, s.cell) / s.cell))
 
 
 def _disk(radius_cells: int) -> np.ndarray:
@@ -609,15 +637,15 @@ def _outline(grid: _Grid, occ: np.ndarray, s: ReconstructionSettings) -> FloatAr
         msg = "the reconstructed footprint is empty"
         raise ReconstructionError(msg)
     hull = _hull_polygon(pts)
-    hull_cells = grid.inside(hull).sum()
-    occ = ndimage.binary_fill_holes(
-        ndimage.binary_closing(occ, structure=_disk(round(s.outline_closing / grid.cell)))
-    )
+    inside = grid.inside(hull)
+    hull_cells = inside.sum()
+    occ = _close_and_fill(occ, round(s.outline_closing / grid.cell))
     if hull_cells == 0 or occ.sum() / hull_cells >= s.convex_fill:
         return _convex_simplify(_grow(hull, s.edge_margin), s.convex_simplify)
-    inside = grid.inside(hull)
+    opening = round(s.notch_opening / grid.cell)
+    disk = _disk(opening)
     notches, count = ndimage.label(
-        ndimage.binary_opening(inside & ~occ, structure=_disk(round(s.notch_opening / grid.cell)))
+        _on_box(inside & ~occ, opening, lambda m: ndimage.binary_opening(m, structure=disk))
     )
     occ = inside.copy()
     for label in range(1, count + 1):
