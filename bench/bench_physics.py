@@ -23,6 +23,7 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
 import time  # noqa: E402
+from dataclasses import replace  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -67,10 +68,11 @@ def _predictor(
         return build_predictor(name, resources)
     from pioneer_push_predictor.predictors.hybrid import HybridPredictor, HybridSettings
 
-    given = {"timestep": timestep, "members": members}
-    physics = PhysicsSettings(
-        threads=resources.sim_threads, **{k: v for k, v in given.items() if v is not None}
-    )
+    physics = PhysicsSettings(threads=resources.sim_threads)
+    if timestep is not None:
+        physics = replace(physics, timestep=timestep)
+    if members is not None:
+        physics = replace(physics, members=members)
     if name == "physics":
         return PhysicsPredictor(physics)
     assert resources.model is not None
@@ -114,7 +116,9 @@ def main() -> None:
     ref = []
     for _ in range(5):
         c0 = time.process_time()
-        world.push(queries[0].robot_pose, world.object_pose(), (0.1, 0.0), 4.0, friction=0.25)
+        start = queries[0].robot_pose
+        assert start is not None  # set in PushQuery.__post_init__
+        world.push(start, world.object_pose(), (0.1, 0.0), 4.0, friction=0.25)
         ref.append(time.process_time() - c0)
     results["reference_world_push_cpu_s"] = _stats(ref)
     for world_kind in ("nominal", "perturbed"):
