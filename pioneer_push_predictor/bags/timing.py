@@ -44,27 +44,23 @@ def pace(
         msg = f"tick period must be > 0 s, got {tick_period_s}"
         raise BagError(msg)
     t0_ns: int | None = None
-    wall0 = 0.0
+    wall0: float | None = None  # set once the first message has been handled
     for message in messages:
         if t0_ns is None:
-            if should_stop is not None and should_stop():
-                return
             t0_ns = message.timestamp_ns
-            if tick is not None:
-                tick(t0_ns)
-            yield message
-            wall0 = now()
-            continue
-        due = wall0 + (message.timestamp_ns - t0_ns) / NS_PER_S / rate
-        while (left := due - now()) > 0:
-            if should_stop is not None and should_stop():
-                return
-            sleep(min(left, tick_period_s))
-            if tick is not None:
-                elapsed = min(now(), due) - wall0
-                tick(t0_ns + int(elapsed * rate * NS_PER_S))
+        elif wall0 is not None:
+            due = wall0 + (message.timestamp_ns - t0_ns) / NS_PER_S / rate
+            while (left := due - now()) > 0:
+                if should_stop is not None and should_stop():
+                    return
+                sleep(min(left, tick_period_s))
+                if tick is not None:
+                    elapsed = min(now(), due) - wall0
+                    tick(t0_ns + int(elapsed * rate * NS_PER_S))
         if should_stop is not None and should_stop():
             return
         if tick is not None:
             tick(message.timestamp_ns)
         yield message
+        if wall0 is None:
+            wall0 = now()

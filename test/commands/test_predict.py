@@ -23,6 +23,20 @@ def _predictor(ros, model_path):
     return ros.add(PredictorNode(context=ros.context, parameter_overrides=overrides))
 
 
+def _predictor_with_features(ros, model_path):
+    """A predictor node that has received the synthetic cube shot's features."""
+    node = _predictor(ros, model_path)
+    helper = ros.add(rclpy.create_node("feature_source", context=ros.context))
+    publisher = helper.create_publisher(PointCloud2, "surface_features", LATCHED_QOS)
+    features, _ = synthetic_cube_shot(rng=0)
+    publisher.publish(features_to_cloud(features, "odom", helper.get_clock().now().to_msg()))
+    deadline = time.monotonic() + 20.0
+    while node.features_received == 0:
+        assert time.monotonic() < deadline, "features never reached the predictor"
+        time.sleep(0.02)
+    return node
+
+
 def test_predict_prints_the_refusal_as_json(ros, capsys, tmp_path):
     _predictor(ros, tmp_path / "missing.npz")
     code = main(["predict", "--link", "front", "--timeout", "20", "--json"])
@@ -32,15 +46,7 @@ def test_predict_prints_the_refusal_as_json(ros, capsys, tmp_path):
 
 
 def test_predict_prints_the_answer(ros, capsys, small_model_file):
-    node = _predictor(ros, small_model_file)
-    helper = ros.add(rclpy.create_node("feature_source", context=ros.context))
-    publisher = helper.create_publisher(PointCloud2, "surface_features", LATCHED_QOS)
-    features, _ = synthetic_cube_shot(rng=0)
-    publisher.publish(features_to_cloud(features, "odom", helper.get_clock().now().to_msg()))
-    deadline = time.monotonic() + 20.0
-    while node.features_received == 0:
-        assert time.monotonic() < deadline, "features never reached the predictor"
-        time.sleep(0.02)
+    _predictor_with_features(ros, small_model_file)
     code = main(["predict", "--env-contacts", "3", "--predictions", "3", "--timeout", "20"])
     out = capsys.readouterr().out
     assert code == 0, out
@@ -50,15 +56,7 @@ def test_predict_prints_the_answer(ros, capsys, small_model_file):
 def test_predict_names_a_predictor_without_env_contacts(ros, capsys, small_model_file):
     # --env-contacts used to default to 3, which the node refuses for every named
     # predictor without 3 environment experts (baseline, ro, physics): "contradicts".
-    node = _predictor(ros, small_model_file)
-    helper = ros.add(rclpy.create_node("feature_source", context=ros.context))
-    publisher = helper.create_publisher(PointCloud2, "surface_features", LATCHED_QOS)
-    features, _ = synthetic_cube_shot(rng=0)
-    publisher.publish(features_to_cloud(features, "odom", helper.get_clock().now().to_msg()))
-    deadline = time.monotonic() + 20.0
-    while node.features_received == 0:
-        assert time.monotonic() < deadline, "features never reached the predictor"
-        time.sleep(0.02)
+    _predictor_with_features(ros, small_model_file)
     for name in ("ro", "baseline"):
         code = main(["predict", "--predictor", name, "--timeout", "20", "--json"])
         answer = json.loads(capsys.readouterr().out)
