@@ -274,6 +274,7 @@ def main() -> int:
                                           "after": scores(mine, floors[c])}  # fmt: skip
     every = [r for v in groups.values() for r in v]
     betas = hybrid_betas(groups)
+    centrings = hybrid_centring(groups)
     tails = tail_check(pairs)
     summary = {
         "command": "PYTHONPATH=$PWD python scripts/physics_calibration.py "
@@ -289,6 +290,7 @@ def main() -> int:
         "floors": {c: list(f) for c, f in floors.items()},
         "groups": record,
         "hybrid_beta": betas,
+        "hybrid_centring": centrings,
         "tail_check": tails,
         "pushes": len(every),
         "minutes": round((time.perf_counter() - t0) / 60.0, 1),
@@ -302,8 +304,9 @@ def main() -> int:
             f"{key:22s} n={b['pushes']:3d} cover50 {b['cover50']:.2f}->{a['cover50']:.2f} "
             f"cover90 {b['cover90']:.2f}->{a['cover90']:.2f} nll {b['nll']:.2f}->{a['nll']:.2f}"
         )
-    for key, v in betas.items():
-        print(key, json.dumps(v))
+    for name, table in (("beta", betas), ("centring", centrings)):
+        for key, v in table.items():
+            print(name, key, json.dumps(v))
     for form, _ in TAIL_FORMS:
         print(f"{form}:", json.dumps(tails[form]["chosen"]))
         for check in tails[form]["held_out"]:
@@ -317,57 +320,81 @@ def main() -> int:
 
 #: The hybrid's temper values compared (0: physics alone, the experts only break ties).
 BETAS = (0.0, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0)
+#: The shares of the way to the product's mean the hybrid's kept predictions are moved.
+CENTRINGS = (0.0, 0.25, 0.5, 0.75, 1.0)
+
+
+def _world_rows(groups, world: str) -> list[tuple[str, dict]]:
+    return [(c, r) for (c, w), v in sorted(groups.items()) if w == world for r in v]
+
+
+def _hybrid_score(i: int, c: str, r: dict, beta: float, centring: float) -> tuple:
+    """One push as ``HybridPredictor`` predicts it from its members (the ``reweight``
+    variant, the shipped floor and tail): best and mean d_norm of the kept predictions,
+    cover50, cover90, NLL."""
+    from pioneer_push_predictor.metrics import PlanarMixture, score_density
+    from pioneer_push_predictor.metrics.pose import NORMALISATION_LENGTH
+    from pioneer_push_predictor.predictors.hybrid import hybrid_density
+    from pioneer_push_predictor.predictors.physics import PhysicsSettings, centred_density
+
+    settings = PhysicsSettings()
+    density, prior = hybrid_density(r["planar"], r["learned"], settings.floor_for(c), beta)
+    centres, ll, covs = centred_density(density, settings.keep, centring, prior)
+    mix = PlanarMixture.from_predictions(centres, ll, covs, settings.tail)
+    sc = score_density(mix, r["truth"], rng=i)
+    t = r["truth"]
+    # d_norm of planar poses (the members are upright: only x, y and yaw differ).
+    d_lin = np.linalg.norm(centres[:, :2] - t[:2], axis=1)
+    d_ang = np.sin(0.5 * (centres[:, 2] - t[2])) ** 2
+    d_norm = 0.5 * d_ang + d_lin / (2.0 * NORMALISATION_LENGTH)
+    return float(d_norm[0]), float(d_norm.mean()), sc.cover50, sc.cover90, sc.nll
+
+
+def _hybrid_table(groups, settings: list[tuple[float, float]]) -> dict:
+    """Per world, in total and split into seen-top and completed reconstructions: the
+    hybrid's scores (:func:`_hybrid_score`) for each ``(beta, centring)``."""
+    out: dict = {}
+    for world in ("nominal", "perturbed"):
+        rows = _world_rows(groups, world)
+        # Each push scored once per setting; the splits average the same scores.
+        scored = {
+            key: np.array([_hybrid_score(i, c, r, *key) for i, (c, r) in enumerate(rows)])
+            for key in settings
+        }
+        parts = {
+            "all": np.ones(len(rows), dtype=bool),
+            "top": np.array([c == "top" for c, _ in rows]),
+            "completed": np.array([c != "top" for c, _ in rows]),
+        }
+        for part, mask in parts.items():
+            if not mask.any():
+                continue
+            out[f"{world}/{part}"] = {
+                f"{beta:g}/{centring:g}": {
+                    "pushes": int(mask.sum()),
+                    "best_d_norm": float(v[mask, 0].mean()),
+                    "kept_d_norm": float(v[mask, 1].mean()),
+                    "cover50": float(v[mask, 2].mean()),
+                    "cover90": float(v[mask, 3].mean()),
+                    "nll": float(v[mask, 4].mean()),
+                }
+                for (beta, centring), v in scored.items()
+            }
+    return out
 
 
 def hybrid_betas(groups) -> dict:
-    """Per world, in total and split into seen-top and completed reconstructions: the
-    hybrid's best-prediction d_norm, cover90 and NLL for each β of :data:`BETAS` (the
-    ``reweight`` variant as ``HybridPredictor`` runs it: the shipped floor and tail)."""
-    from pioneer_push_predictor.metrics import PlanarMixture, score_density
-    from pioneer_push_predictor.predictors.hybrid import weighted_kernel_density
-    from pioneer_push_predictor.predictors.physics import (
-        PhysicsSettings,
-        kept_density,
-        kernel_density,
-    )
+    """The hybrid's scores for each β of :data:`BETAS`, its kept predictions the members
+    themselves (keys ``"β/0"``)."""
+    return _hybrid_table(groups, [(beta, 0.0) for beta in BETAS])
 
-    settings = PhysicsSettings()
 
-    def score(i: int, c: str, r: dict, beta: float) -> tuple[float, float, float]:
-        floor = settings.floor_for(c)
-        prior = kernel_density(r["planar"], floor)
-        logw = beta * r["learned"]
-        w = np.exp(logw - logw.max())
-        density = weighted_kernel_density(r["planar"], w, floor)
-        order, ll, covs = kept_density(density, settings.keep, prior)
-        mix = PlanarMixture.from_predictions(density.means[order], ll, covs, settings.tail)
-        sc = score_density(mix, r["truth"], rng=i)
-        return float(r["d_norm"][order[0]]), sc.cover90, sc.nll
+def hybrid_centring(groups) -> dict:
+    """The hybrid's scores for each centring of :data:`CENTRINGS` at the shipped β (keys
+    ``"β/centring"``)."""
+    from pioneer_push_predictor.predictors.hybrid import BETA
 
-    out: dict = {}
-    for world in ("nominal", "perturbed"):
-        rows = [(c, r) for (c, w), v in sorted(groups.items()) if w == world for r in v]
-        # Each push scored once per β; the splits average the same scores.
-        scored = {beta: [score(i, c, r, beta) for i, (c, r) in enumerate(rows)] for beta in BETAS}
-        parts = {
-            "all": [True] * len(rows),
-            "top": [c == "top" for c, _ in rows],
-            "completed": [c != "top" for c, _ in rows],
-        }
-        for part, mask in parts.items():
-            if not any(mask):
-                continue
-            per = {}
-            for beta in BETAS:
-                mine = np.array([s for s, m in zip(scored[beta], mask, strict=True) if m])
-                per[str(beta)] = {
-                    "pushes": len(mine),
-                    "best_d_norm": float(mine[:, 0].mean()),
-                    "cover90": float(mine[:, 1].mean()),
-                    "nll": float(mine[:, 2].mean()),
-                }
-            out[f"{world}/{part}"] = per
-    return out
+    return _hybrid_table(groups, [(BETA, c) for c in CENTRINGS])
 
 
 if __name__ == "__main__":

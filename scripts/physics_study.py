@@ -35,6 +35,9 @@ PREDICTORS = (
     "hybrid",
     "oracle",
     "noise_floor",
+    # Last, so that the rows above keep the seeds of the runs before it (a predictor's
+    # seed is its place in the list).
+    "hybrid_members",
 )
 COLUMNS = (
     ("d_norm_mean", "d_norm", 3),

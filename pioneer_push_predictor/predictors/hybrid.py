@@ -39,7 +39,7 @@ from enum import Enum
 
 import numpy as np
 
-from pioneer_push_predictor.geometry import quat_from_yaw, quat_multiply, relative, yaw_from_quat
+from pioneer_push_predictor.geometry import relative
 from pioneer_push_predictor.geometry.se3 import FloatArray
 from pioneer_push_predictor.learning import MotionExpert, PushModel, PushPrediction
 from pioneer_push_predictor.learning.errors import LearningError
@@ -59,6 +59,7 @@ from pioneer_push_predictor.predictors.physics import (
     PhysicsSettings,
     kernel_density,
     physics_settings,
+    poses_at_planar,
     prediction_from_planar,
 )
 
@@ -73,6 +74,11 @@ class HybridVariant(Enum):
 #: --shots 2``, results/physics_calibration/shots2_hybrid: mean of the two worlds' means
 #: 0.0234 at β 0.01 against 0.0245 at β 0 and 0.0257 at the earlier 0.3).
 BETA = 0.01
+#: How far the kept predictions move from the members towards the product's mean
+#: (:func:`~pioneer_push_predictor.predictors.physics.centred_density`; 0: the members
+#: themselves). Chosen on validation pushes (``scripts/physics_calibration.py``,
+#: ``hybrid_centring`` in results/physics_calibration/summary.json).
+CENTRING = 0.75
 
 
 @dataclass(frozen=True)
@@ -80,10 +86,13 @@ class HybridSettings:
     """``beta``: temper of the learned experts; ``num_env_contacts``: object–environment
     experts besides the robot–object one; ``floor_log_density``: clip of each expert's
     log density; ``refine_steps`` and ``refine_step`` ``(m, rad)``: the annealing of
-    ``refine`` (step sizes shrink linearly to a tenth); ``physics``: the proposals."""
+    ``refine`` (step sizes shrink linearly to a tenth); ``centring``: the share of the
+    way from each kept member to the product's mean its prediction is moved
+    (:data:`CENTRING`); ``physics``: the proposals."""
 
     variant: HybridVariant = HybridVariant.REWEIGHT
     beta: float = BETA
+    centring: float = CENTRING
     num_env_contacts: int = 3
     floor_log_density: float = -30.0
     refine_steps: int = 20
@@ -105,6 +114,21 @@ def weighted_kernel_density(
     bandwidth = n_eff ** (-2.0 / 7.0) * cov + np.diag(np.square(floor))
     n = len(planar)
     return PlanarMixture(w, planar.copy(), np.broadcast_to(bandwidth, (n, 3, 3)).copy())
+
+
+def hybrid_density(
+    planar: FloatArray, learned: FloatArray, floor: tuple[float, float, float], beta: float
+) -> tuple[PlanarMixture, PlanarMixture]:
+    """``(density, prior)`` of an ensemble's members ``planar`` ``(N, 3)`` judged by the
+    learned experts' summed log densities ``learned`` ``(N,)``: ``prior`` the physics'
+    kernel density, ``density`` the same kernels weighted ``∝ exp(beta · learned)``."""
+    prior = kernel_density(planar, floor)
+    logw = beta * np.asarray(learned, dtype=np.float64)
+    # The experts re-rank the members (the kept ones, and their softmax weights, come
+    # from the weighted density); the spread stays the physics ensemble's: the experts
+    # know the training world, not this push's hidden physics (on validation pushes a
+    # density narrowed by the weights covered the truth far less often).
+    return weighted_kernel_density(planar, np.exp(logw - logw.max()), floor), prior
 
 
 class HybridPredictor:
@@ -150,19 +174,12 @@ class HybridPredictor:
         ens = self.physics.simulate(query, rng)
         experts = self.push_experts(query, rng)
         floor = s.physics.floor_for(ens.reconstruction.completion)
-        prior = kernel_density(ens.planar, floor)
         learned = (
             self.expert_log_density(experts, ens.start, ens.finals)
             if experts
             else np.zeros(len(ens.finals))
         )
-        logw = s.beta * learned
-        w = np.exp(logw - logw.max())
-        # The experts re-rank the members (the kept ones, and their softmax weights, come
-        # from the weighted density); the spread stays the physics ensemble's: the experts
-        # know the training world, not this push's hidden physics (on validation pushes a
-        # density narrowed by the weights covered the truth far less often).
-        density = weighted_kernel_density(ens.planar, w, floor)
+        density, prior = hybrid_density(ens.planar, learned, floor, s.beta)
         finals = ens.finals
         keep = query.num_predictions or s.physics.keep
         notes = {
@@ -172,10 +189,10 @@ class HybridPredictor:
         }
         if s.variant is HybridVariant.REFINE and experts:
             finals, planar = self._refine(experts, prior, ens.start, ens.finals, ens.planar, rng)
-            density = weighted_kernel_density(planar, w, floor)
+            density = weighted_kernel_density(planar, density.weights, floor)
         return prediction_from_planar(
             query, ens.start, finals, density, keep, t0, notes, spread=prior,
-            tail=self.physics.settings.tail,
+            tail=self.physics.settings.tail, centring=s.centring,
         )  # fmt: skip
 
     def _refine(self, experts, prior: PlanarMixture, start, finals, planar, rng):
@@ -183,7 +200,7 @@ class HybridPredictor:
         s = self.settings
 
         def score(xy_yaw: FloatArray) -> FloatArray:
-            poses = _lift(start, xy_yaw)
+            poses = poses_at_planar(start, xy_yaw)
             return prior.log_pdf(xy_yaw) + s.beta * self.expert_log_density(experts, start, poses)
 
         state = planar.copy()
@@ -196,19 +213,7 @@ class HybridPredictor:
             accept = new >= value
             state[accept] = prop[accept]
             value[accept] = new[accept]
-        return _lift(start, state), state
-
-
-def _lift(start: FloatArray, planar: FloatArray) -> FloatArray:
-    """World poses ``(N, 7)`` of ``start`` at planar ``(x, y, yaw)`` (height and tilt of
-    ``start``)."""
-    yaw0 = float(yaw_from_quat(start[3:]))
-    out = np.empty((len(planar), 7))
-    out[:, :2] = planar[:, :2]
-    out[:, 2] = start[2]
-    turn = quat_from_yaw(planar[:, 2] - yaw0)
-    out[:, 3:] = quat_multiply(turn, np.broadcast_to(start[3:], (len(planar), 4)))
-    return out
+        return poses_at_planar(start, state), state
 
 
 def _hybrid(**overrides):
@@ -229,6 +234,13 @@ HYBRID = register(
         "the physics ensemble re-weighted by the learned RO+3OE experts", rank=45,
     )
 )  # fmt: skip
+HYBRID_MEMBERS = register(
+    PredictorSpec(
+        "hybrid_members", "Hybrid (members)", Family.HYBRID, _hybrid(centring=0.0), _MODEL,
+        "the hybrid keeping the re-weighted ensemble's members themselves (not moved "
+        "towards the product's mean)", rank=47,
+    )
+)  # fmt: skip
 HYBRID_REFINE = register(
     PredictorSpec(
         "hybrid_refine", "Hybrid (refine)", Family.HYBRID,
@@ -239,10 +251,13 @@ HYBRID_REFINE = register(
 )  # fmt: skip
 
 __all__ = [
+    "CENTRING",
     "HYBRID",
+    "HYBRID_MEMBERS",
     "HYBRID_REFINE",
     "HybridPredictor",
     "HybridSettings",
     "HybridVariant",
+    "hybrid_density",
     "weighted_kernel_density",
 ]

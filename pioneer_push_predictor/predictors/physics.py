@@ -177,6 +177,18 @@ def lift_planar(start: FloatArray, finals: FloatArray) -> FloatArray:
     return out
 
 
+def poses_at_planar(start: FloatArray, planar: FloatArray) -> FloatArray:
+    """World poses ``(N, 7)`` of ``start`` at planar ``(x, y, yaw)`` ``(N, 3)`` (the height
+    and tilt of ``start``)."""
+    yaw0 = float(yaw_from_quat(start[3:]))
+    out = np.empty((len(planar), 7))
+    out[:, :2] = planar[:, :2]
+    out[:, 2] = start[2]
+    turn = quat_from_yaw(planar[:, 2] - yaw0)
+    out[:, 3:] = quat_multiply(turn, np.broadcast_to(start[3:], (len(planar), 4)))
+    return out
+
+
 def kernel_density(planar: FloatArray, floor: tuple[float, float, float]) -> PlanarMixture:
     """Equal-weight Gaussian kernels on ``planar`` ``(N, 3)``: Scott's bandwidth of the
     ensemble's covariance plus ``floor`` ² on the diagonal."""
@@ -213,16 +225,46 @@ def kept_density(
     if keep is not None:
         order = order[: min(keep, len(order))]
     ll = loglik[order]
+    return order, ll, _matched_covariances(density, density.means[order], ll, spread)
+
+
+def centred_density(
+    density: PlanarMixture,
+    keep: int | None,
+    centring: float,
+    spread: PlanarMixture | None = None,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``(centres (K, 3), log-likelihoods, covariances)``: the ``keep`` likeliest kernels
+    of an ensemble density (:func:`kept_density`), each moved ``centring`` of the way to
+    the density's weighted mean (0: the kernels' own centres, 1: all at the mean), then
+    ordered best first by the density's log at the moved centres; the covariances make
+    the kept mixture match ``spread``'s covariance as in :func:`kept_density`, so moving
+    the centres narrows where the predictions lie, not the density they carry."""
+    if not 0.0 <= centring <= 1.0:
+        msg = f"centring must be within [0, 1], not {centring}"
+        raise PredictorError(msg)
+    order, _, _ = kept_density(density, keep, spread)
+    mean = density.weights @ density.means
+    centres = mean + (1.0 - centring) * (density.means[order] - mean)
+    ll = density.log_pdf(centres)
+    best = np.argsort(-ll, kind="stable")
+    centres, ll = centres[best], ll[best]
+    return centres, ll, _matched_covariances(density, centres, ll, spread)
+
+
+def _matched_covariances(
+    density: PlanarMixture, centres: FloatArray, ll: FloatArray, spread: PlanarMixture | None
+) -> FloatArray:
+    """One covariance per kept centre: the density's kernel plus what the softmax(``ll``)
+    weighted centres lack of ``spread``'s (default ``density``'s) covariance."""
     w = np.exp(ll - ll.max())
     w /= w.sum()
     ref = density if spread is None else spread
     _, full = _mixture_moments(ref.weights, ref.means, ref.covariances)
-    centres = density.means[order]
-    _, kept_cov = _mixture_moments(w, centres, np.zeros((len(order), 3, 3)))
+    _, kept_cov = _mixture_moments(w, centres, np.zeros((len(centres), 3, 3)))
     kernel = density.covariances[0]
     extra = _psd(full - kept_cov - kernel, np.zeros((3, 3)))
-    covs = np.broadcast_to(kernel + extra, (len(order), 3, 3)).copy()
-    return order, ll, covs
+    return np.broadcast_to(kernel + extra, (len(centres), 3, 3)).copy()
 
 
 class PhysicsPredictor:
@@ -351,13 +393,19 @@ def prediction_from_planar(
     notes: dict[str, str],
     spread: PlanarMixture | None = None,
     tail: tuple[float, float] = (0.0, 1.0),
+    centring: float = 0.0,
 ) -> PushPrediction:
     """A :class:`PushPrediction` of the ``keep`` likeliest of ``finals`` ``(N, 7)`` (world
     poses of the tracked frame ``start``) under ``density`` (kernels on the finals), with
     covariances matching ``spread``'s (default ``density``'s) and the density ``tail``
-    ``(weight, variance factor)``."""
-    order, ll, covs = kept_density(density, keep, spread)
-    poses = finals[order]
+    ``(weight, variance factor)``; with ``centring`` > 0 the kept poses are moved that
+    share of the way to the density's mean (:func:`centred_density`)."""
+    if centring > 0.0:
+        centres, ll, covs = centred_density(density, keep, centring, spread)
+        poses = poses_at_planar(start, centres)
+    else:
+        order, ll, covs = kept_density(density, keep, spread)
+        poses = finals[order]
     assert query.robot_pose is not None  # set in PushQuery.__post_init__
     return PushPrediction(
         poses,
@@ -425,10 +473,12 @@ __all__ = [
     "PhysicsEnsemble",
     "PhysicsPredictor",
     "PhysicsSettings",
+    "centred_density",
     "kept_density",
     "kernel_density",
     "lift_planar",
     "physics_settings",
     "planar_poses",
+    "poses_at_planar",
     "prediction_from_planar",
 ]

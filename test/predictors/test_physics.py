@@ -46,7 +46,14 @@ def _error(pred, shot, truth):
 
 
 def test_registered():
-    for name in ("physics", "physics_shot", "hybrid", "hybrid_refine", "noise_floor"):
+    for name in (
+        "physics",
+        "physics_shot",
+        "hybrid",
+        "hybrid_members",
+        "hybrid_refine",
+        "noise_floor",
+    ):
         assert name in predictor_names()
 
 
@@ -116,8 +123,9 @@ def test_noise_floor_is_near_the_truth_and_covers_it(push):
 def test_hybrid_runs_on_a_trained_model(push, tiny_model):
     _, shot, query, truth = push
     resources = PredictorResources(model=load_model(tiny_model))
-    for name in ("hybrid", "hybrid_refine"):
+    for name in ("hybrid", "hybrid_members", "hybrid_refine"):
         pred = build_predictor(name, resources).predict(query, np.random.default_rng(0))
+        assert np.all(np.diff(pred.log_likelihoods) <= 0.0)
         assert pred.covariances.shape == (len(pred), 3, 3)
         assert _error(pred, shot, truth) < 0.03
         density = PlanarMixture.from_predictions(
@@ -192,3 +200,40 @@ def test_the_kernel_floor_follows_the_completion():
     assert settings.floor_for(Completion.TOP) == (0.002, 0.002, 0.01)
     assert settings.floor_for("top") == (0.002, 0.002, 0.01)
     assert settings.floor_for(Completion.PRIOR) == settings.floor
+
+
+def test_centred_predictions_move_towards_the_mean_and_keep_the_spread():
+    """Centring 0 keeps the likeliest members, 1 puts every kept prediction at the
+    ensemble's mean; in between the centres lie between the two, best first, and the kept
+    mixture's covariance stays the ensemble density's."""
+    from pioneer_push_predictor.predictors.physics import (
+        centred_density,
+        kept_density,
+        kernel_density,
+    )
+
+    rng = np.random.default_rng(3)
+    planar = rng.normal([1.0, 0.5, 0.2], [0.03, 0.02, 0.1], size=(16, 3))
+    density = kernel_density(planar, (0.01, 0.01, 0.05))
+    order, ll, covs = kept_density(density, 10)
+    same, same_ll, same_covs = centred_density(density, 10, 0.0)
+    assert np.allclose(same, planar[order]) and np.allclose(same_ll, ll)
+    assert np.allclose(same_covs, covs)
+    mean = planar.mean(axis=0)
+    at_mean, _, _ = centred_density(density, 10, 1.0)
+    assert np.allclose(at_mean, mean)
+    centres, c_ll, c_covs = centred_density(density, 10, 0.75)
+    assert np.all(np.diff(c_ll) <= 0.0)
+    offsets = np.linalg.norm(centres - mean, axis=1)
+    assert np.allclose(
+        np.sort(offsets), np.sort(0.25 * np.linalg.norm(planar[order] - mean, axis=1))
+    )
+    w = np.exp(c_ll - c_ll.max())
+    w /= w.sum()
+    d = centres - w @ centres
+    mixture = np.einsum("k,ki,kj->ij", w, d, d) + np.einsum("k,kij->ij", w, c_covs)
+    d0 = planar - mean
+    full = d0.T @ d0 / len(planar) + density.covariances[0]
+    assert np.allclose(mixture, full, atol=1e-9)
+    with pytest.raises(Exception, match="centring"):
+        centred_density(density, 10, 1.5)
