@@ -47,6 +47,10 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("bench/results/ensemble_shapes.json"))
     args = parser.parse_args()
     cube, cylinder = load_object("training_cube"), load_object("training_cylinder")
+    if cube.size is None:
+        raise ValueError("training_cube has no box size: it is meant to be a box")
+    if cylinder.radius is None:
+        raise ValueError("training_cylinder has no radius: it is meant to be a cylinder")
     half = 0.5 * cube.size[0]
     shapes = {
         "cube as a box": cube,

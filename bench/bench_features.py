@@ -14,6 +14,7 @@ import json
 import os
 import time
 from pathlib import Path
+from typing import Any
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -44,11 +45,11 @@ def _timed(fn, repeats: int) -> dict:
         t = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t)
-    t = np.asarray(times)
+    samples = np.asarray(times)
     return {
-        "median_s": float(np.median(t)),
-        "p10_s": float(np.percentile(t, 10)),
-        "p90_s": float(np.percentile(t, 90)),
+        "median_s": float(np.median(samples)),
+        "p10_s": float(np.percentile(samples, 10)),
+        "p90_s": float(np.percentile(samples, 90)),
         "repeats": repeats,
     }
 
@@ -82,7 +83,7 @@ def _bench_case(shape, kinect, params: FeatureParams, repeats: int, with_open3d:
     camera = kinect.camera_pose()
     cloud = kinect.render(Scene((shape,)), rng=0)
     feats = extract_features(cloud, camera, params, rng=0)
-    case = {
+    case: dict[str, Any] = {
         "cloud_points": int(np.isfinite(cloud[..., 2]).sum()),
         "object_points": len(feats.points),
         "features": len(feats),

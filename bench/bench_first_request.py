@@ -97,7 +97,8 @@ def main() -> None:
 
     from pioneer_push_predictor.learning import predictor as predictor_module
 
-    predictor_module.build_query_density = timed_build
+    # The predictor module imports build_query_density without re-exporting it.
+    predictor_module.build_query_density = timed_build  # type: ignore[attr-defined]
     ranked = functools.cached_property(timed_rank)
     ranked.__set_name__(query_module.QueryDensity, "kernel_log_q")
     query_module.QueryDensity.kernel_log_q = ranked  # type: ignore[assignment]
@@ -105,7 +106,7 @@ def main() -> None:
     report: dict = {}
 
     def run() -> None:
-        rows = {"first_s": [], "build_s": [], "rank_s": [], "cpu_s": []}
+        rows: dict[str, list[float]] = {"first_s": [], "build_s": [], "rank_s": [], "cpu_s": []}
         faults0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
         for k, features in enumerate(shots):
             service.set_features(features, 0.0)

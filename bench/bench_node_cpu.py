@@ -116,7 +116,7 @@ def _predictor_cpu(seconds: float) -> dict:
 
         def measure(name: str, calls: bool) -> None:
             c0, t0 = cpu_seconds(process.pid), time.monotonic()
-            latencies = []
+            latencies: list[float] = []
             while time.monotonic() - t0 < seconds:
                 if not calls:
                     time.sleep(0.5)

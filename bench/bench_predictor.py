@@ -40,6 +40,8 @@ from pioneer_push_predictor.learning import (  # noqa: E402
     load_model,
     object_displacement,
 )
+from pioneer_push_predictor.learning.contact import ContactModel  # noqa: E402
+from pioneer_push_predictor.learning.motion import MotionModel  # noqa: E402
 from pioneer_push_predictor.learning.synthetic import (  # noqa: E402
     SYNTHETIC_CAMERA,
     box_shot,
@@ -51,6 +53,7 @@ from pioneer_push_predictor.predictors import (  # noqa: E402
     PushQuery,
     build_predictor,
 )
+from pioneer_push_predictor.robot import Link  # noqa: E402
 
 PREDICTORS = ("ro", "ro3oe", "ro5oe", "ro_paper", "ro3oe_paper", "ro5oe_paper")
 
@@ -105,7 +108,7 @@ def main() -> None:
             resources = PredictorResources(model=model, budget=budget)
             predictor = build_predictor(name, resources)
             link_pose = PushPredictor(model).query_poses(features, "front", 1).link_poses[0]
-            query = PushQuery(features, "front", link_pose, action)
+            query = PushQuery(features, Link.FRONT, link_pose, action)
             predictor.predict(query, np.random.default_rng(0))
             for i in range(repeats):
                 t0, c0 = time.perf_counter(), time.process_time()
@@ -132,11 +135,12 @@ def main() -> None:
                 f"{np.median(fresh):7.3f} s (fresh Q)  d_lin {np.mean(errors) * 100:5.2f} cm",
                 flush=True,
             )
-    model_bytes = sum(
-        a.nbytes
-        for m in (*model.motion_models, *model.contact_models.values(), model.environment_model)
-        for a in (m.u, m.r, m.weights)
+    kernel_models: tuple[MotionModel | ContactModel, ...] = (
+        *model.motion_models,
+        *model.contact_models.values(),
+        model.environment_model,
     )
+    model_bytes = sum(a.nbytes for m in kernel_models for a in (m.u, m.r, m.weights))
     out = {
         "what": "seconds per prediction (wall; cpu_*: process CPU time, which a loaded machine "
         f"inflates less), one core, synthetic cuboid shot, action {tuple(action)}, front link",

@@ -29,6 +29,7 @@ import pstats
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_report import machine, ms_stats, write_report
@@ -77,7 +78,8 @@ def main() -> None:
             service_cpu.append(time.process_time() - c)
             return answer
 
-        node._core.predict = timed_predict
+        # An instance attribute that shadows PushService.predict (timed).
+        node._core.predict = timed_predict  # type: ignore[method-assign]
         wall: dict[str, list[float]] = {
             k: [] for k in ("handler", "serialize", "deserialize", "markers")
         }
@@ -95,12 +97,15 @@ def main() -> None:
             response = timed("handler", node._answer, _request(i), PredictPush.Response())
             data = timed("serialize", serialize_message, response)
             timed("deserialize", deserialize_message, data, PredictPush.Response)
-            prediction_, features, header = node._markers_job
+            job = node._markers_job
+            if job is None:
+                raise RuntimeError("the node's handler left no markers job after an answer")
+            prediction_, features, header = job
             timed("markers", prediction_markers, prediction_, features, header.frame_id,
                   header.stamp)  # fmt: skip
             prediction.append(response.compute_time)
         keep = slice(WARM_UP, None)
-        results = {
+        results: dict[str, Any] = {
             "wall_ms": {k: ms_stats(v[keep]) for k, v in wall.items()},
             "cpu_ms": {k: ms_stats(v[keep]) for k, v in cpu.items()},
         }

@@ -62,7 +62,8 @@ def main() -> None:
     service = PushService(PushPredictor(load_model(shipped_model_path())), settings)
     objects = [*library().values(), *sorted((REPO / "examples" / "objects").glob("*.yaml"))]
     rng = np.random.default_rng(args.seed)
-    calls, refused, statuses, contact, no_contact, overlaps = 0, 0, Counter(), 0, 0, []
+    calls, refused, contact, no_contact, overlaps = 0, 0, 0, 0, []
+    statuses: Counter[str] = Counter()
     backoffs = []
     t0 = time.perf_counter()
     for path in objects:

@@ -11,6 +11,7 @@ import argparse
 import json
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -34,7 +35,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--out", type=Path, default=Path("bench/results/bench_world.json"))
     args = parser.parse_args()
-    results = {}
+    results: dict[str, dict[str, Any]] = {}
     for name in ("training_cube", "l_prism", "cylinder"):
         world = World.from_object(name)
         obj = make_pose([1.0, 0.0, 0.0])
