@@ -93,12 +93,14 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--untrained-actions", type=int, default=0, metavar="K",
                         help="push each contact with K actions drawn from its range")  # fmt: skip
+    parser.add_argument("--world", choices=("nominal", "perturbed"), default="nominal",
+                        help="the shots' and pushes' world")  # fmt: skip
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "oe_check")
     args = parser.parse_args()
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
     model = load_model(shipped_model_path())
-    shapes = shape_pushes(model, SHAPES, args.contacts, args.seed, options,
+    shapes = shape_pushes(model, SHAPES, args.contacts, args.seed, options, args.world,
                           actions_per_contact=args.untrained_actions)  # fmt: skip
     jobs = [Job(sp.name, sp.shot.features, p, 1000 * i + j)
             for i, sp in enumerate(shapes) for j, p in enumerate(sp.pushes)]  # fmt: skip
@@ -123,7 +125,8 @@ def main() -> int:
     summary = {
         "command": f"PYTHONPATH=$PWD python scripts/oe_check.py --contacts {args.contacts} "
         f"--seed {args.seed} --workers {args.workers}"
-        + (f" --untrained-actions {args.untrained_actions}" if args.untrained_actions else ""),
+        + (f" --untrained-actions {args.untrained_actions}" if args.untrained_actions else "")
+        + (f" --world {args.world}" if args.world != "nominal" else ""),
         "rows": rows,
         "minutes": round((time.perf_counter() - t0) / 60.0, 1),
     }

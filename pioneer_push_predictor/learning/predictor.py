@@ -72,11 +72,14 @@ from pioneer_push_predictor.learning.query import (
     contact_frame_at,
     environment_log_q,
     sample_environment_frames,
+    support_contact_frame,
 )
 from pioneer_push_predictor.rng import RngLike, as_generator
 from pioneer_push_predictor.robot import Link, base_pose_from_link, parse_link
 
 SEARCH_SPACES = ("se2", "se3")
+#: How a predictor chooses the robot–object contact frame (:class:`PushPredictor`).
+CONTACT_CHOICES = ("density", "support")
 #: Per shot and kind, results kept by :meth:`ShotCache.memo` (contact candidates per link
 #: pose, experts per contact): requests on one shot reuse them.
 SHOT_MEMO_LIMIT = 64
@@ -436,13 +439,22 @@ class PushPredictor:
         search: str = "se2",
         density: DensityCalibration | None = None,
         shot_cache: ShotCache | None = None,
+        contact_choice: str = "density",
     ) -> None:
+        """``contact_choice``: how the robot–object contact frame is chosen — ``density``
+        (the paper's: the feature the contact model scores highest, found by annealing) or
+        ``support`` (where a flat link face touches a convex surface,
+        :func:`~pioneer_push_predictor.learning.query.support_contact_frame`)."""
         if search not in SEARCH_SPACES:
             msg = f"search must be one of {SEARCH_SPACES}, got {search!r}"
+            raise LearningError(msg)
+        if contact_choice not in CONTACT_CHOICES:
+            msg = f"contact_choice must be one of {CONTACT_CHOICES}, got {contact_choice!r}"
             raise LearningError(msg)
         self.model = model
         self.budget = budget
         self.search = search
+        self.contact_choice = contact_choice
         #: With a calibration, every prediction carries a covariance (Laplace, calibrated).
         self.density = density
         #: Per-shot results, for the last features object seen: query densities per link
@@ -463,7 +475,9 @@ class PushPredictor:
         if model.contact_models is not self.model.contact_models:
             msg = "a predictor variant must keep the contact models (they shape the cache)"
             raise LearningError(msg)
-        return PushPredictor(model, self.budget, self.search, density, self._shot)
+        return PushPredictor(
+            model, self.budget, self.search, density, self._shot, self.contact_choice
+        )
 
     # ------------------------------------------------------------------ query poses
 
@@ -637,10 +651,13 @@ class PushPredictor:
                 lambda: contact_candidates(contact_model, features, link_pose, settings.query,
                                            settings.contact),
             )  # fmt: skip
-            cf = choose_contact_frame(
-                contact_model, features, link_pose, settings.query, settings.contact, rng,
-                candidates,
-            )  # fmt: skip
+            if self.contact_choice == "support":
+                cf = support_contact_frame(contact_model, features, link_pose, candidates)
+            else:
+                cf = choose_contact_frame(
+                    contact_model, features, link_pose, settings.query, settings.contact, rng,
+                    candidates,
+                )  # fmt: skip
         else:
             cf = contact_frame_at(contact_model, features, link_pose, contact_index)
         ro = find_motion_model(self.model.motion_models, link, action, MotionKind.ROBOT)

@@ -23,6 +23,7 @@ from pioneer_push_predictor.geometry import (
     make_pose,
     pose_to_se2,
     quat_from_yaw,
+    quat_rotate,
     quat_to_matrix,
     relative,
 )
@@ -496,6 +497,39 @@ def choose_contact_frame(
     j = c.index[best]
     return ContactFrame(int(j), c.frames[best].copy(), c.u[best].copy(),
                         features.curvatures[j], float(c.score[best]))  # fmt: skip
+
+
+#: Candidates whose inward normal lies within this angle (rad) of the most push-aligned
+#: one's count as the support point's (:func:`support_contact_frame`).
+SUPPORT_ANGLE = float(np.deg2rad(2.0))
+
+
+def support_contact_frame(
+    model: LinkContactModel,
+    features: SurfaceFeatures,
+    link_pose: ArrayLike,
+    candidates: ContactCandidates,
+) -> ContactFrame:
+    """The candidate where a flat link face pushing along its x axis touches a convex
+    surface: among the ``candidates`` whose inward normal lies within
+    :data:`SUPPORT_ANGLE` of the one most aligned with the push, the one the contact model
+    scores highest.
+
+    On a round surface the likeliest feature under the contact model
+    (:func:`choose_contact_frame`) may lie beside the touched point, its normal turned
+    from the push by 10–25° on the validation cylinders, and a motion learned in the
+    contact frame turns with it; on a flat face every candidate's normal is the same, and
+    the two choices differ only in the annealing's randomness.
+    """
+    pose = as_float(link_pose, 7, "link pose").reshape(7)
+    c = candidates
+    push = quat_rotate(pose[3:], np.array([1.0, 0.0, 0.0]))
+    inward = -quat_rotate(c.frames[:, 3:], np.array([0.0, 0.0, 1.0]))
+    align = inward @ push
+    near = np.flatnonzero(align >= np.cos(np.arccos(np.clip(align.max(), -1.0, 1.0))
+                                          + SUPPORT_ANGLE))  # fmt: skip
+    best = int(near[np.argmax(c.score[near])])
+    return contact_frame_at(model, features, pose, int(c.index[best]))
 
 
 def contact_frame_at(

@@ -162,7 +162,10 @@ def improved_predictors(
             else PushPredictor(ctx, budget, density=density))  # fmt: skip
     if ctx.curved is None:
         return (flat,)
-    return flat, PushPredictor(ctx.curved, budget, density=density)
+    # The curved set's contact frame is the support point: on the validation cylinders the
+    # contact model's likeliest feature lay beside it, its normal turned from the push by
+    # up to 25°, and the predicted motion turned with it (scripts/curved_contact_check.py).
+    return flat, PushPredictor(ctx.curved, budget, density=density, contact_choice="support")
 
 
 #: Object–environment experts of the improved predictors' curved set, whatever k: on the
