@@ -332,21 +332,23 @@ def _hybrid_score(i: int, c: str, r: dict, beta: float, centring: float) -> tupl
     """One push as ``HybridPredictor`` predicts it from its members (the ``reweight``
     variant, the shipped floor and tail): best and mean d_norm of the kept predictions,
     cover50, cover90, NLL."""
-    from pioneer_push_predictor.metrics import PlanarMixture, score_density
-    from pioneer_push_predictor.metrics.pose import NORMALISATION_LENGTH
+    from pioneer_push_predictor.metrics import PlanarMixture, pose_errors, score_density
     from pioneer_push_predictor.predictors.hybrid import hybrid_density
-    from pioneer_push_predictor.predictors.physics import PhysicsSettings, centred_density
+    from pioneer_push_predictor.predictors.physics import (
+        PhysicsSettings,
+        centred_density,
+        poses_at_planar,
+    )
 
     settings = PhysicsSettings()
     density, prior = hybrid_density(r["planar"], r["learned"], settings.floor_for(c), beta)
     centres, ll, covs = centred_density(density, settings.keep, centring, prior)
     mix = PlanarMixture.from_predictions(centres, ll, covs, settings.tail)
     sc = score_density(mix, r["truth"], rng=i)
-    t = r["truth"]
-    # d_norm of planar poses (the members are upright: only x, y and yaw differ).
-    d_lin = np.linalg.norm(centres[:, :2] - t[:2], axis=1)
-    d_ang = np.sin(0.5 * (centres[:, 2] - t[2])) ** 2
-    d_norm = 0.5 * d_ang + d_lin / (2.0 * NORMALISATION_LENGTH)
+    # The members are upright: poses on the ground at their planar (x, y, yaw).
+    ground = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    truth = poses_at_planar(ground, np.asarray(r["truth"]).reshape(1, 3))[0]
+    d_norm = pose_errors(truth, poses_at_planar(ground, centres)).d_norm
     return float(d_norm[0]), float(d_norm.mean()), sc.cover50, sc.cover90, sc.nll
 
 

@@ -220,12 +220,18 @@ def kept_density(
     ensemble density, best first: log-likelihoods are the density's log at each centre;
     the covariances make the softmax-weighted mixture of the kept centres match the
     covariance of ``spread`` (default: the density itself; never below its kernel)."""
+    order, ll = _likeliest(density, keep)
+    return order, ll, _matched_covariances(density, density.means[order], ll, spread)
+
+
+def _likeliest(density: PlanarMixture, keep: int | None) -> tuple[np.ndarray, FloatArray]:
+    """Indices of the ``keep`` kernels with the highest density at their centres, best
+    first, and those log densities."""
     loglik = density.log_pdf(density.means)
     order = np.argsort(-loglik, kind="stable")
     if keep is not None:
         order = order[: min(keep, len(order))]
-    ll = loglik[order]
-    return order, ll, _matched_covariances(density, density.means[order], ll, spread)
+    return order, loglik[order]
 
 
 def centred_density(
@@ -243,7 +249,7 @@ def centred_density(
     if not 0.0 <= centring <= 1.0:
         msg = f"centring must be within [0, 1], not {centring}"
         raise PredictorError(msg)
-    order, _, _ = kept_density(density, keep, spread)
+    order, _ = _likeliest(density, keep)
     mean = density.weights @ density.means
     centres = mean + (1.0 - centring) * (density.means[order] - mean)
     ll = density.log_pdf(centres)
