@@ -32,7 +32,7 @@ import os
 import shlex
 import sys
 import time
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -92,18 +92,21 @@ def _log(msg: str) -> None:
 
 
 def make_datasets(data_dir: Path, options: RunOptions) -> dict[str, Path]:
-    from pioneer_push_predictor.experiments import TRAINING_PLAN, make_push_set, save_push_set
+    from pioneer_push_predictor.experiments import (
+        CURVED_TRAINING_PLAN,
+        TRAINING_PLAN,
+        make_push_set,
+        push_set_is_current,
+        save_push_set,
+    )
 
     plans = {
         "cube": (data_dir / "training_set.npz", TRAINING_PLAN),
-        "cylinder": (
-            data_dir / "training_cylinder_set.npz",
-            replace(TRAINING_PLAN, obj="training_cylinder"),
-        ),
+        "cylinder": (data_dir / "training_cylinder_set.npz", CURVED_TRAINING_PLAN),
     }
     out = {}
     for name, (path, plan) in plans.items():
-        if not path.exists():
+        if not push_set_is_current(path, plan, 0):
             _log(f"making {path} ({plan.obj}, seed 0)")
             save_push_set(make_push_set(plan, 0, options), path, plan, 0)
         out[name] = path
@@ -121,7 +124,7 @@ def make_models(datasets: dict[str, Path], model_dir: Path) -> dict[str, Path]:
     out = {"cube_500": shipped}
     for name, (data, n) in runs.items():
         path = model_dir / f"{name}.npz"
-        if not path.exists():
+        if not path.exists() or path.stat().st_mtime < data.stat().st_mtime:
             _log(f"training {path}")
             argv = ["train", "--data", str(data), "--max-pushes", str(n), "--seed", "0",
                     "--tuning-from", str(shipped), "--out", str(path)]  # fmt: skip

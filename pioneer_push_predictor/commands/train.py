@@ -4,9 +4,10 @@
 ``<out>.tuning.json``); ``--default`` makes the shipped model
 (``pioneer_push_predictor/data/models/default.npz``) with its datasets under ``--data-dir``;
 ``--action-data`` (``collect --training-set --action-range``) adds action-conditioned motion
-models, to ``--base-model`` when there is no ``--data``; ``--bags DIR [DIR …]`` trains the
-motion models on pushes recorded in rosbag2 bags (every push skipped is printed with its
-reason). What each run does: :mod:`pioneer_push_predictor.training.pipeline`.
+models, to ``--base-model`` when there is no ``--data``; ``--curved-data`` without ``--data``
+trains ``--base-model``'s curved set again, everything else kept; ``--bags DIR [DIR …]``
+trains the motion models on pushes recorded in rosbag2 bags (every push skipped is printed
+with its reason). What each run does: :mod:`pioneer_push_predictor.training.pipeline`.
 """
 
 from __future__ import annotations
@@ -34,7 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--curved-data",
         type=Path,
         help="training set of a curved object (a cylinder): a second model set in the same "
-        "file, chosen per push by the improved predictors where the surface looks curved",
+        "file, chosen per push by the improved predictors where the surface looks curved "
+        "(without --data: replaces --base-model's curved set, everything else kept)",
     )
     parser.add_argument("--out", type=Path, help="model file to write (.npz)")
     parser.add_argument("--max-pushes", type=int, default=None,
@@ -110,6 +112,8 @@ def run(args: argparse.Namespace) -> int:
         return _run_bags(args, command)
     if args.action_data is not None and args.data is None and not args.default:
         return _run_add_actions(args, command)
+    if args.curved_data is not None and args.data is None and not args.default:
+        return _run_replace_curved(args, command)
     inputs, out = _inputs(args), args.out
     try:
         if args.default:
@@ -149,6 +153,26 @@ def _run_add_actions(args: argparse.Namespace, command: str) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 1
     print(json.dumps({k: report[k] for k in ("model", "base_model", "action_models")}, indent=2))
+    return 0
+
+
+def _run_replace_curved(args: argparse.Namespace, command: str) -> int:
+    """``train --curved-data SET [--base-model M] --out OUT``: the curved set trained again."""
+    from pioneer_push_predictor.learning import ModelFileError
+    from pioneer_push_predictor.training import TrainingError
+    from pioneer_push_predictor.training.pipeline import replace_curved_file
+
+    if args.out is None or args.out.suffix != ".npz":
+        print(f"error: give --out ending in .npz, got {args.out}", file=sys.stderr)
+        return 2
+    try:
+        report = replace_curved_file(_inputs(args), args.out, command, args.base_model)
+    except (TrainingError, ModelFileError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    print(json.dumps({"model": report["model"], "curved": report["curved"]}, indent=2))
+    print("the density calibration was fitted with the old curved set: refit it with "
+          "scripts/recalibrate.py", file=sys.stderr)  # fmt: skip
     return 0
 
 

@@ -51,6 +51,7 @@ from pioneer_push_predictor.experiments.trainset import (
     ShotPlan,
     load_push_set,
     make_push_set,
+    push_set_is_current,
     save_push_set,
     select_pushes,
 )
@@ -91,6 +92,7 @@ __all__ = [
     "load_push_set",
     "make_push_set",
     "object_pose_on_ground",
+    "push_set_is_current",
     "run_jobs",
     "save_push_set",
     "select_pushes",

@@ -27,6 +27,7 @@ contact models are learned from. :func:`load_push_set` reads one back for traini
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
@@ -57,6 +58,7 @@ from pioneer_push_predictor.learning import (
     Action,
     ActionRange,
     ContactSettings,
+    LinkContactModel,
     QuerySettings,
     TrainingPush,
     learn_robot_contact_model,
@@ -97,6 +99,9 @@ class PushSetPlan:
     #: The range each link's actions are drawn from, by link name (missing links:
     #: :data:`~pioneer_push_predictor.learning.ACTION_RANGES`).
     action_ranges: dict[str, ActionRange] = field(default_factory=dict)
+    #: The object whose contact models (its first shot's, link in full contact) draw the
+    #: contacts; None: ``obj``'s own. The dataset's contact models stay ``obj``'s.
+    query_object: str | None = None
 
     def action_range(self, link: robot.Link) -> ActionRange:
         """The range ``link``'s actions are drawn from."""
@@ -137,7 +142,11 @@ class PushSetPlan:
 
 TRAINING_PLAN = PushSetPlan()
 #: The same plan on the training cylinder (r 0.09 m): the curved model set's training set.
-CURVED_TRAINING_PLAN = PushSetPlan(obj="training_cylinder")
+#: Its contacts are drawn by the training cube's contact models, which draw the query
+#: poses the curved set is asked about (the shipped model's query density): the
+#: cylinder's own, learned from one centred full contact, keep the link within ±1 cm of
+#: the cylinder's centre line, where the queries reach ±9 cm.
+CURVED_TRAINING_PLAN = PushSetPlan(obj="training_cylinder", query_object="training_cube")
 VALIDATION_PLAN = PushSetPlan(
     shots=(ShotPlan(0.9, 0.6, -0.6, 0.5), ShotPlan(1.5, -0.4, 1.1, -0.25)),
     contacts_per_link=25,
@@ -171,6 +180,13 @@ def make_push_set(
     records: list[PushRecord] = []
     contact_poses: dict[robot.Link, np.ndarray] = {}
     models = {}
+    if plan.query_object is not None:
+        query_world = World(load_object(plan.query_object), plan.friction_range, world=plan.world)
+        first = plan.shots[0]
+        at = object_pose_on_ground(query_world, first.x, first.y, first.yaw)
+        query_gen = as_generator(np.random.default_rng(root.spawn(1)[0]))
+        query_shot = take_shot(query_world, at, first.heading, query_gen)
+        models = _contact_models(query_world, query_shot, links, plan.contact)
     for s, (sp, ss) in enumerate(zip(plan.shots, shot_seeds, strict=True)):
         gen = as_generator(np.random.default_rng(ss))
         shot = take_shot(world, object_pose_on_ground(world, sp.x, sp.y, sp.yaw), sp.heading, gen)
@@ -178,13 +194,8 @@ def make_push_set(
         if s == 0:
             for link in links:
                 contact_poses[link] = full_contact_link_pose(world, shot, link)
-                try:
-                    models[link] = learn_robot_contact_model(
-                        shot.features, contact_poses[link], link, plan.contact
-                    )
-                except LearningError as err:
-                    msg = f"cannot learn the {link.value} contact model: {err}"
-                    raise ExperimentError(msg) from err
+            if plan.query_object is None:
+                models = _contact_models(world, shot, links, plan.contact, contact_poses)
         contacts = {
             link: feasible_contacts(
                 world,
@@ -210,6 +221,28 @@ def make_push_set(
             world, s, shot, contacts, plan.repeats, options, gen, contact_actions=contact_actions
         )
     return _dataset(spec, shots, records, contact_poses)
+
+
+def _contact_models(
+    world: World,
+    shot: Shot,
+    links: Sequence[robot.Link],
+    settings: ContactSettings,
+    link_poses: dict[robot.Link, np.ndarray] | None = None,
+) -> dict[robot.Link, LinkContactModel]:
+    """Each link's contact model learned on ``shot`` with the link in full contact (at
+    ``link_poses``, else where :func:`full_contact_link_pose` puts it)."""
+    models = {}
+    for link in links:
+        pose = (link_poses or {}).get(link)
+        if pose is None:
+            pose = full_contact_link_pose(world, shot, link)
+        try:
+            models[link] = learn_robot_contact_model(shot.features, pose, link, settings)
+        except LearningError as err:
+            msg = f"cannot learn the {link.value} contact model on {world.spec.name!r}: {err}"
+            raise ExperimentError(msg) from err
+    return models
 
 
 def _dataset(
@@ -342,6 +375,28 @@ def save_push_set(
         raise ExperimentError(msg)
     extra = {"seed": int(seed), "plan": asdict(plan) if plan is not None else None}
     return dataset.save(path, extra)
+
+
+def push_set_is_current(path: str | os.PathLike[str], plan: PushSetPlan, seed: int) -> bool:
+    """Was the dataset at ``path`` made by ``plan`` with ``seed`` (as its ``.json`` summary
+    says)? False when either file is missing or unreadable: a stale set is then made
+    again rather than trained on."""
+    path = Path(path)
+    summary = path.with_suffix(".json")
+    if not path.exists() or not summary.exists():
+        return False
+    try:
+        recorded = json.loads(summary.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    wanted = json.loads(json.dumps(asdict(plan)))
+    made = recorded.get("plan")
+    if not isinstance(made, dict):
+        return False
+    # A field the set's plan predates counts as at its default.
+    defaults = json.loads(json.dumps(asdict(PushSetPlan())))
+    made = {k: made.get(k, defaults[k]) for k in wanted}
+    return bool(recorded.get("seed") == int(seed) and made == wanted)
 
 
 def select_pushes(push_set: PushSet, max_pushes: int | None, seed: int = 0) -> np.ndarray:

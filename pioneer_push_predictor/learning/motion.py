@@ -58,8 +58,10 @@ from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.query import (
     QuerySettings,
     choose_contact_frame,
+    contact_candidates,
     environment_log_q,
     sample_environment_frames,
+    support_contact_frame,
 )
 from pioneer_push_predictor.rng import RngLike, as_generator
 from pioneer_push_predictor.robot import Link, link_pose_from_base, parse_link
@@ -207,16 +209,32 @@ class MotionBandwidths:
 CONTEXT_BANDWIDTHS = MotionBandwidths(object_sigma=0.01, push_sigma=0.02)
 
 
+#: How training chooses a push's robot–object contact frame (:class:`MotionSettings`).
+TRAINING_CONTACT_CHOICES = ("density", "support")
+
+
 @dataclass(frozen=True)
 class MotionSettings:
     """Training settings: ``oe_frames_per_push`` object–environment frames per push;
     ``bandwidths``: the paper-faithful predictors' (no context); ``context_bandwidths``:
     the improved predictors' (with the contexts of
-    :mod:`~pioneer_push_predictor.learning.context`)."""
+    :mod:`~pioneer_push_predictor.learning.context`); ``contact_choice``: how a training
+    push's robot–object contact frame is chosen — ``density`` (the paper's: the feature
+    the contact model scores highest) or ``support`` (where the link face meets the
+    surface, :func:`~pioneer_push_predictor.learning.query.support_contact_frame`)."""
 
     oe_frames_per_push: int = 5
     bandwidths: MotionBandwidths = field(default_factory=MotionBandwidths)
     context_bandwidths: MotionBandwidths = CONTEXT_BANDWIDTHS
+    contact_choice: str = "density"
+
+    def __post_init__(self) -> None:
+        if self.contact_choice not in TRAINING_CONTACT_CHOICES:
+            msg = (
+                f"contact_choice must be one of {TRAINING_CONTACT_CHOICES}, "
+                f"got {self.contact_choice!r}"
+            )
+            raise LearningError(msg)
 
 
 class MotionKind(StrEnum):
@@ -489,8 +507,9 @@ def train_motion_models(
     """Motion models for every (link, action) in ``pushes``: robot kind, and environment
     kind when ``environment_model`` is given and pushes carry features.
 
-    Contact frames of pushes given with features are chosen by
-    :func:`~pioneer_push_predictor.learning.query.choose_contact_frame` (as at prediction).
+    Contact frames of pushes given with features are chosen as ``settings.contact_choice``
+    says: by :func:`~pioneer_push_predictor.learning.query.choose_contact_frame` (as the
+    paper's predictors do at prediction) or at the support point.
     The curvature bandwidth of each model's contact kernel is that of the contact model its
     contacts come from (``contact_models[link]``, ``environment_model``), scaled by
     ``curvature_factor``; Scott's rule over the kernels only for a link without one.
@@ -516,10 +535,15 @@ def train_motion_models(
                 msg = f"no contact model for link {push.link.value!r}"
                 raise LearningError(msg)
             assert push.features is not None  # a push without a contact frame has features
-            cf = choose_contact_frame(
-                contact_models[push.link], push.features, push.link_pose, query_settings,
-                contact_settings, gen,
-            )  # fmt: skip
+            cm = contact_models[push.link]
+            if settings.contact_choice == "support":
+                candidates = contact_candidates(cm, push.features, push.link_pose,
+                                                query_settings, contact_settings)  # fmt: skip
+                cf = support_contact_frame(cm, push.features, push.link_pose, candidates)
+            else:
+                cf = choose_contact_frame(
+                    cm, push.features, push.link_pose, query_settings, contact_settings, gen,
+                )  # fmt: skip
             v, r = cf.frame, cf.r
         g["u"].append(relative(v, push.link_pose))
         g["r"].append(r)

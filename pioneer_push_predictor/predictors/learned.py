@@ -162,9 +162,10 @@ def improved_predictors(
             else PushPredictor(ctx, budget, density=density))  # fmt: skip
     if ctx.curved is None:
         return (flat,)
-    # The curved set's contact frame is the support point: on the validation cylinders the
-    # contact model's likeliest feature lay beside it, its normal turned from the push by
-    # up to 25°, and the predicted motion turned with it (scripts/curved_contact_check.py).
+    # The curved set's contact frame is the support point, where its training pushes take
+    # it too: on the validation cylinders the contact model's likeliest feature lay beside
+    # it, its normal turned from the push by up to 25°, and the predicted motion turned
+    # with it (scripts/curved_contact_check.py).
     return flat, PushPredictor(ctx.curved, budget, density=density, contact_choice="support")
 
 
@@ -198,13 +199,18 @@ def _improved(k: int):
 
 
 def _flat_curved(k: int):
-    """Factory of the paper's experts with a flat and a curved model set."""
+    """Factory of the paper's experts with a flat and a curved model set (each choosing its
+    contact frames as its training pushes did)."""
 
     def factory(resources: PredictorResources) -> FlatCurved:
         assert resources.model is not None and resources.curved_model is not None
         flat, curved = discrete_model(resources.model), discrete_model(resources.curved_model)
         budget = resources.budget
-        return FlatCurved((PushPredictor(flat, budget), PushPredictor(curved, budget)), k)
+        searches = tuple(
+            PushPredictor(m, budget, contact_choice=m.settings.motion.contact_choice)
+            for m in (flat, curved)
+        )
+        return FlatCurved((searches[0], searches[1]), k)
 
     return factory
 

@@ -10,7 +10,8 @@ the record of every trial (``<stem>.tuning.json``).
   (:func:`~pioneer_push_predictor.training.tune.tune_model`, with pushes of the validation
   shapes unless ``shape_contacts`` is 0), or taken from a tuned model (``tuning_from``). A
   ``curved_data`` set (a curved object: a cylinder) adds a second model set to the same
-  file, trained the same way, that the improved predictors choose per push where the
+  file, trained the same way but with contact frames at the support point
+  (:data:`CURVED_CONTACT_CHOICE`), that the improved predictors choose per push where the
   surface looks curved.
 - Any twist and duration (:mod:`pioneer_push_predictor.learning.actions`): ``action_data``
   (a training set over an action range) adds action-conditioned motion models beside the
@@ -56,11 +57,13 @@ from pioneer_push_predictor.experiments import (
     ShapePushes,
     load_push_set,
     make_push_set,
+    push_set_is_current,
     save_push_set,
     shape_pushes,
 )
 from pioneer_push_predictor.experiments.trainset import PushSetPlan
 from pioneer_push_predictor.learning import (
+    ModelSettings,
     PushModel,
     action_models,
     load_model,
@@ -117,6 +120,12 @@ class TrainingInputs:
     action_tune_pushes: int = 120
 
 
+#: How the curved set's training pushes choose their contact frames: at the support
+#: point, as the improved predictors choose it on the curved set (the likeliest feature
+#: under the contact model lies beside the touched point on a round surface).
+CURVED_CONTACT_CHOICE = "support"
+
+
 @dataclass(frozen=True)
 class DefaultSets:
     """The datasets behind the shipped model (:func:`make_default_sets`)."""
@@ -152,7 +161,9 @@ def make_default_sets(
     say: Callable[[str], None] | None = None,
 ) -> DefaultSets:
     """The shipped model's datasets under ``data_dir`` (module docstring), each made only
-    when its file is missing (``say`` is told ``making <path> (seed <seed>)`` first)."""
+    when its file is missing or was made by another plan or seed
+    (:func:`~pioneer_push_predictor.experiments.push_set_is_current`; ``say`` is told
+    ``making <path> (seed <seed>)`` first)."""
     data_dir.mkdir(parents=True, exist_ok=True)
     sets = DefaultSets(
         data_dir / "training_set.npz",
@@ -171,9 +182,10 @@ def make_default_sets(
         plans += [(action_training, ACTION_TRAINING_PLAN, 0),
                   (action_validation, ACTION_VALIDATION_PLAN, 1)]  # fmt: skip
     for path, plan, seed in plans:
-        if not path.exists():
+        if not push_set_is_current(path, plan, seed):
             if say is not None:
-                say(f"making {path} (seed {seed})")
+                again = " again: made by another plan" if path.exists() else ""
+                say(f"making {path}{again} (seed {seed})")
             save_push_set(make_push_set(plan, seed, options), path, plan, seed)
     return sets
 
@@ -196,10 +208,8 @@ def train_model_file(
         push_set, inputs.max_pushes, inputs.seed, info={"command": command}
     )
     if inputs.curved_data is not None:
-        curved_model = train_from_push_set(
-            load_push_set(inputs.curved_data), inputs.max_pushes, inputs.seed, model.settings
-        )
-        model = replace(model, curved=curved_model)
+        curved = _train_curved(inputs.curved_data, inputs.max_pushes, inputs.seed, model.settings)
+        model = replace(model, curved=curved)
     if inputs.action_data is not None:
         model = _add_actions(model, inputs.action_data, inputs)
     tuning: dict[str, Any] | None = None
@@ -293,6 +303,53 @@ def add_actions_file(
                             "actions": tuning["chosen"]}  # fmt: skip
     elif base_tuning and tuning_path != base_path.with_name(base_path.stem + ".tuning.json"):
         _write_json(tuning_path, base_tuning)
+    _write_json(out.with_suffix(".json"), report)
+    return report
+
+
+def _train_curved(
+    data: Path, max_pushes: int | None, seed: int, settings: ModelSettings
+) -> PushModel:
+    """The curved set: trained on ``data`` with ``settings`` (those the flat set was trained
+    with), its contact frames at :data:`CURVED_CONTACT_CHOICE`."""
+    motion = replace(settings.motion, contact_choice=CURVED_CONTACT_CHOICE)
+    return train_from_push_set(
+        load_push_set(data), max_pushes, seed, replace(settings, motion=motion)
+    )
+
+
+def replace_curved_file(
+    inputs: TrainingInputs, out: Path, command: str, base_model: Path | None = None
+) -> dict[str, Any]:
+    """``base_model`` (default the shipped one) with its curved set trained again on
+    ``inputs.curved_data`` (as :func:`train_model_file` trains it: the untuned settings the
+    old curved set was trained with, at most ``inputs.max_pushes`` pushes, else as many as
+    the old one, seed ``inputs.seed``), everything else kept; written to ``out`` with the
+    base model's report and tuning record. The density calibration was fitted with the old
+    curved set: refit it (``scripts/recalibrate.py``).
+
+    Raises:
+        TrainingError, ModelFileError, ValueError: an input cannot be read or trained on.
+    """
+    base_path = base_model or shipped_model_path()
+    if inputs.curved_data is None:
+        raise TrainingError("no curved training set to train the curved set on")
+    base = load_model(base_path)
+    old = base.curved
+    settings = ModelSettings() if old is None else old.settings
+    pushes = inputs.max_pushes or (None if old is None else old.info.get("train_pushes"))
+    curved = _train_curved(inputs.curved_data, pushes or DEFAULT_MAX_PUSHES, inputs.seed,
+                           settings)  # fmt: skip
+    curved = replace(curved, info={**curved.info, "command": command})
+    model = replace(base, curved=curved)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_model(model, out)
+    made = {k: curved.info[k] for k in ("dataset", "train_pushes", "command")}
+    report = {**_read_json(base_path.with_suffix(".json")), "model": str(out), "curved": made}
+    tuning_path = out.with_name(out.stem + ".tuning.json")
+    base_tuning = base_path.with_name(base_path.stem + ".tuning.json")
+    if base_tuning.exists() and tuning_path != base_tuning:
+        _write_json(tuning_path, _read_json(base_tuning))
     _write_json(out.with_suffix(".json"), report)
     return report
 

@@ -9,15 +9,19 @@ import pytest
 
 from pioneer_push_predictor.experiments import (
     ACTION_SETS,
+    CURVED_TRAINING_PLAN,
     SHOT_KEYS,
     TRAINING_PLAN,
     ExperimentError,
     RunOptions,
     load_push_set,
     make_push_set,
+    push_set_is_current,
+    save_push_set,
     select_pushes,
 )
 from pioneer_push_predictor.experiments.collect import CollectPlan, collect
+from pioneer_push_predictor.geometry import quat_rotate
 from pioneer_push_predictor.learning import TURN_LEFT, TURN_RIGHT
 from pioneer_push_predictor.robot import Link
 
@@ -125,3 +129,35 @@ def test_action_bounds_keep_each_side_links_turning_direction():
     }
     with pytest.raises(LearningError, match="speed range"):
         plan.with_action_bounds(speed=(0.3, 0.1))
+
+
+def _offsets(push_set) -> np.ndarray:
+    """Each push's object centre from its link's centre line (m, across the push)."""
+    a = push_set.arrays
+    out = []
+    for link_pose, start in zip(push_set.shots.link_pose, a["object_start"], strict=True):
+        along = quat_rotate(link_pose[3:], np.array([1.0, 0.0, 0.0]))[:2]
+        across = np.array([-along[1], along[0]]) / np.linalg.norm(along)
+        out.append((start[:2] - link_pose[:2]) @ across)
+    return np.asarray(out)
+
+
+def test_the_curved_set_is_pushed_where_the_cubes_query_density_puts_the_link(tmp_path):
+    micro = replace(CURVED_TRAINING_PLAN, contacts_per_link=8, repeats=1, links=("front",))
+    own = replace(micro, query_object=None)
+    sets = {}
+    for name, plan in (("cube", micro), ("own", own)):
+        path = tmp_path / f"{name}.npz"
+        save_push_set(make_push_set(plan, seed=3), path, plan, 3)
+        sets[name] = load_push_set(path)
+        assert push_set_is_current(path, plan, 3)
+        assert not push_set_is_current(path, plan, 4)
+    # The cylinder's own contact model keeps the link on the centre line; the cube's,
+    # which draws the queries, does not.
+    assert np.abs(_offsets(sets["own"])).max() < 0.02
+    assert np.abs(_offsets(sets["cube"])).max() > 0.04
+    # Both sets keep the cylinder's contact models (its full-contact link poses).
+    for link, pose in sets["own"].contact_link_poses.items():
+        np.testing.assert_allclose(sets["cube"].contact_link_poses[link], pose)
+    assert not push_set_is_current(tmp_path / "cube.npz", own, 3)
+    assert not push_set_is_current(tmp_path / "missing.npz", micro, 3)

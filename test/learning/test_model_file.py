@@ -50,3 +50,22 @@ def test_missing_and_foreign_files(tmp_path):
     np.savez(tmp_path / "other.npz", x=np.zeros(3))
     with pytest.raises(ModelFileError, match="not a pioneer_push_predictor model"):
         load_model(tmp_path / "other.npz")
+
+
+def test_support_contact_training_is_recorded_and_a_bad_choice_refused(synthetic, tmp_path):
+    from dataclasses import replace
+
+    from pioneer_push_predictor.learning import LearningError, ModelSettings, train_model
+    from pioneer_push_predictor.learning.synthetic import CUBE_SIZE, face_contact_link_pose
+
+    model, pushes, features, pose = synthetic
+    settings = ModelSettings()
+    support = replace(settings, motion=replace(settings.motion, contact_choice="support"))
+    links = {lk: face_contact_link_pose(CUBE_SIZE, pose, 1, lk) for lk in model.contact_models}
+    trained = train_model(features, links, pushes, support, seed=0)
+    loaded = load_model(save_model(trained, tmp_path / "support.npz"))
+    assert loaded.settings.motion.contact_choice == "support"
+    assert model.settings.motion.contact_choice == "density"
+    assert len(loaded.motion_models) == len(model.motion_models)
+    with pytest.raises(LearningError, match="contact_choice must be one of"):
+        replace(settings.motion, contact_choice="nearest")
