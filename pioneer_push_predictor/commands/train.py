@@ -25,19 +25,15 @@ from pioneer_push_predictor.commands.run_options import add_run_arguments, run_o
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", type=Path, help="training set (.npz, `collect --training-set`)")
     parser.add_argument("--validation", type=Path, help="validation set: tune bandwidths on it")
-    parser.add_argument(
-        "--tuning-from",
-        type=Path,
-        help="take the bandwidths and the density calibration of this (tuned) model "
-        "instead of tuning (e.g. smaller training sets with the shipped model's tuning)",
-    )
-    parser.add_argument(
-        "--curved-data",
-        type=Path,
-        help="training set of a curved object (a cylinder): a second model set in the same "
-        "file, chosen per push by the improved predictors where the surface looks curved "
-        "(without --data: replaces --base-model's curved set, everything else kept)",
-    )
+    parser.add_argument("--tuning-from", type=Path,
+                        help="take the bandwidths and the density calibration of this (tuned) "
+                        "model instead of tuning (e.g. smaller training sets with the shipped "
+                        "model's tuning)")  # fmt: skip
+    parser.add_argument("--curved-data", type=Path,
+                        help="training set of a curved object (a cylinder): a second model set "
+                        "in the same file, which the improved predictors choose on round shots "
+                        "(without --data: replaces --base-model's curved set, all else "
+                        "kept)")  # fmt: skip
     parser.add_argument("--out", type=Path, help="model file to write (.npz)")
     parser.add_argument("--max-pushes", type=int, default=None,
                         help="train on at most this many pushes "
@@ -55,18 +51,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data-dir", type=Path, default=Path("build/datasets"),
                         help="where --default keeps its datasets")  # fmt: skip
     actions = parser.add_argument_group("any twist and duration: action-conditioned models")
-    actions.add_argument(
-        "--action-data", type=Path, help="training set over an action range (.npz)"
-    )
-    actions.add_argument(
-        "--action-validation", type=Path, help="validation set over the range: tune on it"
-    )
-    actions.add_argument(
-        "--action-pushes", type=int, default=None, help="at most this many action pushes"
-    )
-    actions.add_argument(
-        "--action-tune-pushes", type=int, default=120, help="validation pushes for tuning"
-    )
+    actions.add_argument("--action-data", type=Path,
+                         help="training set over an action range (.npz)")  # fmt: skip
+    actions.add_argument("--action-validation", type=Path,
+                         help="validation set over the range: tune on it")  # fmt: skip
+    actions.add_argument("--action-pushes", type=int, default=None,
+                         help="at most this many action pushes")  # fmt: skip
+    actions.add_argument("--action-tune-pushes", type=int, default=120,
+                         help="validation pushes for tuning")  # fmt: skip
     actions.add_argument("--action-range", action="store_true",
                          help="with --default: also make and train on the action-range "
                          "sets")  # fmt: skip
@@ -76,8 +68,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "folder of bags)")  # fmt: skip
     parser.add_argument("--base-model", type=Path, default=None,
                         help="with --bags: the model whose contact models are kept (default: "
-                        "the shipped one); with --action-data and no --data: the model the "
-                        "action models are added to")  # fmt: skip
+                        "the shipped one); with --action-data or --curved-data and no --data: "
+                        "the model they change")  # fmt: skip
     parser.add_argument("--link", choices=("auto", "front", "side", "side_right"), default="auto",
                         help="with --bags: the pushing link (auto: the one nearest the object "
                         "at the start)")  # fmt: skip
@@ -110,10 +102,9 @@ def run(args: argparse.Namespace) -> int:
     command = "pioneer-push train " + shlex.join(sys.argv[2:] if len(sys.argv) > 2 else [])
     if args.bags:
         return _run_bags(args, command)
-    if args.action_data is not None and args.data is None and not args.default:
-        return _run_add_actions(args, command)
-    if args.curved_data is not None and args.data is None and not args.default:
-        return _run_replace_curved(args, command)
+    given = args.action_data is not None or args.curved_data is not None
+    if given and args.data is None and not args.default:
+        return _run_on_base(args, command)
     inputs, out = _inputs(args), args.out
     try:
         if args.default:
@@ -136,43 +127,33 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_add_actions(args: argparse.Namespace, command: str) -> int:
-    """``train --action-data SET [--action-validation VAL] [--base-model M] --out OUT``."""
+def _run_on_base(args: argparse.Namespace, command: str) -> int:
+    """``train --action-data SET [--action-validation VAL]`` or ``train --curved-data SET``,
+    each ``[--base-model M] --out OUT``: the base model with action-conditioned models
+    added, or with its curved set trained again."""
     from pioneer_push_predictor.learning import ModelFileError
     from pioneer_push_predictor.training import TrainingError
-    from pioneer_push_predictor.training.pipeline import add_actions_file
+    from pioneer_push_predictor.training.pipeline import add_actions_file, replace_curved_file
 
     if args.out is None or args.out.suffix != ".npz":
         print(f"error: give --out ending in .npz, got {args.out}", file=sys.stderr)
         return 2
+    curved = args.action_data is None
     try:
-        report = add_actions_file(
-            _inputs(args), args.out, command, args.base_model, run_options(args)
-        )
+        if curved:
+            report = replace_curved_file(_inputs(args), args.out, command, args.base_model)
+        else:
+            report = add_actions_file(
+                _inputs(args), args.out, command, args.base_model, run_options(args)
+            )
     except (TrainingError, ModelFileError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
-    print(json.dumps({k: report[k] for k in ("model", "base_model", "action_models")}, indent=2))
-    return 0
-
-
-def _run_replace_curved(args: argparse.Namespace, command: str) -> int:
-    """``train --curved-data SET [--base-model M] --out OUT``: the curved set trained again."""
-    from pioneer_push_predictor.learning import ModelFileError
-    from pioneer_push_predictor.training import TrainingError
-    from pioneer_push_predictor.training.pipeline import replace_curved_file
-
-    if args.out is None or args.out.suffix != ".npz":
-        print(f"error: give --out ending in .npz, got {args.out}", file=sys.stderr)
-        return 2
-    try:
-        report = replace_curved_file(_inputs(args), args.out, command, args.base_model)
-    except (TrainingError, ModelFileError, ValueError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 1
-    print(json.dumps({"model": report["model"], "curved": report["curved"]}, indent=2))
-    print("the density calibration was fitted with the old curved set: refit it with "
-          "scripts/recalibrate.py", file=sys.stderr)  # fmt: skip
+    keys = ("model", "curved") if curved else ("model", "base_model", "action_models")
+    print(json.dumps({k: report[k] for k in keys}, indent=2))
+    if curved:
+        print("the density calibration was fitted with the old curved set: refit it with "
+              "scripts/recalibrate.py", file=sys.stderr)  # fmt: skip
     return 0
 
 

@@ -18,6 +18,8 @@ import dataclasses
 
 import numpy as np
 
+from pioneer_push_predictor.features import SurfaceFeatures
+from pioneer_push_predictor.geometry import quat_to_matrix
 from pioneer_push_predictor.learning import (
     LearningError,
     MotionExpert,
@@ -40,6 +42,8 @@ from pioneer_push_predictor.predictors.base import (
     PushQuery,
     register,
 )
+from pioneer_push_predictor.predictors.errors import PredictorError
+from pioneer_push_predictor.reconstruction import ReconstructionError, reconstruct
 
 #: Names of the flat + curved model sets.
 FLAT_CURVED_NAMES = ("flat", "curved")
@@ -93,36 +97,80 @@ class ProductOfExperts:
         )
 
 
+#: How :class:`FlatCurved` chooses the model set: ``patch`` — per push, the set whose
+#: training contacts look most like the touched patch
+#: (:class:`~pioneer_push_predictor.learning.selection.ModelSelector`); ``shape`` — per
+#: shot, the curved set when the shot's footprint reconstructs as a circle
+#: (:func:`shot_is_round`), else the flat set (the patch rule where the shot does not
+#: reconstruct).
+SELECTIONS = ("patch", "shape")
+#: Shots whose roundness :class:`FlatCurved` keeps (each keeps its features alive).
+ROUNDNESS_KEPT = 8
+
+
+def shot_is_round(features: SurfaceFeatures) -> bool | None:
+    """Does the shot's footprint reconstruct as a circle (a cylinder's), as the physics
+    predictor would build it (:func:`~pioneer_push_predictor.reconstruction.reconstruct`
+    from the features alone)? None when it does not reconstruct."""
+    normals = quat_to_matrix(features.poses[:, 3:])[:, :, 2]
+    try:
+        return reconstruct(features.positions, normals).radius is not None
+    except ReconstructionError:
+        return None
+
+
 class FlatCurved:
-    """Two model sets (flat: the cube's, curved: a cylinder's); per push the set whose
-    training contacts look most like the touched surface predicts
-    (:class:`~pioneer_push_predictor.learning.selection.ModelSelector`), unless only the
-    flat set has a motion model for the push's action (its action-conditioned models). The
-    prediction's ``notes["model_set"]`` names the set used."""
+    """Two model sets (flat: the cube's, curved: a cylinder's), one chosen per push as
+    ``selection`` says (:data:`SELECTIONS`), unless only the flat set has a motion model
+    for the push's action (its action-conditioned models). The prediction's
+    ``notes["model_set"]`` names the set used."""
 
     def __init__(
         self,
         predictors: tuple[PushPredictor, PushPredictor],
         num_env_contacts: int,
         curved_env_contacts: int | None = None,
+        selection: str = "patch",
     ) -> None:
         """``curved_env_contacts``: the curved set's OE experts (None: ``num_env_contacts``)."""
+        if selection not in SELECTIONS:
+            msg = f"selection must be one of {SELECTIONS}, got {selection!r}"
+            raise PredictorError(msg)
+        self.selection = selection
         self.selector = ModelSelector(tuple(p.model for p in predictors), FLAT_CURVED_NAMES)
         curved = num_env_contacts if curved_env_contacts is None else curved_env_contacts
         self.experts = [
             ProductOfExperts(predictors[0], num_env_contacts),
             ProductOfExperts(predictors[1], curved),
         ]
+        self._round: dict[int, tuple[SurfaceFeatures, bool | None]] = {}
+
+    def _shot_is_round(self, features: SurfaceFeatures) -> bool | None:
+        # Keyed by the features object, which the entry keeps alive (a freed object's id
+        # is soon another shot's).
+        key = id(features)
+        hit = self._round.get(key)
+        if hit is not None and hit[0] is features:
+            return hit[1]
+        round_ = shot_is_round(features)
+        if len(self._round) >= ROUNDNESS_KEPT:
+            self._round.pop(next(iter(self._round)))
+        self._round[key] = (features, round_)
+        return round_
 
     def choose(self, query: PushQuery, rng: np.random.Generator) -> tuple[int, str]:
         """Index and name of the model set that predicts ``query``."""
-        choice = self.selector.choose(query.features, query.link, query.link_pose, rng)
-        index, name = choice.index, choice.name
+        round_ = self._shot_is_round(query.features) if self.selection == "shape" else None
+        if round_ is None:
+            choice = self.selector.choose(query.features, query.link, query.link_pose, rng)
+            index = choice.index
+        else:
+            index = int(round_)
         if not self.experts[index].answers(query) and self.experts[0].answers(query):
             # Only the flat set has the action-conditioned models: an action not trained
             # exactly is the flat set's to predict.
-            index, name = 0, FLAT_CURVED_NAMES[0]
-        return index, name
+            index = 0
+        return index, FLAT_CURVED_NAMES[index]
 
     def push_experts(self, query: PushQuery, rng: np.random.Generator) -> list[MotionExpert]:
         """The experts of the model set chosen for ``query`` (as :meth:`predict` would
@@ -175,6 +223,15 @@ def improved_predictors(
 CURVED_ENV_CONTACTS = 0
 
 
+#: How the improved predictors choose the model set (:data:`SELECTIONS`): by the shot's
+#: shape. On the validation shapes the patch rule sent most pushes on a cylinder of
+#: another radius to the flat set and most on a small hexagonal prism (and, in the
+#: perturbed world, on a pentagonal and a tall triangular prism) to the curved one; the
+#: reconstruction calls exactly the cylinders round (RESULTS.md, "The model set by the
+#: shot's shape").
+IMPROVED_SELECTION = "shape"
+
+
 def improved(searches: tuple[PushPredictor, ...], k: int) -> ProductOfExperts | FlatCurved:
     """The improved RO+kOE over :func:`improved_predictors`' searches (the curved set with
     :data:`CURVED_ENV_CONTACTS` OE experts), with the density calibration of RO+kOE
@@ -184,7 +241,9 @@ def improved(searches: tuple[PushPredictor, ...], k: int) -> ProductOfExperts | 
     searches = tuple(s if s.density == density else s.variant(s.model, density) for s in searches)
     if len(searches) == 1:
         return ProductOfExperts(searches[0], k)
-    return FlatCurved((searches[0], searches[1]), k, min(k, CURVED_ENV_CONTACTS))
+    return FlatCurved(
+        (searches[0], searches[1]), k, min(k, CURVED_ENV_CONTACTS), IMPROVED_SELECTION
+    )
 
 
 def _improved(k: int):
