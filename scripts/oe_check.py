@@ -16,6 +16,9 @@ answer), and the rows are the same per model set and shape, plus per push length
 
     PYTHONPATH=$PWD python scripts/oe_check.py --untrained-actions 3 --workers 2 \
         --out results/oe_check/untrained_actions
+
+``--env-veto NATS`` scores the improved predictors with another object–environment veto
+(``results/oe_check/env_veto/``).
 """
 
 from __future__ import annotations
@@ -95,8 +98,15 @@ def main() -> int:
                         help="push each contact with K actions drawn from its range")  # fmt: skip
     parser.add_argument("--world", choices=("nominal", "perturbed"), default="nominal",
                         help="the shots' and pushes' world")  # fmt: skip
+    parser.add_argument("--env-veto", type=float, default=None, metavar="NATS",
+                        help="the improved predictors' object–environment veto, not the "
+                        "shipped one (predictors/learned.py: ENV_VETO; inf: none)")  # fmt: skip
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "oe_check")
     args = parser.parse_args()
+    if args.env_veto is not None:
+        import pioneer_push_predictor.predictors.learned as learned
+
+        learned.ENV_VETO = args.env_veto  # read when the workers build their predictors
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
     model = load_model(shipped_model_path())
@@ -126,7 +136,8 @@ def main() -> int:
         "command": f"PYTHONPATH=$PWD python scripts/oe_check.py --contacts {args.contacts} "
         f"--seed {args.seed} --workers {args.workers}"
         + (f" --untrained-actions {args.untrained_actions}" if args.untrained_actions else "")
-        + (f" --world {args.world}" if args.world != "nominal" else ""),
+        + (f" --world {args.world}" if args.world != "nominal" else "")
+        + (f" --env-veto {args.env_veto:g}" if args.env_veto is not None else ""),
         "rows": rows,
         "minutes": round((time.perf_counter() - t0) / 60.0, 1),
     }

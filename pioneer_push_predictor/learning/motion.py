@@ -36,8 +36,10 @@ from pioneer_push_predictor.density import (
 )
 from pioneer_push_predictor.density.kde import Block
 from pioneer_push_predictor.density.kernels import (
+    LOG_2,
     gaussian_log_normalizer,
     log_antipodal_vmf_from_dot,
+    log_vmf_normalizer,
 )
 from pioneer_push_predictor.features import SurfaceFeatures
 from pioneer_push_predictor.geometry import compose, inverse, relative, transform_points
@@ -421,7 +423,10 @@ class MotionExpert:
     ``(K, 4)`` contact-frame motion kernels; ``log_w`` ``(K,)`` normalised; ``weight``: the
     exponent of the expert's density in the product (1: a full vote; an unfamiliar
     object–environment contact gets less, :meth:`MotionModel.familiarity_weight`);
-    ``deficit``: its contact's :meth:`MotionModel.familiarity_deficit` (nats).
+    ``deficit``: its contact's :meth:`MotionModel.familiarity_deficit` (nats); ``veto``:
+    how far (nats) below :meth:`log_bound` its density is floored in a product
+    (:meth:`floored_log_density`; inf: no floor, the paper's product), so that one expert
+    cannot rule out a motion the others agree on by more than that.
     """
 
     h: FloatArray
@@ -432,6 +437,22 @@ class MotionExpert:
     kappa: float
     weight: float = 1.0
     deficit: float = 0.0
+    veto: float = float("inf")
+
+    def log_bound(self) -> float:
+        """A bound on :meth:`log_density`: its largest kernel weight at the kernel's
+        centre (``max_k log w_k + κ`` with the normalisers)."""
+        return float(
+            np.max(self.log_w) + self.kappa + gaussian_log_normalizer(self.sigma_p, 3)
+            + log_vmf_normalizer(self.kappa) - LOG_2
+        )  # fmt: skip
+
+    def floored_log_density(self, m_b: ArrayLike) -> FloatArray:
+        """``log(M(m_b) + exp(log_bound − veto))``: the density a product multiplies."""
+        out = self.log_density(m_b)
+        if np.isfinite(self.veto):
+            out = np.logaddexp(out, self.log_bound() - self.veto)
+        return out
 
     def frame_motion(self, m_b: ArrayLike) -> FloatArray:
         """``m_v = h ∘ m_b ∘ h⁻¹``."""

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Hashable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, TypeVar
 
 import numpy as np
@@ -166,10 +166,11 @@ class PushPrediction:
 
 
 def poe_log_likelihood(experts: list[MotionExpert], m_b: FloatArray) -> FloatArray:
-    """``(C,)`` Σ_e w_e log M_e(m_b): the product of (tempered) experts in log space."""
+    """``(C,)`` Σ_e w_e log M_e(m_b): the product of (tempered, floored) experts in log
+    space (:meth:`~pioneer_push_predictor.learning.motion.MotionExpert.floored_log_density`)."""
     total = np.zeros(len(m_b))
     for expert in experts:
-        total += expert.weight * expert.log_density(m_b)
+        total += expert.weight * expert.floored_log_density(m_b)
     return total
 
 
@@ -324,6 +325,10 @@ class ExpertProduct:
                 mu = quat_multiply(turn, mu)
             self._kmu[:, self._starts[i] : self._ends[i]] = (x.kappa * mu).T
         self._weight = np.array([x.weight for x in experts])
+        #: ``(E,)`` each expert's floor less ``M_e`` (−veto, −inf for none), or None.
+        self._floor = None
+        if any(np.isfinite(x.veto) for x in experts):
+            self._floor = np.array([-x.veto for x in experts])
         self._const = sum(
             x.weight
             * (gaussian_log_normalizer(x.sigma_p, 3) + log_vmf_normalizer(x.kappa) - LOG_2)
@@ -351,6 +356,8 @@ class ExpertProduct:
         for lo in range(0, len(m_b), POE_BLOCK):
             hi = lo + POE_BLOCK
             rows[lo:hi] = self._block(x5[:, lo:hi], m_b[lo:hi, 3:])
+        if self._floor is not None:
+            np.logaddexp(rows, self._floor, out=rows)
         rows += self._shift
         out: FloatArray = rows @ self._weight + self._const
         return out
@@ -440,11 +447,18 @@ class PushPredictor:
         density: DensityCalibration | None = None,
         shot_cache: ShotCache | None = None,
         contact_choice: str = "density",
+        env_veto: float = float("inf"),
     ) -> None:
         """``contact_choice``: how the robot–object contact frame is chosen — ``density``
         (the paper's: the feature the contact model scores highest, found by annealing) or
         ``support`` (where a flat link face touches a convex surface,
-        :func:`~pioneer_push_predictor.learning.query.support_contact_frame`)."""
+        :func:`~pioneer_push_predictor.learning.query.support_contact_frame`);
+        ``env_veto``: the object–environment experts' veto (nats,
+        :attr:`~pioneer_push_predictor.learning.motion.MotionExpert.veto`; inf: the
+        paper's product)."""
+        if not env_veto > 0.0:
+            msg = f"env_veto must be positive (nats), got {env_veto!r}"
+            raise LearningError(msg)
         if search not in SEARCH_SPACES:
             msg = f"search must be one of {SEARCH_SPACES}, got {search!r}"
             raise LearningError(msg)
@@ -455,6 +469,7 @@ class PushPredictor:
         self.budget = budget
         self.search = search
         self.contact_choice = contact_choice
+        self.env_veto = float(env_veto)
         #: With a calibration, every prediction carries a covariance (Laplace, calibrated).
         self.density = density
         #: Per-shot results, for the last features object seen: query densities per link
@@ -468,16 +483,23 @@ class PushPredictor:
         #: The work arrays of its products (one pair: a predictor scores one block at a time).
         self._work = WorkArrays()
 
-    def variant(self, model: PushModel, density: DensityCalibration | None) -> PushPredictor:
+    def variant(
+        self,
+        model: PushModel,
+        density: DensityCalibration | None,
+        env_veto: float | None = None,
+    ) -> PushPredictor:
         """A predictor on ``model`` — the same contact models with other motion models or
         bandwidths (e.g. :func:`~pioneer_push_predictor.learning.context_model`) — that
-        shares this one's per-shot cache, so a new shot's query densities are built once."""
+        shares this one's per-shot cache, so a new shot's query densities are built once
+        (``env_veto``: None keeps this one's)."""
         if model.contact_models is not self.model.contact_models:
             msg = "a predictor variant must keep the contact models (they shape the cache)"
             raise LearningError(msg)
         return PushPredictor(
-            model, self.budget, self.search, density, self._shot, self.contact_choice
-        )
+            model, self.budget, self.search, density, self._shot, self.contact_choice,
+            self.env_veto if env_veto is None else env_veto,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ query poses
 
@@ -681,7 +703,8 @@ class PushPredictor:
                 contexts = list(environment_context(ef.frames, centre, link_pose))
             for i in range(len(ef)):
                 h = relative(ef.frames[i], b)
-                experts.append(self._expert(features, oe, ef.u[i], ef.r[i], h, contexts[i]))
+                experts.append(self._expert(features, oe, ef.u[i], ef.r[i], h, contexts[i],
+                                            self.env_veto))  # fmt: skip
         return experts, env_frames, cf
 
     def _object_centre(self, features: SurfaceFeatures) -> FloatArray:
@@ -698,18 +721,25 @@ class PushPredictor:
         r: FloatArray,
         h: FloatArray,
         context: FloatArray | None,
+        veto: float = float("inf"),
     ) -> MotionExpert:
-        """``model.expert(u, r, h, cap, context)``, once per shot and argument values."""
+        """``model.expert(u, r, h, cap, context)`` with its ``veto``, once per shot and
+        argument values."""
         cap = self.budget.max_expert_kernels
         # A model at an untrained action is made afresh per request: key by its source.
         owner = model.model if isinstance(model, MotionModelAt) else model
         key = (id(owner), model.kind, model.action, u.tobytes(), r.tobytes(), h.tobytes(), cap,
-               None if context is None else np.asarray(context).tobytes())  # fmt: skip
+               None if context is None else np.asarray(context).tobytes(), veto)  # fmt: skip
+
+        def make() -> MotionExpert:
+            expert = model.expert(u, r, h, cap, context)
+            return expert if veto == float("inf") else replace(expert, veto=veto)
+
         kept: tuple[object, MotionExpert] = self._shot.memo(
-            features, "experts", key, lambda: (owner, model.expert(u, r, h, cap, context))
+            features, "experts", key, lambda: (owner, make())
         )
         if kept[0] is not owner:  # another model at a reused address
-            return model.expert(u, r, h, cap, context)
+            return make()
         return kept[1]
 
     # ------------------------------------------------------------------ search

@@ -198,6 +198,17 @@ def _poe(k: int):
     return factory
 
 
+#: The improved predictors' object–environment experts' veto (nats below an expert's
+#: bound; :attr:`~pioneer_push_predictor.learning.motion.MotionExpert.veto`). Without one,
+#: a familiar-looking ground contact on an octagonal prism ruled out the true motion by
+#: 50–90 nats and RO+3OE erred 2.5 × RO. On the validation shapes' flat-set pushes (best
+#: d_norm, nominal / perturbed; RO 0.0416 / 0.0586): no veto 0.0510 / 0.0632, 20 nats
+#: 0.0435 / 0.0583, 10: 0.0425 / 0.0575, 5: 0.0421 / 0.0574, 2: 0.0406 / 0.0569,
+#: 1: 0.0403 / 0.0569, 0.5: 0.0401 / 0.0568 (``scripts/oe_check.py``): flat below 2 nats;
+#: 1 nat keeps the experts' say as tie-breakers.
+ENV_VETO = 1.0
+
+
 def improved_predictors(
     model: PushModel, budget: PredictorBudget, base: PushPredictor | None = None
 ) -> tuple[PushPredictor, ...]:
@@ -206,8 +217,8 @@ def improved_predictors(
     predictor on ``model`` whose per-shot cache the first shares."""
     ctx = context_model(model)
     density = model.settings.calibration
-    flat = (base.variant(ctx, density) if base is not None
-            else PushPredictor(ctx, budget, density=density))  # fmt: skip
+    flat = (base.variant(ctx, density, ENV_VETO) if base is not None
+            else PushPredictor(ctx, budget, density=density, env_veto=ENV_VETO))  # fmt: skip
     if ctx.curved is None:
         return (flat,)
     # The curved set's contact frame is the support point, where its training pushes take

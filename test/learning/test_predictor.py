@@ -196,6 +196,29 @@ def test_expert_product_sums_far_candidates_below_their_own_largest_kernel():
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9)
 
 
+def test_a_vetoing_expert_costs_at_most_its_veto():
+    """A floored expert's log density never falls more than its veto below its bound, the
+    product evaluates the floor as the plain sum does, and no floor is the paper's sum."""
+    from dataclasses import replace
+
+    from pioneer_push_predictor.geometry import random_poses
+    from pioneer_push_predictor.learning.predictor import ExpertProduct, poe_log_likelihood
+
+    rng = np.random.default_rng(5)
+    experts = _random_experts(rng, ((20, 0.005, 400.0), (9, 0.02, 100.0)))
+    m_b = random_poses(rng, (40,), 0.05)
+    m_b[::2, :3] += [0.3, 0.1, 0.0]  # far from every kernel: a veto without a floor
+    plain = poe_log_likelihood(experts, m_b)
+    floored = [experts[0], replace(experts[1], veto=8.0)]
+    want = poe_log_likelihood(floored, m_b)
+    np.testing.assert_allclose(ExpertProduct(floored)(m_b), want, rtol=1e-12, atol=1e-9)
+    second = floored[1].floored_log_density(m_b)
+    assert second.min() >= floored[1].log_bound() - 8.0 - 1e-9
+    assert (want >= plain - 1e-9).all() and (want[::2] > plain[::2] + 50.0).all()
+    np.testing.assert_array_equal(ExpertProduct(experts)(m_b), ExpertProduct(
+        [replace(x, veto=float("inf")) for x in experts])(m_b))  # fmt: skip
+
+
 def test_predictor_keeps_expert_products_by_their_experts(monkeypatch):
     import pioneer_push_predictor.learning.predictor as predictor_module
     from pioneer_push_predictor.learning.predictor import PRODUCT_MEMO_LIMIT
