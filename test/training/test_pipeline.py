@@ -5,9 +5,17 @@ from __future__ import annotations
 
 import json
 import shutil
+from dataclasses import asdict
 
 import pytest
 
+from pioneer_push_predictor.experiments import (
+    ACTION_TRAINING_PLAN,
+    ACTION_VALIDATION_PLAN,
+    CURVED_TRAINING_PLAN,
+    TRAINING_PLAN,
+    VALIDATION_PLAN,
+)
 from pioneer_push_predictor.learning import load_model
 from pioneer_push_predictor.training import DEFAULT_MAX_PUSHES, TrainingError
 from pioneer_push_predictor.training.pipeline import (
@@ -18,10 +26,18 @@ from pioneer_push_predictor.training.pipeline import (
 
 
 def test_default_sets_are_reused_when_present(tiny_set, tmp_path):
-    names = ("training_set", "validation_set", "training_cylinder_set",
-             "action_training_set", "action_validation_set")  # fmt: skip
-    for name in names:
+    plans = {
+        "training_set": (TRAINING_PLAN, 0),
+        "validation_set": (VALIDATION_PLAN, 1),
+        "training_cylinder_set": (CURVED_TRAINING_PLAN, 0),
+        "action_training_set": (ACTION_TRAINING_PLAN, 0),
+        "action_validation_set": (ACTION_VALIDATION_PLAN, 1),
+    }
+    for name, (plan, seed) in plans.items():
         shutil.copy(tiny_set, tmp_path / f"{name}.npz")
+        # The summary of a set made by its plan (the plan is what makes a set current).
+        summary = {"seed": seed, "plan": asdict(plan)}
+        (tmp_path / f"{name}.json").write_text(json.dumps(summary), encoding="utf-8")
     said: list[str] = []
     sets = make_default_sets(tmp_path, action_range=True, say=said.append)
     assert said == []  # nothing made: every file was there
