@@ -275,6 +275,7 @@ def main() -> int:
     every = [r for v in groups.values() for r in v]
     betas = hybrid_betas(groups)
     centrings = hybrid_centring(groups)
+    betas_centred = hybrid_betas_centred(groups)
     tails = tail_check(pairs)
     summary = {
         "command": "PYTHONPATH=$PWD python scripts/physics_calibration.py "
@@ -291,6 +292,7 @@ def main() -> int:
         "groups": record,
         "hybrid_beta": betas,
         "hybrid_centring": centrings,
+        "hybrid_beta_centred": betas_centred,
         "tail_check": tails,
         "pushes": len(every),
         "minutes": round((time.perf_counter() - t0) / 60.0, 1),
@@ -389,6 +391,14 @@ def hybrid_betas(groups) -> dict:
     """The hybrid's scores for each β of :data:`BETAS`, its kept predictions the members
     themselves (keys ``"β/0"``)."""
     return _hybrid_table(groups, [(beta, 0.0) for beta in BETAS])
+
+
+def hybrid_betas_centred(groups) -> dict:
+    """The hybrid's scores for each β of :data:`BETAS` at the shipped centring (keys
+    ``"β/centring"``): the temper with the kept predictions as the hybrid makes them."""
+    from pioneer_push_predictor.predictors.hybrid import CENTRING
+
+    return _hybrid_table(groups, [(beta, CENTRING) for beta in BETAS])
 
 
 def hybrid_centring(groups) -> dict:

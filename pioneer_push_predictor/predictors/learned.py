@@ -4,7 +4,9 @@ experts, and the flat + curved pair that picks a model set per push.
 - ``ro``, ``ro3oe``, ``ro5oe`` (the defaults): experts conditioned on the contact *and its
   context* — where the object's centre and the link are, seen from the contact frame
   (:mod:`~pioneer_push_predictor.learning.context`) — with the model's context
-  bandwidths, and a calibrated density (a covariance per prediction,
+  bandwidths, object–environment experts that can veto a motion by at most
+  :data:`ENV_VETO` nats, the curved model set on round shots (:func:`shot_is_round`), and
+  a calibrated density (a covariance per prediction,
   :mod:`~pioneer_push_predictor.learning.calibration`);
 - ``ro_paper``, ``ro3oe_paper``, ``ro5oe_paper``: the paper's experts as published (contact
   pose and curvature only, the model's paper bandwidths, no density, only the discrete
@@ -212,9 +214,10 @@ ENV_VETO = 1.0
 def improved_predictors(
     model: PushModel, budget: PredictorBudget, base: PushPredictor | None = None
 ) -> tuple[PushPredictor, ...]:
-    """The improved predictors' search(es) on ``model``: context bandwidths and its density
-    calibration; a second one on the curved set when the model has one. ``base``: a
-    predictor on ``model`` whose per-shot cache the first shares."""
+    """The improved predictors' search(es) on ``model``: context bandwidths, its density
+    calibration and the object–environment veto :data:`ENV_VETO`; a second one on the
+    curved set when the model has one. ``base``: a predictor on ``model`` whose per-shot
+    cache the first shares."""
     ctx = context_model(model)
     density = model.settings.calibration
     flat = (base.variant(ctx, density, ENV_VETO) if base is not None
@@ -245,7 +248,8 @@ IMPROVED_SELECTION = "shape"
 
 def improved(searches: tuple[PushPredictor, ...], k: int) -> ProductOfExperts | FlatCurved:
     """The improved RO+kOE over :func:`improved_predictors`' searches (the curved set with
-    :data:`CURVED_ENV_CONTACTS` OE experts), with the density calibration of RO+kOE
+    :data:`CURVED_ENV_CONTACTS` OE experts, the set chosen as :data:`IMPROVED_SELECTION`
+    says), with the density calibration of RO+kOE
     (``ModelSettings.calibration_for``; a search with another one is replaced by a variant
     that shares its per-shot cache)."""
     density = searches[0].model.settings.calibration_for(k)
