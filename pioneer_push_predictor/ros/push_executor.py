@@ -123,6 +123,8 @@ class PushExecutor(Node):
         self.create_subscription(Odometry, g("odom_topic").value, self._keep(self._odom),
                                  reliable, callback_group=topics)  # fmt: skip
         object_topic = g("object_pose_topic").value
+        #: Does a topic carry the object's pose (the fake driver's ground truth)?
+        self._object_topic = bool(object_topic)
         if object_topic:
             self.create_subscription(PoseStamped, object_topic, self._keep(self._object),
                                      reliable, callback_group=topics)  # fmt: skip
@@ -329,7 +331,10 @@ class PushExecutor(Node):
             # after the request went out).
             stamp = conv.time_from_msg(reply.stamp)
             self._wait_fresh(self._odom, before, RESET_TIMEOUT_S, stamp)
-            if self._object.count:
+            if self._object_topic:
+                # Also when none has come yet: on a chain just started, the object topic
+                # may be matched later than odometry, and a push begun without the
+                # object's start pose cannot report where it went.
                 self._wait_fresh(self._object, before, RESET_TIMEOUT_S, stamp)
             return
         with self._lock:
