@@ -58,12 +58,11 @@ from pioneer_push_predictor.learning.context import (
 )
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.query import (
+    CONTACT_CHOICES,
     QuerySettings,
-    choose_contact_frame,
-    contact_candidates,
+    contact_frame_by,
     environment_log_q,
     sample_environment_frames,
-    support_contact_frame,
 )
 from pioneer_push_predictor.rng import RngLike, as_generator
 from pioneer_push_predictor.robot import Link, link_pose_from_base, parse_link
@@ -211,10 +210,6 @@ class MotionBandwidths:
 CONTEXT_BANDWIDTHS = MotionBandwidths(object_sigma=0.01, push_sigma=0.02)
 
 
-#: How training chooses a push's robot–object contact frame (:class:`MotionSettings`).
-TRAINING_CONTACT_CHOICES = ("density", "support")
-
-
 @dataclass(frozen=True)
 class MotionSettings:
     """Training settings: ``oe_frames_per_push`` object–environment frames per push;
@@ -231,11 +226,8 @@ class MotionSettings:
     contact_choice: str = "density"
 
     def __post_init__(self) -> None:
-        if self.contact_choice not in TRAINING_CONTACT_CHOICES:
-            msg = (
-                f"contact_choice must be one of {TRAINING_CONTACT_CHOICES}, "
-                f"got {self.contact_choice!r}"
-            )
+        if self.contact_choice not in CONTACT_CHOICES:
+            msg = f"contact_choice must be one of {CONTACT_CHOICES}, got {self.contact_choice!r}"
             raise LearningError(msg)
 
 
@@ -556,15 +548,10 @@ def train_motion_models(
                 msg = f"no contact model for link {push.link.value!r}"
                 raise LearningError(msg)
             assert push.features is not None  # a push without a contact frame has features
-            cm = contact_models[push.link]
-            if settings.contact_choice == "support":
-                candidates = contact_candidates(cm, push.features, push.link_pose,
-                                                query_settings, contact_settings)  # fmt: skip
-                cf = support_contact_frame(cm, push.features, push.link_pose, candidates)
-            else:
-                cf = choose_contact_frame(
-                    cm, push.features, push.link_pose, query_settings, contact_settings, gen,
-                )  # fmt: skip
+            cf = contact_frame_by(
+                settings.contact_choice, contact_models[push.link], push.features,
+                push.link_pose, query_settings, contact_settings, gen,
+            )  # fmt: skip
             v, r = cf.frame, cf.r
         g["u"].append(relative(v, push.link_pose))
         g["r"].append(r)

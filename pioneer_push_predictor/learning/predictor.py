@@ -63,23 +63,21 @@ from pioneer_push_predictor.learning.motion import (
     MotionModel,
 )
 from pioneer_push_predictor.learning.query import (
+    CONTACT_CHOICES,
     ContactFrame,
     QueryDensity,
     QueryPoses,
     build_query_density,
-    choose_contact_frame,
     contact_candidates,
     contact_frame_at,
+    contact_frame_by,
     environment_log_q,
     sample_environment_frames,
-    support_contact_frame,
 )
 from pioneer_push_predictor.rng import RngLike, as_generator
 from pioneer_push_predictor.robot import Link, base_pose_from_link, parse_link
 
 SEARCH_SPACES = ("se2", "se3")
-#: How a predictor chooses the robot–object contact frame (:class:`PushPredictor`).
-CONTACT_CHOICES = ("density", "support")
 #: Per shot and kind, results kept by :meth:`ShotCache.memo` (contact candidates per link
 #: pose, experts per contact): requests on one shot reuse them.
 SHOT_MEMO_LIMIT = 64
@@ -673,13 +671,10 @@ class PushPredictor:
                 lambda: contact_candidates(contact_model, features, link_pose, settings.query,
                                            settings.contact),
             )  # fmt: skip
-            if self.contact_choice == "support":
-                cf = support_contact_frame(contact_model, features, link_pose, candidates)
-            else:
-                cf = choose_contact_frame(
-                    contact_model, features, link_pose, settings.query, settings.contact, rng,
-                    candidates,
-                )  # fmt: skip
+            cf = contact_frame_by(
+                self.contact_choice, contact_model, features, link_pose, settings.query,
+                settings.contact, rng, candidates,
+            )  # fmt: skip
         else:
             cf = contact_frame_at(contact_model, features, link_pose, contact_index)
         ro = find_motion_model(self.model.motion_models, link, action, MotionKind.ROBOT)

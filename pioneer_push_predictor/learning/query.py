@@ -532,6 +532,31 @@ def support_contact_frame(
     return contact_frame_at(model, features, pose, int(c.index[best]))
 
 
+#: How a robot–object contact frame is chosen (:func:`contact_frame_by`): ``density``,
+#: the paper's (:func:`choose_contact_frame`), or ``support`` (:func:`support_contact_frame`).
+CONTACT_CHOICES = ("density", "support")
+
+
+def contact_frame_by(
+    choice: str,
+    model: LinkContactModel,
+    features: SurfaceFeatures,
+    link_pose: ArrayLike,
+    settings: QuerySettings | None = None,
+    contact_settings: ContactSettings | None = None,
+    rng: RngLike = None,
+    candidates: ContactCandidates | None = None,
+) -> ContactFrame:
+    """The contact frame of link pose ``s`` as ``choice`` (:data:`CONTACT_CHOICES`) says,
+    over ``candidates`` (:func:`contact_candidates` when not given)."""
+    if candidates is None:
+        candidates = contact_candidates(model, features, link_pose, settings, contact_settings)
+    if choice == "support":
+        return support_contact_frame(model, features, link_pose, candidates)
+    return choose_contact_frame(model, features, link_pose, settings, contact_settings, rng,
+                                candidates)  # fmt: skip
+
+
 def contact_frame_at(
     model: LinkContactModel, features: SurfaceFeatures, link_pose: ArrayLike, index: int
 ) -> ContactFrame:

@@ -15,10 +15,10 @@ are what ``pioneer-push evaluate --predictors``, the study and the service accep
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Protocol
+from typing import Generic, Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -36,6 +36,8 @@ from pioneer_push_predictor.learning.motion import ActionLike
 from pioneer_push_predictor.predictors.errors import PredictorError
 from pioneer_push_predictor.robot import Link, base_pose_from_link, parse_link
 from pioneer_push_predictor.sim.hidden import DEFAULT_FRICTION_RANGE
+
+_T = TypeVar("_T")
 
 
 @dataclass(frozen=True)
@@ -126,6 +128,30 @@ class Family(Enum):
     LEARNED = "learned"
     PHYSICS = "physics"
     HYBRID = "hybrid"
+
+
+class ShotMemo(Generic[_T]):
+    """Values computed from a shot's features, kept for the last ``size`` shots (and keys).
+
+    Keyed by the features object, which each entry keeps alive: a freed object's address
+    (its id) is soon another shot's, whose value must not be this one's.
+    """
+
+    def __init__(self, size: int) -> None:
+        self._size = size
+        self._entries: dict[tuple[int, Hashable], tuple[SurfaceFeatures, _T]] = {}
+
+    def get(self, features: SurfaceFeatures, compute: Callable[[], _T], key: Hashable = ()) -> _T:
+        """``compute()`` for ``features`` (and ``key``), once while it is kept."""
+        entry_key = (id(features), key)
+        entry = self._entries.get(entry_key)
+        if entry is not None and entry[0] is features:
+            return entry[1]
+        value = compute()
+        if len(self._entries) >= self._size:
+            self._entries.pop(next(iter(self._entries)))
+        self._entries[entry_key] = (features, value)
+        return value
 
 
 @dataclass(frozen=True)

@@ -42,6 +42,7 @@ from pioneer_push_predictor.predictors.base import (
     PredictorResources,
     PredictorSpec,
     PushQuery,
+    ShotMemo,
     register,
 )
 from pioneer_push_predictor.predictors.errors import PredictorError
@@ -145,24 +146,14 @@ class FlatCurved:
             ProductOfExperts(predictors[0], num_env_contacts),
             ProductOfExperts(predictors[1], curved),
         ]
-        self._round: dict[int, tuple[SurfaceFeatures, bool | None]] = {}
-
-    def _shot_is_round(self, features: SurfaceFeatures) -> bool | None:
-        # Keyed by the features object, which the entry keeps alive (a freed object's id
-        # is soon another shot's).
-        key = id(features)
-        hit = self._round.get(key)
-        if hit is not None and hit[0] is features:
-            return hit[1]
-        round_ = shot_is_round(features)
-        if len(self._round) >= ROUNDNESS_KEPT:
-            self._round.pop(next(iter(self._round)))
-        self._round[key] = (features, round_)
-        return round_
+        self._round: ShotMemo[bool | None] = ShotMemo(ROUNDNESS_KEPT)
 
     def choose(self, query: PushQuery, rng: np.random.Generator) -> tuple[int, str]:
         """Index and name of the model set that predicts ``query``."""
-        round_ = self._shot_is_round(query.features) if self.selection == "shape" else None
+        round_ = None
+        if self.selection == "shape":
+            features = query.features
+            round_ = self._round.get(features, lambda: shot_is_round(features))
         if round_ is None:
             choice = self.selector.choose(query.features, query.link, query.link_pose, rng)
             index = choice.index

@@ -49,6 +49,7 @@ from pioneer_push_predictor.predictors.base import (
     PredictorResources,
     PredictorSpec,
     PushQuery,
+    ShotMemo,
     register,
 )
 from pioneer_push_predictor.predictors.errors import PredictorError
@@ -279,7 +280,7 @@ class PhysicsPredictor:
     def __init__(self, settings: PhysicsSettings | None = None) -> None:
         self.settings = settings or PhysicsSettings()
         self._ensembles: dict[tuple, PushEnsemble] = {}
-        self._reconstructions: dict[tuple, tuple[SurfaceFeatures, Reconstruction]] = {}
+        self._reconstructions: ShotMemo[Reconstruction] = ShotMemo(RECONSTRUCTIONS_KEPT)
 
     # ------------------------------------------------------------------ shape
 
@@ -290,23 +291,17 @@ class PhysicsPredictor:
         camera = None
         if s.use_camera and query.camera_pose is not None:
             camera = np.asarray(query.camera_pose, dtype=np.float64)[:3]
-        # Keyed by the features object, which the entry keeps alive: a freed object's
-        # address (its id) is soon another shot's, whose shape must not be this one.
-        key = (id(features), camera is not None, s.use_points)
-        entry = self._reconstructions.get(key)
-        if entry is not None and entry[0] is features:
-            return entry[1]
-        normals = quat_to_matrix(features.poses[:, 3:])[:, :, 2]
-        points = features.points if s.use_points else None
-        try:
-            rec = reconstruct(features.positions, normals, camera, points, s.reconstruction)
-        except ReconstructionError as err:
-            msg = f"no collision shape from this shot: {err}"
-            raise PredictorError(msg) from err
-        if len(self._reconstructions) >= RECONSTRUCTIONS_KEPT:
-            self._reconstructions.pop(next(iter(self._reconstructions)))
-        self._reconstructions[key] = (features, rec)
-        return rec
+
+        def build() -> Reconstruction:
+            normals = quat_to_matrix(features.poses[:, 3:])[:, :, 2]
+            points = features.points if s.use_points else None
+            try:
+                return reconstruct(features.positions, normals, camera, points, s.reconstruction)
+            except ReconstructionError as err:
+                msg = f"no collision shape from this shot: {err}"
+                raise PredictorError(msg) from err
+
+        return self._reconstructions.get(features, build, (camera is not None, s.use_points))
 
     def _ensemble(self, rec: Reconstruction, scale: float, yaw: float) -> PushEnsemble:
         shape = rec.with_depth_scale(scale)

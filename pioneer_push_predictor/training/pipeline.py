@@ -237,7 +237,7 @@ def train_model_file(
         "settings": asdict(model.settings),
     }
     if tuning is not None:
-        tuning_path = out.with_name(out.stem + ".tuning.json")
+        tuning_path = _tuning_path(out)
         _write_json(tuning_path, tuning)
         report["tuning"] = {"record": str(tuning_path)}
         for key in ("paper", "context", "actions"):
@@ -277,7 +277,7 @@ def add_actions_file(
         raise TrainingError("no action-range training set to add action-conditioned models from")
     base = load_model(base_path)
     base_report = _read_json(base_path.with_suffix(".json"))
-    base_tuning = _read_json(base_path.with_name(base_path.stem + ".tuning.json"))
+    base_tuning = _read_json(_tuning_path(base_path))
     model = _add_actions(base, inputs.action_data, inputs)
     info = {**model.info, "command": base.info.get("command", command),
             "base_model": str(base_path)}  # fmt: skip
@@ -296,13 +296,13 @@ def add_actions_file(
         "command": base_report.get("command", command),
         "action_models": model.info["action_models"],
     }
-    tuning_path = out.with_name(out.stem + ".tuning.json")
     if tuning is not None:
+        tuning_path = _tuning_path(out)
         _write_json(tuning_path, {**base_tuning, "actions": tuning})
         report["tuning"] = {**base_report.get("tuning", {}), "record": str(tuning_path),
                             "actions": tuning["chosen"]}  # fmt: skip
-    elif base_tuning and tuning_path != base_path.with_name(base_path.stem + ".tuning.json"):
-        _write_json(tuning_path, base_tuning)
+    else:
+        _carry_tuning(base_tuning, base_path, out)
     _write_json(out.with_suffix(".json"), report)
     return report
 
@@ -346,12 +346,21 @@ def replace_curved_file(
     save_model(model, out)
     made = {k: curved.info[k] for k in ("dataset", "train_pushes", "command")}
     report = {**_read_json(base_path.with_suffix(".json")), "model": str(out), "curved": made}
-    tuning_path = out.with_name(out.stem + ".tuning.json")
-    base_tuning = base_path.with_name(base_path.stem + ".tuning.json")
-    if base_tuning.exists() and tuning_path != base_tuning:
-        _write_json(tuning_path, _read_json(base_tuning))
+    _carry_tuning(_read_json(_tuning_path(base_path)), base_path, out)
     _write_json(out.with_suffix(".json"), report)
     return report
+
+
+def _tuning_path(model_path: Path) -> Path:
+    """The tuning record beside a model file (``<stem>.tuning.json``)."""
+    return model_path.with_name(model_path.stem + ".tuning.json")
+
+
+def _carry_tuning(record: dict[str, Any], base_path: Path, out: Path) -> None:
+    """Write the base model's tuning ``record`` (if any) beside ``out``, unless it is
+    already there (``out`` the base model itself)."""
+    if record and _tuning_path(out) != _tuning_path(base_path):
+        _write_json(_tuning_path(out), record)
 
 
 def _read_json(path: Path) -> dict[str, Any]:
