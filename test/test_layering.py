@@ -102,8 +102,8 @@ def test_no_ros_import_outside_the_ros_edge_not_even_in_a_function():
 
 def test_the_ast_walk_sees_imports_inside_functions(tmp_path):
     # The check above must not be blind to what it looks for.
-    probe = PACKAGE_DIR / "commands" / "predict.py"
-    assert any(m == "rclpy" or m.startswith("rclpy.") for _, m in _imports(probe))
+    probe = PACKAGE_DIR / "ros" / "processes.py"  # imports rclpy inside a function only
+    assert any(m == "rclpy" and line > 100 for line, m in _imports(probe))
     nested = [m for line, m in _imports(PACKAGE_DIR / "commands" / "collect.py") if line > 30]
     assert "pioneer_push_predictor.experiments" in nested
 

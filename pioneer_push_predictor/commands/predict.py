@@ -62,12 +62,10 @@ def env_contacts(args: argparse.Namespace) -> int:
 
 def run(args: argparse.Namespace) -> int:
     import numpy as np
-    import rclpy
-    from pioneer_push_predictor_interfaces.srv import PredictPush
 
     from pioneer_push_predictor.ros.client import (
-        call_once,
         format_answer,
+        predict_once,
         predict_request,
         response_to_dict,
     )
@@ -82,15 +80,12 @@ def run(args: argparse.Namespace) -> int:
         predictor=args.predictor,
         link_pose=None if args.link_pose is None else np.asarray(args.link_pose),
     )
-    rclpy.init(args=["--ros-args"])
     try:
-        response = call_once(PredictPush, args.service, request, args.timeout)
+        response = predict_once(request, args.service, args.timeout)
     except NoAnswerError:
         print(f"predict: no answer from {args.service} within {args.timeout:g} s "
               "(is `pioneer-push bringup` running?)", file=sys.stderr)  # fmt: skip
         return 2
-    finally:
-        rclpy.utilities.try_shutdown()
     answer = response_to_dict(response)
     if args.json:
         print(json.dumps(answer, indent=2))

@@ -12,8 +12,9 @@ does not read it should not receive it.
 
 For a node spinning elsewhere: :func:`wait_future`, :func:`call` (a service with a timeout)
 and :func:`wait_until`; for one call from a node that is not spinning (a command line):
-:func:`call_once`. :func:`predict_request` builds a ``PredictPush`` request;
-:func:`response_to_dict` and :func:`format_answer` give its answer as data and as text.
+:func:`call_once` (:func:`predict_once`: with rclpy's set-up and shut-down).
+:func:`predict_request` builds a ``PredictPush`` request; :func:`response_to_dict` and
+:func:`format_answer` give its answer as data and as text.
 
 Poses are ``(7,)`` arrays ``[x, y, z, qx, qy, qz, qw]`` in odom; times are seconds of the
 node's clock; twists are ``(vx m/s, wz rad/s)`` in base_link.
@@ -120,6 +121,17 @@ def call_once(
         return future.result()
     finally:
         node.destroy_node()
+
+
+def predict_once(request: Any, service: str, timeout: float) -> Any:
+    """One ``PredictPush`` call from a process that runs no other ROS: initialises rclpy,
+    :func:`call_once`, shuts it down again; raises :class:`NoAnswerError` without an
+    answer."""
+    rclpy.init(args=["--ros-args"])
+    try:
+        return call_once(PredictPush, service, request, timeout)
+    finally:
+        rclpy.utilities.try_shutdown()
 
 
 def predict_request(
