@@ -51,9 +51,9 @@ from pioneer_push_predictor.learning import (
     QueryPoses,
     QuerySettings,
     collides_with_object,
-    discrete_models,
     find_motion_model,
     object_displacement,
+    paper_models,
 )
 from pioneer_push_predictor.learning.calibration import tail_spread
 from pioneer_push_predictor.predictors import PushQuery
@@ -720,7 +720,7 @@ class PushService:
             return links  # the physics ensemble simulates any command
         motion_models = model.motion_models
         if choice.kind is PredictorKind.PRODUCT_OF_EXPERTS:
-            motion_models = discrete_models(motion_models)
+            motion_models = paper_models(motion_models)
         kinds = tuple(MotionKind) if choice.env_contacts else (MotionKind.ROBOT,)
         known, reasons = [], []
         for link in links:

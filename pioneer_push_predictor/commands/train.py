@@ -4,8 +4,9 @@
 ``<out>.tuning.json``); ``--default`` makes the shipped model
 (``pioneer_push_predictor/data/models/default.npz``) with its datasets under ``--data-dir``;
 ``--action-data`` (``collect --training-set --action-range``) adds action-conditioned motion
-models, to ``--base-model`` when there is no ``--data``; ``--curved-data`` without ``--data``
-trains ``--base-model``'s curved set again, everything else kept; ``--bags DIR [DIR …]``
+models, to ``--base-model`` when there is no ``--data``; without ``--data``, ``--curved-data``
+trains ``--base-model``'s curved set again and ``--extra-data`` its extra object's kernels,
+everything else kept; ``--bags DIR [DIR …]``
 trains the motion models on pushes recorded in rosbag2 bags (every push skipped is printed
 with its reason). What each run does: :mod:`pioneer_push_predictor.training.pipeline`.
 """
@@ -34,14 +35,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "in the same file, which the improved predictors choose on round shots "
                         "(without --data: replaces --base-model's curved set, all else "
                         "kept)")  # fmt: skip
+    parser.add_argument("--extra-data", type=Path,
+                        help="training set of an extra object (a long box): its pushes join the "
+                        "flat set's kernels for the improved predictors (without --data: "
+                        "replaces --base-model's, all else kept)")  # fmt: skip
     parser.add_argument("--out", type=Path, help="model file to write (.npz)")
     parser.add_argument("--max-pushes", type=int, default=None,
                         help="train on at most this many pushes "
                         "(paper: 100, 200, 500)")  # fmt: skip
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument(
-        "--tune-pushes", type=int, default=120, help="validation pushes used for tuning"
-    )
+    parser.add_argument("--tune-pushes", type=int, default=120,
+                        help="validation pushes used for tuning")  # fmt: skip
     parser.add_argument("--shape-contacts", type=int, default=4,
                         help="contacts per link on each validation shape for the density "
                         "calibration (0: calibrate on the validation set alone)")  # fmt: skip
@@ -68,8 +72,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "folder of bags)")  # fmt: skip
     parser.add_argument("--base-model", type=Path, default=None,
                         help="with --bags: the model whose contact models are kept (default: "
-                        "the shipped one); with --action-data or --curved-data and no --data: "
-                        "the model they change")  # fmt: skip
+                        "the shipped one); with --action-data, --curved-data or --extra-data "
+                        "and no --data: the model they change")  # fmt: skip
     parser.add_argument("--link", choices=("auto", "front", "side", "side_right"), default="auto",
                         help="with --bags: the pushing link (auto: the one nearest the object "
                         "at the start)")  # fmt: skip
@@ -79,18 +83,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_topic_arguments(parser.add_argument_group("with --bags: the robot's topic names"))
 
 
+def _err(line: str) -> None:
+    print(line, file=sys.stderr)
+
+
 def _inputs(args: argparse.Namespace):
-    """The :class:`~pioneer_push_predictor.training.pipeline.TrainingInputs` of the options
-    (each field has the option of its name)."""
+    """The options' :class:`~pioneer_push_predictor.training.pipeline.TrainingInputs`."""
     from dataclasses import fields
 
     from pioneer_push_predictor.training.pipeline import TrainingInputs
 
     return TrainingInputs(**{f.name: getattr(args, f.name) for f in fields(TrainingInputs)})
-
-
-def _say(line: str) -> None:
-    print(line, file=sys.stderr)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -102,57 +105,55 @@ def run(args: argparse.Namespace) -> int:
     command = "pioneer-push train " + shlex.join(sys.argv[2:] if len(sys.argv) > 2 else [])
     if args.bags:
         return _run_bags(args, command)
-    given = args.action_data is not None or args.curved_data is not None
+    given = any(x is not None for x in (args.action_data, args.curved_data, args.extra_data))
     if given and args.data is None and not args.default:
         return _run_on_base(args, command)
     inputs, out = _inputs(args), args.out
     try:
         if args.default:
-            sets = make_default_sets(args.data_dir, args.action_range, run_options(args), _say)
+            sets = make_default_sets(args.data_dir, args.action_range, run_options(args), _err)
             inputs, out = sets.training_inputs(inputs), out or shipped_model_path()
-            command = "pioneer-push train --default" + (
-                " --action-range" if args.action_range else ""
-            )
-        if inputs.data is None or out is None:
-            print("error: give --data and --out (or --default)", file=sys.stderr)
-            return 2
-        if out.suffix != ".npz":
-            print(f"error: --out must end in .npz, got {out}", file=sys.stderr)
+            command = "pioneer-push train --default" + " --action-range" * args.action_range
+        if inputs.data is None or out is None or out.suffix != ".npz":
+            _err(f"error: give --data and --out ending in .npz (or --default), got {out}")
             return 2
         report = train_model_file(inputs, out, command, run_options(args))
     except (TrainingError, ModelFileError, ValueError) as err:
-        print(f"error: {err}", file=sys.stderr)
+        _err(f"error: {err}")
         return 1
     print(json.dumps({k: report[k] for k in ("model", "train_pushes", "seed")}, indent=2))
     return 0
 
 
 def _run_on_base(args: argparse.Namespace, command: str) -> int:
-    """``train --action-data SET [--action-validation VAL]`` or ``train --curved-data SET``,
-    each ``[--base-model M] --out OUT``: the base model with action-conditioned models
-    added, or with its curved set trained again."""
+    """``train --action-data SET [--action-validation VAL]``, ``--curved-data SET`` or
+    ``--extra-data SET``, each ``[--base-model M] --out OUT``: the base model with
+    action-conditioned models added, its curved set trained again, or its extra object's
+    kernels (re)placed."""
     from pioneer_push_predictor.learning import ModelFileError
     from pioneer_push_predictor.training import TrainingError
-    from pioneer_push_predictor.training.pipeline import add_actions_file, replace_curved_file
+    from pioneer_push_predictor.training import pipeline as p
 
     if args.out is None or args.out.suffix != ".npz":
         print(f"error: give --out ending in .npz, got {args.out}", file=sys.stderr)
         return 2
-    curved = args.action_data is None
+    inputs, base = _inputs(args), args.base_model
     try:
-        if curved:
-            report = replace_curved_file(_inputs(args), args.out, command, args.base_model)
+        if args.action_data is not None:
+            report = p.add_actions_file(inputs, args.out, command, base, run_options(args))
+            keys: tuple[str, ...] = ("model", "base_model", "action_models")
+        elif args.curved_data is not None:
+            report = p.replace_curved_file(inputs, args.out, command, base)
+            keys = ("model", "curved")
         else:
-            report = add_actions_file(
-                _inputs(args), args.out, command, args.base_model, run_options(args)
-            )
+            report = p.add_extra_object_file(inputs, args.out, command, base)
+            keys = ("model", "extra_object")
     except (TrainingError, ModelFileError, ValueError) as err:
-        print(f"error: {err}", file=sys.stderr)
+        _err(f"error: {err}")
         return 1
-    keys = ("model", "curved") if curved else ("model", "base_model", "action_models")
     print(json.dumps({k: report[k] for k in keys}, indent=2))
-    if curved:
-        print("the density calibration was fitted with the old curved set: refit it with "
+    if args.action_data is None:
+        print("the density calibration was fitted before this change: refit it with "
               "scripts/recalibrate.py", file=sys.stderr)  # fmt: skip
     return 0
 
@@ -192,7 +193,7 @@ def _run_bags(args: argparse.Namespace, command: str) -> int:
         report = train_bags_file(inputs, base, found, args.out, command)
     except (TrainingError, ModelFileError, ValueError) as err:
         bar.close()
-        print(f"error: {err}", file=sys.stderr)
+        _err(f"error: {err}")
         return 1
     keys = ("model", "train_pushes", "pushes_skipped", "skipped_by_reason", "seed")
     print(json.dumps({k: report[k] for k in keys}, indent=2))

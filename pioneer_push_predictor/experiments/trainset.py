@@ -8,6 +8,8 @@ each with every action of the link's action set, ``repeats`` times with sampled 
 
 - :data:`TRAINING_PLAN`: one shot, 100 contacts per link, 5 repeats → 1,500 front + 1,000
   side pushes (the paper's 2,500).
+- :data:`EXTRA_TRAINING_PLAN`: the flat set's extra training object, a long box (its
+  centre farther behind a pushed face than the cube's ever is), 500 pushes.
 - :data:`VALIDATION_PLAN`: two other cube poses seen from other headings, 25 contacts per
   link and shot, 4 repeats → 1,000 pushes (the paper's validation set size).
 - :data:`ACTION_TRAINING_PLAN`, :data:`ACTION_VALIDATION_PLAN`: the same shots and
@@ -147,6 +149,12 @@ TRAINING_PLAN = PushSetPlan()
 #: cylinder's own, learned from one centred full contact, keep the link within ±1 cm of
 #: the cylinder's centre line, where the queries reach ±9 cm.
 CURVED_TRAINING_PLAN = PushSetPlan(obj="training_cylinder", query_object="training_cube")
+#: The flat set's extra training object (the improved predictors only): the long box,
+#: 50 contacts per link drawn by the training cube's contact models, 2 repeats → 300
+#: front + 200 side pushes.
+EXTRA_TRAINING_PLAN = PushSetPlan(
+    obj="training_long_box", query_object="training_cube", contacts_per_link=50, repeats=2
+)
 VALIDATION_PLAN = PushSetPlan(
     shots=(ShotPlan(0.9, 0.6, -0.6, 0.5), ShotPlan(1.5, -0.4, 1.1, -0.25)),
     contacts_per_link=25,

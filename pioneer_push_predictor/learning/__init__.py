@@ -11,6 +11,7 @@ from pioneer_push_predictor.learning.actions import (
     discrete_model,
     discrete_models,
     find_motion_model,
+    paper_models,
     train_action_motion_models,
     trained_exactly,
     with_action_bandwidths,
@@ -35,6 +36,7 @@ from pioneer_push_predictor.learning.model import (
     context_model,
     train_model,
     with_bandwidths,
+    with_extra_object,
 )
 from pioneer_push_predictor.learning.model_file import (
     MODEL_FORMAT_VERSION,
@@ -143,6 +145,7 @@ __all__ = [
     "load_model",
     "nearest_contact_index",
     "object_displacement",
+    "paper_models",
     "poe_log_likelihood",
     "project_to_reachable",
     "sample_environment_frames",
@@ -153,5 +156,6 @@ __all__ = [
     "trained_exactly",
     "with_action_bandwidths",
     "with_bandwidths",
+    "with_extra_object",
     "with_known_supports",
 ]

@@ -405,15 +405,23 @@ def conditioned_motion_model(
 
 
 def discrete_models(models: Iterable[MotionModel]) -> tuple[MotionModel, ...]:
-    """``models`` without the action-conditioned ones (what the paper's predictors use)."""
+    """``models`` without the action-conditioned ones."""
     return tuple(m for m in models if not isinstance(m, ActionMotionModel))
 
 
+def paper_models(models: Iterable[MotionModel]) -> tuple[MotionModel, ...]:
+    """What the paper's predictors use of ``models``: the discrete ones, with the kernels
+    of the primary training object alone (:meth:`MotionModel.primary`)."""
+    kept = (m.primary() for m in discrete_models(models))
+    return tuple(m for m in kept if m is not None)
+
+
 def discrete_model(model: PushModel) -> PushModel:
-    """``model`` (and its curved set) with only its discrete motion models: the paper's
-    predictors answer the trained actions alone."""
+    """``model`` (and its curved set) as the paper's predictors use it
+    (:func:`paper_models`): the trained actions alone, learned from the one training
+    object."""
     curved = None if model.curved is None else discrete_model(model.curved)
-    return replace(model, motion_models=discrete_models(model.motion_models), curved=curved)
+    return replace(model, motion_models=paper_models(model.motion_models), curved=curved)
 
 
 def merge_action_models(

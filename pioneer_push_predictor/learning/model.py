@@ -24,6 +24,7 @@ from pioneer_push_predictor.learning.motion import (
     MotionSettings,
     TrainingPush,
     train_motion_models,
+    with_extra_kernels,
 )
 from pioneer_push_predictor.learning.query import QuerySettings
 from pioneer_push_predictor.rng import as_generator
@@ -99,6 +100,41 @@ def train_model(
         pushes, contact_models, env, settings.motion, settings.contact, settings.query, gen
     )
     return PushModel(contact_models, env, tuple(motion), settings, int(seed), dict(info or {}))
+
+
+def with_extra_object(
+    model: PushModel, extra: Sequence[MotionModel], info: dict[str, Any] | None = None
+) -> PushModel:
+    """``model`` whose discrete motion models also hold the kernels of ``extra``: motion
+    models trained on an extra training object's pushes with ``model``'s contact models
+    (:func:`~pioneer_push_predictor.learning.motion.with_extra_kernels`; a (link, action,
+    kind) that ``model`` lacks is added, marked as not primary). Kernels of an earlier
+    extra object are replaced; the action-conditioned models and the curved set are kept.
+    The paper's predictors still see the primary object's kernels alone. ``info``: recorded
+    as ``info["extra_object"]``."""
+    out: list[MotionModel] = []
+    used: set[int] = set()
+    for mm in model.motion_models:
+        if type(mm) is not MotionModel:
+            out.append(mm)  # an action-conditioned model: trained on the primary object alone
+            continue
+        match = next(
+            (i for i, e in enumerate(extra) if i not in used and e.link == mm.link
+             and e.kind == mm.kind and e.action.matches(mm.action)),
+            None,
+        )  # fmt: skip
+        if match is None:
+            primary = mm.primary()
+            if primary is not None:
+                out.append(primary)
+            continue
+        used.add(match)
+        out.append(with_extra_kernels(mm, extra[match]))
+    out += [with_extra_kernels(None, e) for i, e in enumerate(extra) if i not in used]
+    new_info = {**model.info}
+    if info is not None:
+        new_info["extra_object"] = info
+    return replace(model, motion_models=tuple(out), info=new_info)
 
 
 def with_bandwidths(model: PushModel, bandwidths: MotionBandwidths) -> PushModel:

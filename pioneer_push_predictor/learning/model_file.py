@@ -10,7 +10,9 @@ action-conditioned motion model (:mod:`~pioneer_push_predictor.learning.actions`
 optional, ``known_support``: its familiarity references as ``[key, value]`` pairs) and
 the array ``/actions`` (each kernel's ``(v, ω, T)``); a model with a curved model set
 (:attr:`~pioneer_push_predictor.learning.PushModel.curved`) nests that set's meta under
-``curved`` and its arrays under the prefix ``curved/``. A model without action-conditioned
+``curved`` and its arrays under the prefix ``curved/``; a discrete motion model with
+kernels of an extra training object has ``primary_kernels`` (how many of its kernels, the
+first ones, are the primary object's). A model without action-conditioned
 motion models is written as version 2 (:func:`format_version`). Version 1 files (no
 contexts) and 2 (no action-conditioned models) still load; any other version is refused
 with :class:`~pioneer_push_predictor.learning.errors.ModelFileError`.
@@ -98,6 +100,8 @@ def _pack(model: PushModel, root: str, arrays: dict[str, np.ndarray]) -> dict[st
             "kind": mm.kind,
             "bandwidths": asdict(mm.bandwidths),
         }
+        if mm.primary_kernels is not None:
+            entry["primary_kernels"] = mm.primary_kernels
         if isinstance(mm, ActionMotionModel):
             entry["action"] = None
             entry["conditioned"] = {
@@ -164,7 +168,8 @@ def _motion_model(m: dict[str, Any], arrays: dict[str, np.ndarray]) -> MotionMod
     )
     conditioned = m.get("conditioned")
     if not conditioned:
-        return MotionModel(*args)
+        primary = m.get("primary_kernels")
+        return MotionModel(*args, primary_kernels=None if primary is None else int(primary))
     ranges = {k: tuple(v) for k, v in conditioned["action_range"].items()}
     return ActionMotionModel(
         *args,

@@ -19,7 +19,7 @@ Friction is sampled per rollout and marginalised (it is not a conditioning varia
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from functools import cached_property
 from typing import Any, NamedTuple, TypeAlias
@@ -244,7 +244,10 @@ class MotionModel:
     """Kernels of one (link, action, kind) motion model (:class:`MotionKind`; a plain
     ``"robot"``/``"environment"`` is converted). ``u``/``m`` ``(K, 7)``, ``r`` ``(K, 2)``,
     ``weights`` ``(K,)``, ``sigma_r`` ``(2,)``; ``context`` ``(K, C)`` each kernel's context
-    (:mod:`~pioneer_push_predictor.learning.context`; None for models trained without)."""
+    (:mod:`~pioneer_push_predictor.learning.context`; None for models trained without);
+    ``primary_kernels``: how many of the kernels, the first ones, come from the model's
+    primary training object (the paper's one), the others from an extra training object
+    (:func:`with_extra_kernels`) that only the improved predictors use; None: all do."""
 
     link: Link
     action: Action
@@ -256,6 +259,7 @@ class MotionModel:
     sigma_r: FloatArray
     bandwidths: MotionBandwidths
     context: FloatArray | None = None
+    primary_kernels: int | None = None
 
     def __post_init__(self) -> None:
         try:
@@ -269,6 +273,9 @@ class MotionModel:
             raise LearningError(msg)
         if self.context is not None and (self.context.ndim != 2 or len(self.context) != k):
             msg = f"motion model context must be (K, C) with K = {k}, got {self.context.shape}"
+            raise LearningError(msg)
+        if self.primary_kernels is not None and not 0 <= self.primary_kernels <= k:
+            msg = f"primary_kernels must be in 0…{k} (the kernels), got {self.primary_kernels}"
             raise LearningError(msg)
 
     @property
@@ -285,6 +292,20 @@ class MotionModel:
 
     def __len__(self) -> int:
         return len(self.u)
+
+    def primary(self) -> MotionModel | None:
+        """This model with the kernels of its primary training object alone (itself when
+        it has no others), None when it has none of them: what the paper's predictors
+        use."""
+        if self.primary_kernels is None:
+            return self
+        n = self.primary_kernels
+        if n == 0:
+            return None
+        w = self.weights[:n]
+        context = None if self.context is None else self.context[:n]
+        return replace(self, u=self.u[:n], r=self.r[:n], m=self.m[:n], weights=w / w.sum(),
+                       context=context, primary_kernels=None)  # fmt: skip
 
     @cached_property
     def _contact_kde(self) -> ProductKDE:
@@ -471,6 +492,42 @@ class MotionExpert:
         pos = self.m_pos[index] + gen.normal(size=(n, 3)) * self.sigma_p
         quat = sample_antipodal_vmf(self.m_quat[index], self.kappa, gen)
         return self.object_motion(np.concatenate([pos, quat], axis=-1))
+
+
+def with_extra_kernels(model: MotionModel | None, extra: MotionModel) -> MotionModel:
+    """``model``'s primary kernels followed by ``extra``'s (a motion model of the same
+    link, action and kind trained on another object's pushes with the same contact
+    models), every kernel weighted alike; ``model``'s bandwidths and curvature bandwidth
+    are kept. A ``model`` of None (no primary kernels for this action) gives ``extra``'s
+    kernels alone, marked as not primary."""
+    if model is None:
+        return replace(extra, primary_kernels=0)
+    base = model.primary()
+    if base is None:
+        return replace(extra, primary_kernels=0, bandwidths=model.bandwidths)
+    if (base.link, base.kind) != (extra.link, extra.kind) or not base.action.matches(extra.action):
+        msg = (
+            f"extra kernels of {extra.link.value} {extra.kind} {tuple(extra.action)} do not "
+            f"belong to the motion model of {base.link.value} {base.kind} {tuple(base.action)}"
+        )
+        raise LearningError(msg)
+    if (base.context is None) != (extra.context is None):
+        msg = "extra kernels must have contexts exactly when the model's kernels have them"
+        raise LearningError(msg)
+    n, k = len(base), len(extra)
+    weights = np.concatenate([base.weights * n, extra.weights * k])
+    context = None
+    if base.context is not None and extra.context is not None:
+        context = np.vstack([base.context, extra.context])
+    return replace(
+        base,
+        u=np.vstack([base.u, extra.u]),
+        r=np.vstack([base.r, extra.r]),
+        m=np.vstack([base.m, extra.m]),
+        weights=weights / weights.sum(),
+        context=context,
+        primary_kernels=n,
+    )
 
 
 def frame_motion_from_object_poses(

@@ -4,13 +4,23 @@ The contact models are learned from the training set's first shot with each link
 contact (the link poses stored in the dataset), the motion models from its pushes —
 all of them, or ``max_pushes`` spread evenly over links and contacts
 (:func:`~pioneer_push_predictor.experiments.trainset.select_pushes`; the paper's 100/200/500).
+:func:`train_extra_object` adds a second training object's pushes to the motion models'
+kernels for the improved predictors (the paper's predictors keep the first object's).
 """
 
 from __future__ import annotations
 
+import numpy as np
+
 from pioneer_push_predictor.experiments.trainset import PushSet, select_pushes
-from pioneer_push_predictor.learning import ModelSettings, PushModel, train_model
+from pioneer_push_predictor.learning import (
+    ModelSettings,
+    PushModel,
+    train_model,
+    with_extra_object,
+)
 from pioneer_push_predictor.learning.errors import LearningError
+from pioneer_push_predictor.learning.motion import train_motion_models
 from pioneer_push_predictor.training.errors import TrainingError
 
 #: Training pushes of the shipped model (the paper's best set-up: 500).
@@ -42,3 +52,40 @@ def train_from_push_set(
     except LearningError as err:
         msg = f"training on {push_set.path} failed: {err}"
         raise TrainingError(msg) from err
+
+
+def train_extra_object(
+    model: PushModel,
+    push_set: PushSet,
+    max_pushes: int | None = None,
+    seed: int = 0,
+    info: dict | None = None,
+) -> PushModel:
+    """``model`` with the kernels of an extra training object added to its discrete motion
+    models (:func:`~pioneer_push_predictor.learning.with_extra_object`): motion models
+    trained on (at most ``max_pushes`` of) ``push_set`` with ``model``'s contact models and
+    settings. An earlier extra object's kernels are replaced.
+
+    One object shows the models only the motions its own proportions allow: the training
+    cube's centre lies 10–14 cm behind any face it is pushed on, so a box pushed on the end
+    of its long side (the centre 18 cm or more behind the face) was predicted to turn with
+    the robot like the cube, while it slides along the bumper and turns the other way.
+    """
+    rows = select_pushes(push_set, max_pushes, seed)
+    s = model.settings
+    try:
+        extra = train_motion_models(
+            push_set.training_pushes(rows), model.contact_models, model.environment_model,
+            s.motion, s.contact, s.query, np.random.default_rng([seed, 17]),
+        )  # fmt: skip
+    except LearningError as err:
+        msg = f"training on the extra object's set {push_set.path} failed: {err}"
+        raise TrainingError(msg) from err
+    provenance = {
+        "dataset": str(push_set.path),
+        "object": push_set.dataset.object_name,
+        "train_pushes": len(rows),
+        "pushes_available": len(push_set),
+        **(info or {}),
+    }
+    return with_extra_object(model, extra, provenance)

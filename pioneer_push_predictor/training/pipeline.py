@@ -12,7 +12,11 @@ the record of every trial (``<stem>.tuning.json``).
   ``curved_data`` set (a curved object: a cylinder) adds a second model set to the same
   file, trained the same way but with contact frames at the support point
   (:data:`CURVED_CONTACT_CHOICE`), that the improved predictors choose per push where the
-  surface looks curved.
+  surface looks curved. An ``extra_data`` set (an extra training object: a long box) adds
+  its pushes' kernels to the flat set's discrete motion models for the improved predictors
+  (:func:`~pioneer_push_predictor.training.model.train_extra_object`; the paper's
+  predictors keep the first object's); :func:`add_extra_object_file` adds them to an
+  existing model.
 - Any twist and duration (:mod:`pioneer_push_predictor.learning.actions`): ``action_data``
   (a training set over an action range) adds action-conditioned motion models beside the
   discrete ones (at most ``action_pushes``, default :data:`DEFAULT_ACTION_PUSHES`);
@@ -25,7 +29,8 @@ the record of every trial (``<stem>.tuning.json``).
   ``action_validation`` tunes them.
 - :func:`make_default_sets`: the datasets of the shipped model
   (``pioneer_push_predictor/data/models/default.npz``): the paper's training set (seed 0)
-  and validation set (seed 1), the training cylinder's set (seed 0) and, with the action
+  and validation set (seed 1), the training cylinder's and the long box's sets (seed 0)
+  and, with the action
   range, the action-range training (seed 0) and validation (seed 1) sets, each made only
   when missing. The shipped model trains on 500 pushes of them with seed 0 and is tuned on
   the validation set.
@@ -51,6 +56,7 @@ from pioneer_push_predictor.experiments import (
     ACTION_TRAINING_PLAN,
     ACTION_VALIDATION_PLAN,
     CURVED_TRAINING_PLAN,
+    EXTRA_TRAINING_PLAN,
     TRAINING_PLAN,
     VALIDATION_PLAN,
     RunOptions,
@@ -84,6 +90,7 @@ from pioneer_push_predictor.training.bags import (
 from pioneer_push_predictor.training.errors import TrainingError
 from pioneer_push_predictor.training.model import (
     DEFAULT_MAX_PUSHES,
+    train_extra_object,
     train_from_push_set,
 )
 from pioneer_push_predictor.training.tune import adopt_tuning, tune_model
@@ -101,7 +108,8 @@ class TrainingInputs:
     ``shape_contacts`` contacts per link on each validation shape for the density
     calibration, 0: the validation set alone); ``tuning_from``: a tuned model whose
     bandwidths and density calibration are taken instead; ``curved_data``: a curved
-    object's training set; ``max_pushes``: train on at most this many pushes (None: all);
+    object's training set; ``extra_data``: the flat set's extra training object's set (all
+    its pushes); ``max_pushes``: train on at most this many pushes (None: all);
     ``action_data``, ``action_validation``, ``action_pushes``, ``action_tune_pushes``: the
     action-conditioned models and their tuning.
     """
@@ -110,6 +118,7 @@ class TrainingInputs:
     validation: Path | None = None
     tuning_from: Path | None = None
     curved_data: Path | None = None
+    extra_data: Path | None = None
     max_pushes: int | None = None
     seed: int = 0
     tune_pushes: int = 120
@@ -133,6 +142,7 @@ class DefaultSets:
     training: Path
     validation: Path
     curved: Path
+    extra: Path | None = None
     action_training: Path | None = None
     action_validation: Path | None = None
 
@@ -145,6 +155,7 @@ class DefaultSets:
             data=self.training,
             validation=self.validation,
             curved_data=self.curved,
+            extra_data=self.extra,
             max_pushes=given.max_pushes or DEFAULT_MAX_PUSHES,
         )
         if self.action_training is not None:
@@ -169,11 +180,14 @@ def make_default_sets(
         data_dir / "training_set.npz",
         data_dir / "validation_set.npz",
         data_dir / "training_cylinder_set.npz",
+        data_dir / "training_long_box_set.npz",
     )
+    assert sets.extra is not None
     plans: list[tuple[Path, PushSetPlan, int]] = [
         (sets.training, TRAINING_PLAN, 0),
         (sets.validation, VALIDATION_PLAN, 1),
         (sets.curved, CURVED_TRAINING_PLAN, 0),
+        (sets.extra, EXTRA_TRAINING_PLAN, 0),
     ]
     if action_range:
         action_training = data_dir / "action_training_set.npz"
@@ -193,9 +207,9 @@ def make_default_sets(
 def train_model_file(
     inputs: TrainingInputs, out: Path, command: str, options: RunOptions | None = None
 ) -> dict[str, Any]:
-    """Train on ``inputs.data`` (then the curved set, the action-conditioned models and the
-    tuning, as given), write the model to ``out`` with its report and tuning record; the
-    report. ``command``: recorded as the model's provenance.
+    """Train on ``inputs.data`` (then the curved set, the extra object, the
+    action-conditioned models and the tuning, as given), write the model to ``out`` with
+    its report and tuning record; the report. ``command``: recorded as the model's provenance.
 
     Raises:
         TrainingError, ModelFileError, ValueError: an input cannot be read or trained on.
@@ -210,6 +224,8 @@ def train_model_file(
     if inputs.curved_data is not None:
         curved = _train_curved(inputs.curved_data, inputs.max_pushes, inputs.seed, model.settings)
         model = replace(model, curved=curved)
+    if inputs.extra_data is not None:
+        model = train_extra_object(model, load_push_set(inputs.extra_data), None, inputs.seed)
     if inputs.action_data is not None:
         model = _add_actions(model, inputs.action_data, inputs)
     tuning: dict[str, Any] | None = None
@@ -246,8 +262,9 @@ def train_model_file(
         for key in ("calibration", "ro_calibration"):
             if key in tuning:
                 report["tuning"][key] = tuning[key]
-    if "action_models" in model.info:
-        report["action_models"] = model.info["action_models"]
+    for key in ("action_models", "extra_object"):
+        if key in model.info:
+            report[key] = model.info[key]
     _write_json(out.with_suffix(".json"), report)
     return report
 
@@ -346,6 +363,34 @@ def replace_curved_file(
     save_model(model, out)
     made = {k: curved.info[k] for k in ("dataset", "train_pushes", "command")}
     report = {**_read_json(base_path.with_suffix(".json")), "model": str(out), "curved": made}
+    _carry_tuning(_read_json(_tuning_path(base_path)), base_path, out)
+    _write_json(out.with_suffix(".json"), report)
+    return report
+
+
+def add_extra_object_file(
+    inputs: TrainingInputs, out: Path, command: str, base_model: Path | None = None
+) -> dict[str, Any]:
+    """``base_model`` (default the shipped one) with the kernels of the extra training
+    object ``inputs.extra_data`` in its flat set's discrete motion models (an earlier extra
+    object's replaced; :func:`~pioneer_push_predictor.training.model.train_extra_object`,
+    every push of the set, seed ``inputs.seed``), everything else kept; written to ``out``
+    with the base model's report and tuning record. The density calibration was fitted
+    without them: refit it (``scripts/recalibrate.py``).
+
+    Raises:
+        TrainingError, ModelFileError, ValueError: an input cannot be read or trained on.
+    """
+    base_path = base_model or shipped_model_path()
+    if inputs.extra_data is None:
+        raise TrainingError("no extra object's training set to add")
+    base = load_model(base_path)
+    model = train_extra_object(base, load_push_set(inputs.extra_data), None, inputs.seed,
+                               {"command": command})  # fmt: skip
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_model(model, out)
+    report = {**_read_json(base_path.with_suffix(".json")), "model": str(out),
+              "extra_object": model.info["extra_object"]}  # fmt: skip
     _carry_tuning(_read_json(_tuning_path(base_path)), base_path, out)
     _write_json(out.with_suffix(".json"), report)
     return report
@@ -522,6 +567,7 @@ __all__ = [
     "DefaultSets",
     "TrainingInputs",
     "add_actions_file",
+    "add_extra_object_file",
     "find_bag_pushes",
     "make_default_sets",
     "train_bags_file",

@@ -1,0 +1,141 @@
+"""Does the flat set's extra training object (the long box) help, and what does it cost?
+A check on validation shapes.
+
+Predicts the validation shapes' pushes (``pioneer_push_predictor/data/validation_objects``,
+``examples/validation_objects`` and the long validation boxes of
+``examples/validation_long_objects``; contacts from the shipped model's query density,
+every action once) with the improved ``ro`` and ``ro3oe`` on the shipped model and on the
+same model without its extra object's kernels (``primary``: the cube's alone, as before
+the long box was added), and reports the best prediction's mean d_norm per shape. Only
+validation data is used. Writes ``summary.json`` under ``--out``.
+
+    PYTHONPATH=$PWD python scripts/extra_object_check.py --workers 2
+    PYTHONPATH=$PWD python scripts/extra_object_check.py --workers 2 --world perturbed \\
+        --out results/extra_object_check/perturbed
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pioneer_push_predictor.experiments import PushRecord, validation_objects
+from pioneer_push_predictor.features import SurfaceFeatures
+
+ROOT = Path(__file__).resolve().parent.parent
+LONG = tuple(sorted(str(p) for p in (ROOT / "examples/validation_long_objects").glob("*.yaml")))
+SHAPES = (
+    *(str(p) for p in validation_objects()),
+    *sorted(str(p) for p in (ROOT / "examples/validation_objects").glob("*.yaml")),
+    *LONG,
+)
+PREDICTORS = ("ro", "ro3oe")
+MODELS = ("shipped", "primary")
+
+
+@dataclass(frozen=True)
+class Job:
+    """One validation push: its shape's name, the shot's features, the push, a seed."""
+
+    shape: str
+    features: SurfaceFeatures
+    push: PushRecord
+    seed: int
+
+
+def _model(which: str):
+    from pioneer_push_predictor.config import shipped_model_path
+    from pioneer_push_predictor.experiments import worker_cache
+    from pioneer_push_predictor.learning import load_model, with_extra_object
+
+    def load():
+        model = load_model(shipped_model_path())
+        return model if which == "shipped" else with_extra_object(model, ())
+
+    return worker_cache(("extra_object_check", which), load)
+
+
+def predict(job: Job) -> list[tuple[str, str, float]]:
+    """``(model, predictor, best d_norm)`` of each predictor that answered."""
+    from pioneer_push_predictor.experiments import worker_cache
+    from pioneer_push_predictor.learning import LearningError
+    from pioneer_push_predictor.metrics import pose_errors, predicted_true_poses
+    from pioneer_push_predictor.predictors import (
+        PredictorError,
+        PredictorResources,
+        PushQuery,
+        build_predictor,
+    )
+
+    p = job.push
+    query = PushQuery(job.features, p.link, p.link_pose, p.action, robot_pose=p.robot_start)
+    out = []
+    for which in MODELS:
+        for name in PREDICTORS:
+            predictor = worker_cache(
+                ("extra_object_check", which, name),
+                lambda n=name, w=which: build_predictor(n, PredictorResources(model=_model(w))),
+            )
+            try:
+                pred = predictor.predict(query, np.random.default_rng(job.seed))
+            except (LearningError, PredictorError):
+                continue
+            err = pose_errors(p.object_end, predicted_true_poses(pred, p.object_start))
+            out.append((which, name, float(err.d_norm[0])))
+    return out
+
+
+def main() -> int:
+    from pioneer_push_predictor.config import shipped_model_path
+    from pioneer_push_predictor.experiments import RunOptions, run_jobs, shape_pushes
+    from pioneer_push_predictor.learning import load_model
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--contacts", type=int, default=4, help="contacts per link and shape")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--world", choices=("nominal", "perturbed"), default="nominal",
+                        help="the shots' and pushes' world")  # fmt: skip
+    parser.add_argument("--out", type=Path, default=ROOT / "results/extra_object_check/nominal")
+    args = parser.parse_args()
+    t0 = time.perf_counter()
+    options = RunOptions(workers=args.workers)
+    model = load_model(shipped_model_path())
+    shapes = shape_pushes(model, SHAPES, args.contacts, args.seed, options, args.world)
+    jobs = [Job(Path(sp.name).stem, sp.shot.features, p, 1000 * i + j)
+            for i, sp in enumerate(shapes) for j, p in enumerate(sp.pushes)]  # fmt: skip
+    long_names = {Path(s).stem for s in LONG}
+    table: dict = defaultdict(lambda: defaultdict(list))
+    for job, result in zip(jobs, run_jobs(predict, jobs, options, "validation", "push"),
+                           strict=True):  # fmt: skip
+        if len(result) < len(MODELS) * len(PREDICTORS):
+            continue  # compare on the pushes every model and predictor answered
+        group = "long validation boxes" if job.shape in long_names else "other validation shapes"
+        for which, name, d in result:
+            for key in (job.shape, group, "all"):
+                table[key][f"{name} ({which})"].append(d)
+    rows = {key: {col: {"pushes": len(v), "best_d_norm": float(np.mean(v))}
+                  for col, v in per.items()} for key, per in table.items()}  # fmt: skip
+    summary = {
+        "command": f"PYTHONPATH=$PWD python scripts/extra_object_check.py --contacts "
+        f"{args.contacts} --seed {args.seed} --workers {args.workers}"
+        + (f" --world {args.world}" if args.world != "nominal" else ""),
+        "rows": rows,
+        "minutes": round((time.perf_counter() - t0) / 60.0, 1),
+    }
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", "utf-8")
+    for key, per in rows.items():
+        cells = "  ".join(f"{c} {v['best_d_norm']:.4f}" for c, v in per.items())
+        print(f"{key:32s} n={next(iter(per.values()))['pushes']:3d}  {cells}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
