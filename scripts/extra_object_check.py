@@ -7,11 +7,15 @@ Predicts the validation shapes' pushes (``pioneer_push_predictor/data/validation
 every action once) with the improved ``ro`` and ``ro3oe`` on the shipped model and on the
 same model without its extra object's kernels (``primary``: the cube's alone, as before
 the long box was added), and reports the best prediction's mean d_norm per shape. Only
-validation data is used. Writes ``summary.json`` under ``--out``.
+validation data is used. Writes ``summary.json`` under ``--out``. ``--untrained-actions K``
+pushes each contact with ``K`` actions drawn from its link's range instead (the
+action-conditioned models answer); ``--model`` scores another model file.
 
     PYTHONPATH=$PWD python scripts/extra_object_check.py --workers 2
     PYTHONPATH=$PWD python scripts/extra_object_check.py --workers 2 --world perturbed \\
         --out results/extra_object_check/perturbed
+    PYTHONPATH=$PWD python scripts/extra_object_check.py --workers 2 --untrained-actions 3 \\
+        --out results/extra_object_check/untrained_actions
 """
 
 from __future__ import annotations
@@ -49,13 +53,17 @@ class Job:
     seed: int
 
 
+#: The model file scored (``--model``; read by the workers when they build their models).
+MODEL_PATH: list[str] = []
+
+
 def _model(which: str):
     from pioneer_push_predictor.config import shipped_model_path
     from pioneer_push_predictor.experiments import worker_cache
     from pioneer_push_predictor.learning import load_model, with_extra_object
 
     def load():
-        model = load_model(shipped_model_path())
+        model = load_model(MODEL_PATH[0] if MODEL_PATH else shipped_model_path())
         return model if which == "shipped" else with_extra_object(model, ())
 
     return worker_cache(("extra_object_check", which), load)
@@ -102,12 +110,18 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--world", choices=("nominal", "perturbed"), default="nominal",
                         help="the shots' and pushes' world")  # fmt: skip
+    parser.add_argument("--untrained-actions", type=int, default=0, metavar="K",
+                        help="push each contact with K actions drawn from its range")  # fmt: skip
+    parser.add_argument("--model", type=Path, default=shipped_model_path(),
+                        help="the model file to score (default: the shipped one)")  # fmt: skip
     parser.add_argument("--out", type=Path, default=ROOT / "results/extra_object_check/nominal")
     args = parser.parse_args()
+    MODEL_PATH.append(str(args.model))
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
-    model = load_model(shipped_model_path())
-    shapes = shape_pushes(model, SHAPES, args.contacts, args.seed, options, args.world)
+    model = load_model(args.model)
+    shapes = shape_pushes(model, SHAPES, args.contacts, args.seed, options, args.world,
+                          actions_per_contact=args.untrained_actions)  # fmt: skip
     jobs = [Job(Path(sp.name).stem, sp.shot.features, p, 1000 * i + j)
             for i, sp in enumerate(shapes) for j, p in enumerate(sp.pushes)]  # fmt: skip
     long_names = {Path(s).stem for s in LONG}
@@ -125,7 +139,9 @@ def main() -> int:
     summary = {
         "command": f"PYTHONPATH=$PWD python scripts/extra_object_check.py --contacts "
         f"{args.contacts} --seed {args.seed} --workers {args.workers}"
-        + (f" --world {args.world}" if args.world != "nominal" else ""),
+        + (f" --world {args.world}" if args.world != "nominal" else "")
+        + (f" --untrained-actions {args.untrained_actions}" if args.untrained_actions else "")
+        + (f" --model {args.model}" if args.model != shipped_model_path() else ""),
         "rows": rows,
         "minutes": round((time.perf_counter() - t0) / 60.0, 1),
     }

@@ -35,10 +35,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "in the same file, which the improved predictors choose on round shots "
                         "(without --data: replaces --base-model's curved set, all else "
                         "kept)")  # fmt: skip
-    parser.add_argument("--extra-data", type=Path,
-                        help="training set of an extra object (a long box): its pushes join the "
-                        "flat set's kernels for the improved predictors (without --data: "
-                        "replaces --base-model's, all else kept)")  # fmt: skip
+    parser.add_argument("--extra-data", type=Path, nargs="+", metavar="SET",
+                        help="an extra object's (a long box's) training set [and action-range "
+                        "set]: its pushes join the flat set's kernels for the improved "
+                        "predictors (without --data: replaces --base-model's)")  # fmt: skip
     parser.add_argument("--out", type=Path, help="model file to write (.npz)")
     parser.add_argument("--max-pushes", type=int, default=None,
                         help="train on at most this many pushes "

@@ -162,6 +162,10 @@ VALIDATION_PLAN = PushSetPlan(
 )
 #: The training set over the action range: 100 contacts per link, 20 drawn actions each.
 ACTION_TRAINING_PLAN = PushSetPlan(contacts_per_link=100, repeats=1, actions_per_contact=20)
+#: The extra object over the action range: 50 contacts per link, 20 drawn actions each.
+EXTRA_ACTION_TRAINING_PLAN = replace(
+    EXTRA_TRAINING_PLAN, repeats=1, actions_per_contact=ACTION_TRAINING_PLAN.actions_per_contact
+)
 #: The validation set over the action range: the validation shots, 8 drawn actions each.
 ACTION_VALIDATION_PLAN = PushSetPlan(
     shots=VALIDATION_PLAN.shots, contacts_per_link=25, repeats=1, actions_per_contact=8

@@ -39,6 +39,7 @@ import json
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -214,6 +215,20 @@ class ActionMotionModel(MotionModel):
 
     def covers(self, action: ActionLike) -> bool:
         return self.action_range.contains(action)
+
+    def answers_like(self, other: MotionModel) -> bool:
+        # Any action of the range: the type, the link and the kind decide.
+        return type(other) is type(self) and (other.link, other.kind) == (self.link, self.kind)
+
+    def _kernels_of(self, rows: slice) -> dict[str, Any]:
+        assert self.actions is not None  # checked in __post_init__
+        return {**super()._kernels_of(rows), "actions": self.actions[rows], "known_support": ()}
+
+    def _stacked_with(self, extra: MotionModel) -> dict[str, Any]:
+        assert isinstance(extra, ActionMotionModel) and extra.actions is not None
+        assert self.actions is not None
+        actions = np.vstack([self.actions, extra.actions])
+        return {**super()._stacked_with(extra), "actions": actions, "known_support": ()}
 
     def support_key(self) -> str:
         """What the familiarity reference depends on besides the kernels: the contact

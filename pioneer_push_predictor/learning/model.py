@@ -105,24 +105,23 @@ def train_model(
 def with_extra_object(
     model: PushModel, extra: Sequence[MotionModel], info: dict[str, Any] | None = None
 ) -> PushModel:
-    """``model`` whose discrete motion models also hold the kernels of ``extra``: motion
-    models trained on an extra training object's pushes with ``model``'s contact models
+    """``model`` whose motion models also hold the kernels of ``extra``: motion models
+    (discrete or action-conditioned) trained on an extra training object's pushes with
+    ``model``'s contact models
     (:func:`~pioneer_push_predictor.learning.motion.with_extra_kernels`; a (link, action,
     kind) that ``model`` lacks is added, marked as not primary). Kernels of an earlier
-    extra object are replaced; the action-conditioned models and the curved set are kept.
-    The paper's predictors still see the primary object's kernels alone. ``info``: recorded
-    as ``info["extra_object"]``."""
+    extra object are replaced (all of them: a model given no extra kernels here keeps its
+    primary ones alone); the curved set is kept. The paper's predictors still see the
+    primary object's kernels alone. Action-conditioned models lose their stored
+    familiarity references (recompute them:
+    :func:`~pioneer_push_predictor.learning.with_known_supports`). ``info``: recorded as
+    ``info["extra_object"]``."""
     out: list[MotionModel] = []
     used: set[int] = set()
     for mm in model.motion_models:
-        if type(mm) is not MotionModel:
-            out.append(mm)  # an action-conditioned model: trained on the primary object alone
-            continue
         match = next(
-            (i for i, e in enumerate(extra) if i not in used and e.link == mm.link
-             and e.kind == mm.kind and e.action.matches(mm.action)),
-            None,
-        )  # fmt: skip
+            (i for i, e in enumerate(extra) if i not in used and mm.answers_like(e)), None
+        )
         if match is None:
             primary = mm.primary()
             if primary is not None:

@@ -166,10 +166,11 @@ def _motion_model(m: dict[str, Any], arrays: dict[str, np.ndarray]) -> MotionMod
         MotionBandwidths(**m["bandwidths"]),
         arrays.get(f"{p}/context"),
     )
+    primary = m.get("primary_kernels")
+    primary = None if primary is None else int(primary)
     conditioned = m.get("conditioned")
     if not conditioned:
-        primary = m.get("primary_kernels")
-        return MotionModel(*args, primary_kernels=None if primary is None else int(primary))
+        return MotionModel(*args, primary_kernels=primary)
     ranges = {k: tuple(v) for k, v in conditioned["action_range"].items()}
     return ActionMotionModel(
         *args,
@@ -177,6 +178,7 @@ def _motion_model(m: dict[str, Any], arrays: dict[str, np.ndarray]) -> MotionMod
         action_range=ActionRange(**ranges),
         action_bandwidths=ActionBandwidths(**conditioned["action_bandwidths"]),
         known_support=tuple((str(k), float(v)) for k, v in conditioned.get("known_support", ())),
+        primary_kernels=primary,
     )
 
 

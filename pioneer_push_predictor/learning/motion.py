@@ -302,10 +302,36 @@ class MotionModel:
         n = self.primary_kernels
         if n == 0:
             return None
-        w = self.weights[:n]
-        context = None if self.context is None else self.context[:n]
-        return replace(self, u=self.u[:n], r=self.r[:n], m=self.m[:n], weights=w / w.sum(),
-                       context=context, primary_kernels=None)  # fmt: skip
+        return replace(self, **self._kernels_of(slice(0, n)), primary_kernels=None)
+
+    def _kernels_of(self, rows: slice) -> dict[str, Any]:
+        """The per-kernel fields of ``rows`` (for :func:`dataclasses.replace`), weights
+        renormalised."""
+        w = self.weights[rows]
+        context = None if self.context is None else self.context[rows]
+        return {"u": self.u[rows], "r": self.r[rows], "m": self.m[rows],
+                "weights": w / w.sum(), "context": context}  # fmt: skip
+
+    def _stacked_with(self, extra: MotionModel) -> dict[str, Any]:
+        """The per-kernel fields of this model's kernels followed by ``extra``'s, every
+        kernel weighted alike (for :func:`dataclasses.replace`)."""
+        n, k = len(self), len(extra)
+        weights = np.concatenate([self.weights * n, extra.weights * k])
+        context = None
+        if self.context is not None and extra.context is not None:
+            context = np.vstack([self.context, extra.context])
+        return {"u": np.vstack([self.u, extra.u]), "r": np.vstack([self.r, extra.r]),
+                "m": np.vstack([self.m, extra.m]), "weights": weights / weights.sum(),
+                "context": context}  # fmt: skip
+
+    def answers_like(self, other: MotionModel) -> bool:
+        """Do ``other``'s kernels belong to this model: the same type, link, kind and
+        action?"""
+        return (
+            type(other) is type(self)
+            and (other.link, other.kind) == (self.link, self.kind)
+            and self.action.matches(other.action)
+        )
 
     @cached_property
     def _contact_kde(self) -> ProductKDE:
@@ -496,38 +522,27 @@ class MotionExpert:
 
 def with_extra_kernels(model: MotionModel | None, extra: MotionModel) -> MotionModel:
     """``model``'s primary kernels followed by ``extra``'s (a motion model of the same
-    link, action and kind trained on another object's pushes with the same contact
-    models), every kernel weighted alike; ``model``'s bandwidths and curvature bandwidth
-    are kept. A ``model`` of None (no primary kernels for this action) gives ``extra``'s
-    kernels alone, marked as not primary."""
+    type, link, kind and action, :meth:`MotionModel.answers_like`, trained on another
+    object's pushes with the same contact models), every kernel weighted alike;
+    ``model``'s bandwidths and curvature bandwidth (and an action-conditioned model's range
+    and action bandwidths) are kept. A ``model`` of None (no primary kernels for this
+    action) gives ``extra``'s kernels alone, marked as not primary."""
     if model is None:
         return replace(extra, primary_kernels=0)
+    if not model.answers_like(extra):
+        msg = (
+            f"extra kernels of {extra.link.value} {extra.kind} {tuple(extra.action)} do not "
+            f"belong to the motion model of {model.link.value} {model.kind} "
+            f"{tuple(model.action)}"
+        )
+        raise LearningError(msg)
     base = model.primary()
     if base is None:
         return replace(extra, primary_kernels=0, bandwidths=model.bandwidths)
-    if (base.link, base.kind) != (extra.link, extra.kind) or not base.action.matches(extra.action):
-        msg = (
-            f"extra kernels of {extra.link.value} {extra.kind} {tuple(extra.action)} do not "
-            f"belong to the motion model of {base.link.value} {base.kind} {tuple(base.action)}"
-        )
-        raise LearningError(msg)
     if (base.context is None) != (extra.context is None):
         msg = "extra kernels must have contexts exactly when the model's kernels have them"
         raise LearningError(msg)
-    n, k = len(base), len(extra)
-    weights = np.concatenate([base.weights * n, extra.weights * k])
-    context = None
-    if base.context is not None and extra.context is not None:
-        context = np.vstack([base.context, extra.context])
-    return replace(
-        base,
-        u=np.vstack([base.u, extra.u]),
-        r=np.vstack([base.r, extra.r]),
-        m=np.vstack([base.m, extra.m]),
-        weights=weights / weights.sum(),
-        context=context,
-        primary_kernels=n,
-    )
+    return replace(base, **base._stacked_with(extra), primary_kernels=len(base))
 
 
 def frame_motion_from_object_poses(

@@ -16,8 +16,11 @@ from pioneer_push_predictor.experiments.trainset import PushSet, select_pushes
 from pioneer_push_predictor.learning import (
     ModelSettings,
     PushModel,
+    action_models,
+    train_action_motion_models,
     train_model,
     with_extra_object,
+    with_known_supports,
 )
 from pioneer_push_predictor.learning.errors import LearningError
 from pioneer_push_predictor.learning.motion import train_motion_models
@@ -60,11 +63,14 @@ def train_extra_object(
     max_pushes: int | None = None,
     seed: int = 0,
     info: dict | None = None,
+    action_set: PushSet | None = None,
 ) -> PushModel:
-    """``model`` with the kernels of an extra training object added to its discrete motion
-    models (:func:`~pioneer_push_predictor.learning.with_extra_object`): motion models
-    trained on (at most ``max_pushes`` of) ``push_set`` with ``model``'s contact models and
-    settings. An earlier extra object's kernels are replaced.
+    """``model`` with the kernels of an extra training object added to its motion models
+    (:func:`~pioneer_push_predictor.learning.with_extra_object`): discrete motion models
+    trained on (at most ``max_pushes`` of) ``push_set`` and, with an ``action_set`` (the
+    object's pushes over the action range), action-conditioned ones on all of it, with
+    ``model``'s contact models, settings, action ranges and action bandwidths. An earlier
+    extra object's kernels are replaced.
 
     One object shows the models only the motions its own proportions allow: the training
     cube's centre lies 10–14 cm behind any face it is pushed on, so a box pushed on the end
@@ -78,8 +84,10 @@ def train_extra_object(
             push_set.training_pushes(rows), model.contact_models, model.environment_model,
             s.motion, s.contact, s.query, np.random.default_rng([seed, 17]),
         )  # fmt: skip
+        if action_set is not None:
+            extra += _extra_action_models(model, action_set, seed)
     except LearningError as err:
-        msg = f"training on the extra object's set {push_set.path} failed: {err}"
+        msg = f"training on the extra object's sets failed: {err}"
         raise TrainingError(msg) from err
     provenance = {
         "dataset": str(push_set.path),
@@ -88,4 +96,28 @@ def train_extra_object(
         "pushes_available": len(push_set),
         **(info or {}),
     }
-    return with_extra_object(model, extra, provenance)
+    if action_set is not None:
+        provenance["action_dataset"] = str(action_set.path)
+        provenance["action_train_pushes"] = len(action_set)
+    merged = with_extra_object(model, extra, provenance)
+    return with_known_supports(merged) if action_set is not None else merged
+
+
+def _extra_action_models(model: PushModel, action_set: PushSet, seed: int) -> list:
+    """Action-conditioned motion models of the extra object's ``action_set`` over the
+    ranges and with the action bandwidths of ``model``'s own."""
+    own = action_models(model.motion_models)
+    if not own:
+        msg = (
+            f"the model has no action-conditioned motion models to add {action_set.path}'s "
+            "pushes to (add them first: train --action-data)"
+        )
+        raise TrainingError(msg)
+    ranges = {m.link: m.action_range for m in own}
+    s = model.settings
+    trained = train_action_motion_models(
+        action_set.training_pushes(), model.contact_models, model.environment_model,
+        s.motion, s.contact, s.query, np.random.default_rng([seed, 19]), ranges,
+        own[0].action_bandwidths,
+    )  # fmt: skip
+    return list(trained)

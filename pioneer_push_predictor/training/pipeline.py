@@ -45,7 +45,7 @@ Pure core, no ROS.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -56,6 +56,7 @@ from pioneer_push_predictor.experiments import (
     ACTION_TRAINING_PLAN,
     ACTION_VALIDATION_PLAN,
     CURVED_TRAINING_PLAN,
+    EXTRA_ACTION_TRAINING_PLAN,
     EXTRA_TRAINING_PLAN,
     TRAINING_PLAN,
     VALIDATION_PLAN,
@@ -109,7 +110,8 @@ class TrainingInputs:
     calibration, 0: the validation set alone); ``tuning_from``: a tuned model whose
     bandwidths and density calibration are taken instead; ``curved_data``: a curved
     object's training set; ``extra_data``: the flat set's extra training object's set (all
-    its pushes); ``max_pushes``: train on at most this many pushes (None: all);
+    its pushes) and, second, optional, its set over the action range; ``max_pushes``:
+    train on at most this many pushes (None: all);
     ``action_data``, ``action_validation``, ``action_pushes``, ``action_tune_pushes``: the
     action-conditioned models and their tuning.
     """
@@ -118,7 +120,7 @@ class TrainingInputs:
     validation: Path | None = None
     tuning_from: Path | None = None
     curved_data: Path | None = None
-    extra_data: Path | None = None
+    extra_data: tuple[Path, ...] | None = None
     max_pushes: int | None = None
     seed: int = 0
     tune_pushes: int = 120
@@ -143,6 +145,7 @@ class DefaultSets:
     validation: Path
     curved: Path
     extra: Path | None = None
+    extra_action: Path | None = None
     action_training: Path | None = None
     action_validation: Path | None = None
 
@@ -155,7 +158,7 @@ class DefaultSets:
             data=self.training,
             validation=self.validation,
             curved_data=self.curved,
-            extra_data=self.extra,
+            extra_data=tuple(p for p in (self.extra, self.extra_action) if p is not None),
             max_pushes=given.max_pushes or DEFAULT_MAX_PUSHES,
         )
         if self.action_training is not None:
@@ -192,9 +195,12 @@ def make_default_sets(
     if action_range:
         action_training = data_dir / "action_training_set.npz"
         action_validation = data_dir / "action_validation_set.npz"
-        sets = replace(sets, action_training=action_training, action_validation=action_validation)
+        extra_action = data_dir / "training_long_box_action_set.npz"
+        sets = replace(sets, action_training=action_training, action_validation=action_validation,
+                       extra_action=extra_action)  # fmt: skip
         plans += [(action_training, ACTION_TRAINING_PLAN, 0),
-                  (action_validation, ACTION_VALIDATION_PLAN, 1)]  # fmt: skip
+                  (action_validation, ACTION_VALIDATION_PLAN, 1),
+                  (extra_action, EXTRA_ACTION_TRAINING_PLAN, 0)]  # fmt: skip
     for path, plan, seed in plans:
         if not push_set_is_current(path, plan, seed):
             if say is not None:
@@ -224,10 +230,10 @@ def train_model_file(
     if inputs.curved_data is not None:
         curved = _train_curved(inputs.curved_data, inputs.max_pushes, inputs.seed, model.settings)
         model = replace(model, curved=curved)
-    if inputs.extra_data is not None:
-        model = train_extra_object(model, load_push_set(inputs.extra_data), None, inputs.seed)
     if inputs.action_data is not None:
         model = _add_actions(model, inputs.action_data, inputs)
+    if inputs.extra_data:
+        model = _train_extra(model, inputs.extra_data, inputs.seed)
     tuning: dict[str, Any] | None = None
     if inputs.tuning_from is not None:
         source = load_model(inputs.tuning_from)
@@ -382,11 +388,9 @@ def add_extra_object_file(
         TrainingError, ModelFileError, ValueError: an input cannot be read or trained on.
     """
     base_path = base_model or shipped_model_path()
-    if inputs.extra_data is None:
+    if not inputs.extra_data:
         raise TrainingError("no extra object's training set to add")
-    base = load_model(base_path)
-    model = train_extra_object(base, load_push_set(inputs.extra_data), None, inputs.seed,
-                               {"command": command})  # fmt: skip
+    model = _train_extra(load_model(base_path), inputs.extra_data, inputs.seed, command)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_model(model, out)
     report = {**_read_json(base_path.with_suffix(".json")), "model": str(out),
@@ -394,6 +398,19 @@ def add_extra_object_file(
     _carry_tuning(_read_json(_tuning_path(base_path)), base_path, out)
     _write_json(out.with_suffix(".json"), report)
     return report
+
+
+def _train_extra(
+    model: PushModel, sets: Sequence[Path], seed: int, command: str | None = None
+) -> PushModel:
+    """:func:`~pioneer_push_predictor.training.model.train_extra_object` on the extra
+    object's training set and, when given second, its set over the action range."""
+    if len(sets) > 2:
+        msg = f"give the extra object's set and at most its action-range set, got {len(sets)}"
+        raise TrainingError(msg)
+    action = load_push_set(sets[1]) if len(sets) > 1 else None
+    info = None if command is None else {"command": command}
+    return train_extra_object(model, load_push_set(sets[0]), None, seed, info, action)
 
 
 def _tuning_path(model_path: Path) -> Path:

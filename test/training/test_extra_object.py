@@ -15,6 +15,7 @@ from pioneer_push_predictor.learning import (
     STRAIGHT,
     LearningError,
     PushPredictor,
+    action_models,
     context_model,
     discrete_model,
     load_model,
@@ -22,9 +23,10 @@ from pioneer_push_predictor.learning import (
 from pioneer_push_predictor.learning.motion import with_extra_kernels
 
 
-def _added(tiny_model, extra_set, out) -> int:
-    return main(["train", "--base-model", str(tiny_model), "--extra-data", str(extra_set),
-                 "--out", str(out)])  # fmt: skip
+def _added(tiny_model, extra_sets, out) -> int:
+    """``train --extra-data`` on ``tiny_model``; ``extra_sets``: paths, space-separated."""
+    return main(["train", "--base-model", str(tiny_model), "--extra-data",
+                 *str(extra_sets).split(), "--out", str(out)])  # fmt: skip
 
 
 def test_extra_kernels_follow_the_primary_ones_and_the_paper_keeps_its_own(
@@ -51,8 +53,8 @@ def test_extra_kernels_follow_the_primary_ones_and_the_paper_keeps_its_own(
             for m in (base, model))  # fmt: skip
     np.testing.assert_array_equal(a.object_poses, b.object_poses)
     # The improved predictors search with every kernel.
-    assert all(len(c) > len(o) for c, o in
-               zip(context_model(model).motion_models, base.motion_models, strict=True))  # fmt: skip
+    searched = context_model(model).motion_models
+    assert all(len(c) > len(o) for c, o in zip(searched, base.motion_models, strict=True))
 
 
 def test_adding_again_replaces_the_extra_kernels(tiny_model, tiny_set, tmp_path):
@@ -75,3 +77,25 @@ def test_bad_extra_inputs_are_refused(tiny_model, tmp_path, capsys):
         with_extra_kernels(front, replace(front, context=None))
     with pytest.raises(LearningError, match="primary_kernels must be in"):
         replace(front, primary_kernels=len(front) + 1)
+
+
+def test_an_action_range_set_joins_the_action_conditioned_models(
+    tiny_model, tiny_set, tiny_action_set, tmp_path
+):
+    with_actions = tmp_path / "actions.npz"
+    assert main(["train", "--base-model", str(tiny_model), "--action-data",
+                 str(tiny_action_set), "--out", str(with_actions)]) == 0  # fmt: skip
+    out = tmp_path / "extra.npz"
+    assert main(["train", "--base-model", str(with_actions), "--extra-data", str(tiny_set),
+                 str(tiny_action_set), "--out", str(out)]) == 0  # fmt: skip
+    base, model = (action_models(load_model(p).motion_models) for p in (with_actions, out))
+    for old, new in zip(base, model, strict=True):
+        assert new.primary_kernels == len(old) == len(new) // 2  # the same set twice
+        np.testing.assert_array_equal(new.actions[: len(old)], old.actions)
+        assert new.action_range == old.action_range
+        assert new.action_bandwidths == old.action_bandwidths
+        assert new.known_support  # the familiarity references of the merged kernels
+    info = load_model(out).info["extra_object"]
+    assert info["action_train_pushes"] == len(load_push_set(tiny_action_set))
+    # Without action-conditioned models there is nothing to add an action set to.
+    assert _added(tiny_model, f"{tiny_set} {tiny_action_set}", tmp_path / "x.npz") == 1

@@ -13,6 +13,7 @@ from pioneer_push_predictor.experiments import (
     ACTION_TRAINING_PLAN,
     ACTION_VALIDATION_PLAN,
     CURVED_TRAINING_PLAN,
+    EXTRA_ACTION_TRAINING_PLAN,
     EXTRA_TRAINING_PLAN,
     TRAINING_PLAN,
     VALIDATION_PLAN,
@@ -32,6 +33,7 @@ def test_default_sets_are_reused_when_present(tiny_set, tmp_path):
         "validation_set": (VALIDATION_PLAN, 1),
         "training_cylinder_set": (CURVED_TRAINING_PLAN, 0),
         "training_long_box_set": (EXTRA_TRAINING_PLAN, 0),
+        "training_long_box_action_set": (EXTRA_ACTION_TRAINING_PLAN, 0),
         "action_training_set": (ACTION_TRAINING_PLAN, 0),
         "action_validation_set": (ACTION_VALIDATION_PLAN, 1),
     }
@@ -48,7 +50,7 @@ def test_default_sets_are_reused_when_present(tiny_set, tmp_path):
     given = TrainingInputs(seed=3, action_data=tmp_path / "mine.npz")
     inputs = sets.training_inputs(given)
     assert inputs.data == tmp_path / "training_set.npz" and inputs.seed == 3
-    assert inputs.extra_data == sets.extra
+    assert inputs.extra_data == (sets.extra, sets.extra_action)
     assert inputs.max_pushes == DEFAULT_MAX_PUSHES
     assert inputs.action_data == tmp_path / "action_training_set.npz"
     flat = make_default_sets(tmp_path, say=said.append)
