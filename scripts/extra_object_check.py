@@ -9,7 +9,8 @@ same model without its extra object's kernels (``primary``: the cube's alone, as
 the long box was added), and reports the best prediction's mean d_norm per shape. Only
 validation data is used. Writes ``summary.json`` under ``--out``. ``--untrained-actions K``
 pushes each contact with ``K`` actions drawn from its link's range instead (the
-action-conditioned models answer); ``--model`` scores another model file.
+action-conditioned models answer); ``--model`` scores another model file, ``--object-sigma``
+and ``--push-sigma`` other context bandwidths.
 
     PYTHONPATH=$PWD python scripts/extra_object_check.py --workers 2
     PYTHONPATH=$PWD python scripts/extra_object_check.py --workers 2 --world perturbed \\
@@ -21,13 +22,13 @@ action-conditioned models answer); ``--model`` scores another model file.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+from validation_shapes import best_rows, write_check
 
 from pioneer_push_predictor.experiments import PushRecord, validation_objects
 from pioneer_push_predictor.features import SurfaceFeatures
@@ -53,8 +54,10 @@ class Job:
     seed: int
 
 
-#: The model file scored (``--model``; read by the workers when they build their models).
+#: The model file scored (``--model``) and the context bandwidths' replacements
+#: (``--object-sigma``, ``--push-sigma``); read by the workers when they build their models.
 MODEL_PATH: list[str] = []
+CONTEXT: dict[str, float] = {}
 
 
 def _model(which: str):
@@ -64,6 +67,11 @@ def _model(which: str):
 
     def load():
         model = load_model(MODEL_PATH[0] if MODEL_PATH else shipped_model_path())
+        if CONTEXT:
+            s = model.settings
+            bandwidths = replace(s.motion.context_bandwidths, **CONTEXT)
+            motion = replace(s.motion, context_bandwidths=bandwidths)
+            model = replace(model, settings=replace(s, motion=motion))
         return model if which == "shipped" else with_extra_object(model, ())
 
     return worker_cache(("extra_object_check", which), load)
@@ -114,9 +122,17 @@ def main() -> int:
                         help="push each contact with K actions drawn from its range")  # fmt: skip
     parser.add_argument("--model", type=Path, default=shipped_model_path(),
                         help="the model file to score (default: the shipped one)")  # fmt: skip
+    parser.add_argument("--object-sigma", type=float, default=None, metavar="M",
+                        help="the context bandwidth of the object's centre instead of the "
+                        "model's (m)")  # fmt: skip
+    parser.add_argument("--push-sigma", type=float, default=None, metavar="M",
+                        help="the link position's context bandwidth instead (m)")  # fmt: skip
     parser.add_argument("--out", type=Path, default=ROOT / "results/extra_object_check/nominal")
     args = parser.parse_args()
     MODEL_PATH.append(str(args.model))
+    for key in ("object_sigma", "push_sigma"):
+        if getattr(args, key) is not None:
+            CONTEXT[key] = getattr(args, key)
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
     model = load_model(args.model)
@@ -134,22 +150,16 @@ def main() -> int:
         for which, name, d in result:
             for key in (job.shape, group, "all"):
                 table[key][f"{name} ({which})"].append(d)
-    rows = {key: {col: {"pushes": len(v), "best_d_norm": float(np.mean(v))}
-                  for col, v in per.items()} for key, per in table.items()}  # fmt: skip
-    summary = {
-        "command": f"PYTHONPATH=$PWD python scripts/extra_object_check.py --contacts "
-        f"{args.contacts} --seed {args.seed} --workers {args.workers}"
+    command = (
+        f"PYTHONPATH=$PWD python scripts/extra_object_check.py --contacts {args.contacts} "
+        f"--seed {args.seed} --workers {args.workers}"
         + (f" --world {args.world}" if args.world != "nominal" else "")
         + (f" --untrained-actions {args.untrained_actions}" if args.untrained_actions else "")
-        + (f" --model {args.model}" if args.model != shipped_model_path() else ""),
-        "rows": rows,
-        "minutes": round((time.perf_counter() - t0) / 60.0, 1),
-    }
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", "utf-8")
-    for key, per in rows.items():
-        cells = "  ".join(f"{c} {v['best_d_norm']:.4f}" for c, v in per.items())
-        print(f"{key:32s} n={next(iter(per.values()))['pushes']:3d}  {cells}")
+        + (f" --model {args.model}" if args.model != shipped_model_path() else "")
+        + "".join(f" --{k.replace('_', '-')} {v:g}" for k, v in CONTEXT.items())
+    )
+    minutes = (time.perf_counter() - t0) / 60.0
+    write_check(args.out, command, best_rows(table), minutes, width=32, digits=4)
     return 0
 
 

@@ -24,13 +24,13 @@ answer), and the rows are the same per model set and shape, plus per push length
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from validation_shapes import best_rows, write_check
 
 from pioneer_push_predictor.experiments import PushRecord, validation_objects
 from pioneer_push_predictor.features import SurfaceFeatures
@@ -130,22 +130,14 @@ def main() -> int:
             table[f"{model_set}/{job.shape}"][name].append(d)
             if args.untrained_actions:
                 table[f"{model_set}/{band}"][name].append(d)
-    rows = {key: {name: {"pushes": len(v), "best_d_norm": float(np.mean(v))}
-                  for name, v in per.items()} for key, per in sorted(table.items())}  # fmt: skip
-    summary = {
-        "command": f"PYTHONPATH=$PWD python scripts/oe_check.py --contacts {args.contacts} "
+    command = (
+        f"PYTHONPATH=$PWD python scripts/oe_check.py --contacts {args.contacts} "
         f"--seed {args.seed} --workers {args.workers}"
         + (f" --untrained-actions {args.untrained_actions}" if args.untrained_actions else "")
         + (f" --world {args.world}" if args.world != "nominal" else "")
-        + (f" --env-veto {args.env_veto:g}" if args.env_veto is not None else ""),
-        "rows": rows,
-        "minutes": round((time.perf_counter() - t0) / 60.0, 1),
-    }
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", "utf-8")
-    for key, per in rows.items():
-        cells = "  ".join(f"{n} {v['best_d_norm']:.3f}" for n, v in per.items())
-        print(f"{key:40s} n={next(iter(per.values()))['pushes']:3d}  {cells}")
+        + (f" --env-veto {args.env_veto:g}" if args.env_veto is not None else "")
+    )
+    write_check(args.out, command, best_rows(table), (time.perf_counter() - t0) / 60.0)
     return 0
 
 
