@@ -10,9 +10,9 @@ action-conditioned motion model (:mod:`~pioneer_push_predictor.learning.actions`
 optional, ``known_support``: its familiarity references as ``[key, value]`` pairs) and
 the array ``/actions`` (each kernel's ``(v, ω, T)``); a model with a curved model set
 (:attr:`~pioneer_push_predictor.learning.PushModel.curved`) nests that set's meta under
-``curved`` and its arrays under the prefix ``curved/``; a discrete motion model with
-kernels of an extra training object has ``primary_kernels`` (how many of its kernels, the
-first ones, are the primary object's). A model without action-conditioned
+``curved`` and its arrays under the prefix ``curved/``; a motion model with kernels of an
+extra training object has ``primary_kernels`` (how many of its kernels, the first ones,
+are the primary object's). A model without action-conditioned
 motion models is written as version 2 (:func:`format_version`). Version 1 files (no
 contexts) and 2 (no action-conditioned models) still load; any other version is refused
 with :class:`~pioneer_push_predictor.learning.errors.ModelFileError`.

@@ -99,8 +99,8 @@ def train_extra_object(
     if action_set is not None:
         provenance["action_dataset"] = str(action_set.path)
         provenance["action_train_pushes"] = len(action_set)
-    merged = with_extra_object(model, extra, provenance)
-    return with_known_supports(merged) if action_set is not None else merged
+    # Action-conditioned models whose kernels changed lost their familiarity references.
+    return with_known_supports(with_extra_object(model, extra, provenance))
 
 
 def _extra_action_models(model: PushModel, action_set: PushSet, seed: int) -> list:

@@ -97,5 +97,10 @@ def test_an_action_range_set_joins_the_action_conditioned_models(
         assert new.known_support  # the familiarity references of the merged kernels
     info = load_model(out).info["extra_object"]
     assert info["action_train_pushes"] == len(load_push_set(tiny_action_set))
+    # Adding the training set alone drops the action-range kernels of the earlier one.
+    again = tmp_path / "again.npz"
+    assert _added(out, tiny_set, again) == 0
+    for old, new in zip(base, action_models(load_model(again).motion_models), strict=True):
+        assert new.primary_kernels is None and len(new) == len(old) and new.known_support
     # Without action-conditioned models there is nothing to add an action set to.
     assert _added(tiny_model, f"{tiny_set} {tiny_action_set}", tmp_path / "x.npz") == 1
