@@ -10,7 +10,8 @@ the long box was added), and reports the best prediction's mean d_norm per shape
 validation data is used. Writes ``summary.json`` under ``--out``. ``--untrained-actions K``
 pushes each contact with ``K`` actions drawn from its link's range instead (the
 action-conditioned models answer); ``--model`` scores another model file, ``--object-sigma``
-and ``--push-sigma`` other context bandwidths.
+and ``--push-sigma`` other context bandwidths, ``--extra-weight`` another weight of the extra
+object's kernels.
 
     PYTHONPATH=$PWD python scripts/extra_object_check.py --workers 2
     PYTHONPATH=$PWD python scripts/extra_object_check.py --workers 2 --world perturbed \\
@@ -58,6 +59,26 @@ class Job:
 #: (``--object-sigma``, ``--push-sigma``); read by the workers when they build their models.
 MODEL_PATH: list[str] = []
 CONTEXT: dict[str, float] = {}
+#: ``--extra-weight``: the extra object's kernels' weight relative to the primary's (1:
+#: every kernel alike, as trained).
+EXTRA_WEIGHT: list[float] = []
+
+
+def reweighted(model, weight: float):
+    """``model`` with each motion model's extra-object kernels weighted ``weight`` times a
+    primary kernel (the familiarity references computed again)."""
+    from pioneer_push_predictor.learning import with_known_supports
+
+    out = []
+    for mm in model.motion_models:
+        n = mm.primary_kernels
+        if n is not None:
+            w = mm.weights.copy()
+            w[n:] *= weight
+            extra = {"known_support": ()} if hasattr(mm, "known_support") else {}
+            mm = replace(mm, weights=w / w.sum(), **extra)
+        out.append(mm)
+    return with_known_supports(replace(model, motion_models=tuple(out)))
 
 
 def _model(which: str):
@@ -72,6 +93,8 @@ def _model(which: str):
             bandwidths = replace(s.motion.context_bandwidths, **CONTEXT)
             motion = replace(s.motion, context_bandwidths=bandwidths)
             model = replace(model, settings=replace(s, motion=motion))
+        if EXTRA_WEIGHT:
+            model = reweighted(model, EXTRA_WEIGHT[0])
         return model if which == "shipped" else with_extra_object(model, ())
 
     return worker_cache(("extra_object_check", which), load)
@@ -127,8 +150,12 @@ def main() -> int:
                         "model's (m)")  # fmt: skip
     parser.add_argument("--push-sigma", type=float, default=None, metavar="M",
                         help="the link position's context bandwidth instead (m)")  # fmt: skip
+    parser.add_argument("--extra-weight", type=float, default=None, metavar="W",
+                        help="weigh the extra object's kernels W times a primary one")  # fmt: skip
     parser.add_argument("--out", type=Path, default=ROOT / "results/extra_object_check/nominal")
     args = parser.parse_args()
+    if args.extra_weight is not None:
+        EXTRA_WEIGHT.append(args.extra_weight)
     MODEL_PATH.append(str(args.model))
     for key in ("object_sigma", "push_sigma"):
         if getattr(args, key) is not None:
@@ -157,6 +184,7 @@ def main() -> int:
         + (f" --untrained-actions {args.untrained_actions}" if args.untrained_actions else "")
         + (f" --model {args.model}" if args.model != shipped_model_path() else "")
         + "".join(f" --{k.replace('_', '-')} {v:g}" for k, v in CONTEXT.items())
+        + (f" --extra-weight {args.extra_weight:g}" if args.extra_weight is not None else "")
     )
     minutes = (time.perf_counter() - t0) / 60.0
     write_check(args.out, command, best_rows(table), minutes, width=32, digits=4)
