@@ -238,6 +238,7 @@ class PushExecutor(Node):
             msg = f"no odometry on {self.get_parameter('odom_topic').value} for the last " \
                   f"{self._odom_timeout:g} s: not driving blind"  # fmt: skip
             raise GoalFailedError(R.ODOM_SILENT, msg)
+        self._wait_for_driver()
         with self._lock:
             object_start = self._object.msg
         result.robot_start_pose = PoseStamped(header=odom.header, pose=odom.pose.pose)
@@ -294,6 +295,22 @@ class PushExecutor(Node):
             if final is not None:
                 result.object_pose_known = True
                 result.object_start_pose, result.object_pose = object_start, final
+
+    def _wait_for_driver(self) -> None:
+        """Wait (at most :data:`RESET_TIMEOUT_S`) until something subscribes to cmd_vel. On a
+        chain just started the driver's cmd_vel subscription can be matched after its
+        odometry has arrived here, and every command sent before is lost: a demo push once
+        ran its whole 4 s without moving the robot."""
+        deadline = time.monotonic() + RESET_TIMEOUT_S
+        while self._cmd.get_subscription_count() == 0:
+            if time.monotonic() > deadline:
+                topic = self.get_parameter("cmd_vel_topic").value
+                msg = (
+                    f"nothing subscribes to {topic} (waited {RESET_TIMEOUT_S:g} s): no driver "
+                    "would move the robot"
+                )
+                raise GoalFailedError(R.FAILED, msg)
+            time.sleep(0.02)
 
     def _stop(self) -> float:
         """Send zero twists; the steady time of the stop."""

@@ -150,3 +150,35 @@ def test_watchdog_stops_the_robot_when_odom_goes_silent(ros):
     # Without a reset service the start pose is only checked: the robot is not there.
     far = client.result(client.send(start=make_pose([5.0, 0.0, 0.0])))
     assert far.status in (R.START_FAILED, R.ODOM_SILENT), far.message
+
+
+def test_a_push_with_nobody_on_cmd_vel_is_refused_not_driven_blind(ros, monkeypatch):
+    # Odometry comes, but nothing subscribes to the executor's cmd_vel: commands would be lost.
+    import pioneer_push_predictor.ros.push_executor as executor_module
+
+    monkeypatch.setattr(executor_module, "RESET_TIMEOUT_S", 1.0)
+    _executor(ros, odom_topic="lonely_odom", cmd_vel_topic="nobody_listens", reset_service="",
+              odom_timeout=LENIENT_WATCHDOG_S)  # fmt: skip
+    client = Client(ros)
+    odom_pub = client.node.create_publisher(Odometry, "lonely_odom", 10)
+    stop = threading.Event()
+
+    def play() -> None:
+        msg = Odometry()
+        msg.header.frame_id = "odom"
+        msg.pose.pose.orientation.w = 1.0
+        while not stop.is_set():
+            odom_pub.publish(msg)
+            time.sleep(0.05)
+
+    player = threading.Thread(target=play)
+    player.start()
+    try:
+        time.sleep(0.3)
+        result = client.result(client.send(duration=1.0))
+    finally:
+        stop.set()
+        player.join()
+    assert result.status == R.FAILED and not result.success, result.message
+    assert "nothing subscribes to nobody_listens" in result.message
+    assert result.elapsed == 0.0  # never drove
