@@ -245,6 +245,10 @@ class PushExecutor(Node):
         command = Twist()
         command.linear.x, command.angular.z = goal.twist.linear.x, goal.twist.angular.z
         period = 1.0 / self._rate
+        self.get_logger().info(
+            f"execute_push: driving {command.linear.x:g} m/s, "
+            f"{math.degrees(command.angular.z):g} deg/s for {goal.duration:g} s"
+        )
         start = time.monotonic()
         tick = 0
         feedback = ExecutePush.Feedback()

@@ -198,9 +198,10 @@ def test_demo_whose_driver_dies_mid_push_says_so_and_fails(tmp_path):
             lines.append(line)
             if "executing the push" in line and killed is None:
                 # Mid-push: the executor first resets the robot to the start pose (which
-                # needs the driver's odometry), then pushes for 4 s; 2 s in is past the
-                # reset even when the machine is slow, and well before the end.
-                time.sleep(2.0)
+                # needs the driver; on a loaded machine more than 2 s), then logs that it
+                # drives and pushes for 4 s: 1 s after that line is mid-push.
+                _wait_for_line(tmp_path / "demo" / "nodes.log", "execute_push: driving")
+                time.sleep(1.0)
                 killed = _kill_child(demo.pid, "fake_pioneer_driver")
             assert time.monotonic() < deadline, "".join(lines)
         demo.wait(timeout=60.0)
@@ -212,6 +213,15 @@ def test_demo_whose_driver_dies_mid_push_says_so_and_fails(tmp_path):
     assert killed is not None, f"the demo never pushed:\n{text}"
     assert demo.returncode != 0, text
     assert "odom silent" in text and "fake_pioneer_driver" in text, text
+
+
+def _wait_for_line(path, text: str, timeout: float = 30.0) -> None:
+    """Until a line holding ``text`` is in the file at ``path`` (or ``timeout`` s)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if path.exists() and text in path.read_text(encoding="utf-8", errors="replace"):
+            return
+        time.sleep(0.05)
 
 
 def _kill_child(parent: int, name: str) -> int:
