@@ -25,14 +25,19 @@ from __future__ import annotations
 import argparse
 import time
 from collections import defaultdict
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
-from validation_shapes import best_rows, write_check
+from validation_shapes import (
+    ShapeJob,
+    add_check_arguments,
+    best_d_norm,
+    best_rows,
+    shape_jobs,
+    write_check,
+)
 
-from pioneer_push_predictor.experiments import PushRecord, validation_objects
-from pioneer_push_predictor.features import SurfaceFeatures
+from pioneer_push_predictor.experiments import validation_objects
 
 ROOT = Path(__file__).resolve().parent.parent
 LONG = tuple(sorted(str(p) for p in (ROOT / "examples/validation_long_objects").glob("*.yaml")))
@@ -43,16 +48,6 @@ SHAPES = (
 )
 PREDICTORS = ("ro", "ro3oe")
 MODELS = ("shipped", "primary")
-
-
-@dataclass(frozen=True)
-class Job:
-    """One validation push: its shape's name, the shot's features, the push, a seed."""
-
-    shape: str
-    features: SurfaceFeatures
-    push: PushRecord
-    seed: int
 
 
 #: The model file scored (``--model``) and the context bandwidths' replacements
@@ -100,20 +95,11 @@ def _model(which: str):
     return worker_cache(("extra_object_check", which), load)
 
 
-def predict(job: Job) -> list[tuple[str, str, float]]:
+def predict(job: ShapeJob) -> list[tuple[str, str, float]]:
     """``(model, predictor, best d_norm)`` of each predictor that answered."""
     from pioneer_push_predictor.experiments import worker_cache
-    from pioneer_push_predictor.learning import LearningError
-    from pioneer_push_predictor.metrics import pose_errors, predicted_true_poses
-    from pioneer_push_predictor.predictors import (
-        PredictorError,
-        PredictorResources,
-        PushQuery,
-        build_predictor,
-    )
+    from pioneer_push_predictor.predictors import PredictorResources, build_predictor
 
-    p = job.push
-    query = PushQuery(job.features, p.link, p.link_pose, p.action, robot_pose=p.robot_start)
     out = []
     for which in MODELS:
         for name in PREDICTORS:
@@ -121,12 +107,9 @@ def predict(job: Job) -> list[tuple[str, str, float]]:
                 ("extra_object_check", which, name),
                 lambda n=name, w=which: build_predictor(n, PredictorResources(model=_model(w))),
             )
-            try:
-                pred = predictor.predict(query, np.random.default_rng(job.seed))
-            except (LearningError, PredictorError):
-                continue
-            err = pose_errors(p.object_end, predicted_true_poses(pred, p.object_start))
-            out.append((which, name, float(err.d_norm[0])))
+            answer = best_d_norm(predictor, job)
+            if answer is not None:
+                out.append((which, name, answer[1]))
     return out
 
 
@@ -136,13 +119,7 @@ def main() -> int:
     from pioneer_push_predictor.learning import load_model
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--contacts", type=int, default=4, help="contacts per link and shape")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--world", choices=("nominal", "perturbed"), default="nominal",
-                        help="the shots' and pushes' world")  # fmt: skip
-    parser.add_argument("--untrained-actions", type=int, default=0, metavar="K",
-                        help="push each contact with K actions drawn from its range")  # fmt: skip
+    add_check_arguments(parser, contacts=4)
     parser.add_argument("--model", type=Path, default=shipped_model_path(),
                         help="the model file to score (default: the shipped one)")  # fmt: skip
     parser.add_argument("--object-sigma", type=float, default=None, metavar="M",
@@ -165,8 +142,7 @@ def main() -> int:
     model = load_model(args.model)
     shapes = shape_pushes(model, SHAPES, args.contacts, args.seed, options, args.world,
                           actions_per_contact=args.untrained_actions)  # fmt: skip
-    jobs = [Job(Path(sp.name).stem, sp.shot.features, p, 1000 * i + j)
-            for i, sp in enumerate(shapes) for j, p in enumerate(sp.pushes)]  # fmt: skip
+    jobs = shape_jobs(shapes, lambda sp: Path(sp.name).stem)
     long_names = {Path(s).stem for s in LONG}
     table: dict = defaultdict(lambda: defaultdict(list))
     for job, result in zip(jobs, run_jobs(predict, jobs, options, "validation", "push"),

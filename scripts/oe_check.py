@@ -26,14 +26,18 @@ from __future__ import annotations
 import argparse
 import time
 from collections import defaultdict
-from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-from validation_shapes import best_rows, write_check
+from validation_shapes import (
+    ShapeJob,
+    add_check_arguments,
+    best_d_norm,
+    best_rows,
+    shape_jobs,
+    write_check,
+)
 
-from pioneer_push_predictor.experiments import PushRecord, validation_objects
-from pioneer_push_predictor.features import SurfaceFeatures
+from pioneer_push_predictor.experiments import validation_objects
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The validation shapes: the package's (``experiments.validation_objects``) and the
@@ -45,43 +49,23 @@ SHAPES = (
 PREDICTORS = ("ro", "ro3oe")
 
 
-@dataclass(frozen=True)
-class Job:
-    """One validation push: its shape's name, the shot's features, the push, a seed."""
-
-    shape: str
-    features: SurfaceFeatures
-    push: PushRecord
-    seed: int
-
-
-def predict(job: Job) -> list[tuple[str, str, float]]:
+def predict(job: ShapeJob) -> list[tuple[str, str, float]]:
     """``(predictor, model set, best d_norm)`` of each predictor that answered."""
     from pioneer_push_predictor.config import shipped_model_path
     from pioneer_push_predictor.experiments import worker_cache
-    from pioneer_push_predictor.learning import LearningError, load_model
-    from pioneer_push_predictor.metrics import pose_errors, predicted_true_poses
-    from pioneer_push_predictor.predictors import (
-        PredictorError,
-        PredictorResources,
-        PushQuery,
-        build_predictor,
-    )
+    from pioneer_push_predictor.learning import load_model
+    from pioneer_push_predictor.predictors import PredictorResources, build_predictor
 
     model = worker_cache(("model", "default"), lambda: load_model(shipped_model_path()))
-    p = job.push
-    query = PushQuery(job.features, p.link, p.link_pose, p.action, robot_pose=p.robot_start)
     out = []
     for name in PREDICTORS:
         predictor = worker_cache(
             ("predictor", name), lambda n=name: build_predictor(n, PredictorResources(model=model))
         )
-        try:
-            pred = predictor.predict(query, np.random.default_rng(job.seed))
-        except (LearningError, PredictorError):
-            continue
-        err = pose_errors(p.object_end, predicted_true_poses(pred, p.object_start))
-        out.append((name, pred.notes.get("model_set", "flat"), float(err.d_norm[0])))
+        answer = best_d_norm(predictor, job)
+        if answer is not None:
+            pred, d = answer
+            out.append((name, pred.notes.get("model_set", "flat"), d))
     return out
 
 
@@ -91,13 +75,7 @@ def main() -> int:
     from pioneer_push_predictor.learning import load_model
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--contacts", type=int, default=5, help="contacts per link and shape")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--untrained-actions", type=int, default=0, metavar="K",
-                        help="push each contact with K actions drawn from its range")  # fmt: skip
-    parser.add_argument("--world", choices=("nominal", "perturbed"), default="nominal",
-                        help="the shots' and pushes' world")  # fmt: skip
+    add_check_arguments(parser, contacts=5)
     parser.add_argument("--env-veto", type=float, default=None, metavar="NATS",
                         help="the improved predictors' object–environment veto, not the "
                         "shipped one (predictors/learned.py: ENV_VETO; inf: none)")  # fmt: skip
@@ -112,8 +90,7 @@ def main() -> int:
     model = load_model(shipped_model_path())
     shapes = shape_pushes(model, SHAPES, args.contacts, args.seed, options, args.world,
                           actions_per_contact=args.untrained_actions)  # fmt: skip
-    jobs = [Job(sp.name, sp.shot.features, p, 1000 * i + j)
-            for i, sp in enumerate(shapes) for j, p in enumerate(sp.pushes)]  # fmt: skip
+    jobs = shape_jobs(shapes)
     table: dict = defaultdict(lambda: defaultdict(list))
     for job, result in zip(jobs, run_jobs(predict, jobs, options, "validation", "push"),
                            strict=True):  # fmt: skip

@@ -8,7 +8,9 @@ scripts/<name>.py`` puts this folder on the module path).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -46,3 +48,57 @@ def write_check(out: Path, command: str, rows: dict, minutes: float, width: int 
     for key, per in rows.items():
         cells = "  ".join(f"{c} {v['best_d_norm']:.{digits}f}" for c, v in per.items())
         print(f"{key:{width}s} n={next(iter(per.values()))['pushes']:3d}  {cells}")
+
+
+def add_check_arguments(parser, contacts: int) -> None:
+    """The options every per-shape check takes: ``--contacts`` (default ``contacts``),
+    ``--seed``, ``--workers``, ``--world``, ``--untrained-actions``."""
+    parser.add_argument("--contacts", type=int, default=contacts,
+                        help="contacts per link and shape")  # fmt: skip
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--world", choices=("nominal", "perturbed"), default="nominal",
+                        help="the shots' and pushes' world")  # fmt: skip
+    parser.add_argument("--untrained-actions", type=int, default=0, metavar="K",
+                        help="push each contact with K actions drawn from its range")  # fmt: skip
+
+
+@dataclass(frozen=True)
+class ShapeJob:
+    """One validation push: its shape's name, the shot's features, the push, a seed."""
+
+    shape: str
+    features: Any
+    push: Any
+    seed: int
+
+    def query(self):
+        """The push as a :class:`~pioneer_push_predictor.predictors.PushQuery`."""
+        from pioneer_push_predictor.predictors import PushQuery
+
+        p = self.push
+        return PushQuery(self.features, p.link, p.link_pose, p.action, robot_pose=p.robot_start)
+
+
+def shape_jobs(shapes, name=lambda sp: sp.name) -> list[ShapeJob]:
+    """A job per push of ``shapes`` (:func:`~pioneer_push_predictor.experiments.shape_pushes`),
+    named by ``name(shape)``, seeded by its place."""
+    return [ShapeJob(name(sp), sp.shot.features, p, 1000 * i + j)
+            for i, sp in enumerate(shapes) for j, p in enumerate(sp.pushes)]  # fmt: skip
+
+
+def best_d_norm(predictor, job: ShapeJob):
+    """``(prediction, its best d_norm)`` of ``predictor`` on ``job``; None when it refuses."""
+    import numpy as np
+
+    from pioneer_push_predictor.learning import LearningError
+    from pioneer_push_predictor.metrics import pose_errors, predicted_true_poses
+    from pioneer_push_predictor.predictors import PredictorError
+
+    p = job.push
+    try:
+        pred = predictor.predict(job.query(), np.random.default_rng(job.seed))
+    except (LearningError, PredictorError):
+        return None
+    err = pose_errors(p.object_end, predicted_true_poses(pred, p.object_start))
+    return pred, float(err.d_norm[0])

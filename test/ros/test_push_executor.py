@@ -62,6 +62,25 @@ class Client:
         return _wait(handle.get_result_async()).result
 
 
+def _play_odometry(node, topic: str, stop: threading.Event, seconds: float = float("inf")):
+    """A started thread publishing still odometry on ``topic`` at 20 Hz until ``stop`` is
+    set or ``seconds`` have passed."""
+    publisher = node.create_publisher(Odometry, topic, 10)
+
+    def play() -> None:
+        msg = Odometry()
+        msg.header.frame_id = "odom"
+        msg.pose.pose.orientation.w = 1.0
+        end = time.monotonic() + seconds
+        while not stop.is_set() and time.monotonic() < end:
+            publisher.publish(msg)
+            time.sleep(0.05)
+
+    player = threading.Thread(target=play)
+    player.start()
+    return player
+
+
 def _wait(future, timeout: float = TIMEOUT_S):
     return wait_future(future, timeout, "execute_push over DDS")
 
@@ -122,20 +141,8 @@ def test_watchdog_stops_the_robot_when_odom_goes_silent(ros):
     client = Client(ros)
     silent = client.result(client.send(duration=1.0))
     assert silent.status == R.ODOM_SILENT, silent.message
-    odom_pub = client.node.create_publisher(Odometry, "test_odom", 10)
     stop = threading.Event()
-
-    def play() -> None:
-        msg = Odometry()
-        msg.header.frame_id = "odom"
-        msg.pose.pose.orientation.w = 1.0
-        end = time.monotonic() + 1.0
-        while not stop.is_set() and time.monotonic() < end:
-            odom_pub.publish(msg)
-            time.sleep(0.05)
-
-    player = threading.Thread(target=play)
-    player.start()
+    player = _play_odometry(client.node, "test_odom", stop, seconds=1.0)
     time.sleep(0.3)
     handle = client.send(duration=5.0)
     try:
@@ -160,19 +167,8 @@ def test_a_push_with_nobody_on_cmd_vel_is_refused_not_driven_blind(ros, monkeypa
     _executor(ros, odom_topic="lonely_odom", cmd_vel_topic="nobody_listens", reset_service="",
               odom_timeout=LENIENT_WATCHDOG_S)  # fmt: skip
     client = Client(ros)
-    odom_pub = client.node.create_publisher(Odometry, "lonely_odom", 10)
     stop = threading.Event()
-
-    def play() -> None:
-        msg = Odometry()
-        msg.header.frame_id = "odom"
-        msg.pose.pose.orientation.w = 1.0
-        while not stop.is_set():
-            odom_pub.publish(msg)
-            time.sleep(0.05)
-
-    player = threading.Thread(target=play)
-    player.start()
+    player = _play_odometry(client.node, "lonely_odom", stop)
     try:
         time.sleep(0.3)
         result = client.result(client.send(duration=1.0))
