@@ -8,7 +8,8 @@ predictor has on the robot), once on the object's true footprint and height plac
 true pose (everything else — the tracked frame, the prior, the kernel density — as the
 predictor has it). The difference of the two rows is what the reconstruction costs; the
 true-shape row is what the ensemble's prior spread alone leaves. Prints one line per shape
-(mean d_norm over the kept predictions, and of the best one) and writes ``<world>.md``
+(mean d_norm over the kept predictions, of the best one, and of the members' mean — every
+prediction at the ensemble's centre, the hybrid's centring 1) and writes ``<world>.md``
 under ``--out``.
 
     PYTHONPATH=$PWD python scripts/reconstruction_cost.py --world perturbed --workers 2
@@ -94,10 +95,20 @@ def kept_errors(job: Job) -> dict | None:
             ens.planar, physics.settings.floor_for(ens.reconstruction.completion)
         )
         order, _, _ = kept_density(density, physics.settings.keep)
-        out[name] = (float(d[order].mean()), float(d[order[0]]))
+        out[name] = (float(d[order].mean()), float(d[order[0]]),
+                     float(pose_errors(p.object_end, _mean_pose(finals)).d_norm[0]))  # fmt: skip
         if not true_shape:
             out["completion"] = ens.reconstruction.completion.value
     return out
+
+
+def _mean_pose(poses: np.ndarray) -> np.ndarray:
+    """``(7,)`` the mean position and circular-mean yaw of upright poses ``(N, 7)``."""
+    from pioneer_push_predictor.geometry import quat_from_yaw, yaw_from_quat
+
+    yaw = yaw_from_quat(poses[:, 3:])
+    mean_yaw = float(np.arctan2(np.sin(yaw).mean(), np.cos(yaw).mean()))
+    return np.concatenate([poses[:, :3].mean(axis=0), quat_from_yaw(mean_yaw)])
 
 
 def main() -> int:
@@ -138,8 +149,8 @@ def main() -> int:
                                    "pushes", "push") if r is not None]  # fmt: skip
     lines = [
         "| shape | pushes | completions | kept: reconstruction | kept: true shape "
-        "| best: reconstruction | best: true shape |",
-        "|---|---|---|---|---|---|---|",
+        "| best: reconstruction | best: true shape | mean: reconstruction | mean: true shape |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     groups = {p: [r for r in results if r["path"] == p] for p in paths}
     groups["total"] = results
@@ -150,7 +161,7 @@ def main() -> int:
         true = np.array([r["true shape"] for r in rows])
         kinds = sorted({r["completion"] for r in rows})
         name = path if path == "total" else load_object(path).name
-        means = (rec[:, 0].mean(), true[:, 0].mean(), rec[:, 1].mean(), true[:, 1].mean())
+        means = [m for k in range(3) for m in (rec[:, k].mean(), true[:, k].mean())]
         line = (
             f"| {name} | {len(rows)} | {', '.join(kinds)} | "
             + " | ".join(f"{m:.4f}" for m in means)

@@ -42,6 +42,11 @@ Method (details and failure cases: ``docs/physics_predictor.md``):
    shape (:attr:`ReconstructionSettings.round_residual`) — has a
    :attr:`Reconstruction.radius` and becomes a cylinder (:meth:`Reconstruction.spec`): a
    polygon's facets would catch on the bumper.
+9. Any other convex footprint is cut back to the lines of its seen faces: groups of side
+   features with one normal (:attr:`ReconstructionSettings.face_min_features`), whose
+   depth noise made the traced face bulge towards the camera. A seen top is fitted
+   before the rectangle test (6) and, when its traced outline is not a regular polygon,
+   before the regular-polygon test (7); the round test (8) reads the traced outline.
 
 :meth:`Reconstruction.with_depth_scale` stretches the completed (unseen) part along the
 view, for ensembles that sample what the shot cannot tell.
@@ -187,6 +192,18 @@ class ReconstructionSettings:
     #: per-side inflation is ≈ 5 × that spread, 1–2 mm nominal, up to 9 mm in the
     #: perturbed world).
     noise_shrink: float = 5.0
+    #: Seen faces: side features whose normals agree within ``face_angle`` — at least
+    #: ``face_min_features`` of them, spanning at least ``face_min_length`` (m) — are a
+    #: face, whose line (the features' median offset, direction within ``face_turn`` of
+    #: their normals') cuts a convex footprint back by at most ``face_max_cut`` of its
+    #: area. Depth noise scatters a face's features both ways along the view, and the
+    #: closing over them keeps the outermost: a seen face bulges towards the camera.
+    #: 0 features = off.
+    face_min_features: int = 30
+    face_min_length: float = 0.05
+    face_angle: float = float(np.deg2rad(20.0))
+    face_turn: float = float(np.deg2rad(10.0))
+    face_max_cut: float = 0.15
 
     def __post_init__(self) -> None:
         if not (self.cell > 0.0 and self.closing_factor >= 0.0 and self.simplify >= 0.0):
@@ -728,6 +745,98 @@ def _convex_simplify(polygon: FloatArray, tol: float) -> FloatArray:
     return np.asarray(poly)
 
 
+def _face_lines(
+    xy: FloatArray, normals: FloatArray, s: ReconstructionSettings
+) -> list[tuple[FloatArray, float]]:
+    """``[(n (2,), c)]``: the lines ``n · p = c`` of the seen faces, from the side
+    features' ground positions ``xy`` ``(N, 2)`` and horizontal normals ``(N, 2)``: the
+    features grouped by normal direction (the densest group within
+    :attr:`~ReconstructionSettings.face_angle` first), each group of at least
+    ``face_min_features`` spanning ``face_min_length`` a line through its median offset
+    along its fitted normal."""
+    if s.face_min_features <= 0 or len(xy) < s.face_min_features:
+        return []
+    angle = np.arctan2(normals[:, 1], normals[:, 0])
+    left = np.ones(len(xy), dtype=bool)
+    lines = []
+    while left.sum() >= s.face_min_features:
+        idx = np.flatnonzero(left)
+        diff = np.abs(np.angle(np.exp(1j * (angle[idx, None] - angle[None, idx]))))
+        counts = (diff <= s.face_angle).sum(axis=1)
+        k = int(np.argmax(counts))
+        if counts[k] < s.face_min_features:
+            break
+        members = idx[diff[k] <= s.face_angle]
+        mean = np.angle(np.exp(1j * angle[members]).mean())
+        members = idx[np.abs(np.angle(np.exp(1j * (angle[idx] - mean)))) <= s.face_angle]
+        left[members] = False
+        n = np.array([np.cos(mean), np.sin(mean)])
+        pts = xy[members]
+        d = np.array([-n[1], n[0]])
+        if np.ptp(pts @ d) < s.face_min_length:
+            continue
+        o = pts @ n
+        dev = np.abs(o - np.median(o))
+        pts = pts[dev <= np.quantile(dev, 0.9)]
+        # the points' own direction, within face_turn of the normals'
+        _, _, vt = np.linalg.svd(pts - pts.mean(axis=0), full_matrices=False)
+        fit = vt[0] if vt[0] @ d >= 0.0 else -vt[0]
+        turn = float(np.clip(np.arctan2(d[0] * fit[1] - d[1] * fit[0], d @ fit),
+                             -s.face_turn, s.face_turn))  # fmt: skip
+        mean += turn
+        n = np.array([np.cos(mean), np.sin(mean)])
+        lines.append((n, float(np.median(pts @ n))))
+    return lines
+
+
+def _fitted_faces(
+    polygon: FloatArray, xy: FloatArray, normals: FloatArray, s: ReconstructionSettings
+) -> FloatArray:
+    """A convex CCW ``polygon`` cut back to its seen faces' lines (:func:`_face_lines`;
+    :attr:`~ReconstructionSettings.face_min_features`): depth noise scatters a face's
+    features both ways along the view and the closing over them keeps the outermost, so
+    a seen face bulges towards the camera. Unchanged when not convex, when no face is
+    found, or when a cut would remove more than ``face_max_cut`` of the area."""
+    if s.face_min_features <= 0 or len(polygon) < 3:
+        return polygon
+    area = signed_area(polygon)
+    try:
+        hull = _hull_polygon(polygon)
+    except ReconstructionError:
+        return polygon
+    if abs(signed_area(hull)) > 1.01 * area:  # not convex
+        return polygon
+    n_hat = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+    poly = polygon
+    for n, c in _face_lines(xy, n_hat, s):
+        cut = _clip_half_plane(poly, n, c)
+        if len(cut) >= 3 and signed_area(cut) >= (1.0 - s.face_max_cut) * signed_area(poly):
+            poly = cut
+    try:
+        check_polygon(poly)
+    except ValueError:
+        return polygon
+    return poly
+
+
+def _clip_half_plane(polygon: FloatArray, n: FloatArray, c: float) -> FloatArray:
+    """The part of a convex CCW ``polygon`` where ``n · p ≤ c`` (Sutherland–Hodgman)."""
+    out = []
+    side = polygon @ n - c
+    for i in range(len(polygon)):
+        j = (i + 1) % len(polygon)
+        if side[i] <= 0.0:
+            out.append(polygon[i])
+        if (side[i] < 0.0) != (side[j] < 0.0) and side[i] != side[j]:
+            t = side[i] / (side[i] - side[j])
+            out.append(polygon[i] + t * (polygon[j] - polygon[i]))
+    if not out:
+        return np.zeros((0, 2))
+    poly = np.asarray(out)
+    keep = np.linalg.norm(np.roll(poly, -1, axis=0) - poly, axis=1) > 1e-6
+    return poly[keep]
+
+
 def _shrunk(polygon: FloatArray, inset: float) -> FloatArray:
     """``polygon`` (CCW) scaled about its area centroid so that its area drops by about
     its perimeter × ``inset`` (m): an inward offset by ``inset``, for a shape without
@@ -855,13 +964,18 @@ def reconstruct(
             z = pos[top, 2]
             noise = 1.4826 * float(np.median(np.abs(z - np.median(z))))
             footprint = _shrunk(_outline(grid, occ, s), s.noise_shrink * noise)
+            fitted = _fitted_faces(footprint, pos[side, :2], nrm[side, :2], s)
             round_ = None
-            if (box := _rectangular_footprint(footprint, s)) is not None:
+            if (box := _rectangular_footprint(fitted, s)) is not None:
                 footprint = box
-            elif (regular := _regular_footprint(footprint, s)) is not None:
+            elif (regular := _regular_footprint(footprint, s)) is not None or (
+                regular := _regular_footprint(fitted, s)
+            ) is not None:
                 footprint = regular
             elif (round_ := _round_footprint(footprint, s)) is not None:
                 footprint = _ring(*round_)
+            else:
+                footprint = fitted
             return Reconstruction(
                 footprint, height, Completion.TOP, view, seen_far, width, spacing, n_top,
                 None if round_ is None else round_[1],
@@ -888,9 +1002,8 @@ def reconstruct(
     hull = _hull_polygon(completed)
     occ = grid.inside(hull) | seen
     occ &= ~_carved(grid, cloud, height, cam, view, s) | seen
-    return Reconstruction(
-        _outline(grid, occ, s), height, completion, view, seen_far, width, spacing, n_top
-    )
+    footprint = _fitted_faces(_outline(grid, occ, s), pos[side, :2], nrm[side, :2], s)
+    return Reconstruction(footprint, height, completion, view, seen_far, width, spacing, n_top)
 
 
 def _carved(

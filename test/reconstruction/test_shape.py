@@ -233,3 +233,64 @@ def test_an_octagon_seen_from_above_keeps_its_faces():
         assert rec.radius is None and len(rec.footprint) == sides, name
         true_area = abs(signed_area(load_object(name).outline()))
         assert rec.area == pytest.approx(true_area, rel=0.08), name
+
+
+def test_a_seen_face_is_cut_back_to_its_features_line():
+    """Side features scattered ±1 cm about a face at x = 0.1 (the outline, kept at their
+    outermost, bulges to x = 0.12): the face is cut back to within 3 mm of x = 0.1, and
+    the faces without features stay where they were."""
+    from pioneer_push_predictor.reconstruction.shape import _fitted_faces
+
+    gen = np.random.default_rng(0)
+    outline = np.array([[-0.1, -0.1], [0.11, -0.1], [0.12, 0.0], [0.11, 0.1], [-0.1, 0.1]])
+    ys = gen.uniform(-0.09, 0.09, 120)
+    xy = np.column_stack([0.1 + gen.normal(0.0, 0.01, len(ys)), ys])
+    normals = np.tile([1.0, 0.0], (len(ys), 1)) + gen.normal(0.0, 0.05, (len(ys), 2))
+    s = ReconstructionSettings(face_min_features=15)
+    fitted = _fitted_faces(outline, xy, normals, s)
+    assert fitted[:, 0].max() == pytest.approx(0.1, abs=0.003)
+    assert fitted[:, 0].min() == pytest.approx(-0.1) and np.abs(fitted[:, 1]).max() == 0.1
+    off = ReconstructionSettings(face_min_features=0)
+    assert _fitted_faces(outline, xy, normals, off) is outline
+    few = _fitted_faces(outline, xy[:10], normals[:10], s)
+    assert few is outline  # ten features are no face
+
+
+def test_seen_faces_of_a_noisy_tall_prism_fit_the_truth_better():
+    """The perturbed world's camera on the tall triangular prism (validation): with the
+    seen faces fitted the footprint overlaps the true one more, or as much where the
+    traced outline is already a regular triangle."""
+    from pioneer_push_predictor.experiments import take_shot
+    from pioneer_push_predictor.experiments.shapes import SHAPE_HEADING, SHAPE_POSE
+    from pioneer_push_predictor.geometry import yaw_from_quat
+
+    spec = load_object(f"{VALIDATION}/val_tall_triangular_prism.yaml")
+    world = World(spec, world="perturbed")
+    gen = np.random.default_rng([1, 23, 0])
+    x, y, yaw = SHAPE_POSE
+    better = 0
+    for k in range(4):
+        shot = take_shot(world, object_pose_on_ground(world, x, y, yaw + 0.5 * np.pi * k),
+                         SHAPE_HEADING, gen)  # fmt: skip
+        t = float(yaw_from_quat(shot.object_pose[3:]))
+        rot = np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]])
+        truth = spec.outline() @ rot + shot.object_pose[:2]
+        f = shot.features
+        fitted = reconstruct(f.positions, _normals(f))
+        plain = reconstruct(f.positions, _normals(f),
+                            settings=ReconstructionSettings(face_min_features=0))  # fmt: skip
+        gain = _iou(fitted.footprint, truth) - _iou(plain.footprint, truth)
+        assert gain >= 0.0, k
+        better += gain > 0.01
+    assert better >= 2
+
+
+def _iou(a, b, cell=0.002):
+    """Intersection over union of two polygons, rasterised on ``cell`` (m)."""
+    from matplotlib.path import Path
+
+    lo, hi = np.minimum(a.min(0), b.min(0)), np.maximum(a.max(0), b.max(0))
+    xs, ys = np.arange(lo[0], hi[0], cell), np.arange(lo[1], hi[1], cell)
+    grid = np.stack(np.meshgrid(xs, ys), -1).reshape(-1, 2)
+    ina, inb = Path(a).contains_points(grid), Path(b).contains_points(grid)
+    return np.count_nonzero(ina & inb) / np.count_nonzero(ina | inb)
