@@ -376,6 +376,7 @@ class MotionModelAt:
         m = self.model.m[order]
         if self.model.action_bandwidths.scaling != 0.0:
             m = pose_power(m, self._terms[1][order])
+        m = self.model.trend_corrected(order, logw[order], m, u, context)
         b = self.model.bandwidths
         weight = 1.0 if self.kind is MotionKind.ROBOT else self.model.weight_of_deficit(deficit)
         return MotionExpert(

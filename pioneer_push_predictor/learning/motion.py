@@ -43,7 +43,12 @@ from pioneer_push_predictor.density.kernels import (
 )
 from pioneer_push_predictor.features import SurfaceFeatures
 from pioneer_push_predictor.geometry import compose, inverse, relative, transform_points
-from pioneer_push_predictor.geometry.se3 import FloatArray, as_float
+from pioneer_push_predictor.geometry.se3 import (
+    FloatArray,
+    as_float,
+    quat_from_rotvec,
+    quat_to_rotvec,
+)
 from pioneer_push_predictor.learning.contact import (
     MIN_CURVATURE_SIGMA,
     ContactModel,
@@ -189,6 +194,11 @@ class MotionBandwidths:
     ``familiarity_scale`` (nats; 0 = off): object–environment experts whose contact is
     less familiar than most training contacts speak with less weight
     (:meth:`MotionModel.familiarity_weight`).
+
+    ``trend_ridge`` (0 = off; the context models only): an expert's kernel motions are
+    moved to its contact along their local linear trend in the contact's position and
+    context (:func:`transported_motions`, with this ridge), instead of being averaged
+    over the contacts the bandwidths span.
     """
 
     contact_sigma_p: float = 0.01
@@ -199,15 +209,22 @@ class MotionBandwidths:
     object_sigma: float = 0.0
     push_sigma: float = 0.0
     familiarity_scale: float = 0.0
+    trend_ridge: float = 0.0
 
     @property
     def uses_context(self) -> bool:
         return self.object_sigma > 0.0 or self.push_sigma > 0.0
 
 
+#: The ridge of the improved models' local linear trend (``MotionBandwidths.trend_ridge``),
+#: chosen on validation shapes (``scripts/extra_object_check.py``: RO+3OE's best-prediction
+#: mean d_norm over the nominal, perturbed and untrained-action pushes 0.0559 without the
+#: trend, 0.0531 at 0.3, 0.0531 at 1).
+TREND_RIDGE = 0.3
+
 #: The improved predictors' starting bandwidths (tuned on the validation set by
-#: ``pioneer-push train --validation``).
-CONTEXT_BANDWIDTHS = MotionBandwidths(object_sigma=0.01, push_sigma=0.02)
+#: ``pioneer-push train --validation``; the trend's ridge is not tuned there).
+CONTEXT_BANDWIDTHS = MotionBandwidths(object_sigma=0.01, push_sigma=0.02, trend_ridge=TREND_RIDGE)
 
 
 @dataclass(frozen=True)
@@ -423,6 +440,30 @@ class MotionModel:
         scale = self.bandwidths.familiarity_scale
         return 1.0 if scale <= 0.0 else float(np.exp(-deficit / scale))
 
+    def trend_corrected(
+        self,
+        order: np.ndarray,
+        log_w: FloatArray,
+        m: FloatArray,
+        u: ArrayLike,
+        context: ArrayLike | None,
+    ) -> FloatArray:
+        """The motions ``m`` of the kernels ``order`` (log weights ``log_w``) moved to
+        the query contact ``u`` (and ``context``) along their local linear trend
+        (:func:`transported_motions`): in the contact's position and the context, each in
+        its bandwidth."""
+        b = self.bandwidths
+        if b.trend_ridge <= 0.0 or not b.uses_context:  # the paper's models: as published
+            return m
+        q = as_float(u, 7, "contact pose").reshape(7)
+        parts = [(self.u[order, :3] - q[:3]) / b.contact_sigma_p]
+        sigma = self.context_sigma
+        if sigma is not None and context is not None and self.context is not None:
+            used = np.isfinite(sigma)
+            c = np.asarray(context, dtype=np.float64).reshape(-1)
+            parts.append((self.context[order][:, used] - c[used]) / sigma[used])
+        return transported_motions(m, log_w, np.concatenate(parts, axis=1), b.trend_ridge)
+
     def expert(
         self,
         u: ArrayLike,
@@ -442,10 +483,11 @@ class MotionModel:
         order = order[logw[order] >= logw[order[0]] - EXPERT_LOG_WEIGHT_RANGE]
         b = self.bandwidths
         weight = 1.0 if self.kind is MotionKind.ROBOT else self.weight_of_deficit(deficit)
+        m = self.trend_corrected(order, logw[order], self.m[order], u, context)
         return MotionExpert(
             as_float(h, 7, "h").reshape(7),
-            self.m[order, :3],
-            self.m[order, 3:],
+            np.ascontiguousarray(m[:, :3]),
+            np.ascontiguousarray(m[:, 3:]),
             logw[order] - logsumexp_rows(logw[order]),
             b.motion_sigma_p,
             b.motion_kappa,
@@ -518,6 +560,31 @@ class MotionExpert:
         pos = self.m_pos[index] + gen.normal(size=(n, 3)) * self.sigma_p
         quat = sample_antipodal_vmf(self.m_quat[index], self.kappa, gen)
         return self.object_motion(np.concatenate([pos, quat], axis=-1))
+
+
+def transported_motions(
+    m: FloatArray, log_w: FloatArray, dx: FloatArray, ridge: float
+) -> FloatArray:
+    """Kernel motions ``m`` ``(n, 7)`` moved to the query contact along their local
+    linear trend: ``dx`` ``(n, D)`` each kernel's contact minus the query's (in
+    bandwidths), ``log_w`` the kernels' normalised log weights at the query. The motions
+    (position and rotation vector) are regressed on ``dx`` by weighted ridge least squares
+    (``ridge`` in the units of the weighted covariance of ``dx``), and each kernel gives up
+    the part its contact's offset explains: a kernel regression's first-order smoothing
+    bias (Nadaraya–Watson → local linear). Unchanged when ``ridge`` ≤ 0 or fewer kernels
+    than dimensions."""
+    n, d = dx.shape
+    if ridge <= 0.0 or n <= d + 1:
+        return m
+    w = np.exp(log_w - log_w.max())
+    w /= w.sum()
+    y = np.concatenate([m[:, :3], quat_to_rotvec(m[:, 3:])], axis=1)
+    xc = dx - w @ dx
+    yc = y - w @ y
+    a = xc.T @ (w[:, None] * xc) + ridge * np.eye(d)
+    slope = np.linalg.solve(a, xc.T @ (w[:, None] * yc))
+    y = y - dx @ slope
+    return np.concatenate([y[:, :3], quat_from_rotvec(y[:, 3:])], axis=1)
 
 
 def with_extra_kernels(model: MotionModel | None, extra: MotionModel) -> MotionModel:

@@ -196,14 +196,17 @@ class ReconstructionSettings:
     #: ``face_min_features`` of them, spanning at least ``face_min_length`` (m) — are a
     #: face, whose line (the features' median offset, direction within ``face_turn`` of
     #: their normals') cuts a convex footprint back by at most ``face_max_cut`` of its
-    #: area. Depth noise scatters a face's features both ways along the view, and the
-    #: closing over them keeps the outermost: a seen face bulges towards the camera.
+    #: area and ``face_max_depth`` (m) deep. Depth noise scatters a face's features both
+    #: ways along the view, and the closing over them keeps the outermost: a seen face
+    #: bulges towards the camera by a centimetre or two; a line deeper inside the hull is
+    #: not a bulge (a notch's face, when the footprint fell back to its hull).
     #: 0 features = off.
     face_min_features: int = 30
     face_min_length: float = 0.05
     face_angle: float = float(np.deg2rad(20.0))
     face_turn: float = float(np.deg2rad(10.0))
     face_max_cut: float = 0.15
+    face_max_depth: float = 0.025
 
     def __post_init__(self) -> None:
         if not (self.cell > 0.0 and self.closing_factor >= 0.0 and self.simplify >= 0.0):
@@ -796,7 +799,8 @@ def _fitted_faces(
     :attr:`~ReconstructionSettings.face_min_features`): depth noise scatters a face's
     features both ways along the view and the closing over them keeps the outermost, so
     a seen face bulges towards the camera. Unchanged when not convex, when no face is
-    found, or when a cut would remove more than ``face_max_cut`` of the area."""
+    found, or when a cut would remove more than ``face_max_cut`` of the area or reach
+    deeper than ``face_max_depth``."""
     if s.face_min_features <= 0 or len(polygon) < 3:
         return polygon
     area = signed_area(polygon)
@@ -809,6 +813,8 @@ def _fitted_faces(
     n_hat = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
     poly = polygon
     for n, c in _face_lines(xy, n_hat, s):
+        if float(np.max(poly @ n)) - c > s.face_max_depth:
+            continue  # not a bulge: a face inside the hull (a notch's), or a stray group
         cut = _clip_half_plane(poly, n, c)
         if len(cut) >= 3 and signed_area(cut) >= (1.0 - s.face_max_cut) * signed_area(poly):
             poly = cut

@@ -85,3 +85,25 @@ def test_motion_models_condition_on_the_contact_models_curvature_bandwidth(synth
     for mm in model.motion_models:
         source = model.contact_models[mm.link] if mm.kind == "robot" else model.environment_model
         np.testing.assert_allclose(mm.sigma_r, mm.bandwidths.curvature_factor * source.sigma_r)
+
+
+def test_transported_motions_remove_a_linear_trend_and_leave_the_rest():
+    """Kernel motions that grow linearly with their contact's offset from the query are
+    moved to what they would be at the query: their spread about the trend remains, the
+    trend is gone; with ridge 0 (off) they are returned as they are."""
+    from pioneer_push_predictor.geometry.se3 import quat_from_rotvec, quat_to_rotvec
+    from pioneer_push_predictor.learning.motion import transported_motions
+
+    gen = np.random.default_rng(0)
+    n = 200
+    dx = gen.normal(size=(n, 2))
+    yaw = 0.1 + 0.05 * dx[:, 0] + gen.normal(0.0, 0.002, n)
+    pos = np.column_stack([0.2 + 0.03 * dx[:, 1], 0.01 * dx[:, 0], np.zeros(n)])
+    pos += gen.normal(0.0, 0.001, (n, 3))
+    m = np.column_stack([pos, quat_from_rotvec(np.column_stack([0 * yaw, 0 * yaw, yaw]))])
+    log_w = np.full(n, -np.log(n))
+    out = transported_motions(m, log_w, dx, ridge=1e-3)
+    assert np.std(out[:, 0]) < 0.002 and np.mean(out[:, 0]) == pytest.approx(0.2, abs=1e-3)
+    assert np.std(out[:, 1]) < 0.002
+    assert np.std(quat_to_rotvec(out[:, 3:])[:, 2]) < 0.003
+    assert transported_motions(m, log_w, dx, ridge=0.0) is m
