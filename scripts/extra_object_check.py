@@ -10,8 +10,9 @@ the long box was added), and reports the best prediction's mean d_norm per shape
 validation data is used. Writes ``summary.json`` under ``--out``. ``--untrained-actions K``
 pushes each contact with ``K`` actions drawn from its link's range instead (the
 action-conditioned models answer); ``--model`` scores another model file, ``--object-sigma``
-and ``--push-sigma`` other context bandwidths, ``--extra-weight`` another weight of the extra
-object's kernels.
+and ``--push-sigma`` other context bandwidths, ``--trend-ridge`` another ridge of the
+experts' local trend (0: none), ``--extra-weight`` another weight of the extra object's
+kernels.
 
     PYTHONPATH=$PWD python scripts/extra_object_check.py --workers 2
     PYTHONPATH=$PWD python scripts/extra_object_check.py --workers 2 --world perturbed \\
@@ -51,7 +52,8 @@ MODELS = ("shipped", "primary")
 
 
 #: The model file scored (``--model``) and the context bandwidths' replacements
-#: (``--object-sigma``, ``--push-sigma``); read by the workers when they build their models.
+#: (``--object-sigma``, ``--push-sigma``, ``--trend-ridge``); read by the workers when they
+#: build their models.
 MODEL_PATH: list[str] = []
 CONTEXT: dict[str, float] = {}
 #: ``--extra-weight``: the extra object's kernels' weight relative to the primary's (1:
@@ -127,6 +129,8 @@ def main() -> int:
                         "model's (m)")  # fmt: skip
     parser.add_argument("--push-sigma", type=float, default=None, metavar="M",
                         help="the link position's context bandwidth instead (m)")  # fmt: skip
+    parser.add_argument("--trend-ridge", type=float, default=None, metavar="R",
+                        help="the experts' local-trend ridge instead (0: off)")  # fmt: skip
     parser.add_argument("--extra-weight", type=float, default=None, metavar="W",
                         help="weigh the extra object's kernels W times a primary one")  # fmt: skip
     parser.add_argument("--out", type=Path, default=ROOT / "results/extra_object_check/nominal")
@@ -134,7 +138,7 @@ def main() -> int:
     if args.extra_weight is not None:
         EXTRA_WEIGHT.append(args.extra_weight)
     MODEL_PATH.append(str(args.model))
-    for key in ("object_sigma", "push_sigma"):
+    for key in ("object_sigma", "push_sigma", "trend_ridge"):
         if getattr(args, key) is not None:
             CONTEXT[key] = getattr(args, key)
     t0 = time.perf_counter()
