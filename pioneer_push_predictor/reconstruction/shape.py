@@ -764,12 +764,11 @@ def _face_lines(
     lines = []
     while left.sum() >= s.face_min_features:
         idx = np.flatnonzero(left)
-        diff = np.abs(np.angle(np.exp(1j * (angle[idx, None] - angle[None, idx]))))
-        counts = (diff <= s.face_angle).sum(axis=1)
-        k = int(np.argmax(counts))
+        counts = _window_counts(angle[idx], s.face_angle)
+        k = int(np.argmax(counts))  # the first of the densest, in feature order
         if counts[k] < s.face_min_features:
             break
-        members = idx[diff[k] <= s.face_angle]
+        members = idx[np.abs(np.angle(np.exp(1j * (angle[idx] - angle[idx[k]])))) <= s.face_angle]
         mean = np.angle(np.exp(1j * angle[members]).mean())
         members = idx[np.abs(np.angle(np.exp(1j * (angle[idx] - mean)))) <= s.face_angle]
         left[members] = False
@@ -790,6 +789,19 @@ def _face_lines(
         n = np.array([np.cos(mean), np.sin(mean)])
         lines.append((n, float(np.median(pts @ n))))
     return lines
+
+
+def _window_counts(angle: FloatArray, half: float) -> np.ndarray:
+    """For each of ``angle`` (rad), how many of them lie within ``half`` of it on the
+    circle (itself included), in O(N log N)."""
+    order = np.argsort(angle, kind="stable")
+    a = angle[order]
+    ext = np.concatenate([a - 2.0 * np.pi, a, a + 2.0 * np.pi])
+    hi = np.searchsorted(ext, a + half, side="right")
+    lo = np.searchsorted(ext, a - half, side="left")
+    counts = np.empty(len(a), dtype=np.int64)
+    counts[order] = np.minimum(hi - lo, len(a))
+    return counts
 
 
 def _fitted_faces(
