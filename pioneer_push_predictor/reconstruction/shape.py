@@ -63,7 +63,7 @@ from numpy.typing import ArrayLike
 from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
-from pioneer_push_predictor.geometry import make_pose, quat_from_yaw
+from pioneer_push_predictor.geometry import make_pose, quat_from_yaw, wrap_angle
 from pioneer_push_predictor.geometry.se3 import FloatArray
 from pioneer_push_predictor.reconstruction.errors import ReconstructionError
 from pioneer_push_predictor.sim.objects import (
@@ -768,9 +768,9 @@ def _face_lines(
         k = int(np.argmax(counts))  # the first of the densest, in feature order
         if counts[k] < s.face_min_features:
             break
-        members = idx[np.abs(np.angle(np.exp(1j * (angle[idx] - angle[idx[k]])))) <= s.face_angle]
+        members = idx[np.abs(wrap_angle(angle[idx] - angle[idx[k]])) <= s.face_angle]
         mean = np.angle(np.exp(1j * angle[members]).mean())
-        members = idx[np.abs(np.angle(np.exp(1j * (angle[idx] - mean)))) <= s.face_angle]
+        members = idx[np.abs(wrap_angle(angle[idx] - mean)) <= s.face_angle]
         left[members] = False
         n = np.array([np.cos(mean), np.sin(mean)])
         pts = xy[members]
@@ -822,9 +822,8 @@ def _fitted_faces(
         return polygon
     if abs(signed_area(hull)) > 1.01 * area:  # not convex
         return polygon
-    n_hat = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
     poly = polygon
-    for n, c in _face_lines(xy, n_hat, s):
+    for n, c in _face_lines(xy, normals, s):
         if float(np.max(poly @ n)) - c > s.face_max_depth:
             continue  # not a bulge: a face inside the hull (a notch's), or a stray group
         cut = _clip_half_plane(poly, n, c)
