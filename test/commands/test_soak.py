@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -39,7 +40,7 @@ def test_a_short_soak_reports_every_measure(tmp_path):
     )
     report = json.loads((out / "soak.json").read_text())
     assert done.returncode == (0 if not report["misses"] else 1), done.stdout + done.stderr
-    assert report["misses"] == [], report["misses"]
+    assert report["misses"] == [], _what_went_wrong(report, out / "nodes.log")
     assert report["targets"]["min_predict_calls"] == 3
     assert report["predict_push"]["failed"] == 0
     assert report["predict_push"]["total"] >= 3 and report["pushes"]["ok"] >= 1
@@ -51,3 +52,13 @@ def test_a_short_soak_reports_every_measure(tmp_path):
     assert abs(report["drift"]) < 0.01
     assert (out / "soak.md").read_text().startswith("# Soak")
     assert (out / "nodes.log").stat().st_size > 0
+
+
+def _what_went_wrong(report: dict, log: Path) -> str:
+    """The misses, every failed call's reason and the nodes' warnings and errors: a soak
+    that fails once in a loaded CI run must say why without a rerun."""
+    failures = [f for key in ("predict_push", "resets", "pushes") for f in report[key]["failures"]]
+    lines = log.read_text(errors="replace").splitlines() if log.is_file() else []
+    noisy = [line for line in lines if "[WARN]" in line or "[ERROR]" in line]
+    return "\n".join([f"misses: {report['misses']}", "failures:", *failures,
+                      "warnings and errors of the nodes (last 40):", *noisy[-40:]])  # fmt: skip
