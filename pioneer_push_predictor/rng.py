@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 
 #: A seed, a generator, or None (fresh entropy). Normalise once with :func:`as_generator`.
@@ -16,3 +18,9 @@ def as_generator(rng: RngLike) -> np.random.Generator:
         return np.random.default_rng(rng)
     msg = f"rng must be a numpy Generator, an int seed or None, got {type(rng).__name__}"
     raise TypeError(msg)
+
+
+def name_seed(name: str) -> int:
+    """A seed word for ``name`` (CRC-32 of its UTF-8 bytes): the same on every machine and
+    run, so a seed built from names does not depend on where the name stands in a list."""
+    return zlib.crc32(name.encode("utf-8"))

@@ -32,7 +32,9 @@ predictions' spread (:func:`~pioneer_push_predictor.metrics.coverage`).
 Every prediction is turned into a prediction of the true object frame
 (:func:`~pioneer_push_predictor.metrics.predicted_true_poses`) and scored
 against the simulated final pose. Each (push, predictor) has its own seed, so the numbers
-do not depend on how the jobs are run (:class:`~pioneer_push_predictor.experiments.RunOptions`).
+do not depend on how the jobs are run (:class:`~pioneer_push_predictor.experiments.RunOptions`)
+nor on the other predictors and models of the run: the seed holds the predictor's and the
+model file's names, not their places in the lists.
 """
 
 from __future__ import annotations
@@ -91,6 +93,7 @@ from pioneer_push_predictor.predictors import (
     predictor_names,
     predictor_spec,
 )
+from pioneer_push_predictor.rng import name_seed
 from pioneer_push_predictor.sim import World, load_object
 from pioneer_push_predictor.sim.errors import SimError
 from pioneer_push_predictor.sim.hidden import (
@@ -460,7 +463,7 @@ def prediction_jobs(
     for oi, op in enumerate(objects):
         for members in prediction_groups(op.pushes, settings.share_repeats):
             pi = members[0][0]
-            for ki, predictor in enumerate(settings.predictors):
+            for predictor in settings.predictors:
                 needs = predictor_spec(predictor).needs
                 every = settings.every_model is None or predictor in settings.every_model
                 if Needs.CURVED_MODEL in needs or (Needs.MODEL in needs and not every):
@@ -469,7 +472,7 @@ def prediction_jobs(
                     paths = list(model_paths)
                 else:
                     paths = [""]
-                for mi, path in enumerate(paths):
+                for path in paths:
                     jobs.append(
                         PredictionJob(
                             op.name,
@@ -480,7 +483,14 @@ def prediction_jobs(
                             path,
                             settings.curved_model if Needs.CURVED_MODEL in needs else "",
                             settings.budget,
-                            (settings.seed, 7, oi, pi, ki, mi),
+                            (
+                                settings.seed,
+                                7,
+                                oi,
+                                pi,
+                                name_seed(predictor),
+                                name_seed(Path(path).name),
+                            ),
                             _pair(settings.friction_range),
                             settings.world,
                         )

@@ -51,3 +51,19 @@ def test_flat_curved_rows_record_the_model_set(tiny_model):
     )
     _, outcomes = evaluate(settings)
     assert outcomes and all(o.model_set in ("flat", "curved") for o in outcomes)
+
+
+def test_a_predictors_row_does_not_depend_on_the_other_predictors(tiny_model):
+    """Its search is seeded by its name, not its place in the list: ``--predictors ro3oe``
+    gives the row a study with every predictor gives (they once differed by up to 4 %)."""
+
+    def ro3oe(predictors):
+        settings = EvaluationSettings(
+            objects=("cuboid",), predictors=predictors, links=("front",), query_poses=2,
+            repeats=1, models=(str(tiny_model),), linear_only=True,
+        )  # fmt: skip
+        _, outcomes = evaluate(settings)
+        return [o.d_norm.tolist() for o in outcomes if o.predictor == "ro3oe"]
+
+    alone, behind = ro3oe(("ro3oe",)), ro3oe(("baseline", "ro", "ro3oe"))
+    assert alone and alone == behind
