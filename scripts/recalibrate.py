@@ -52,6 +52,9 @@ def main() -> int:
     parser.add_argument("--tune-pushes", type=int, default=120, help="as `train`'s flag")
     parser.add_argument("--shape-contacts", type=int, default=4, help="as `train`'s flag")
     parser.add_argument("--seed", type=int, default=0, help="as `train`'s flag")
+    parser.add_argument("--shapes", choices=("package", "all"), default="package",
+                        help="validation shapes of the shape pushes: the package's (as "
+                        "`train`) or all, with examples/validation_objects")  # fmt: skip
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--actions", action="store_true",
                         help="fit the widening at untrained actions instead")  # fmt: skip
@@ -88,7 +91,11 @@ def main() -> int:
         if not args.validation.exists():
             parser.error(f"no validation set at {args.validation} (make it with `make model`)")
         shapes = shape_pushes(
-            model, contacts_per_link=args.shape_contacts, seed=args.seed, options=options
+            model,
+            _shapes(args.shapes),
+            contacts_per_link=args.shape_contacts,
+            seed=args.seed,
+            options=options,
         )
         tuned, record = recalibrate_model(
             model, load_push_set(args.validation), args.tune_pushes, args.seed, options, shapes,
@@ -107,6 +114,17 @@ def main() -> int:
     _update_json(out.with_name(out.stem + ".tuning.json"), tuning_update)
     print(json.dumps({**summary, "seconds": round(time.perf_counter() - t0, 1)}, indent=2))
     return 0
+
+
+def _shapes(which: str) -> list[str] | None:
+    """The validation shapes of the shape pushes: None for the package's (``train``'s
+    default), else those and ``examples/validation_objects`` (never a test object)."""
+    if which == "package":
+        return None
+    from pioneer_push_predictor.experiments import validation_objects
+
+    examples = sorted(str(p) for p in (ROOT / "examples/validation_objects").glob("*.yaml"))
+    return [*(str(p) for p in validation_objects()), *examples]
 
 
 def _update_json(path: Path, update: dict) -> None:

@@ -1,0 +1,110 @@
+"""Does fitting the density calibration on more validation shapes calibrate unseen shapes
+better? A held-out check, on validation shapes only.
+
+One draw of the calibration's pushes (the validation set's cube pushes and
+``--shape-contacts`` contacts per link on every validation shape: the package's four and
+``examples/validation_objects``), predicted by the shipped model's improved RO+3OE
+(``--predictor ro``: RO) with the raw Laplace covariances. The examples' shapes are split
+into two halves (alternately, by name); for each half the calibration is fitted twice and
+scored on the *other* half, shapes neither fit saw:
+
+- ``package``: on the cube pushes and the package's shapes (how ``train`` fits it);
+- ``package+half``: on those and the half's shapes.
+
+Writes ``shapes_check.json`` (RO: ``shapes_check_ro.json``) under ``--out``: per fold and
+fit, the calibration and mean NLL, cover50 and cover90 on the held-out half, in total and
+per shape.
+
+    PYTHONPATH=$PWD python scripts/calibration_shapes_check.py --seed 1 --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+from calibration_check import fit, score
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def main() -> int:
+    from pioneer_push_predictor.config import shipped_model_path
+    from pioneer_push_predictor.experiments import (
+        RunOptions,
+        load_push_set,
+        shape_pushes,
+        validation_objects,
+    )
+    from pioneer_push_predictor.learning import load_model
+    from pioneer_push_predictor.training.tune import _validation_run
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--shape-contacts", type=int, default=4)
+    parser.add_argument("--pushes", type=int, default=120, help="validation-set pushes")
+    parser.add_argument("--validation", type=Path,
+                        default=ROOT / "build/datasets/validation_set.npz")  # fmt: skip
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--predictor", choices=("ro3oe", "ro"), default="ro3oe")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "calibration")
+    args = parser.parse_args()
+    t0 = time.perf_counter()
+    options = RunOptions(workers=args.workers)
+    model = load_model(shipped_model_path())
+    package = [str(p) for p in validation_objects()]
+    examples = sorted(str(p) for p in (ROOT / "examples/validation_objects").glob("*.yaml"))
+    shapes = shape_pushes(model, [*package, *examples], args.shape_contacts, args.seed, options)
+    ctx = model.settings.motion.context_bandwidths
+    with _validation_run(model, load_push_set(args.validation), args.pushes, args.seed,
+                         options, shapes) as val:  # fmt: skip
+        results = [("validation_cube", r) for r in val.results(ctx, args.predictor)]
+        names = [sp.name for sp in shapes for _ in sp.pushes]
+        results += list(zip(names, val.shape_results(ctx, args.predictor), strict=True))
+    rows = [{"group": Path(g).stem, "truth": r.truth, "means": r.means,
+             "ll": r.log_likelihoods, "laplace": r.laplace, "deficit": r.deficit}
+            for g, r in results if r.d_norm is not None]  # fmt: skip
+    stems = [Path(e).stem for e in examples]
+    halves = (stems[0::2], stems[1::2])
+    base = [r for r in rows if r["group"] not in stems]
+    out: dict = {
+        "command": "PYTHONPATH=$PWD python scripts/calibration_shapes_check.py "
+        f"--seed {args.seed} --shape-contacts {args.shape_contacts} --pushes {args.pushes} "
+        f"--workers {args.workers} --predictor {args.predictor}",
+        "halves": [list(h) for h in halves],
+        "folds": [],
+    }
+    for k, half in enumerate(halves):
+        held = [r for r in rows if r["group"] in halves[1 - k]]
+        fold: dict = {"fitted_with": list(half), "scored_on": list(halves[1 - k])}
+        extended = base + [r for r in rows if r["group"] in half]
+        for name, fitted_on in (("package", base), ("package+half", extended)):
+            cal = fit(fitted_on, familiarity=True, tails=True)
+            fold[name] = {
+                "calibration": asdict(cal),
+                "fitted_pushes": len(fitted_on),
+                "held_out": score(held, cal),
+                "per_shape": {
+                    g: score([r for r in held if r["group"] == g], cal) for g in halves[1 - k]
+                },
+            }
+        out["folds"].append(fold)
+    out["minutes"] = round((time.perf_counter() - t0) / 60.0, 1)
+    args.out.mkdir(parents=True, exist_ok=True)
+    name = "shapes_check.json" if args.predictor == "ro3oe" else "shapes_check_ro.json"
+    (args.out / name).write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
+    for fold in out["folds"]:
+        print(f"scored on {', '.join(fold['scored_on'])}:")
+        for name in ("package", "package+half"):
+            t = fold[name]["held_out"]
+            low = min(v["cover90"] for v in fold[name]["per_shape"].values())
+            print(f"  {name:13s} nll {t['nll']:.2f} cover50 {t['cover50']:.2f} cover90 "
+                  f"{t['cover90']:.2f} (lowest shape {low:.2f})")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
