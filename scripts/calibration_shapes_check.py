@@ -11,11 +11,16 @@ scored on the *other* half, shapes neither fit saw:
 - ``package``: on the cube pushes and the package's shapes (how ``train`` fits it);
 - ``package+half``: on those and the half's shapes.
 
+With ``--fit-seed S`` the two fits (the package's shapes alone, and every shape) are also
+made on a second draw (seed ``S``) and scored on every group of the first: the cube's
+validation pushes, the package's shapes and the examples' (``across_draws``), which
+shows what the wider fit costs where the contacts are familiar.
+
 Writes ``shapes_check.json`` (RO: ``shapes_check_ro.json``) under ``--out``: per fold and
 fit, the calibration and mean NLL, cover50 and cover90 on the held-out half, in total and
 per shape.
 
-    PYTHONPATH=$PWD python scripts/calibration_shapes_check.py --seed 1 --workers 2
+    PYTHONPATH=$PWD python scripts/calibration_shapes_check.py --seed 1 --fit-seed 0 --workers 2
 """
 
 from __future__ import annotations
@@ -31,19 +36,32 @@ from calibration_check import fit, score
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def draw(model, shapes: list[str], args, seed: int, options) -> list[dict]:
+    """One draw of the calibration's pushes (seed ``seed``) as the fit takes them."""
+    from pioneer_push_predictor.experiments import load_push_set, shape_pushes
+    from pioneer_push_predictor.training.tune import _validation_run
+
+    pushes = shape_pushes(model, shapes, args.shape_contacts, seed, options)
+    ctx = model.settings.motion.context_bandwidths
+    with _validation_run(model, load_push_set(args.validation), args.pushes, seed,
+                         options, pushes) as val:  # fmt: skip
+        results = [("validation_cube", r) for r in val.results(ctx, args.predictor)]
+        names = [sp.name for sp in pushes for _ in sp.pushes]
+        results += list(zip(names, val.shape_results(ctx, args.predictor), strict=True))
+    return [{"group": Path(g).stem, "truth": r.truth, "means": r.means,
+             "ll": r.log_likelihoods, "laplace": r.laplace, "deficit": r.deficit}
+            for g, r in results if r.d_norm is not None]  # fmt: skip
+
+
 def main() -> int:
     from pioneer_push_predictor.config import shipped_model_path
-    from pioneer_push_predictor.experiments import (
-        RunOptions,
-        load_push_set,
-        shape_pushes,
-        validation_objects,
-    )
+    from pioneer_push_predictor.experiments import RunOptions, validation_objects
     from pioneer_push_predictor.learning import load_model
-    from pioneer_push_predictor.training.tune import _validation_run
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--fit-seed", type=int, default=None,
+                        help="also fit on a draw of this seed, scored on every group")  # fmt: skip
     parser.add_argument("--shape-contacts", type=int, default=4)
     parser.add_argument("--pushes", type=int, default=120, help="validation-set pushes")
     parser.add_argument("--validation", type=Path,
@@ -57,23 +75,15 @@ def main() -> int:
     model = load_model(shipped_model_path())
     package = [str(p) for p in validation_objects()]
     examples = sorted(str(p) for p in (ROOT / "examples/validation_objects").glob("*.yaml"))
-    shapes = shape_pushes(model, [*package, *examples], args.shape_contacts, args.seed, options)
-    ctx = model.settings.motion.context_bandwidths
-    with _validation_run(model, load_push_set(args.validation), args.pushes, args.seed,
-                         options, shapes) as val:  # fmt: skip
-        results = [("validation_cube", r) for r in val.results(ctx, args.predictor)]
-        names = [sp.name for sp in shapes for _ in sp.pushes]
-        results += list(zip(names, val.shape_results(ctx, args.predictor), strict=True))
-    rows = [{"group": Path(g).stem, "truth": r.truth, "means": r.means,
-             "ll": r.log_likelihoods, "laplace": r.laplace, "deficit": r.deficit}
-            for g, r in results if r.d_norm is not None]  # fmt: skip
+    rows = draw(model, [*package, *examples], args, args.seed, options)
     stems = [Path(e).stem for e in examples]
     halves = (stems[0::2], stems[1::2])
     base = [r for r in rows if r["group"] not in stems]
     out: dict = {
         "command": "PYTHONPATH=$PWD python scripts/calibration_shapes_check.py "
         f"--seed {args.seed} --shape-contacts {args.shape_contacts} --pushes {args.pushes} "
-        f"--workers {args.workers} --predictor {args.predictor}",
+        f"--workers {args.workers} --predictor {args.predictor}"
+        + (f" --fit-seed {args.fit_seed}" if args.fit_seed is not None else ""),
         "halves": [list(h) for h in halves],
         "folds": [],
     }
@@ -92,6 +102,22 @@ def main() -> int:
                 },
             }
         out["folds"].append(fold)
+    if args.fit_seed is not None:
+        other = draw(model, [*package, *examples], args, args.fit_seed, options)
+        package_stems = {Path(p).stem for p in package}
+
+        def group(r: dict) -> str:
+            if r["group"] == "validation_cube":
+                return "cube"
+            return "package" if r["group"] in package_stems else "examples"
+
+        fits = {"package": [r for r in other if group(r) != "examples"], "all": other}
+        out["across_draws"] = {
+            name: {g: score([r for r in rows if group(r) == g], cal)
+                   for g in ("cube", "package", "examples")}
+            for name, fitted in fits.items()
+            for cal in [fit(fitted, familiarity=True, tails=True)]
+        }  # fmt: skip
     out["minutes"] = round((time.perf_counter() - t0) / 60.0, 1)
     args.out.mkdir(parents=True, exist_ok=True)
     name = "shapes_check.json" if args.predictor == "ro3oe" else "shapes_check_ro.json"
@@ -103,6 +129,10 @@ def main() -> int:
             low = min(v["cover90"] for v in fold[name]["per_shape"].values())
             print(f"  {name:13s} nll {t['nll']:.2f} cover50 {t['cover50']:.2f} cover90 "
                   f"{t['cover90']:.2f} (lowest shape {low:.2f})")  # fmt: skip
+    for name, groups in out.get("across_draws", {}).items():
+        cells = "; ".join(f"{g} cover90 {v['cover90']:.2f} nll {v['nll']:.2f}"
+                          for g, v in groups.items())  # fmt: skip
+        print(f"fitted on seed {args.fit_seed}, {name}: {cells}")
     return 0
 
 
