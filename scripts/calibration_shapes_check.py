@@ -32,6 +32,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from calibration_check import fit, score
+from validation_shapes import example_validation_objects
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -74,7 +75,7 @@ def main() -> int:
     options = RunOptions(workers=args.workers)
     model = load_model(shipped_model_path())
     package = [str(p) for p in validation_objects()]
-    examples = sorted(str(p) for p in (ROOT / "examples/validation_objects").glob("*.yaml"))
+    examples = example_validation_objects()
     rows = draw(model, [*package, *examples], args, args.seed, options)
     stems = [Path(e).stem for e in examples]
     halves = (stems[0::2], stems[1::2])

@@ -121,10 +121,11 @@ def _shapes(which: str) -> list[str] | None:
     default), else those and ``examples/validation_objects`` (never a test object)."""
     if which == "package":
         return None
+    from validation_shapes import example_validation_objects
+
     from pioneer_push_predictor.experiments import validation_objects
 
-    examples = sorted(str(p) for p in (ROOT / "examples/validation_objects").glob("*.yaml"))
-    return [*(str(p) for p in validation_objects()), *examples]
+    return [*(str(p) for p in validation_objects()), *example_validation_objects()]
 
 
 def _update_json(path: Path, update: dict) -> None:

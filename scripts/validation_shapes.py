@@ -23,8 +23,13 @@ def validation_shapes() -> tuple[str, ...]:
         "training_cube",
         "training_cylinder",
         *(str(p) for p in validation_objects()),
-        *sorted(str(p) for p in (ROOT / "examples/validation_objects").glob("*.yaml")),
+        *example_validation_objects(),
     )
+
+
+def example_validation_objects() -> list[str]:
+    """The object files of ``examples/validation_objects``, sorted (never a test object)."""
+    return sorted(str(p) for p in (ROOT / "examples/validation_objects").glob("*.yaml"))
 
 
 def best_rows(table: dict) -> dict:
