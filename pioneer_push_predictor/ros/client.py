@@ -642,20 +642,29 @@ class ChainClient:
             message=result.message,
         )
 
-    def hold(self, twist: Sequence[float], duration: float, rate: float = HOLD_RATE_HZ) -> None:
+    def hold(
+        self, twist: Sequence[float], duration: float, rate: float = HOLD_RATE_HZ
+    ) -> tuple[float, float]:
         """Publish ``twist`` ``(vx, wz)`` on ``cmd_vel`` at ``rate`` Hz for ``duration`` s
-        (wall clock), then a zero twist."""
+        (wall clock), then a zero twist; the node's clock (s) right after the first twist
+        and right after the zero one went out: the window the robot was commanded, which
+        on a busy machine can start later than the call."""
         if self._cmd is None:
             raise ValueError("this client was made without cmd_vel=True")
         msg = Twist()
         msg.linear.x, msg.angular.z = float(twist[0]), float(twist[1])
         period = 1.0 / rate
         start = time.monotonic()
+        first = math.nan
         for k in range(round(duration * rate)):
             time.sleep(max(0.0, start + k * period - time.monotonic()))
             self._cmd.publish(msg)
+            if k == 0:
+                first = self.now()
         time.sleep(max(0.0, start + duration - time.monotonic()))
         self._cmd.publish(Twist())
+        last = self.now()
+        return (last if math.isnan(first) else first), last
 
 
 # ------------------------------------------------------------------ answers as text

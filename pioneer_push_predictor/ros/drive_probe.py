@@ -158,10 +158,11 @@ class DriveProbe:
             del self._odom[:]
         self._wait(lambda: len(self._odom) > 0, TIMEOUT_S, "odometry after the reset")
         start_wall = time.monotonic()
-        start_stamp = self.client.now()
-        self.client.hold((float(speed), 0.0), duration, rate_hz)
+        # The window from the first twist to the zero one as they went out: when this
+        # process is held up before its first publish, the robot is commanded that much
+        # later, and the driver is not to blame for the shorter push.
+        start_stamp, stop_stamp = self.client.hold((float(speed), 0.0), duration, rate_hz)
         stop_wall = time.monotonic()
-        stop_stamp = self.client.now()
         commanded = stop_stamp - start_stamp
         self._wait_rest(stop_wall)
         with self._lock:
