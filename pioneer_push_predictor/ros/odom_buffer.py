@@ -66,11 +66,15 @@ class OdomBuffer:
             self._changed.notify_all()
 
     def wait_for(self, stamp: float, timeout: float) -> bool:
-        """Block up to ``timeout`` s until a pose at or after ``stamp − tolerance`` arrived."""
+        """Block up to ``timeout`` s until a pose at or after ``stamp`` arrived (as tf waits
+        for a transform instead of extrapolating); False when none came, and
+        :meth:`lookup` then holds the newest pose within ``tolerance``. Waiting only for
+        ``stamp − tolerance`` let a shot taken right after the fake driver's reset be
+        placed with the robot's pose from before it: the old pose was the newest for a
+        moment, within the tolerance, while the new one was still on its way."""
         with self._changed:
             return self._changed.wait_for(
-                lambda: bool(self._stamps) and self._stamps[-1] >= stamp - self.tolerance,
-                timeout,
+                lambda: bool(self._stamps) and self._stamps[-1] >= stamp, timeout
             )
 
     def lookup(self, stamp: float) -> FloatArray:

@@ -62,3 +62,18 @@ def test_interpolate_pose_ends():
     a, b = pose_from_se2([0.0, 0.0, 0.0]), pose_from_se2([1.0, 1.0, 1.0])
     np.testing.assert_allclose(interpolate_pose(a, b, 0.0), a, atol=1e-12)
     np.testing.assert_allclose(interpolate_pose(a, b, 1.0), b, atol=1e-12)
+
+
+def test_wait_for_waits_for_the_stamp_itself_not_the_tolerance():
+    """A shot stamped at a jump (the fake driver's reset) must get the pose after it: the
+    buffer's newest pose, from before the jump, lies within the tolerance, but waiting
+    returns only once the pose at the shot's stamp is in."""
+    buf = OdomBuffer(tolerance=0.15)
+    buf.add(9.9, pose_from_se2([0.0, 0.0, 0.0]))  # the old world's last pose
+    timer = threading.Timer(0.05, lambda: buf.add(10.0, pose_from_se2([2.0, 1.0, 0.5])))
+    timer.start()
+    assert buf.wait_for(10.0, timeout=5.0)
+    np.testing.assert_allclose(buf.lookup(10.0), pose_from_se2([2.0, 1.0, 0.5]), atol=1e-12)
+    timer.join()
+    assert not buf.wait_for(10.1, timeout=0.01)  # none yet: lookup holds the newest
+    np.testing.assert_allclose(buf.lookup(10.1), pose_from_se2([2.0, 1.0, 0.5]), atol=1e-12)
