@@ -8,7 +8,7 @@
     odom_frame: odom
     camera_frame: camera_depth_optical_frame
     odom_tolerance: 0.15   # s a cloud may lie outside the buffered odometry
-    odom_wait: 0.5         # s to wait for odometry to catch up with a cloud
+    odom_wait: 0.5         # s to wait for odometry at or after a cloud's stamp
     seed: 0
     # FeatureParams (pioneer_push_predictor/features/params.py documents each).
     features.min_depth: 0.5
