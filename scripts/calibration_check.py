@@ -28,14 +28,16 @@ VARIANTS = (("one_scale", False, False), ("familiarity", True, False),
 
 
 def draw(
-    model, validation, seed: int, contacts: int, pushes: int, options, predictor: str = "ro3oe"
-) -> list[dict]:
+    model, validation, seed: int, contacts: int, pushes: int, options, predictor: str = "ro3oe",
+    objects: list[str] | None = None,
+) -> list[dict]:  # fmt: skip
     """One draw of validation predictions: group, truth, means, log-likelihoods, Laplace
-    covariances and deficit of every push the predictor answered."""
+    covariances and deficit of every push the predictor answered; ``objects``: the
+    validation shapes (default: the package's)."""
     from pioneer_push_predictor.experiments import shape_pushes
     from pioneer_push_predictor.training.tune import _validation_run
 
-    shapes = shape_pushes(model, contacts_per_link=contacts, seed=seed, options=options)
+    shapes = shape_pushes(model, objects, contacts_per_link=contacts, seed=seed, options=options)
     ctx = model.settings.motion.context_bandwidths
     with _validation_run(model, validation, pushes, seed, options, shapes) as val:
         results = [("validation_cube", r) for r in val.results(ctx, predictor)]

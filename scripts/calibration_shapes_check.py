@@ -31,32 +31,23 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from calibration_check import fit, score
+from calibration_check import draw, fit, score
 from validation_shapes import example_validation_objects
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def draw(model, shapes: list[str], args, seed: int, options) -> list[dict]:
-    """One draw of the calibration's pushes (seed ``seed``) as the fit takes them."""
-    from pioneer_push_predictor.experiments import load_push_set, shape_pushes
-    from pioneer_push_predictor.training.tune import _validation_run
-
-    pushes = shape_pushes(model, shapes, args.shape_contacts, seed, options)
-    ctx = model.settings.motion.context_bandwidths
-    with _validation_run(model, load_push_set(args.validation), args.pushes, seed,
-                         options, pushes) as val:  # fmt: skip
-        results = [("validation_cube", r) for r in val.results(ctx, args.predictor)]
-        names = [sp.name for sp in pushes for _ in sp.pushes]
-        results += list(zip(names, val.shape_results(ctx, args.predictor), strict=True))
-    return [{"group": Path(g).stem, "truth": r.truth, "means": r.means,
-             "ll": r.log_likelihoods, "laplace": r.laplace, "deficit": r.deficit}
-            for g, r in results if r.d_norm is not None]  # fmt: skip
+def stem_draw(model, validation, shapes: list[str], args, seed: int, options) -> list[dict]:
+    """One draw of the calibration's pushes (seed ``seed``) on ``shapes``
+    (:func:`calibration_check.draw`), each push's group its shape's file stem."""
+    rows = draw(model, validation, seed, args.shape_contacts, args.pushes, options,
+                args.predictor, shapes)  # fmt: skip
+    return [{**r, "group": Path(r["group"]).stem} for r in rows]
 
 
 def main() -> int:
     from pioneer_push_predictor.config import shipped_model_path
-    from pioneer_push_predictor.experiments import RunOptions, validation_objects
+    from pioneer_push_predictor.experiments import RunOptions, load_push_set, validation_objects
     from pioneer_push_predictor.learning import load_model
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -76,7 +67,8 @@ def main() -> int:
     model = load_model(shipped_model_path())
     package = [str(p) for p in validation_objects()]
     examples = example_validation_objects()
-    rows = draw(model, [*package, *examples], args, args.seed, options)
+    validation = load_push_set(args.validation)
+    rows = stem_draw(model, validation, [*package, *examples], args, args.seed, options)
     stems = [Path(e).stem for e in examples]
     halves = (stems[0::2], stems[1::2])
     base = [r for r in rows if r["group"] not in stems]
@@ -104,7 +96,7 @@ def main() -> int:
             }
         out["folds"].append(fold)
     if args.fit_seed is not None:
-        other = draw(model, [*package, *examples], args, args.fit_seed, options)
+        other = stem_draw(model, validation, [*package, *examples], args, args.fit_seed, options)
         package_stems = {Path(p).stem for p in package}
 
         def group(r: dict) -> str:
