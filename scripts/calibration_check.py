@@ -45,7 +45,7 @@ def draw(
         results += list(zip(names, val.shape_results(ctx, predictor), strict=True))
     return [{"group": g, "truth": r.truth, "means": r.means, "ll": r.log_likelihoods,
              "laplace": r.laplace, "deficit": r.deficit, "model_set": r.model_set,
-             "d_norm": float(r.d_norm[0])}
+             "check": r.check, "d_norm": float(r.d_norm[0])}
             for g, r in results if r.d_norm is not None]  # fmt: skip
 
 
@@ -54,9 +54,8 @@ def score(rows: list[dict], cal) -> dict:
 
     s = []
     for i, r in enumerate(rows):
-        mix = PlanarMixture.from_predictions(r["means"], r["ll"],
-                                             cal.apply(r["laplace"], r["deficit"]),
-                                             cal.tail)  # fmt: skip
+        cov = cal.check_inflation(r["check"]) * cal.apply(r["laplace"], r["deficit"])
+        mix = PlanarMixture.from_predictions(r["means"], r["ll"], cov, cal.tail)
         s.append(score_density(mix, r["truth"], rng=i))
     return {
         "pushes": len(rows),
@@ -72,7 +71,7 @@ def fit(rows: list[dict], familiarity: bool, tails: bool):
     cal, _ = fit_calibration([r["truth"] for r in rows], [r["means"] for r in rows],
                              [r["ll"] for r in rows], [r["laplace"] for r in rows],
                              [r["deficit"] for r in rows], familiarity=familiarity,
-                             tails=tails)  # fmt: skip
+                             tails=tails, checks=[r["check"] for r in rows])  # fmt: skip
     return cal
 
 

@@ -54,6 +54,22 @@ lay inside the 90 % region of 93–96 % of the short validation pushes (under 0.
 both fitted on validation pushes over the action range, with the rest of the calibration
 held fixed (:func:`pioneer_push_predictor.training.calibrate.fit_action_scaling`; factor 1
 and exponent 0: no widening, the behaviour of models calibrated before).
+
+Neither the Laplace covariance nor the contact's familiarity knows when a shape is new
+while its contacts look familiar (a hexagon's faces are flat like the cube's; it turns
+over its corners sooner). What does know is an independent check of the prediction: one
+simulation of the shot's reconstructed shape under the nominal physics
+(:class:`~pioneer_push_predictor.predictors.physics.NominalCheck`). Where the learned
+best prediction and that check disagree by ``c`` (m, in the plane), the whole density is
+widened by
+
+    g(c) = 1 + check_gain · (c / CHECK_LENGTH)²,
+
+``check_gain`` fitted with the rest; a push whose check could not run is widened as if
+``c`` were ``check_missing`` (the validation pushes' 90th percentile of ``c``). On
+validation pushes the learned error and ``c`` correlate at 0.95 (the check itself errs a
+third as much as the learned models there); check gain 0: no widening, the behaviour of
+models calibrated before.
 """
 
 from __future__ import annotations
@@ -70,6 +86,8 @@ from pioneer_push_predictor.geometry.se3 import FloatArray
 REFERENCE_TRAVEL = 0.4
 #: Shortest travel (m) the widening is computed for (a shorter push is widened as this).
 MIN_TRAVEL = 0.01
+#: The disagreement with the check (m) at which the check's widening is ``1 + check_gain``.
+CHECK_LENGTH = 0.01
 
 #: Finite-difference steps of the Hessian: 2 mm and 0.01 rad.
 STEP_XY = 0.002
@@ -91,8 +109,8 @@ class DensityCalibration:
     """``Σ = (1 + familiarity_gain · log(1 + d)) · (scale · Σ_laplace + diag(sigma_xy²,
     sigma_xy², sigma_yaw²))`` (m, rad; ``d`` the contact's familiarity deficit, nats), the
     core of a prediction's density; a share ``tail_weight`` of it has ``tail_scale`` × that
-    covariance; at an untrained action all of it is ``k(a)`` times wider (module
-    docstring)."""
+    covariance; at an untrained action all of it is ``k(a)`` times wider, and ``g(c)``
+    times wider where the check disagrees by ``c`` (module docstring)."""
 
     scale: float = 1.0
     sigma_xy: float = 0.0
@@ -102,9 +120,12 @@ class DensityCalibration:
     tail_scale: float = 1.0
     untrained_action_factor: float = 1.0
     untrained_travel_exponent: float = 0.0
+    check_gain: float = 0.0
+    check_missing: float = 0.0
 
     def __post_init__(self) -> None:
-        values = (self.scale, self.sigma_xy, self.sigma_yaw, self.familiarity_gain)
+        values = (self.scale, self.sigma_xy, self.sigma_yaw, self.familiarity_gain,
+                  self.check_gain, self.check_missing)  # fmt: skip
         if not all(v >= 0.0 for v in values):
             msg = f"density calibration needs non-negative values, got {self}"
             raise ValueError(msg)
@@ -141,6 +162,13 @@ class DensityCalibration:
         travel = max(abs(v) * duration, MIN_TRAVEL)
         ratio = travel / REFERENCE_TRAVEL
         return float(self.untrained_action_factor * ratio**self.untrained_travel_exponent)
+
+    def check_inflation(self, distance: float | None) -> float:
+        """The widening ``g(c) = 1 + check_gain · (c / CHECK_LENGTH)²`` of a prediction whose
+        check disagrees with its best prediction by ``distance`` m (None or not finite: the
+        check could not run, ``check_missing`` is used)."""
+        c = self.check_missing if distance is None or not np.isfinite(distance) else distance
+        return 1.0 + self.check_gain * (max(float(c), 0.0) / CHECK_LENGTH) ** 2
 
     def apply(
         self,

@@ -140,7 +140,9 @@ class PushPrediction:
     when the predictor has no such notion; ``density_tail`` ``(weight, scale)``: a share
     ``weight`` of each prediction's density has ``scale`` × its covariance
     (:class:`~pioneer_push_predictor.learning.calibration.DensityCalibration`; weight 0:
-    none).
+    none); ``check_distance``: m in the plane from the best prediction to an independent
+    check of it (a simulation of the shot, by which the density was widened), None without
+    one.
     """
 
     object_poses: FloatArray
@@ -158,6 +160,7 @@ class PushPrediction:
     notes: dict[str, str] = field(default_factory=dict)
     familiarity_deficit: float | None = None
     density_tail: tuple[float, float] = (0.0, 1.0)
+    check_distance: float | None = None
 
     def __len__(self) -> int:
         return len(self.object_poses)

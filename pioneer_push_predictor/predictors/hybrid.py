@@ -139,7 +139,7 @@ class HybridPredictor:
         model-set choice are applied here)."""
         self.settings = settings
         self.learned = improved(
-            improved_predictors(model, resources.budget), settings.num_env_contacts
+            improved_predictors(model, resources.budget), settings.num_env_contacts, check=False
         )
         self.physics = PhysicsPredictor(settings.physics)
 

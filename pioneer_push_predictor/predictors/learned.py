@@ -46,6 +46,7 @@ from pioneer_push_predictor.predictors.base import (
     register,
 )
 from pioneer_push_predictor.predictors.errors import PredictorError
+from pioneer_push_predictor.predictors.physics import NominalCheck
 from pioneer_push_predictor.reconstruction import ReconstructionError, reconstruct
 
 #: Names of the flat + curved model sets.
@@ -53,11 +54,17 @@ FLAT_CURVED_NAMES = ("flat", "curved")
 
 
 class ProductOfExperts:
-    """The paper's RO+kOE on a trained model (``num_env_contacts`` = k)."""
+    """The paper's RO+kOE on a trained model (``num_env_contacts`` = k); with a ``check``
+    (the improved predictors), the density of each prediction is widened by how far the
+    check disagrees with its best prediction
+    (:meth:`~pioneer_push_predictor.learning.DensityCalibration.check_inflation`)."""
 
-    def __init__(self, predictor: PushPredictor, num_env_contacts: int) -> None:
+    def __init__(
+        self, predictor: PushPredictor, num_env_contacts: int, check: NominalCheck | None = None
+    ) -> None:
         self.predictor = predictor
         self.num_env_contacts = int(num_env_contacts)
+        self.check = check
 
     @property
     def model(self) -> PushModel:
@@ -87,7 +94,7 @@ class ProductOfExperts:
         self, query: PushQuery, rng: np.random.Generator, truth: GroundTruth | None = None
     ) -> PushPrediction:
         del truth  # a learned predictor sees only the shot
-        return self.predictor.predict(
+        pred = self.predictor.predict(
             query.features,
             query.action,
             link=query.link,
@@ -98,6 +105,16 @@ class ProductOfExperts:
             centre=query.object_centre,
             contact_index=query.contact_index,
         )
+        density = self.predictor.density
+        if self.check is None or pred.covariances is None or density is None:
+            return pred
+        distance = self.check.distance(query, pred)
+        factor = density.check_inflation(distance)
+        note = "none" if distance is None else f"{distance:.4f}"
+        return dataclasses.replace(
+            pred, covariances=factor * pred.covariances, check_distance=distance,
+            notes={**pred.notes, "check_distance": note},
+        )  # fmt: skip
 
 
 #: How :class:`FlatCurved` chooses the model set: ``patch`` — per push, the set whose
@@ -134,8 +151,10 @@ class FlatCurved:
         num_env_contacts: int,
         curved_env_contacts: int | None = None,
         selection: str = "patch",
+        check: NominalCheck | None = None,
     ) -> None:
-        """``curved_env_contacts``: the curved set's OE experts (None: ``num_env_contacts``)."""
+        """``curved_env_contacts``: the curved set's OE experts (None: ``num_env_contacts``);
+        ``check``: both sets' (:class:`ProductOfExperts`)."""
         if selection not in SELECTIONS:
             msg = f"selection must be one of {SELECTIONS}, got {selection!r}"
             raise PredictorError(msg)
@@ -143,8 +162,8 @@ class FlatCurved:
         self.selector = ModelSelector(tuple(p.model for p in predictors), FLAT_CURVED_NAMES)
         curved = num_env_contacts if curved_env_contacts is None else curved_env_contacts
         self.experts = [
-            ProductOfExperts(predictors[0], num_env_contacts),
-            ProductOfExperts(predictors[1], curved),
+            ProductOfExperts(predictors[0], num_env_contacts, check),
+            ProductOfExperts(predictors[1], curved, check),
         ]
         self._round: ShotMemo[bool | None] = ShotMemo(ROUNDNESS_KEPT)
 
@@ -237,19 +256,24 @@ CURVED_ENV_CONTACTS = 0
 IMPROVED_SELECTION = "shape"
 
 
-def improved(searches: tuple[PushPredictor, ...], k: int) -> ProductOfExperts | FlatCurved:
+def improved(
+    searches: tuple[PushPredictor, ...], k: int, check: bool = True
+) -> ProductOfExperts | FlatCurved:
     """The improved RO+kOE over :func:`improved_predictors`' searches (the curved set with
     :data:`CURVED_ENV_CONTACTS` OE experts, the set chosen as :data:`IMPROVED_SELECTION`
     says), with the density calibration of RO+kOE
     (``ModelSettings.calibration_for``; a search with another one is replaced by a variant
-    that shares its per-shot cache)."""
+    that shares its per-shot cache) and, with ``check``, its density widened by a
+    :class:`~pioneer_push_predictor.predictors.physics.NominalCheck`."""
     density = searches[0].model.settings.calibration_for(k)
     searches = tuple(s if s.density == density else s.variant(s.model, density) for s in searches)
+    nominal = NominalCheck() if check else None
     if len(searches) == 1:
-        return ProductOfExperts(searches[0], k)
+        return ProductOfExperts(searches[0], k, nominal)
     return FlatCurved(
-        (searches[0], searches[1]), k, min(k, CURVED_ENV_CONTACTS), IMPROVED_SELECTION
-    )
+        (searches[0], searches[1]), k, min(k, CURVED_ENV_CONTACTS), IMPROVED_SELECTION,
+        nominal,
+    )  # fmt: skip
 
 
 def _improved(k: int):

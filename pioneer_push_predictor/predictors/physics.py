@@ -324,7 +324,6 @@ class PhysicsPredictor:
         s = self.settings
         rec = self.reconstruct(query)
         b = np.asarray(query.features.object_pose, dtype=np.float64)
-        yaw = float(yaw_from_quat(b[3:]))
         hidden = tuple(s.prior.sample(rec.height, rng) for _ in range(s.members))
         if rec.completion.value in ("top", "circle"):
             scales = np.ones(s.members)
@@ -340,30 +339,36 @@ class PhysicsPredictor:
             groups.setdefault(float(sc), []).append(i)
         finals = np.full((s.members, 7), np.nan)
         ok = np.zeros(s.members, dtype=bool)
-        a = query.action
-        push_dir = quat_rotate(query.link_pose[3:], np.array([1.0, 0.0, 0.0]))
-        push_dir[2] = 0.0
-        push_dir /= max(float(np.linalg.norm(push_dir)), 1e-9)
-        assert query.robot_pose is not None  # set in PushQuery.__post_init__
         for scale, idx in groups.items():
-            ensemble = self._ensemble(rec, scale, yaw)
-            frame = rec.with_depth_scale(scale).frame(yaw)
             try:
-                result = ensemble.run(
-                    query.robot_pose, frame, (a.linear_x, a.angular_z), a.duration,
-                    [hidden[i] for i in idx], push_dir, s.threads,
-                )  # fmt: skip
+                finals[idx], ok[idx] = self.rollout(query, rec, scale, [hidden[i] for i in idx])
             except (SimError, SimulationError):
                 continue
-            # The object's rigid motion in the world, applied to the tracked frame b.
-            motion = compose(result.final_poses, inverse(result.start_pose))
-            finals[idx] = lift_planar(b, compose(motion, b))
-            ok[idx] = result.stable
         if not ok.any():
             msg = "every rollout of the reconstructed shape failed or toppled"
             raise PredictorError(msg)
         kept = tuple(h for h, k in zip(hidden, ok, strict=True) if k)
         return PhysicsEnsemble(b, finals[ok], planar_poses(finals[ok], b), kept, scales[ok], rec)
+
+    def rollout(
+        self, query: PushQuery, rec: Reconstruction, scale: float, hidden: list[HiddenParams]
+    ) -> tuple[FloatArray, FloatArray]:
+        """The query's push of ``rec`` stretched by ``scale`` for each of ``hidden``: the
+        tracked frame's final world poses ``(n, 7)`` and whether each stayed upright."""
+        b = np.asarray(query.features.object_pose, dtype=np.float64)
+        yaw = float(yaw_from_quat(b[3:]))
+        a = query.action
+        push_dir = quat_rotate(query.link_pose[3:], np.array([1.0, 0.0, 0.0]))
+        push_dir[2] = 0.0
+        push_dir /= max(float(np.linalg.norm(push_dir)), 1e-9)
+        assert query.robot_pose is not None  # set in PushQuery.__post_init__
+        result = self._ensemble(rec, scale, yaw).run(
+            query.robot_pose, rec.with_depth_scale(scale).frame(yaw),
+            (a.linear_x, a.angular_z), a.duration, hidden, push_dir, self.settings.threads,
+        )  # fmt: skip
+        # The object's rigid motion in the world, applied to the tracked frame b.
+        motion = compose(result.final_poses, inverse(result.start_pose))
+        return lift_planar(b, compose(motion, b)), np.asarray(result.stable, dtype=bool)
 
     # ------------------------------------------------------------------ prediction
 
@@ -382,6 +387,44 @@ class PhysicsPredictor:
                  "members": str(len(ens.finals))},
             tail=self.settings.tail,
         )  # fmt: skip
+
+
+#: The check's ground and bumper friction: the middle of the nominal world's range.
+CHECK_FRICTION = 0.25
+
+
+class NominalCheck:
+    """An independent check of a learned prediction: the query's push rolled out once for
+    the shot's reconstructed shape under the nominal physics (friction
+    :data:`CHECK_FRICTION`, the reconstruction's own depth, mass 0.5 kg), 5–10 ms at the
+    physics predictor's step. :meth:`distance` says how far (m, in the plane) a
+    prediction's best final pose lies from it; the improved learned predictors widen
+    their density by it (``DensityCalibration.check_inflation``)."""
+
+    def __init__(self, physics: PhysicsPredictor | None = None) -> None:
+        self.physics = physics or PhysicsPredictor()
+
+    def final(self, query: PushQuery) -> FloatArray | None:
+        """The tracked frame's final world pose ``(7,)`` under the check, None where the
+        shot does not reconstruct, the rollout fails or the object topples."""
+        try:
+            rec = self.physics.reconstruct(query)
+            finals, stable = self.physics.rollout(
+                query, rec, 1.0, [HiddenParams.nominal(CHECK_FRICTION)]
+            )
+        except (PredictorError, SimError, SimulationError):
+            return None
+        return finals[0] if bool(stable[0]) and np.isfinite(finals[0]).all() else None
+
+    def distance(self, query: PushQuery, prediction: PushPrediction) -> float | None:
+        """m in the plane from ``prediction``'s best final pose to the check's final pose
+        of the same start (:meth:`final`), None without a check."""
+        final = self.final(query)
+        if final is None or not len(prediction):
+            return None
+        b = np.asarray(query.features.object_pose, dtype=np.float64)
+        moved = compose(compose(final, inverse(b)), prediction.initial_object_pose)
+        return float(np.linalg.norm(moved[:2] - prediction.object_poses[0][:2]))
 
 
 def prediction_from_planar(
@@ -467,10 +510,12 @@ PHYSICS_SHOT = register(
 )
 
 __all__ = [
+    "CHECK_FRICTION",
     "PHYSICS",
     "PHYSICS_MEMBERS",
     "PHYSICS_PRIOR",
     "PHYSICS_SHOT",
+    "NominalCheck",
     "PhysicsEnsemble",
     "PhysicsPredictor",
     "PhysicsSettings",

@@ -253,7 +253,7 @@ def density_inputs(results: Sequence[ValidationResult], actions) -> tuple:
     return (
         [r.truth for r in results], [r.means for r in results],
         [r.log_likelihoods for r in results], [r.laplace for r in results],
-        [r.deficit for r in results], list(actions),
+        [r.deficit for r in results], list(actions), [r.check for r in results],
     )  # fmt: skip
 
 

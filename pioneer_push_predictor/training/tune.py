@@ -117,7 +117,8 @@ def _candidate(model_path: str, bandwidths: MotionBandwidths, predictor: str = "
 @dataclass(frozen=True)
 class ValidationResult:
     """The kept predictions' ``d_norm`` ``(k,)``; with a density, the planar truth ``(3,)``,
-    predicted ``(k, 3)`` (true frame), log-likelihoods and (uncalibrated) covariances."""
+    predicted ``(k, 3)`` (true frame), log-likelihoods and (uncalibrated) covariances, and
+    the check's distance (m; None without one)."""
 
     row: int
     d_norm: np.ndarray | None
@@ -127,6 +128,7 @@ class ValidationResult:
     laplace: np.ndarray | None = None
     deficit: float = 0.0
     model_set: str = ""
+    check: float | None = None
 
 
 def _score(predictor, query: PushQuery, start, end, row: int, rng) -> ValidationResult:
@@ -141,7 +143,7 @@ def _score(predictor, query: PushQuery, start, end, row: int, rng) -> Validation
     return ValidationResult(row, err.d_norm, planar_poses(end)[0], planar_poses(finals),
                             pred.log_likelihoods, pred.covariances,
                             pred.familiarity_deficit or 0.0,
-                            pred.notes.get("model_set", ""))  # fmt: skip
+                            pred.notes.get("model_set", ""), pred.check_distance)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -364,7 +366,7 @@ def _calibrate(
     calibration, fit = fit_calibration(
         [r.truth for r in both], [r.means for r in both],
         [r.log_likelihoods for r in both], [r.laplace for r in both],
-        [r.deficit for r in both],
+        [r.deficit for r in both], checks=[r.check for r in both],
     )  # fmt: skip
     fit["predictor"] = predictor
     fit["validation_pushes"] = len(results)

@@ -216,3 +216,38 @@ def test_the_action_fit_refuses_too_few_or_mismatched_pushes():
     )
     with pytest.raises(TrainingError, match="one of each per push"):
         fit_action_scaling(DensityCalibration(), truths, means, lls, laps, deficits, actions[:5])
+
+
+def test_the_check_widening_grows_with_the_square_of_the_disagreement():
+    from pioneer_push_predictor.learning.calibration import CHECK_LENGTH
+
+    cal = DensityCalibration(1.0, 0.0, 0.0, check_gain=2.0, check_missing=2 * CHECK_LENGTH)
+    assert cal.check_inflation(0.0) == 1.0
+    assert cal.check_inflation(CHECK_LENGTH) == pytest.approx(3.0)
+    assert cal.check_inflation(None) == pytest.approx(9.0)
+    assert cal.check_inflation(float("nan")) == pytest.approx(9.0)
+    assert DensityCalibration().check_inflation(0.5) == 1.0
+
+
+def test_the_fit_finds_the_check_gain_where_the_error_follows_the_check():
+    """Truths scattered with the Laplace σ widened by ``1 + 3 (c / 1 cm)²``: the fit with
+    the checks finds a gain near 3 and beats the fit without them."""
+    rng = np.random.default_rng(5)
+    lap = np.diag([1e-4, 1e-4, 2.5e-3])
+    n = 400
+    checks = rng.exponential(0.015, n)
+    truths, means, lls, laps = [], [], [], []
+    for c in checks:
+        cov = (1.0 + 3.0 * (c / 0.01) ** 2) * lap
+        truths.append(rng.multivariate_normal(np.zeros(3), cov))
+        means.append(np.zeros((1, 3)))
+        lls.append(np.zeros(1))
+        laps.append(lap[None].copy())
+    checks_or_none = [None, *checks[1:]]
+    cal, record = fit_calibration(truths, means, lls, laps, tails=False, checks=checks_or_none)
+    blind, blind_record = fit_calibration(truths, means, lls, laps, tails=False)
+    assert 1.5 < cal.check_gain < 6.0 and 0.5 < cal.scale < 2.0
+    assert blind.check_gain == 0.0
+    assert cal.check_missing == pytest.approx(np.percentile(checks[1:], 90.0))
+    assert record["checks"] == n - 1
+    assert record["calibrated"]["nll"] < blind_record["calibrated"]["nll"] - 0.3
