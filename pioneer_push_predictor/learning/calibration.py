@@ -60,8 +60,8 @@ while its contacts look familiar (a hexagon's faces are flat like the cube's; it
 over its corners sooner). What does know is an independent check of the prediction: one
 simulation of the shot's reconstructed shape under the nominal physics
 (:class:`~pioneer_push_predictor.predictors.physics.NominalCheck`). Where the learned
-best prediction and that check disagree by ``c`` (m, in the plane), the whole density is
-widened by
+best prediction and that check disagree by ``c`` (m: the planar distance, with 2.9° of
+yaw counted as ``CHECK_LENGTH``), the whole density is widened by
 
     g(c) = 1 + check_gain · (c / CHECK_LENGTH)²,
 

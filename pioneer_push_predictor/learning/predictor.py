@@ -140,9 +140,9 @@ class PushPrediction:
     when the predictor has no such notion; ``density_tail`` ``(weight, scale)``: a share
     ``weight`` of each prediction's density has ``scale`` × its covariance
     (:class:`~pioneer_push_predictor.learning.calibration.DensityCalibration`; weight 0:
-    none); ``check_distance``: m in the plane from the best prediction to an independent
-    check of it (a simulation of the shot, by which the density was widened), None without
-    one.
+    none); ``check_distance``: how far (m, yaw counted as distance) the best prediction
+    lies from an independent check of it (a simulation of the shot, by which the density
+    was widened), None without one.
     """
 
     object_poses: FloatArray

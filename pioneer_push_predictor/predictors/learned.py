@@ -170,7 +170,10 @@ class FlatCurved:
     def choose(self, query: PushQuery, rng: np.random.Generator) -> tuple[int, str]:
         """Index and name of the model set that predicts ``query``."""
         round_ = None
-        if self.selection == "shape":
+        check = self.experts[0].check
+        if self.selection == "shape" and check is not None:
+            round_ = check.is_round(query)  # the check's reconstruction, made once per shot
+        elif self.selection == "shape":
             features = query.features
             round_ = self._round.get(features, lambda: shot_is_round(features))
         if round_ is None:

@@ -42,6 +42,7 @@ from pioneer_push_predictor.geometry import (
 )
 from pioneer_push_predictor.geometry.se3 import FloatArray
 from pioneer_push_predictor.learning import PushPrediction
+from pioneer_push_predictor.learning.calibration import CHECK_LENGTH
 from pioneer_push_predictor.metrics import PlanarMixture
 from pioneer_push_predictor.predictors.base import (
     Family,
@@ -391,6 +392,11 @@ class PhysicsPredictor:
 
 #: The check's ground and bumper friction: the middle of the nominal world's range.
 CHECK_FRICTION = 0.25
+#: The yaw disagreement (rad, 2.9°) that counts as much as ``CHECK_LENGTH`` (1 cm) of
+#: position in :meth:`NominalCheck.distance`: fitted as a free scale on two validation
+#: draws it came out 0.058 and 0.049 rad (held-out NLL 0.04–0.13 nats better than
+#: position alone).
+CHECK_YAW = 0.05
 
 
 class NominalCheck:
@@ -403,6 +409,15 @@ class NominalCheck:
 
     def __init__(self, physics: PhysicsPredictor | None = None) -> None:
         self.physics = physics or PhysicsPredictor()
+
+    def is_round(self, query: PushQuery) -> bool | None:
+        """Does the shot reconstruct as a cylinder? None where it does not reconstruct (as
+        :func:`~pioneer_push_predictor.predictors.learned.shot_is_round`, from the same
+        reconstruction the check simulates)."""
+        try:
+            return self.physics.reconstruct(query).radius is not None
+        except PredictorError:
+            return None
 
     def final(self, query: PushQuery) -> FloatArray | None:
         """The tracked frame's final world pose ``(7,)`` under the check, None where the
@@ -417,14 +432,18 @@ class NominalCheck:
         return finals[0] if bool(stable[0]) and np.isfinite(finals[0]).all() else None
 
     def distance(self, query: PushQuery, prediction: PushPrediction) -> float | None:
-        """m in the plane from ``prediction``'s best final pose to the check's final pose
-        of the same start (:meth:`final`), None without a check."""
+        """How far ``prediction``'s best final pose lies from the check's final pose of the
+        same start (:meth:`final`): ``√(d_xy² + (CHECK_LENGTH · d_yaw / CHECK_YAW)²)`` (m;
+        :data:`CHECK_YAW` of yaw counts as ``CHECK_LENGTH``), None without a check."""
         final = self.final(query)
         if final is None or not len(prediction):
             return None
         b = np.asarray(query.features.object_pose, dtype=np.float64)
         moved = compose(compose(final, inverse(b)), prediction.initial_object_pose)
-        return float(np.linalg.norm(moved[:2] - prediction.object_poses[0][:2]))
+        best = prediction.object_poses[0]
+        d_xy = float(np.linalg.norm(moved[:2] - best[:2]))
+        d_yaw = float(wrap_angle(yaw_from_quat(moved[3:]) - yaw_from_quat(best[3:])))
+        return float(np.hypot(d_xy, CHECK_LENGTH * d_yaw / CHECK_YAW))
 
 
 def prediction_from_planar(
@@ -511,6 +530,7 @@ PHYSICS_SHOT = register(
 
 __all__ = [
     "CHECK_FRICTION",
+    "CHECK_YAW",
     "PHYSICS",
     "PHYSICS_MEMBERS",
     "PHYSICS_PRIOR",
