@@ -18,6 +18,14 @@ after a recalibration, which keeps the old widening.
 
     PYTHONPATH=$PWD python scripts/recalibrate.py --actions --workers 2
 
+``--worlds nominal,perturbed`` makes the validation shapes' pushes in both worlds (the
+perturbed world's hidden physics, views and depth noise: ``docs/perturbed_world.md``) and
+fits on all of them, so that the density also covers a world whose physics is not the
+simulator's nominal one; the shipped model's calibration is fitted so:
+
+    PYTHONPATH=$PWD python scripts/recalibrate.py --shapes all --worlds nominal,perturbed \
+        --workers 2
+
 ``--predictor ro`` fits the improved RO's own calibration (``ModelSettings.ro_calibration``,
 with ``--actions`` its widening) on RO's predictions instead of RO+3OE's.
 
@@ -55,6 +63,8 @@ def main() -> int:
     parser.add_argument("--shapes", choices=("package", "all"), default="package",
                         help="validation shapes of the shape pushes: the package's (as "
                         "`train`) or all, with examples/validation_objects")  # fmt: skip
+    parser.add_argument("--worlds", default="nominal",
+                        help="the shape pushes' worlds: nominal,perturbed")  # fmt: skip
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--actions", action="store_true",
                         help="fit the widening at untrained actions instead")  # fmt: skip
@@ -90,13 +100,13 @@ def main() -> int:
     else:
         if not args.validation.exists():
             parser.error(f"no validation set at {args.validation} (make it with `make model`)")
-        shapes = shape_pushes(
-            model,
-            _shapes(args.shapes),
-            contacts_per_link=args.shape_contacts,
-            seed=args.seed,
-            options=options,
-        )
+        shapes = []
+        for world in args.worlds.split(","):
+            made = shape_pushes(model, _shapes(args.shapes), contacts_per_link=args.shape_contacts,
+                                seed=args.seed, options=options, world=world)  # fmt: skip
+            shapes += made if world == "nominal" else [
+                replace(sp, name=f"{sp.name} ({world})") for sp in made
+            ]  # fmt: skip
         tuned, record = recalibrate_model(
             model, load_push_set(args.validation), args.tune_pushes, args.seed, options, shapes,
             args.predictor,
