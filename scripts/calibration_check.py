@@ -43,10 +43,15 @@ def draw(
         results = [("validation_cube", r) for r in val.results(ctx, predictor)]
         names = [sp.name for sp in shapes for _ in sp.pushes]
         results += list(zip(names, val.shape_results(ctx, predictor), strict=True))
-    return [{"group": g, "truth": r.truth, "means": r.means, "ll": r.log_likelihoods,
-             "laplace": r.laplace, "deficit": r.deficit, "model_set": r.model_set,
-             "check": r.check, "d_norm": float(r.d_norm[0])}
-            for g, r in results if r.d_norm is not None]  # fmt: skip
+    return [as_row(g, r) for g, r in results if r.d_norm is not None]
+
+
+def as_row(group: str, r) -> dict:
+    """One answered validation prediction (a ``ValidationResult`` with a density) as the
+    fits and scores here take it."""
+    return {"group": group, "truth": r.truth, "means": r.means, "ll": r.log_likelihoods,
+            "laplace": r.laplace, "deficit": r.deficit, "model_set": r.model_set,
+            "check": r.check, "d_norm": float(r.d_norm[0])}  # fmt: skip
 
 
 def score(rows: list[dict], cal) -> dict:

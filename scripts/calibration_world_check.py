@@ -22,7 +22,7 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from calibration_check import fit, score
+from calibration_check import as_row, fit, score
 from validation_shapes import example_validation_objects
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -47,9 +47,7 @@ def world_rows(model, validation, shapes: list[str], seed: int, args, options) -
 
 
 def _rows(results) -> list[dict]:
-    return [{"truth": r.truth, "means": r.means, "ll": r.log_likelihoods, "laplace": r.laplace,
-             "deficit": r.deficit, "check": r.check}
-            for r in results if r.d_norm is not None]  # fmt: skip
+    return [as_row("", r) for r in results if r.d_norm is not None]
 
 
 def main() -> int:
