@@ -97,6 +97,10 @@ PHYSICS_FLOOR: tuple[float, float, float] = (0.011, 0.011, float(np.deg2rad(3.0)
 PHYSICS_TAIL: tuple[float, float] = (0.051, 9.14)
 #: Reconstructions kept for the shots seen last (each keeps its shot's features alive).
 RECONSTRUCTIONS_KEPT = 8
+#: Compiled shapes (one per reconstructed shape, depth level and heading) kept, the newest.
+ENSEMBLES_KEPT = 64
+#: Compiled shapes the learned predictors' check keeps: a shot's pushes share one.
+CHECK_ENSEMBLES_KEPT = 2
 
 
 @dataclass(frozen=True)
@@ -278,8 +282,13 @@ def _matched_covariances(
 class PhysicsPredictor:
     """See the module docstring. Compiled ensembles are kept per reconstructed shape."""
 
-    def __init__(self, settings: PhysicsSettings | None = None) -> None:
+    def __init__(
+        self, settings: PhysicsSettings | None = None, ensembles_kept: int = ENSEMBLES_KEPT
+    ) -> None:
+        """``ensembles_kept``: compiled shapes kept (the newest; each holds a MuJoCo model and
+        its data)."""
         self.settings = settings or PhysicsSettings()
+        self.ensembles_kept = max(int(ensembles_kept), 1)
         self._ensembles: dict[tuple, PushEnsemble] = {}
         self._reconstructions: ShotMemo[Reconstruction] = ShotMemo(RECONSTRUCTIONS_KEPT)
 
@@ -308,8 +317,8 @@ class PhysicsPredictor:
         shape = rec.with_depth_scale(scale)
         key = (shape.footprint.round(5).tobytes(), round(shape.height, 5), round(yaw, 6))
         if key not in self._ensembles:
-            if len(self._ensembles) > 64:
-                self._ensembles.clear()
+            while len(self._ensembles) >= self.ensembles_kept:
+                del self._ensembles[next(iter(self._ensembles))]  # the oldest
             try:
                 spec = shape.spec(mass=0.5, yaw=yaw)
                 self._ensembles[key] = PushEnsemble(spec, self.settings.timestep)
@@ -408,7 +417,7 @@ class NominalCheck:
     their density by it (``DensityCalibration.check_inflation``)."""
 
     def __init__(self, physics: PhysicsPredictor | None = None) -> None:
-        self.physics = physics or PhysicsPredictor()
+        self.physics = physics or PhysicsPredictor(ensembles_kept=CHECK_ENSEMBLES_KEPT)
 
     def is_round(self, query: PushQuery) -> bool | None:
         """Does the shot reconstruct as a cylinder? None where it does not reconstruct (as

@@ -70,3 +70,15 @@ def test_a_shot_without_a_shape_gets_the_calibrations_missing_check(model, cube_
     assert NominalCheck().final(query) is None
     cal = model.settings.calibration
     assert cal.check_inflation(None) == cal.check_inflation(cal.check_missing)
+
+
+def test_the_check_keeps_only_the_newest_compiled_shapes():
+    # Each compiled shape holds a MuJoCo model and data (about 2 MB): a predictor node that
+    # sees a new shot every few seconds must not keep them all.
+    world = World(load_object("training_cube"))
+    check = NominalCheck()
+    for yaw in (0.1, 0.5, 0.9):
+        shot = take_shot(world, object_pose_on_ground(world, 1.1, 0.0, yaw), 0.1, 4)
+        link_pose = full_contact_link_pose(world, shot, Link.FRONT)
+        assert check.final(PushQuery(shot.features, Link.FRONT, link_pose, STRAIGHT)) is not None
+    assert len(check.physics._ensembles) == check.physics.ensembles_kept == 2
