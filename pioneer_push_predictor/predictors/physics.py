@@ -63,7 +63,11 @@ from pioneer_push_predictor.reconstruction import (
 )
 from pioneer_push_predictor.sim.ensemble import PushEnsemble
 from pioneer_push_predictor.sim.errors import SimError, SimulationError
-from pioneer_push_predictor.sim.hidden import HiddenParams, PerturbationRanges
+from pioneer_push_predictor.sim.hidden import (
+    DEFAULT_FRICTION_RANGE,
+    HiddenParams,
+    PerturbationRanges,
+)
 
 #: The physics predictor's prior over what a shot cannot show: the plausible range of each
 #: hidden parameter of a household object pushed over a floor by a rubber bumper (the same
@@ -399,8 +403,8 @@ class PhysicsPredictor:
         )  # fmt: skip
 
 
-#: The check's ground and bumper friction: the middle of the nominal world's range.
-CHECK_FRICTION = 0.25
+#: The check's ground and bumper friction: the middle of the nominal world's range (0.25).
+CHECK_FRICTION = float(np.mean(DEFAULT_FRICTION_RANGE))
 #: The yaw disagreement (rad, 2.9°) that counts as much as ``CHECK_LENGTH`` (1 cm) of
 #: position in :meth:`NominalCheck.distance`: fitted as a free scale on two validation
 #: draws it came out 0.058 and 0.049 rad (held-out NLL 0.04–0.13 nats better than

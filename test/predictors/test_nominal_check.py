@@ -68,8 +68,11 @@ def test_a_shot_without_a_shape_gets_the_calibrations_missing_check(model, cube_
     features = SurfaceFeatures(few.poses[idx], few.curvatures[idx], few.object_pose, few.points)
     query = dataclasses.replace(cube_query, features=features)
     assert NominalCheck().final(query) is None
+    # The shipped calibration widens such a push as much as a far-off check (its
+    # validation pushes' 90th percentile), not as a check that agreed.
     cal = model.settings.calibration
-    assert cal.check_inflation(None) == cal.check_inflation(cal.check_missing)
+    assert cal.check_missing > 0.01
+    assert cal.check_inflation(None) == cal.check_inflation(cal.check_missing) > 2.0
 
 
 def test_the_check_keeps_only_the_newest_compiled_shapes():
