@@ -41,7 +41,12 @@ import json
 import sys
 from pathlib import Path
 
-from pioneer_push_predictor.commands.run_options import add_run_arguments, run_options
+from pioneer_push_predictor.commands.run_options import (
+    WORLD_HELP,
+    add_run_arguments,
+    run_options,
+    world_argument,
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -69,10 +74,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
         "--world",
-        choices=("nominal", "perturbed"),
+        type=world_argument,
         default="nominal",
-        help="hidden physics of the pushes (perturbed: per-push mass, centre of mass, "
-        "frictions, softness; the query-density sets also get perturbed shots)",
+        help=f"hidden physics of the pushes (the query-density sets also get the world's "
+        f"shots): {WORLD_HELP}",
     )
     ranges = parser.add_argument_group("actions drawn from a range (with --action-range)")
     ranges.add_argument(

@@ -19,6 +19,8 @@ import json
 import sys
 from pathlib import Path
 
+from pioneer_push_predictor.commands.run_options import WORLD_HELP, world_argument
+
 #: The push names (``pioneer_push_predictor.evaluation.push_outcome.NAMED_ACTIONS``); any
 #: ``V:W_DEG:T`` is a push too.
 ACTION_CHOICES = ("straight", "left", "right")
@@ -62,9 +64,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "with --env-contacts)",
     )  # fmt: skip
     parser.add_argument(
-        "--world", choices=("nominal", "perturbed"), default="nominal",
-        help="the fake driver's hidden physics (perturbed: per-reset mass, centre of mass, "
-        "frictions, softness; noisier, quantised camera)",
+        "--world", type=world_argument, default="nominal",
+        help=f"the fake driver's hidden physics (drawn per reset): {WORLD_HELP}",
     )  # fmt: skip
 
 

@@ -19,7 +19,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from pioneer_push_predictor.commands.run_options import add_run_arguments, run_options
+from pioneer_push_predictor.commands.run_options import (
+    WORLD_HELP,
+    add_run_arguments,
+    run_options,
+    world_argument,
+)
 
 
 def _csv(text: str) -> tuple[str, ...]:
@@ -100,10 +105,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
         "--world",
-        choices=("nominal", "perturbed"),
+        type=world_argument,
         default="nominal",
-        help="hidden physics of the test pushes (perturbed: per-push mass, centre of mass, "
-        "frictions, softness; noisier, quantised camera on a random mount)",
+        help=f"hidden physics of the test pushes: {WORLD_HELP}",
     )
     add_run_arguments(parser)
     parser.add_argument("--out", type=Path, required=True, help="output directory")

@@ -26,6 +26,26 @@ def add_run_arguments(parser: argparse.ArgumentParser, default_workers: int = 1)
     )
 
 
+def world_argument(text: str) -> str:
+    """``--world``: ``nominal``, ``perturbed`` or a world file, checked when parsed (the
+    value stays the text, so reports and workers see what the user wrote)."""
+    from pioneer_push_predictor.sim.errors import SimError
+    from pioneer_push_predictor.sim.hidden import resolve_world
+
+    try:
+        resolve_world(text)
+    except SimError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+    return text
+
+
+#: The help line every ``--world`` shares, after its command's own first words.
+WORLD_HELP = (
+    "nominal, perturbed (per-push mass, centre of mass, frictions, softness; noisier, "
+    "quantised camera on a random mount) or a world file (.yaml, docs/perturbed_world.md)"
+)
+
+
 def run_options(args: argparse.Namespace, progress: bool = True):
     """The :class:`~pioneer_push_predictor.experiments.RunOptions` of parsed arguments."""
     from pioneer_push_predictor.experiments import RunOptions

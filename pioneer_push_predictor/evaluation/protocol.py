@@ -99,9 +99,8 @@ from pioneer_push_predictor.sim.errors import SimError
 from pioneer_push_predictor.sim.hidden import (
     DEFAULT_FRICTION_RANGE,
     WorldKind,
-    WorldPhysics,
-    parse_world,
     ranges_dict,
+    resolve_world,
 )
 
 #: The default of ``--predictors``: the baseline, the learned predictors (0, 3, 5 environment
@@ -139,7 +138,8 @@ class EvaluationSettings:
     share_repeats: bool = True
     #: Model trained on the curved object, for the ``*_fc`` predictors.
     curved_model: str = ""
-    #: The world's hidden physics: ``nominal`` or ``perturbed`` (ranges in the output).
+    #: The world's hidden physics: ``nominal``, ``perturbed`` or a world file (``.yaml``);
+    #: its ranges are written into the output.
     world: str = "nominal"
     #: Actions ``(v m/s, ω rad/s, T s)`` to push with instead of the links' action sets
     #: (empty: the action sets); each link uses those its range holds (module docstring).
@@ -181,7 +181,7 @@ class EvaluationSettings:
             msg = "query poses and repeats must be at least 1"
             raise EvaluationError(msg)
         try:
-            parse_world(self.world)
+            resolve_world(self.world)
         except SimError as err:
             raise EvaluationError(str(err)) from err
 
@@ -258,9 +258,9 @@ def test_pushes(
 ) -> ObjectPushes:
     """The shot of ``obj`` and its test pushes (seeded by ``settings.seed`` and ``index``)."""
     spec = load_object(obj)
-    physics = WorldPhysics.of(settings.world)
+    physics = resolve_world(settings.world)
     noise = dataclasses.replace(physics.noise, scale=physics.noise.scale * settings.noise_scale)
-    world = World(spec, _pair(settings.friction_range), noise=noise, world=physics.kind)
+    world = World(spec, _pair(settings.friction_range), noise=noise, world=physics)
     gen = np.random.default_rng([settings.seed, index])
     x, y, yaw = settings.test_pose
     pose = object_pose_on_ground(world, x, y, yaw)

@@ -23,7 +23,7 @@ from pioneer_push_predictor.sim import (
     robot_pose_for_contact,
 )
 from pioneer_push_predictor.sim.errors import SimError
-from pioneer_push_predictor.sim.hidden import DEFAULT_FRICTION_RANGE, WorldKind, WorldPhysics
+from pioneer_push_predictor.sim.hidden import DEFAULT_FRICTION_RANGE, WorldKind, resolve_world
 from pioneer_push_predictor.sim.world import CONTROL_DT, PENETRATION_TOL
 
 #: Placements that fail (robot in collision) are redrawn at most this many times each.
@@ -60,7 +60,7 @@ def collect(plan: CollectPlan, seed: int = 0, options: RunOptions | None = None)
     speed, yaw_rates_deg, duration = plan.speed, plan.yaw_rates_deg, plan.duration
     friction_range, sample_dt, world = plan.friction_range, plan.sample_dt, plan.world
     spec = obj if isinstance(obj, ObjectSpec) else load_object(obj)
-    physics = WorldPhysics.of(world)
+    physics = resolve_world(world)
     link_enum = robot.parse_link(link)
     if contacts < 1 or rollouts < 1:
         msg = f"contacts and rollouts must be at least 1, got {contacts} and {rollouts}"

@@ -48,7 +48,7 @@ def take_shot(world: World, object_pose: FloatArray, heading: float, rng: RngLik
     In the perturbed world the camera's mount (height, pitch) and the viewing distance are
     drawn first (the world's view ranges), and the world keeps that mount."""
     gen = as_generator(rng)
-    if world.kind is WorldKind.PERTURBED:
+    if world.kind is WorldKind.PERTURBED and world.physics.random_views:
         world.mount, distance = world.physics.views.sample(gen)
         robot_pose = viewing_pose(object_pose, heading, distance, world.mount)
     else:

@@ -66,7 +66,7 @@ from pioneer_push_predictor.ros.pointcloud2 import xyz_to_cloud
 from pioneer_push_predictor.ros.spin import spin_node
 from pioneer_push_predictor.sim import World, load_object
 from pioneer_push_predictor.sim.errors import SimError
-from pioneer_push_predictor.sim.hidden import HiddenParams, WorldKind, parse_world
+from pioneer_push_predictor.sim.hidden import HiddenParams, WorldKind, resolve_world
 from pioneer_push_predictor.sim.world import CONTROL_DT, PENETRATION_TOL
 
 #: Simulated seconds advanced per timer tick when running as fast as possible.
@@ -161,8 +161,8 @@ class FakePioneerDriver(Node):
             "world",
             "nominal",
             _d(
-                "hidden physics: nominal, or perturbed (per-reset mass, "
-                "centre of mass, frictions, softness; noisier camera)"
+                "hidden physics: nominal, perturbed (per-reset mass, "
+                "centre of mass, frictions, softness; noisier camera) or a world file (.yaml)"
             ),
         )
 
@@ -179,7 +179,7 @@ class FakePioneerDriver(Node):
             raise ValueError("camera_mount must have 6 numbers [x, y, z, roll, pitch, yaw]")
         self._mount = CameraMount(xyz_rpy=mount_values)
         self._rtf = g("real_time_factor").value
-        self._world_kind = parse_world(g("world").value)
+        self._world_physics = resolve_world(g("world").value)
         self._publish_clock = g("publish_clock").value
         #: Simulated time follows the steady clock (else: fixed chunks per tick, as fast as
         #: the machine allows).
@@ -326,7 +326,9 @@ class FakePioneerDriver(Node):
         return SetParametersResult(successful=True)
 
     def _make_world(self, name: str) -> World:
-        return World(load_object(name), self._friction_range, self._mount, world=self._world_kind)
+        return World(
+            load_object(name), self._friction_range, self._mount, world=self._world_physics
+        )
 
     # ------------------------------------------------------------------ time
 
@@ -597,7 +599,7 @@ class FakePioneerDriver(Node):
         keep = request.keep_object
         name = request.object or self._world.spec.name
         spec = self._world.spec if keep or name == self._world.spec.name else load_object(name)
-        world = World(spec, self._friction_range, self._mount, world=self._world_kind)
+        world = World(spec, self._friction_range, self._mount, world=self._world_physics)
         robot_pose = conv.pose_from_msg(request.robot_pose)
         object_pose = conv.pose_from_msg(request.object_pose)
         if keep:

@@ -13,16 +13,24 @@ Two worlds (:class:`WorldKind`):
   of a Kinect v1) on a mount of random height and pitch (:class:`ViewRanges`), so that
   tall objects show no top face or only a sliver of it.
 
+A **world file** (YAML, :func:`load_world_file`) describes a world of one's own: the
+perturbed world with some of its ranges replaced, and its camera or the nominal one.
+:func:`resolve_world` takes any of the three (a name, a file, a :class:`WorldPhysics`).
+
 Every range, with the reason for it, is in ``docs/perturbed_world.md``; :func:`ranges_dict`
 writes them into an evaluation's output.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+import functools
+import os
+from dataclasses import asdict, dataclass, field, fields, replace
 from enum import Enum
+from pathlib import Path
 
 import numpy as np
+import yaml
 
 from pioneer_push_predictor.camera import DEFAULT_MOUNT_XYZRPY, CameraMount, DepthNoise
 from pioneer_push_predictor.rng import RngLike, as_generator
@@ -207,12 +215,16 @@ PERTURBED_NOISE = DepthNoise(
 
 @dataclass(frozen=True)
 class WorldPhysics:
-    """How a world of one kind draws its hidden physics and its camera."""
+    """How a world draws its hidden physics and its camera. ``random_views``: a perturbed
+    world draws a camera mount per shot from ``views`` (else the default mount);
+    ``source``: the world file it was read from ("" for the named worlds)."""
 
     kind: WorldKind = WorldKind.NOMINAL
     ranges: PerturbationRanges = field(default_factory=PerturbationRanges)
     views: ViewRanges = field(default_factory=ViewRanges)
     noise: DepthNoise = field(default_factory=DepthNoise)
+    random_views: bool = True
+    source: str = ""
 
     @classmethod
     def of(cls, kind: WorldKind | str) -> WorldPhysics:
@@ -221,10 +233,192 @@ class WorldPhysics:
             return cls(kind, PERTURBED_RANGES, PERTURBED_VIEWS, PERTURBED_NOISE)
         return cls(kind)
 
+    @property
+    def name(self) -> str:
+        """The world file, or the world's kind."""
+        return self.source or self.kind.value
 
-def ranges_dict(kind: WorldKind | str) -> dict:
+
+#: What a world file may say, and what each key holds (see :func:`load_world_file`).
+WORLD_FILE_KEYS = ("description", "hidden", "camera", "views", "noise")
+#: Bounds no world file may leave, with the reason: MuJoCo's contact stays stable with a
+#: time constant of at least twice the 2 ms physics step; softness's dmin/dmax are
+#: impedances in (0, 1); the camera must see the object from inside the features' region
+#: of interest.
+_POSITIVE = ("mass", "ground_friction", "bumper_friction", "damping_ratio", "width")
+_UNIT = ("dmin", "dmax")
+MIN_TIME_CONSTANT = 0.004
+VIEW_HEIGHT_RANGE = (0.1, 2.0)
+VIEW_DISTANCE_RANGE = (0.5, 2.5)
+
+
+def _pair_of(value, what: str) -> tuple[float, float]:
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = (value, value)
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        msg = f"{what} must be a number or [low, high], got {value!r}"
+        raise SimError(msg) from None
+    if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
+        msg = f"{what} must be finite with low <= high, got [{lo}, {hi}]"
+        raise SimError(msg)
+    return lo, hi
+
+
+def _number_of(value, what: str) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        msg = f"{what} must be a number, got {value!r}"
+        raise SimError(msg) from None
+    if not np.isfinite(number):
+        msg = f"{what} must be finite, got {value!r}"
+        raise SimError(msg)
+    return number
+
+
+def _overrides(base, section, what: str) -> dict:
+    """``section`` (a mapping from a world file) as keyword arguments replacing fields of
+    the dataclass instance ``base``: pairs stay pairs, numbers stay numbers."""
+    if section is None:
+        return {}
+    if not isinstance(section, dict):
+        msg = f"{what} must be a mapping of names to values, got {section!r}"
+        raise SimError(msg)
+    known = {f.name: getattr(base, f.name) for f in fields(base)}
+    out: dict[str, object] = {}
+    for key, value in section.items():
+        if key not in known:
+            msg = f"{what}: unknown key {key!r}; known: {', '.join(known)}"
+            raise SimError(msg)
+        if isinstance(known[key], tuple):
+            out[key] = _pair_of(value, f"{what}.{key}")
+        else:
+            out[key] = _number_of(value, f"{what}.{key}")
+    return out
+
+
+def _check_ranges(ranges: PerturbationRanges, views: ViewRanges, noise: DepthNoise) -> None:
+    for name in _POSITIVE:
+        if getattr(ranges, name)[0] <= 0.0:
+            msg = f"hidden.{name} must be positive, got {list(getattr(ranges, name))}"
+            raise SimError(msg)
+    for name in _UNIT:
+        lo, hi = getattr(ranges, name)
+        if not (0.0 < lo and hi < 1.0):
+            msg = f"hidden.{name} must lie in (0, 1), got {[lo, hi]}"
+            raise SimError(msg)
+    if ranges.time_constant[0] < MIN_TIME_CONSTANT:
+        msg = (
+            f"hidden.time_constant must be >= {MIN_TIME_CONSTANT} s (twice the physics "
+            f"step, else contacts go unstable), got {list(ranges.time_constant)}"
+        )
+        raise SimError(msg)
+    for name in ("com_horizontal", "com_vertical", "com_margin"):
+        if getattr(ranges, name) < 0.0:
+            msg = f"hidden.{name} must be >= 0, got {getattr(ranges, name)}"
+            raise SimError(msg)
+    if ranges.torsion[0] < 0.0:
+        msg = f"hidden.torsion must be >= 0, got {list(ranges.torsion)}"
+        raise SimError(msg)
+    for name, (lo, hi) in (("height", VIEW_HEIGHT_RANGE), ("distance", VIEW_DISTANCE_RANGE)):
+        a, b = getattr(views, name)
+        if not (lo <= a and b <= hi):
+            msg = f"views.{name} must lie within [{lo}, {hi}] m, got {[a, b]}"
+            raise SimError(msg)
+    if noise.scale < 0.0 or noise.disparity_step < 0.0:
+        msg = f"noise.scale and noise.disparity_step must be >= 0, got {noise}"
+        raise SimError(msg)
+
+
+def load_world_file(path: str | os.PathLike) -> WorldPhysics:
+    """A world of one's own from a YAML file::
+
+        description: heavier, grippier objects      # optional, for the reader
+        hidden:                                     # per push: [low, high] or a number
+          mass: [1.0, 3.0]                          # any PerturbationRanges field
+          ground_friction: [0.3, 0.6]
+        camera: perturbed                           # perturbed (default) | nominal
+        views: {height: [0.5, 0.9]}                 # ViewRanges fields (perturbed camera)
+        noise: {scale: 1.5}                         # DepthNoise fields
+
+    Every push draws its hidden physics as the perturbed world does, from the perturbed
+    world's ranges with the file's ``hidden`` ones in their place. ``camera: perturbed``
+    takes the perturbed world's camera (random mount, noisier and quantised depth) with
+    ``views`` and ``noise`` replacing its values; ``camera: nominal`` the default mount and
+    the nominal camera's noise (``noise`` still applies). :class:`SimError` names what is
+    wrong with a file."""
+    file = Path(path)
+    try:
+        text = file.read_text(encoding="utf-8")
+        stamp = file.stat().st_mtime_ns
+    except OSError as err:
+        msg = f"cannot read world file {str(file)!r}: {err.strerror or err}"
+        raise SimError(msg) from err
+    return _parse_world_file(str(file), text, stamp)
+
+
+@functools.lru_cache(maxsize=16)
+def _parse_world_file(source: str, text: str, stamp: int) -> WorldPhysics:
+    del stamp  # part of the cache key only: an edited file is read again
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        msg = f"world file {source!r} is not valid YAML: {err}"
+        raise SimError(msg) from err
+    if doc is None:
+        doc = {}
+    if not isinstance(doc, dict):
+        msg = f"world file {source!r} must be a mapping with keys {', '.join(WORLD_FILE_KEYS)}"
+        raise SimError(msg)
+    unknown = sorted(set(doc) - set(WORLD_FILE_KEYS))
+    if unknown:
+        msg = (
+            f"world file {source!r}: unknown key(s) {', '.join(map(str, unknown))}; "
+            f"known: {', '.join(WORLD_FILE_KEYS)}"
+        )
+        raise SimError(msg)
+    camera = str(doc.get("camera", WorldKind.PERTURBED.value))
+    if camera not in (WorldKind.PERTURBED.value, WorldKind.NOMINAL.value):
+        msg = f"world file {source!r}: camera must be perturbed or nominal, got {camera!r}"
+        raise SimError(msg)
+    perturbed_camera = camera == WorldKind.PERTURBED.value
+    try:
+        ranges = replace(
+            PERTURBED_RANGES, **_overrides(PERTURBED_RANGES, doc.get("hidden"), "hidden")
+        )
+        views = replace(PERTURBED_VIEWS, **_overrides(PERTURBED_VIEWS, doc.get("views"), "views"))
+        base_noise = PERTURBED_NOISE if perturbed_camera else DepthNoise()
+        noise = replace(base_noise, **_overrides(base_noise, doc.get("noise"), "noise"))
+        _check_ranges(ranges, views, noise)
+    except SimError as err:
+        msg = f"world file {source!r}: {err}"
+        raise SimError(msg) from None
+    return WorldPhysics(WorldKind.PERTURBED, ranges, views, noise, perturbed_camera, source)
+
+
+def resolve_world(world: WorldKind | WorldPhysics | str | os.PathLike) -> WorldPhysics:
+    """The physics of ``world``: a :class:`WorldPhysics` as it is, ``nominal`` /
+    ``perturbed`` (name or kind), or a world file (``.yaml``, :func:`load_world_file`).
+    :class:`SimError` naming the choices otherwise."""
+    if isinstance(world, WorldPhysics):
+        return world
+    if isinstance(world, WorldKind):
+        return WorldPhysics.of(world)
+    name = os.fspath(world)
+    if name in {k.value for k in WorldKind}:
+        return WorldPhysics.of(name)
+    if Path(name).suffix in (".yaml", ".yml") or Path(name).is_file():
+        return load_world_file(name)
+    choices = ", ".join(k.value for k in WorldKind)
+    msg = f"unknown world {name!r}; choose one of {choices} or a world file (.yaml)"
+    raise SimError(msg)
+
+
+def ranges_dict(world: WorldKind | WorldPhysics | str) -> dict:
     """The hidden-physics ranges of a world, for an evaluation's ``protocol``."""
-    physics = WorldPhysics.of(kind)
+    physics = resolve_world(world)
     if physics.kind is WorldKind.NOMINAL:
         return {
             "world": physics.kind.value,
@@ -232,12 +426,15 @@ def ranges_dict(kind: WorldKind | str) -> dict:
             "the object file's mass; centred centre of mass; MuJoCo's default softness",
             "noise": asdict(physics.noise),
         }
-    return {
-        "world": physics.kind.value,
+    out = {
+        "world": physics.name,
         "ranges": asdict(physics.ranges),
-        "views": asdict(physics.views),
+        "views": asdict(physics.views) if physics.random_views else "the default mount",
         "noise": asdict(physics.noise),
     }
+    if physics.source:
+        out["file"] = physics.source
+    return out
 
 
 def mark_offset_frame(model, body: int, hidden: HiddenParams, compiled: tuple[int, int]) -> None:

@@ -46,7 +46,7 @@ from pioneer_push_predictor.sim.hidden import (
     HiddenParams,
     WorldKind,
     WorldPhysics,
-    parse_world,
+    resolve_world,
 )
 from pioneer_push_predictor.sim.hidden import mark_offset_frame as _mark_offset_frame
 from pioneer_push_predictor.sim.model import (
@@ -120,7 +120,8 @@ class World:
     ``world``: the hidden physics (:class:`~pioneer_push_predictor.sim.hidden.WorldKind`):
     ``nominal`` (one friction per push for every pair, the file's mass) or ``perturbed``
     (every push draws mass, centre of mass, ground and bumper friction, torsional friction
-    and contact softness; the camera is noisier and quantised unless ``noise`` is given).
+    and contact softness; the camera is noisier and quantised unless ``noise`` is given),
+    or a world file (:func:`~pioneer_push_predictor.sim.hidden.load_world_file`).
     """
 
     def __init__(
@@ -129,7 +130,7 @@ class World:
         friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE,
         mount: CameraMount | None = None,
         noise: DepthNoise | None = None,
-        world: WorldKind | str = WorldKind.NOMINAL,
+        world: WorldKind | WorldPhysics | str = WorldKind.NOMINAL,
     ) -> None:
         lo, hi = friction_range
         if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 < lo <= hi):
@@ -137,7 +138,7 @@ class World:
             raise SimError(msg)
         self.spec = spec
         self.friction_range = (float(lo), float(hi))
-        self.physics = WorldPhysics.of(parse_world(world))
+        self.physics = resolve_world(world)
         self.mount = mount if mount is not None else CameraMount()
         self.noise = noise if noise is not None else self.physics.noise
         self.model = copy.copy(compiled_model(spec))
@@ -194,7 +195,7 @@ class World:
         friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE,
         mount: CameraMount | None = None,
         noise: DepthNoise | None = None,
-        world: WorldKind | str = WorldKind.NOMINAL,
+        world: WorldKind | WorldPhysics | str = WorldKind.NOMINAL,
     ) -> World:
         """A world holding ``obj`` (a spec, a library name or an object file path)."""
         spec = obj if isinstance(obj, ObjectSpec) else load_object(obj)

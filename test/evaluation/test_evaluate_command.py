@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from pioneer_push_predictor.cli import main
 from pioneer_push_predictor.evaluation import EvaluationSettings, evaluate
@@ -159,3 +160,23 @@ def test_evaluate_any_actions_per_action_rows(tiny_model, tmp_path, capsys):
     capsys.readouterr()
     assert main([*args, "--actions", "0.15:5:9", "--out", str(tmp_path / "o")]) == 1
     assert "lies outside every link's range" in capsys.readouterr().err
+
+
+def test_evaluate_in_a_world_file_records_it_and_refuses_a_bad_one(tiny_model, tmp_path, capsys):
+    world = tmp_path / "grippy.yaml"
+    world.write_text("hidden: {mass: [2.0, 3.0], bumper_friction: 0.9}\ncamera: nominal\n")
+    out = tmp_path / "eval"
+    args = ["evaluate", "--model", str(tiny_model), "--objects", "cuboid", "--links", "front",
+            "--predictors", "baseline,oracle,noise_floor", "--query-poses", "1",
+            "--repeats", "1"]  # fmt: skip
+    assert main([*args, "--world", str(world), "--out", str(out)]) == 0
+    protocol = json.loads((out / "summary.json").read_text())["protocol"]
+    assert protocol["world"] == str(world)
+    assert protocol["world_physics"]["file"] == str(world)
+    assert protocol["world_physics"]["ranges"]["mass"] == [2.0, 3.0]
+    assert protocol["world_physics"]["views"] == "the default mount"
+    capsys.readouterr()
+    world.write_text("hidden: {mass: [3.0, 2.0]}\n")
+    with pytest.raises(SystemExit):
+        main([*args, "--world", str(world), "--out", str(tmp_path / "o")])
+    assert "hidden.mass must be finite with low <= high" in capsys.readouterr().err
