@@ -11,8 +11,9 @@ validation data is used. Writes ``summary.json`` under ``--out``. ``--untrained-
 pushes each contact with ``K`` actions drawn from its link's range instead (the
 action-conditioned models answer); ``--model`` scores another model file, ``--object-sigma``
 and ``--push-sigma`` other context bandwidths, ``--trend-ridge`` another ridge of the
-experts' local trend (0: none), ``--extra-weight`` another weight of the extra object's
-kernels.
+experts' local trend (0: none), ``--bandwidth KEY=VALUE`` any other of the improved
+predictors' bandwidths (a ``MotionBandwidths`` field, repeatable), ``--extra-weight`` another
+weight of the extra object's kernels.
 
     PYTHONPATH=$PWD python scripts/extra_object_check.py --workers 2
     PYTHONPATH=$PWD python scripts/extra_object_check.py --workers 2 --world perturbed \\
@@ -97,6 +98,26 @@ def _model(which: str):
     return worker_cache(("extra_object_check", which), load)
 
 
+def _bandwidths(parser: argparse.ArgumentParser, pairs: list[str]) -> dict[str, float]:
+    """``--bandwidth KEY=VALUE`` pairs as MotionBandwidths replacements (parser errors
+    naming the fields otherwise)."""
+    from dataclasses import fields
+
+    from pioneer_push_predictor.learning.motion import MotionBandwidths
+
+    known = [f.name for f in fields(MotionBandwidths)]
+    out = {}
+    for pair in pairs:
+        key, _, value = pair.partition("=")
+        if key not in known:
+            parser.error(f"--bandwidth {pair}: unknown bandwidth; known: {', '.join(known)}")
+        try:
+            out[key] = float(value)
+        except ValueError:
+            parser.error(f"--bandwidth {pair}: the value must be a number")
+    return out
+
+
 def predict(job: ShapeJob) -> list[tuple[str, str, float]]:
     """``(model, predictor, best d_norm)`` of each predictor that answered."""
     from pioneer_push_predictor.experiments import worker_cache
@@ -131,6 +152,9 @@ def main() -> int:
                         help="the link position's context bandwidth instead (m)")  # fmt: skip
     parser.add_argument("--trend-ridge", type=float, default=None, metavar="R",
                         help="the experts' local-trend ridge instead (0: off)")  # fmt: skip
+    parser.add_argument("--bandwidth", action="append", default=[], metavar="KEY=VALUE",
+                        help="another of the improved predictors' bandwidths, e.g. "
+                        "motion_sigma_p=0.03 (repeatable)")  # fmt: skip
     parser.add_argument("--extra-weight", type=float, default=None, metavar="W",
                         help="weigh the extra object's kernels W times a primary one")  # fmt: skip
     parser.add_argument("--out", type=Path, default=ROOT / "results/extra_object_check/nominal")
@@ -141,6 +165,7 @@ def main() -> int:
     for key in ("object_sigma", "push_sigma", "trend_ridge"):
         if getattr(args, key) is not None:
             CONTEXT[key] = getattr(args, key)
+    CONTEXT.update(_bandwidths(parser, args.bandwidth))
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
     model = load_model(args.model)
@@ -163,7 +188,12 @@ def main() -> int:
         + (f" --world {args.world}" if args.world != "nominal" else "")
         + (f" --untrained-actions {args.untrained_actions}" if args.untrained_actions else "")
         + (f" --model {args.model}" if args.model != shipped_model_path() else "")
-        + "".join(f" --{k.replace('_', '-')} {v:g}" for k, v in CONTEXT.items())
+        + "".join(
+            f" --{k.replace('_', '-')} {v:g}"
+            if k in ("object_sigma", "push_sigma", "trend_ridge")
+            else f" --bandwidth {k}={v:g}"
+            for k, v in CONTEXT.items()
+        )
         + (f" --extra-weight {args.extra_weight:g}" if args.extra_weight is not None else "")
     )
     minutes = (time.perf_counter() - t0) / 60.0

@@ -25,6 +25,10 @@ them). Writes ``summary.json`` (floors, per completion and world: pushes, cover5
 NLL before and after; the tail and its held-out check) under ``--out``. ``--cache`` keeps
 the simulated members in a file, so that a refit need not simulate again.
 
+``--worlds`` takes other worlds too (world files, ``docs/perturbed_world.md``), and
+``--tail-worlds`` names the worlds whose pushes the tail is fitted on (a file by its stem);
+the held-out check then scores the shipped tail beside the refitted one in every world.
+
     PYTHONPATH=$PWD python scripts/physics_calibration.py --workers 2
 """
 
@@ -190,15 +194,19 @@ def fit_tail(rows, start, fit_floor: bool = True):
 TAIL_FORMS = (("floor_and_tail", True), ("tail_only", False))
 
 
-def tail_check(pairs, world: str = "perturbed") -> dict:
-    """Each of :data:`TAIL_FORMS` fitted on every push of ``world`` (``chosen``), and held
-    out: fitted on its even pushes and scored on its odd ones (and the other way round) and
-    on every push of the other world, against the hand-set floor without a tail, in total
-    and per completion and world."""
+def tail_check(pairs, worlds: tuple[str, ...] = ("perturbed",)) -> dict:
+    """Each of :data:`TAIL_FORMS` fitted on every push of ``worlds`` pooled (``chosen``),
+    and held out: fitted on their even pushes and scored on the odd ones (and the other way
+    round) and on every push of the other worlds — against the hand-set floor without a
+    tail (``default``) and the shipped floor and tail (``shipped``) — in total (over the
+    held-out pushes of ``worlds``), per world, and per completion and world."""
+    from pioneer_push_predictor.predictors.physics import PHYSICS_TAIL
+
     default = START_FLOOR
     rows = [(key, r) for key, v in sorted(pairs.items()) for r in v]
-    mine = [(k, r) for k, r in rows if k[1] == world]
-    out: dict = {"fitted_on": world}
+    mine = [(k, r) for k, r in rows if k[1] in worlds]
+    names = sorted({w for _, w in pairs})
+    out: dict = {"fitted_on": list(worlds)}
     for form, fit_floor in TAIL_FORMS:
         floor, tail = fit_tail([r for _, r in mine], default, fit_floor)
         record: dict = {"chosen": {"floor": list(floor), "tail": list(tail)}, "held_out": []}
@@ -206,16 +214,25 @@ def tail_check(pairs, world: str = "perturbed") -> dict:
             part = [r for i, (_, r) in enumerate(mine) if i % 2 == fit_part]
             f, t = fit_tail(part, default, fit_floor)
             held = [(k, r) for i, (k, r) in enumerate(mine) if i % 2 == score_part]
-            held += [(k, r) for k, r in rows if k[1] != world]
+            held += [(k, r) for k, r in rows if k[1] not in worlds]
             check: dict = {"fitted": {"floor": list(f), "tail": list(t)}}
-            for name, args in (("default", (default,)), ("tail", (f, t))):
+            candidates = (("default", (default,)), ("shipped", (default, PHYSICS_TAIL)),
+                          ("tail", (f, t)))  # fmt: skip
+            for name, args in candidates:
                 groups = {f"{c}/{w}": [r for k, r in held if k == (c, w)] for c, w in pairs}
                 per = {g: scores(v, *args) for g, v in groups.items() if v}
-                total = scores([r for k, r in held if k[1] == world], *args)
-                check[name] = {f"total/{world}": total, **per}
+                per_world = {f"world/{w}": scores([r for k, r in held if k[1] == w], *args)
+                             for w in names}  # fmt: skip
+                total = scores([r for k, r in held if k[1] in worlds], *args)
+                check[name] = {"total": total, **per_world, **per}
             record["held_out"].append(check)
         out[form] = record
     return out
+
+
+def world_label(world: str) -> str:
+    """``nominal``/``perturbed``, or a world file's stem."""
+    return world if world in ("nominal", "perturbed") else Path(world).stem
 
 
 def main() -> int:
@@ -235,7 +252,17 @@ def main() -> int:
         "--timestep", type=float, help="physics step of the rollouts (s; default: the predictor's)"
     )
     parser.add_argument("--members", type=int, help="ensemble size (default: the predictor's)")
+    parser.add_argument(
+        "--worlds", default="nominal,perturbed",
+        help="worlds of the pushes: nominal, perturbed, world files (comma-separated)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--tail-worlds", default="perturbed",
+        help="the worlds (labels: a file's stem) whose pushes the tail is fitted on",
+    )  # fmt: skip
     args = parser.parse_args()
+    worlds = args.worlds.split(",")
+    tail_worlds = tuple(args.tail_worlds.split(","))
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
     model = load_model(shipped_model_path())
@@ -245,7 +272,7 @@ def main() -> int:
     if cached:
         with args.cache.open("rb") as f:
             groups.update(pickle.load(f))
-    for w, world in enumerate(("nominal", "perturbed")):
+    for w, world in enumerate(worlds):
         if cached:
             break
         shapes = shape_pushes(
@@ -253,9 +280,10 @@ def main() -> int:
         )
         jobs = [Job(sp.name, sp.shot.features, p, 1000 * i + j, args.timestep, args.members)
                 for i, sp in enumerate(shapes) for j, p in enumerate(sp.pushes)]  # fmt: skip
-        for result in run_jobs(member_poses, jobs, options, f"physics {world}", "push"):
+        label = world_label(world)
+        for result in run_jobs(member_poses, jobs, options, f"physics {label}", "push"):
             if result is not None:
-                groups[(result["completion"], world)].append(result)
+                groups[(result["completion"], label)].append(result)
     if args.cache is not None and not cached:
         args.cache.parent.mkdir(parents=True, exist_ok=True)
         with args.cache.open("wb") as f:
@@ -267,7 +295,7 @@ def main() -> int:
     for c in completions:
         rows = [r for (cc, _), v in pairs.items() if cc == c for r in v]
         floors[c] = fit_floor(rows, default)
-        for world in ("nominal", "perturbed"):
+        for world in map(world_label, worlds):
             mine = pairs.get((c, world), [])
             if mine:
                 record[f"{c}/{world}"] = {"before": scores(mine, default),
@@ -276,7 +304,7 @@ def main() -> int:
     betas = hybrid_betas(groups)
     centrings = hybrid_centring(groups)
     betas_centred = hybrid_betas_centred(groups)
-    tails = tail_check(pairs)
+    tails = tail_check(pairs, tail_worlds)
     summary = {
         "command": "PYTHONPATH=$PWD python scripts/physics_calibration.py "
         f"--contacts {args.contacts} --shots {args.shots} --seed {args.seed} "
@@ -284,7 +312,9 @@ def main() -> int:
         + (f" --cache {args.cache}" if args.cache else "")
         + (f" --timestep {args.timestep:g}" if args.timestep else "")
         + (f" --members {args.members}" if args.members else "")
-        + (f" --shapes {args.shapes}" if args.shapes else ""),
+        + (f" --shapes {args.shapes}" if args.shapes else "")
+        + (f" --worlds {args.worlds}" if args.worlds != "nominal,perturbed" else "")
+        + (f" --tail-worlds {args.tail_worlds}" if args.tail_worlds != "perturbed" else ""),
         "members_from_cache": cached,
         "shapes": [Path(s).stem for s in objects],
         "default_floor": list(default),
@@ -312,7 +342,7 @@ def main() -> int:
     for form, _ in TAIL_FORMS:
         print(f"{form}:", json.dumps(tails[form]["chosen"]))
         for check in tails[form]["held_out"]:
-            d, t = check["default"]["total/perturbed"], check["tail"]["total/perturbed"]
+            d, t = check["shipped"]["total"], check["tail"]["total"]
             print(
                 f"  held out: cover50 {d['cover50']:.2f}->{t['cover50']:.2f} cover90 "
                 f"{d['cover90']:.2f}->{t['cover90']:.2f} nll {d['nll']:.2f}->{t['nll']:.2f}"

@@ -449,10 +449,13 @@ def tune_model(
     with _validation_run(model, validation, max_pushes, seed, options, shapes) as val:
         paper, paper_trials = _descend(val, model.settings.motion.bandwidths, GRID,
                                        options.progress)  # fmt: skip
+        # The improved profile starts from the paper's kernels with the contexts and the
+        # kernels' local trend switched on (the trend's ridge is not on the grid).
         ctx_start = replace(
             paper,
             object_sigma=CONTEXT_BANDWIDTHS.object_sigma,
             push_sigma=CONTEXT_BANDWIDTHS.push_sigma,
+            trend_ridge=CONTEXT_BANDWIDTHS.trend_ridge,
         )
         context, context_trials = _descend(
             val, ctx_start, {**CONTEXT_GRID, **GRID}, options.progress, with_shapes=True

@@ -10,6 +10,7 @@ from pioneer_push_predictor.cli import main
 from pioneer_push_predictor.config import shipped_model_path
 from pioneer_push_predictor.experiments import load_push_set
 from pioneer_push_predictor.learning import load_model
+from pioneer_push_predictor.learning.motion import TREND_RIDGE
 from pioneer_push_predictor.training import tune as tune_module
 
 
@@ -77,6 +78,9 @@ def test_tuning_picks_from_the_grid_and_records_it(tiny_set, tmp_path, monkeypat
     assert model.settings.motion.bandwidths.motion_sigma_p == paper["motion_sigma_p"]
     assert model.settings.motion.bandwidths.object_sigma == 0.0
     assert model.settings.motion.context_bandwidths.object_sigma == context["object_sigma"]
+    # The improved predictors are tuned, and shipped, with their kernels' local trend.
+    assert context["trend_ridge"] == TREND_RIDGE > 0.0 and paper["trend_ridge"] == 0.0
+    assert model.settings.motion.context_bandwidths.trend_ridge == TREND_RIDGE
     assert model.settings.calibration.sigma_xy == calibration["sigma_xy"]
     # One calibration, RO+3OE's, shared by RO (RO's own is fitted only on request).
     assert record["calibration"]["predictor"] == "ro3oe"
