@@ -17,6 +17,7 @@ predictor_node:
     max_object_pose_distance: 0.3  # m; a request's own object_pose must be this near the object
     physics_threads: 1      # threads of the physics/hybrid rollouts (same answers, less wall time)
     physics_members: 0      # physics/hybrid ensemble size (0: the default, 16; fewer: sooner, less sharp)
+    physics_prior: ""       # world file whose hidden-physics ranges physics/hybrid draw from ('': the perturbed world's)
     # What a request may ask for (answered success: false beyond these).
     limits.max_linear_speed: 1.2       # m/s
     limits.max_angular_speed: 1.0      # rad/s

@@ -161,7 +161,8 @@ class ServiceSettings:
     threads of the physics and hybrid predictors' rollouts (1 = one core; more cut their
     wall time where cores are free, predictions unchanged); ``physics_members``: their
     ensemble size (0 = the predictor's default; fewer answer sooner with a less sharp
-    density, docs/physics_predictor.md).
+    density, docs/physics_predictor.md); ``physics_prior``: a world file whose hidden-physics
+    ranges their ensembles draw from ("" = the perturbed world's, docs/perturbed_world.md).
     """
 
     stale_after: float = 10.0
@@ -173,6 +174,7 @@ class ServiceSettings:
     max_object_pose_distance: float = 0.3
     physics_threads: int = 1
     physics_members: int = 0
+    physics_prior: str = ""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.stale_after) and self.stale_after >= 0.0):
@@ -204,6 +206,14 @@ class ServiceSettings:
                 f"{self.physics_members}"
             )
             raise ValueError(msg)
+        if self.physics_prior:
+            from pioneer_push_predictor.predictors import PredictorError
+            from pioneer_push_predictor.predictors.physics import prior_of
+
+            try:
+                prior_of(self.physics_prior)
+            except PredictorError as err:
+                raise ValueError(str(err)) from err
         if self.default_predictor and self.default_predictor not in PREDICTORS:
             msg = (
                 f"default_predictor must be '' or one of {', '.join(PREDICTORS)}, got "
@@ -395,7 +405,7 @@ class PushService:
         #: Predictions waiting for ``_predict_lock`` (query poses give way to them).
         self._waiting = 0
         self._waiting_lock = threading.Lock()
-        self._registry: dict[tuple[str, int, int, int], Predictor] = {}
+        self._registry: dict[tuple[str, int, int, int, str], Predictor] = {}
         self._improved_searches: tuple[int, tuple[PushPredictor, ...]] | None = None
         #: The improved RO+kOE by k, on the searches they were built on.
         self._improved_products: tuple[object, dict[int, ProductOfExperts | FlatCurved]]
@@ -670,13 +680,14 @@ class PushService:
         # Keyed by the settings they are built with, too: a node's parameter change of the
         # physics threads or ensemble size takes effect on the next request.
         key = (name, id(predictor.model), self.settings.physics_threads,
-               self.settings.physics_members)  # fmt: skip
+               self.settings.physics_members, self.settings.physics_prior)  # fmt: skip
         if key not in self._registry:
             resources = PredictorResources(
                 model=predictor.model,
                 budget=predictor.budget,
                 sim_threads=self.settings.physics_threads,
                 sim_members=self.settings.physics_members or None,
+                sim_prior=self.settings.physics_prior,
             )
             self._registry[key] = build_predictor(name, resources)
         query = PushQuery(

@@ -41,12 +41,7 @@ import json
 import sys
 from pathlib import Path
 
-from pioneer_push_predictor.commands.run_options import (
-    WORLD_HELP,
-    add_run_arguments,
-    run_options,
-    world_argument,
-)
+from pioneer_push_predictor.commands import run_options as options
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -69,15 +64,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--friction", type=float, nargs=2, metavar=("LO", "HI"),
                         default=list(DEFAULT_FRICTION_RANGE), help="friction range")  # fmt: skip
     parser.add_argument("--sample-dt", type=float, default=0.1, help="trajectory sampling (s)")
-    add_run_arguments(parser)
+    options.add_run_arguments(parser)
     parser.add_argument("--out", type=Path, required=True, help="dataset file (.npz)")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument(
-        "--world",
-        type=world_argument,
-        default="nominal",
-        help=f"hidden physics of the pushes (the query-density sets also get the world's "
-        f"shots): {WORLD_HELP}",
+    options.add_world_argument(
+        parser, "hidden physics of the pushes (the query-density sets also get its shots)"
     )
     ranges = parser.add_argument_group("actions drawn from a range (with --action-range)")
     ranges.add_argument(
@@ -161,7 +152,7 @@ def _run_query_density(args: argparse.Namespace) -> int:
         return 2
     try:
         summary = save_push_set(
-            make_push_set(plan, args.seed, run_options(args)), args.out, plan, args.seed
+            make_push_set(plan, args.seed, options.run_options(args)), args.out, plan, args.seed
         )
     except (ExperimentError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
@@ -195,7 +186,7 @@ def run(args: argparse.Namespace) -> int:
             sample_dt=args.sample_dt,
             world=args.world,
         )
-        dataset = collect(plan, args.seed, run_options(args))
+        dataset = collect(plan, args.seed, options.run_options(args))
         summary = dataset.save(args.out)
     except (CollectError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)

@@ -19,7 +19,7 @@ import json
 import sys
 from pathlib import Path
 
-from pioneer_push_predictor.commands.run_options import WORLD_HELP, world_argument
+from pioneer_push_predictor.commands.run_options import add_world_argument
 
 #: The push names (``pioneer_push_predictor.evaluation.push_outcome.NAMED_ACTIONS``); any
 #: ``V:W_DEG:T`` is a push too.
@@ -63,10 +63,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the predictor node's predictor by name (e.g. physics, hybrid; default: RO+kOE "
         "with --env-contacts)",
     )  # fmt: skip
-    parser.add_argument(
-        "--world", type=world_argument, default="nominal",
-        help=f"the fake driver's hidden physics (drawn per reset): {WORLD_HELP}",
-    )  # fmt: skip
+    add_world_argument(parser, "the fake driver's hidden physics (drawn per reset)")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -20,8 +20,8 @@ import sys
 from pathlib import Path
 
 from pioneer_push_predictor.commands.run_options import (
-    WORLD_HELP,
     add_run_arguments,
+    add_world_argument,
     run_options,
     world_argument,
 )
@@ -103,11 +103,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=int, default=4, help="per action and query pose")
     parser.add_argument("--budget", default="default", help="predictor budget: default, paper")
     parser.add_argument("--seed", type=int, default=0)
+    add_world_argument(parser, "hidden physics of the test pushes")
     parser.add_argument(
-        "--world",
+        "--physics-prior",
         type=world_argument,
-        default="nominal",
-        help=f"hidden physics of the test pushes: {WORLD_HELP}",
+        default="",
+        metavar="WORLD_FILE",
+        help="the physics and hybrid predictors draw their ensembles from this world file's "
+        "hidden-physics ranges (default: the perturbed world's)",
     )
     add_run_arguments(parser)
     parser.add_argument("--out", type=Path, required=True, help="output directory")
@@ -141,6 +144,7 @@ def run(args: argparse.Namespace) -> int:
             share_repeats=args.share_repeats,
             curved_model=str(args.curved_model),
             world=args.world,
+            physics_prior=args.physics_prior,
             actions=args.actions,
         )
         objects, outcomes = evaluate(settings, run_options(args))

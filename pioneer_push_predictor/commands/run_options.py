@@ -46,6 +46,13 @@ WORLD_HELP = (
 )
 
 
+def add_world_argument(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--world`` (default ``nominal``), its help starting with ``what``."""
+    parser.add_argument(
+        "--world", type=world_argument, default="nominal", help=f"{what}: {WORLD_HELP}"
+    )
+
+
 def run_options(args: argparse.Namespace, progress: bool = True):
     """The :class:`~pioneer_push_predictor.experiments.RunOptions` of parsed arguments."""
     from pioneer_push_predictor.experiments import RunOptions

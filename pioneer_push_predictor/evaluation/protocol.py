@@ -93,6 +93,7 @@ from pioneer_push_predictor.predictors import (
     predictor_names,
     predictor_spec,
 )
+from pioneer_push_predictor.predictors.physics import prior_of
 from pioneer_push_predictor.rng import name_seed
 from pioneer_push_predictor.sim import World, load_object
 from pioneer_push_predictor.sim.errors import SimError
@@ -141,6 +142,9 @@ class EvaluationSettings:
     #: The world's hidden physics: ``nominal``, ``perturbed`` or a world file (``.yaml``);
     #: its ranges are written into the output.
     world: str = "nominal"
+    #: The physics and hybrid ensembles' prior over the hidden physics: a world file whose
+    #: ranges they draw from ("": their own, the perturbed world's).
+    physics_prior: str = ""
     #: Actions ``(v m/s, ω rad/s, T s)`` to push with instead of the links' action sets
     #: (empty: the action sets); each link uses those its range holds (module docstring).
     actions: tuple[tuple[float, float, float], ...] = ()
@@ -184,6 +188,11 @@ class EvaluationSettings:
             resolve_world(self.world)
         except SimError as err:
             raise EvaluationError(str(err)) from err
+        if self.physics_prior:
+            try:
+                prior_of(self.physics_prior)
+            except PredictorError as err:
+                raise EvaluationError(str(err)) from err
 
     def action_links(self, action: Sequence[float]) -> list[str]:
         """The links whose range holds ``action``."""
@@ -324,10 +333,12 @@ def _predictor(job: PredictionJob) -> Predictor:
             ),
             budget=BUDGETS[job.budget],
             friction_range=job.friction_range,
+            sim_prior=job.physics_prior,
         )
         return spec.build(resources)
 
-    key = ("predictor", job.predictor, job.model_path, job.curved_model_path, job.budget)
+    key = ("predictor", job.predictor, job.model_path, job.curved_model_path, job.budget,
+           job.physics_prior)  # fmt: skip
     return worker_cache(key, build)
 
 
@@ -348,6 +359,8 @@ class PredictionJob:
     seed: tuple[int, ...]
     friction_range: tuple[float, float]
     world: str = "nominal"
+    #: The physics and hybrid ensembles' prior: a world file ("": the perturbed world's).
+    physics_prior: str = ""
     #: An error-budget variant (:data:`VARIANTS`): "" as evaluated, "perception": the true
     #: object frame and centre, "contact": the feature the link's face centre touches.
     variant: str = ""
@@ -493,6 +506,7 @@ def prediction_jobs(
                             ),
                             _pair(settings.friction_range),
                             settings.world,
+                            settings.physics_prior,
                         )
                     )
     return jobs

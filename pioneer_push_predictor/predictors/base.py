@@ -157,8 +157,10 @@ class ShotMemo(Generic[_T]):
 @dataclass(frozen=True)
 class PredictorResources:
     """What factories may use: trained models, the search budget, the world's friction,
-    ``sim_threads``: the threads a physics-based predictor's rollouts may run on, and
-    ``sim_members``: its ensemble size (None: the predictor's own default)."""
+    ``sim_threads``: the threads a physics-based predictor's rollouts may run on,
+    ``sim_members``: its ensemble size (None: the predictor's own default), and
+    ``sim_prior``: a world (a world file's path, or ``perturbed``) whose hidden-physics
+    ranges its ensemble draws from ("": the predictor's own prior, the perturbed world's)."""
 
     model: PushModel | None = None
     curved_model: PushModel | None = None
@@ -166,6 +168,7 @@ class PredictorResources:
     friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE
     sim_threads: int = 1
     sim_members: int | None = None
+    sim_prior: str = ""
 
 
 @dataclass(frozen=True)

@@ -67,6 +67,8 @@ from pioneer_push_predictor.sim.hidden import (
     DEFAULT_FRICTION_RANGE,
     HiddenParams,
     PerturbationRanges,
+    WorldKind,
+    resolve_world,
 )
 
 #: The physics predictor's prior over what a shot cannot show: the plausible range of each
@@ -503,11 +505,30 @@ def prediction_from_planar(
 
 def physics_settings(resources: PredictorResources, **overrides) -> PhysicsSettings:
     """The settings a registry factory gives a physics ensemble: ``overrides`` on the
-    defaults, with the threads and (if set) the ensemble size of ``resources``."""
+    defaults, with the threads and (if set) the ensemble size and the prior of
+    ``resources`` (a world file's hidden ranges; :class:`PredictorError` if it cannot be
+    read)."""
     settings = PhysicsSettings(threads=resources.sim_threads, **overrides)
     if resources.sim_members is not None:
         settings = replace(settings, members=resources.sim_members)
+    if resources.sim_prior:
+        settings = replace(settings, prior=prior_of(resources.sim_prior))
     return settings
+
+
+def prior_of(world: str) -> PerturbationRanges:
+    """The hidden-physics ranges of ``world`` (``perturbed`` or a world file) as a physics
+    prior; :class:`PredictorError` for the nominal world (it draws no such ranges) and for
+    a world that cannot be read."""
+    try:
+        physics = resolve_world(world)
+    except SimError as err:
+        msg = f"physics prior: {err}"
+        raise PredictorError(msg) from err
+    if physics.kind is WorldKind.NOMINAL:
+        msg = "physics prior: the nominal world has no hidden-physics ranges; give a world file"
+        raise PredictorError(msg)
+    return physics.ranges
 
 
 def _physics(**overrides):

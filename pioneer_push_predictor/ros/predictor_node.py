@@ -146,6 +146,9 @@ _PARAMETERS: tuple[tuple[str, Any, str, dict], ...] = (
      "ensemble size of the physics and hybrid predictors (0: their default, 16; fewer answer "
      "sooner, with a less sharp density)",
      {"integer_range": _irange(0, MAX_PHYSICS_MEMBERS)}),
+    ("physics_prior", "",
+     "world file whose hidden-physics ranges the physics and hybrid ensembles draw from "
+     "('': the perturbed world's)", {}),
 )  # fmt: skip
 #: Ranges of the RequestLimits fields (floats; ints for the counts).
 _LIMIT_RANGES = {
@@ -199,6 +202,7 @@ def config_from_parameters(values: dict[str, Any]) -> NodeConfig:
             max_object_pose_distance=float(values["max_object_pose_distance"]),
             physics_threads=int(values["physics_threads"]),
             physics_members=int(values["physics_members"]),
+            physics_prior=str(values["physics_prior"]).strip(),
         ),
         query_pose_count=int(values["query_pose_count"]),
         odom_frame=str(values["odom_frame"]),

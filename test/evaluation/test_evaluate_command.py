@@ -167,11 +167,14 @@ def test_evaluate_in_a_world_file_records_it_and_refuses_a_bad_one(tiny_model, t
     world.write_text("hidden: {mass: [2.0, 3.0], bumper_friction: 0.9}\ncamera: nominal\n")
     out = tmp_path / "eval"
     args = ["evaluate", "--model", str(tiny_model), "--objects", "cuboid", "--links", "front",
-            "--predictors", "baseline,oracle,noise_floor", "--query-poses", "1",
+            "--predictors", "baseline,physics,oracle,noise_floor", "--query-poses", "1",
             "--repeats", "1"]  # fmt: skip
-    assert main([*args, "--world", str(world), "--out", str(out)]) == 0
-    protocol = json.loads((out / "summary.json").read_text())["protocol"]
-    assert protocol["world"] == str(world)
+    prior = ["--physics-prior", str(world)]
+    assert main([*args, "--world", str(world), *prior, "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    protocol = summary["protocol"]
+    assert protocol["world"] == str(world) and protocol["physics_prior"] == str(world)
+    assert {r["predictor"] for r in summary["rows"]} >= {"physics", "noise_floor"}
     assert protocol["world_physics"]["file"] == str(world)
     assert protocol["world_physics"]["ranges"]["mass"] == [2.0, 3.0]
     assert protocol["world_physics"]["views"] == "the default mount"

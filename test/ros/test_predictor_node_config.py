@@ -56,3 +56,27 @@ def test_physics_members_reach_the_predictors(tiny_model):
     six = PredictorResources(model=load_model(tiny_model), sim_members=6)
     assert build_predictor("physics", six).settings.members == 6
     assert build_predictor("hybrid", six).physics.settings.members == 6
+
+
+def test_a_physics_prior_reaches_the_predictors(tiny_model, tmp_path):
+    # A world file's hidden ranges become the physics and hybrid ensembles' prior; the
+    # nominal world (it draws none) and a file that cannot be read are refused at start.
+    from pioneer_push_predictor.learning import load_model
+    from pioneer_push_predictor.predictors import PredictorResources, build_predictor
+    from pioneer_push_predictor.predictors.physics import PHYSICS_PRIOR
+
+    world = tmp_path / "heavy.yaml"
+    world.write_text("hidden: {mass: [2.0, 4.0]}\n", encoding="utf-8")
+    values = _default_values()
+    assert predictor_node.config_from_parameters(values).service.physics_prior == ""
+    values["physics_prior"] = f" {world} "
+    assert predictor_node.config_from_parameters(values).service.physics_prior == str(world)
+    for bad, reason in (("nominal", "no hidden-physics ranges"),
+                        (str(tmp_path / "missing.yaml"), "cannot read")):  # fmt: skip
+        values["physics_prior"] = bad
+        with pytest.raises(ValueError, match=reason):
+            predictor_node.config_from_parameters(values)
+    assert build_predictor("physics", PredictorResources()).settings.prior == PHYSICS_PRIOR
+    heavy = PredictorResources(model=load_model(tiny_model), sim_prior=str(world))
+    assert build_predictor("physics", heavy).settings.prior.mass == (2.0, 4.0)
+    assert build_predictor("hybrid", heavy).physics.settings.prior.mass == (2.0, 4.0)
