@@ -26,6 +26,14 @@ simulator's nominal one; the shipped model's calibration is fitted so:
     PYTHONPATH=$PWD python scripts/recalibrate.py --shapes all --worlds nominal,perturbed \
         --workers 2
 
+``--context-bandwidth KEY=VALUE`` (repeatable) first sets one of the improved predictors'
+bandwidths (a ``MotionBandwidths`` field of ``settings.motion.context_bandwidths``, chosen
+on validation shapes with ``scripts/extra_object_check.py``), then refits the calibration
+for it; the model's ``.json`` report and ``.tuning.json`` record say so:
+
+    PYTHONPATH=$PWD python scripts/recalibrate.py --context-bandwidth object_sigma=0.03 \
+        --shapes all --worlds nominal,perturbed --workers 2
+
 ``--predictor ro`` fits the improved RO's own calibration (``ModelSettings.ro_calibration``,
 with ``--actions`` its widening) on RO's predictions instead of RO+3OE's.
 
@@ -72,11 +80,19 @@ def main() -> int:
                         default=ROOT / "build/datasets/action_validation_set.npz")  # fmt: skip
     parser.add_argument("--action-pushes", type=int, default=400,
                         help="validation pushes for the widening (with --actions)")  # fmt: skip
+    parser.add_argument("--context-bandwidth", action="append", default=[], metavar="KEY=VALUE",
+                        help="set an improved predictors' bandwidth first, e.g. "
+                        "object_sigma=0.03 (repeatable)")  # fmt: skip
     args = parser.parse_args()
     out = args.out or args.model
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
     model = load_model(args.model)
+    rechosen = _context_bandwidths(parser, args.context_bandwidth)
+    if rechosen:
+        if args.actions:
+            parser.error("--context-bandwidth refits the calibration: run it without --actions")
+        model = _with_context_bandwidths(model, rechosen)
     key = "calibration" if args.predictor == "ro3oe" else "ro_calibration"
     if args.actions:
         if not args.action_validation.exists():
@@ -117,13 +133,53 @@ def main() -> int:
                    "uncalibrated": record["uncalibrated"]}  # fmt: skip
         report_update = {"tuning": {key: record}}
         tuning_update = {key: record}
+        if rechosen:
+            context = asdict(tuned.settings.motion.context_bandwidths)
+            tuning_update["context_rechosen"] = {
+                "bandwidths": rechosen, "chosen": context,
+                "how": "scripts/extra_object_check.py on validation shapes (RESULTS.md)",
+            }  # fmt: skip
+            report = out.with_suffix(".json")
+            if report.exists():  # the report's motion settings, their context bandwidths new
+                motion = json.loads(report.read_text(encoding="utf-8"))["settings"]["motion"]
+                report_update["settings"] = {"motion": {**motion, "context_bandwidths": context}}
     save_model(tuned, out)
     calibration = getattr(tuned.settings, key)
-    report_update["settings"] = {key: asdict(calibration)}
+    report_update["settings"] = {**report_update.get("settings", {}), key: asdict(calibration)}
     _update_json(out.with_suffix(".json"), report_update)
     _update_json(out.with_name(out.stem + ".tuning.json"), tuning_update)
     print(json.dumps({**summary, "seconds": round(time.perf_counter() - t0, 1)}, indent=2))
     return 0
+
+
+def _context_bandwidths(parser: argparse.ArgumentParser, pairs: list[str]) -> dict:
+    """``--context-bandwidth KEY=VALUE`` pairs (parser errors naming the fields)."""
+    from dataclasses import fields
+
+    from pioneer_push_predictor.learning.motion import MotionBandwidths
+
+    known = [f.name for f in fields(MotionBandwidths)]
+    out = {}
+    for pair in pairs:
+        name, _, value = pair.partition("=")
+        if name not in known:
+            parser.error(f"--context-bandwidth {pair}: unknown; known: {', '.join(known)}")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            parser.error(f"--context-bandwidth {pair}: the value must be a number")
+    return out
+
+
+def _with_context_bandwidths(model, values: dict):
+    """``model`` with its improved predictors' bandwidths replaced by ``values`` and the
+    action models' familiarity references stored for them."""
+    from pioneer_push_predictor.learning import with_known_supports
+
+    motion = model.settings.motion
+    bandwidths = replace(motion.context_bandwidths, **values)
+    settings = replace(model.settings, motion=replace(motion, context_bandwidths=bandwidths))
+    return with_known_supports(replace(model, settings=settings))
 
 
 def _shapes(which: str) -> list[str] | None:

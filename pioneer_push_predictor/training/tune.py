@@ -81,7 +81,7 @@ GRID: dict[str, tuple[float, ...]] = {
 #: The context bandwidths' grid (m; the familiarity scale in nats, 0 = off); the context
 #: profile descends over it, then :data:`GRID`.
 CONTEXT_GRID: dict[str, tuple[float, ...]] = {
-    "object_sigma": (0.005, 0.01, 0.02, 0.04),
+    "object_sigma": (0.005, 0.01, 0.02, 0.03, 0.04),
     "push_sigma": (0.01, 0.02, 0.04, 0.08),
     "familiarity_scale": (0.0, 1.0, 3.0, 10.0),
 }
