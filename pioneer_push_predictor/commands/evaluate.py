@@ -22,8 +22,8 @@ from pathlib import Path
 from pioneer_push_predictor.commands.run_options import (
     add_run_arguments,
     add_world_argument,
+    physics_prior_argument,
     run_options,
-    world_argument,
 )
 
 
@@ -106,7 +106,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_world_argument(parser, "hidden physics of the test pushes")
     parser.add_argument(
         "--physics-prior",
-        type=world_argument,
+        type=physics_prior_argument,
         default="",
         metavar="WORLD_FILE",
         help="the physics and hybrid predictors draw their ensembles from this world file's "

@@ -39,6 +39,21 @@ def world_argument(text: str) -> str:
     return text
 
 
+def physics_prior_argument(text: str) -> str:
+    """``--physics-prior``: "" (the predictors' own prior) or a world file with hidden
+    ranges, checked when parsed."""
+    if not text:
+        return ""
+    from pioneer_push_predictor.predictors import PredictorError
+    from pioneer_push_predictor.predictors.physics import prior_of
+
+    try:
+        prior_of(text)
+    except PredictorError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+    return text
+
+
 #: The help line every ``--world`` shares, after its command's own first words.
 WORLD_HELP = (
     "nominal, perturbed (per-push mass, centre of mass, frictions, softness; noisier, "

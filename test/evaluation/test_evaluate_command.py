@@ -179,6 +179,9 @@ def test_evaluate_in_a_world_file_records_it_and_refuses_a_bad_one(tiny_model, t
     assert protocol["world_physics"]["ranges"]["mass"] == [2.0, 3.0]
     assert protocol["world_physics"]["views"] == "the default mount"
     capsys.readouterr()
+    with pytest.raises(SystemExit):
+        main([*args, "--physics-prior", "nominal", "--out", str(tmp_path / "o")])
+    assert "the nominal world has no hidden-physics ranges" in capsys.readouterr().err
     world.write_text("hidden: {mass: [3.0, 2.0]}\n")
     with pytest.raises(SystemExit):
         main([*args, "--world", str(world), "--out", str(tmp_path / "o")])
