@@ -33,6 +33,7 @@ from pathlib import Path
 from validation_shapes import (
     ShapeJob,
     add_check_arguments,
+    bandwidth_pairs,
     best_d_norm,
     best_rows,
     shape_jobs,
@@ -98,26 +99,6 @@ def _model(which: str):
     return worker_cache(("extra_object_check", which), load)
 
 
-def _bandwidths(parser: argparse.ArgumentParser, pairs: list[str]) -> dict[str, float]:
-    """``--bandwidth KEY=VALUE`` pairs as MotionBandwidths replacements (parser errors
-    naming the fields otherwise)."""
-    from dataclasses import fields
-
-    from pioneer_push_predictor.learning.motion import MotionBandwidths
-
-    known = [f.name for f in fields(MotionBandwidths)]
-    out = {}
-    for pair in pairs:
-        key, _, value = pair.partition("=")
-        if key not in known:
-            parser.error(f"--bandwidth {pair}: unknown bandwidth; known: {', '.join(known)}")
-        try:
-            out[key] = float(value)
-        except ValueError:
-            parser.error(f"--bandwidth {pair}: the value must be a number")
-    return out
-
-
 def predict(job: ShapeJob) -> list[tuple[str, str, float]]:
     """``(model, predictor, best d_norm)`` of each predictor that answered."""
     from pioneer_push_predictor.experiments import worker_cache
@@ -165,7 +146,7 @@ def main() -> int:
     for key in ("object_sigma", "push_sigma", "trend_ridge"):
         if getattr(args, key) is not None:
             CONTEXT[key] = getattr(args, key)
-    CONTEXT.update(_bandwidths(parser, args.bandwidth))
+    CONTEXT.update(bandwidth_pairs(parser, "--bandwidth", args.bandwidth))
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
     model = load_model(args.model)

@@ -88,7 +88,9 @@ def main() -> int:
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
     model = load_model(args.model)
-    rechosen = _context_bandwidths(parser, args.context_bandwidth)
+    from validation_shapes import bandwidth_pairs
+
+    rechosen = bandwidth_pairs(parser, "--context-bandwidth", args.context_bandwidth)
     if rechosen:
         if args.actions:
             parser.error("--context-bandwidth refits the calibration: run it without --actions")
@@ -150,25 +152,6 @@ def main() -> int:
     _update_json(out.with_name(out.stem + ".tuning.json"), tuning_update)
     print(json.dumps({**summary, "seconds": round(time.perf_counter() - t0, 1)}, indent=2))
     return 0
-
-
-def _context_bandwidths(parser: argparse.ArgumentParser, pairs: list[str]) -> dict:
-    """``--context-bandwidth KEY=VALUE`` pairs (parser errors naming the fields)."""
-    from dataclasses import fields
-
-    from pioneer_push_predictor.learning.motion import MotionBandwidths
-
-    known = [f.name for f in fields(MotionBandwidths)]
-    out = {}
-    for pair in pairs:
-        name, _, value = pair.partition("=")
-        if name not in known:
-            parser.error(f"--context-bandwidth {pair}: unknown; known: {', '.join(known)}")
-        try:
-            out[name] = float(value)
-        except ValueError:
-            parser.error(f"--context-bandwidth {pair}: the value must be a number")
-    return out
 
 
 def _with_context_bandwidths(model, values: dict):

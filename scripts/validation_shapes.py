@@ -107,3 +107,23 @@ def best_d_norm(predictor, job: ShapeJob):
         return None
     err = pose_errors(p.object_end, predicted_true_poses(pred, p.object_start))
     return pred, float(err.d_norm[0])
+
+
+def bandwidth_pairs(parser, option: str, pairs: list[str]) -> dict[str, float]:
+    """``KEY=VALUE`` pairs of the repeatable ``option`` as MotionBandwidths replacements
+    (``parser.error`` naming the fields otherwise)."""
+    from dataclasses import fields
+
+    from pioneer_push_predictor.learning.motion import MotionBandwidths
+
+    known = [f.name for f in fields(MotionBandwidths)]
+    out = {}
+    for pair in pairs:
+        key, _, value = pair.partition("=")
+        if key not in known:
+            parser.error(f"{option} {pair}: unknown bandwidth; known: {', '.join(known)}")
+        try:
+            out[key] = float(value)
+        except ValueError:
+            parser.error(f"{option} {pair}: the value must be a number")
+    return out
