@@ -24,13 +24,16 @@ def test_a_short_soak_reports_every_measure(tmp_path):
     busy, the hog on top starved the driver for over a second. How many calls fit into 20 s
     depends on the machine's load (one prediction took 3-13 s with other jobs on both
     cores), so the counts asked for are small; every other target stays: no failed call, no
-    node lost, memory, drift."""
+    node lost, memory, drift. Two warm-up cycles, not one: after one, the predictor node's
+    first measurement sometimes came before its first answers had allocated their caches
+    (start 193–249 MB over six runs, the end 242–284 MB), and its "growth" was up to 59 MB
+    with this model and with the one before; after two, 26–30 MB."""
     if not shipped_model_path().is_file():
         pytest.skip("no shipped model")
     out = tmp_path / "soak"
     done = subprocess.run(
         [sys.executable, "-m", "pioneer_push_predictor.cli", "soak", "--duration", "20",
-         "--clients", "2", "--hog-workers", "0", "--push-duration", "1", "--warm-up", "1",
+         "--clients", "2", "--hog-workers", "0", "--push-duration", "1", "--warm-up", "2",
          "--min-calls", "3", "--min-resets", "1", "--min-pushes", "1", "--out", str(out)],
         capture_output=True, text=True, timeout=400,
     )  # fmt: skip
