@@ -80,6 +80,18 @@ def fit(rows: list[dict], familiarity: bool, tails: bool):
     return cal
 
 
+def add_calibration_arguments(parser: argparse.ArgumentParser, shape_contacts: int) -> None:
+    """The options every calibration check shares: ``--shape-contacts`` (contacts per link
+    on each validation shape), ``--pushes`` and ``--validation`` (the validation set),
+    ``--workers`` and ``--out``."""
+    parser.add_argument("--shape-contacts", type=int, default=shape_contacts)
+    parser.add_argument("--pushes", type=int, default=120, help="validation-set pushes")
+    parser.add_argument("--validation", type=Path,
+                        default=ROOT / "build/datasets/validation_set.npz")  # fmt: skip
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "calibration")
+
+
 def main() -> int:
     from pioneer_push_predictor.config import shipped_model_path
     from pioneer_push_predictor.experiments import RunOptions, load_push_set
@@ -87,14 +99,9 @@ def main() -> int:
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs=2, default=(0, 1))
-    parser.add_argument("--shape-contacts", type=int, default=5)
-    parser.add_argument("--pushes", type=int, default=120, help="validation-set pushes")
-    parser.add_argument("--validation", type=Path,
-                        default=ROOT / "build/datasets/validation_set.npz")  # fmt: skip
-    parser.add_argument("--workers", type=int, default=1)
+    add_calibration_arguments(parser, shape_contacts=5)
     parser.add_argument("--predictor", choices=("ro3oe", "ro"), default="ro3oe",
                         help="whose predictions (ro: written to check_ro.json)")  # fmt: skip
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "calibration")
     args = parser.parse_args()
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)

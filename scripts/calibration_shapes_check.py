@@ -31,7 +31,7 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from calibration_check import draw, fit, score
+from calibration_check import add_calibration_arguments, draw, fit, score
 from validation_shapes import example_validation_objects
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -54,13 +54,8 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--fit-seed", type=int, default=None,
                         help="also fit on a draw of this seed, scored on every group")  # fmt: skip
-    parser.add_argument("--shape-contacts", type=int, default=4)
-    parser.add_argument("--pushes", type=int, default=120, help="validation-set pushes")
-    parser.add_argument("--validation", type=Path,
-                        default=ROOT / "build/datasets/validation_set.npz")  # fmt: skip
-    parser.add_argument("--workers", type=int, default=1)
+    add_calibration_arguments(parser, shape_contacts=4)
     parser.add_argument("--predictor", choices=("ro3oe", "ro"), default="ro3oe")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "calibration")
     args = parser.parse_args()
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)

@@ -22,7 +22,7 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from calibration_check import as_row, fit, score
+from calibration_check import add_calibration_arguments, as_row, fit, score
 from validation_shapes import example_validation_objects
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -57,12 +57,7 @@ def main() -> int:
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs=2, default=(0, 1))
-    parser.add_argument("--shape-contacts", type=int, default=4)
-    parser.add_argument("--pushes", type=int, default=120, help="validation-set pushes")
-    parser.add_argument("--validation", type=Path,
-                        default=ROOT / "build/datasets/validation_set.npz")  # fmt: skip
-    parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "calibration")
+    add_calibration_arguments(parser, shape_contacts=4)
     args = parser.parse_args()
     t0 = time.perf_counter()
     options = RunOptions(workers=args.workers)
