@@ -23,7 +23,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from calibration_check import add_calibration_arguments, as_row, fit, score
-from validation_shapes import example_validation_objects
+from validation_shapes import validation_object_files
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -52,7 +52,7 @@ def _rows(results) -> list[dict]:
 
 def main() -> int:
     from pioneer_push_predictor.config import shipped_model_path
-    from pioneer_push_predictor.experiments import RunOptions, load_push_set, validation_objects
+    from pioneer_push_predictor.experiments import RunOptions, load_push_set
     from pioneer_push_predictor.learning import load_model
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -63,7 +63,7 @@ def main() -> int:
     options = RunOptions(workers=args.workers)
     model = load_model(shipped_model_path())
     validation = load_push_set(args.validation)
-    shapes = [*(str(p) for p in validation_objects()), *example_validation_objects()]
+    shapes = validation_object_files()
     draws = {s: world_rows(model, validation, shapes, s, args, options) for s in args.seeds}
     out: dict = {
         "command": "PYTHONPATH=$PWD python scripts/calibration_world_check.py "

@@ -170,11 +170,9 @@ def _shapes(which: str) -> list[str] | None:
     default), else those and ``examples/validation_objects`` (never a test object)."""
     if which == "package":
         return None
-    from validation_shapes import example_validation_objects
+    from validation_shapes import validation_object_files
 
-    from pioneer_push_predictor.experiments import validation_objects
-
-    return [*(str(p) for p in validation_objects()), *example_validation_objects()]
+    return validation_object_files()
 
 
 def _update_json(path: Path, update: dict) -> None:

@@ -17,14 +17,15 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def validation_shapes() -> tuple[str, ...]:
     """Library names and object-file paths of every validation shape."""
+    return ("training_cube", "training_cylinder", *validation_object_files())
+
+
+def validation_object_files() -> list[str]:
+    """The validation objects' files: the package's and the examples' (no training
+    object, never a test object)."""
     from pioneer_push_predictor.experiments import validation_objects
 
-    return (
-        "training_cube",
-        "training_cylinder",
-        *(str(p) for p in validation_objects()),
-        *example_validation_objects(),
-    )
+    return [*(str(p) for p in validation_objects()), *example_validation_objects()]
 
 
 def example_validation_objects() -> list[str]:

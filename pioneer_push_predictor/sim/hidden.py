@@ -239,7 +239,7 @@ class WorldPhysics:
         return self.source or self.kind.value
 
 
-#: What a world file may say, and what each key holds (see :func:`load_world_file`).
+#: The keys a world file may hold (see :func:`load_world_file`).
 WORLD_FILE_KEYS = ("description", "hidden", "camera", "views", "noise")
 #: Bounds no world file may leave, with the reason: MuJoCo's contact stays stable with a
 #: time constant of at least twice the 2 ms physics step; softness's dmin/dmax are
@@ -352,16 +352,15 @@ def load_world_file(path: str | os.PathLike) -> WorldPhysics:
     file = Path(path)
     try:
         text = file.read_text(encoding="utf-8")
-        stamp = file.stat().st_mtime_ns
     except OSError as err:
         msg = f"cannot read world file {str(file)!r}: {err.strerror or err}"
         raise SimError(msg) from err
-    return _parse_world_file(str(file), text, stamp)
+    return _parse_world_file(str(file), text)
 
 
 @functools.lru_cache(maxsize=16)
-def _parse_world_file(source: str, text: str, stamp: int) -> WorldPhysics:
-    del stamp  # part of the cache key only: an edited file is read again
+def _parse_world_file(source: str, text: str) -> WorldPhysics:
+    # Cached by the file's name and text: an edited file is parsed again.
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as err:
